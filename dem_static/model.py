@@ -1,0 +1,225 @@
+"""The DEM model: per-link, per-particle and per-free-face arrays derived from a tessellation.
+
+Every quantity follows FORMULATION.md, "Particles, links, modes". Units: SI (m, Pa, N);
+in axisymmetric mode surfaces and volumes are per radian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .materials import MODES, Material, free_volume_coefficient, lame_lambda, spring_modulus
+
+DIM = 2  # d in eqs. 4 and 12 (2D)
+
+
+@dataclass(eq=False)
+class Model:
+    """Arrays of a DEM model (N particles, L links, F free faces).
+
+    Link stiffnesses between two materials use the series (Reuss) combination of the two
+    half-links of length D/2 from each seed to the Voronoi face:
+    ``K_s,f = 2 K_i K_j / (K_i + K_j)`` and the same for ``E`` in the flexion stiffness.
+    It is exact for a stack of materials loaded across their interfaces (tested).
+    ``V_c, V_F, phi, g`` are those of the bare model (every free face free); a problem with
+    walls recomputes them with :func:`volume_fractions`.
+    """
+
+    mode: str
+    thickness: float
+    beta: float
+    tags: tuple
+    region_names: tuple
+    # particles
+    x: np.ndarray          # (N, 2) seeds
+    region: np.ndarray     # (N,)
+    A: np.ndarray          # (N,) section area
+    V: np.ndarray          # (N,) volume: A t (plane) or A r_i (axisymmetric)
+    r: np.ndarray          # (N,) radius of the seed (x coordinate)
+    weight_area: np.ndarray  # (N,) integral of w over the cell (t A or integral of r)
+    E: np.ndarray
+    nu: np.ndarray
+    K_s: np.ndarray        # (N,) eq. 16
+    lam: np.ndarray        # (N,) eq. 17 (lambda* in plane stress)
+    mu: np.ndarray         # (N,) K_s / 2
+    c_free: np.ndarray     # (N,) c of g_i
+    V_c_links: np.ndarray  # (N,) eq. 4 restricted to particle-particle links
+    V_c: np.ndarray
+    V_F: np.ndarray
+    phi: np.ndarray
+    g: np.ndarray
+    # links
+    link_i: np.ndarray     # (L,)
+    link_j: np.ndarray     # (L,)
+    D: np.ndarray          # (L,) eq. 2
+    n: np.ndarray          # (L, 2) eq. 1, from seed i to seed j
+    c: np.ndarray          # (L, 2) face centroid
+    S: np.ndarray          # (L,) integral of w over the face
+    I: np.ndarray          # (L,) second moment of the face about c
+    k_spring: np.ndarray   # (L,) K_s S / D
+    k_flex: np.ndarray     # (L,) beta E I / D
+    # free faces
+    face_cell: np.ndarray  # (F,)
+    face_tag: np.ndarray   # (F,)
+    face_c: np.ndarray     # (F, 2) centroid
+    face_n: np.ndarray     # (F, 2) outward unit normal
+    face_S: np.ndarray     # (F,)
+    face_h: np.ndarray     # (F,) distance seed-face line
+    face_volume: np.ndarray  # (F,) (1/d) h S: free volume, or contact volume of a wall
+    k_wall: np.ndarray     # (F,) K_s S / h of a wall half-link
+
+    @property
+    def n_particles(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def n_links(self) -> int:
+        return int(self.link_i.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.face_cell.shape[0])
+
+    @property
+    def axisymmetric(self) -> bool:
+        return self.mode == "axisymmetric"
+
+    @property
+    def cell_size(self) -> np.ndarray:
+        """sqrt(A_i): the local length scale (m)."""
+        return np.sqrt(self.A)
+
+
+def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0) -> Model:
+    """Build the DEM model of a :class:`meshing.tessellation.Tessellation`.
+
+    Parameters
+    ----------
+    tess : Tessellation
+    materials : Material or dict {region name: Material}
+        Every region must have one.
+    mode : {"plane_strain", "plane_stress", "axisymmetric"}
+    thickness : float
+        Out-of-plane thickness t in plane modes (m); ignored in axisymmetric mode (w = r).
+    beta : float
+        Flexion coefficient of FORMULATION.md, "Flexion" (Mka3D: 1).
+    """
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; choose one of {list(MODES)}")
+    if not (np.isfinite(thickness) and thickness > 0):
+        raise ValueError(f"thickness must be a finite number > 0, got {thickness!r}")
+    if not (np.isfinite(beta) and beta >= 0):
+        raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
+    _check_tessellation(tess, mode)
+    E, nu = _particle_materials(tess, materials)
+
+    x = np.asarray(tess.seeds, float)
+    i, j = (np.asarray(tess.link_cells[:, k], np.int64) for k in (0, 1))
+    d = x[j] - x[i]
+    D = np.hypot(d[:, 0], d[:, 1])                                   # eq. 2
+    n = d / D[:, None]                                               # eq. 1
+    c = np.asarray(tess.link_centroid, float)
+    ell = np.asarray(tess.link_length, float)
+    face_c = np.asarray(tess.face_centroid, float)
+    face_ell = np.asarray(tess.face_length, float)
+    A = np.asarray(tess.area, float)
+    axi = mode == "axisymmetric"
+    w_link = c[:, 0] if axi else thickness
+    w_face = face_c[:, 0] if axi else thickness
+    S = ell * w_link
+    I = w_link * ell**3 / 12.0
+    face_S = face_ell * w_face
+    face_h = np.asarray(tess.face_distance, float)
+    face_cell = np.asarray(tess.face_cell, np.int64)
+
+    K_s = spring_modulus(E, nu)
+    k_spring = _series(K_s[i], K_s[j]) * S / D
+    k_flex = beta * _series(E[i], E[j]) * I / D
+    N = x.shape[0]
+    V_c_links = (np.bincount(i, 0.5 * D * S, N) + np.bincount(j, 0.5 * D * S, N)) / DIM  # eq. 4
+    face_volume = face_h * face_S / DIM
+    V = A * x[:, 0] if axi else A * thickness
+    model = Model(
+        mode=mode, thickness=float(thickness), beta=float(beta), tags=tuple(tess.tags),
+        region_names=tuple(tess.region_names), x=x, region=np.asarray(tess.region, np.int64),
+        A=A, V=V, r=x[:, 0].copy(),
+        weight_area=np.asarray(tess.cell_r_area, float) if axi else A * thickness,
+        E=E, nu=nu, K_s=K_s, lam=lame_lambda(E, nu, mode), mu=K_s / 2.0,
+        c_free=free_volume_coefficient(nu, mode), V_c_links=V_c_links,
+        V_c=None, V_F=None, phi=None, g=None,
+        link_i=i, link_j=j, D=D, n=n, c=c, S=S, I=I, k_spring=k_spring, k_flex=k_flex,
+        face_cell=face_cell, face_tag=np.asarray(tess.face_tag, np.int64), face_c=face_c,
+        face_n=np.asarray(tess.face_normal, float), face_S=face_S, face_h=face_h,
+        face_volume=face_volume, k_wall=K_s[face_cell] * face_S / face_h)
+    model.V_c, model.V_F, model.phi, model.g = volume_fractions(
+        model, np.zeros(model.n_faces, bool))
+    return model
+
+
+def volume_fractions(model: Model, contact_faces: np.ndarray):
+    """Contact and free volumes, free fraction and g_i (eqs. 4, 6, 12; FORMULATION.md 3).
+
+    A wall face (``contact_faces[k]`` True) is a contact with D = 2h: it adds (1/d) h S to
+    V^c; every other free face adds the same amount to V^F.
+
+    Returns
+    -------
+    V_c, V_F, phi, g : (N,) arrays
+    """
+    N = model.n_particles
+    wall = np.asarray(contact_faces, bool)
+    V_c = model.V_c_links + np.bincount(model.face_cell[wall], model.face_volume[wall], N)
+    V_F = np.bincount(model.face_cell[~wall], model.face_volume[~wall], N)
+    phi = V_F / (V_c + V_F)
+    g = 1.0 / (1.0 + DIM * model.c_free * phi)                      # eq. 12
+    return V_c, V_F, phi, g
+
+
+def _series(a, b):
+    """Series combination of two half-links of equal length: 2ab/(a+b) (= a if a == b)."""
+    return np.where(a == b, a, 2.0 * a * b / (a + b))
+
+
+def _particle_materials(tess, materials):
+    names = tuple(tess.region_names)
+    if isinstance(materials, Material):
+        table = [materials] * max(len(names), int(np.max(tess.region, initial=-1)) + 1)
+    elif isinstance(materials, dict):
+        unknown = sorted(set(materials) - set(names))
+        if unknown:
+            raise KeyError(f"unknown region(s) {unknown} in materials; the tessellation has "
+                           f"{list(names)}")
+        missing = [name for name in names if name not in materials]
+        if missing:
+            raise KeyError(f"no material for region(s) {missing}")
+        bad = [k for k, m in materials.items() if not isinstance(m, Material)]
+        if bad:
+            raise TypeError(f"materials[{bad[0]!r}] is not a Material")
+        table = [materials[name] for name in names]
+    else:
+        raise TypeError("materials must be a Material or a dict {region name: Material}")
+    E = np.array([m.E for m in table], float)
+    nu = np.array([m.nu for m in table], float)
+    region = np.asarray(tess.region, np.int64)
+    return E[region], nu[region]
+
+
+def _check_tessellation(tess, mode):
+    for name in ("seeds", "area", "cell_r_area", "link_length", "link_centroid",
+                 "face_length", "face_centroid", "face_normal", "face_distance"):
+        value = np.asarray(getattr(tess, name), float)
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"tessellation.{name} contains NaN or infinite values")
+    if tess.n_cells == 0:
+        raise ValueError("the tessellation has no cells")
+    if np.any(np.asarray(tess.area) <= 0):
+        raise ValueError("the tessellation has cells of zero or negative area")
+    if np.any(np.asarray(tess.face_distance) <= 0):
+        raise ValueError("the tessellation has free faces through their seed (h_f <= 0)")
+    i, j = tess.link_cells[:, 0], tess.link_cells[:, 1]
+    if np.any(np.all(tess.seeds[i] == tess.seeds[j], axis=1)):
+        raise ValueError("the tessellation has links between coincident seeds (D_f = 0)")
+    if mode == "axisymmetric" and np.any(tess.seeds[:, 0] <= 0):
+        raise ValueError("axisymmetric mode needs every seed at r = x > 0")

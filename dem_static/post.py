@@ -1,0 +1,142 @@
+"""Post-processing: link forces, Love-Weber particle stresses, section resultants.
+
+FORMULATION.md, "Post-processing". Forces in N, moments in N m, stresses in Pa (per radian
+in axisymmetric mode for forces and moments).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .internal_forces import contact_forces
+
+
+@dataclass(eq=False)
+class LinkForces:
+    """Per link f = (i, j): the force on particle i from particle j (j gets the opposite).
+
+    force : (L, 2) vector, applied at the face centroid c_f
+    normal : (L,) force . n_f (n_f from i to j): positive in tension
+    tangential : (L,) force . (k x n_f)
+    moment : (L,) flexion moment on i from j
+    """
+
+    force: np.ndarray
+    normal: np.ndarray
+    tangential: np.ndarray
+    moment: np.ndarray
+
+
+def link_forces(problem, solution) -> LinkForces:
+    """Forces and flexion moments of every link (F_f = dW/dDelta_f on i, applied at c_f)."""
+    m = problem.model
+    cf = contact_forces(problem, solution.vector)
+    F = cf.link_force
+    t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
+    return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment)
+
+
+def particle_stress(problem, solution) -> np.ndarray:
+    """Love-Weber stress sigma_i = (1/V_i) sum_f sym((c_f - x_i) (x) F_f) of every particle.
+
+    The sum runs over the links, the wall faces (their reactions) and the free faces with
+    their applied tractions (body forces are not included). Returns (N, 3) [sxx, syy, sxy],
+    or (N, 4) [srr, szz, srz, stt] in axisymmetric mode with the hoop stress
+    sigma_tt = 2 mu eps_theta + lambda eps_v.
+    """
+    m = problem.model
+    N = m.n_particles
+    cf = contact_forces(problem, solution.vector)
+    i, j = m.link_i, m.link_j
+    cell_w = m.face_cell[cf.wall_faces]
+    traction = problem.traction_forces()
+    loaded = np.flatnonzero(np.any(traction != 0, axis=1))
+    cells = np.concatenate([i, j, cell_w, m.face_cell[loaded]])
+    points = np.concatenate([m.c, m.c, m.face_c[cf.wall_faces], m.face_c[loaded]])
+    forces = np.concatenate([cf.link_force, -cf.link_force, cf.wall_force, traction[loaded]])
+    arm = points - m.x[cells]
+    sxx = np.bincount(cells, arm[:, 0] * forces[:, 0], N)
+    syy = np.bincount(cells, arm[:, 1] * forces[:, 1], N)
+    sxy = np.bincount(cells, 0.5 * (arm[:, 0] * forces[:, 1] + arm[:, 1] * forces[:, 0]), N)
+    sigma = np.stack([sxx, syy, sxy], axis=1) / m.V[:, None]
+    if m.axisymmetric:
+        stt = 2.0 * m.mu * cf.eps_theta + m.lam * cf.eps_v
+        sigma = np.column_stack([sigma, stt])
+    return sigma
+
+
+@dataclass(eq=False)
+class Resultants:
+    """Resultant force (2,) and moment about ``point`` exerted on the chosen side of a cut
+    by the other side; ``N = force . normal`` (tension positive), ``Q = force . (k x normal)``
+    where ``normal`` points from the chosen side into the other side."""
+
+    force: np.ndarray
+    moment: float
+    N: float
+    Q: float
+    normal: np.ndarray
+    links: np.ndarray
+    side: np.ndarray
+
+
+def section_resultants(problem, solution, cut, point, side=None, normal=None) -> Resultants:
+    """N, Q and M across a cut.
+
+    Parameters
+    ----------
+    cut : (P, 2) polyline, or (k,) integer array of link indices
+        A polyline selects the links whose segment x_i -> x_j crosses it; the chosen side is
+        the left of the polyline's direction, the default ``normal`` its right-hand normal
+        (of the chord from the first to the last point).
+    point : (2,) point for the moment (M = sum (c_f - point) x F_f + flexion moments).
+    side : (k,) bool, with a link array: True where particle i of the link is on the chosen
+        side (the forces summed are those on that side from the other one).
+    normal : (2,) optional unit normal for N and Q (required with a link array).
+    """
+    m = problem.model
+    cut = np.asarray(cut)
+    if cut.ndim == 2:
+        links, side, default_normal = _crossing_links(m, cut.astype(float))
+        normal = default_normal if normal is None else normal
+    else:
+        if side is None or normal is None:
+            raise ValueError("a cut given as link indices needs `side` and `normal`")
+        links = cut.astype(np.int64)
+        side = np.broadcast_to(np.asarray(side, bool), links.shape)
+    normal = np.asarray(normal, float) / np.hypot(*normal)
+    lf = link_forces(problem, solution)
+    sign = np.where(side, 1.0, -1.0)
+    F = lf.force[links] * sign[:, None]
+    arm = m.c[links] - np.asarray(point, float)
+    force = F.sum(axis=0)
+    moment = float(np.sum(arm[:, 0] * F[:, 1] - arm[:, 1] * F[:, 0])
+                   + np.sum(sign * lf.moment[links]))
+    tangent = np.array([-normal[1], normal[0]])
+    return Resultants(force, moment, float(force @ normal), float(force @ tangent), normal,
+                      links, side)
+
+
+def _crossing_links(m, polyline):
+    """Links whose centre segment crosses the polyline; side: i on the polyline's left."""
+    xi, xj = m.x[m.link_i], m.x[m.link_j]
+    a, b = polyline[:-1], polyline[1:]                        # (P-1, 2) segments
+
+    def orient(p, q, r):                                      # sign of (q - p) x (r - p)
+        return ((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+
+    A, Bp = a[None], b[None]
+    si = orient(A, Bp, xi[:, None])                           # (L, P-1): left > 0
+    sj = orient(A, Bp, xj[:, None])
+    s1 = orient(xi[:, None], xj[:, None], A)
+    s2 = orient(xi[:, None], xj[:, None], Bp)
+    hit = (si * sj < 0) & (s1 * s2 <= 0)
+    links, seg = np.nonzero(hit)
+    links, first = np.unique(links, return_index=True)        # a link counts once
+    side = si[links, seg[first]] > 0
+    chord = polyline[-1] - polyline[0]
+    normal = np.array([chord[1], -chord[0]]) / np.hypot(*chord)   # right-hand normal
+    return links, side, normal

@@ -1,0 +1,186 @@
+"""Boundary conditions and loads on a DEM model, and their assembly into K u = f.
+
+FORMULATION.md, "Boundary conditions". Forces in N (per radian in axisymmetric mode),
+displacements in m, tractions and pressures in Pa, body forces in N/m^3.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .assembly import assemble_stiffness
+from .model import Model
+from .walls import Walls
+
+DOFS = {"ux": 0, "uy": 1, "theta": 2}
+
+
+@dataclass(eq=False)
+class Assembled:
+    """K (3N x 3N CSR), total load f = f_loads + f_walls, and the point constraints."""
+
+    K: sp.csr_matrix
+    f: np.ndarray
+    f_loads: np.ndarray
+    f_walls: np.ndarray
+    fixed_dofs: np.ndarray
+    fixed_values: np.ndarray
+    time: float
+
+
+class Problem:
+    """A model with its walls, point constraints and loads.
+
+    Examples
+    --------
+    >>> from dem_static import Material, build_model, Problem, solve
+    >>> from dem_static.testing import square_lattice
+    >>> p = Problem(build_model(square_lattice(4, 4, 0.25), Material(1.0, 0.25)))
+    >>> p.prescribe("bottom", (0.0, 0.0)); p.traction("top", (0.0, 1e-3))
+    >>> bool(solve(p).u[:, 1].max() > 0)
+    True
+    """
+
+    def __init__(self, model: Model):
+        self.model = model
+        F, N = model.n_faces, model.n_particles
+        self._wall_kind = np.zeros(F, np.int8)        # 0 free, 1 prescribed, 2 roller
+        self._wall_g = np.zeros((F, 2))
+        self._wall_value = np.zeros(F)
+        self._fixed = np.zeros(3 * N, bool)
+        self._fixed_value = np.zeros(3 * N)
+        self._loads = np.zeros((N, 3))
+        self._face_force = np.zeros((F, 2))           # applied traction forces t S_f
+
+    # ------------------------------------------------------------ boundary conditions
+    def prescribe(self, tag, u):
+        """Prescribed displacement ``u`` (2-vector or callable x(F,2) -> (F,2)) on the faces
+        tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls)."""
+        faces = self.faces(tag)
+        self._wall_kind[faces] = 1
+        self._wall_g[faces] = _vector_field(u, self.model.face_c[faces], "u")
+
+    def roller(self, tag, value=0.0):
+        """Prescribed normal displacement ``value`` (along the outward normal) on ``tag``;
+        the tangential motion is free. Still a contact for e_i."""
+        faces = self.faces(tag)
+        self._wall_kind[faces] = 2
+        self._wall_value[faces] = _scalar_field(value, self.model.face_c[faces], "value")
+
+    def fix(self, particles, dof, value=0.0):
+        """Point constraint: DOF ``dof`` ("ux", "uy" or "theta") of ``particles`` = ``value``."""
+        if dof not in DOFS:
+            raise ValueError(f"unknown dof {dof!r}; choose one of {list(DOFS)}")
+        p = self._particles(particles)
+        index = 3 * p + DOFS[dof]
+        self._fixed[index] = True
+        self._fixed_value[index] = np.broadcast_to(np.asarray(value, float), p.shape)
+
+    # ------------------------------------------------------------------------ loads
+    def traction(self, tag, t):
+        """Traction ``t`` (Pa; 2-vector or callable x(F,2) -> (F,2)) on the faces ``tag``:
+        force t S_f at the face centroid, i.e. a force and a torque on the owner."""
+        faces = self.faces(tag)
+        m = self.model
+        force = _vector_field(t, m.face_c[faces], "t") * m.face_S[faces, None]
+        self._face_force[faces] += force
+        self._add_at_points(m.face_cell[faces], m.face_c[faces], force)
+
+    def pressure(self, tag, p):
+        """Pressure ``p`` (Pa; scalar or callable x(F,2) -> (F,)): traction t = -p n."""
+        faces = self.faces(tag)
+        pn = _scalar_field(p, self.model.face_c[faces], "p")
+        normal = self.model.face_n[faces]
+        self.traction(tag, lambda x: -pn[:, None] * normal)
+
+    def body_force(self, region, b):
+        """Body force ``b`` (N/m^3; 2-vector or callable x(n,2) -> (n,2) at the seeds) in the
+        cells of ``region``: F_i = b * integral of w over the cell."""
+        cells = np.flatnonzero(self.model.region == self._region_id(region))
+        F = _vector_field(b, self.model.x[cells], "b") * self.model.weight_area[cells, None]
+        np.add.at(self._loads, (cells[:, None], [0, 1]), F)
+
+    def point_force(self, particle, F, torque=0.0):
+        """Force ``F`` (N, 2-vector or (n, 2)) and ``torque`` (N m) at the seeds of
+        ``particle`` (an index or an array of indices)."""
+        p = self._particles(particle)
+        np.add.at(self._loads, (p[:, None], [0, 1]), np.broadcast_to(np.asarray(F, float),
+                                                                    (len(p), 2)))
+        np.add.at(self._loads[:, 2], p, np.broadcast_to(np.asarray(torque, float), p.shape))
+
+    # ---------------------------------------------------------------------- queries
+    def faces(self, tag) -> np.ndarray:
+        """Free-face indices carrying ``tag`` (a clear error for an unknown tag)."""
+        tags = self.model.tags
+        if tag not in tags:
+            raise KeyError(f"unknown tag {tag!r}; the tessellation has {list(tags)}")
+        faces = np.flatnonzero(self.model.face_tag == tags.index(tag))
+        if faces.size == 0:
+            raise ValueError(f"tag {tag!r} has no free faces (an interface tag?)")
+        return faces
+
+    def walls(self) -> Walls:
+        full = np.flatnonzero(self._wall_kind == 1)
+        roller = np.flatnonzero(self._wall_kind == 2)
+        return Walls(full, self._wall_g[full], roller, self._wall_value[roller])
+
+    def traction_forces(self) -> np.ndarray:
+        """Applied traction force t S_f of every free face (F, 2), at the face centroid."""
+        return self._face_force.copy()
+
+    @property
+    def fixed_dofs(self) -> np.ndarray:
+        return np.flatnonzero(self._fixed)
+
+    @property
+    def loads(self) -> np.ndarray:
+        """External load vector (3N,) of tractions, body and point forces."""
+        return self._loads.ravel().copy()
+
+    def assemble(self) -> Assembled:
+        """K, f and the point constraints (K u = f on the free DOFs)."""
+        start = time.perf_counter()
+        K, f_walls = assemble_stiffness(self.model, self.walls())
+        fixed = self.fixed_dofs
+        return Assembled(K, self.loads + f_walls, self.loads, f_walls, fixed,
+                         self._fixed_value[fixed], time.perf_counter() - start)
+
+    # ---------------------------------------------------------------------- helpers
+    def _particles(self, particles) -> np.ndarray:
+        p = np.atleast_1d(np.asarray(particles, np.int64))
+        if p.size and (p.min() < 0 or p.max() >= self.model.n_particles):
+            raise IndexError(f"particle index out of range [0, {self.model.n_particles})")
+        return p
+
+    def _region_id(self, region) -> int:
+        names = self.model.region_names
+        if region not in names:
+            raise KeyError(f"unknown region {region!r}; the tessellation has {list(names)}")
+        return names.index(region)
+
+    def _add_at_points(self, cells, points, force):
+        arm = points - self.model.x[cells]
+        np.add.at(self._loads, (cells[:, None], [0, 1]), force)
+        np.add.at(self._loads[:, 2], cells, arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0])
+
+
+def _vector_field(value, points, name) -> np.ndarray:
+    out = np.asarray(value(points) if callable(value) else value, float)
+    try:
+        return np.broadcast_to(out, (len(points), 2)).copy()
+    except ValueError:
+        raise ValueError(f"{name} must be a 2-vector or give an array of shape "
+                         f"({len(points)}, 2), got shape {out.shape}") from None
+
+
+def _scalar_field(value, points, name) -> np.ndarray:
+    out = np.asarray(value(points) if callable(value) else value, float)
+    try:
+        return np.broadcast_to(out, (len(points),)).copy()
+    except ValueError:
+        raise ValueError(f"{name} must be a scalar or give an array of shape "
+                         f"({len(points)},), got shape {out.shape}") from None

@@ -1,0 +1,146 @@
+"""Linear solvers for K u = f with point constraints eliminated (K_ff u_f = f_f - K_fp u_p).
+
+``direct``: SuperLU (scipy.sparse.linalg.splu). ``amg``: PyAMG smoothed aggregation on the
+3x3-block matrix with the rigid modes as near-nullspace, as a CG preconditioner.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .constraints import check_constrained
+from .errors import SolverError
+
+# SuperLU orderings, measured on the plane-strain square lattice 130 x 130 (50 700 DOFs,
+# nu = 0.25, bottom wall), factor + solve time in seconds (2-core machine):
+#   COLAMD                                             (filled in by the measurement below)
+DIRECT_DEFAULTS = dict(permc_spec="COLAMD")
+
+
+@dataclass(eq=False)
+class Solution:
+    """Displacements u (N, 2) in m, rotations theta (N,) in rad, and solver info."""
+
+    u: np.ndarray
+    theta: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    @property
+    def vector(self) -> np.ndarray:
+        """The DOF vector (3N,): u_x, u_y, theta per particle."""
+        return np.column_stack([self.u, self.theta]).ravel()
+
+
+def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solution:
+    """Solve the problem's K u = f.
+
+    Parameters
+    ----------
+    problem : Problem
+    solver : {"direct", "amg"}
+    tol : float
+        Relative residual of the preconditioned CG (``amg``); ignored by ``direct``.
+    maxiter : int, optional
+        CG iteration limit (``amg``; default 1000).
+    **options
+        ``direct``: keywords of ``scipy.sparse.linalg.splu`` (default ``DIRECT_DEFAULTS``).
+        ``amg``: ``accel`` (default "cg") and ``cycle`` (default "V") for the solve; every other
+        keyword goes to ``pyamg.smoothed_aggregation_solver``.
+
+    Returns
+    -------
+    Solution
+        ``info``: relative_residual ||K_ff u_f - b_f|| / ||b_f|| on the free DOFs (b_f =
+        f_f - K_fp u_p; the absolute residual when b_f = 0), iterations, assemble_time,
+        setup_time, solve_time, solver.
+    """
+    if solver not in ("direct", "amg"):
+        raise ValueError(f"unknown solver {solver!r}; choose 'direct' or 'amg'")
+    asm = problem.assemble()
+    check_constrained(problem)
+    n = asm.K.shape[0]
+    free = np.ones(n, bool)
+    free[asm.fixed_dofs] = False
+    x = np.zeros(n)
+    x[asm.fixed_dofs] = asm.fixed_values
+    K = asm.K
+    b = asm.f - K @ x
+    if solver == "direct":
+        x_free, info = _direct(K[free][:, free], b[free], options)
+    else:
+        x_free, info = _amg(problem, K, b, free, tol, maxiter, options)
+    x[free] = x_free
+    r = K[free] @ x - asm.f[free]
+    norm_b = np.linalg.norm(b[free])
+    info.update(relative_residual=float(np.linalg.norm(r) / (norm_b if norm_b > 0 else 1.0)),
+                assemble_time=asm.time, solver=solver)
+    X = x.reshape(-1, 3)
+    return Solution(X[:, :2].copy(), X[:, 2].copy(), info)
+
+
+def _direct(A, b, options):
+    opts = {**DIRECT_DEFAULTS, **options}
+    start = time.perf_counter()
+    try:
+        lu = spla.splu(A.tocsc(), **opts)
+    except RuntimeError as err:
+        raise SolverError(f"direct solver: the stiffness matrix is singular ({err})") from None
+    setup = time.perf_counter() - start
+    start = time.perf_counter()
+    x = lu.solve(b)
+    solve_time = time.perf_counter() - start
+    if not np.all(np.isfinite(x)):
+        raise SolverError("direct solver: non-finite solution (singular stiffness matrix)")
+    res = np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), np.finfo(float).tiny)
+    if res > 1e-6:
+        raise SolverError(f"direct solver: relative residual {res:.3g} after the solve: the "
+                          "stiffness matrix is numerically singular")
+    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
+
+
+def rigid_near_nullspace(model) -> np.ndarray:
+    """B (3N x 3): x- and y-translation and the rotation (-(y-yc), x-xc, h_i) in the
+    variables (u, h_i theta) (the rotation column scaled by the local cell size h_i)."""
+    arm = model.x - model.x.mean(axis=0)
+    B = np.zeros((model.n_particles, 3, 3))
+    B[:, 0, 0] = B[:, 1, 1] = 1.0
+    B[:, 0, 2], B[:, 1, 2], B[:, 2, 2] = -arm[:, 1], arm[:, 0], model.cell_size
+    return B.reshape(-1, 3)
+
+
+def _amg(problem, K, b, free, tol, maxiter, options):
+    import pyamg
+
+    opts = dict(options)
+    accel, cycle = opts.pop("accel", "cg"), opts.pop("cycle", "V")
+    opts.setdefault("symmetry", "symmetric")
+    model = problem.model
+    # unknowns (u, h theta): S K S with S = diag(1, 1, 1/h) balances the units of the blocks
+    s = np.ones((model.n_particles, 3))
+    s[:, 2] = 1.0 / model.cell_size
+    s = s.ravel()
+    A = sp.diags(s) @ K @ sp.diags(s)
+    keep = sp.diags(free.astype(float))
+    d_fixed = np.where(free, 0.0, np.mean(A.diagonal()))
+    A = (keep @ A @ keep + sp.diags(d_fixed)).tobsr(blocksize=(3, 3))  # fixed rows: identity
+    rhs = np.where(free, s * b, 0.0)
+    start = time.perf_counter()
+    ml = pyamg.smoothed_aggregation_solver(A, B=rigid_near_nullspace(model), **opts)
+    setup = time.perf_counter() - start
+    residuals = []
+    start = time.perf_counter()
+    y = ml.solve(rhs, tol=tol, maxiter=maxiter or 1000, accel=accel, cycle=cycle,
+                 residuals=residuals)
+    solve_time = time.perf_counter() - start
+    norm = np.linalg.norm(rhs)
+    final = np.linalg.norm(rhs - A @ y) / (norm if norm > 0 else 1.0)
+    if not np.all(np.isfinite(y)) or final > 10 * tol:
+        raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
+                          f"(relative residual {final:.3g} > tol {tol:.3g})")
+    return (s * y)[free], dict(iterations=len(residuals) - 1, setup_time=setup,
+                               solve_time=solve_time)

@@ -1,0 +1,35 @@
+"""Wall half-links: the prescribed-displacement boundary faces of a problem."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(eq=False)
+class Walls:
+    """Wall half-links (FORMULATION.md, "Boundary conditions").
+
+    ``full`` faces have a prescribed displacement ``g`` (W, 2) at their centroid; ``roller``
+    faces a prescribed normal displacement ``value`` (R,) along the outward normal.
+    """
+
+    full: np.ndarray
+    g: np.ndarray
+    roller: np.ndarray
+    value: np.ndarray
+
+    @classmethod
+    def none(cls) -> "Walls":
+        return cls(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0))
+
+    @property
+    def faces(self) -> np.ndarray:
+        """Every wall face (a contact for V^c and e_i)."""
+        return np.concatenate([self.full, self.roller])
+
+    def contact_mask(self, n_faces) -> np.ndarray:
+        mask = np.zeros(n_faces, bool)
+        mask[self.faces] = True
+        return mask

@@ -1,0 +1,293 @@
+"""Conforming Voronoi tessellation of a scene: seeds per region, interface bands, cells, links.
+
+Every region is tessellated by its own seeds (a clipped Voronoi diagram), so its cells cover
+it exactly and all its internal faces are perpendicular bisectors. Across an interface the two
+regions must see the same faces: the seeds of one region (the *owner*: a layered region, else
+the finer one) whose cells touch the interface are mirrored across it into the other region,
+whose own seeds are kept out of that band. Mirror pairs have the interface as bisector, so the
+interface pieces of both sides coincide and become true Voronoi links. The pieces are matched
+by 1D interval overlap along the interface, so a mismatch cannot leave a hole: it would show as
+a non-perpendicular link, which :func:`tessellate` reports in ``stats``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import shapely
+
+from .geometry import GeometryError, Scene
+from .seeding import Layered, RandomSeeding, boundary_distance, lloyd
+from .sizefield import SizeField, as_size_field
+from .tessellation import Tessellation, polygon_areas, polygon_first_moments
+from .voronoi import RegionCells, clipped_voronoi
+
+
+def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: float = 1e-6,
+               chord_tol: float | None = None) -> Tessellation:
+    """Tessellate ``scene`` (each region seeded by its ``seeding``).
+
+    Parameters
+    ----------
+    scene : Scene
+    size : default size field for seedings that give no spacing of their own.
+    face_tol : faces shorter than ``face_tol`` x local spacing are dropped (and counted).
+    chord_tol : largest sagitta of the chords replacing arcs; default 1e-3 x smallest spacing.
+    """
+    t0 = time.perf_counter()
+    for r in scene.regions:
+        if r.seeding is None:
+            raise GeometryError(f"region {r.name!r} has no seeding")
+    sizes = [_region_size(r.seeding, size) for r in scene.regions]
+    h_min = min(s.h_min for s in sizes)
+    if chord_tol is None:
+        chord_tol = scene.chord_tol if scene.chord_tol is not None else 1e-3 * h_min
+    for se in scene.edges:
+        se.extra_breaks.clear()
+    for ri, r in enumerate(scene.regions):
+        if isinstance(r.seeding, Layered):
+            r.seeding.register_breaks(scene, ri, sizes[ri])
+    polys = [scene.region_polygon(ri, chord_tol) for ri in range(len(scene.regions))]
+    rng = np.random.default_rng(getattr(scene.regions[0].seeding, "seed", 0))
+
+    owners = _interface_owners(scene, sizes)
+    order = _owner_order(len(scene.regions), owners, scene)
+    seeds: list[np.ndarray | None] = [None] * len(scene.regions)
+    cells: list[RegionCells | None] = [None] * len(scene.regions)
+    for ri in order:
+        region = scene.regions[ri]
+        sp, rp = region.seeding, polys[ri]
+        if isinstance(sp, Layered):
+            own = sp.generate_layered(scene, ri, sizes[ri])
+        else:
+            own = sp.generate(rp, sizes[ri], np.random.default_rng(getattr(sp, "seed", 0)))
+        bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
+                 for si, owner in owners.items()
+                 if ri in scene.edges[si].regions and owner != ri]
+        fixed_pts = np.concatenate([b[0] for b in bands]) if bands else np.zeros((0, 2))
+        if bands:
+            keep = np.ones(len(own), bool)
+            for band_pts, line, clear in bands:
+                keep &= _line_distance(own, *line) >= clear + 0.5 * sizes[ri](own)
+            own = own[keep]
+        x = np.concatenate([fixed_pts, own])
+        fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
+        if isinstance(sp, RandomSeeding) and sp.lloyd:
+            x = lloyd(x, rp, sp.lloyd, sizes[ri], fixed,
+                      _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
+        if len(x) == 0:
+            raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
+                                f"larger than the region")
+        seeds[ri] = x
+        cells[ri] = clipped_voronoi(x, rp, face_tol)
+    tess = _assemble(scene, polys, seeds, cells, face_tol)
+    tess.stats.update(chord_tol=chord_tol, time=time.perf_counter() - t0)
+    return tess
+
+
+def _region_size(seeding, size) -> SizeField:
+    h = getattr(seeding, "h", None)
+    if h is not None:
+        return as_size_field(h)
+    if size is None:
+        raise GeometryError(f"{type(seeding).__name__} seeding has no spacing: give h or a "
+                            f"scene size field")
+    return as_size_field(size)
+
+
+# --------------------------------------------------------------- interfaces
+def _interface_owners(scene: Scene, sizes) -> dict[int, int]:
+    """For every interface edge, the region whose seeds are mirrored across it."""
+    owners = {}
+    for si, se in enumerate(scene.edges):
+        if not se.is_interface:
+            continue
+        a, b = se.regions
+        la = isinstance(scene.regions[a].seeding, Layered)
+        lb = isinstance(scene.regions[b].seeding, Layered)
+        if la != lb:
+            owners[si] = a if la else b
+        else:
+            m = np.asarray(se.curve.points(np.array([0.5])))
+            owners[si] = a if sizes[a](m)[0] <= sizes[b](m)[0] else b
+    return owners
+
+
+def _owner_order(n: int, owners: dict[int, int], scene: Scene) -> list[int]:
+    """Regions in an order where every interface owner comes before the region it feeds."""
+    after = {ri: set() for ri in range(n)}
+    for si, o in owners.items():
+        other = [r for r in scene.edges[si].regions if r != o][0]
+        after[other].add(o)
+    order, done = [], set()
+    while len(order) < n:
+        ready = [ri for ri in range(n) if ri not in done and after[ri] <= done]
+        if not ready:
+            raise GeometryError("interface owners form a cycle; give the regions seedings "
+                                "whose spacings decide the owners consistently")
+        order.append(ready[0])
+        done.add(ready[0])
+    return order
+
+
+def _band(scene, si, owner, own_seeds, own_cells, polys, target):
+    """Mirror the owner's seeds whose cells touch interface ``si`` into region ``target``."""
+    rp_o = polys[owner]
+    on_edge = rp_o.piece_edge[own_cells.face_piece] == si
+    cell_ids = np.unique(own_cells.face_cell[on_edge])
+    p0 = np.asarray(scene.edges[si].curve.start)
+    p1 = np.asarray(scene.edges[si].curve.end)
+    d = (p1 - p0) / np.linalg.norm(p1 - p0)
+    nrm = np.array([-d[1], d[0]])
+    pts = own_seeds[cell_ids]
+    mirrored = pts - 2.0 * ((pts - p0) @ nrm)[:, None] * nrm
+    rp_t = polys[target]
+    inside = shapely.contains_xy(rp_t.polygon, mirrored[:, 0], mirrored[:, 1])
+    mirrored = mirrored[inside]
+    # the band must be nearer to every interface point than any other seed of the target
+    ends = own_cells.face_ends[on_edge].reshape(-1, 2)
+    owner_of_end = np.repeat(own_cells.face_cell[on_edge], 2)
+    cover = float(np.max(np.hypot(*(ends - own_seeds[owner_of_end]).T)))
+    return mirrored, (p0, p1), cover
+
+
+def _line_distance(x, p0, p1):
+    d = p1 - p0
+    t = np.clip(((x - p0) @ d) / (d @ d), 0.0, 1.0)
+    return np.hypot(*(x - p0 - t[:, None] * d).T)
+
+
+def _keep_away(lines):
+    """Push moved seeds out of each interface band (to the band's clearance)."""
+    def push(x, movable):
+        for (p0, p1), clear in lines:
+            d = (p1 - p0) / np.linalg.norm(p1 - p0)
+            nrm = np.array([-d[1], d[0]])
+            dist = _line_distance(x, p0, p1)
+            bad = movable & (dist < clear)
+            if bad.any():
+                side = np.sign((x[bad] - p0) @ nrm)
+                off = (x[bad] - p0) @ nrm
+                x[bad] += ((side * clear) - off)[:, None] * nrm
+        return x
+    return push
+
+
+# --------------------------------------------------------------- assembly
+def _assemble(scene: Scene, polys, seeds, cells, face_tol) -> Tessellation:
+    counts = [len(s) for s in seeds]
+    base = np.r_[0, np.cumsum(counts)]
+    all_seeds = np.concatenate(seeds)
+    region = np.repeat(np.arange(len(seeds)), counts)
+    v_off = [np.asarray(c.offsets) for c in cells]
+    vbase = np.r_[0, np.cumsum([o[-1] for o in v_off])]
+    offsets = np.concatenate([v_off[0]] + [o[1:] + vbase[k] for k, o in enumerate(v_off) if k])
+    verts = np.concatenate([c.vertices for c in cells])
+
+    tags = list(dict.fromkeys(scene.tags))
+    tag_of_edge = np.array([tags.index(se.tag) for se in scene.edges])
+    lc, le, ll, lcen, ltag = [], [], [], [], []
+    fc, fe, fedge = [], [], []
+    for k, c in enumerate(cells):
+        lc.append(c.link_cells + base[k])
+        le.append(c.link_ends)
+        ll.append(c.link_length)
+        lcen.append(c.link_centroid)
+        ltag.append(np.full(len(c.link_cells), -1))
+        fc.append(c.face_cell + base[k])
+        fe.append(c.face_ends)
+        fedge.append(polys[k].piece_edge[c.face_piece])
+    fc, fe, fedge = np.concatenate(fc), np.concatenate(fe), np.concatenate(fedge)
+    is_iface = np.array([scene.edges[e].is_interface for e in range(len(scene.edges))])[fedge]
+
+    dropped_iface = 0
+    defects = []
+    for si, se in enumerate(scene.edges):
+        if not se.is_interface:
+            continue
+        a, b = se.regions
+        sel_a = np.flatnonzero((fedge == si) & (fc >= base[a]) & (fc < base[a + 1]))
+        sel_b = np.flatnonzero((fedge == si) & (fc >= base[b]) & (fc < base[b + 1]))
+        ci, cj, ends, nd = _match_interface(se.curve, fc[sel_a], fe[sel_a], fc[sel_b], fe[sel_b],
+                                            all_seeds, face_tol)
+        dropped_iface += nd
+        lc.append(np.stack([ci, cj], 1))
+        le.append(ends)
+        ll.append(np.hypot(*(ends[:, 1] - ends[:, 0]).T))
+        lcen.append(ends.mean(1))
+        ltag.append(np.full(len(ci), tags.index(se.tag)))
+    link_cells = np.concatenate(lc).astype(np.int64)
+    link_ends = np.concatenate(le)
+    link_length = np.concatenate(ll)
+    link_centroid = np.concatenate(lcen)
+    link_tag = np.concatenate(ltag).astype(np.int64)
+
+    keep = ~is_iface
+    fc, fe, fedge = fc[keep], fe[keep], fedge[keep]
+    t = fe[:, 1] - fe[:, 0]
+    f_len = np.hypot(*t.T)
+    normal = np.stack([t[:, 1], -t[:, 0]], 1) / f_len[:, None]    # outward for CCW cells
+    f_cen = fe.mean(1)
+    f_dist = np.einsum("ij,ij->i", f_cen - all_seeds[fc], normal)
+
+    area = polygon_areas(offsets, verts)
+    r_area = polygon_first_moments(offsets, verts)[:, 0]
+    tess = Tessellation(
+        seeds=all_seeds, region=region, cell_offsets=offsets, cell_vertices=verts, area=area,
+        cell_r_area=r_area, link_cells=link_cells, link_length=link_length,
+        link_centroid=link_centroid, link_ends=link_ends, link_tag=link_tag,
+        face_cell=fc.astype(np.int64), face_tag=tag_of_edge[fedge].astype(np.int64),
+        face_length=f_len, face_centroid=f_cen, face_normal=normal, face_ends=fe,
+        face_distance=f_dist, region_names=tuple(r.name for r in scene.regions),
+        tags=tuple(tags))
+    perp = perpendicularity(tess)
+    tess.stats.update(
+        dropped_links=int(sum(c.dropped_links for c in cells)) + dropped_iface,
+        dropped_faces=int(sum(c.dropped_faces for c in cells)),
+        max_perpendicularity_defect=float(perp.max()) if len(perp) else 0.0,
+        cells=int(len(all_seeds)), links=int(len(link_cells)), free_faces=int(len(fc)))
+    return tess
+
+
+def _match_interface(curve, ca, ea, cb, eb, seeds, face_tol):
+    """Links across a straight interface: overlaps of the two sides' face pieces."""
+    p0 = np.asarray(curve.start)
+    d = np.asarray(curve.end) - p0
+    L = float(np.hypot(*d))
+
+    def param(e):
+        s = ((e - p0) @ d) / (L * L)
+        return np.minimum(s[:, 0], s[:, 1]), np.maximum(s[:, 0], s[:, 1])
+
+    a0, a1 = param(ea)
+    b0, b1 = param(eb)
+    oa, ob = np.argsort(a0), np.argsort(b0)
+    a0, a1, ca = a0[oa], a1[oa], ca[oa]
+    b0, b1, cb = b0[ob], b1[ob], cb[ob]
+    bp = np.unique(np.concatenate([a0, a1, b0, b1]))
+    mid = 0.5 * (bp[1:] + bp[:-1])
+    ia = np.searchsorted(a0, mid, side="right") - 1
+    ib = np.searchsorted(b0, mid, side="right") - 1
+    ok = (ia >= 0) & (ib >= 0)
+    ok[ok] &= (mid[ok] <= a1[ia[ok]]) & (mid[ok] <= b1[ib[ok]])
+    lo, hi, ia, ib = bp[:-1][ok], bp[1:][ok], ia[ok], ib[ok]
+    # merge consecutive elementary intervals of the same pair
+    new = np.r_[True, (ia[1:] != ia[:-1]) | (ib[1:] != ib[:-1])]
+    g_lo = lo[new]
+    g_hi = np.maximum.reduceat(hi, np.flatnonzero(new)) if len(hi) else hi
+    ci, cj = ca[ia[new]], cb[ib[new]]
+    length = (g_hi - g_lo) * L
+    D = np.hypot(*(seeds[cj] - seeds[ci]).T)
+    keep = length > face_tol * D
+    ends = np.stack([p0 + g_lo[keep, None] * d, p0 + g_hi[keep, None] * d], 1)
+    return ci[keep], cj[keep], ends, int(np.count_nonzero(~keep))
+
+
+def perpendicularity(tess: Tessellation) -> np.ndarray:
+    """|n . t| of every link: n the unit line of centres, t the unit face direction."""
+    n = tess.seeds[tess.link_cells[:, 1]] - tess.seeds[tess.link_cells[:, 0]]
+    n /= np.hypot(*n.T)[:, None]
+    t = tess.link_ends[:, 1] - tess.link_ends[:, 0]
+    t /= np.maximum(np.hypot(*t.T), 1e-300)[:, None]
+    return np.abs(np.einsum("ij,ij->i", n, t))

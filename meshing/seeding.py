@@ -1,0 +1,250 @@
+"""Seed generators, chosen per region: lattice, random (+ Lloyd) and layered.
+
+Every generator returns seeds strictly inside its region. Spacings are numbers or a
+:class:`~meshing.sizefield.SizeField`; randomness comes from a seeded generator, so the same
+input gives the same seeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment
+from .sizefield import SizeField, as_size_field
+
+
+def boundary_distance(rp: RegionPolygon, x: np.ndarray) -> np.ndarray:
+    """Distance from points ``x`` to the region's boundary polygon (STRtree, vectorised)."""
+    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
+    tree = shapely.STRtree(pieces)
+    (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
+    return dist
+
+
+def keep_inside(rp: RegionPolygon, x: np.ndarray, margin: np.ndarray | float) -> np.ndarray:
+    """Points strictly inside the region and at least ``margin`` from its boundary."""
+    if len(x) == 0:
+        return x
+    inside = shapely.contains_xy(rp.polygon, x[:, 0], x[:, 1])
+    x = x[inside]
+    margin = np.broadcast_to(margin, inside.shape)[inside]
+    return x[boundary_distance(rp, x) >= margin] if len(x) else x
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """Square or hexagonal lattice of spacing ``h``.
+
+    With ``fit=True`` (default) the spacings are adjusted so that a whole number of rows and
+    columns fills the region's bounding box, seeds half a spacing from its sides: on a
+    rectangle the square lattice gives exact square (or nearly square) cells.
+    """
+
+    kind: str = "square"
+    h: float | None = None
+    fit: bool = True
+    margin: float = 0.3
+
+    def __post_init__(self):
+        if self.kind not in ("square", "hex"):
+            raise ValueError(f"lattice kind must be 'square' or 'hex', got {self.kind!r}")
+        if self.h is not None and not (np.isfinite(self.h) and self.h > 0):
+            raise ValueError(f"lattice spacing must be positive, got {self.h!r}")
+
+    def generate(self, rp: RegionPolygon, size: SizeField, rng) -> np.ndarray:
+        h = self.h if self.h is not None else size.h_min
+        lo, hi = rp.xy.min(0), rp.xy.max(0)
+        w = hi - lo
+        if self.kind == "square":
+            hx, hy = h, h
+        else:
+            hx, hy = h, h * math.sqrt(3) / 2
+        if self.fit:
+            nx, ny = max(1, round(w[0] / hx)), max(1, round(w[1] / hy))
+            hx, hy = w[0] / nx, w[1] / ny
+        else:
+            nx, ny = math.ceil(w[0] / hx) + 1, math.ceil(w[1] / hy) + 1
+        i, j = np.meshgrid(np.arange(nx + 1), np.arange(ny), indexing="xy")
+        x = (i + 0.5 + (0.5 * (j % 2) if self.kind == "hex" else 0.0)) * hx
+        pts = lo + np.stack([x.ravel(), ((j + 0.5) * hy).ravel()], 1)
+        return keep_inside(rp, pts, self.margin * min(hx, hy))
+
+
+@dataclass(frozen=True)
+class RandomSeeding:
+    """Jittered hexagonal seeds at the local spacing, then ``lloyd`` Lloyd iterations.
+
+    A graded size field is followed level by level (spacings h_min * 2^k, thinned inside each
+    level), and the Lloyd centroids are weighted by the density h^-4, the CVT density whose
+    cells have spacing h in 2D. ``seed`` seeds the random generator.
+    """
+
+    h: float | SizeField | None = None
+    lloyd: int = 10
+    seed: int = 0
+    jitter: float = 0.35
+    margin: float = 0.3
+
+    def __post_init__(self):
+        if self.lloyd < 0 or int(self.lloyd) != self.lloyd:
+            raise ValueError(f"lloyd must be a non-negative integer, got {self.lloyd!r}")
+        if not (0 <= self.jitter < 0.5):
+            raise ValueError(f"jitter must be in [0, 0.5), got {self.jitter!r}")
+
+    def size(self, scene_size: SizeField) -> SizeField:
+        return as_size_field(self.h) if self.h is not None else scene_size
+
+    def generate(self, rp: RegionPolygon, size: SizeField, rng) -> np.ndarray:
+        f = self.size(size)
+        lo, hi = rp.xy.min(0), rp.xy.max(0)
+        h_min = max(f.h_min, 1e-12)
+        out = []
+        for level in range(40):
+            hk = h_min * 2.0 ** level
+            if level and hk > 2.0 * f.h_far:
+                break
+            nx = math.ceil((hi[0] - lo[0]) / hk) + 2
+            ny = math.ceil((hi[1] - lo[1]) / (hk * math.sqrt(3) / 2)) + 2
+            i, j = np.meshgrid(np.arange(-1, nx), np.arange(-1, ny), indexing="xy")
+            x = lo + np.stack([((i + 0.5 * (j % 2)) * hk).ravel(),
+                               (j * hk * math.sqrt(3) / 2).ravel()], 1)
+            r = self.jitter * hk * np.sqrt(rng.random(len(x)))
+            a = 2 * np.pi * rng.random(len(x))
+            x = x + np.stack([r * np.cos(a), r * np.sin(a)], 1)
+            hx = f(x)
+            band = (hx >= hk) & (hx < 2 * hk) if level else (hx < 2 * hk)
+            p_keep = np.clip((hk / hx) ** 2, 0, 1)
+            x = x[band & (rng.random(len(x)) < p_keep)]
+            out.append(x)
+        pts = np.concatenate(out)
+        return keep_inside(rp, pts, self.margin * f(pts))
+
+
+@dataclass(frozen=True)
+class Layered:
+    """Seeds in ``layers`` layers parallel to two opposite sides of a 4-edged region.
+
+    ``sides`` are the indices of the two side edges in the region's edge list (the other two
+    are its ends): two concentric arcs (a shell: layers at constant radius, columns on radial
+    lines) or two segments (a beam). Columns are spaced along the sides by ``h`` (number or
+    SizeField, default the scene's) measured on the mid-curve; the first and last columns sit
+    half a spacing from the ends. The side arcs are cut into chords at the bisectors between
+    columns, so every outer cell has one straight free face whose centroid is the foot of the
+    perpendicular from its seed (uniform spacing) or close to it (graded).
+    """
+
+    layers: int
+    h: float | SizeField | None = None
+    sides: tuple[int, int] = (1, 3)
+
+    def __post_init__(self):
+        if int(self.layers) != self.layers or self.layers < 1:
+            raise ValueError(f"layers must be a positive integer, got {self.layers!r}")
+
+    def _frame(self, scene: Scene, ri: int):
+        region = scene.regions[ri]
+        if len(region.edges) != 4:
+            raise GeometryError(f"region {region.name!r}: layered seeding needs exactly 4 "
+                                f"edges (side, end, side, end), got {len(region.edges)}")
+        a, b = self.sides
+        if sorted((a % 4, b % 4)) not in ([0, 2], [1, 3]):
+            raise GeometryError(f"region {region.name!r}: layered sides must be opposite "
+                                f"edges, got {self.sides}")
+        ea, eb = region.edges[a], region.edges[b]
+        polar = isinstance(ea, Arc) and isinstance(eb, Arc)
+        if polar:
+            if math.dist(ea.center, eb.center) > scene.tol or \
+                    abs(ea.sweep + eb.sweep) > 1e-9 * abs(ea.sweep):
+                raise GeometryError(f"region {region.name!r}: layered arcs must be concentric "
+                                    f"with opposite equal sweeps")
+        elif not (isinstance(ea, Segment) and isinstance(eb, Segment)):
+            raise GeometryError(f"region {region.name!r}: layered sides must be two arcs or "
+                                f"two segments")
+        return region, ea, eb, polar
+
+    def columns(self, scene: Scene, ri: int, size: SizeField) -> np.ndarray:
+        """Column parameters s_j in (0, 1) along side ``sides[0]``."""
+        region, ea, eb, polar = self._frame(scene, ri)
+        f = as_size_field(self.h) if self.h is not None else size
+        n_samp = int(min(2e6, max(2000, 16 * self._mid_length(ea, eb, polar) / f.h_min)))
+        s = np.linspace(0, 1, n_samp + 1)
+        mid = self._mid(ea, eb, polar, s)
+        seg = np.hypot(*np.diff(mid, axis=0).T)
+        hm = f(0.5 * (mid[1:] + mid[:-1]))
+        cum = np.r_[0, np.cumsum(seg / hm)]
+        m = max(1, int(round(cum[-1])))
+        return np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
+
+    def register_breaks(self, scene: Scene, ri: int, size: SizeField) -> None:
+        """Cut the side edges into chords at the column bisectors."""
+        s = self.columns(scene, ri, size)
+        mid = 0.5 * (s[1:] + s[:-1])
+        for k, t in ((self.sides[0], mid), (self.sides[1], 1 - mid)):
+            si, rev = scene.region_edges[ri][k]
+            scene.edges[si].extra_breaks.append(1 - t if rev else t)
+
+    def generate_layered(self, scene: Scene, ri: int, size: SizeField) -> np.ndarray:
+        region, ea, eb, polar = self._frame(scene, ri)
+        s = self.columns(scene, ri, size)
+        t = (np.arange(self.layers) + 0.5) / self.layers
+        S, T = np.meshgrid(s, t, indexing="ij")
+        S, T = S.ravel(), T.ravel()
+        if polar:
+            rho = ea.radius + T * (eb.radius - ea.radius)
+            ang = ea.start_angle + S * ea.sweep
+            return np.asarray(ea.center) + rho[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)
+        return (1 - T)[:, None] * ea.points(S) + T[:, None] * eb.points(1 - S)
+
+    @staticmethod
+    def _mid(ea, eb, polar, s):
+        if polar:
+            r = 0.5 * (ea.radius + eb.radius)
+            ang = ea.start_angle + s * ea.sweep
+            return np.asarray(ea.center) + r * np.stack([np.cos(ang), np.sin(ang)], 1)
+        return 0.5 * (ea.points(s) + eb.points(1 - s))
+
+    @staticmethod
+    def _mid_length(ea, eb, polar):
+        return 0.5 * (ea.length + eb.length)
+
+
+def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField,
+          fixed: np.ndarray | None = None, keep_away=None) -> np.ndarray:
+    """Density-weighted Lloyd iterations (density h^-4) with some seeds held fixed.
+
+    ``keep_away(x, movable)`` may push moved seeds back out of a protected band.
+    """
+    from .voronoi import clipped_voronoi
+    seeds = seeds.copy()
+    fixed = np.zeros(len(seeds), bool) if fixed is None else fixed
+    for _ in range(iterations):
+        cells = clipped_voronoi(seeds, rp, faces=False)
+        c = weighted_centroids(cells.offsets, cells.vertices, lambda x: size(x) ** -4.0)
+        move = ~fixed
+        seeds[move] = c[move]
+        if keep_away is not None:
+            seeds = keep_away(seeds, move)
+    return seeds
+
+
+def weighted_centroids(offsets, verts, density) -> np.ndarray:
+    """Centroids of ragged polygons weighted by ``density`` (one point per fan triangle)."""
+    n = len(offsets) - 1
+    counts = np.diff(offsets)
+    cell = np.repeat(np.arange(n), counts)
+    local = np.arange(len(verts)) - offsets[cell]
+    sel = (local >= 1) & (local <= counts[cell] - 2)
+    k = np.flatnonzero(sel)
+    v0 = verts[offsets[cell[k]]]
+    v1, v2 = verts[k], verts[k + 1]
+    area = 0.5 * ((v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1])
+                  - (v2[:, 0] - v0[:, 0]) * (v1[:, 1] - v0[:, 1]))
+    cen = (v0 + v1 + v2) / 3.0
+    w = area * density(cen)
+    tot = np.bincount(cell[k], w, minlength=n)
+    return np.stack([np.bincount(cell[k], w * cen[:, 0], minlength=n),
+                     np.bincount(cell[k], w * cen[:, 1], minlength=n)], 1) / tot[:, None]

@@ -1,0 +1,1 @@
+"""Standard scenes, analytic references, convergence and speed-accuracy studies."""

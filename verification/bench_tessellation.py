@@ -1,0 +1,58 @@
+"""Tessellation speed: 1e4, 1e5, 1e6 seeds on a rectangle and on the Girkmann domain.
+
+    python3 -m verification.bench_tessellation [--max 1000000] [--repeat 3]
+
+Prints the median wall time of ``--repeat`` runs, the cell count and the time per 1e5
+cells. A benchmark, not a test: the machine is shared, so compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+from meshing import Lattice, RandomSeeding, Region, Scene, rectangle, tessellate
+from verification import girkmann_geometry as G
+
+
+def rectangle_scene(n: int, kind: str) -> Scene:
+    h = math.sqrt(2.0 / n)         # 2 x 1 rectangle
+    seeding = Lattice("hex", h=h) if kind == "hex" else RandomSeeding(h=h, lloyd=0)
+    return Scene([Region("block", rectangle(0, 0, 2, 1), seeding=seeding)])
+
+
+def girkmann_scene(n: int) -> Scene:
+    # uniform spacing h: shell ~ (length/h) x (H/h) cells, ring ~ area/h^2
+    shell_len = G.ALPHA * G.RM
+    area = shell_len * G.H + G.A_RING * G.B_RING
+    h = math.sqrt(area / n)
+    return G.scene(layers=max(1, round(G.H / h)), junction=h, ring_lloyd=0)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--max", type=int, default=10 ** 6)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    print(f"{'scene':<22}{'target':>10}{'cells':>10}{'median s':>10}{'s/1e5':>8}")
+    for n in (10 ** 4, 10 ** 5, 10 ** 6):
+        if n > args.max:
+            continue
+        for name, make in (("rectangle random", lambda n: rectangle_scene(n, "random")),
+                           ("rectangle hex", lambda n: rectangle_scene(n, "hex")),
+                           ("girkmann uniform", girkmann_scene)):
+            times = []
+            for _ in range(args.repeat if n < 10 ** 6 else 1):
+                scene = make(n)
+                t0 = time.perf_counter()
+                tess = tessellate(scene)
+                times.append(time.perf_counter() - t0)
+            t = statistics.median(times)
+            print(f"{name:<22}{n:>10}{tess.n_cells:>10}{t:>10.3f}{t / tess.n_cells * 1e5:>8.2f}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""The Girkmann benchmark geometry and data, exactly as ../shared/GIRKMANN.md specifies.
+
+Coordinates (r, z) with the origin at the sphere's centre. The shell is the spherical layer
+Rm - h/2 <= rho <= Rm + h/2, 0 <= phi <= alpha (phi the polar angle from the z axis); the ring is
+the pentagon P_in -> B1 -> B2 -> B3 -> P_out; the cut phi = alpha is their interface.
+"""
+
+from __future__ import annotations
+
+import math
+
+from meshing import Arc, Layered, RandomSeeding, Refinement, Region, Scene, Segment, SizeField
+
+H = 0.06                        # shell thickness (m)
+ALPHA = 2 * math.pi / 9         # meridional angle of the junction (40 degrees)
+RC = 15.0                       # mid-surface radius at the junction (m)
+RM = RC / math.sin(ALPHA)       # mid-surface radius of the sphere (m)
+RI, RO = RM - H / 2, RM + H / 2
+A_RING, B_RING = 0.6, 0.5       # ring section, horizontal x vertical (m)
+E, NU = 20.59e9, 0.0            # Pa, -
+DENSITY, GRAVITY = 3269.0, 10.0  # kg/m^3 (shell only), m/s^2
+ZC = RM * math.cos(ALPHA)
+P_IN = (RI * math.sin(ALPHA), RI * math.cos(ALPHA))
+P_OUT = (RO * math.sin(ALPHA), RO * math.cos(ALPHA))
+R0, Z1 = P_IN[0], P_OUT[1]
+Z0 = Z1 - B_RING
+B1, B2, B3 = (R0, Z0), (R0 + A_RING, Z0), (R0 + A_RING, Z1)
+Q_REF, M_REF = 943.65, -36.79   # Devloo et al. 2013 (N/m, Nm/m)
+
+# math angle (from the r axis) of the junction ray and of the axis
+THETA_CUT = math.pi / 2 - ALPHA
+THETA_AXIS = math.pi / 2
+
+
+def size_field(junction: float, far: float, rate: float = 0.15) -> SizeField:
+    """Spacing ``junction`` on the cut, growing at ``rate`` up to ``far``."""
+    return SizeField(far, (Refinement(P_IN, junction, rate, b=P_OUT),))
+
+
+def scene(layers: int = 12, junction: float = 0.005, far: float | None = None,
+          rate: float = 0.15, ring_lloyd: int = 10, seed: int = 0) -> Scene:
+    """The Girkmann domain: a layered shell (``layers`` across) and a graded random ring.
+
+    ``junction`` is the spacing at the cut, ``far`` far from it (default: ``junction``, i.e.
+    uniform), ``rate`` the grading slope. The ring's spacing at the cut is never finer than
+    the shell's layer thickness.
+    """
+    far = junction if far is None else far
+    f = size_field(junction, far, rate) if far > junction else SizeField(junction)
+    ring_junction = max(junction, H / layers)
+    ring_far = max(far, ring_junction)
+    f_ring = size_field(ring_junction, ring_far, rate) if ring_far > ring_junction \
+        else SizeField(ring_junction)
+    shell = Region("shell", [
+        Segment(P_IN, P_OUT),                                          # cut (interface)
+        Arc((0.0, 0.0), RO, THETA_CUT, THETA_AXIS, "outer"),            # outer surface
+        Segment((0.0, RO), (0.0, RI), "axis"),                          # symmetry axis
+        Arc((0.0, 0.0), RI, THETA_AXIS, THETA_CUT, "inner"),            # inner surface
+    ], seeding=Layered(layers, h=f, sides=(1, 3)))
+    ring = Region("ring", [
+        Segment(P_IN, B1, "ring_inner"),
+        Segment(B1, B2, "base"),
+        Segment(B2, B3, "ring_outer"),
+        Segment(B3, P_OUT, "ring_top"),
+        Segment(P_OUT, P_IN),                                          # cut (interface)
+    ], seeding=RandomSeeding(h=f_ring, lloyd=ring_lloyd, seed=seed))
+    return Scene([shell, ring])
