@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 
-from meshing import Arc, Layered, RandomSeeding, Refinement, Region, Scene, Segment, SizeField
+from meshing import (Arc, Lattice, Layered, RandomSeeding, Refinement, Region, Scene, Segment,
+                     SizeField)
 
 H = 0.06                        # shell thickness (m)
 ALPHA = 2 * math.pi / 9         # meridional angle of the junction (40 degrees)
@@ -38,12 +39,15 @@ def size_field(junction: float, far: float, rate: float = 0.15) -> SizeField:
 
 
 def scene(layers: int = 12, junction: float = 0.005, far: float | None = None,
-          rate: float = 0.15, ring_lloyd: int = 10, seed: int = 0) -> Scene:
-    """The Girkmann domain: a layered shell (``layers`` across) and a graded random ring.
+          rate: float = 0.15, ring_lloyd: int = 10, seed: int = 0, ring: str = "random",
+          ring_size: float | None = None) -> Scene:
+    """The Girkmann domain: a layered shell (``layers`` across) and a ring.
 
     ``junction`` is the spacing at the cut, ``far`` far from it (default: ``junction``, i.e.
-    uniform), ``rate`` the grading slope. The ring's spacing at the cut is never finer than
-    the shell's layer thickness.
+    uniform), ``rate`` the grading slope. The ring is seeded ``ring`` = "random" (graded like
+    the shell, Lloyd-relaxed), "square" or "hex" (a uniform lattice of spacing ``ring_size``,
+    default the junction spacing). The ring's spacing at the cut is never finer than the
+    shell's layer thickness.
     """
     far = junction if far is None else far
     f = size_field(junction, far, rate) if far > junction else SizeField(junction)
@@ -57,11 +61,19 @@ def scene(layers: int = 12, junction: float = 0.005, far: float | None = None,
         Segment((0.0, RO), (0.0, RI), "axis"),                          # symmetry axis
         Arc((0.0, 0.0), RI, THETA_AXIS, THETA_CUT, "inner"),            # inner surface
     ], seeding=Layered(layers, h=f, sides=(1, 3)))
-    ring = Region("ring", [
+    ring_region = Region("ring", [
         Segment(P_IN, B1, "ring_inner"),
         Segment(B1, B2, "base"),
         Segment(B2, B3, "ring_outer"),
         Segment(B3, P_OUT, "ring_top"),
         Segment(P_OUT, P_IN),                                          # cut (interface)
-    ], seeding=RandomSeeding(h=f_ring, lloyd=ring_lloyd, seed=seed))
-    return Scene([shell, ring])
+    ], seeding=_ring_seeding(ring, f_ring, ring_lloyd, seed, ring_size or ring_junction))
+    return Scene([shell, ring_region])
+
+
+def _ring_seeding(kind, f_ring, lloyd, seed, h):
+    if kind == "random":
+        return RandomSeeding(h=f_ring, lloyd=lloyd, seed=seed)
+    if kind in ("square", "hex"):
+        return Lattice(kind, h=h)
+    raise ValueError(f"ring seeding must be 'random', 'square' or 'hex', got {kind!r}")
