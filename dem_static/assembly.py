@@ -19,8 +19,8 @@ from .walls import Walls
 def wall_spring_terms(model: Model, walls: Walls):
     """(B, w, b) of the wall half-link springs 1/2 (K_s S/h) |g - u_c|^2 (or its normal part)."""
     N = model.n_particles
-    cell, arm = model.face_cell[walls.full], model.face_c[walls.full] - model.x[model.face_cell[walls.full]]
-    full = op.point_displacement(N, cell, arm)
+    cell = model.face_cell[walls.full]
+    full = op.point_displacement(N, cell, model.face_c[walls.full] - model.x[cell])
     rcell = model.face_cell[walls.roller]
     roller = op.normal_displacement(N, rcell, model.face_c[walls.roller] - model.x[rcell],
                                     model.face_n[walls.roller])
@@ -31,21 +31,19 @@ def wall_spring_terms(model: Model, walls: Walls):
 
 
 def energy_terms(model: Model, walls: Walls):
-    """All (B, w, b) of W: springs, flexion, walls, volumetric and hoop terms."""
-    N = model.n_particles
-    terms = [(op.relative_displacement(model), np.repeat(model.k_spring, 2), 0.0)]  # FORM. 1
+    """All (B, w, b) of W (FORMULATION.md, "Elastic energy", terms 1-4, and the walls)."""
+    terms = [(op.relative_displacement(model), np.repeat(model.k_spring, 2), 0.0),  # 1, eq. 15
+             wall_spring_terms(model, walls)]
     if model.beta > 0:
-        terms.append((op.rotation_jump(model), model.k_flex, 0.0))                   # FORM. 2
-    terms.append(wall_spring_terms(model, walls))
-    _, _, _, g = volume_fractions(model, walls.contact_mask(model.n_faces))
-    e0 = raw_strain_constant(model, walls)
-    B_e = op.raw_volumetric_strain(model, walls.faces)
-    if model.axisymmetric:                                                           # FORM. 4
-        B_hoop = op.hoop_strain(model)
-        terms.append((B_hoop, 2.0 * model.mu * model.V, 0.0))
-        B_e = op.coo_sum(B_e, B_hoop)          # e_i + eps^theta_i
+        terms.append((op.rotation_jump(model), model.k_flex, 0.0))                 # 2, flexion
+    if model.axisymmetric:
+        terms.append((op.hoop_strain(model), 2.0 * model.mu * model.V, 0.0))      # 4, eq. 20
     if np.any(model.lam != 0):                 # nu = 0 everywhere: no volumetric term
-        terms.append((B_e, model.lam * model.V * g, -e0))                            # eq. 13-15
+        _, _, _, g = volume_fractions(model, walls.contact_mask(model.n_faces))
+        B_e = op.raw_volumetric_strain(model, walls.faces)
+        if model.axisymmetric:
+            B_e = op.coo_sum(B_e, op.hoop_strain(model))    # e_i + eps^theta_i
+        terms.append((B_e, model.lam * model.V * g, -raw_strain_constant(model, walls)))  # 3
     return terms
 
 

@@ -65,8 +65,10 @@ def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solut
     -------
     Solution
         ``info``: relative_residual ||K_ff u_f - b_f|| / ||b_f|| on the free DOFs (b_f =
-        f_f - K_fp u_p; the absolute residual when b_f = 0), iterations, assemble_time,
-        setup_time, solve_time, solver.
+        f_f - K_fp u_p; the absolute residual when b_f = 0), backward_error
+        ||r|| / (||K_ff||_F ||u_f|| + ||b_f||) (its round-off floor is ~1e-16 while that of the
+        relative residual is ~1e-16 ||K|| ||u|| / ||b||: 1e-9 on the Girkmann shell),
+        iterations, assemble_time, setup_time, solve_time, solver.
     """
     if solver not in ("direct", "amg"):
         raise ValueError(f"unknown solver {solver!r}; choose 'direct' or 'amg'")
@@ -84,9 +86,11 @@ def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solut
     else:
         x_free, info = _amg(problem, K, b, free, tol, maxiter, options)
     x[free] = x_free
-    r = K[free] @ x - asm.f[free]
+    r = np.linalg.norm(K[free] @ x - asm.f[free])
     norm_b = np.linalg.norm(b[free])
-    info.update(relative_residual=float(np.linalg.norm(r) / (norm_b if norm_b > 0 else 1.0)),
+    scale = spla.norm(K[free][:, free]) * np.linalg.norm(x[free]) + norm_b
+    info.update(relative_residual=float(r / (norm_b if norm_b > 0 else 1.0)),
+                backward_error=float(r / scale) if scale > 0 else 0.0,
                 assemble_time=asm.time, solver=solver)
     X = x.reshape(-1, 3)
     return Solution(X[:, :2].copy(), X[:, 2].copy(), info)

@@ -134,6 +134,26 @@ def test_affine_field_by_walls_is_exact_on_the_square_lattice(mode, nu):
     assert affine_error(m, p, np.arange(m.n_particles), G) < 1e-12
 
 
+@pytest.mark.parametrize("mode", ["plane_strain", "plane_stress"])
+def test_walls_are_exact_where_face_centroids_are_feet_of_perpendiculars(mode):
+    """Hex lattice, nu = 0: walls on the bottom and top (centroid = foot of the perpendicular
+    from the seed), point constraints on the cells of the zigzag left and right sides.
+    (Axisymmetric mode is not exact here: the clipped bottom and top cells have their seed
+    off the centroid, and sum_f r(c_f) l_f (c_f - x_i) x n_f leaves a torque.)"""
+    m = build_model(tess("hex", mode), Material(1.0, 0.0), mode)
+    G = gradient(mode)
+    U, theta = affine_field(m, G)
+    p = Problem(m)
+    for tag in ("bottom", "top"):
+        p.prescribe(tag, lambda x: x @ G.T)
+    sides = np.unique(m.face_cell[np.isin(m.face_tag, [m.tags.index("left"),
+                                                       m.tags.index("right")])])
+    p.fix(sides, "ux", U[sides, 0])
+    p.fix(sides, "uy", U[sides, 1])
+    p.fix(sides, "theta", theta)
+    assert affine_error(m, p, np.arange(m.n_particles), G) < 1e-12
+
+
 @pytest.mark.parametrize("mode,lateral", [("plane_stress", lambda nu: -nu),
                                           ("plane_strain", lambda nu: -nu / (1 - nu))])
 @pytest.mark.parametrize("nu", NUS)
