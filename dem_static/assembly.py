@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import operators as op
-from .model import Model, volume_fractions
+from .model import Model, traction_strain_shift, volume_fractions
 from .walls import Walls
 
 
@@ -39,11 +39,14 @@ def energy_terms(model: Model, walls: Walls):
     if model.axisymmetric:
         terms.append((op.hoop_strain(model), 2.0 * model.mu * model.V, 0.0))      # 4, eq. 20
     if np.any(model.lam != 0):                 # nu = 0 everywhere: no volumetric term
-        _, _, _, g = volume_fractions(model, walls.contact_mask(model.n_faces))
+        contact = walls.contact_mask(model.n_faces)
+        _, _, _, g = volume_fractions(model, contact)
         B_e = op.raw_volumetric_strain(model, walls.faces)
         if model.axisymmetric:
             B_e = op.coo_sum(B_e, op.hoop_strain(model))    # e_i + eps^theta_i
-        terms.append((B_e, model.lam * model.V * g, -raw_strain_constant(model, walls)))  # 3
+        e0 = raw_strain_constant(model, walls) + traction_strain_shift(model, contact,
+                                                                       walls.sigma_n)
+        terms.append((B_e, model.lam * model.V * g, -e0))                       # 3, eq. 13
     return terms
 
 

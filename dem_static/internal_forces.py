@@ -71,7 +71,12 @@ def contact_forces(problem_or_model, u) -> ContactForces:
     V_F = np.bincount(model.face_cell[~is_wall], hs[~is_wall], N)
     g = 1.0 / (1.0 + 2.0 * model.c_free * V_F / (V_c + V_F))
     eps_theta = u[:, 0] / model.r if model.axisymmetric else np.zeros(N)
-    eps_v = g * (e + eps_theta)
+    # loaded free faces: sigma_nn = t.n instead of 0 in the free-volume balance
+    shift = np.zeros(N)
+    if walls.sigma_n is not None:
+        sn = np.where(is_wall, 0.0, walls.sigma_n)
+        shift = np.bincount(model.face_cell, hs * sn, N) / (model.mu * model.V)
+    eps_v = g * (e + eps_theta + shift)
     sigma_v = model.lam * eps_v                                  # K_v eps^v (eq. 15)
 
     link_force = (model.k_spring[:, None] * delta                # eq. 15 first term + shear

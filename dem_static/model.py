@@ -177,6 +177,24 @@ def volume_fractions(model: Model, contact_faces: np.ndarray):
     return V_c, V_F, phi, g
 
 
+def traction_strain_shift(model: Model, contact_faces: np.ndarray, sigma_n) -> np.ndarray:
+    """s_i of eps^v_i = g_i (e_i [+ eps^theta_i] + s_i) for loaded free faces (N,).
+
+    The paper's free-volume correction (eqs. 8-12) takes sigma_nn = 0 on every free face.
+    With an applied normal traction sigma_n the same balance, eps_nn = (sigma_n - lambda
+    eps^v) / (2 mu) on the face, gives e_i = eps^v (1 + d c phi_i) - (d / (2 mu V_i)) sum_f
+    V^F_f sigma_n,f, i.e. the shift s_i = (d / (2 mu_i V_i)) sum_{loaded free f} V^F_f
+    sigma_n,f. It is zero without tractions (the paper's law) and makes uniform stress
+    states under tractions exact on lattices (tested; an extension of FORMULATION.md 3).
+    """
+    N = model.n_particles
+    if sigma_n is None:
+        return np.zeros(N)
+    free = ~np.asarray(contact_faces, bool)
+    w = model.face_volume[free] * np.asarray(sigma_n, float)[free]
+    return DIM * np.bincount(model.face_cell[free], w, N) / (2.0 * model.mu * model.V)
+
+
 def _series(a, b):
     """Series combination of two half-links of equal length: 2ab/(a+b) (= a if a == b)."""
     return np.where(a == b, a, 2.0 * a * b / (a + b))

@@ -126,7 +126,11 @@ class Problem:
     def walls(self) -> Walls:
         full = np.flatnonzero(self._wall_kind == 1)
         roller = np.flatnonzero(self._wall_kind == 2)
-        return Walls(full, self._wall_g[full], roller, self._wall_value[roller])
+        m = self.model
+        fn = np.einsum("ij,ij->i", self._face_force, m.face_n)
+        sigma_n = np.divide(fn, m.face_S, out=np.zeros_like(fn), where=m.face_S > 0)  # axis: S=0
+        sigma_n[self._wall_kind > 0] = 0.0
+        return Walls(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n)
 
     def traction_forces(self) -> np.ndarray:
         """Applied traction force t S_f of every free face (F, 2), at the face centroid."""

@@ -13,12 +13,16 @@ class Walls:
 
     ``full`` faces have a prescribed displacement ``g`` (W, 2) at their centroid; ``roller``
     faces a prescribed normal displacement ``value`` (R,) along the outward normal.
+    ``sigma_n`` (F,) is the applied normal traction t.n (Pa, tension positive) of every free
+    face that is not a wall: the free-surface condition of the volumetric strain becomes
+    sigma_nn = sigma_n instead of 0 (see :func:`dem_static.model.traction_strain_shift`).
     """
 
     full: np.ndarray
     g: np.ndarray
     roller: np.ndarray
     value: np.ndarray
+    sigma_n: np.ndarray | None = None
 
     @classmethod
     def none(cls) -> "Walls":
