@@ -1,9 +1,13 @@
 """The ``dem-static`` command line.
 
+    dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
+    dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
                         [--vtk PATH] [--json]
 
-Errors in the input are one-line messages on stderr with exit status 2; no traceback.
+Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
+one-line messages on stderr with exit status 2; no traceback. ``verify`` exits with 1 when a
+check fails. Progress lines go to stderr for stages longer than a second.
 """
 
 from __future__ import annotations
@@ -16,11 +20,16 @@ import sys
 def _girkmann(args) -> int:
     from verification import girkmann as GK
     from verification import girkmann_geometry as G
+    if args.vtk:                     # fail before the work, not after it
+        from dem_static.export import vtk_files
+        from dem_static.scene import check_writable
+        for path in vtk_files(args.vtk).values():
+            check_writable(path, "--vtk")
     r = GK.run(size=args.size, junction_size=args.junction_size, layers=args.layers,
                solver=args.solver, beta=args.beta, ring=args.ring)
     if args.vtk:
         from dem_static.export import write_vtk
-        write_vtk(args.vtk, r["_problem"], r["_solution"])
+        write_vtk(args.vtk, r["_problem"], r["_solution"], tessellation=_girkmann_tess(r))
     out = {k: v for k, v in r.items() if not k.startswith("_")}
     out["reference"] = {"Q": G.Q_REF, "M": G.M_REF, "source": "Devloo et al. 2013"}
     if args.json:
@@ -46,6 +55,46 @@ def _girkmann(args) -> int:
     return 0
 
 
+def _girkmann_tess(r):
+    """The run's tessellation: ``r["_tess"]`` if the benchmark returns it, else the same
+    deterministic mesh rebuilt from the run's parameters (checked seed by seed)."""
+    import numpy as np
+
+    from verification import girkmann as GK
+    tess = r.get("_tess")
+    if tess is None:
+        tess = GK.build(**r["parameters"])[1]["tess"]
+    if not np.array_equal(tess.seeds, r["_problem"].model.x):
+        raise ValueError("--vtk: could not recover the run's tessellation")
+    return tess
+
+
+def _progress(args):
+    from dem_static.scene import stderr_progress
+    return None if getattr(args, "quiet", False) else stderr_progress(f"dem-static {args.command}")
+
+
+def _run(args) -> int:
+    from dem_static.scene import format_summary, run_scene
+    result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
+                       progress=_progress(args))
+    if args.json:
+        print(json.dumps(result.summary, default=float))
+    else:
+        print(format_summary(result.summary))
+    return 0
+
+
+def _verify(args) -> int:
+    from dem_static.verify import format_table, run_checks
+    rows = run_checks(progress=_progress(args))
+    if args.json:
+        print(json.dumps(rows, default=float))
+    else:
+        print(format_table(rows))
+    return 0 if all(r["passed"] for r in rows) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="dem-static",
                                  description="Static linear elasticity with the Voronoi-cell DEM")
@@ -64,6 +113,22 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.set_defaults(func=_girkmann)
+
+    r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
+    r.add_argument("scene", metavar="SCENE.toml")
+    r.add_argument("--solver", choices=("direct", "amg"), default=None,
+                   help="override the scene's [solver] type")
+    r.add_argument("--vtk", metavar="PATH", help="write particles (and links) to PATH (.vtu "
+                                                 "or .vtp) and PATH's .links file")
+    r.add_argument("--npz", metavar="PATH", help="write the result arrays to PATH (.npz)")
+    r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    r.set_defaults(func=_run)
+
+    v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")
+    v.add_argument("--json", action="store_true", help="print the checks as one JSON list")
+    v.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    v.set_defaults(func=_verify)
     return ap
 
 
@@ -75,8 +140,12 @@ def main(argv=None) -> int:
         return args.func(args)
     except (ValueError, KeyError, GeometryError, SolverError, UnconstrainedModelError,
             OSError) as err:
-        print(f"dem-static {args.command}: error: {err}", file=sys.stderr)
+        message = err.args[0] if isinstance(err, KeyError) and err.args else err
+        print(f"dem-static {args.command}: error: {message}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"dem-static {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

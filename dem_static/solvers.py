@@ -51,9 +51,10 @@ def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solut
     Parameters
     ----------
     problem : Problem
-    solver : {"direct", "amg"}
+    solver : {"direct", "amg", "relax"}
     tol : float
-        Relative residual of the preconditioned CG (``amg``); ignored by ``direct``.
+        Relative residual of the preconditioned CG (``amg``) or of the dynamic relaxation
+        (``relax``, see :func:`dem_static.relax.solve_relax`); ignored by ``direct``.
     maxiter : int, optional
         CG iteration limit (``amg``; default 1000).
     **options
@@ -70,8 +71,12 @@ def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solut
         relative residual is ~1e-16 ||K|| ||u|| / ||b||: 1e-9 on the Girkmann shell),
         iterations, assemble_time, setup_time, solve_time, solver.
     """
-    if solver not in ("direct", "amg"):
-        raise ValueError(f"unknown solver {solver!r}; choose 'direct' or 'amg'")
+    if solver not in ("direct", "amg", "relax"):
+        raise ValueError(f"unknown solver {solver!r}; choose 'direct', 'amg' or 'relax'")
+    if solver == "relax":       # matrix-free dynamic relaxation (dem_static.relax)
+        from .relax import solve_relax
+        check_constrained(problem)
+        return solve_relax(problem, tol=tol, maxiter=maxiter, **options)
     asm = problem.assemble()
     check_constrained(problem)
     n = asm.K.shape[0]

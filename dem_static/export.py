@@ -1,0 +1,311 @@
+"""VTK export of a solved problem, for ParaView (written with pyvista, atomically).
+
+:func:`write_vtk` writes up to three files next to each other (``out.vtu`` here):
+
+- ``out.vtu`` -- the particles: one polygon cell per particle, in particle order, cell data
+  ``particle_id``, ``region``, ``displacement`` (3 components, z = 0), ``rotation`` (rad),
+  ``stress`` (3x3 tensor, 9 components; in axisymmetric mode the axes are (r, z, theta); in
+  plane modes the zz component is 0: the particle stress has no out-of-plane part),
+  its components ``sxx syy sxy`` or ``srr szz srz stt`` as scalars, ``volumetric_strain``
+  and ``volume``; point data ``displacement``: the rigid motion of each particle at its cell's
+  vertices (every cell has its own vertices), so that ParaView's *Warp By Vector* draws the
+  deformed particles.
+- ``out.links.vtu`` (with ``links=True``) -- the links as lines from seed i to seed j, cell
+  data ``link_id``, ``i``, ``j``, ``force`` (on i from j, 3 components), ``normal_force``
+  (tension positive), ``tangential_force``, ``moment`` (flexion moment on i from j) and
+  ``interface`` (-1, or the index of the interface tag).
+- ``out.revolved.vtu`` (axisymmetric, ``revolve=angle`` in degrees) -- the section swept
+  about the z axis into 3D wedges (each cell fan-triangulated), with the cell data of the
+  particle they come from (``particle_id``) and the displacement and stress turned into
+  Cartesian components; for viewing only.
+
+Files ending in ``.vtp`` are written as PolyData instead (the revolved file is always
+``.vtu``). Every file is first written to a temporary file in the same directory and moved
+into place with ``os.replace`` only when all of them are complete: a failed export leaves no
+partial file and does not touch existing ones.
+
+Coordinates: the section plane is (x, y) = (r, z) in axisymmetric mode.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["write_vtk", "vtk_writers", "vtk_files", "atomic_write", "atomic_write_many", "particle_grid",
+           "link_grid", "revolved_grid"]
+
+
+# ---------------------------------------------------------------- atomic writing
+def _temp_name(path: Path) -> Path:
+    # keep the suffix: pyvista and numpy choose the writer by the extension
+    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+
+
+def atomic_write_many(writers: dict) -> None:
+    """Write several files all or nothing: ``writers`` maps each path to ``writer(tmp_path)``.
+
+    All temporary files are written first; only then are they moved into place.
+    """
+    temps = {}
+    try:
+        for path, writer in writers.items():
+            path = Path(path)
+            tmp = _temp_name(path)
+            temps[path] = tmp
+            writer(tmp)
+            if not tmp.exists():
+                raise OSError(f"the writer did not create {tmp}")
+        for path, tmp in temps.items():
+            os.replace(tmp, path)
+    finally:
+        for tmp in temps.values():
+            if tmp.exists():
+                tmp.unlink()
+
+
+def atomic_write(path, writer: Callable[[Path], None]) -> None:
+    """Write one file atomically: ``writer(tmp_path)``, then ``os.replace(tmp, path)``."""
+    atomic_write_many({path: writer})
+
+
+# ---------------------------------------------------------------- file names
+def vtk_files(path, links=True, revolve=None) -> dict:
+    """The files :func:`write_vtk` writes: {"particles": ..., "links": ..., "revolved": ...}.
+
+    >>> {k: str(v) for k, v in vtk_files("out/beam.vtu").items()}
+    {'particles': 'out/beam.vtu', 'links': 'out/beam.links.vtu'}
+    """
+    path = Path(path)
+    if path.suffix not in (".vtu", ".vtp"):
+        raise ValueError(f"VTK output {str(path)!r} must end in .vtu or .vtp")
+    out = {"particles": path}
+    if links:
+        out["links"] = path.with_name(f"{path.stem}.links{path.suffix}")
+    if revolve:
+        out["revolved"] = path.with_name(f"{path.stem}.revolved.vtu")
+    return out
+
+
+# ---------------------------------------------------------------- grids
+def _cell_array(offsets: np.ndarray) -> np.ndarray:
+    """VTK legacy connectivity [n0, v..., n1, v..., ...] of ragged polygons (vertices in
+    order, each cell owning its own vertices)."""
+    counts = np.diff(offsets)
+    n, m = len(counts), int(offsets[-1])
+    out = np.empty(n + m, np.int64)
+    head = offsets[:-1] + np.arange(n)
+    out[head] = counts
+    mask = np.ones(n + m, bool)
+    mask[head] = False
+    out[mask] = np.arange(m)
+    return out
+
+
+def _xyz(xy: np.ndarray) -> np.ndarray:
+    return np.column_stack([xy, np.zeros(len(xy))])
+
+
+def _fields(problem, solution):
+    from .internal_forces import contact_forces
+    from .post import particle_stress
+
+    m = problem.model
+    sigma = particle_stress(problem, solution)
+    eps_v = contact_forces(problem, solution.vector).eps_v
+    N = m.n_particles
+    T = np.zeros((N, 3, 3))
+    T[:, 0, 0], T[:, 1, 1] = sigma[:, 0], sigma[:, 1]
+    T[:, 0, 1] = T[:, 1, 0] = sigma[:, 2]
+    names = ("sxx", "syy", "sxy")
+    if m.axisymmetric:
+        T[:, 2, 2] = sigma[:, 3]
+        names = ("srr", "szz", "srz", "stt")
+    return sigma, names, T, eps_v
+
+
+def _tessellation(problem, tessellation):
+    tess = tessellation if tessellation is not None else getattr(problem, "tessellation", None)
+    if tess is None:
+        raise ValueError("write_vtk needs the tessellation (the cell polygons): pass "
+                         "tessellation=... or set problem.tessellation")
+    if tess.n_cells != problem.model.n_particles or \
+            not np.array_equal(tess.seeds, problem.model.x):
+        raise ValueError("the tessellation does not match the problem's particles")
+    return tess
+
+
+def particle_grid(problem, solution, tessellation=None, polydata=False):
+    """The particles as a pyvista grid of polygons (see module doc for the fields)."""
+    import pyvista as pv
+
+    tess = _tessellation(problem, tessellation)
+    m = problem.model
+    N = m.n_particles
+    offsets = np.asarray(tess.cell_offsets, np.int64)
+    verts = np.asarray(tess.cell_vertices, float)
+    cells = _cell_array(offsets)
+    points = _xyz(verts)
+    if polydata:
+        grid = pv.PolyData(points, faces=cells)
+    else:
+        grid = pv.UnstructuredGrid(cells, np.full(N, pv.CellType.POLYGON, np.uint8), points)
+    sigma, names, T, eps_v = _fields(problem, solution)
+    grid.cell_data["particle_id"] = np.arange(N)
+    grid.cell_data["region"] = np.asarray(m.region)
+    grid.cell_data["displacement"] = _xyz(solution.u)
+    grid.cell_data["rotation"] = solution.theta
+    grid.cell_data["stress"] = T.reshape(N, 9)
+    for k, name in enumerate(names):
+        grid.cell_data[name] = sigma[:, k]
+    grid.cell_data["volumetric_strain"] = eps_v
+    grid.cell_data["volume"] = m.V
+    # rigid motion of every vertex: u_i + theta_i k x (v - x_i)
+    owner = np.repeat(np.arange(N), np.diff(offsets))
+    arm = verts - m.x[owner]
+    th = solution.theta[owner]
+    grid.point_data["displacement"] = _xyz(solution.u[owner]
+                                           + th[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]]))
+    return grid
+
+
+def link_grid(problem, solution, polydata=False, tessellation=None):
+    """The links as lines between seeds, with their forces (see module doc)."""
+    import pyvista as pv
+
+    from .post import link_forces
+
+    m = problem.model
+    L = m.n_links
+    lines = np.column_stack([np.full(L, 2), m.link_i, m.link_j]).ravel()
+    points = _xyz(m.x)
+    if polydata:
+        grid = pv.PolyData(points, lines=lines)
+    else:
+        grid = pv.UnstructuredGrid(lines, np.full(L, pv.CellType.LINE, np.uint8), points)
+    lf = link_forces(problem, solution)
+    tess = tessellation if tessellation is not None else getattr(problem, "tessellation", None)
+    grid.cell_data["link_id"] = np.arange(L)
+    grid.cell_data["i"] = m.link_i
+    grid.cell_data["j"] = m.link_j
+    grid.cell_data["force"] = _xyz(lf.force)
+    grid.cell_data["normal_force"] = lf.normal
+    grid.cell_data["tangential_force"] = lf.tangential
+    grid.cell_data["moment"] = lf.moment
+    if tess is not None and tess.n_links == L:
+        grid.cell_data["interface"] = np.asarray(tess.link_tag)
+    return grid
+
+
+def revolved_grid(problem, solution, angle=90.0, steps=None, tessellation=None):
+    """The axisymmetric section swept by ``angle`` degrees about the z axis into wedges.
+
+    Each cell is fan-triangulated; each triangle and angular step is one wedge whose cell
+    data are those of its particle (``particle_id``), with the displacement
+    (u_r cos phi, u_r sin phi, u_z) and the stress tensor in Cartesian axes at the wedge's
+    mid-angle. ``steps`` defaults to one per 5 degrees (at least 4).
+    """
+    import pyvista as pv
+
+    m = problem.model
+    if not m.axisymmetric:
+        raise ValueError("revolve is only for axisymmetric models")
+    if not (0 < angle <= 360):
+        raise ValueError(f"revolve angle must be in (0, 360] degrees, got {angle!r}")
+    tess = _tessellation(problem, tessellation)
+    steps = int(steps or max(4, math.ceil(angle / 5.0)))
+    offsets = np.asarray(tess.cell_offsets, np.int64)
+    verts = np.asarray(tess.cell_vertices, float)
+    counts = np.diff(offsets)
+    N, M = len(counts), len(verts)
+    # fan triangles (v0, vk, vk+1), k = 1 .. n-2, of every cell
+    cell = np.repeat(np.arange(N), counts)
+    local = np.arange(M) - offsets[cell]
+    k = np.flatnonzero((local >= 1) & (local <= counts[cell] - 2))
+    tri = np.column_stack([offsets[cell[k]], k, k + 1])
+    tri_cell = cell[k]
+    phi = np.radians(np.linspace(0.0, angle, steps + 1))
+    r, z = verts[:, 0], verts[:, 1]
+    points = np.column_stack([(np.cos(phi)[:, None] * r).ravel(),
+                              (np.sin(phi)[:, None] * r).ravel(), np.tile(z, steps + 1)])
+    s = np.arange(steps)
+    bottom = tri[None, :, :] + (s * M)[:, None, None]            # (steps, T, 3)
+    conn = np.concatenate([bottom, bottom + M], axis=2).reshape(-1, 6)
+    n_w = len(conn)
+    cells = np.column_stack([np.full(n_w, 6), conn]).ravel()
+    grid = pv.UnstructuredGrid(cells, np.full(n_w, pv.CellType.WEDGE, np.uint8), points)
+    p = np.tile(tri_cell, steps)                                 # particle of each wedge
+    mid = np.repeat(0.5 * (phi[:-1] + phi[1:]), len(tri))
+    c, sn = np.cos(mid), np.sin(mid)
+    sigma, names, _, eps_v = _fields(problem, solution)
+    u = solution.u[p]
+    grid.cell_data["particle_id"] = p
+    grid.cell_data["region"] = np.asarray(m.region)[p]
+    grid.cell_data["displacement"] = np.column_stack([u[:, 0] * c, u[:, 0] * sn, u[:, 1]])
+    grid.cell_data["rotation"] = solution.theta[p]
+    srr, szz, srz, stt = (sigma[p, q] for q in range(4))
+    e_r = np.column_stack([c, sn, np.zeros_like(c)])
+    e_t = np.column_stack([-sn, c, np.zeros_like(c)])
+    e_z = np.tile([0.0, 0.0, 1.0], (len(p), 1))
+
+    def outer(a, b):
+        return a[:, :, None] * b[:, None, :]
+    T = (srr[:, None, None] * outer(e_r, e_r) + stt[:, None, None] * outer(e_t, e_t)
+         + szz[:, None, None] * outer(e_z, e_z)
+         + srz[:, None, None] * (outer(e_r, e_z) + outer(e_z, e_r)))
+    grid.cell_data["stress"] = T.reshape(-1, 9)
+    for q, name in enumerate(names):
+        grid.cell_data[name] = sigma[p, q]
+    grid.cell_data["volumetric_strain"] = eps_v[p]
+    return grid
+
+
+# ---------------------------------------------------------------- the writer
+def write_vtk(path, problem, solution, links=True, revolve=None, tessellation=None,
+              revolve_steps=None) -> dict:
+    """Write the particles (and links, and a revolved view) to VTK files for ParaView.
+
+    Parameters
+    ----------
+    path : str or Path ending in .vtu or .vtp
+        The particles file; the others are named after it (:func:`vtk_files`).
+    problem, solution : the solved :class:`~dem_static.Problem` and its Solution.
+    links : bool
+        Also write the links file.
+    revolve : float, optional
+        Axisymmetric models only: sweep the section by this angle (degrees) into 3D.
+    tessellation : Tessellation, optional
+        The cell polygons; default ``problem.tessellation`` (set by
+        :func:`dem_static.run_scene`).
+
+    Returns
+    -------
+    dict of the files written, as in :func:`vtk_files`.
+    """
+    files, writers = vtk_writers(path, problem, solution, links, revolve, tessellation,
+                                 revolve_steps)
+    atomic_write_many(writers)
+    return files
+
+
+def vtk_writers(path, problem, solution, links=True, revolve=None, tessellation=None,
+                revolve_steps=None):
+    """The grids of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
+    for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
+    write)."""
+    files = vtk_files(path, links=links, revolve=revolve)
+    if revolve and not problem.model.axisymmetric:
+        raise ValueError("revolve is only for axisymmetric models")
+    poly = Path(path).suffix == ".vtp"
+    grids = {"particles": particle_grid(problem, solution, tessellation, polydata=poly)}
+    if links:
+        grids["links"] = link_grid(problem, solution, polydata=poly, tessellation=tessellation)
+    if revolve:
+        grids["revolved"] = revolved_grid(problem, solution, revolve, revolve_steps,
+                                          tessellation)
+    return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))
+                   for k, g in grids.items()}

@@ -1,0 +1,196 @@
+"""``dem-static verify``: patch tests and analytic checks on the example scenes, in seconds.
+
+Every check runs a scene of ``verification/scenes/`` (or a variant of it made by changing a
+few keys of the same dict) through :func:`dem_static.run_scene` and compares with the exact
+answer. A row of the table is one number:
+
+- ``error`` is relative to the reference scale named in the row (``|value - reference| /
+  scale``), and a check passes when ``error <= tol``;
+- the patch tests must be exact to round-off (tol 1e-10); the discretised problems (Lamé,
+  cantilever, Girkmann) have tolerances set from the measured errors with a margin, and the
+  Lamé rows also report the observed order of convergence between two spacings (measured:
+  2.0, errors 2.9e-4 and 7.2e-5 at h = 0.05 and 0.025 m).
+
+>>> rows = run_checks(only=["patch"])                      # doctest: +SKIP
+>>> all(r["passed"] for r in rows)                         # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Stages, load_scene, run_scene
+
+SCENES = Path(__file__).resolve().parent.parent / "verification" / "scenes"
+
+
+def scene(name: str) -> dict:
+    """The example scene ``verification/scenes/<name>.toml`` as a dict."""
+    return load_scene(SCENES / f"{name}.toml")
+
+
+def _row(check, quantity, value, reference, scale, tol, **extra):
+    error = abs(value - reference) / scale
+    return dict(check=check, quantity=quantity, value=float(value), reference=float(reference),
+                error=float(error), tol=float(tol), passed=bool(error <= tol), **extra)
+
+
+def _run(data):
+    return run_scene(data, write=False)
+
+
+# ----------------------------------------------------------------- patch tests
+def check_patch():
+    """Uniaxial stress, plane stress and plane strain: exact lateral contraction and N."""
+    rows = []
+    eps = 1e-3
+    for mode, lateral in (("plane_stress", lambda nu: -nu),
+                          ("plane_strain", lambda nu: -nu / (1 - nu))):
+        d = scene("patch")
+        d["mode"] = mode
+        r = _run(d)
+        E, nu = d["materials"]["steel"]["E"], d["materials"]["steel"]["nu"]
+        x = r.seeds
+        anchor = r.problem.fixed_dofs[0] // 3
+        ux = eps * x[:, 0]
+        uy = lateral(nu) * eps * (x[:, 1] - x[anchor, 1])
+        err = max(np.abs(r.u[:, 0] - ux).max(), np.abs(r.u[:, 1] - uy).max())
+        rows.append(_row(f"patch {mode}", "max |u - u_exact| / (eps L)", err, 0.0, eps, 1e-10))
+        # sigma_xx = E eps (plane stress) or E eps/(1 - nu^2) (plane strain, sigma_yy = 0)
+        s_xx = E * eps / (1 - nu**2) if mode == "plane_strain" else E * eps
+        N = r.summary["sections"]["middle"]["N"]
+        rows.append(_row(f"patch {mode}", "section N / (sigma_xx H t)", N / s_xx, 1.0, 1.0,
+                         1e-10))
+    return rows
+
+
+def check_patch_affine():
+    """u = G x prescribed by walls all round: every particle affine, theta = skew(G)."""
+    d = scene("patch_affine")
+    r = _run(d)
+    G = np.array(d["bcs"][0]["gradient"])
+    U = r.seeds @ G.T
+    err = max(np.abs(r.u - U).max(), np.abs(r.theta - 0.5 * (G[1, 0] - G[0, 1])).max())
+    rows = [_row("patch affine walls", "max |u - G x| / |G x|max", err / np.abs(U).max(), 0.0,
+                 1.0, 1e-10)]
+    return rows
+
+
+def check_axisymmetric_patch():
+    """The Lamé slice with rollers z = 0 and z = eps H, free inner and outer faces:
+    u_r = -nu eps r exactly (FORMULATION.md patch tests)."""
+    d = scene("lame")
+    eps, H = 1e-3, 0.5
+    d["bcs"] = [dict(tag="bottom", type="roller"),
+                dict(tag="top", type="roller", value=eps * H)]
+    d.pop("sections", None)
+    r = _run(d)
+    nu = d["materials"]["steel"]["nu"]
+    err = max(np.abs(r.u[:, 0] + nu * eps * r.seeds[:, 0]).max(),
+              np.abs(r.u[:, 1] - eps * r.seeds[:, 1]).max())
+    return [_row("patch axisymmetric", "max |u - u_exact| / (eps r_max)", err, 0.0,
+                 eps * 2.0, 1e-10)]
+
+
+# ----------------------------------------------------------------- analytic checks
+def lame_exact(r, E, nu, p, a, b):
+    """Plane-strain Lamé cylinder under internal pressure p: u_r(r)."""
+    A = p * a * a / (b * b - a * a)
+    B = p * a * a * b * b / (b * b - a * a)
+    return (1 + nu) / E * ((1 - 2 * nu) * A * r + B / r)
+
+
+def check_lame():
+    """u_r of the Lamé cylinder at two spacings (error and observed order), and N_z."""
+    rows, errors, hs = [], [], (0.05, 0.025)
+    for h in hs:
+        d = scene("lame")
+        d["regions"][0]["seeding"]["h"] = h
+        r = _run(d)
+        m = d["materials"]["steel"]
+        p = d["bcs"][2]["p"]
+        exact = lame_exact(r.seeds[:, 0], m["E"], m["nu"], p, 1.0, 2.0)
+        errors.append(np.abs(r.u[:, 0] - exact).max() / exact.max())
+        N = r.summary["sections"]["axial"]["N"]
+        rows.append(_row(f"lame h={h:g}", "max |u_r - exact| / u_r max", errors[-1], 0.0, 1.0,
+                         0.6 * h**2, particles=r.summary["particles"]))
+        rows.append(_row(f"lame h={h:g}", "axial N / (nu p a^2)", N / (m["nu"] * p), 1.0, 1.0,
+                         1e-8))
+    order = math.log(errors[0] / errors[1]) / math.log(hs[0] / hs[1])
+    rows.append(_row("lame", "observed order of u_r", order, 2.0, 1.0, 0.5))
+    return rows
+
+
+def check_cantilever():
+    """Tip deflection against Timoshenko's beam; midspan Q and M against statics."""
+    d = scene("cantilever")
+    r = _run(d)
+    m = d["materials"]["steel"]
+    E, nu = m["E"], m["nu"]
+    x0, y0, L, H = d["regions"][0]["rectangle"]
+    t = d.get("thickness", 1.0)
+    tau = -d["bcs"][1]["t"][1]
+    P = tau * H * t
+    I, A, G = t * H**3 / 12, H * t, E / (2 * (1 + nu))
+    delta = P * L**3 / (3 * E * I) + P * L / (5 / 6 * G * A)
+    tip = np.isclose(r.seeds[:, 0], r.seeds[:, 0].max())
+    value = -r.u[tip, 1].mean()
+    sec = r.summary["sections"]["midspan"]
+    return [_row("cantilever", "tip deflection / Timoshenko", value / delta, 1.0, 1.0, 0.02),
+            _row("cantilever", "midspan Q / (-P)", sec["Q"] / -P, 1.0, 1.0, 1e-8),
+            _row("cantilever", "midspan M / (-P L/2)", sec["M"] / (-P * L / 2), 1.0, 1.0, 1e-8)]
+
+
+def check_girkmann(junction=0.01, far=0.05, layers=6):
+    """Q and M at the junction on a coarse Girkmann mesh, against Devloo et al. (2013)."""
+    d = scene("girkmann")
+    d["size_field"]["h_far"] = far
+    d["size_field"]["refinements"][0]["h"] = junction
+    d["regions"][0]["seeding"]["layers"] = layers
+    d["regions"][1]["seeding"]["h"] = max(junction, 0.06 / layers)
+    r = _run(d)
+    j = r.summary["sections"]["junction"]["per_length"]
+    Q_REF, M_REF = 943.65, -36.79
+    tag = f"girkmann h={junction:g}/{far:g}"
+    return [_row(tag, "Q (N/m)", j["Q"], Q_REF, abs(Q_REF), 0.01,
+                 particles=r.summary["particles"]),
+            _row(tag, "M (N m/m)", j["M"], M_REF, abs(M_REF), 0.03)]
+
+
+CHECKS = {"patch": check_patch, "patch_affine": check_patch_affine,
+          "patch_axisymmetric": check_axisymmetric_patch, "lame": check_lame,
+          "cantilever": check_cantilever, "girkmann": check_girkmann}
+
+
+def run_checks(only=None, progress=None) -> list[dict]:
+    """Run the checks (all, or the names in ``only``); one dict per row, with its time."""
+    stages = Stages(progress)
+    rows = []
+    for name, func in CHECKS.items():
+        if only is not None and name not in only:
+            continue
+        new = stages.run(name, func)
+        for row in new:
+            row.setdefault("time", stages.times[name] / len(new))
+        rows.extend(new)
+    return rows
+
+
+def format_table(rows) -> str:
+    """The rows as a fixed-width table plus a one-line verdict."""
+    head = f"{'check':<26} {'quantity':<34} {'value':>13} {'reference':>11} {'error':>9} " \
+           f"{'tol':>8}  ok"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['check']:<26} {r['quantity']:<34} {r['value']:>13.6g} "
+                     f"{r['reference']:>11.6g} {r['error']:>9.2e} {r['tol']:>8.1e}  "
+                     f"{'yes' if r['passed'] else 'NO'}")
+    failed = sum(not r["passed"] for r in rows)
+    total = sum(r.get("time", 0.0) for r in rows)
+    lines.append(f"{len(rows) - failed}/{len(rows)} passed in {total:.1f} s"
+                 + (f"; {failed} FAILED" if failed else ""))
+    return "\n".join(lines)

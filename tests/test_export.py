@@ -1,0 +1,142 @@
+"""VTK export: a pyvista round trip keeps cell order, count and fields; writes are atomic."""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+from dem_static import link_forces, run_scene
+from dem_static.export import _cell_array, atomic_write_many, vtk_files, write_vtk
+
+SCENES = Path(__file__).resolve().parent.parent / "verification" / "scenes"
+
+RANDOM_PLATE = {
+    "mode": "plane_strain",
+    "materials": {"m": {"E": 1e9, "nu": 0.25}},
+    "regions": [{"name": "left", "material": "m", "rectangle": [0.0, 0.0, 0.5, 0.5],
+                 "tags": ["bottom", "", "top", "left"],
+                 "seeding": {"type": "random", "h": 0.07, "lloyd": 3}},
+                {"name": "right", "material": "m", "rectangle": [0.5, 0.0, 1.0, 0.5],
+                 "tags": ["bottom", "right", "top", ""],
+                 "seeding": {"type": "lattice", "kind": "hex", "h": 0.08}}],
+    "bcs": [{"tag": "bottom", "type": "prescribe"},
+            {"tag": "top", "type": "traction", "t": [2e5, -1e5]}],
+}
+
+
+@pytest.fixture(scope="module")
+def plate():
+    return run_scene(RANDOM_PLATE, write=False)
+
+
+@pytest.mark.parametrize("suffix", [".vtu", ".vtp"])
+def test_vtk_round_trip_keeps_order_count_and_fields(plate, tmp_path, suffix):
+    path = tmp_path / f"plate{suffix}"
+    files = write_vtk(path, plate.problem, plate.solution, tessellation=plate.tessellation)
+    assert set(files) == {"particles", "links"}
+    g = pv.read(files["particles"])
+    N = plate.summary["particles"]
+    assert g.n_cells == N
+    assert np.array_equal(g.cell_data["particle_id"], np.arange(N))
+    assert np.array_equal(g.cell_data["region"], plate.region)
+    assert np.allclose(g.cell_data["displacement"][:, :2], plate.u, rtol=0, atol=0)
+    assert np.array_equal(g.cell_data["rotation"], plate.theta)
+    assert np.array_equal(g.cell_data["sxx"], plate.stress[:, 0])
+    T = g.cell_data["stress"].reshape(N, 3, 3)
+    assert np.array_equal(T[:, 0, 1], plate.stress[:, 2])
+    assert np.array_equal(g.cell_data["volumetric_strain"], plate.eps_v)
+    # cell k is tessellation cell k: its own vertices, in their order
+    legacy = g.cells if suffix == ".vtu" else g.faces
+    assert np.array_equal(legacy, _cell_array(plate.cell_offsets))
+    assert np.array_equal(g.points[:, :2], plate.cell_vertices)
+    links = pv.read(files["links"])
+    lf = link_forces(plate.problem, plate.solution)
+    assert links.n_cells == plate.summary["links"]
+    assert np.array_equal(links.cell_data["normal_force"], lf.normal)
+    assert np.array_equal(links.cell_data["tangential_force"], lf.tangential)
+    assert np.array_equal(links.cell_data["moment"], lf.moment)
+    assert np.array_equal(links.cell_data["i"], plate.problem.model.link_i)
+
+
+def test_point_displacement_is_the_rigid_motion_of_each_cell(plate, tmp_path):
+    path = tmp_path / "plate.vtu"
+    write_vtk(path, plate.problem, plate.solution, tessellation=plate.tessellation, links=False)
+    g = pv.read(path)
+    owner = np.repeat(np.arange(len(plate.seeds)), np.diff(plate.cell_offsets))
+    arm = plate.cell_vertices - plate.seeds[owner]
+    expect = plate.u[owner] + plate.theta[owner, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
+    assert np.allclose(g.point_data["displacement"][:, :2], expect, rtol=1e-12, atol=0)
+
+
+def test_axisymmetric_revolve(tmp_path):
+    d = run_scene(SCENES / "lame.toml", write=False)
+    files = write_vtk(tmp_path / "lame.vtu", d.problem, d.solution, revolve=90,
+                      tessellation=d.tessellation, revolve_steps=6)
+    rev = pv.read(files["revolved"])
+    n_tri = int(np.sum(np.diff(d.cell_offsets) - 2))
+    assert rev.n_cells == 6 * n_tri
+    assert set(np.unique(rev.cell_data["particle_id"])) == set(range(len(d.seeds)))
+    # radius of the wedges' centres stays in [1, 2]; displacement magnitudes are preserved
+    c = rev.cell_centers().points
+    assert np.all((np.hypot(c[:, 0], c[:, 1]) > 0.99) & (np.hypot(c[:, 0], c[:, 1]) < 2.01))
+    p = rev.cell_data["particle_id"]
+    assert np.allclose(np.linalg.norm(rev.cell_data["displacement"], axis=1),
+                       np.hypot(*d.u[p].T))
+    with pytest.raises(ValueError, match="only for axisymmetric"):
+        plate = run_scene(RANDOM_PLATE, write=False)
+        write_vtk(tmp_path / "x.vtu", plate.problem, plate.solution, revolve=90)
+
+
+def test_failed_write_leaves_no_partial_file(tmp_path):
+    good, bad = tmp_path / "a.vtu", tmp_path / "b.vtu"
+    bad.write_text("old content")
+
+    def fail(tmp):
+        Path(tmp).write_text("half a file")
+        raise OSError("disk full")
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write_many({good: lambda tmp: Path(tmp).write_text("x"), bad: fail})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.vtu"]
+    assert bad.read_text() == "old content"
+
+
+def test_write_vtk_failure_in_the_links_file_leaves_nothing(plate, tmp_path, monkeypatch):
+    import dem_static.export as export
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("link grid failed")
+    monkeypatch.setattr(export, "link_grid", broken)
+    with pytest.raises(RuntimeError):
+        write_vtk(tmp_path / "p.vtu", plate.problem, plate.solution,
+                  tessellation=plate.tessellation)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_scene_outputs_and_names(tmp_path):
+    d = copy.deepcopy(RANDOM_PLATE)
+    d["outputs"] = {"vtk": str(tmp_path / "out.vtu"), "npz": str(tmp_path / "out.npz")}
+    r = run_scene(d)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.links.vtu", "out.npz", "out.vtu"]
+    assert r.summary["outputs"]["vtk"] == [str(tmp_path / "out.vtu"),
+                                           str(tmp_path / "out.links.vtu")]
+    assert {k: v.name for k, v in vtk_files("a/b.vtp", revolve=10).items()} == {
+        "particles": "b.vtp", "links": "b.links.vtp", "revolved": "b.revolved.vtu"}
+
+
+def test_scene_outputs_are_all_or_nothing(tmp_path, monkeypatch):
+    """The npz writer fails after the VTK grids are built: no output file at all."""
+    import dem_static.scene as scene
+
+    def broken(result):
+        def write(tmp):
+            Path(tmp).write_bytes(b"partial")
+            raise OSError("no space left on device")
+        return write
+    monkeypatch.setattr(scene, "npz_writer", broken)
+    d = copy.deepcopy(RANDOM_PLATE)
+    d["outputs"] = {"vtk": str(tmp_path / "o.vtu"), "npz": str(tmp_path / "o.npz")}
+    with pytest.raises(OSError, match="no space"):
+        run_scene(d)
+    assert list(tmp_path.iterdir()) == []
