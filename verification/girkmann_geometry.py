@@ -40,20 +40,33 @@ def size_field(junction: float, far: float, rate: float = 0.15) -> SizeField:
 
 def scene(layers: int = 12, junction: float = 0.005, far: float | None = None,
           rate: float = 0.15, ring_lloyd: int = 10, seed: int = 0, ring: str = "random",
-          ring_size: float | None = None) -> Scene:
+          ring_size: float | None = None, shell_rate: float | None = None,
+          ring_far: float | None = None, ring_rate: float | None = None) -> Scene:
     """The Girkmann domain: a layered shell (``layers`` across) and a ring.
 
-    ``junction`` is the spacing at the cut, ``far`` far from it (default: ``junction``, i.e.
-    uniform), ``rate`` the grading slope. The ring is seeded ``ring`` = "random" (graded like
-    the shell, Lloyd-relaxed), "square" or "hex" (a uniform lattice of spacing ``ring_size``,
-    default the junction spacing). The ring's spacing at the cut is never finer than the
-    shell's layer thickness.
+    Spacings (m):
+
+    - ``junction``: the column spacing of the shell at the cut;
+    - ``far``: the shell's column spacing far from the cut (default ``junction``: uniform),
+      reached with the slope ``shell_rate`` (default ``rate``) of the distance to the cut;
+    - the ring's spacing at the cut is ``max(junction, H / layers)`` (never finer than the
+      shell's layer thickness, whose cells are mirrored into the ring); a "random" ring grows
+      from it to ``ring_far`` (default ``far``) with slope ``ring_rate`` (default ``rate``)
+      and is Lloyd-relaxed ``ring_lloyd`` times; a "square" or "hex" ring is a uniform
+      lattice of spacing ``ring_size`` (default: the ring's spacing at the cut).
+
+    With the present hoop law (the seed's u_r / r_i with the volume A_i r_i,
+    FORMULATION.md 4) a cell's own second moment is missing from the ring's torsional
+    stiffness, so the ring must stay fine (about the junction spacing) everywhere: a lattice
+    ring is the accurate choice; see verification/results/girkmann_report.md.
     """
     far = junction if far is None else far
-    f = size_field(junction, far, rate) if far > junction else SizeField(junction)
+    shell_rate = rate if shell_rate is None else shell_rate
+    ring_rate = rate if ring_rate is None else ring_rate
+    f = size_field(junction, far, shell_rate) if far > junction else SizeField(junction)
     ring_junction = max(junction, H / layers)
-    ring_far = max(far, ring_junction)
-    f_ring = size_field(ring_junction, ring_far, rate) if ring_far > ring_junction \
+    ring_far = max(far if ring_far is None else ring_far, ring_junction)
+    f_ring = size_field(ring_junction, ring_far, ring_rate) if ring_far > ring_junction \
         else SizeField(ring_junction)
     shell = Region("shell", [
         Segment(P_IN, P_OUT),                                          # cut (interface)
