@@ -37,7 +37,7 @@ def energy_terms(model: Model, walls: Walls):
     if model.beta > 0:
         terms.append((op.rotation_jump(model), model.k_flex, 0.0))                 # 2, flexion
     if model.axisymmetric:
-        terms.append((op.hoop_strain(model), 2.0 * model.mu * model.V, 0.0))      # 4, eq. 20
+        terms += [(B, w, 0.0) for B, w in op.hoop_energy_terms(model)]             # 4, eq. 20
     if np.any(model.lam != 0):                 # nu = 0 everywhere: no volumetric term
         contact = walls.contact_mask(model.n_faces)
         _, _, _, g = volume_fractions(model, contact)

@@ -26,7 +26,7 @@ def _girkmann(args) -> int:
         for path in vtk_files(args.vtk).values():
             check_writable(path, "--vtk")
     r = GK.run(size=args.size, junction_size=args.junction_size, layers=args.layers,
-               solver=args.solver, beta=args.beta, ring=args.ring)
+               solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop)
     if args.vtk:
         from dem_static.export import write_vtk
         write_vtk(args.vtk, r["_problem"], r["_solution"], tessellation=_girkmann_tess(r))
@@ -38,7 +38,7 @@ def _girkmann(args) -> int:
     p = out["parameters"]
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
-          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}")
+          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law {p['hoop']}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
     print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {G.Q_REF})")
@@ -106,7 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spacing at the junction (m)")
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
-    g.add_argument("--solver", choices=("direct", "amg"), default="direct")
+    g.add_argument("--solver", choices=("direct", "amg", "relax"), default="direct")
+    g.add_argument("--hoop", choices=("seed", "cell"), default="seed",
+                   help="hoop law: the paper's eq. 20 at the seed (default) or integrated "
+                        "over the cell (more accurate on coarse rings)")
     g.add_argument("--beta", type=float, default=1.0, help="flexion factor (default 1)")
     g.add_argument("--ring", choices=("random", "square", "hex"), default="hex",
                    help="ring seeding (default hex lattice)")
@@ -116,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
     r.add_argument("scene", metavar="SCENE.toml")
-    r.add_argument("--solver", choices=("direct", "amg"), default=None,
+    r.add_argument("--solver", choices=("direct", "amg", "relax"), default=None,
                    help="override the scene's [solver] type")
     r.add_argument("--vtk", metavar="PATH", help="write particles (and links) to PATH (.vtu "
                                                  "or .vtp) and PATH's .links file")

@@ -24,6 +24,7 @@ class ContactForces:
     wall_faces : (W,) free-face indices of the walls (full walls, then rollers)
     wall_force : (W, 2) force of the wall on its particle, applied at the face centroid
     hoop_force : (N,) radial hoop force of eq. 20 at the seed (0 in plane modes)
+    hoop_torque : (N,) torque of the hoop law (0 with the paper's seed law)
     eps_v, eps_theta : (N,) volumetric strain (eq. 13 with the hoop term) and hoop strain
     """
 
@@ -32,6 +33,7 @@ class ContactForces:
     wall_faces: np.ndarray
     wall_force: np.ndarray
     hoop_force: np.ndarray
+    hoop_torque: np.ndarray
     eps_v: np.ndarray
     eps_theta: np.ndarray
 
@@ -70,7 +72,9 @@ def contact_forces(problem_or_model, u) -> ContactForces:
            + np.bincount(model.face_cell[is_wall], hs[is_wall], N))
     V_F = np.bincount(model.face_cell[~is_wall], hs[~is_wall], N)
     g = 1.0 / (1.0 + 2.0 * model.c_free * V_F / (V_c + V_F))
-    eps_theta = u[:, 0] / model.r if model.axisymmetric else np.zeros(N)
+    # hoop strain, volume-averaged over the cell's rigid motion (d = 0: the seed value)
+    eps_theta = ((u[:, 0] - model.hoop_d * u[:, 2]) / model.r if model.axisymmetric
+                 else np.zeros(N))
     # loaded free faces: sigma_nn = t.n instead of 0 in the free-volume balance
     shift = np.zeros(N)
     if walls.sigma_n is not None:
@@ -84,9 +88,14 @@ def contact_forces(problem_or_model, u) -> ContactForces:
     link_moment = model.k_flex * (u[j, 2] - u[i, 2])             # flexion
     wall_force = (model.k_wall[wall][:, None] * gap
                   + (model.face_S[wall] * sigma_v[wall_cell])[:, None] * wall_n)
-    hoop = (-(2.0 * model.mu * eps_theta + sigma_v) * model.A     # eq. 20
-            if model.axisymmetric else np.zeros(N))
-    return ContactForces(link_force, link_moment, wall, wall_force, hoop, eps_v, eps_theta)
+    hoop, hoop_torque = np.zeros(N), np.zeros(N)
+    if model.axisymmetric:      # eq. 20: -(2 mu eps_theta + sigma_v) A for the seed law
+        m0, m1, m2 = model.hoop_m
+        hoop = -2.0 * model.mu * (m0 * u[:, 0] - m1 * u[:, 2]) - sigma_v * model.A
+        hoop_torque = 2.0 * model.mu * (m1 * u[:, 0] - m2 * u[:, 2]) \
+            + sigma_v * model.A * model.hoop_d
+    return ContactForces(link_force, link_moment, wall, wall_force, hoop, hoop_torque, eps_v,
+                         eps_theta)
 
 
 def internal_forces(problem_or_model, u) -> np.ndarray:
@@ -108,7 +117,8 @@ def internal_forces(problem_or_model, u) -> np.ndarray:
     out[:, 0] += cf.hoop_force
     out[:, 2] = (np.bincount(i, _cross(arm_i, F) + cf.link_moment, N)
                  - np.bincount(j, _cross(arm_j, F) + cf.link_moment, N)
-                 + np.bincount(cell, _cross(arm_w, cf.wall_force), N))
+                 + np.bincount(cell, _cross(arm_w, cf.wall_force), N)
+                 + cf.hoop_torque)
     return -out
 
 

@@ -69,6 +69,11 @@ class Model:
     face_h: np.ndarray     # (F,) distance seed-face line
     face_volume: np.ndarray  # (F,) (1/d) h S: free volume, or contact volume of a wall
     k_wall: np.ndarray     # (F,) K_s S / h of a wall half-link
+    # axisymmetric hoop law (see hoop_moments): eps^theta_i = (u_r,i - hoop_d_i theta_i) / r_i
+    # and W_hoop = mu [m0 u_r^2 - 2 m1 u_r theta + m2 theta^2]
+    hoop: str = "seed"
+    hoop_d: np.ndarray | None = None
+    hoop_m: np.ndarray | None = None    # (3, N): m0, m1, m2
 
     @property
     def n_particles(self) -> int:
@@ -92,7 +97,8 @@ class Model:
         return np.sqrt(self.A)
 
 
-def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0) -> Model:
+def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
+                hoop="seed") -> Model:
     """Build the DEM model of a :class:`meshing.tessellation.Tessellation`.
 
     Parameters
@@ -105,6 +111,12 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0) -
         Out-of-plane thickness t in plane modes (m); ignored in axisymmetric mode (w = r).
     beta : float
         Flexion coefficient of FORMULATION.md, "Flexion" (Mka3D: 1).
+    hoop : {"seed", "cell"}
+        Axisymmetric hoop law. "seed" (default): the paper's eq. 20, hoop strain u_r,i / r_i
+        of the seed times the volume A_i r_i. "cell": the hoop energy of the particle's rigid
+        motion integrated over its cell (see :func:`hoop_moments`); identical for u_r = a r,
+        it adds the cell's own inertia that the seed value misses (an extension, measured on
+        Girkmann in verification/results/girkmann_report.md).
     """
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {list(MODES)}")
@@ -112,6 +124,8 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0) -
         raise ValueError(f"thickness must be a finite number > 0, got {thickness!r}")
     if not (np.isfinite(beta) and beta >= 0):
         raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
+    if hoop not in ("seed", "cell"):
+        raise ValueError(f"unknown hoop law {hoop!r}; choose 'seed' or 'cell'")
     _check_tessellation(tess, mode)
     E, nu = _particle_materials(tess, materials)
 
@@ -155,8 +169,37 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0) -
         face_volume=face_volume, k_wall=K_s[face_cell] * face_S / face_h)
     model.V_c, model.V_F, model.phi, model.g = volume_fractions(
         model, np.zeros(model.n_faces, bool))
+    if axi:
+        model.hoop = hoop
+        model.hoop_d, model.hoop_m = hoop_moments(tess, hoop)
     return model
 
+
+def hoop_moments(tess, hoop="seed"):
+    """Offsets d_i and moments m_k = (1/r_i) int (z - z_i)^k dA (k = 0, 1, 2) of the hoop law.
+
+    A particle moves rigidly, u_r(x) = u_r,i - theta_i (z - z_i), so its hoop energy
+    1/2 int 2 mu (u_r / r)^2 r dA, with 1/r taken at the seed, is
+    mu [m0 u_r,i^2 - 2 m1 u_r,i theta_i + m2 theta_i^2] ("cell"); the volumetric term takes
+    the volume-averaged hoop strain (u_r,i - d_i theta_i) / r_i, d_i = zbar_i - z_i. Taking
+    1/r at the seed keeps the law identical to eq. 20 for theta = 0, so u_r = a r stays exact.
+    "seed" (eq. 20): m0 = A_i / r_i, m1 = m2 = 0, d_i = 0, i.e. W = 1/2 2 mu A_i r_i (u_r,i/r_i)^2.
+    """
+    x = np.asarray(tess.seeds, float)
+    n = len(x)
+    A = np.asarray(tess.area, float)
+    if hoop == "seed":
+        return np.zeros(n), np.stack([A / x[:, 0], np.zeros(n), np.zeros(n)])
+    off, v = np.asarray(tess.cell_offsets), np.asarray(tess.cell_vertices, float)
+    cell = np.repeat(np.arange(n), np.diff(off))
+    nxt = np.arange(1, len(v) + 1)
+    nxt[off[1:] - 1] = off[:-1]
+    p, q = v - x[cell], v[nxt] - x[cell]               # relative to the seed: no cancellation
+    cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
+    s1 = np.bincount(cell, cross * (p[:, 1] + q[:, 1]), n) / 6.0            # int (z - z_i)
+    s2 = np.bincount(cell, cross * (p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2), n) / 12.0
+    r = x[:, 0]
+    return s1 / A, np.stack([A / r, s1 / r, s2 / r])
 
 def volume_fractions(model: Model, contact_faces: np.ndarray):
     """Contact and free volumes, free fraction and g_i (eqs. 4, 6, 12; FORMULATION.md 3).

@@ -83,10 +83,26 @@ def raw_volumetric_strain(model, wall_faces) -> sp.coo_matrix:
 
 
 def hoop_strain(model) -> sp.coo_matrix:
-    """B_hoop (N x 3N): epsilon^theta_i = u_{r,i} / r_i (FORMULATION.md 4)."""
+    """B_hoop (N x 3N): epsilon^theta_i = (u_{r,i} - d_i theta_i) / r_i (FORMULATION.md 4;
+    d_i = 0 with the paper's seed law, the centroid offset with the "cell" law)."""
     N = model.n_particles
     p = np.arange(N)
-    return coo(p, 3 * p, 1.0 / model.r, (N, 3 * N))
+    return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2],
+               np.r_[1.0 / model.r, -model.hoop_d / model.r], (N, 3 * N))
+
+
+def hoop_energy_terms(model):
+    """(B, w) pairs of W_hoop = mu [m0 u_r^2 - 2 m1 u_r theta + m2 theta^2] written as
+    mu m0 (u_r - (m1/m0) theta)^2 + mu (m2 - m1^2/m0) theta^2 (eq. 20 for the seed law)."""
+    N = model.n_particles
+    p = np.arange(N)
+    m0, m1, m2 = model.hoop_m
+    B1 = coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2], np.r_[np.ones(N), -m1 / m0], (N, 3 * N))
+    terms = [(B1, 2.0 * model.mu * m0)]
+    own = np.maximum(m2 - m1 * m1 / m0, 0.0)
+    if np.any(own > 0):
+        terms.append((coo(p, 3 * p + 2, np.ones(N), (N, 3 * N)), 2.0 * model.mu * own))
+    return terms
 
 
 def _cross(a, b):

@@ -153,6 +153,7 @@ class SceneSpec:
     mode: str
     thickness: float
     beta: float
+    hoop: str
     materials: dict            # material name -> Material
     region_material: dict      # region name -> Material
     scene: Any                 # meshing.Scene
@@ -185,8 +186,8 @@ def _unique(items):
     return list(dict.fromkeys(items))
 
 
-TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "chord_tol", "materials",
-            "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
+TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "chord_tol",
+            "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
             "sections", "outputs", "solver")
 
 
@@ -223,6 +224,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
         raise _err("thickness", data["thickness"], "not used in axisymmetric mode (the weight "
                                                    "is r); remove it")
     beta = _number(data.get("beta", 1.0), "beta", lo=0)
+    hoop = _string(data.get("hoop", "seed"), "hoop", ("seed", "cell"))
     chord_tol = data.get("chord_tol")
     if chord_tol is not None:
         chord_tol = _number(chord_tol, "chord_tol", lo=0, lo_open=True)
@@ -235,6 +237,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     except GeometryError as err:
         raise SceneError(f"regions: {err}") from None
     spec = SceneSpec(source=source, title=title, mode=mode, thickness=thickness, beta=beta,
+                     hoop=hoop,
                      materials=materials, region_material=region_material, scene=scene,
                      size=size, chord_tol=chord_tol, bcs=[], body_forces=[], constraints=[],
                      point_forces=[], sections=[], outputs={}, solver={}, data=data)
@@ -606,13 +609,13 @@ def _sections(items, spec):
 
 def _solver(table, overrides):
     _keys(table, "solver", optional=("type", "tol", "maxiter"))
-    kind = _string(table.get("type", "direct"), "solver.type", ("direct", "amg"))
+    kind = _string(table.get("type", "direct"), "solver.type", ("direct", "amg", "relax"))
     tol = _number(table.get("tol", 1e-10), "solver.tol", lo=0, lo_open=True)
     maxiter = table.get("maxiter")
     if maxiter is not None:
         maxiter = _number(maxiter, "solver.maxiter", lo=1, integer=True)
     if overrides.get("solver"):
-        kind = _string(overrides["solver"], "--solver", ("direct", "amg"))
+        kind = _string(overrides["solver"], "--solver", ("direct", "amg", "relax"))
     return dict(type=kind, tol=tol, maxiter=maxiter)
 
 
@@ -786,7 +789,7 @@ def _run(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> SceneR
     except GeometryError as err:
         raise SceneError(f"meshing: {err}") from None
     model = stages.run("model", build_model, tess, spec.region_material, spec.mode,
-                       spec.thickness, spec.beta)
+                       spec.thickness, spec.beta, spec.hoop)
     problem = Problem(model)
     problem.tessellation = tess            # for export.write_vtk
     stages.run("loads", _apply, problem, spec)

@@ -94,7 +94,7 @@ def parameters(size=None, junction_size=None, layers=None, rate=0.15, shell_rate
 
 def build(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_lloyd=10,
           ring="hex", ring_size=None, shell_rate=None, ring_far=None, weight_torque=True,
-          seed=0):
+          seed=0, hoop="seed"):
     """The meshed and loaded problem; returns (problem, info) with the mesh time in info.
 
     ``weight_torque``: apply the shell's weight as the work-equivalent load of the particle's
@@ -112,7 +112,8 @@ def build(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
                     ring_size=p["ring_size"], shell_rate=p["shell_rate"], ring_far=ring_far)
     tess = tessellate(scene)
     t_mesh = time.perf_counter() - t0
-    model = build_model(tess, Material(G.E, G.NU, G.DENSITY), mode="axisymmetric", beta=beta)
+    model = build_model(tess, Material(G.E, G.NU, G.DENSITY), mode="axisymmetric", beta=beta,
+                        hoop=hoop)
     problem = Problem(model)
     # self-weight of the shell only; the base pressure balances the discrete weight exactly
     b = (0.0, -G.DENSITY * G.GRAVITY)
@@ -132,7 +133,7 @@ def build(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
     ring_cells = np.flatnonzero(~shell)
     anchor = int(ring_cells[np.argmin(np.hypot(*(model.x[ring_cells] - base_mid).T))])
     problem.fix(anchor, "uy", 0.0)
-    info = dict(parameters=p | dict(beta=beta), scene=scene, tess=tess, weight=weight,
+    info = dict(parameters=p | dict(beta=beta, hoop=hoop), scene=scene, tess=tess, weight=weight,
                 pressure=pressure, anchor=anchor, times=dict(mesh=t_mesh))
     return problem, info
 
@@ -217,7 +218,7 @@ def shell_moment(problem, solution):
 
 def run(size=None, junction_size=None, layers=None, solver="direct", beta=1.0, rate=0.15,
         ring_lloyd=10, ring="hex", ring_size=None, tol=1e-10, shell_rate=None, ring_far=None,
-        weight_torque=True, seed=0, **solver_options) -> dict:
+        weight_torque=True, seed=0, hoop="seed", **solver_options) -> dict:
     """The whole benchmark; returns the numbers the command prints (see module doc and
     :func:`parameters`, :func:`build` for the mesh and load options).
 
@@ -225,7 +226,7 @@ def run(size=None, junction_size=None, layers=None, solver="direct", beta=1.0, r
     t_start = time.perf_counter()
     problem, info = build(size, junction_size, layers, rate, beta, ring_lloyd, ring, ring_size,
                           shell_rate=shell_rate, ring_far=ring_far, weight_torque=weight_torque,
-                          seed=seed)
+                          seed=seed, hoop=hoop)
     t0 = time.perf_counter()
     sol = solve(problem, solver=solver, tol=tol, **solver_options)
     t_asm = sol.info["assemble_time"]
