@@ -213,7 +213,8 @@ def table(rows, summary, out):
         L.append(f"| {name} | {q} | {m} | {100 * (q - G.Q_REF) / G.Q_REF:+.3f} % | "
                  f"{100 * (m - G.M_REF) / abs(G.M_REF):+.3f} % |")
     pick = [r for r in rows if r["status"] == "ok" and r["solver"] == "direct"
-            and r["beta"] == 1.0 and r["family"] in ("uniform", "graded")]
+            and r["beta"] == 1.0 and (r["family"] in ("uniform", "graded")
+                                      or (r["family"] == "hoop" and "cell" in r["label"]))]
     for r in pick:
         L.append(f"| this DEM, {r['label']} ({r['particles']} particles, "
                  f"{r['t_total']:.1f} s) | {r['Q']:.2f} | {r['M']:.3f} | "
@@ -347,6 +348,16 @@ def main(argv=None):
         rows.append(one("default, random ring 0.0035 -> 0.05", "knobs",
                         dict(ring="random"))[0])
         rows.append(one("default, no weight torque", "knobs", dict(weight_torque=False))[0])
+    print("hoop law: the paper's seed value (eq. 20) against the cell-integrated law")
+    coarse = dict(junction_size=0.005, shell_rate=0.15, ring="random", ring_far=0.02)
+    for label, kw in (("coarse: 0.005, slope 0.15, random ring -> 0.02", coarse),
+                      ("uniform 0.01", dict(size=0.01)),
+                      (f"graded {GK.JUNCTION_SIZE:g} -> 0.05 (default mesh)", dict())):
+        for hoop in ("seed", "cell"):
+            if args.quick and "default" in label:
+                continue
+            rows.append(one(f"{label}, hoop {hoop}", "hoop", kw | dict(hoop=hoop),
+                            repeats=rep(kw) if kw else 1)[0])
     print("flexion factor beta")
     beta_mesh = dict(size=0.02) if args.quick else dict()
     beta_label = "uniform 0.02" if args.quick else f"graded {GK.JUNCTION_SIZE:g} -> 0.05"
