@@ -610,7 +610,9 @@ def _sections(items, spec):
 def _solver(table, overrides):
     _keys(table, "solver", optional=("type", "tol", "maxiter"))
     kind = _string(table.get("type", "direct"), "solver.type", ("direct", "amg", "relax"))
-    tol = _number(table.get("tol", 1e-10), "solver.tol", lo=0, lo_open=True)
+    tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
+    if tol is not None:
+        tol = _number(tol, "solver.tol", lo=0, lo_open=True)
     maxiter = table.get("maxiter")
     if maxiter is not None:
         maxiter = _number(maxiter, "solver.maxiter", lo=1, integer=True)

@@ -45,16 +45,20 @@ class Solution:
         return np.column_stack([self.u, self.theta]).ravel()
 
 
-def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solution:
+DEFAULT_TOL = {"direct": None, "amg": 1e-10, "relax": 1e-8}
+
+
+def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
     ----------
     problem : Problem
     solver : {"direct", "amg", "relax"}
-    tol : float
-        Relative residual of the preconditioned CG (``amg``) or of the dynamic relaxation
-        (``relax``, see :func:`dem_static.relax.solve_relax`); ignored by ``direct``.
+    tol : float, optional
+        Relative residual of the preconditioned CG (``amg``, default 1e-10) or of the dynamic
+        relaxation (``relax``, default 1e-8: its residual floor from round-off is near 1e-10;
+        see :func:`dem_static.relax.solve_relax`); ignored by ``direct``.
     maxiter : int, optional
         CG iteration limit (``amg``; default 1000).
     **options
@@ -73,6 +77,7 @@ def solve(problem, solver="direct", tol=1e-10, maxiter=None, **options) -> Solut
     """
     if solver not in ("direct", "amg", "relax"):
         raise ValueError(f"unknown solver {solver!r}; choose 'direct', 'amg' or 'relax'")
+    tol = DEFAULT_TOL[solver] if tol is None else tol
     if solver == "relax":       # matrix-free dynamic relaxation (dem_static.relax)
         from .relax import solve_relax
         check_constrained(problem)

@@ -217,7 +217,7 @@ def shell_moment(problem, solution):
 
 
 def run(size=None, junction_size=None, layers=None, solver="direct", beta=1.0, rate=0.15,
-        ring_lloyd=10, ring="hex", ring_size=None, tol=1e-10, shell_rate=None, ring_far=None,
+        ring_lloyd=10, ring="hex", ring_size=None, tol=None, shell_rate=None, ring_far=None,
         weight_torque=True, seed=0, hoop="seed", **solver_options) -> dict:
     """The whole benchmark; returns the numbers the command prints (see module doc and
     :func:`parameters`, :func:`build` for the mesh and load options).
