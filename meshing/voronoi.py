@@ -1,13 +1,18 @@
 """The Voronoi diagram of one region's seeds, clipped to the region polygon.
 
-Cells come from one Delaunay triangulation (Qhull, through scipy): a cell's vertices are the
-circumcentres of the triangles around its seed, sorted by angle; an interior link is a
-Delaunay edge, its face the segment between the two circumcentres, so every link is a true
-perpendicular bisector. Cells that reach outside the region are clipped with shapely
-(vectorised, against small local pieces of the region polygon found by a quadtree, so the
-cost does not grow with the length of the boundary); their edges are then split into free
-faces (on the boundary) and link faces (on a bisector). No Python loop runs over cells,
-seeds or faces.
+Cells come from the Delaunay triangulation of the seeds (Qhull, through scipy, on the exact
+coordinates): a cell's vertices are the circumcentres of the triangles around its seed,
+sorted by angle; an interior link is a Delaunay edge, its face the segment between the two
+circumcentres, so every link is a true perpendicular bisector. Large regions are
+triangulated tile by tile (:mod:`meshing._tiles`: a few thousand seeds plus a halo per
+Qhull call, every star certified against the seeds left out, so the result is the one global
+triangulation would give, up to round-off, at a cost linear in the seed count). Cells that
+reach outside the region are clipped with shapely (vectorised, against small local pieces of
+the region polygon found by a quadtree, so the cost does not grow with the length of the
+boundary); their edges are then split into free faces (on the boundary) and link faces (on a
+bisector). Every cell's vertex list starts at its vertex of least angle around the seed. No
+Python loop runs over cells, seeds or faces (only over tiles, retry rounds and quadtree
+levels).
 """
 
 from __future__ import annotations
@@ -16,8 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import cKDTree
 
+from . import _tiles as _T
 from .geometry import GeometryError, RegionPolygon
 
 
@@ -36,10 +42,11 @@ class RegionCells:
     face_ends: np.ndarray       # (F, 2, 2)
     dropped_links: int
     dropped_faces: int
+    stats: dict | None = None   # tiling: tiles, seeds resolved per round
 
 
 def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6,
-                    faces: bool = True) -> RegionCells:
+                    faces: bool = True, tile_seeds: int | None = None) -> RegionCells:
     """Voronoi cells of ``seeds`` clipped to the region ``rp``.
 
     Parameters
@@ -48,63 +55,100 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     rp : RegionPolygon (counter-clockwise, straight pieces).
     face_tol : faces shorter than ``face_tol`` times the local spacing are dropped.
     faces : if False only the cells are computed (Lloyd iterations).
+    tile_seeds : seeds per Delaunay tile (default :data:`_tiles.TILE_SEEDS`); regions with
+        fewer than ``2 * TILE_SEEDS`` seeds use one triangulation. The result does not
+        depend on it (up to round-off).
     """
     seeds = np.asarray(seeds, float)
     n = len(seeds)
     if n == 0:
         raise GeometryError(f"region {rp.name!r} has no seeds")
     scale = float(np.ptp(rp.xy, axis=0).max())
-    tri, circ, nbr = _delaunay(seeds, rp.xy, scale)
-    real = tri < n
-
-    # cells: circumcentres around each real seed, by angle
-    inc_seed = tri.ravel()
-    inc_tri = np.repeat(np.arange(len(tri)), 3)
-    keep = inc_seed < n
-    inc_seed, inc_tri = inc_seed[keep], inc_tri[keep]
-    d = circ[inc_tri] - seeds[inc_seed]
-    order = np.lexsort((np.arctan2(d[:, 1], d[:, 0]), inc_seed))
-    inc_seed, inc_tri = inc_seed[order], inc_tri[order]
-    counts = np.bincount(inc_seed, minlength=n)
-    if np.any(counts < 3):
-        raise GeometryError(f"region {rp.name!r}: duplicate seeds "
-                            f"(e.g. seed {int(np.flatnonzero(counts < 3)[0])})")
-
-    # boundary cells: a vertex not strictly inside, or a polygon vertex inside the cell
+    eps = 1e-12 * scale
+    frame = _T.frame_points(rp.xy)
     shapely.prepare(rp.polygon)
-    inside = shapely.contains_xy(rp.polygon, circ[:, 0], circ[:, 1])
-    boundary = np.bincount(inc_seed, ~inside[inc_tri], minlength=n) > 0
     tree = cKDTree(seeds)
-    boundary[tree.query(rp.xy)[1]] = True
+    # a polygon vertex inside a cell makes it a boundary cell
+    at_vertex = np.zeros(n, bool)
+    at_vertex[tree.query(rp.xy)[1]] = True
+    target = _T.TILE_SEEDS if tile_seeds is None else int(tile_seeds)
+    tiles = _T.make_tiles(seeds, tree, target) if n >= 2 * target else None
 
-    offsets = np.r_[0, np.cumsum(counts)]
-    verts = circ[inc_tri]
-    b_idx = np.flatnonzero(boundary)
-    # cocircular seeds give coincident circumcentres: one vertex, not a zero-length face
-    offsets, verts = _drop_duplicate_vertices(offsets, verts, 1e-12 * scale)
-    clipped = _clip_cells(seeds, offsets, verts, b_idx, tri, real, rp, scale)
-    clipped = _drop_duplicate_vertices(*clipped, 1e-12 * scale)
-    offsets, verts = _merge_cells(n, offsets, verts, b_idx, clipped)
+    boundary = np.zeros(n, bool)
+    c_parts = []        # (seed ids, offsets, vertices) of resolved cells, per round
+    l_parts = []        # interior links (a, b, end0, end1) of exact stars
+    todo = np.arange(n)
+    halo = _T.HALO
+    stats = {"tiles": len(tiles) if tiles is not None else 1, "rounds": []}
+    for rnd in range(4):
+        last = tiles is None or rnd == 3
+        st = _T.stars(seeds, frame, rp.polygon, at_vertex, eps, None if last else tiles,
+                      todo, halo, tree, faces)
+        if len(st.short):
+            raise GeometryError(f"region {rp.name!r}: duplicate seeds "
+                                f"(e.g. seed {int(st.short.min())})")
+        inner = st.exact & ~st.boundary
+        resolved = inner.copy()
+        # boundary cells: clip; a star that is not certified is exact once clipped if the
+        # disk through the seed around every vertex stays inside the tile box
+        b_loc = np.flatnonzero(st.boundary)
+        if len(b_loc):
+            exact = st.exact[b_loc]
+            c_off, c_xy, valid = _clip_cells(seeds[st.seed[b_loc]], st.offsets, st.verts,
+                                             b_loc, st.far[b_loc], rp, scale, st.seed[b_loc],
+                                             exact)
+            c_off, c_xy = _drop_duplicate_vertices(c_off, c_xy, eps)
+            own = np.repeat(b_loc, np.diff(c_off))
+            if not exact.all():
+                v_ok = _T.disk_inside(seeds[st.seed[own]], c_xy, st.box_c[own], st.box_r[own])
+                exact = exact | (valid & (np.bincount(np.repeat(np.arange(len(b_loc)),
+                                                               np.diff(c_off)), ~v_ok,
+                                                     minlength=len(b_loc)) == 0))
+            if last and not exact.all():    # cannot happen: the last round is global
+                raise RuntimeError(f"region {rp.name!r}: uncertified Voronoi cell")
+            keep = np.flatnonzero(exact)
+            resolved[b_loc[keep]] = True
+            c_parts.append((st.seed[b_loc[keep]], np.r_[0, np.cumsum(np.diff(c_off)[keep])],
+                            c_xy[_ragged_take(c_off, keep)]))
+            boundary[st.seed[b_loc[keep]]] = True
+        i_loc = np.flatnonzero(inner)
+        c_parts.append((st.seed[i_loc], np.r_[0, np.cumsum(np.diff(st.offsets)[i_loc])],
+                        st.verts[_ragged_take(st.offsets, i_loc)]))
+        if faces:
+            l_parts.append(st.links)
+        stats["rounds"].append((len(todo), int(inner.sum()), int(resolved.sum() - inner.sum())))
+        todo = np.sort(st.seed[~resolved])
+        halo *= 2.0
+        if len(todo) == 0:
+            break
+
+    # cells in seed order
+    ids = np.concatenate([p[0] for p in c_parts])
+    cnts = np.concatenate([np.diff(p[1]) for p in c_parts])
+    xy = np.concatenate([p[2] for p in c_parts])
+    firsts = np.concatenate([p[1][:-1] + s for p, s in
+                             zip(c_parts, np.r_[0, np.cumsum([p[1][-1] for p in c_parts])])])
+    o = np.argsort(ids)
+    offsets = np.r_[0, np.cumsum(cnts[o])]
+    verts = xy[_T.ragged(firsts[o], cnts[o])]
     if not faces:
-        return RegionCells(offsets, verts, *([None] * 7), 0, 0)
+        return RegionCells(offsets, verts, *([None] * 7), 0, 0, stats)
 
-    # interior links: Delaunay edges between two unclipped real cells
-    k = np.arange(3)
-    t_idx = np.repeat(np.arange(len(tri)), 3)
-    opp = np.tile(k, len(tri))
-    t2 = nbr.ravel()
-    a = tri[t_idx, (opp + 1) % 3]
-    b = tri[t_idx, (opp + 2) % 3]
-    sel = (t2 > t_idx) & (a < n) & (b < n)
-    a, b, t1, t2 = a[sel], b[sel], t_idx[sel], t2[sel]
-    sel = ~boundary[a] & ~boundary[b]
-    link_cells = np.stack([a[sel], b[sel]], 1)
-    link_ends = np.stack([circ[t1[sel]], circ[t2[sel]]], 1)
+    # interior links: Delaunay edges between two unclipped cells
+    la = np.concatenate([p[0] for p in l_parts])
+    lb = np.concatenate([p[1] for p in l_parts])
+    sel = ~boundary[lb]
+    link_cells = np.stack([la[sel], lb[sel]], 1)
+    link_ends = np.stack([np.concatenate([p[2] for p in l_parts])[sel],
+                          np.concatenate([p[3] for p in l_parts])[sel]], 1)
     link_len = np.hypot(*(link_ends[:, 1] - link_ends[:, 0]).T)
     link_cen = link_ends.mean(1)
 
     # edges of clipped cells: free faces on the polygon, the rest are link faces
-    c_off, c_xy = clipped
+    b_idx = np.flatnonzero(boundary)
+    sel = _ragged_take(offsets, b_idx)
+    c_off = np.r_[0, np.cumsum(np.diff(offsets)[b_idx])]
+    c_xy = verts[sel]
     e_cell = np.repeat(b_idx, np.diff(c_off))
     nxt = np.arange(1, len(c_xy) + 1)
     nxt[c_off[1:] - 1] = c_off[:-1]
@@ -139,65 +183,47 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     numerical_zero = L <= 1e-12 * scale
     f_ends = e_ends[is_free]
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
-    f_ok = f_len > face_tol * np.sqrt(np.abs(_areas(offsets, verts)[e_cell[is_free]]))
+    c_area = _areas(c_off, c_xy)
+    f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
+                                                              np.diff(c_off))[is_free]]))
     return RegionCells(offsets, verts, link_cells[ok], link_ends[ok], L[ok], link_cen[ok],
                        e_cell[is_free][f_ok], on_piece[is_free][f_ok], f_ends[f_ok],
                        int(np.count_nonzero(~ok & ~numerical_zero)),
-                       int(np.count_nonzero(~f_ok)))
-
-
-# ---------------------------------------------------------------- Delaunay
-def _delaunay(seeds: np.ndarray, poly_xy: np.ndarray, scale: float):
-    """Triangles (with frame points beyond index N), circumcentres, neighbours."""
-    lo, hi = poly_xy.min(0), poly_xy.max(0)
-    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 1e-300
-    ang = np.linspace(0, 2 * np.pi, 48, endpoint=False)
-    frame = c + 4.0 * r * np.stack([np.cos(ang), np.sin(ang)], 1)
-    pts = np.concatenate([seeds, frame])
-    # exact coordinates: a jitter would speed Qhull up on cocircular lattices (about 2x) but
-    # makes triangulations that are not Delaunay for the true seeds (overlapping cells)
-    dt = Delaunay(pts, qhull_options="Qbb Qc Qz Q12 Qt")
-    tri = dt.simplices
-    circ = _circumcentres(pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]])
-    return tri, circ, dt.neighbors
-
-
-def _circumcentres(a, b, c):
-    b = b - a
-    c = c - a
-    bb = np.einsum("ij,ij->i", b, b)
-    cc = np.einsum("ij,ij->i", c, c)
-    d = 2.0 * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ux = (c[:, 1] * bb - b[:, 1] * cc) / d
-        uy = (b[:, 0] * cc - c[:, 0] * bb) / d
-    return a + np.stack([ux, uy], 1)
+                       int(np.count_nonzero(~f_ok)), stats)
 
 
 # ---------------------------------------------------------------- clipping
-def _clip_cells(seeds, offsets, verts, b_idx, tri, real, rp, scale):
-    """Clip boundary cells to the region: (cell ∩ box around seed) ∩ local region piece."""
+def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exact=None):
+    """Clip boundary cells to the region: (cell ∩ box around seed) ∩ local region piece.
+
+    ``b_seeds`` the seeds of cells ``b_idx`` (of ``offsets``/``verts``), ``far`` their
+    distance to the farthest real Delaunay neighbour, ``b_ids`` their seed numbers,
+    ``exact`` which cells are exact (None: all). Returns offsets, vertices and which clipped
+    cells are valid (an inexact cell split by the boundary is not, and is not an error).
+    """
     if len(b_idx) == 0:
-        return np.zeros(1, int), np.zeros((0, 2))
-    n = len(seeds)
+        return np.zeros(1, int), np.zeros((0, 2)), np.zeros(0, bool)
+    seeds = b_seeds
     # box half-size: a few times the distance to the farthest real Delaunay neighbour
-    ea = tri[:, [0, 1, 2, 0, 1, 2]].ravel()
-    eb = tri[:, [1, 2, 0, 2, 0, 1]].ravel()
-    m = (ea < n) & (eb < n)
-    far = np.zeros(n)
-    np.maximum.at(far, ea[m], np.hypot(*(seeds[ea[m]] - seeds[eb[m]]).T))
-    half = 3.0 * np.where(far > 0, far, scale)[b_idx]
+    half = 3.0 * np.where(far > 0, far, scale)
     counts = np.diff(offsets)[b_idx]
     sel = _ragged_take(offsets, b_idx)
-    rings = shapely.linearrings(verts[sel], indices=np.repeat(np.arange(len(b_idx)), counts))
-    cells = shapely.polygons(rings)
+    c_xy = verts[sel]
+    c_off = np.r_[0, np.cumsum(counts)]
     result = np.empty(len(b_idx), dtype=object)
     todo = np.arange(len(b_idx))
     for attempt in range(4):
-        s = seeds[b_idx[todo]]
+        s = seeds[todo]
         h = half[todo]
-        boxes = shapely.box(s[:, 0] - h, s[:, 1] - h, s[:, 0] + h, s[:, 1] + h)
-        pre = shapely.intersection(cells[todo], boxes)
+        # cell ∩ box around the seed (vectorised Sutherland-Hodgman: the cells are convex)
+        sub = _ragged_take(c_off, todo)
+        p_off = np.r_[0, np.cumsum(counts[todo])]
+        p_xy = c_xy[sub]
+        for axis in (0, 1):
+            for sign in (1.0, -1.0):
+                p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
+        pre = shapely.polygons(shapely.linearrings(
+            p_xy, indices=np.repeat(np.arange(len(todo)), np.diff(p_off))))
         if attempt == 3:    # last resort: the whole polygon
             out = shapely.intersection(pre, rp.polygon)
             result[todo] = out
@@ -214,19 +240,62 @@ def _clip_cells(seeds, offsets, verts, b_idx, tri, real, rp, scale):
             break
     result = shapely.orient_polygons(np.asarray(result), exterior_cw=False)
     kinds = shapely.get_type_id(result)
-    bad = np.flatnonzero(kinds != shapely.GeometryType.POLYGON)
+    split = kinds != shapely.GeometryType.POLYGON
+    if exact is not None and split.any():
+        # a cell from an uncertified star may be too large and reach another part of the
+        # region: not an error, the caller redoes it with a larger halo
+        retry = split & ~exact
+        result[retry] = shapely.box(*(seeds[retry] - 1.0).T, *(seeds[retry] + 1.0).T)
+        split &= exact
+    ok = exact | (kinds == shapely.GeometryType.POLYGON) if exact is not None \
+        else np.ones(len(b_idx), bool)
+    bad = np.flatnonzero(split)
     if len(bad):
-        i = int(b_idx[bad[0]])
+        i = int(bad[0])
         raise GeometryError(
-            f"region {rp.name!r}: the cell of seed {i} at {tuple(np.round(seeds[i], 6))} "
+            f"region {rp.name!r}: the cell of seed {int(b_ids[i]) if b_ids is not None else i} "
+            f"at {tuple(np.round(seeds[i], 6))} "
             f"is split or emptied by the boundary "
             f"({shapely.GeometryType(kinds[bad[0]]).name}); refine the seeding there")
     coords, idx = shapely.get_coordinates(shapely.get_exterior_ring(result), return_index=True)
     # drop the closing vertex of every ring
     last = np.r_[idx[1:] != idx[:-1], True]
     coords, idx = coords[~last], idx[~last]
-    c_off = np.r_[0, np.cumsum(np.bincount(idx, minlength=len(b_idx)))]
-    return c_off, coords
+    cnt = np.bincount(idx, minlength=len(b_idx))
+    c_off = np.r_[0, np.cumsum(cnt)]
+    # canonical start, as for the unclipped cells: the vertex of least angle around the seed
+    # (GEOS starts its rings anywhere; the seeding's fan quadrature depends on the start)
+    d = coords - seeds[idx]
+    first = np.lexsort((np.arctan2(d[:, 1], d[:, 0]), idx))[c_off[:-1]]
+    loc = np.arange(len(coords)) - c_off[idx]
+    src = c_off[idx] + (loc + (first - c_off[:-1])[idx]) % cnt[idx]
+    return c_off, coords[src], ok
+
+
+def _clip_halfplane(off, xy, axis, sign, c):
+    """Clip ragged convex polygons to ``sign * x[axis] <= sign * c`` (one c per polygon)."""
+    n = len(off) - 1
+    cnt = np.diff(off)
+    cell = np.repeat(np.arange(n), cnt)
+    nxt = np.arange(1, len(xy) + 1)
+    nxt[off[1:] - 1] = off[:-1]
+    f = sign * (xy[:, axis] - c[cell])
+    f_n = f[nxt]
+    inside = f <= 0
+    cross = ((f < 0) & (f_n > 0)) | ((f > 0) & (f_n < 0))
+    if inside.all():
+        return off, xy
+    emit = inside.astype(np.int64) + cross
+    pos = np.cumsum(emit) - emit
+    out = np.empty((int(emit.sum()), 2))
+    out[pos[inside]] = xy[inside]
+    k = np.flatnonzero(cross)
+    t = f[k] / (f[k] - f_n[k])
+    p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
+    p[:, axis] = c[cell[k]]
+    out[pos[k] + inside[k]] = p
+    new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
+    return np.r_[0, np.cumsum(new_cnt)], out
 
 
 def _clip_local(cells, region, max_coords: int = 256):
@@ -284,22 +353,6 @@ def _ragged_take(offsets, idx):
     return start + np.arange(counts.sum())
 
 
-def _merge_cells(n, offsets, verts, b_idx, clipped):
-    """Replace the boundary cells' polygons by their clipped ones."""
-    c_off, c_xy = clipped
-    counts = np.diff(offsets)
-    inner = np.ones(n, bool)
-    inner[b_idx] = False
-    i_idx = np.flatnonzero(inner)
-    new_counts = counts.copy()
-    new_counts[b_idx] = np.diff(c_off)
-    new_off = np.r_[0, np.cumsum(new_counts)]
-    out = np.empty((new_off[-1], 2))
-    out[_ragged_take(new_off, i_idx)] = verts[_ragged_take(offsets, i_idx)]
-    out[_ragged_take(new_off, b_idx)] = c_xy
-    return new_off, out
-
-
 def _group_pieces(ci, cj, ends):
     """Merge the face pieces of each (i, j) pair into one face: total length,
     length-weighted centroid, extreme end points."""
@@ -337,16 +390,4 @@ def _areas(offsets, verts):
     return 0.5 * np.add.reduceat(cross, offsets[:-1]) if len(verts) else np.zeros(0)
 
 
-def _drop_duplicate_vertices(offsets, verts, eps):
-    """Remove vertices within ``eps`` of the next one around their polygon (keeps >= 3)."""
-    nxt = np.arange(1, len(verts) + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    dup = np.hypot(*(verts[nxt] - verts).T) <= eps
-    if not dup.any():
-        return offsets, verts
-    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
-    left = np.diff(offsets) - np.bincount(cell, dup, minlength=len(offsets) - 1)
-    dup &= (left >= 3)[cell]
-    keep = ~dup
-    new_counts = np.bincount(cell[keep], minlength=len(offsets) - 1)
-    return np.r_[0, np.cumsum(new_counts)], verts[keep]
+_drop_duplicate_vertices = _T.drop_duplicate_vertices

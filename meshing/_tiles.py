@@ -1,0 +1,290 @@
+"""Tiled Delaunay stars: the Voronoi cell of every seed from a Delaunay triangulation of
+a small spatial tile (its core seeds plus a halo), certified against the seeds left out.
+
+Qhull's cost per point grows with the point count (about 3.7 us at 3000 points, 7 at 1e5,
+10-14 at 1e6 on random seeds, about 1.7x that on cocircular lattices), so the seeds are split
+into tiles of at most ``TILE_SEEDS`` (binary space partition on Morton-code prefixes) and
+each tile is triangulated with the seeds of its bounding box grown by a halo of ``HALO``
+local spacings, plus the global far frame. The *star* of a core seed (its triangles, sorted
+by the angle of their circumcentres) is exact when every circumdisk of the star lies inside
+the grown box: no seed left out can then be inside it, so these triangles are Delaunay for
+the whole set. A boundary cell whose star is not certified (a hull seed with frame triangles,
+a cell reaching across a concave bay) is exact once clipped if the disk through the seed
+around every vertex of the clipped cell lies inside the box (:func:`disk_inside`: the clipped
+cell is then inside every bisector with a seed left out). Other seeds are redone with twice
+the halo; the fourth round triangulates all seeds. No jitter: the coordinates are the seeds'
+own, so lattices stay exact. Cocircular seeds may get the other diagonal in a tile than in a
+global triangulation; both give the same cells up to round-off (coincident circumcentres are
+merged) and zero-length links that are dropped either way.
+
+Loops run over tiles and rounds only, never over seeds or triangles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy.spatial import Delaunay
+
+QHULL_OPTIONS = "Qbb Qc Qz Q12 Qt"
+TILE_SEEDS = 3000        # target core seeds per tile
+HALO = 2.5               # halo width in local spacings (first round)
+MARGIN = 1e-6            # relative safety margin of the disk-in-box test
+
+
+def frame_points(poly_xy: np.ndarray) -> np.ndarray:
+    """48 far points on a circle of 4x the region's half size around its box centre."""
+    lo, hi = poly_xy.min(0), poly_xy.max(0)
+    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 1e-300
+    ang = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    return c + 4.0 * r * np.stack([np.cos(ang), np.sin(ang)], 1)
+
+
+def circumcentres(a, b, c):
+    b = b - a
+    c = c - a
+    bb = np.einsum("ij,ij->i", b, b)
+    cc = np.einsum("ij,ij->i", c, c)
+    d = 2.0 * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = (c[:, 1] * bb - b[:, 1] * cc) / d
+        uy = (b[:, 0] * cc - c[:, 0] * bb) / d
+    return a + np.stack([ux, uy], 1)
+
+
+# ------------------------------------------------------------------ tiles
+@dataclass
+class Tiles:
+    """Leaves of a binary space partition of the seeds: core seeds
+    ``order[start[k]:start[k+1]]``, their bounding box (``lo[k]``, ``hi[k]``) and local
+    spacing ``h[k]``."""
+
+    order: np.ndarray
+    start: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    h: np.ndarray
+
+    def __len__(self):
+        return len(self.h)
+
+    def of_seed(self, n: int) -> np.ndarray:
+        tile = np.empty(n, np.int64)
+        tile[self.order] = np.repeat(np.arange(len(self)), np.diff(self.start))
+        return tile
+
+
+def make_tiles(seeds: np.ndarray, tree, target: int = TILE_SEEDS, bits: int = 30) -> Tiles:
+    """Leaves of at most ``target`` seeds, halving boxes alternately in y and x (the prefixes
+    of the seeds' Morton codes: one sort, no per-level partitioning)."""
+    n = len(seeds)
+    lo = seeds.min(0)
+    size = float(np.ptp(seeds, axis=0).max()) * (1 + 1e-9) + 1e-300
+    m = 1 << (bits // 2)
+    ij = np.clip(((seeds - lo) / size * m).astype(np.int64), 0, m - 1)
+    code = _spread(ij[:, 0]) | (_spread(ij[:, 1]) << 1)
+    order = np.argsort(code, kind="stable")
+    code = code[order]
+    firsts = []
+    prefix = np.zeros(1, np.int64)
+    for level in range(bits + 1):
+        shift = bits - level
+        a = np.searchsorted(code, prefix << shift)
+        b = np.searchsorted(code, (prefix + 1) << shift)
+        cnt = b - a
+        leaf = (cnt <= target) | (level == bits)
+        firsts.append(a[leaf & (cnt > 0)])
+        prefix = (2 * prefix[~leaf & (cnt > 0)][:, None] + np.arange(2)).ravel()
+        if len(prefix) == 0:
+            break
+    start = np.sort(np.concatenate(firsts))
+    start = np.r_[start, n]
+    xs = seeds[order]
+    t_lo = np.minimum.reduceat(xs, start[:-1], axis=0)
+    t_hi = np.maximum.reduceat(xs, start[:-1], axis=0)
+    # local spacing: a high quantile of nearest-neighbour distances of a sample of each tile
+    step = max(1, target // 64)
+    samp = np.arange(0, n, step)
+    d = tree.query(xs[samp], k=2)[0][:, 1]
+    tile_of = np.searchsorted(start, samp, side="right") - 1
+    o = np.lexsort((d, tile_of))
+    d, tile_of = d[o], tile_of[o]
+    s0 = np.searchsorted(tile_of, np.arange(len(start) - 1))
+    s1 = np.searchsorted(tile_of, np.arange(len(start) - 1), side="right")
+    q = d[np.clip(s0 + ((s1 - s0 - 1) * 0.9).astype(np.int64), 0, len(d) - 1)]
+    h = np.where(s1 > s0, q, np.median(d))
+    return Tiles(order, start, t_lo, t_hi, h)
+
+
+def _spread(x):
+    x = x & 0xFFFF
+    x = (x | (x << 8)) & 0x00FF00FF
+    x = (x | (x << 4)) & 0x0F0F0F0F
+    x = (x | (x << 2)) & 0x33333333
+    x = (x | (x << 1)) & 0x55555555
+    return x
+
+
+# ------------------------------------------------------------------ stars
+@dataclass
+class Round:
+    """Cells of a set of seeds from their stars, in tile order (not sorted).
+
+    ``seed`` the seeds, ``offsets``/``verts`` their cells (circumcentres by angle, duplicate
+    vertices merged), ``exact`` the star is certified, ``boundary`` a vertex is not strictly
+    inside the region or a polygon vertex is nearest to the seed, ``far`` the distance to the
+    farthest real Delaunay neighbour (at most 4x the nearest one; sizes the clipping box),
+    ``box_c``/``box_r`` the tile box (centre, half sides); ``links`` (a, b, end0, end1): the
+    Delaunay edges a < b of exact interior stars.
+    """
+
+    seed: np.ndarray
+    offsets: np.ndarray
+    verts: np.ndarray
+    exact: np.ndarray
+    boundary: np.ndarray
+    far: np.ndarray
+    box_c: np.ndarray
+    box_r: np.ndarray
+    links: tuple
+    short: np.ndarray      # seeds with fewer than 3 triangles (duplicates)
+
+
+def stars(seeds, frame, polygon, at_vertex, eps, tiles: Tiles | None, want: np.ndarray,
+          halo: float, tree=None, links: bool = True) -> Round:
+    """Cells of the seeds ``want`` from tile triangulations (``tiles`` None: one Qhull of
+    all seeds, every star exact)."""
+    n = len(seeds)
+    parts = []
+    if tiles is None:
+        parts.append(_tile_stars(seeds, frame, polygon, at_vertex, eps, np.arange(n), want,
+                                 np.zeros(2), np.full(2, np.inf), links))
+    else:
+        tile_of = tiles.of_seed(n)[want]
+        srt = np.argsort(tile_of, kind="stable")
+        t_ids, t_start = np.unique(tile_of[srt], return_index=True)
+        t_start = np.r_[t_start, len(want)]
+        for k, t in enumerate(t_ids):
+            core = np.sort(want[srt[t_start[k]:t_start[k + 1]]])
+            # the box of the wanted seeds (a whole tile in the first round, a few seeds in
+            # a retry), grown by the halo
+            lo, hi = seeds[core].min(0), seeds[core].max(0)
+            c = 0.5 * (lo + hi)
+            r = 0.5 * (hi - lo) + halo * tiles.h[t]
+            idx = np.asarray(tree.query_ball_point(c, float(r.max()), p=np.inf,
+                                                   return_sorted=False), np.int64)
+            idx = np.sort(idx[np.all(np.abs(seeds[idx] - c) <= r, axis=1)])
+            parts.append(_tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, c, r,
+                                     links))
+    if len(parts) == 1:
+        return parts[0]
+    cnt = np.concatenate([np.diff(p.offsets) for p in parts])
+
+    def cat(name):
+        return np.concatenate([getattr(p, name) for p in parts])
+
+    lk = tuple(np.concatenate([p.links[k] for p in parts]) for k in range(4)) if links \
+        else None
+    return Round(cat("seed"), np.r_[0, np.cumsum(cnt)], cat("verts"), cat("exact"),
+                 cat("boundary"), cat("far"), cat("box_c"), cat("box_r"), lk, cat("short"))
+
+
+def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, links) -> Round:
+    """Cells of the seeds ``core`` from the Delaunay triangulation of ``seeds[idx]`` + frame
+    (``idx`` and ``core`` ascending, ``core`` a subset of ``idx``)."""
+    m = len(idx)
+    pts = np.concatenate([seeds[idx], frame])
+    # Qhull decides on coordinates relative to the tile (its precision thresholds scale with
+    # the coordinates' magnitude: ~1e-13 of 15 m would misjudge near-cocircular quads of 1 mm
+    # seeds); the circumcentres below use the seeds' own coordinates
+    dt = Delaunay(pts - 0.5 * (seeds[idx].min(0) + seeds[idx].max(0)),
+                  qhull_options=QHULL_OPTIONS)
+    tri = dt.simplices
+    circ = circumcentres(pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]])
+    active = np.zeros(len(pts), bool)
+    loc_core = np.searchsorted(idx, core)
+    active[loc_core] = True
+    flat = np.flatnonzero(active[tri.ravel()])
+    inc_s = tri.ravel()[flat]
+    d = circ[flat // 3] - pts[inc_s]
+    # by seed, then by angle (two passes: angle, then a stable sort on the seed)
+    o = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
+    key = inc_s[o].astype(np.uint16) if len(pts) < 65536 else inc_s[o]   # radix sort
+    o = o[np.argsort(key, kind="stable")]
+    flat, inc_s, d = flat[o], inc_s[o], d[o]
+    ps = pts[inc_s]
+    inc_t = flat // 3
+    s = len(core)
+    cnt = np.bincount(inc_s, minlength=len(pts))[loc_core]
+    start = np.r_[0, np.cumsum(cnt)]
+    grp = np.repeat(np.arange(s), cnt)
+    # triangles used: inside test once per triangle
+    used = np.zeros(len(tri), bool)
+    used[inc_t] = True
+    u = np.flatnonzero(used)
+    tri_in = np.zeros(len(tri), bool)
+    tri_in[u] = shapely.contains_xy(polygon, circ[u, 0], circ[u, 1])
+    vert = circ[inc_t]
+    if np.all(np.isfinite(r)):
+        rho = np.hypot(d[:, 0], d[:, 1]) * (1 + MARGIN)
+        gap = r - np.abs(vert - centre)
+        bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
+        exact = np.bincount(grp, bad, minlength=s) == 0
+    else:
+        exact = np.ones(s, bool)
+    boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
+    # the real seed after the owner counter-clockwise in each triangle
+    b = tri.ravel()[flat - flat % 3 + (flat + 1) % 3]
+    real = b < m
+    dv = ps - pts[np.minimum(b, m - 1)]
+    dist = np.hypot(dv[:, 0], dv[:, 1])
+    far = np.maximum.reduceat(np.where(real, dist, 0.0), start[:-1]) if s else np.zeros(0)
+    # cells reaching across an empty concave bay have far neighbours but a small clipped
+    # part: the clipping box starts from the nearer of far and 4x the nearest neighbour
+    near = np.minimum.reduceat(np.where(real, dist, np.inf), start[:-1]) if s else far
+    far = np.minimum(far, 4.0 * near)
+    lk = None
+    if links:
+        # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
+        inner = (exact & ~boundary)[grp]
+        g_a = core[grp]
+        g_b = np.where(real, idx[np.minimum(b, m - 1)], -1)
+        e = np.flatnonzero(inner & (g_b > g_a))
+        t2 = dt.neighbors[inc_t[e], (flat[e] + 2) % 3]
+        lk = (g_a[e], g_b[e], vert[e], circ[t2])
+    off, verts = drop_duplicate_vertices(start, vert, eps)
+    return Round(core, off, verts, exact, boundary, far,
+                 np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,
+                 core[cnt < 3])
+
+
+def disk_inside(owner_xy, verts, box_c, box_r) -> np.ndarray:
+    """Per vertex: is the disk around it through its owner seed strictly inside the owner's
+    tile box (centre ``box_c``, half sides ``box_r``)?"""
+    rho = np.hypot(*(verts - owner_xy).T) * (1 + MARGIN)
+    gap = box_r - np.abs(verts - box_c)
+    return (gap[:, 0] > rho) & (gap[:, 1] > rho)
+
+
+def drop_duplicate_vertices(offsets, verts, eps):
+    """Remove vertices within ``eps`` of the next one around their polygon (keeps >= 3)."""
+    nxt = np.arange(1, len(verts) + 1)
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    dup = np.hypot(*(verts[nxt] - verts).T) <= eps
+    if not dup.any():
+        return offsets, verts
+    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    left = np.diff(offsets) - np.bincount(cell, dup, minlength=len(offsets) - 1)
+    dup &= (left >= 3)[cell]
+    keep = ~dup
+    new_counts = np.bincount(cell[keep], minlength=len(offsets) - 1)
+    return np.r_[0, np.cumsum(new_counts)], verts[keep]
+
+
+def ragged(first, counts):
+    """Concatenated index ranges first[i]:first[i]+counts[i]."""
+    tot = int(counts.sum())
+    start = np.repeat(first - np.r_[0, np.cumsum(counts)[:-1]], counts)
+    return start + np.arange(tot)
