@@ -232,19 +232,19 @@ def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField
 
 
 def weighted_centroids(offsets, verts, density) -> np.ndarray:
-    """Centroids of ragged polygons weighted by ``density`` (one point per fan triangle)."""
+    """Centroids of convex ragged polygons weighted by ``density``: one point per triangle of
+    the fan from the vertex mean (so the result does not depend on the starting vertex)."""
     n = len(offsets) - 1
     counts = np.diff(offsets)
     cell = np.repeat(np.arange(n), counts)
-    local = np.arange(len(verts)) - offsets[cell]
-    sel = (local >= 1) & (local <= counts[cell] - 2)
-    k = np.flatnonzero(sel)
-    v0 = verts[offsets[cell[k]]]
-    v1, v2 = verts[k], verts[k + 1]
+    nxt = np.arange(1, len(verts) + 1)
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    apex = np.stack([np.bincount(cell, verts[:, k], n) for k in range(2)], 1) / counts[:, None]
+    v0, v1, v2 = apex[cell], verts, verts[nxt]
     area = 0.5 * ((v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1])
                   - (v2[:, 0] - v0[:, 0]) * (v1[:, 1] - v0[:, 1]))
     cen = (v0 + v1 + v2) / 3.0
     w = area * density(cen)
-    tot = np.bincount(cell[k], w, minlength=n)
-    return np.stack([np.bincount(cell[k], w * cen[:, 0], minlength=n),
-                     np.bincount(cell[k], w * cen[:, 1], minlength=n)], 1) / tot[:, None]
+    tot = np.bincount(cell, w, minlength=n)
+    return np.stack([np.bincount(cell, w * cen[:, 0], minlength=n),
+                     np.bincount(cell, w * cen[:, 1], minlength=n)], 1) / tot[:, None]
