@@ -26,7 +26,8 @@ def _girkmann(args) -> int:
         for path in vtk_files(args.vtk).values():
             check_writable(path, "--vtk")
     r = GK.run(size=args.size, junction_size=args.junction_size, layers=args.layers,
-               solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop)
+               solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
+               shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
     if args.vtk:
         from dem_static.export import write_vtk
         write_vtk(args.vtk, r["_problem"], r["_solution"], tessellation=_girkmann_tess(r))
@@ -113,6 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--beta", type=float, default=1.0, help="flexion factor (default 1)")
     g.add_argument("--ring", choices=("random", "square", "hex"), default="hex",
                    help="ring seeding (default hex lattice)")
+    g.add_argument("--shell-rate", type=float, default=None,
+                   help="growth slope of the spacing along the shell (default 0.01)")
+    g.add_argument("--ring-size", type=float, default=None,
+                   help="ring lattice spacing, or the random ring's spacing at the junction")
+    g.add_argument("--ring-far", type=float, default=None,
+                   help="random ring: spacing far from the junction")
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.set_defaults(func=_girkmann)
