@@ -124,3 +124,16 @@ def test_verify_passes_in_seconds():
     assert len(rows) >= 10 and all(r["passed"] for r in rows)
     assert {r["check"].split()[0] for r in rows} >= {"patch", "lame", "cantilever", "girkmann"}
     assert sum(r["time"] for r in rows) < 60
+
+
+def test_girkmann_fast_recipe_json(capsys):
+    """The README's fast recipe: both errors within 0.2 % (measured +0.003 %, -0.102 %)."""
+    import json
+    p = InProcess(capsys, "girkmann", "--junction-size", 0.0075, "--shell-rate", 0.15,
+                  "--ring", "random", "--ring-far", 0.03, "--hoop", "cell", "--json")
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert r["parameters"]["hoop"] == "cell" and r["parameters"]["ring"] == "random"
+    assert abs(r["Q_error"]) < 2e-3 and abs(r["M_error"]) < 2e-3
+    assert set(r["times"]) >= {"mesh", "assemble", "solve", "post", "total"}
+    assert r["Q_ring"] == pytest.approx(-r["Q"]) and r["M_ring"] == pytest.approx(-r["M"])
