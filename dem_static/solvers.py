@@ -10,7 +10,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .constraints import check_constrained
@@ -63,8 +62,10 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
         CG iteration limit (``amg``; default 1000).
     **options
         ``direct``: keywords of ``scipy.sparse.linalg.splu`` (default ``DIRECT_DEFAULTS``).
-        ``amg``: ``accel`` (default "cg") and ``cycle`` (default "V") for the solve; every other
-        keyword goes to ``pyamg.smoothed_aggregation_solver``.
+        ``amg``: see :func:`dem_static.amg.amg_solve` (``nullspace``, ``cycle``; every other
+        keyword goes to ``pyamg.smoothed_aggregation_solver``). On matrices whose round-off
+        floor is above ``tol`` (the Girkmann shell: 1e-10 is not reachable in double
+        precision) it stops at the floor and reports ``info["converged"] == "round-off"``.
 
     Returns
     -------
@@ -94,7 +95,8 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
     if solver == "direct":
         x_free, info = _direct(K[free][:, free], b[free], options)
     else:
-        x_free, info = _amg(problem, K, b, free, tol, maxiter, options)
+        from .amg import amg_solve
+        x_free, info = amg_solve(problem, K, b, free, tol, maxiter, options)
     x[free] = x_free
     r = np.linalg.norm(K[free] @ x - asm.f[free])
     norm_b = np.linalg.norm(b[free])
@@ -127,44 +129,3 @@ def _direct(A, b, options):
     return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
 
 
-def rigid_near_nullspace(model) -> np.ndarray:
-    """B (3N x 3): x- and y-translation and the rotation (-(y-yc), x-xc, h_i) in the
-    variables (u, h_i theta) (the rotation column scaled by the local cell size h_i)."""
-    arm = model.x - model.x.mean(axis=0)
-    B = np.zeros((model.n_particles, 3, 3))
-    B[:, 0, 0] = B[:, 1, 1] = 1.0
-    B[:, 0, 2], B[:, 1, 2], B[:, 2, 2] = -arm[:, 1], arm[:, 0], model.cell_size
-    return B.reshape(-1, 3)
-
-
-def _amg(problem, K, b, free, tol, maxiter, options):
-    import pyamg
-
-    opts = dict(options)
-    accel, cycle = opts.pop("accel", "cg"), opts.pop("cycle", "V")
-    opts.setdefault("symmetry", "symmetric")
-    model = problem.model
-    # unknowns (u, h theta): S K S with S = diag(1, 1, 1/h) balances the units of the blocks
-    s = np.ones((model.n_particles, 3))
-    s[:, 2] = 1.0 / model.cell_size
-    s = s.ravel()
-    A = sp.diags(s) @ K @ sp.diags(s)
-    keep = sp.diags(free.astype(float))
-    d_fixed = np.where(free, 0.0, np.mean(A.diagonal()))
-    A = (keep @ A @ keep + sp.diags(d_fixed)).tobsr(blocksize=(3, 3))  # fixed rows: identity
-    rhs = np.where(free, s * b, 0.0)
-    start = time.perf_counter()
-    ml = pyamg.smoothed_aggregation_solver(A, B=rigid_near_nullspace(model), **opts)
-    setup = time.perf_counter() - start
-    residuals = []
-    start = time.perf_counter()
-    y = ml.solve(rhs, tol=tol, maxiter=maxiter or 1000, accel=accel, cycle=cycle,
-                 residuals=residuals)
-    solve_time = time.perf_counter() - start
-    norm = np.linalg.norm(rhs)
-    final = np.linalg.norm(rhs - A @ y) / (norm if norm > 0 else 1.0)
-    if not np.all(np.isfinite(y)) or final > 10 * tol:
-        raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
-                          f"(relative residual {final:.3g} > tol {tol:.3g})")
-    return (s * y)[free], dict(iterations=len(residuals) - 1, setup_time=setup,
-                               solve_time=solve_time)

@@ -100,9 +100,10 @@ def test_unconstrained_model_is_one_line(tmp_path):
 
 
 def test_solver_failure_is_one_line(tmp_path):
-    f = tmp_path / "amg.toml"
-    f.write_text(CLAMPED + '[solver]\ntype = "amg"\ntol = 1e-14\nmaxiter = 1\n')
-    one_line_error(cli("run", f), "amg: no convergence")
+    # (amg solves this small model exactly on its coarse level; relax cannot in 3 steps)
+    f = tmp_path / "relax.toml"
+    f.write_text(CLAMPED + '[solver]\ntype = "relax"\ntol = 1e-12\nmaxiter = 3\n')
+    one_line_error(cli("run", f), "relax: no convergence in 3 steps")
 
 
 def test_unwritable_output_fails_before_solving(tmp_path, capsys):

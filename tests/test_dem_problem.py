@@ -129,7 +129,9 @@ def test_solver_errors():
     p = Problem(model())
     p.prescribe("bottom", (0.0, 0.0))
     p.traction("top", (1e3, -2e3))
+    # max_coarse=10: a real hierarchy (the default 300 makes this 300-DOF model one exact
+    # coarse solve, which converges to round-off in one iteration)
     with pytest.raises(SolverError, match="no convergence after 2 iterations"):
-        solve(p, "amg", tol=1e-14, maxiter=2)
+        solve(p, "amg", tol=1e-14, maxiter=2, max_coarse=10)
     with pytest.raises(ValueError, match="unknown solver"):
         solve(p, "cholmod")

@@ -1,0 +1,212 @@
+"""Smoothed-aggregation AMG as a preconditioner of conjugate gradients for K_ff u_f = b_f.
+
+The matrix is the 3x3-block stiffness (u_x, u_y, theta per particle). What makes it converge
+on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 iterations
+(measurements: verification/results/solvers_table.md):
+
+1. **A stop at the round-off floor.** The Girkmann right-hand side (self-weight) loads the
+   soft, smooth shell modes, and the relative residual cannot go below about 1e-10 to 1e-9 in
+   double precision: the direct solver's own is 1.2e-10 to 1.2e-9. PyAMG's CG reached that
+   floor in about 100 iterations, kept chasing tol = 1e-10, and drifted (its residual was 1e4
+   after 1000). Our CG stops at tol *or* when the normwise backward error
+   ||r|| / (|| |K| |x| || + ||b||) is below :data:`ROUNDOFF`, and says which
+   (``info["converged"]``). A recursive residual that passes is checked against the true one.
+2. **Equilibration.** The unknowns are scaled to a unit diagonal (y = D^1/2 x); in
+   axisymmetric mode the diagonal spans about four decades (it grows with r, and the hoop term
+   grows towards the axis). AMG (strength, smoothers, the span of the near-nullspace) does not
+   see this scaling; round-off does.
+3. **A hierarchy that follows the shell.** Strength ``("symmetric", {"theta": 0.1})`` drops the
+   weak along-shell couplings of flat cells (a graded shell: 161 iterations at theta 0, 21 at
+   0.1), and an exact coarse solve of up to 300 unknowns replaces the coarsest levels, where
+   rigid aggregates much longer than the shell is thick represent bending badly.
+
+The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
+strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
+direction: fewer iterations on thin shells at 4-8 times the operator complexity.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import SolverError
+
+NULLSPACES = ("rigid", "quadratic")
+ROUNDOFF = 2 * np.finfo(float).eps     # backward error at which the residual is round-off
+DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
+                aggregate="standard", smooth=("jacobi", {"omega": 4.0 / 3.0}),
+                presmoother=("gauss_seidel", {"sweep": "symmetric"}),
+                postsmoother=("gauss_seidel", {"sweep": "symmetric"}),
+                max_coarse=300, coarse_solver="splu")
+
+
+def near_nullspace(model, kind="rigid") -> np.ndarray:
+    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta).
+
+    ``rigid``: x-, y-translation and the in-plane rotation about the centroid (k = 3).
+    ``quadratic``: also the three uniform strains and the six quadratic displacement fields
+    x^2, xy, y^2 in each component, with theta = (du_y/dx - du_x/dy)/2 (k = 12). Coordinates
+    are centred and scaled by the model's extent so that every column is of order one.
+
+    Examples
+    --------
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.testing import square_lattice
+    >>> m = build_model(square_lattice(3, 3, 1.0), Material(1.0, 0.25))
+    >>> near_nullspace(m).shape, near_nullspace(m, "quadratic").shape
+    ((27, 3), (27, 12))
+    """
+    if kind not in NULLSPACES:
+        raise ValueError(f"unknown near-nullspace {kind!r}; choose one of {list(NULLSPACES)}")
+    centre = model.x.mean(axis=0)
+    length = float(np.ptp(model.x, axis=0).max()) or 1.0
+    X, Y = ((model.x - centre) / length).T
+    one, zero = np.ones_like(X), np.zeros_like(X)
+    # (u_x, u_y, theta) per field; the third is the rigid rotation by 1/length rad
+    fields = [(one, zero, zero), (zero, one, zero), (-Y, X, one / length)]
+    if kind == "quadratic":
+        fields += [(X, zero, zero), (zero, Y, zero), (Y, X, zero)]
+        fields += [(X * X, zero, zero), (X * Y, zero, -0.5 * X / length),
+                   (Y * Y, zero, -Y / length), (zero, X * X, X / length),
+                   (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
+    return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+
+
+def amg_solve(problem, K, b, free, tol=1e-10, maxiter=None, options=None):
+    """Solve K_ff x_f = b_f by CG preconditioned with smoothed-aggregation AMG.
+
+    Parameters
+    ----------
+    problem : Problem
+        Gives the particle positions for the near-nullspace.
+    K : sparse (3N, 3N)
+        The full stiffness matrix.
+    b : (3N,)
+        Right-hand side with the prescribed DOFs moved over (only ``b[free]`` is used).
+    free : (3N,) bool
+        The DOFs to solve for; the others are held at zero.
+    tol : float
+        Stop when ||K_ff x_f - b_f|| <= tol ||b_f|| (the residual :func:`solve` reports), or
+        when that residual is at the round-off level of K x (see :func:`_pcg`).
+    maxiter : int, optional
+        CG iteration limit (default 1000).
+    options : dict, optional
+        ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
+        ("V", "W", "F"; default "V"); every other key goes to
+        ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS`.
+
+    Returns
+    -------
+    x_f : (n_free,)
+    info : dict
+        iterations, setup_time, solve_time, operator_complexity, levels, residuals (the
+        relative residual of the original system after every iteration), converged ("tol"
+        or "round-off").
+
+    Raises
+    ------
+    SolverError
+        Neither within ``maxiter`` iterations (the message gives the residual reached).
+    """
+    import pyamg
+
+    opts = {**DEFAULTS, **(options or {})}
+    nullspace = opts.pop("nullspace", "rigid")
+    cycle = opts.pop("cycle", "V")
+    if opts.pop("accel", "cg") != "cg":
+        raise ValueError("amg: only accel='cg' is supported (our CG, see the module doc)")
+    maxiter = 1000 if maxiter is None else int(maxiter)
+    free = np.asarray(free, bool)
+    start = time.perf_counter()
+    A, d = _equilibrated(K, free)
+    B = (near_nullspace(problem.model, nullspace) if isinstance(nullspace, str)
+         else np.asarray(nullspace, float))
+    B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs carry none
+    ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=B, **opts)
+    M = ml.aspreconditioner(cycle=cycle)
+    setup = time.perf_counter() - start
+
+    start = time.perf_counter()
+    rhs = np.where(free, b / d, 0.0)
+    y, residuals, status = _pcg(A, rhs, M, d, tol, maxiter)
+    solve_time = time.perf_counter() - start
+    info = dict(iterations=len(residuals) - 1, setup_time=setup, solve_time=solve_time,
+                operator_complexity=float(ml.operator_complexity()), levels=len(ml.levels),
+                residuals=residuals, converged=status)
+    if not (status and np.all(np.isfinite(y))):
+        raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
+                          f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
+                          "solver='direct', a larger maxiter, or nullspace='quadratic'")
+    return (y / d)[free], info
+
+
+def _equilibrated(K, free):
+    """A = D^-1/2 K~ D^-1/2 with K~ = K on the free DOFs and the identity on the fixed ones;
+    returns (A in CSR, d = diag(K~)^1/2)."""
+    keep = sp.diags(free.astype(float))
+    Kt = (keep @ K @ keep).tocsr()
+    diag = Kt.diagonal()
+    if np.any(diag[free] <= 0):
+        raise SolverError("amg: the stiffness matrix has a non-positive diagonal entry on a "
+                          "free DOF (a particle with no link?)")
+    diag = np.where(free, diag, 1.0)
+    Kt = Kt + sp.diags(np.where(free, 0.0, 1.0))
+    d = np.sqrt(diag)
+    Dinv = sp.diags(1.0 / d)
+    return (Dinv @ Kt @ Dinv).tocsr(), d
+
+
+def _pcg(A, rhs, M, d, tol, maxiter):
+    """Preconditioned CG on A y = rhs, tested on the unscaled residual r = D^1/2 (rhs - A y).
+
+    Converged ("tol") when ||r|| <= tol ||b||; converged at the round-off floor ("round-off")
+    when the normwise backward error ||r|| / (|| |K| |x| || + ||b||) is below ROUNDOFF: the
+    residual is then at the round-off level of the product K x itself. (On Girkmann, 0.02 m to
+    0.005 m and graded, CG settles at 0.54-0.69 eps and stays there.) Every stop is decided on
+    the true residual, which then replaces the recursive one.
+    Returns (y, relative residuals, "tol" | "round-off" | "" for neither).
+    """
+    norm_b = np.linalg.norm(d * rhs)
+    if norm_b == 0:
+        return np.zeros_like(rhs), [0.0], "tol"
+    absA = sp.csr_matrix((np.abs(A.data), A.indices, A.indptr), shape=A.shape)  # shares A's
+    y = np.zeros_like(rhs)
+    r = rhs.copy()
+    residuals = [1.0]
+    z = M @ r
+    p = z.copy()
+    rz = r @ z
+    scale = norm_b                # || |K| |x| || + ||b||, refreshed every 10 iterations
+    status = ""
+    for k in range(maxiter):
+        q = A @ p
+        pq = p @ q
+        if not pq > 0:            # breakdown: nothing left to gain in this precision
+            break
+        alpha = rz / pq
+        y += alpha * p
+        r -= alpha * q
+        res = np.linalg.norm(d * r)
+        if k % 10 == 9:
+            scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+        if res <= tol * norm_b or res <= ROUNDOFF * scale:
+            r = rhs - A @ y
+            res = np.linalg.norm(d * r)
+            scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+            status = ("tol" if res <= tol * norm_b else
+                      "round-off" if res <= ROUNDOFF * scale else "")
+        residuals.append(float(res / norm_b))
+        if status:
+            return y, residuals, status
+        z = M @ r
+        rz, rz_old = r @ z, rz
+        p = z + (rz / rz_old) * p
+    r = rhs - A @ y
+    res = np.linalg.norm(d * r)
+    scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+    residuals[-1] = float(res / norm_b)
+    status = "tol" if res <= tol * norm_b else "round-off" if res <= ROUNDOFF * scale else ""
+    return y, residuals, status

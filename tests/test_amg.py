@@ -1,0 +1,110 @@
+"""AMG-preconditioned CG (dem_static.amg): agreement with the direct solver, iteration bound on
+a thin axisymmetric shell, clear errors. No timings here (verification/bench_solvers.py)."""
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from dem_static import Material, Problem, SolverError, build_model
+from dem_static.amg import amg_solve, near_nullspace
+from dem_static.testing import square_lattice
+
+
+def system(problem):
+    asm = problem.assemble()
+    n = asm.K.shape[0]
+    free = np.ones(n, bool)
+    free[asm.fixed_dofs] = False
+    x = np.zeros(n)
+    x[asm.fixed_dofs] = asm.fixed_values
+    return asm.K, asm.f - asm.K @ x, free
+
+
+def direct(K, b, free):
+    A = K[free][:, free].tocsc()
+    return spla.splu(A).solve(b[free])
+
+
+def lattice_problem(n=12, mode="plane_strain", nu=0.25):
+    x0 = 1.0 if mode == "axisymmetric" else 0.0
+    model = build_model(square_lattice(n, n, 1.0 / n, x0=x0), Material(1.0e6, nu), mode)
+    p = Problem(model)
+    p.prescribe("bottom", (0.0, 0.0))
+    p.traction("top", (1.0e2, -1.0e3))
+    return p
+
+
+@pytest.fixture(scope="module")
+def girkmann():
+    from verification.girkmann import build
+    # graded: 6 layers of 0.01 m at the junction, cells 0.04 m long far from it (6 266
+    # particles); the shell is 0.06 m thick and 16 m long
+    problem, _ = build(size=0.04, junction_size=0.01)
+    return problem, *system(problem)
+
+
+def relative_error(x, ref):
+    return np.linalg.norm(x - ref) / np.linalg.norm(ref)
+
+
+@pytest.mark.parametrize("nullspace", ["rigid", "quadratic"])
+def test_lattice_agrees_with_direct(nullspace):
+    p = lattice_problem()
+    K, b, free = system(p)
+    x, info = amg_solve(p, K, b, free, 1e-12, 200, {"nullspace": nullspace})
+    assert relative_error(x, direct(K, b, free)) < 1e-8
+    assert info["converged"] in ("tol", "round-off")
+    assert info["iterations"] == len(info["residuals"]) - 1
+    assert {"setup_time", "solve_time", "operator_complexity", "levels"} <= set(info)
+
+
+def test_axisymmetric_lattice_with_a_point_constraint_agrees_with_direct():
+    p = lattice_problem(mode="axisymmetric", nu=0.3)
+    p.fix(0, "ux", 1e-6)                       # a prescribed non-zero DOF, moved to b
+    K, b, free = system(p)
+    x, _ = amg_solve(p, K, b, free, 1e-12, 200, {})
+    assert relative_error(x, direct(K, b, free)) < 1e-8
+
+
+def test_girkmann_agrees_with_direct_within_an_iteration_bound(girkmann):
+    problem, K, b, free = girkmann
+    x, info = amg_solve(problem, K, b, free, 1e-10, 1000, {})
+    assert relative_error(x, direct(K, b, free)) < 1e-8
+    # measured: 25 iterations with the defaults, 92 with strength theta = 0 (the former
+    # solver, PyAMG's own CG, did not converge in 1000 on Girkmann 0.02 m); factor 3 margin
+    assert info["iterations"] <= 75
+    A = K[free][:, free]
+    assert np.linalg.norm(A @ x - b[free]) / np.linalg.norm(b[free]) < 1e-8
+
+
+def test_non_convergence_is_a_clear_solver_error(girkmann):
+    problem, K, b, free = girkmann
+    with pytest.raises(SolverError, match=r"amg: no convergence after 3 iterations "
+                                          r"\(relative residual .* > tol 1e-10\)"):
+        amg_solve(problem, K, b, free, 1e-10, 3, {})
+
+
+def test_zero_load_gives_zero():
+    p = lattice_problem(n=4)
+    K, _, free = system(p)
+    x, info = amg_solve(p, K, np.zeros(K.shape[0]), free, 1e-10, 10, {})
+    assert not x.any() and info["iterations"] == 0
+
+
+def test_rigid_near_nullspace_has_zero_energy_in_plane_modes():
+    model = build_model(square_lattice(5, 4, 0.25), Material(1.0e6, 0.25))
+    p = Problem(model)
+    K, _, _ = system(p)
+    B = near_nullspace(model)
+    assert np.abs(K @ B).max() < 1e-9 * np.abs(K).max()
+    with pytest.raises(ValueError, match="unknown near-nullspace"):
+        near_nullspace(model, "cubic")
+
+
+def test_options_pass_through_to_pyamg():
+    p = lattice_problem(n=8)
+    K, b, free = system(p)
+    x, info = amg_solve(p, K, b, free, 1e-10, 200, {"max_coarse": 10, "coarse_solver": "pinv",
+                                                     "cycle": "W"})
+    assert info["levels"] >= 2
+    assert relative_error(x, direct(K, b, free)) < 1e-8
