@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import warnings
+
 import numpy as np
 
 from .materials import MODES, Material, free_volume_coefficient, lame_lambda, spring_modulus
@@ -128,6 +130,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         raise ValueError(f"unknown hoop law {hoop!r}; choose 'seed' or 'cell'")
     _check_tessellation(tess, mode)
     E, nu = _particle_materials(tess, materials)
+    _warn_extremes(tess, mode, E, nu)
 
     x = np.asarray(tess.seeds, float)
     i, j = (np.asarray(tess.link_cells[:, k], np.int64) for k in (0, 1))
@@ -267,6 +270,31 @@ def _particle_materials(tess, materials):
     return E[region], nu[region]
 
 
+def _warn_extremes(tess, mode, E, nu):
+    """Warnings for inputs that work but lose accuracy (measured in verification/extremes)."""
+    if np.any(nu > 0.49):
+        warnings.warn(
+            f"nu = {float(nu.max()):g} is nearly incompressible: the volumetric stiffness "
+            f"lambda/mu = {float((2 * nu / (1 - 2 * nu)).max()):.3g} multiplies the "
+            "volumetric error of irregular cells (measured on Lloyd cells: patch-test error "
+            "0.9 % at nu = 0.49, 4.6 % at 0.4999; lattices stay exact)", UserWarning,
+            stacklevel=3)
+    if E.max() > 1e6 * E.min():
+        warnings.warn(
+            f"stiffness contrast E_max/E_min = {float(E.max() / E.min()):.3g} > 1e6: the stiff "
+            "region's own strain is resolved only to about contrast x 1e-16 x condition "
+            "number (measured: 0.25-0.9 % at 1e6, 40x off at 1e8)", UserWarning, stacklevel=3)
+    if mode == "axisymmetric":
+        x = np.asarray(tess.seeds, float)
+        near = x[:, 0] < 0.25 * np.sqrt(np.asarray(tess.area, float))
+        if near.any():
+            warnings.warn(
+                f"{int(near.sum())} seeds lie closer to the axis than a quarter of their cell "
+                f"size (smallest r = {float(x[near, 0].min()):.3g}): the hoop strain u_r/r at "
+                "the seed is then wrong by several %; put the first column at r = h/2",
+                UserWarning, stacklevel=3)
+
+
 def _check_tessellation(tess, mode):
     for name in ("seeds", "area", "cell_r_area", "link_length", "link_centroid",
                  "face_length", "face_centroid", "face_normal", "face_distance"):
@@ -275,6 +303,8 @@ def _check_tessellation(tess, mode):
             raise ValueError(f"tessellation.{name} contains NaN or infinite values")
     if tess.n_cells == 0:
         raise ValueError("the tessellation has no cells")
+    if mode == "axisymmetric" and np.any(tess.seeds[:, 0] <= 0):
+        raise ValueError("axisymmetric mode needs every seed at r = x > 0")
     if np.any(np.asarray(tess.area) <= 0):
         raise ValueError("the tessellation has cells of zero or negative area")
     if np.any(np.asarray(tess.face_distance) <= 0):
@@ -282,5 +312,3 @@ def _check_tessellation(tess, mode):
     i, j = tess.link_cells[:, 0], tess.link_cells[:, 1]
     if np.any(np.all(tess.seeds[i] == tess.seeds[j], axis=1)):
         raise ValueError("the tessellation has links between coincident seeds (D_f = 0)")
-    if mode == "axisymmetric" and np.any(tess.seeds[:, 0] <= 0):
-        raise ValueError("axisymmetric mode needs every seed at r = x > 0")

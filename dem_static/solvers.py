@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,18 +16,19 @@ import scipy.sparse.linalg as spla
 from .constraints import check_constrained
 from .errors import SolverError
 
-# SuperLU orderings measured on the plane-strain square lattice 130 x 130 (50 700 DOFs,
-# 623 220 nonzeros, nu = 0.25, bottom wall, top traction), 2-core machine, best of 3 runs:
-#   ordering                                         factor   solve   nnz(L+U)
-#   COLAMD (partial pivoting)                        4.06 s   0.09 s  33.8 M
-#   COLAMD, diag_pivot_thresh=0, SymmetricMode       3.01 s   0.06 s  27.9 M   <- default
-#   MMD_AT_PLUS_A, diag_pivot_thresh=0, SymmetricMode 3.83 s  0.07 s  22.1 M
-#   MMD_ATA                                          4.84 s   0.11 s  34.2 M
-#   RCM pre-ordering + NATURAL, SymmetricMode       24.2 s    0.17 s  46.2 M
-#   geometric nested dissection + NATURAL (70 x 70 lattice: 6.1 s vs 0.39 s for the
-#   default, 2.5x its fill): not worth it with SuperLU.
-# No pivoting is safe: K_ff is symmetric positive definite once the rigid modes are held.
-DIRECT_DEFAULTS = dict(permc_spec="COLAMD", diag_pivot_thresh=0.0,
+# SuperLU orderings, factor time (2-core machine, best of 2-3 runs) and nnz(L+U):
+#   plane-strain square lattice 130 x 130, nu = 0.25 (50 700 DOFs, ~12 nonzeros per row):
+#     COLAMD (partial pivoting) 4.06 s 33.8 M; COLAMD + no pivoting + SymmetricMode 3.01 s
+#     27.9 M; MMD_AT_PLUS_A + no pivoting + SymmetricMode 3.83 s 22.1 M; MMD_ATA 4.84 s;
+#     RCM + NATURAL 24.2 s; geometric nested dissection + NATURAL 15x slower.
+#   hex lattice h = 0.01, nu = 0.3 (34 329 DOFs, ~50 nonzeros per row: the volumetric term
+#     couples neighbours of neighbours): COLAMD + sym 5.36 s 32.2 M; MMD_AT_PLUS_A + sym
+#     1.75 s 16.4 M (also 2.8-5x faster on Lloyd cells, verification/results/scaling_report.md).
+#   Girkmann default mesh (66 569 DOFs, nu = 0): COLAMD + sym 1.19 s 14.5 M; MMD_AT_PLUS_A +
+#     sym 1.14 s 12.3 M.
+# MMD_AT_PLUS_A without pivoting in symmetric mode is the default. No pivoting is safe:
+# K_ff is symmetric positive definite once the rigid modes are held.
+DIRECT_DEFAULTS = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                        options=dict(SymmetricMode=True))
 
 
@@ -79,6 +81,9 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
     if solver not in ("direct", "amg", "relax"):
         raise ValueError(f"unknown solver {solver!r}; choose 'direct', 'amg' or 'relax'")
     tol = DEFAULT_TOL[solver] if tol is None else tol
+    from .limits import check_memory    # refuse up front what cannot fit, with the estimate
+    check_memory(problem.model.n_particles, problem.model.mode,
+                 "direct" if solver == "direct" else "amg")
     if solver == "relax":       # matrix-free dynamic relaxation (dem_static.relax)
         from .relax import solve_relax
         check_constrained(problem)
@@ -122,10 +127,20 @@ def _direct(A, b, options):
     solve_time = time.perf_counter() - start
     if not np.all(np.isfinite(x)):
         raise SolverError("direct solver: non-finite solution (singular stiffness matrix)")
-    res = np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), np.finfo(float).tiny)
+    r = A @ x - b
+    res = np.linalg.norm(r) / max(np.linalg.norm(b), np.finfo(float).tiny)
+    # normwise backward error: a backward-stable solve of an ill-conditioned (not singular)
+    # matrix has a large residual but a backward error near machine precision
+    a_inf = float(abs(A).sum(axis=1).max())
+    backward = np.abs(r).max() / max(a_inf * np.abs(x).max() + np.abs(b).max(), 1e-300)
+    if backward > 1e-10:
+        raise SolverError(f"direct solver: backward error {backward:.3g} (relative residual "
+                          f"{res:.3g}): the stiffness matrix is numerically singular")
     if res > 1e-6:
-        raise SolverError(f"direct solver: relative residual {res:.3g} after the solve: the "
-                          "stiffness matrix is numerically singular")
+        warnings.warn(f"direct solver: relative residual {res:.3g} with backward error "
+                      f"{backward:.2g}: the stiffness matrix is ill-conditioned (thin member, "
+                      "stiffness contrast or nu near 0.5); the answer is the exact one of a "
+                      "nearby problem", RuntimeWarning, stacklevel=3)
     return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
 
 
