@@ -31,6 +31,16 @@ class Assembled:
     fixed_values: np.ndarray
     time: float
 
+    def free_system(self):
+        """(K, b, free, x0): b = f - K x0 with x0 the prescribed DOF values (zero elsewhere)
+        and ``free`` the mask of unknown DOFs, so that K_ff u_f = b_f."""
+        n = self.K.shape[0]
+        free = np.ones(n, bool)
+        free[self.fixed_dofs] = False
+        x0 = np.zeros(n)
+        x0[self.fixed_dofs] = self.fixed_values
+        return self.K, self.f - self.K @ x0, free, x0
+
 
 class Problem:
     """A model with its walls, point constraints and loads.

@@ -90,13 +90,7 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
         return solve_relax(problem, tol=tol, maxiter=maxiter, **options)
     asm = problem.assemble()
     check_constrained(problem)
-    n = asm.K.shape[0]
-    free = np.ones(n, bool)
-    free[asm.fixed_dofs] = False
-    x = np.zeros(n)
-    x[asm.fixed_dofs] = asm.fixed_values
-    K = asm.K
-    b = asm.f - K @ x
+    K, b, free, x = asm.free_system()
     if solver == "direct":
         x_free, info = _direct(K[free][:, free], b[free], options)
     else:

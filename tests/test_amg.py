@@ -11,13 +11,7 @@ from dem_static.testing import square_lattice
 
 
 def system(problem):
-    asm = problem.assemble()
-    n = asm.K.shape[0]
-    free = np.ones(n, bool)
-    free[asm.fixed_dofs] = False
-    x = np.zeros(n)
-    x[asm.fixed_dofs] = asm.fixed_values
-    return asm.K, asm.f - asm.K @ x, free
+    return problem.assemble().free_system()[:3]
 
 
 def direct(K, b, free):

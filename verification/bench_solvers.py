@@ -62,13 +62,7 @@ def build_case(name):
 
 def system(problem):
     """K, b (prescribed DOFs moved over) and the free mask, as dem_static.solve forms them."""
-    asm = problem.assemble()
-    n = asm.K.shape[0]
-    free = np.ones(n, bool)
-    free[asm.fixed_dofs] = False
-    x = np.zeros(n)
-    x[asm.fixed_dofs] = asm.fixed_values
-    return asm.K, asm.f - asm.K @ x, free
+    return problem.assemble().free_system()[:3]
 
 
 def run_direct(problem, K, b, free):

@@ -126,12 +126,7 @@ def raw_direct(problem):
     of the point constraints): what the check throws away when it raises. (N, 2) u."""
     import scipy.sparse.linalg as spla
     asm = problem.assemble()
-    n = asm.K.shape[0]
-    free = np.ones(n, bool)
-    free[asm.fixed_dofs] = False
-    x = np.zeros(n)
-    x[asm.fixed_dofs] = asm.fixed_values
-    b = asm.f - asm.K @ x
+    K, b, free, x = asm.free_system()
     Kff = asm.K.tocsr()[free][:, free].tocsc()
     x[free] = spla.splu(Kff).solve(b[free])
     r = Kff @ x[free] - b[free]
@@ -164,7 +159,9 @@ def poisson_study(nus=POISSON, quick=False):
         if err:
             rows.append(dict(row, behaviour="raises", message=err))
             continue
-        p = block_problem(small, nu)
+        p, w_model, _ = capture(block_problem, small, nu)
+        _, w_lloyd, _ = capture(block_problem, med_patch, nu)
+        w = w + w_model + w_lloyd
         row["cond"], row["lambda_min"], row["lambda_max"] = condition(p)
         ev = stiffness_spectrum_unconstrained(p.model)
         row["K_min_eig_rel"] = float(ev[0])
@@ -287,7 +284,7 @@ def contrast_study(ratios=(1.0, 1e3, 1e6, 1e8, 1e10), hs=(0.1, 0.05)):
             for ratio in ratios:
                 E1, E2 = 1.0e6, 1.0e6 * ratio
                 mats = {"soft": Material(E1, 0.0), "stiff": Material(E2, 0.0)}
-                m = build_model(tess, mats, "plane_stress")
+                m, w_model, _ = capture(build_model, tess, mats, "plane_stress")
                 p = Problem(m)
                 sigma = 1.0e3
                 p.roller("left", 0.0)
@@ -327,7 +324,9 @@ def contrast_study(ratios=(1.0, 1e3, 1e6, 1e8, 1e10), hs=(0.1, 0.05)):
                     err_stiff = None
                 it, e3 = amg_iterations(p, tol=1e-8, maxiter=500)
                 cond = condition(p)[0] if tess.n_cells <= 400 else None
-                rows.append(dict(row, behaviour="works", error=err_u, error_stiff_part=err_stiff,
+                w = w_model + w
+                rows.append(dict(row, behaviour="warns" if w else "works", error=err_u,
+                                 error_stiff_part=err_stiff,
                                  residual=sol.info["relative_residual"], cond=cond,
                                  amg_iterations=it, amg_message=e3 or "",
                                  message="; ".join(w)))
