@@ -272,7 +272,7 @@ def _particle_materials(tess, materials):
 
 def _warn_extremes(tess, mode, E, nu):
     """Warnings for inputs that work but lose accuracy (measured in verification/extremes)."""
-    if np.any(nu > 0.49):
+    if np.any(nu >= 0.49):
         warnings.warn(
             f"nu = {float(nu.max()):g} is nearly incompressible: the volumetric stiffness "
             f"lambda/mu = {float((2 * nu / (1 - 2 * nu)).max()):.3g} multiplies the "

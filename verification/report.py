@@ -215,8 +215,8 @@ MISSING = [
 
 
 def missing_md():
-    L = ["## Missing warnings and errors (for the lead)", "",
-         "| where | condition | suggested behaviour | regression test (xfail strict) |",
+    L = ["## Warnings and errors this study asked for (all now in the code, each with its test)", "",
+         "| where | condition | suggested behaviour | regression test |",
          "|---|---|---|---|"]
     L += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in MISSING]
     return L + [""]
