@@ -28,10 +28,9 @@ E, NU, P_IN = 1.0e9, 0.3, 1.0e6
 
 # ------------------------------------------------------------------------- Lamé
 def lame_ur(r, a=1.0, b=2.0, p=P_IN, E=E, nu=NU):
-    """Radial displacement of the plane-strain Lamé cylinder."""
-    A = p * a * a / (b * b - a * a)
-    B = p * a * a * b * b / (b * b - a * a)
-    return (1 + nu) / E * ((1 - 2 * nu) * A * r + B / r)
+    """Radial displacement of the plane-strain Lamé cylinder (:func:`verification.lame.exact`)."""
+    from verification.lame import exact
+    return exact(r, a, b, p, E, nu)[0]
 
 
 def lame(h: float, mode: str = "axisymmetric", a=1.0, b=2.0, nu=NU, beta=1.0):
