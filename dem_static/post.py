@@ -82,7 +82,8 @@ class Resultants:
     side: np.ndarray
 
 
-def section_resultants(problem, solution, cut, point, side=None, normal=None) -> Resultants:
+def section_resultants(problem, solution, cut, point, side=None, normal=None,
+                       forces=None) -> Resultants:
     """N, Q and M across a cut.
 
     Parameters
@@ -95,6 +96,8 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None) ->
     side : (k,) bool, with a link array: True where particle i of the link is on the chosen
         side (the forces summed are those on that side from the other one).
     normal : (2,) optional unit normal for N and Q (required with a link array).
+    forces : LinkForces, optional
+        :func:`link_forces` of this solution, when the caller has it already.
     """
     m = problem.model
     cut = np.asarray(cut)
@@ -107,7 +110,7 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None) ->
         links = cut.astype(np.int64)
         side = np.broadcast_to(np.asarray(side, bool), links.shape)
     normal = np.asarray(normal, float) / np.hypot(*normal)
-    lf = link_forces(problem, solution)
+    lf = link_forces(problem, solution) if forces is None else forces
     sign = np.where(side, 1.0, -1.0)
     F = lf.force[links] * sign[:, None]
     arm = m.c[links] - np.asarray(point, float)

@@ -162,17 +162,18 @@ def weighted_centroids(tess) -> np.ndarray:
     return wx / w_sum[:, None]
 
 
-def junction_resultants(problem, solution, tess):
+def junction_resultants(problem, solution, tess, forces=None):
     """Q, M on the shell (force of the ring) and Q_ring, M_ring on the ring, per unit length."""
     m = problem.model
     links = tess.links_with_tag("shell|ring")
     assert np.array_equal(m.link_i[links], tess.link_cells[links, 0])   # same link order
     shell_i = m.region[m.link_i[links]] == m.region_names.index("shell")
     point = (G.RC, G.ZC)
+    forces = link_forces(problem, solution) if forces is None else forces
     on_shell = section_resultants(problem, solution, links, point, side=shell_i,
-                                  normal=CUT_NORMAL)
+                                  normal=CUT_NORMAL, forces=forces)
     on_ring = section_resultants(problem, solution, links, point, side=~shell_i,
-                                 normal=-CUT_NORMAL)
+                                 normal=-CUT_NORMAL, forces=forces)
     # Q is T.t with t = (sin a, cos a) = k x n for the shell's n; for the ring's normal -n the
     # tangent k x (-n) = -t, so Q_ring = -(force on ring . t) is reported as force . t
     t = np.array([math.sin(G.ALPHA), math.cos(G.ALPHA)])
@@ -182,7 +183,7 @@ def junction_resultants(problem, solution, tess):
                 junction_links=int(len(links)))
 
 
-def shell_moment(problem, solution):
+def shell_moment(problem, solution, forces=None):
     """Meridional bending moment along the shell, per unit length of the parallel circle.
 
     Between every two neighbouring columns of shell particles (a radial line phi_b), the
@@ -204,7 +205,7 @@ def shell_moment(problem, solution):
     cj = np.searchsorted(cols, phi[j[k]] - 1e-9)
     lower = np.minimum(ci, cj)
     boundary_phi = 0.5 * (cols[:-1] + cols[1:])
-    lf = link_forces(problem, solution)
+    lf = link_forces(problem, solution) if forces is None else forces
     # force on the lower-phi particle from the upper one
     i_lower = ci < cj
     sign = np.where(i_lower, 1.0, -1.0)
@@ -232,8 +233,9 @@ def run(size=None, junction_size=None, layers=None, solver="direct", beta=1.0, r
     t_asm = sol.info["assemble_time"]
     t_solve = time.perf_counter() - t0 - t_asm
     t0 = time.perf_counter()
-    res = junction_resultants(problem, sol, info["tess"])
-    phi_b, M_b = shell_moment(problem, sol)
+    forces = link_forces(problem, sol)          # once, for both sums
+    res = junction_resultants(problem, sol, info["tess"], forces)
+    phi_b, M_b = shell_moment(problem, sol, forces)
     k = int(np.argmax(np.abs(M_b)))
     # reaction of the z constraint: internal force minus load at that DOF (matrix-free)
     dof = 3 * info["anchor"] + 1
