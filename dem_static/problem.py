@@ -151,6 +151,11 @@ class Problem:
         return np.flatnonzero(self._fixed)
 
     @property
+    def fixed_values(self) -> np.ndarray:
+        """Prescribed values of :attr:`fixed_dofs` (same order)."""
+        return self._fixed_value[self._fixed]
+
+    @property
     def loads(self) -> np.ndarray:
         """External load vector (3N,) of tractions, body and point forces."""
         return self._loads.ravel().copy()
@@ -161,7 +166,7 @@ class Problem:
         K, f_walls = assemble_stiffness(self.model, self.walls())
         fixed = self.fixed_dofs
         return Assembled(K, self.loads + f_walls, self.loads, f_walls, fixed,
-                         self._fixed_value[fixed], time.perf_counter() - start)
+                         self.fixed_values, time.perf_counter() - start)
 
     # ---------------------------------------------------------------------- helpers
     def _particles(self, particles) -> np.ndarray:

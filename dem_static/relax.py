@@ -126,7 +126,7 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
     free = np.ones(n, bool)
     free[fixed] = False
     x = np.zeros(n)
-    x[fixed] = problem._fixed_value[fixed]
+    x[fixed] = problem.fixed_values
     x_p = x.copy()
     loads = problem.loads
     evaluations = [0]

@@ -18,8 +18,8 @@ import numpy as np
 import shapely
 
 from .geometry import GeometryError, Scene
-from .seeding import Layered, RandomSeeding, boundary_distance, lloyd
-from .sizefield import SizeField, as_size_field
+from .seeding import Layered, RandomSeeding, lloyd
+from .sizefield import SizeField, as_size_field, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
 from .voronoi import RegionCells, clipped_voronoi
 
@@ -69,7 +69,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
         if bands:
             keep = np.ones(len(own), bool)
             for band_pts, line, clear in bands:
-                keep &= _line_distance(own, *line) >= clear + 0.5 * sizes[ri](own)
+                keep &= segment_distance(own, *line) >= clear + 0.5 * sizes[ri](own)
             own = own[keep]
         x = np.concatenate([fixed_pts, own])
         fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
@@ -152,19 +152,13 @@ def _band(scene, si, owner, own_seeds, own_cells, polys, target):
     return mirrored, (p0, p1), cover
 
 
-def _line_distance(x, p0, p1):
-    d = p1 - p0
-    t = np.clip(((x - p0) @ d) / (d @ d), 0.0, 1.0)
-    return np.hypot(*(x - p0 - t[:, None] * d).T)
-
-
 def _keep_away(lines):
     """Push moved seeds out of each interface band (to the band's clearance)."""
     def push(x, movable):
         for (p0, p1), clear in lines:
             d = (p1 - p0) / np.linalg.norm(p1 - p0)
             nrm = np.array([-d[1], d[0]])
-            dist = _line_distance(x, p0, p1)
+            dist = segment_distance(x, p0, p1)
             bad = movable & (dist < clear)
             if bad.any():
                 side = np.sign((x[bad] - p0) @ nrm)

@@ -33,9 +33,14 @@ class Refinement:
         a = np.asarray(self.a, float)
         if self.b is None:
             return np.hypot(*(x - a).T)
-        d = np.asarray(self.b, float) - a
-        t = np.clip(((x - a) @ d) / (d @ d), 0.0, 1.0)
-        return np.hypot(*(x - a - t[:, None] * d).T)
+        return segment_distance(x, a, np.asarray(self.b, float))
+
+
+def segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``x`` (n, 2) to the segment a-b."""
+    d = b - a
+    t = np.clip(((x - a) @ d) / (d @ d), 0.0, 1.0)
+    return np.hypot(*(x - a - t[:, None] * d).T)
 
 
 @dataclass(frozen=True)
