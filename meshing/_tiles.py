@@ -28,6 +28,8 @@ import numpy as np
 import shapely
 from scipy.spatial import Delaunay
 
+from . import ragged as R
+
 QHULL_OPTIONS = "Qbb Qc Qz Q12 Qt"
 TILE_SEEDS = 3000        # target core seeds per tile
 HALO = 2.5               # halo width in local spacings (first round)
@@ -254,7 +256,7 @@ def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, lin
         e = np.flatnonzero(inner & (g_b > g_a))
         t2 = dt.neighbors[inc_t[e], (flat[e] + 2) % 3]
         lk = (g_a[e], g_b[e], vert[e], circ[t2])
-    off, verts = drop_duplicate_vertices(start, vert, eps)
+    off, verts = R.drop_duplicate_vertices(start, vert, eps)
     return Round(core, off, verts, exact, boundary, far,
                  np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,
                  core[cnt < 3])
@@ -266,25 +268,3 @@ def disk_inside(owner_xy, verts, box_c, box_r) -> np.ndarray:
     rho = np.hypot(*(verts - owner_xy).T) * (1 + MARGIN)
     gap = box_r - np.abs(verts - box_c)
     return (gap[:, 0] > rho) & (gap[:, 1] > rho)
-
-
-def drop_duplicate_vertices(offsets, verts, eps):
-    """Remove vertices within ``eps`` of the next one around their polygon (keeps >= 3)."""
-    nxt = np.arange(1, len(verts) + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    dup = np.hypot(*(verts[nxt] - verts).T) <= eps
-    if not dup.any():
-        return offsets, verts
-    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
-    left = np.diff(offsets) - np.bincount(cell, dup, minlength=len(offsets) - 1)
-    dup &= (left >= 3)[cell]
-    keep = ~dup
-    new_counts = np.bincount(cell[keep], minlength=len(offsets) - 1)
-    return np.r_[0, np.cumsum(new_counts)], verts[keep]
-
-
-def ragged(first, counts):
-    """Concatenated index ranges first[i]:first[i]+counts[i]."""
-    tot = int(counts.sum())
-    start = np.repeat(first - np.r_[0, np.cumsum(counts)[:-1]], counts)
-    return start + np.arange(tot)

@@ -18,8 +18,7 @@ import numpy as np
 import shapely
 
 from .geometry import GeometryError, Scene
-from .seeding import Layered, RandomSeeding, lloyd
-from .sizefield import SizeField, as_size_field, segment_distance
+from .sizefield import SizeField, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
 from .voronoi import RegionCells, clipped_voronoi
 
@@ -39,17 +38,15 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     for r in scene.regions:
         if r.seeding is None:
             raise GeometryError(f"region {r.name!r} has no seeding")
-    sizes = [_region_size(r.seeding, size) for r in scene.regions]
+    sizes = [r.seeding.size(size) for r in scene.regions]
     h_min = min(s.h_min for s in sizes)
     if chord_tol is None:
         chord_tol = scene.chord_tol if scene.chord_tol is not None else 1e-3 * h_min
-    for se in scene.edges:
-        se.extra_breaks.clear()
+    breaks: dict[int, list] = {}
     for ri, r in enumerate(scene.regions):
-        if isinstance(r.seeding, Layered):
-            r.seeding.register_breaks(scene, ri, sizes[ri])
-    polys = [scene.region_polygon(ri, chord_tol) for ri in range(len(scene.regions))]
-    rng = np.random.default_rng(getattr(scene.regions[0].seeding, "seed", 0))
+        for si, b in r.seeding.breaks(scene, ri, sizes[ri]).items():
+            breaks.setdefault(si, []).extend(b)
+    polys = [scene.region_polygon(ri, chord_tol, breaks) for ri in range(len(scene.regions))]
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
@@ -58,10 +55,8 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     for ri in order:
         region = scene.regions[ri]
         sp, rp = region.seeding, polys[ri]
-        if isinstance(sp, Layered):
-            own = sp.generate_layered(scene, ri, sizes[ri])
-        else:
-            own = sp.generate(rp, sizes[ri], np.random.default_rng(getattr(sp, "seed", 0)))
+        own = sp.generate(scene, ri, rp, sizes[ri],
+                          np.random.default_rng(getattr(sp, "seed", 0)))
         bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
@@ -73,9 +68,8 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             own = own[keep]
         x = np.concatenate([fixed_pts, own])
         fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
-        if isinstance(sp, RandomSeeding) and sp.lloyd:
-            x = lloyd(x, rp, sp.lloyd, sizes[ri], fixed,
-                      _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
+        x = sp.relax(x, rp, sizes[ri], fixed,
+                     _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
         if len(x) == 0:
             raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
                                 f"larger than the region")
@@ -86,16 +80,6 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     return tess
 
 
-def _region_size(seeding, size) -> SizeField:
-    h = getattr(seeding, "h", None)
-    if h is not None:
-        return as_size_field(h)
-    if size is None:
-        raise GeometryError(f"{type(seeding).__name__} seeding has no spacing: give h or a "
-                            f"scene size field")
-    return as_size_field(size)
-
-
 # --------------------------------------------------------------- interfaces
 def _interface_owners(scene: Scene, sizes) -> dict[int, int]:
     """For every interface edge, the region whose seeds are mirrored across it."""
@@ -104,8 +88,8 @@ def _interface_owners(scene: Scene, sizes) -> dict[int, int]:
         if not se.is_interface:
             continue
         a, b = se.regions
-        la = isinstance(scene.regions[a].seeding, Layered)
-        lb = isinstance(scene.regions[b].seeding, Layered)
+        la = scene.regions[a].seeding.owns_interfaces
+        lb = scene.regions[b].seeding.owns_interfaces
         if la != lb:
             owners[si] = a if la else b
         else:

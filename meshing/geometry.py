@@ -4,7 +4,7 @@ A :class:`Scene` is a list of named :class:`Region` objects. Each region is one 
 edges (:class:`Segment`, :class:`Arc`) given in order; every edge carries a tag ("inner",
 "axis", "base", ...) except edges shared with another region, which are found automatically
 and tagged ``"A|B"`` (region names in scene order). Arcs are exact here; they become chords
-only in :meth:`Scene.discretise`, with a stated chord tolerance (the largest sagitta).
+only in :meth:`Scene.region_polygon`, with a stated chord tolerance (the largest sagitta).
 
 Validation raises :class:`GeometryError` naming the region, the edge and the problem: open
 loops, self-intersections, zero area, overlapping regions, gaps or partial overlaps between
@@ -14,7 +14,7 @@ regions, untagged outer edges, bad tag strings and non-finite coordinates.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
@@ -77,7 +77,7 @@ class Arc:
 
     Angles in radians from the x axis, counter-clockwise positive; ``end_angle <
     start_angle`` runs clockwise. Its sub-division into chords happens in
-    :meth:`Scene.discretise`.
+    :meth:`Scene.region_polygon`.
     """
 
     center: tuple[float, float]
@@ -166,7 +166,6 @@ class Region:
     name: str
     edges: list
     seeding: Any = None
-    material: Any = None  # free slot for the model layer; not used by meshing
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or "|" in self.name:
@@ -210,7 +209,6 @@ class SceneEdge:
     curve: Edge
     tag: str
     regions: tuple[int, ...]   # one region for an outer edge, two for an interface
-    extra_breaks: list = field(default_factory=list)
 
     @property
     def is_interface(self) -> bool:
@@ -268,7 +266,6 @@ class Scene:
         """Pair identical edges of different regions into interfaces, tag the rest."""
         self.edges: list[SceneEdge] = []
         self.region_edges: list[list[tuple[int, bool]]] = []   # (scene edge, reversed?)
-        found: list[tuple[int, int]] = []
         for ri, r in enumerate(self.regions):
             refs = []
             for k, e in enumerate(r.edges):
@@ -288,7 +285,6 @@ class Scene:
                 else:
                     self.edges.append(SceneEdge(e, e.tag, (ri,)))
                     refs.append((len(self.edges) - 1, False))
-                found.append((ri, k))
             self.region_edges.append(refs)
         for se in self.edges:
             if not se.is_interface and se.tag is None:
@@ -347,12 +343,13 @@ class Scene:
         return self.chord_tol if self.chord_tol is not None else 1e-4 * self.size
 
     # -------------------------------------------------------- discretisation
-    def edge_breakpoints(self, si: int, chord_tol: float) -> np.ndarray:
-        """Parameters of the chord end points of edge ``si``: the breakpoints a seeding asked
-        for, each interval then cut uniformly until its sagitta is at most ``chord_tol``."""
+    def edge_breakpoints(self, si: int, chord_tol: float, extra=()) -> np.ndarray:
+        """Parameters of the chord end points of edge ``si``: the breakpoints ``extra`` a
+        seeding asked for (arrays of parameters in [0, 1]), each interval then cut uniformly
+        until its sagitta is at most ``chord_tol``."""
         se = self.edges[si]
         t = np.unique(np.clip(np.concatenate([[0.0, 1.0]] + [np.asarray(b, float)
-                                                             for b in se.extra_breaks]), 0, 1))
+                                                             for b in extra]), 0, 1))
         t = t[np.r_[True, np.diff(t) * se.curve.length > 10 * self.tol]]
         t[-1] = 1.0
         if isinstance(se.curve, Arc):
@@ -364,13 +361,18 @@ class Scene:
             t = np.r_[t[k] + frac * np.diff(t)[k], 1.0]
         return t
 
-    def region_polygon(self, ri: int, chord_tol: float | None = None) -> RegionPolygon:
-        """Region ``ri`` as a CCW polygon; arcs become chords of sagitta <= ``chord_tol``."""
+    def region_polygon(self, ri: int, chord_tol: float | None = None,
+                       breaks: dict | None = None) -> RegionPolygon:
+        """Region ``ri`` as a CCW polygon; arcs become chords of sagitta <= ``chord_tol``.
+
+        ``breaks`` maps scene edge indices to lists of extra breakpoint arrays (parameters in
+        [0, 1] along the edge), e.g. the column bisectors of a layered seeding."""
         chord_tol = chord_tol if chord_tol is not None else self._check_tol()
+        breaks = breaks or {}
         xy, piece_edge = [], []
         edges = self.regions[ri].edges
         for k, (si, rev) in enumerate(self.region_edges[ri]):
-            t = self.edge_breakpoints(si, chord_tol)
+            t = self.edge_breakpoints(si, chord_tol, breaks.get(si, ()))
             p = self.edges[si].curve.points(t)
             if rev:
                 p = p[::-1]

@@ -1,8 +1,17 @@
 """Seed generators, chosen per region: lattice, random (+ Lloyd) and layered.
 
-Every generator returns seeds strictly inside its region. Spacings are numbers or a
-:class:`~meshing.sizefield.SizeField`; randomness comes from a seeded generator, so the same
-input gives the same seeds.
+Every seeding has the same small interface, used by :func:`meshing.tessellate`:
+
+- ``size(default)``: its size field (its own ``h``, else the scene's default);
+- ``breaks(scene, ri, size)``: extra chord breakpoints it asks of the region's edges
+  ({scene edge index: parameters}; layered seeding: the column bisectors);
+- ``generate(scene, ri, rp, size, rng)``: the seeds, strictly inside the region;
+- ``relax(seeds, rp, size, fixed, keep_away)``: a smoothing pass (Lloyd for random seeds);
+- ``owns_interfaces``: whether its seeds are mirrored across the region's interfaces in
+  preference to the neighbour's (layered regions keep their layers).
+
+Spacings are numbers or a :class:`~meshing.sizefield.SizeField`; randomness comes from a
+seeded generator, so the same input gives the same seeds.
 """
 
 from __future__ import annotations
@@ -13,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from . import ragged as R
 from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment
 from .sizefield import SizeField, as_size_field
 
@@ -55,7 +65,19 @@ class Lattice:
         if self.h is not None and not (np.isfinite(self.h) and self.h > 0):
             raise ValueError(f"lattice spacing must be positive, got {self.h!r}")
 
-    def generate(self, rp: RegionPolygon, size: SizeField, rng) -> np.ndarray:
+    owns_interfaces = False
+
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        return {}
+
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        return seeds
+
+    def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
+                 rng) -> np.ndarray:
         h = self.h if self.h is not None else size.h_min
         lo, hi = rp.xy.min(0), rp.xy.max(0)
         w = hi - lo
@@ -95,11 +117,21 @@ class RandomSeeding:
         if not (0 <= self.jitter < 0.5):
             raise ValueError(f"jitter must be in [0, 0.5), got {self.jitter!r}")
 
-    def size(self, scene_size: SizeField) -> SizeField:
-        return as_size_field(self.h) if self.h is not None else scene_size
+    owns_interfaces = False
 
-    def generate(self, rp: RegionPolygon, size: SizeField, rng) -> np.ndarray:
-        f = self.size(size)
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        return {}
+
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        """``lloyd`` density-weighted Lloyd iterations, ``fixed`` seeds held."""
+        return lloyd(seeds, rp, self.lloyd, size, fixed, keep_away) if self.lloyd else seeds
+
+    def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
+                 rng) -> np.ndarray:
+        f = size
         lo, hi = rp.xy.min(0), rp.xy.max(0)
         h_min = max(f.h_min, 1e-12)
         out = []
@@ -179,15 +211,26 @@ class Layered:
         m = max(1, int(round(cum[-1])))
         return np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
 
-    def register_breaks(self, scene: Scene, ri: int, size: SizeField) -> None:
-        """Cut the side edges into chords at the column bisectors."""
+    owns_interfaces = True
+
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        """The side edges cut into chords at the column bisectors: {scene edge: params}."""
         s = self.columns(scene, ri, size)
         mid = 0.5 * (s[1:] + s[:-1])
+        out = {}
         for k, t in ((self.sides[0], mid), (self.sides[1], 1 - mid)):
             si, rev = scene.region_edges[ri][k]
-            scene.edges[si].extra_breaks.append(1 - t if rev else t)
+            out.setdefault(si, []).append(1 - t if rev else t)
+        return out
 
-    def generate_layered(self, scene: Scene, ri: int, size: SizeField) -> np.ndarray:
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        return seeds
+
+    def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
+                 rng) -> np.ndarray:
         region, ea, eb, polar = self._frame(scene, ri)
         s = self.columns(scene, ri, size)
         t = (np.arange(self.layers) + 0.5) / self.layers
@@ -210,6 +253,15 @@ class Layered:
     @staticmethod
     def _mid_length(ea, eb, polar):
         return 0.5 * (ea.length + eb.length)
+
+
+def _own_size(seeding, default) -> SizeField:
+    if seeding.h is not None:
+        return as_size_field(seeding.h)
+    if default is None:
+        raise GeometryError(f"{type(seeding).__name__} seeding has no spacing: give h or a "
+                            f"scene size field")
+    return as_size_field(default)
 
 
 def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField,
@@ -237,8 +289,7 @@ def weighted_centroids(offsets, verts, density) -> np.ndarray:
     n = len(offsets) - 1
     counts = np.diff(offsets)
     cell = np.repeat(np.arange(n), counts)
-    nxt = np.arange(1, len(verts) + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
+    nxt = R.next_vertex(offsets)
     apex = np.stack([np.bincount(cell, verts[:, k], n) for k in range(2)], 1) / counts[:, None]
     v0, v1, v2 = apex[cell], verts, verts[nxt]
     area = 0.5 * ((v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1])

@@ -29,6 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .ragged import areas as polygon_areas
+from .ragged import centroids as polygon_centroids
+from .ragged import first_moments as polygon_first_moments
+
 _ARRAY_FIELDS = (
     "seeds", "region", "cell_offsets", "cell_vertices", "area", "cell_r_area",
     "link_cells", "link_length", "link_centroid", "link_ends", "link_tag",
@@ -142,40 +146,3 @@ class Tessellation:
 
     def replace(self, **changes) -> "Tessellation":
         return dataclasses.replace(self, **changes)
-
-
-def polygon_areas(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Signed areas of ragged polygons (shoelace), vectorised."""
-    cross, cell = _edge_cross(offsets, vertices)
-    return 0.5 * np.bincount(cell, cross, minlength=len(offsets) - 1)
-
-
-def polygon_first_moments(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Integrals of x and y over ragged polygons, shape (N, 2)."""
-    cross, cell = _edge_cross(offsets, vertices)
-    nxt = _next_index(offsets)
-    n = len(offsets) - 1
-    sx = vertices[:, 0] + vertices[nxt, 0]
-    sy = vertices[:, 1] + vertices[nxt, 1]
-    return np.stack([np.bincount(cell, cross * sx, minlength=n),
-                     np.bincount(cell, cross * sy, minlength=n)], axis=1) / 6.0
-
-
-def polygon_centroids(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    return polygon_first_moments(offsets, vertices) / polygon_areas(offsets, vertices)[:, None]
-
-
-def _next_index(offsets: np.ndarray) -> np.ndarray:
-    """Index of the next vertex around its polygon for every vertex."""
-    m = offsets[-1]
-    nxt = np.arange(1, m + 1)
-    last = offsets[1:] - 1
-    nxt[last] = offsets[:-1]
-    return nxt
-
-
-def _edge_cross(offsets, vertices):
-    nxt = _next_index(offsets)
-    cross = vertices[:, 0] * vertices[nxt, 1] - vertices[nxt, 0] * vertices[:, 1]
-    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
-    return cross, cell

@@ -24,6 +24,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from . import _tiles as _T
+from . import ragged as R
 from .geometry import GeometryError, RegionPolygon
 
 
@@ -97,7 +98,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             c_off, c_xy, valid = _clip_cells(seeds[st.seed[b_loc]], st.offsets, st.verts,
                                              b_loc, st.far[b_loc], rp, scale, st.seed[b_loc],
                                              exact)
-            c_off, c_xy = _drop_duplicate_vertices(c_off, c_xy, eps)
+            c_off, c_xy = R.drop_duplicate_vertices(c_off, c_xy, eps)
             own = np.repeat(b_loc, np.diff(c_off))
             if not exact.all():
                 v_ok = _T.disk_inside(seeds[st.seed[own]], c_xy, st.box_c[own], st.box_r[own])
@@ -109,11 +110,11 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             keep = np.flatnonzero(exact)
             resolved[b_loc[keep]] = True
             c_parts.append((st.seed[b_loc[keep]], np.r_[0, np.cumsum(np.diff(c_off)[keep])],
-                            c_xy[_ragged_take(c_off, keep)]))
+                            c_xy[R.take(c_off, keep)]))
             boundary[st.seed[b_loc[keep]]] = True
         i_loc = np.flatnonzero(inner)
         c_parts.append((st.seed[i_loc], np.r_[0, np.cumsum(np.diff(st.offsets)[i_loc])],
-                        st.verts[_ragged_take(st.offsets, i_loc)]))
+                        st.verts[R.take(st.offsets, i_loc)]))
         if faces:
             l_parts.append(st.links)
         stats["rounds"].append((len(todo), int(inner.sum()), int(resolved.sum() - inner.sum())))
@@ -130,7 +131,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
                              zip(c_parts, np.r_[0, np.cumsum([p[1][-1] for p in c_parts])])])
     o = np.argsort(ids)
     offsets = np.r_[0, np.cumsum(cnts[o])]
-    verts = xy[_T.ragged(firsts[o], cnts[o])]
+    verts = xy[R.ranges(firsts[o], cnts[o])]
     if not faces:
         return RegionCells(offsets, verts, *([None] * 7), 0, 0, stats)
 
@@ -146,13 +147,11 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
 
     # edges of clipped cells: free faces on the polygon, the rest are link faces
     b_idx = np.flatnonzero(boundary)
-    sel = _ragged_take(offsets, b_idx)
+    sel = R.take(offsets, b_idx)
     c_off = np.r_[0, np.cumsum(np.diff(offsets)[b_idx])]
     c_xy = verts[sel]
     e_cell = np.repeat(b_idx, np.diff(c_off))
-    nxt = np.arange(1, len(c_xy) + 1)
-    nxt[c_off[1:] - 1] = c_off[:-1]
-    e_ends = np.stack([c_xy, c_xy[nxt]], 1)
+    e_ends = np.stack([c_xy, c_xy[R.next_vertex(c_off)]], 1)
     mid = e_ends.mean(1)
     pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
     on_tree = shapely.STRtree(pieces)
@@ -183,7 +182,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     numerical_zero = L <= 1e-12 * scale
     f_ends = e_ends[is_free]
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
-    c_area = _areas(c_off, c_xy)
+    c_area = R.areas(c_off, c_xy)
     f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
                                                               np.diff(c_off))[is_free]]))
     return RegionCells(offsets, verts, link_cells[ok], link_ends[ok], L[ok], link_cen[ok],
@@ -207,7 +206,7 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
     # box half-size: a few times the distance to the farthest real Delaunay neighbour
     half = 3.0 * np.where(far > 0, far, scale)
     counts = np.diff(offsets)[b_idx]
-    sel = _ragged_take(offsets, b_idx)
+    sel = R.take(offsets, b_idx)
     c_xy = verts[sel]
     c_off = np.r_[0, np.cumsum(counts)]
     result = np.empty(len(b_idx), dtype=object)
@@ -216,7 +215,7 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         s = seeds[todo]
         h = half[todo]
         # cell ∩ box around the seed (vectorised Sutherland-Hodgman: the cells are convex)
-        sub = _ragged_take(c_off, todo)
+        sub = R.take(c_off, todo)
         p_off = np.r_[0, np.cumsum(counts[todo])]
         p_xy = c_xy[sub]
         for axis in (0, 1):
@@ -277,8 +276,7 @@ def _clip_halfplane(off, xy, axis, sign, c):
     n = len(off) - 1
     cnt = np.diff(off)
     cell = np.repeat(np.arange(n), cnt)
-    nxt = np.arange(1, len(xy) + 1)
-    nxt[off[1:] - 1] = off[:-1]
+    nxt = R.next_vertex(off)
     f = sign * (xy[:, axis] - c[cell])
     f_n = f[nxt]
     inside = f <= 0
@@ -346,13 +344,6 @@ def _clip_local(cells, region, max_coords: int = 256):
     return shapely.intersection(cells, node_piece[cell_node])
 
 
-def _ragged_take(offsets, idx):
-    """Concatenated index ranges offsets[i]:offsets[i+1] for i in idx."""
-    counts = offsets[idx + 1] - offsets[idx]
-    start = np.repeat(offsets[idx] - np.r_[0, np.cumsum(counts)[:-1]], counts)
-    return start + np.arange(counts.sum())
-
-
 def _group_pieces(ci, cj, ends):
     """Merge the face pieces of each (i, j) pair into one face: total length,
     length-weighted centroid, extreme end points."""
@@ -381,13 +372,3 @@ def _group_pieces(ci, cj, ends):
     cen = np.stack([np.bincount(inv, length * centre[:, k], minlength=len(uniq))
                     for k in range(2)], 1) / np.maximum(tot, 1e-300)[:, None]
     return np.stack([ci, cj], 1), new_ends, tot, cen
-
-
-def _areas(offsets, verts):
-    nxt = np.arange(1, len(verts) + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    cross = verts[:, 0] * verts[nxt, 1] - verts[nxt, 0] * verts[:, 1]
-    return 0.5 * np.add.reduceat(cross, offsets[:-1]) if len(verts) else np.zeros(0)
-
-
-_drop_duplicate_vertices = _T.drop_duplicate_vertices

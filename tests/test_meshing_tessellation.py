@@ -148,8 +148,8 @@ def test_near_cocircular_seeds_drop_tiny_faces():
     rng = np.random.default_rng(0)
 
     class Jittered(Lattice):
-        def generate(self, rp, size, _rng):
-            x = super().generate(rp, size, _rng)
+        def generate(self, scene, ri, rp, size, _rng):
+            x = super().generate(scene, ri, rp, size, _rng)
             return x + rng.uniform(-1, 1, x.shape) * 1e-9 * h
 
     scene = Scene([Region("a", rectangle(0, 0, 1, 1), seeding=Jittered("square", h=h))])

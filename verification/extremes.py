@@ -334,16 +334,15 @@ def contrast_study(ratios=(1.0, 1e3, 1e6, 1e8, 1e10), hs=(0.1, 0.05)):
 
 
 @dataclass(frozen=True)
-class JitteredLattice:
+class JitteredLattice(Lattice):
     """A square lattice whose seeds are moved by a uniform random vector of length up to
-    ``amplitude`` x h (a duck-typed seeding for meshing.tessellate)."""
+    ``amplitude`` x h."""
 
-    h: float
-    amplitude: float
+    amplitude: float = 0.0
     seed: int = 0
 
-    def generate(self, rp, size, rng):
-        pts = Lattice("square", h=self.h).generate(rp, size, rng)
+    def generate(self, scene, ri, rp, size, rng):
+        pts = super().generate(scene, ri, rp, size, rng)
         g = np.random.default_rng(self.seed)
         ang = 2 * np.pi * g.random(len(pts))
         rad = self.amplitude * self.h * g.random(len(pts))
@@ -378,14 +377,13 @@ def jitter_study(amplitudes=(0.0, 1e-12, 1e-9, 1e-7, 1e-6, 1e-5, 1e-3), h=0.05, 
 
 
 @dataclass(frozen=True)
-class AxisLattice:
+class AxisLattice(Lattice):
     """Square lattice with its first column moved to r = delta * h (axisymmetric tests)."""
 
-    h: float
-    delta: float
+    delta: float = 0.5
 
-    def generate(self, rp, size, rng):
-        pts = Lattice("square", h=self.h).generate(rp, size, rng)
+    def generate(self, scene, ri, rp, size, rng):
+        pts = super().generate(scene, ri, rp, size, rng)
         first = np.isclose(pts[:, 0], pts[:, 0].min())
         pts[first, 0] = self.delta * self.h
         return pts
