@@ -1,23 +1,27 @@
 """Static linear elasticity with the Voronoi-cell DEM of Mariotti and Monasse.
 
-Laws: /work/shared/FORMULATION.md (one elastic energy; K is its Hessian).
-Pipeline: Tessellation -> :func:`build_model` -> :class:`Problem` -> :func:`solve` ->
-:func:`link_forces`, :func:`particle_stress`, :func:`section_resultants`.
-Scene files (TOML): :func:`run_scene`; VTK: :mod:`dem_static.export`; pictures:
-:mod:`dem_static.plots`.
+The data flow, one module (or package) per stage:
+geometry, seeds and tessellation (:mod:`meshing`) -> model (:func:`build_model`, the laws of
+:mod:`dem_static.laws`) -> :class:`Problem` (conditions and loads) -> assembled system
+(:mod:`dem_static.assembly`) -> solver backend (:mod:`dem_static.solvers`) -> :class:`Solution`
+-> post-processing (:mod:`dem_static.post`), export (:mod:`dem_static.export`), scenes
+(:mod:`dem_static.scene`), the command line (:mod:`dem_static.cli`). Standard problems:
+:mod:`dem_static.gallery`. The laws: ../shared/FORMULATION.md (one elastic energy; K is its
+Hessian).
 """
 
 from .constraints import free_rigid_modes
-from .errors import SolverError, UnconstrainedModelError
-from .internal_forces import internal_forces
+from .errors import DemStaticError, SceneError, SolverError, UnconstrainedModelError
+from .forces import internal_forces
 from .materials import Material
 from .model import Model, build_model
 from .post import link_forces, particle_stress, section_resultants
 from .problem import Problem
-from .scene import SceneError, run_scene
+from .scene import run_scene
 from .solvers import Solution, solve
 
+__version__ = "0.2.0"
 __all__ = ["Material", "Model", "build_model", "Problem", "solve", "Solution",
            "link_forces", "particle_stress", "section_resultants", "internal_forces",
-           "free_rigid_modes", "SolverError", "UnconstrainedModelError", "run_scene",
-           "SceneError"]
+           "free_rigid_modes", "DemStaticError", "SolverError", "UnconstrainedModelError",
+           "run_scene", "SceneError", "__version__"]

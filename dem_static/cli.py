@@ -3,7 +3,8 @@
     dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
-                        [--vtk PATH] [--json]
+                        [--vtk PATH] [--json] [--quiet]
+    dem-static --version          (also: python -m dem_static ...)
 
 Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
 one-line messages on stderr with exit status 2; no traceback. ``verify`` exits with 1 when a
@@ -18,32 +19,30 @@ import sys
 
 
 def _girkmann(args) -> int:
-    from verification import girkmann as GK
-    from verification import girkmann_geometry as G
-    if args.vtk:                     # fail before the work, not after it
-        from dem_static.export import vtk_files
-        from dem_static.scene import check_writable
-        for path in vtk_files(args.vtk).values():
-            check_writable(path, "--vtk")
-    r = GK.run(size=args.size, junction_size=args.junction_size, layers=args.layers,
-               solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
-               shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
-    if args.vtk:
-        from dem_static.export import write_vtk
-        write_vtk(args.vtk, r["_problem"], r["_solution"], tessellation=_girkmann_tess(r))
-    out = {k: v for k, v in r.items() if not k.startswith("_")}
-    out["reference"] = {"Q": G.Q_REF, "M": G.M_REF, "source": "Devloo et al. 2013"}
+    from dem_static.gallery import girkmann as G
+    params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
+                  solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
+                  shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
+    if args.write_scene:            # the benchmark as an editable scene file, then stop
+        from dem_static.export import atomic_write
+        from dem_static.scene.spec import dump_toml
+        text = dump_toml(G.scene(**params))
+        atomic_write(args.write_scene, lambda tmp: open(tmp, "w").write(text))
+        print(f"wrote {args.write_scene} (run it with: dem-static run {args.write_scene})")
+        return 0
+    out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args), **params).items()
+           if not k.startswith("_")}
     if args.json:
         print(json.dumps(out))
         return 0
-    p = out["parameters"]
+    p, ref = out["parameters"], G.REFERENCE
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
           f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law {p['hoop']}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
-    print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {G.Q_REF})")
-    print(f"  M = {out['M']:10.3f} Nm/m  ({100 * out['M_error']:+.3f} % vs {G.M_REF})")
+    print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
+    print(f"  M = {out['M']:10.3f} Nm/m  ({100 * out['M_error']:+.3f} % vs {ref['M']})")
     print(f"  ring side: Q = {out['Q_ring']:.3f} N/m, M = {out['M_ring']:.3f} Nm/m (opposite)")
     print(f"  largest shell moment {out['M_max']:.2f} Nm/m at phi = {out['phi_max_deg']:.3f} deg, "
           f"{out['M_max_distance']:.3f} m from the junction")
@@ -56,23 +55,9 @@ def _girkmann(args) -> int:
     return 0
 
 
-def _girkmann_tess(r):
-    """The run's tessellation: ``r["_tess"]`` if the benchmark returns it, else the same
-    deterministic mesh rebuilt from the run's parameters (checked seed by seed)."""
-    import numpy as np
-
-    from verification import girkmann as GK
-    tess = r.get("_tess")
-    if tess is None:
-        tess = GK.build(**r["parameters"])[1]["tess"]
-    if not np.array_equal(tess.seeds, r["_problem"].model.x):
-        raise ValueError("--vtk: could not recover the run's tessellation")
-    return tess
-
-
 def _progress(args):
     from dem_static.scene import stderr_progress
-    return None if getattr(args, "quiet", False) else stderr_progress(f"dem-static {args.command}")
+    return None if args.quiet else stderr_progress(f"dem-static {args.command}")
 
 
 def _run(args) -> int:
@@ -97,8 +82,10 @@ def _verify(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from dem_static import __version__
     ap = argparse.ArgumentParser(prog="dem-static",
                                  description="Static linear elasticity with the Voronoi-cell DEM")
+    ap.add_argument("--version", action="version", version=f"dem-static {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     g = sub.add_parser("girkmann", help="the Girkmann benchmark (shell on a stiffening ring)")
     g.add_argument("--size", type=float, default=None,
@@ -122,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="random ring: spacing far from the junction")
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
     g.add_argument("--json", action="store_true", help="print one JSON object")
+    g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    g.add_argument("--write-scene", metavar="PATH",
+                   help="write the benchmark as a TOML scene file (with these options) and stop")
     g.set_defaults(func=_girkmann)
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
@@ -144,12 +134,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from dem_static.errors import SolverError, UnconstrainedModelError
+    from dem_static.errors import DemStaticError
     from meshing import GeometryError
     try:
         return args.func(args)
-    except (ValueError, KeyError, GeometryError, SolverError, UnconstrainedModelError,
-            OSError) as err:
+    except (DemStaticError, ValueError, KeyError, GeometryError, OSError, MemoryError) as err:
         message = err.args[0] if isinstance(err, KeyError) and err.args else err
         print(f"dem-static {args.command}: error: {message}", file=sys.stderr)
         return 2

@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .assembly import wall_spring_terms
+from .laws import wall_term
 from .errors import UnconstrainedModelError
 
 _REL_TOL = 1e-12    # eigenvalue / largest eigenvalue of the block: round-off of an exact zero
@@ -42,7 +42,8 @@ def free_rigid_modes(problem) -> list[str]:
         # Gram matrix with theta measured as a length h_i theta: diagonal (centred arms)
         gram = np.stack([count, count, np.bincount(comp, np.sum(arm**2, 1) + h**2, n_comp)], 1)
     R = sp.csr_matrix((vals, (rows, cols)), shape=(3 * N, n_modes * n_comp))
-    B, w, _ = wall_spring_terms(m, problem.walls())
+    walls = wall_term(m, problem.walls())
+    B, w = walls.B, walls.w
     BR = B.tocsr() @ R
     penalty_u = float(np.mean(m.k_spring)) if m.n_links else float(np.mean(m.K_s))
     pen = np.tile([penalty_u, penalty_u, 0.0], N)

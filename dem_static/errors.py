@@ -1,9 +1,18 @@
-"""Exceptions raised by dem_static."""
+"""Exceptions raised by dem_static: every expected failure is one of these, with a one-line
+message naming the problem (the command line prints it and exits with status 2)."""
 
 
-class UnconstrainedModelError(ValueError):
+class DemStaticError(Exception):
+    """Base of the package's own errors."""
+
+
+class SceneError(DemStaticError, ValueError):
+    """A scene that cannot be run; the message names the key, its value and the problem."""
+
+
+class UnconstrainedModelError(DemStaticError, ValueError):
     """The boundary conditions leave a rigid-body mode free (the message names it)."""
 
 
-class SolverError(RuntimeError):
+class SolverError(DemStaticError, RuntimeError):
     """A linear solve failed: singular factorisation, non-convergence or a non-finite result."""

@@ -111,12 +111,13 @@ def _xyz(xy: np.ndarray) -> np.ndarray:
 
 
 def _fields(problem, solution):
-    from .internal_forces import contact_forces
+    from .forces import contact_forces
     from .post import particle_stress
 
     m = problem.model
-    sigma = particle_stress(problem, solution)
-    eps_v = contact_forces(problem, solution.vector).eps_v
+    forces = contact_forces(problem, solution.vector)
+    sigma = particle_stress(problem, solution, forces)
+    eps_v = forces.eps_v
     N = m.n_particles
     T = np.zeros((N, 3, 3))
     T[:, 0, 0], T[:, 1, 1] = sigma[:, 0], sigma[:, 1]
@@ -128,26 +129,13 @@ def _fields(problem, solution):
     return sigma, names, T, eps_v
 
 
-def _tessellation(problem, tessellation):
-    tess = tessellation if tessellation is not None else getattr(problem, "tessellation", None)
-    if tess is None:
-        raise ValueError("write_vtk needs the tessellation (the cell polygons): pass "
-                         "tessellation=... or set problem.tessellation")
-    if tess.n_cells != problem.model.n_particles or \
-            not np.array_equal(tess.seeds, problem.model.x):
-        raise ValueError("the tessellation does not match the problem's particles")
-    return tess
-
-
-def particle_grid(problem, solution, tessellation=None, polydata=False):
+def particle_grid(problem, solution, polydata=False):
     """The particles as a pyvista grid of polygons (see module doc for the fields)."""
     import pyvista as pv
 
-    tess = _tessellation(problem, tessellation)
     m = problem.model
     N = m.n_particles
-    offsets = np.asarray(tess.cell_offsets, np.int64)
-    verts = np.asarray(tess.cell_vertices, float)
+    offsets, verts = m.cell_offsets, m.cell_vertices
     cells = _cell_array(offsets)
     points = _xyz(verts)
     if polydata:
@@ -173,7 +161,7 @@ def particle_grid(problem, solution, tessellation=None, polydata=False):
     return grid
 
 
-def link_grid(problem, solution, polydata=False, tessellation=None):
+def link_grid(problem, solution, polydata=False):
     """The links as lines between seeds, with their forces (see module doc)."""
     import pyvista as pv
 
@@ -188,7 +176,6 @@ def link_grid(problem, solution, polydata=False, tessellation=None):
     else:
         grid = pv.UnstructuredGrid(lines, np.full(L, pv.CellType.LINE, np.uint8), points)
     lf = link_forces(problem, solution)
-    tess = tessellation if tessellation is not None else getattr(problem, "tessellation", None)
     grid.cell_data["link_id"] = np.arange(L)
     grid.cell_data["i"] = m.link_i
     grid.cell_data["j"] = m.link_j
@@ -196,12 +183,11 @@ def link_grid(problem, solution, polydata=False, tessellation=None):
     grid.cell_data["normal_force"] = lf.normal
     grid.cell_data["tangential_force"] = lf.tangential
     grid.cell_data["moment"] = lf.moment
-    if tess is not None and tess.n_links == L:
-        grid.cell_data["interface"] = np.asarray(tess.link_tag)
+    grid.cell_data["interface"] = np.asarray(m.link_tag)
     return grid
 
 
-def revolved_grid(problem, solution, angle=90.0, steps=None, tessellation=None):
+def revolved_grid(problem, solution, angle=90.0, steps=None):
     """The axisymmetric section swept by ``angle`` degrees about the z axis into wedges.
 
     Each cell is fan-triangulated; each triangle and angular step is one wedge whose cell
@@ -216,10 +202,8 @@ def revolved_grid(problem, solution, angle=90.0, steps=None, tessellation=None):
         raise ValueError("revolve is only for axisymmetric models")
     if not (0 < angle <= 360):
         raise ValueError(f"revolve angle must be in (0, 360] degrees, got {angle!r}")
-    tess = _tessellation(problem, tessellation)
     steps = int(steps or max(4, math.ceil(angle / 5.0)))
-    offsets = np.asarray(tess.cell_offsets, np.int64)
-    verts = np.asarray(tess.cell_vertices, float)
+    offsets, verts = m.cell_offsets, m.cell_vertices
     counts = np.diff(offsets)
     N, M = len(counts), len(verts)
     # fan triangles (v0, vk, vk+1), k = 1 .. n-2, of every cell
@@ -265,8 +249,7 @@ def revolved_grid(problem, solution, angle=90.0, steps=None, tessellation=None):
 
 
 # ---------------------------------------------------------------- the writer
-def write_vtk(path, problem, solution, links=True, revolve=None, tessellation=None,
-              revolve_steps=None) -> dict:
+def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=None) -> dict:
     """Write the particles (and links, and a revolved view) to VTK files for ParaView.
 
     Parameters
@@ -278,22 +261,17 @@ def write_vtk(path, problem, solution, links=True, revolve=None, tessellation=No
         Also write the links file.
     revolve : float, optional
         Axisymmetric models only: sweep the section by this angle (degrees) into 3D.
-    tessellation : Tessellation, optional
-        The cell polygons; default ``problem.tessellation`` (set by
-        :func:`dem_static.run_scene`).
 
     Returns
     -------
     dict of the files written, as in :func:`vtk_files`.
     """
-    files, writers = vtk_writers(path, problem, solution, links, revolve, tessellation,
-                                 revolve_steps)
+    files, writers = vtk_writers(path, problem, solution, links, revolve, revolve_steps)
     atomic_write_many(writers)
     return files
 
 
-def vtk_writers(path, problem, solution, links=True, revolve=None, tessellation=None,
-                revolve_steps=None):
+def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None):
     """The grids of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
     for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
     write)."""
@@ -301,11 +279,10 @@ def vtk_writers(path, problem, solution, links=True, revolve=None, tessellation=
     if revolve and not problem.model.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
     poly = Path(path).suffix == ".vtp"
-    grids = {"particles": particle_grid(problem, solution, tessellation, polydata=poly)}
+    grids = {"particles": particle_grid(problem, solution, polydata=poly)}
     if links:
-        grids["links"] = link_grid(problem, solution, polydata=poly, tessellation=tessellation)
+        grids["links"] = link_grid(problem, solution, polydata=poly)
     if revolve:
-        grids["revolved"] = revolved_grid(problem, solution, revolve, revolve_steps,
-                                          tessellation)
+        grids["revolved"] = revolved_grid(problem, solution, revolve, revolve_steps)
     return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))
                    for k, g in grids.items()}

@@ -4,14 +4,16 @@ The per-particle costs are measured (``python3 -m verification.scaling``: peak r
 memory, ``ru_maxrss``, of one subprocess per size, plane-strain blocks of hexagonal and
 Lloyd-relaxed cells, nu = 0.3; see verification/results/scaling_report.md):
 
-- the interpreter with numpy, scipy, shapely and pyamg loaded: ``BASE_BYTES`` (77 MB);
+- the interpreter with numpy, scipy, shapely and pyamg loaded: ``BASE_BYTES`` (80 MB;
+  measured 77 MB);
 - tessellation + model + assembly: ``MESH_ASSEMBLY_BYTES`` per particle (measured peak after
   the assembly: 6.9 ... 8.8 kB per particle, 3e4 ... 1e6 particles; the tessellation alone
   1.5 kB; the COO operators and the 3N x 3N stiffness, about 45 nonzeros per row, dominate);
 - ``amg``: the smoothed-aggregation hierarchy and the CG vectors on top of that,
   ``AMG_BYTES`` per particle (measured total peak 7.5 ... 9.9 kB per particle, 1e5 ... 1e6;
   7.5 GB at 1e6 particles);
-- ``direct``: the SuperLU factors (default ordering COLAMD), whose fill grows faster than N:
+- ``direct``: the SuperLU factors (fitted with the former default ordering COLAMD; the
+  present MMD_AT_PLUS_A fills less, so this is an upper bound), whose fill grows faster than N:
   ``DIRECT_FILL_BYTES * N ** DIRECT_FILL_EXPONENT`` (fitted on the hexagonal block, 1e4 and
   3e4 particles: 28 and 43 kB per particle; the Lloyd block fits N^1.27, the Girkmann scene
   (nu = 0, layered shell) N^1.18 with 17 kB per particle at 1.1e5. Beyond 3e4 it is an

@@ -1,6 +1,8 @@
 """The DEM model: per-link, per-particle and per-free-face arrays derived from a tessellation.
 
-Every quantity follows FORMULATION.md, "Particles, links, modes". Units: SI (m, Pa, N);
+Every quantity follows FORMULATION.md, "Particles, links, modes"; the stiffnesses come from
+the laws of :mod:`dem_static.laws`. The model keeps the cell polygons (for export, loads and
+post-processing), so nothing downstream needs the tessellation. Units: SI (m, Pa, N);
 in axisymmetric mode surfaces and volumes are per radian.
 """
 
@@ -12,9 +14,9 @@ import warnings
 
 import numpy as np
 
-from .materials import MODES, Material, free_volume_coefficient, lame_lambda, spring_modulus
-
-DIM = 2  # d in eqs. 4 and 12 (2D)
+from . import laws
+from .laws import DIM
+from .materials import MODES, Material
 
 
 @dataclass(eq=False)
@@ -22,11 +24,9 @@ class Model:
     """Arrays of a DEM model (N particles, L links, F free faces).
 
     Link stiffnesses between two materials use the series (Reuss) combination of the two
-    half-links of length D/2 from each seed to the Voronoi face:
-    ``K_s,f = 2 K_i K_j / (K_i + K_j)`` and the same for ``E`` in the flexion stiffness.
-    It is exact for a stack of materials loaded across their interfaces (tested).
-    ``V_c, V_F, phi, g`` are those of the bare model (every free face free); a problem with
-    walls recomputes them with :func:`volume_fractions`.
+    half-links (:func:`dem_static.laws.series`). ``V_c, V_F, phi, g`` are those of the bare
+    model (every free face free); a problem with walls recomputes them with
+    :func:`dem_static.laws.volume_fractions`.
     """
 
     mode: str
@@ -43,6 +43,7 @@ class Model:
     weight_area: np.ndarray  # (N,) integral of w over the cell (t A or integral of r)
     E: np.ndarray
     nu: np.ndarray
+    density: np.ndarray    # (N,) kg/m^3 of the particle's material
     K_s: np.ndarray        # (N,) eq. 16
     lam: np.ndarray        # (N,) eq. 17 (lambda* in plane stress)
     mu: np.ndarray         # (N,) K_s / 2
@@ -62,6 +63,7 @@ class Model:
     I: np.ndarray          # (L,) second moment of the face about c
     k_spring: np.ndarray   # (L,) K_s S / D
     k_flex: np.ndarray     # (L,) beta E I / D
+    link_tag: np.ndarray   # (L,) -1 inside a region, else the index in tags of its interface
     # free faces
     face_cell: np.ndarray  # (F,)
     face_tag: np.ndarray   # (F,)
@@ -71,6 +73,10 @@ class Model:
     face_h: np.ndarray     # (F,) distance seed-face line
     face_volume: np.ndarray  # (F,) (1/d) h S: free volume, or contact volume of a wall
     k_wall: np.ndarray     # (F,) K_s S / h of a wall half-link
+    # cells (particle k: cell_vertices[cell_offsets[k]:cell_offsets[k+1]], CCW)
+    cell_offsets: np.ndarray
+    cell_vertices: np.ndarray
+    weight_centroid: np.ndarray  # (N, 2) int x w dA / int w dA (w = r or t)
     # axisymmetric hoop law (see hoop_moments): eps^theta_i = (u_r,i - hoop_d_i theta_i) / r_i
     # and W_hoop = mu [m0 u_r^2 - 2 m1 u_r theta + m2 theta^2]
     hoop: str = "seed"
@@ -92,6 +98,12 @@ class Model:
     @property
     def axisymmetric(self) -> bool:
         return self.mode == "axisymmetric"
+
+    def links_with_tag(self, tag: str) -> np.ndarray:
+        """Indices of the interface links carrying ``tag`` (e.g. ``"shell|ring"``)."""
+        if tag not in self.tags:
+            raise KeyError(f"unknown tag {tag!r}; the model has {list(self.tags)}")
+        return np.flatnonzero(self.link_tag == self.tags.index(tag))
 
     @property
     def cell_size(self) -> np.ndarray:
@@ -129,7 +141,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
     if hoop not in ("seed", "cell"):
         raise ValueError(f"unknown hoop law {hoop!r}; choose 'seed' or 'cell'")
     _check_tessellation(tess, mode)
-    E, nu = _particle_materials(tess, materials)
+    E, nu, density = _particle_materials(tess, materials)
     _warn_extremes(tess, mode, E, nu)
 
     x = np.asarray(tess.seeds, float)
@@ -151,99 +163,37 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
     face_h = np.asarray(tess.face_distance, float)
     face_cell = np.asarray(tess.face_cell, np.int64)
 
-    K_s = spring_modulus(E, nu)
-    k_spring = _series(K_s[i], K_s[j]) * S / D
-    k_flex = beta * _series(E[i], E[j]) * I / D
+    K_s = laws.spring_modulus(E, nu)
+    k_spring = laws.spring_stiffness(K_s[i], K_s[j], S, D)
+    k_flex = laws.flexion_stiffness(beta, E[i], E[j], I, D)
     N = x.shape[0]
     V_c_links = (np.bincount(i, 0.5 * D * S, N) + np.bincount(j, 0.5 * D * S, N)) / DIM  # eq. 4
     face_volume = face_h * face_S / DIM
     V = A * x[:, 0] if axi else A * thickness
+    offsets = np.asarray(tess.cell_offsets, np.int64)
+    vertices = np.asarray(tess.cell_vertices, float)
+    from meshing.ragged import weighted_moments
+    w_area, w_x = weighted_moments(offsets, vertices, (lambda q: q[:, 0]) if axi else None)
     model = Model(
         mode=mode, thickness=float(thickness), beta=float(beta), tags=tuple(tess.tags),
         region_names=tuple(tess.region_names), x=x, region=np.asarray(tess.region, np.int64),
         A=A, V=V, r=x[:, 0].copy(),
         weight_area=np.asarray(tess.cell_r_area, float) if axi else A * thickness,
-        E=E, nu=nu, K_s=K_s, lam=lame_lambda(E, nu, mode), mu=K_s / 2.0,
-        c_free=free_volume_coefficient(nu, mode), V_c_links=V_c_links,
+        E=E, nu=nu, density=density, K_s=K_s, lam=laws.lame_lambda(E, nu, mode),
+        mu=K_s / 2.0, c_free=laws.free_volume_coefficient(nu, mode), V_c_links=V_c_links,
         V_c=None, V_F=None, phi=None, g=None,
         link_i=i, link_j=j, D=D, n=n, c=c, S=S, I=I, k_spring=k_spring, k_flex=k_flex,
+        link_tag=np.asarray(tess.link_tag, np.int64),
         face_cell=face_cell, face_tag=np.asarray(tess.face_tag, np.int64), face_c=face_c,
         face_n=np.asarray(tess.face_normal, float), face_S=face_S, face_h=face_h,
-        face_volume=face_volume, k_wall=K_s[face_cell] * face_S / face_h)
-    model.V_c, model.V_F, model.phi, model.g = volume_fractions(
-        model, np.zeros(model.n_faces, bool))
+        face_volume=face_volume, k_wall=laws.wall_stiffness(K_s[face_cell], face_S, face_h),
+        cell_offsets=offsets, cell_vertices=vertices, weight_centroid=w_x / w_area[:, None])
+    model.V_c, model.V_F, model.phi, model.g = laws.volume_fractions(
+        V_c_links, face_cell, face_volume, np.zeros(model.n_faces, bool), model.c_free)
     if axi:
         model.hoop = hoop
-        model.hoop_d, model.hoop_m = hoop_moments(tess, hoop)
+        model.hoop_d, model.hoop_m = laws.hoop_moments(x, A, offsets, vertices, hoop)
     return model
-
-
-def hoop_moments(tess, hoop="seed"):
-    """Offsets d_i and moments m_k = (1/r_i) int (z - z_i)^k dA (k = 0, 1, 2) of the hoop law.
-
-    A particle moves rigidly, u_r(x) = u_r,i - theta_i (z - z_i), so its hoop energy
-    1/2 int 2 mu (u_r / r)^2 r dA, with 1/r taken at the seed, is
-    mu [m0 u_r,i^2 - 2 m1 u_r,i theta_i + m2 theta_i^2] ("cell"); the volumetric term takes
-    the volume-averaged hoop strain (u_r,i - d_i theta_i) / r_i, d_i = zbar_i - z_i. Taking
-    1/r at the seed keeps the law identical to eq. 20 for theta = 0, so u_r = a r stays exact.
-    "seed" (eq. 20): m0 = A_i / r_i, m1 = m2 = 0, d_i = 0, i.e. W = 1/2 2 mu A_i r_i (u_r,i/r_i)^2.
-    """
-    x = np.asarray(tess.seeds, float)
-    n = len(x)
-    A = np.asarray(tess.area, float)
-    if hoop == "seed":
-        return np.zeros(n), np.stack([A / x[:, 0], np.zeros(n), np.zeros(n)])
-    off, v = np.asarray(tess.cell_offsets), np.asarray(tess.cell_vertices, float)
-    cell = np.repeat(np.arange(n), np.diff(off))
-    nxt = np.arange(1, len(v) + 1)
-    nxt[off[1:] - 1] = off[:-1]
-    p, q = v - x[cell], v[nxt] - x[cell]               # relative to the seed: no cancellation
-    cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
-    s1 = np.bincount(cell, cross * (p[:, 1] + q[:, 1]), n) / 6.0            # int (z - z_i)
-    s2 = np.bincount(cell, cross * (p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2), n) / 12.0
-    r = x[:, 0]
-    return s1 / A, np.stack([A / r, s1 / r, s2 / r])
-
-def volume_fractions(model: Model, contact_faces: np.ndarray):
-    """Contact and free volumes, free fraction and g_i (eqs. 4, 6, 12; FORMULATION.md 3).
-
-    A wall face (``contact_faces[k]`` True) is a contact with D = 2h: it adds (1/d) h S to
-    V^c; every other free face adds the same amount to V^F.
-
-    Returns
-    -------
-    V_c, V_F, phi, g : (N,) arrays
-    """
-    N = model.n_particles
-    wall = np.asarray(contact_faces, bool)
-    V_c = model.V_c_links + np.bincount(model.face_cell[wall], model.face_volume[wall], N)
-    V_F = np.bincount(model.face_cell[~wall], model.face_volume[~wall], N)
-    phi = V_F / (V_c + V_F)
-    g = 1.0 / (1.0 + DIM * model.c_free * phi)                      # eq. 12
-    return V_c, V_F, phi, g
-
-
-def traction_strain_shift(model: Model, contact_faces: np.ndarray, sigma_n) -> np.ndarray:
-    """s_i of eps^v_i = g_i (e_i [+ eps^theta_i] + s_i) for loaded free faces (N,).
-
-    The paper's free-volume correction (eqs. 8-12) takes sigma_nn = 0 on every free face.
-    With an applied normal traction sigma_n the same balance, eps_nn = (sigma_n - lambda
-    eps^v) / (2 mu) on the face, gives e_i = eps^v (1 + d c phi_i) - (d / (2 mu V_i)) sum_f
-    V^F_f sigma_n,f, i.e. the shift s_i = (d / (2 mu_i V_i)) sum_{loaded free f} V^F_f
-    sigma_n,f. It is zero without tractions (the paper's law) and makes uniform stress
-    states under tractions exact on lattices (tested; an extension of FORMULATION.md 3).
-    """
-    N = model.n_particles
-    if sigma_n is None:
-        return np.zeros(N)
-    free = ~np.asarray(contact_faces, bool)
-    w = model.face_volume[free] * np.asarray(sigma_n, float)[free]
-    return DIM * np.bincount(model.face_cell[free], w, N) / (2.0 * model.mu * model.V)
-
-
-def _series(a, b):
-    """Series combination of two half-links of equal length: 2ab/(a+b) (= a if a == b)."""
-    return np.where(a == b, a, 2.0 * a * b / (a + b))
 
 
 def _particle_materials(tess, materials):
@@ -266,8 +216,9 @@ def _particle_materials(tess, materials):
         raise TypeError("materials must be a Material or a dict {region name: Material}")
     E = np.array([m.E for m in table], float)
     nu = np.array([m.nu for m in table], float)
+    rho = np.array([m.density for m in table], float)
     region = np.asarray(tess.region, np.int64)
-    return E[region], nu[region]
+    return E[region], nu[region], rho[region]
 
 
 def _warn_extremes(tess, mode, E, nu):

@@ -2,13 +2,15 @@
 
 Each operator maps the 3N DOF vector u (DOF 3i+k: u_x, u_y, theta of particle i) to a
 kinematic quantity of FORMULATION.md. Only geometry goes in here; the laws (weights) are in
-:mod:`dem_static.assembly`.
+:mod:`dem_static.laws`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+
+from meshing.ragged import cross
 
 
 def coo(rows, cols, vals, shape) -> sp.coo_matrix:
@@ -41,7 +43,7 @@ def normal_displacement(n_particles, cell, arm, normal) -> sp.coo_matrix:
     m = np.arange(len(cell))
     rows = np.repeat(m[:, None], 3, axis=1)
     cols = np.stack([3 * cell, 3 * cell + 1, 3 * cell + 2], axis=1)
-    vals = np.stack([normal[:, 0], normal[:, 1], _cross(arm, normal)], axis=1)
+    vals = np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
     return coo(rows, cols, vals, (len(cell), 3 * n_particles))
 
 
@@ -91,20 +93,15 @@ def hoop_strain(model) -> sp.coo_matrix:
                np.r_[1.0 / model.r, -model.hoop_d / model.r], (N, 3 * N))
 
 
-def hoop_energy_terms(model):
-    """(B, w) pairs of W_hoop = mu [m0 u_r^2 - 2 m1 u_r theta + m2 theta^2] written as
-    mu m0 (u_r - (m1/m0) theta)^2 + mu (m2 - m1^2/m0) theta^2 (eq. 20 for the seed law)."""
+def hoop_combination(model, ratio) -> sp.coo_matrix:
+    """(N x 3N): u_r,i - ratio_i theta_i, the first square of the hoop energy (laws.hoop_weights)."""
     N = model.n_particles
     p = np.arange(N)
-    m0, m1, m2 = model.hoop_m
-    B1 = coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2], np.r_[np.ones(N), -m1 / m0], (N, 3 * N))
-    terms = [(B1, 2.0 * model.mu * m0)]
-    own = np.maximum(m2 - m1 * m1 / m0, 0.0)
-    if np.any(own > 0):
-        terms.append((coo(p, 3 * p + 2, np.ones(N), (N, 3 * N)), 2.0 * model.mu * own))
-    return terms
+    return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2], np.r_[np.ones(N), -ratio], (N, 3 * N))
 
 
-def _cross(a, b):
-    """z component of a x b for (M, 2) arrays."""
-    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+def particle_rotation(model) -> sp.coo_matrix:
+    """(N x 3N): theta_i."""
+    N = model.n_particles
+    p = np.arange(N)
+    return coo(p, 3 * p + 2, np.ones(N), (N, 3 * N))

@@ -3,13 +3,13 @@
 - :func:`plot_deformed` -- the particles before and after, displacements magnified;
 - :func:`plot_field` -- one stress component (or any per-particle array) coloured on the cells;
 - :func:`plot_moment_curve` -- the Girkmann meridional moment along the shell
-  (``verification.girkmann.run(...)["_moment_curve"]``);
+  (``dem_static.gallery.girkmann.run(...)["_moment_curve"]``);
 - :func:`plot_convergence` -- errors against spacing on log axes with reference slopes;
 - :func:`screenshot` -- a pyvista off-screen rendering of the particles (VTK's off-screen
   OpenGL; falls back to :func:`plot_field` when no rendering context can be made).
 
-Each function takes a :class:`dem_static.scene.SceneResult`, or ``(problem, solution)`` with
-the tessellation given or set as ``problem.tessellation``; it returns the matplotlib Figure
+Each function takes a :class:`dem_static.scene.SceneResult`, or ``(problem, solution)`` (the
+cell polygons are the model's); it returns the matplotlib Figure
 and, with ``path``, writes a PNG atomically. Cells are drawn as one PolyCollection per vertex
 count (a handful of arrays, no loop over cells).
 
@@ -27,14 +27,14 @@ __all__ = ["plot_deformed", "plot_field", "plot_moment_curve", "plot_convergence
            "screenshot", "cell_polygons"]
 
 
-def _parts(obj, solution=None, tessellation=None):
-    """(problem, solution, tessellation) from a SceneResult or a (problem, solution) pair."""
+def _parts(obj, solution=None):
+    """(problem, solution, model: the cell polygons) from a SceneResult or a (problem,
+    solution) pair."""
     if hasattr(obj, "problem") and hasattr(obj, "summary"):
-        return obj.problem, obj.solution, obj.tessellation
-    tess = tessellation if tessellation is not None else getattr(obj, "tessellation", None)
-    if solution is None or tess is None:
-        raise ValueError("give a SceneResult, or a problem with its solution and tessellation")
-    return obj, solution, tess
+        return obj.problem, obj.solution, obj.problem.model
+    if solution is None:
+        raise ValueError("give a SceneResult, or a problem and its solution")
+    return obj, solution, obj.model
 
 
 def _figure(figsize=(7.0, 4.5)):
@@ -85,11 +85,11 @@ def deformed_vertices(problem, solution, tess, scale):
     return v + scale * (solution.u[owner] + th * np.column_stack([-arm[:, 1], arm[:, 0]]))
 
 
-def plot_deformed(obj, solution=None, tessellation=None, scale=None, path=None, ax=None,
+def plot_deformed(obj, solution=None, scale=None, path=None, ax=None,
                   title=None):
     """The undeformed cells (grey outlines) and the deformed ones (filled), magnified by
     ``scale`` (default: largest displacement drawn as 10 % of the model's size)."""
-    problem, sol, tess = _parts(obj, solution, tessellation)
+    problem, sol, tess = _parts(obj, solution)
     size = float(np.ptp(tess.cell_vertices, axis=0).max())
     umax = float(np.hypot(*sol.u.T).max())
     if scale is None:
@@ -125,7 +125,7 @@ def _axes_labels(ax, problem):
     ax.set_ylabel("z (m)" if axi else "y (m)")
 
 
-def plot_field(obj, solution=None, tessellation=None, component="sxx", values=None,
+def plot_field(obj, solution=None, component="sxx", values=None,
                path=None, ax=None, cmap="RdBu_r", window=None, title=None, edges=True,
                symmetric=True):
     """A stress component (``sxx syy sxy`` or ``srr szz srz stt``; Pa) or any per-particle
@@ -134,7 +134,7 @@ def plot_field(obj, solution=None, tessellation=None, component="sxx", values=No
     from matplotlib.colors import Normalize
 
     from .post import particle_stress
-    problem, sol, tess = _parts(obj, solution, tessellation)
+    problem, sol, tess = _parts(obj, solution)
     label = component
     if values is None:
         names = (("srr", "szz", "srz", "stt") if problem.model.axisymmetric
@@ -174,7 +174,7 @@ def plot_field(obj, solution=None, tessellation=None, component="sxx", values=No
 def plot_moment_curve(phi_b, M_b, path=None, ax=None, reference=-36.79, window=None):
     """Girkmann: the meridional moment M (N m/m) against the distance from the junction
     along the mid-surface, s = Rm (alpha - phi), with the reference junction moment."""
-    from verification import girkmann_geometry as G
+    from .gallery import girkmann as G
     s = G.RM * (G.ALPHA - np.asarray(phi_b))
     fig = ax.figure if ax is not None else _figure((7.0, 4.0))
     ax = ax or fig.add_subplot()
@@ -214,20 +214,20 @@ def plot_convergence(h, errors, labels=None, orders=(1, 2), path=None, ax=None,
     return _save(fig, path)
 
 
-def screenshot(obj, path, solution=None, tessellation=None, component="srr", window=None,
+def screenshot(obj, path, solution=None, component="srr", window=None,
                window_size=(1200, 900), edges=True, symmetric=True, title=None):
     """An off-screen pyvista rendering of the particles coloured by ``component`` (a cell
     array of :func:`dem_static.export.particle_grid`), cropped to ``window`` = (xmin, xmax,
     ymin, ymax) (whole cells). ``symmetric``: a diverging colour scale centred on zero, else
     the data range. Returns "pyvista", or "matplotlib" when VTK cannot render off screen and
     the same view was drawn with :func:`plot_field` instead."""
-    problem, sol, tess = _parts(obj, solution, tessellation)
+    problem, sol, tess = _parts(obj, solution)
     try:
         import pyvista as pv
 
         from .export import particle_grid
         pv.OFF_SCREEN = True
-        grid = particle_grid(problem, sol, tess)
+        grid = particle_grid(problem, sol)
         if window is not None:
             grid = grid.clip_box([window[0], window[1], window[2], window[3], -1, 1],
                                  invert=False, crinkle=True)
@@ -253,30 +253,28 @@ def screenshot(obj, path, solution=None, tessellation=None, component="srr", win
     except Exception as err:        # no OpenGL context: say so, draw it with matplotlib
         print(f"pyvista off-screen rendering failed ({err}); drawing with matplotlib",
               file=sys.stderr)
-        plot_field(problem, sol, tess, component=component, window=window, path=path,
+        plot_field(problem, sol, component=component, window=window, path=path,
                    symmetric=symmetric, cmap="RdBu_r" if symmetric else "viridis", title=title)
         return "matplotlib"
 
 
 def readme_figures(outdir) -> dict:
     """The README pictures: Girkmann junction (pyvista), moment curve, cantilever."""
-    from verification import girkmann as GK
-    from verification import girkmann_geometry as G
-
+    from .gallery import girkmann as G
+    from .gallery import scene_path
     from .scene import run_scene
-    from .verify import SCENES
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     files = {}
-    g = run_scene(SCENES / "girkmann.toml", write=False)
+    r = G.run()
+    g = r["_result"]
     w = (G.R0 - 0.25, G.R0 + G.A_RING + 0.05, G.Z0 - 0.05, G.Z1 + 0.3)
     files["girkmann_junction"] = out / "girkmann_junction.png"
     files["renderer"] = screenshot(g, files["girkmann_junction"], component="stt", window=w,
                                    symmetric=False, title="hoop stress (Pa)")
-    r = GK.run(ring="hex")
     files["girkmann_moment"] = out / "girkmann_moment.png"
     plot_moment_curve(*r["_moment_curve"], path=files["girkmann_moment"])
-    c = run_scene(SCENES / "cantilever.toml", write=False)
+    c = run_scene(scene_path("cantilever"), write=False)
     files["cantilever_deformed"] = out / "cantilever_deformed.png"
     plot_deformed(c, path=files["cantilever_deformed"])
     files["cantilever_sxx"] = out / "cantilever_sxx.png"

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .internal_forces import contact_forces
+from .forces import contact_forces
 
 
 @dataclass(eq=False)
@@ -29,26 +29,27 @@ class LinkForces:
     moment: np.ndarray
 
 
-def link_forces(problem, solution) -> LinkForces:
-    """Forces and flexion moments of every link (F_f = dW/dDelta_f on i, applied at c_f)."""
+def link_forces(problem, solution, forces=None) -> LinkForces:
+    """Forces and flexion moments of every link (F_f = dW/dDelta_f on i, applied at c_f).
+    ``forces``: the :func:`~dem_static.forces.contact_forces` of this solution, if known."""
     m = problem.model
-    cf = contact_forces(problem, solution.vector)
+    cf = contact_forces(problem, solution.vector) if forces is None else forces
     F = cf.link_force
     t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
     return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment)
 
 
-def particle_stress(problem, solution) -> np.ndarray:
+def particle_stress(problem, solution, forces=None) -> np.ndarray:
     """Love-Weber stress sigma_i = (1/V_i) sum_f sym((c_f - x_i) (x) F_f) of every particle.
 
     The sum runs over the links, the wall faces (their reactions) and the free faces with
     their applied tractions (body forces are not included). Returns (N, 3) [sxx, syy, sxy],
     or (N, 4) [srr, szz, srz, stt] in axisymmetric mode with the hoop stress
-    sigma_tt = 2 mu eps_theta + lambda eps_v.
+    sigma_tt = 2 mu eps_theta + lambda eps_v. ``forces`` as in :func:`link_forces`.
     """
     m = problem.model
     N = m.n_particles
-    cf = contact_forces(problem, solution.vector)
+    cf = contact_forces(problem, solution.vector) if forces is None else forces
     i, j = m.link_i, m.link_j
     cell_w = m.face_cell[cf.wall_faces]
     traction = problem.traction_forces()

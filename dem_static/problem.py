@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from meshing.ragged import cross
+
 from .assembly import assemble_stiffness
 from .model import Model
 from .walls import Walls
@@ -48,7 +50,7 @@ class Problem:
     Examples
     --------
     >>> from dem_static import Material, build_model, Problem, solve
-    >>> from dem_static.testing import square_lattice
+    >>> from dem_static.gallery.lattices import square_lattice
     >>> p = Problem(build_model(square_lattice(4, 4, 0.25), Material(1.0, 0.25)))
     >>> p.prescribe("bottom", (0.0, 0.0)); p.traction("top", (0.0, 1e-3))
     >>> bool(solve(p).u[:, 1].max() > 0)
@@ -64,6 +66,7 @@ class Problem:
         self._fixed = np.zeros(3 * N, bool)
         self._fixed_value = np.zeros(3 * N)
         self._loads = np.zeros((N, 3))
+        self._body = np.zeros(3)                      # resultant of the body forces
         self._face_force = np.zeros((F, 2))           # applied traction forces t S_f
 
     # ------------------------------------------------------------ boundary conditions
@@ -107,12 +110,34 @@ class Problem:
         normal = self.model.face_n[faces]
         self.traction(tag, lambda x: -pn[:, None] * normal)
 
-    def body_force(self, region, b):
+    def body_force(self, region, b, moment=True):
         """Body force ``b`` (N/m^3; 2-vector or callable x(n,2) -> (n,2) at the seeds) in the
-        cells of ``region``: F_i = b * integral of w over the cell."""
-        cells = np.flatnonzero(self.model.region == self._region_id(region))
-        F = _vector_field(b, self.model.x[cells], "b") * self.model.weight_area[cells, None]
+        cells of ``region``: F_i = b * integral of w over the cell at the seed, and with
+        ``moment`` (default) its moment about the seed, (c_i - x_i) x F_i with c_i the
+        w-weighted centroid of the cell: the work-equivalent load of the particle's rigid
+        motion. Without it the weight of a cell whose seed is off its centroid acts at the
+        wrong point (a spurious distributed moment; measured on the graded Girkmann shell)."""
+        m = self.model
+        cells = np.flatnonzero(m.region == self._region_id(region))
+        F = _vector_field(b, m.x[cells], "b") * m.weight_area[cells, None]
         np.add.at(self._loads, (cells[:, None], [0, 1]), F)
+        self._body[:2] += F.sum(axis=0)
+        if moment:
+            arm = m.weight_centroid[cells] - m.x[cells]
+            np.add.at(self._loads[:, 2], cells, cross(arm, F))
+
+    def balancing_pressure(self, tag) -> float:
+        """The uniform pressure on ``tag`` whose resultant cancels the body forces applied so
+        far along the edge's mean outward normal n = sum n_f S_f / |sum n_f S_f| (Pa):
+        p = (F_body . n) / |sum n_f S_f|, e.g. a support reaction spread over a base."""
+        faces = self.faces(tag)
+        m = self.model
+        area = np.einsum("ij,i->j", m.face_n[faces], m.face_S[faces])
+        size = float(np.hypot(*area))
+        if size == 0:
+            raise ValueError(f"tag {tag!r}: its faces have no net normal (a closed curve?); "
+                             "a balancing pressure needs an open edge")
+        return float(self._body[:2] @ (area / size)) / size
 
     def point_force(self, particle, F, torque=0.0):
         """Force ``F`` (N, 2-vector or (n, 2)) and ``torque`` (N m) at the seeds of

@@ -1,8 +1,8 @@
 """``dem-static verify``: patch tests and analytic checks on the example scenes, in seconds.
 
-Every check runs a scene of ``verification/scenes/`` (or a variant of it made by changing a
-few keys of the same dict) through :func:`dem_static.run_scene` and compares with the exact
-answer. A row of the table is one number:
+Every check runs an example scene of :mod:`dem_static.gallery` (or a variant of it made by
+changing a few keys of the same dict) through :func:`dem_static.run_scene` and compares with
+the exact answer. A row of the table is one number:
 
 - ``error`` is relative to the reference scale named in the row (``|value - reference| /
   scale``), and a check passes when ``error <= tol``;
@@ -19,18 +19,12 @@ True
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from .scene import Stages, load_scene, run_scene
-
-SCENES = Path(__file__).resolve().parent.parent / "verification" / "scenes"
-
-
-def scene(name: str) -> dict:
-    """The example scene ``verification/scenes/<name>.toml`` as a dict."""
-    return load_scene(SCENES / f"{name}.toml")
+from .gallery import girkmann as G
+from .gallery import scene
+from .scene import Stages, run_scene
 
 
 def _row(check, quantity, value, reference, scale, tol, **extra):
@@ -147,18 +141,11 @@ def check_cantilever():
 
 def check_girkmann(junction=0.01, far=0.05, layers=6):
     """Q and M at the junction on a coarse Girkmann mesh, against Devloo et al. (2013)."""
-    d = scene("girkmann")
-    d["size_field"]["h_far"] = far
-    d["size_field"]["refinements"][0]["h"] = junction
-    d["regions"][0]["seeding"]["layers"] = layers
-    d["regions"][1]["seeding"]["h"] = max(junction, 0.06 / layers)
-    r = _run(d)
-    j = r.summary["sections"]["junction"]["per_length"]
-    Q_REF, M_REF = 943.65, -36.79
+    r = G.run(junction_size=junction, size=far, layers=layers)
+    Q_REF, M_REF = G.REFERENCE["Q"], G.REFERENCE["M"]
     tag = f"girkmann h={junction:g}/{far:g}"
-    return [_row(tag, "Q (N/m)", j["Q"], Q_REF, abs(Q_REF), 0.01,
-                 particles=r.summary["particles"]),
-            _row(tag, "M (N m/m)", j["M"], M_REF, abs(M_REF), 0.03)]
+    return [_row(tag, "Q (N/m)", r["Q"], Q_REF, abs(Q_REF), 0.01, particles=r["particles"]),
+            _row(tag, "M (N m/m)", r["M"], M_REF, abs(M_REF), 0.03)]
 
 
 CHECKS = {"patch": check_patch, "patch_affine": check_patch_affine,

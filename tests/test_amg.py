@@ -6,8 +6,13 @@ import pytest
 import scipy.sparse.linalg as spla
 
 from dem_static import Material, Problem, SolverError, build_model
-from dem_static.amg import amg_solve, near_nullspace
-from dem_static.testing import square_lattice
+from dem_static.solvers import FreeSystem, near_nullspace
+from dem_static.solvers.amg import run as amg_run
+
+
+def amg_solve(p, K, b, free, tol, maxiter, options):
+    return amg_run(FreeSystem(K, b, free, np.zeros(len(b)), p.model, b), tol, maxiter, **options)
+from dem_static.gallery.lattices import square_lattice
 
 
 def system(problem):
@@ -30,7 +35,7 @@ def lattice_problem(n=12, mode="plane_strain", nu=0.25):
 
 @pytest.fixture(scope="module")
 def girkmann():
-    from verification.girkmann import build
+    from dem_static.gallery.girkmann import build
     # graded: 6 layers of 0.01 m at the junction, cells 0.04 m long far from it (6 266
     # particles); the shell is 0.06 m thick and 16 m long
     problem, _ = build(size=0.04, junction_size=0.01)

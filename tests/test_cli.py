@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = ROOT / "verification" / "scenes"
+SCENES = ROOT / "dem_static" / "gallery" / "scenes"
 
 PLATE = """
 mode = "plane_stress"

@@ -5,7 +5,7 @@ import pytest
 
 from dem_static import Material, Problem, build_model, internal_forces
 from dem_static.assembly import assemble_stiffness
-from dem_static.testing import block
+from dem_static.gallery.lattices import block
 
 MODES = ["plane_strain", "plane_stress", "axisymmetric"]
 

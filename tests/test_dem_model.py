@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from dem_static import Material, Problem, build_model
-from dem_static.materials import free_volume_coefficient, lame_lambda, spring_modulus
-from dem_static.model import volume_fractions
-from dem_static.testing import block, square_lattice
+from dem_static.laws import free_volume_coefficient, lame_lambda, spring_modulus
+from dem_static.laws import volume_fractions
+from dem_static.gallery.lattices import block, square_lattice
 
 
 @pytest.mark.parametrize("kwargs,bad", [
@@ -38,7 +38,8 @@ def test_square_lattice_volumes_and_free_fractions():
     np.testing.assert_allclose(m.I, 0.1 * 0.5**3 / 12)
     np.testing.assert_allclose(m.k_spring, m.K_s[0] * m.S / m.D)
     # walls turn free volume into contact volume
-    V_c, V_F, phi, g = volume_fractions(m, np.ones(m.n_faces, bool))
+    V_c, V_F, phi, g = volume_fractions(m.V_c_links, m.face_cell, m.face_volume,
+                                        np.ones(m.n_faces, bool), m.c_free)
     assert not phi.any() and np.all(g == 1.0)
     np.testing.assert_allclose(V_c, m.V)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dem_static import Material, Problem, build_model, internal_forces, solve
-from dem_static.testing import affine_field, block, irregular_particles, neighbours
+from dem_static.gallery.lattices import affine_field, block, irregular_particles, neighbours
 
 MODES = ["plane_strain", "plane_stress", "axisymmetric"]
 NUS = [0.0, 0.25, 0.45, 0.49]

@@ -5,7 +5,7 @@ import pytest
 
 from dem_static import (Material, Problem, build_model, link_forces, particle_stress,
                         section_resultants, solve)
-from dem_static.testing import block
+from dem_static.gallery.lattices import block
 
 
 def tension_bar(mode="plane_stress", nu=0.3, eps=1e-4, kind="square"):

@@ -5,7 +5,7 @@ import pytest
 
 from dem_static import (Material, Problem, SolverError, UnconstrainedModelError, build_model,
                         free_rigid_modes, internal_forces, solve)
-from dem_static.testing import block, square_lattice
+from dem_static.gallery.lattices import block, square_lattice
 
 
 def model(mode="plane_strain", nu=0.25, kind="square", h=0.1):

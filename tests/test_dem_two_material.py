@@ -5,7 +5,7 @@ import pytest
 
 from dem_static import Material, Problem, build_model, solve
 from dem_static.assembly import assemble_stiffness
-from dem_static.testing import square_lattice
+from dem_static.gallery.lattices import square_lattice
 
 
 def two_region_lattice(n=10):

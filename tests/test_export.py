@@ -10,7 +10,7 @@ import pyvista as pv
 from dem_static import link_forces, run_scene
 from dem_static.export import _cell_array, atomic_write_many, vtk_files, write_vtk
 
-SCENES = Path(__file__).resolve().parent.parent / "verification" / "scenes"
+SCENES = Path(__file__).resolve().parent.parent / "dem_static" / "gallery" / "scenes"
 
 RANDOM_PLATE = {
     "mode": "plane_strain",
@@ -34,7 +34,7 @@ def plate():
 @pytest.mark.parametrize("suffix", [".vtu", ".vtp"])
 def test_vtk_round_trip_keeps_order_count_and_fields(plate, tmp_path, suffix):
     path = tmp_path / f"plate{suffix}"
-    files = write_vtk(path, plate.problem, plate.solution, tessellation=plate.tessellation)
+    files = write_vtk(path, plate.problem, plate.solution)
     assert set(files) == {"particles", "links"}
     g = pv.read(files["particles"])
     N = plate.summary["particles"]
@@ -62,7 +62,7 @@ def test_vtk_round_trip_keeps_order_count_and_fields(plate, tmp_path, suffix):
 
 def test_point_displacement_is_the_rigid_motion_of_each_cell(plate, tmp_path):
     path = tmp_path / "plate.vtu"
-    write_vtk(path, plate.problem, plate.solution, tessellation=plate.tessellation, links=False)
+    write_vtk(path, plate.problem, plate.solution, links=False)
     g = pv.read(path)
     owner = np.repeat(np.arange(len(plate.seeds)), np.diff(plate.cell_offsets))
     arm = plate.cell_vertices - plate.seeds[owner]
@@ -73,7 +73,7 @@ def test_point_displacement_is_the_rigid_motion_of_each_cell(plate, tmp_path):
 def test_axisymmetric_revolve(tmp_path):
     d = run_scene(SCENES / "lame.toml", write=False)
     files = write_vtk(tmp_path / "lame.vtu", d.problem, d.solution, revolve=90,
-                      tessellation=d.tessellation, revolve_steps=6)
+                      revolve_steps=6)
     rev = pv.read(files["revolved"])
     n_tri = int(np.sum(np.diff(d.cell_offsets) - 2))
     assert rev.n_cells == 6 * n_tri
@@ -109,8 +109,7 @@ def test_write_vtk_failure_in_the_links_file_leaves_nothing(plate, tmp_path, mon
         raise RuntimeError("link grid failed")
     monkeypatch.setattr(export, "link_grid", broken)
     with pytest.raises(RuntimeError):
-        write_vtk(tmp_path / "p.vtu", plate.problem, plate.solution,
-                  tessellation=plate.tessellation)
+        write_vtk(tmp_path / "p.vtu", plate.problem, plate.solution)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -127,7 +126,7 @@ def test_scene_outputs_and_names(tmp_path):
 
 def test_scene_outputs_are_all_or_nothing(tmp_path, monkeypatch):
     """The npz writer fails after the VTK grids are built: no output file at all."""
-    import dem_static.scene as scene
+    import dem_static.scene.results as scene
 
     def broken(result):
         def write(tmp):

@@ -11,7 +11,7 @@ from dem_static import run_scene
 from dem_static import plots
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = ROOT / "verification" / "scenes"
+SCENES = ROOT / "dem_static" / "gallery" / "scenes"
 PNG = b"\x89PNG"
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from dem_static import Material, Problem, SolverError, build_model, solve
 from dem_static import limits
-from dem_static.testing import block
+from dem_static.gallery.lattices import block
 from meshing import Region, Scene, rectangle, tessellate
 from verification.extremes import (AxisLattice, JitteredLattice, _shell_tess,
                                    _two_region_scene, block_problem, condition, patch_error,

@@ -26,8 +26,8 @@ import math
 import numpy as np
 import pytest
 
-from verification import girkmann_geometry as G
-from verification.girkmann import run
+from dem_static.gallery import girkmann as G
+from dem_static.gallery.girkmann import run
 
 
 @pytest.fixture(scope="module")

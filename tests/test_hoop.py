@@ -6,7 +6,7 @@ import pytest
 
 from dem_static import Material, Problem, build_model, internal_forces, solve
 from meshing import Lattice, RandomSeeding, Region, Scene, rectangle, tessellate
-from verification.girkmann import run
+from dem_static.gallery.girkmann import run
 
 
 def axi_problem(seeding, nu, hoop):

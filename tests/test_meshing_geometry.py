@@ -7,7 +7,7 @@ import pytest
 
 from meshing import (Arc, GeometryError, Lattice, Layered, RandomSeeding, Region, Scene,
                      Segment, polygon, rectangle, tessellate)
-from verification import girkmann_geometry as G
+from dem_static.gallery import girkmann as G
 
 
 def region(edges, name="a"):
@@ -95,7 +95,7 @@ def test_bad_seeding_parameters():
 
 
 def test_exact_area_with_arcs():
-    scene = G.scene(layers=3, junction=0.02)
+    scene = G.mesh_scene(layers=3, junction_size=0.02, size=0.02, shell_rate=0.15, ring="random")
     # shell: a spherical-layer sector in the plane: (alpha/2)(Ro^2 - Ri^2)
     a_shell = 0.5 * G.ALPHA * (G.RO ** 2 - G.RI ** 2)
     r0, z1 = G.R0, G.Z1
@@ -107,7 +107,7 @@ def test_exact_area_with_arcs():
 
 @pytest.mark.parametrize("layers,junction,far", [(12, 0.005, 0.05), (3, 0.02, 0.02)])
 def test_girkmann_domain(layers, junction, far):
-    scene = G.scene(layers=layers, junction=junction, far=far)
+    scene = G.mesh_scene(layers=layers, junction_size=junction, size=far, shell_rate=0.15, ring="random")
     tess = tessellate(scene)
     assert tess.region_names == ("shell", "ring")
     # chord tolerance: inscribed chords lose at most (2/3) sagitta per unit arc length

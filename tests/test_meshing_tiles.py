@@ -12,7 +12,7 @@ from meshing import (Lattice, RandomSeeding, Region, Scene, SizeField, Refinemen
 from meshing import _tiles
 from meshing.tessellation import polygon_areas
 from meshing.voronoi import clipped_voronoi
-from verification import girkmann_geometry as G
+from dem_static.gallery import girkmann as G
 
 
 def _pair_order(cells):
@@ -101,17 +101,17 @@ def test_tiled_equals_untiled_small_tiles_graded_concave():
 
 def test_tiled_equals_untiled_girkmann():
     # shell (layered, cocircular layers, a concave inner arc) and ring, both tiled
-    calls = _region_inputs(G.scene(layers=6, junction=0.01))
+    calls = _region_inputs(G.mesh_scene(layers=6, junction_size=0.01, size=0.01, shell_rate=0.15, ring="random"))
     assert [rp.name for _, rp in calls] == ["shell", "ring"]
     for x, rp in calls:
         _compare(x, rp, tile_seeds=1000)
 
 
 def test_tessellate_tiled_equals_untiled(monkeypatch):
-    scene = G.scene(layers=6, junction=0.01)
+    scene = G.mesh_scene(layers=6, junction_size=0.01, size=0.01, shell_rate=0.15, ring="random")
     tiled = tessellate(scene)
     monkeypatch.setattr(_tiles, "TILE_SEEDS", 10 ** 9)
-    one = tessellate(G.scene(layers=6, junction=0.01))
+    one = tessellate(G.mesh_scene(layers=6, junction_size=0.01, size=0.01, shell_rate=0.15, ring="random"))
     np.testing.assert_allclose(tiled.seeds, one.seeds, rtol=0, atol=1e-12)
     # areas by the shoelace in absolute coordinates (~20 m): round-off ~1e-16 x 20^2
     np.testing.assert_allclose(tiled.area, one.area, rtol=0, atol=2e-13)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dem_static import Material, Problem, SolverError, UnconstrainedModelError, build_model, solve
-from dem_static.relax import physical_masses, solve_relax, stiffness_row_bound
-from dem_static.testing import affine_field, block, irregular_particles, neighbours
+from dem_static.solvers.relax import physical_masses, stiffness_row_bound
+from dem_static.gallery.lattices import affine_field, block, irregular_particles, neighbours
 
 TOL = 1e-8
 
@@ -35,7 +35,7 @@ def relative_error(a, b):
 @pytest.mark.parametrize("mode", ["plane_strain", "plane_stress", "axisymmetric"])
 def test_agrees_with_direct_on_a_walled_block(mode):
     p = walled(mode)
-    s = solve_relax(p, tol=TOL, progress=None)
+    s = solve(p, "relax", tol=TOL, progress=None)
     assert s.info["relative_residual"] < TOL
     assert s.info["solver"] == "relax" and s.info["iterations"] > 10
     assert relative_error(s, solve(p)) < 10 * TOL
@@ -46,7 +46,7 @@ def test_agrees_with_direct_on_a_walled_block(mode):
                                                    ("scaled", "viscous", "gershgorin")])
 def test_every_mass_damping_and_step_choice_agrees(mass, damping, estimate):
     p = walled("axisymmetric", kind="hex", nu=0.25)
-    s = solve_relax(p, tol=TOL, mass=mass, damping=damping, step_estimate=estimate,
+    s = solve(p, "relax", tol=TOL, mass=mass, damping=damping, step_estimate=estimate,
                     density=2500.0, progress=None)
     assert relative_error(s, solve(p)) < 10 * TOL
     if estimate == "lanczos":                       # tighter than the Gershgorin bound
@@ -63,7 +63,7 @@ def test_patch_test_by_point_constraints_on_a_square_lattice():
     p.fix(fixed, "ux", U[fixed, 0])
     p.fix(fixed, "uy", U[fixed, 1])
     p.fix(fixed, "theta", theta)
-    s = solve_relax(p, tol=1e-10, progress=None)
+    s = solve(p, "relax", tol=1e-10, progress=None)
     assert np.allclose(s.u[fixed], U[fixed], rtol=0, atol=0)      # constraints held exactly
     free = np.setdiff1d(np.arange(m.n_particles), fixed)
     assert np.abs(s.u[free] - U[free]).max() < 1e-8 * np.abs(U).max()
@@ -82,7 +82,7 @@ def test_row_bound_bounds_the_assembled_stiffness():
 
 
 def test_scaled_masses_give_unit_gershgorin_bound_and_stable_step():
-    s = solve_relax(walled(), tol=1e-4, progress=None)
+    s = solve(walled(), "relax", tol=1e-4, progress=None)
     assert s.info["lambda_max_gershgorin"] == pytest.approx(1.0)
     assert s.info["dt"] == pytest.approx(2 * 0.98)
 
@@ -102,17 +102,17 @@ def test_physical_masses_and_density_fallback():
 
 def test_too_large_a_step_is_a_divergence_error():
     with pytest.raises(SolverError, match="diverged"):
-        solve_relax(walled(), tol=TOL, dt_factor=1.5, progress=None)
+        solve(walled(), "relax", tol=TOL, dt_factor=1.5, progress=None)
 
 
 def test_iteration_limit_is_an_error_with_the_residual():
     with pytest.raises(SolverError, match=r"no convergence in 25 steps: relative residual"):
-        solve_relax(walled(), tol=TOL, maxiter=25, progress=None)
+        solve(walled(), "relax", tol=TOL, maxiter=25, progress=None)
 
 
 def test_callback_can_stop_and_progress_goes_to_stderr(capsys):
     seen = []
-    s = solve_relax(walled(), tol=TOL, progress=1e-9,
+    s = solve(walled(), "relax", tol=TOL, progress=1e-9,
                     callback=lambda it, x, rel: seen.append(rel) or it >= 5)
     assert s.info["iterations"] == 5 and s.info["stopped_by_callback"] and len(seen) == 5
     assert "relax: step" in capsys.readouterr().err
@@ -120,19 +120,19 @@ def test_callback_can_stop_and_progress_goes_to_stderr(capsys):
 
 def test_bad_options_and_unconstrained_model():
     with pytest.raises(ValueError, match="unknown damping"):
-        solve_relax(walled(), damping="magic")
+        solve(walled(), "relax", damping="magic")
     with pytest.raises(ValueError, match="tol"):
-        solve_relax(walled(), tol=0.0)
+        solve(walled(), "relax", tol=0.0)
     free = Problem(build_model(tess("square"), Material(1.0, 0.0)))
     free.traction("top", (0.0, 1.0))
     with pytest.raises(UnconstrainedModelError):
-        solve_relax(free)
+        solve(free, "relax")
 
 
 def test_zero_load_returns_the_constraints_at_once():
     p = Problem(build_model(tess("random"), Material(1.0, 0.3)))
     p.prescribe("bottom", (0.0, 0.0))
-    s = solve_relax(p, progress=None)
+    s = solve(p, "relax", progress=None)
     assert s.info["iterations"] == 0 and np.all(s.vector == 0.0)
 
 
@@ -140,8 +140,8 @@ def test_zero_load_returns_the_constraints_at_once():
                                       pytest.param(0.03, TOL, marks=pytest.mark.slow)])
 def test_agrees_with_direct_on_girkmann_coarse(size, tol):
     """One layer across the shell at 0.06 (~10k steps); the brief's 0.03 (~30k steps) is slow."""
-    from verification.girkmann import build
+    from dem_static.gallery.girkmann import build
 
     problem, _ = build(size=size)
-    s = solve_relax(problem, tol=tol, progress=None)
+    s = solve(problem, "relax", tol=tol, progress=None)
     assert relative_error(s, solve(problem)) < 10 * tol

@@ -11,7 +11,7 @@ import dem_static
 from dem_static import SceneError, UnconstrainedModelError, run_scene
 from dem_static.scene import SceneResult, load_scene, validate_scene
 
-SCENES = Path(__file__).resolve().parent.parent / "verification" / "scenes"
+SCENES = Path(__file__).resolve().parent.parent / "dem_static" / "gallery" / "scenes"
 
 PLATE = {
     "mode": "plane_stress",
@@ -161,10 +161,23 @@ def test_constraint_selectors_and_gradient():
     assert np.allclose(r.u[left], r.seeds[left] @ np.array(G).T, atol=1e-15)
 
 
-@pytest.mark.parametrize("name", ["patch", "patch_affine", "lame", "cantilever", "girkmann"])
+@pytest.mark.parametrize("name", ["patch", "patch_affine", "lame", "cantilever"])
 def test_example_scenes_validate(name):
     spec = validate_scene(load_scene(SCENES / f"{name}.toml"), name)
     assert spec.title == name
+
+
+def test_girkmann_scene_validates_and_round_trips_through_toml(tmp_path):
+    """The benchmark's one definition is a plain scene: it survives TOML unchanged."""
+    import tomllib
+
+    from dem_static.gallery import girkmann
+    from dem_static.scene.spec import dump_toml
+    d = girkmann.scene()
+    path = tmp_path / "girkmann.toml"
+    path.write_text(dump_toml(d))
+    assert tomllib.loads(path.read_text()) == d
+    assert validate_scene(load_scene(path), str(path)).title == "girkmann"
 
 
 def test_toml_syntax_error_is_one_line(tmp_path):
@@ -250,15 +263,17 @@ def test_two_regions_interface_section_and_point_force():
 
 
 def test_readme_documents_every_scene_key():
-    from dem_static import scene as S
+    from dem_static.scene import parse as P
+    from dem_static.scene import parse_conditions as S
+    from dem_static.scene import parse_geometry as PG
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    keys = set(S.TOP_KEYS) | {k for v in S.SEEDING_KEYS.values() for k in v} \
+    keys = set(P.TOP_KEYS) | {k for v in PG.SEEDING_KEYS.values() for k in v} \
         | {k for v in S.BC_KEYS.values() for k in v} | set(S.SELECTORS) | {
         "E", "nu", "density", "h_far", "refinements", "rate", "name", "material",
         "rectangle", "polygon", "boundary", "tags", "start", "end", "center", "radius",
         "start_deg", "end_deg", "tag", "b", "gravity", "ux", "uy", "theta", "gradient",
         "dofs", "F", "torque", "point", "polyline", "interface", "side", "normal", "vtk",
-        "npz", "links", "revolve", "type", "tol", "maxiter"}
+        "npz", "links", "revolve", "type", "tol", "maxiter", "moment"}
     missing = sorted(k for k in keys if not any(form in readme for form in
                                                   (f"`{k}", f"{k} =", f"[{k}", f"`[[{k}]]")))
     assert missing == []

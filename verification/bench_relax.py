@@ -37,8 +37,9 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from dem_static import Material, Problem, SolverError, build_model, solve  # noqa: E402
-from dem_static.relax import solve_relax  # noqa: E402
-from dem_static.testing import block  # noqa: E402
+  # noqa: E402
+from dem_static.gallery.lattices import block  # noqa: E402
+from dem_static.gallery.lattices import block_problem as lattice_block  # noqa: E402
 
 TARGETS = (1e-3, 1e-6, 1e-9)
 AMG_TOLS = [10.0 ** -k for k in range(2, 14)]
@@ -49,22 +50,19 @@ def clock():
     return time.process_time()
 
 
-RESULTS = pathlib.Path(__file__).parent / "results" / "relax_table.md"
+from verification.common import RESULTS, fit_exponent  # noqa: E402
+
+TABLE = RESULTS / "relax_table.md"
 
 
 def block_problem(h):
     """Plane strain block 1 x 1 m, square lattice of spacing h, E = 1 GPa, nu = 0.3: bottom
-    wall, left roller, top traction (0.1, -0.2) MPa."""
-    m = build_model(block("square", h), Material(1e9, 0.3), "plane_strain")
-    p = Problem(m)
-    p.prescribe("bottom", (0.0, 0.0))
-    p.roller("left", 0.0)
-    p.traction("top", (1e5, -2e5))
-    return p
+    wall, left roller, top traction (0.1, -0.2) MPa (the gallery's block problem)."""
+    return lattice_block(block("square", h), roller=True)
 
 
 def girkmann_problem(size):
-    from verification.girkmann import build
+    from dem_static.gallery.girkmann import build
     return build(size=size)[0]
 
 
@@ -88,7 +86,7 @@ def run_relax(problem, ref, time_limit, **options):
         return err < TARGETS[-1] or now > time_limit
 
     try:
-        s = solve_relax(problem, tol=1e-14, maxiter=10**7, progress=30.0, callback=watch,
+        s = solve(problem, "relax", tol=1e-14, maxiter=10**7, progress=30.0, callback=watch,
                         **options)
         info = s.info
     except SolverError as err:              # a stall below round-off: keep what was reached
@@ -133,14 +131,6 @@ def bench(family, sizes, make, time_limit, relax_options):
         rows.append(dict(family=family, size=size, N=N, direct=t_direct, amg=amg, relax=relax,
                          extra=extra))
     return rows
-
-
-def fit_exponent(Ns, its):
-    ok = [(n, i) for n, i in zip(Ns, its) if i]
-    if len(ok) < 2:
-        return float("nan")
-    n, i = np.log(np.array(ok, float)).T
-    return float(np.polyfit(n, i, 1)[0])
 
 
 def cell(hit):
@@ -212,7 +202,7 @@ def main(argv=None):
     if args.variants:
         lines = [f"Relax options: iterations / CPU time (s) to a relative error in u (vs "
                  "direct) of 1e-3, 1e-6, 1e-9.", ""] + variants(args.time_limit)
-        _write(args.out or RESULTS.with_name("relax_variants.md"), "\n".join(lines) + "\n")
+        _write(args.out or TABLE.with_name("relax_variants.md"), "\n".join(lines) + "\n")
         return
     blocks = [0.1, 0.05, 0.025, 0.0125]
     girk = [0.06, 0.04, 0.03, 0.02] + ([0.015] if args.full else [])
@@ -235,7 +225,7 @@ def main(argv=None):
     text = "\n".join(lines) + "\n"
     print("\n" + text)
     print(f"total CPU {clock() - t0:.0f} s")
-    _write(args.out or RESULTS, text)
+    _write(args.out or TABLE, text)
 
 
 def _write(path, text):

@@ -41,22 +41,16 @@ DIRECT_LIMIT = 400_000      # DOFs: above this SuperLU's fill does not fit in me
 
 
 def lattice_problem(n, nu=0.25):
-    """Unit square of n x n square cells, plane strain, bottom wall, inclined top traction."""
-    from dem_static import Material, Problem, build_model
-    from dem_static.testing import square_lattice
-
-    model = build_model(square_lattice(n, n, 1.0 / n), Material(1.0e6, nu), "plane_strain")
-    problem = Problem(model)
-    problem.prescribe("bottom", (0.0, 0.0))
-    problem.traction("top", (1.0e2, -1.0e3))
-    return problem
+    """Unit square of n x n square cells, plane strain: the gallery's block problem."""
+    from dem_static.gallery.lattices import block_problem, square_lattice
+    return block_problem(square_lattice(n, n, 1.0 / n), nu=nu)
 
 
 def build_case(name):
     kwargs = CASES[name][1]
     if name.startswith("lat"):
         return lattice_problem(**kwargs)
-    from verification.girkmann import build
+    from dem_static.gallery.girkmann import build
     return build(**kwargs)[0]
 
 

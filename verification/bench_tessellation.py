@@ -16,7 +16,7 @@ import statistics
 import time
 
 from meshing import Lattice, RandomSeeding, Region, Scene, rectangle, tessellate
-from verification import girkmann_geometry as G
+from dem_static.gallery import girkmann as G
 
 
 def rectangle_scene(n: int, kind: str) -> Scene:
@@ -30,7 +30,7 @@ def girkmann_scene(n: int) -> Scene:
     shell_len = G.ALPHA * G.RM
     area = shell_len * G.H + G.A_RING * G.B_RING
     h = math.sqrt(area / n)
-    return G.scene(layers=max(1, round(G.H / h)), junction=h, ring_lloyd=0)
+    return G.mesh_scene(layers=max(1, round(G.H / h)), junction_size=h, size=h, shell_rate=0.15, ring="random", ring_lloyd=0)
 
 
 def main(argv=None) -> None:

@@ -40,10 +40,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from dem_static import Material, Problem, build_model, particle_stress, solve
-from dem_static.testing import affine_field, block, irregular_particles, neighbours
+from dem_static.gallery.lattices import affine_field, block, irregular_particles, neighbours
+from dem_static.gallery.lattices import block_problem as lattice_block
 from meshing import Lattice, Region, Scene, rectangle, tessellate
 
-RESULTS = Path(__file__).resolve().parent / "results"
+from verification.common import RESULTS
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -114,11 +115,7 @@ def patch_error(tess, nu, mode="plane_strain", irregular=True):
 
 
 def block_problem(tess, nu, E=1.0e9):
-    m = build_model(tess, Material(E, nu), "plane_strain")
-    p = Problem(m)
-    p.prescribe("bottom", (0.0, 0.0))
-    p.traction("top", (0.0, -1.0e6))
-    return p
+    return lattice_block(tess, nu=nu, E=E, traction=(0.0, -1.0e6))
 
 
 def raw_direct(problem):

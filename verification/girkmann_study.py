@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from dem_static import SolverError
-from verification import girkmann as GK
-from verification import girkmann_geometry as G
+from dem_static.gallery import girkmann as GK
+from dem_static.gallery import girkmann as G
 
-RESULTS = Path(__file__).resolve().parent / "results"
+from verification.common import RESULTS
 UNIFORM = (0.02, 0.01, 0.0075, 0.005, 0.0035)
 GRADED = (0.01, 0.0075, 0.005, 0.0035, 0.0025)
 BETAS = (0.0, 0.25, 0.5, 1.0, 2.0)

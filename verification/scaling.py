@@ -44,7 +44,8 @@ import sys
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+from verification.common import RESULTS
+from verification.common import fit_exponent as common_fit
 STAGES = ("mesh", "assemble", "solve", "post")
 DEFAULT_SIZES = {
     "block_hex": (1_000, 3_000, 10_000, 30_000, 100_000, 300_000, 1_000_000),
@@ -117,7 +118,7 @@ def run_block(n: int, kind: str, solver: str, options: dict):
 
 
 def run_girkmann(n: int, solver: str, options: dict):
-    from verification.girkmann import run
+    from dem_static.gallery.girkmann import run
     mem = {"start": _maxrss_bytes()}
     js = girkmann_junction_size(n)
     c0 = time.process_time()
@@ -188,14 +189,8 @@ def run_case(case: dict, timeout: float, wall_factor: float = 6.0) -> dict:
 
 
 def fit_exponent(ns, ts, n_min=9_000):
-    """Least-squares slope of log t against log N over the points with N >= n_min (~1e4)."""
-    pts = [(math.log(n), math.log(t)) for n, t in zip(ns, ts) if n >= n_min and t > 0]
-    if len(pts) < 2:
-        return None
-    mx = sum(p[0] for p in pts) / len(pts)
-    my = sum(p[1] for p in pts) / len(pts)
-    sxx = sum((p[0] - mx) ** 2 for p in pts)
-    return sum((p[0] - mx) * (p[1] - my) for p in pts) / sxx
+    """Growth exponent over N >= n_min (~1e4): :func:`verification.common.fit_exponent`."""
+    return common_fit(ns, ts, n_min)
 
 
 def crossover(direct, amg):

@@ -32,7 +32,7 @@ import sys
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+from verification.common import RESULTS
 TARGETS = (0.01, 0.003, 0.001)
 
 
@@ -88,7 +88,7 @@ def run_lame(case):
 
 
 def run_girkmann(case):
-    from verification.girkmann import run
+    from dem_static.gallery.girkmann import run
     kw = {k: v for k, v in case.items() if k not in ("family",)}
     r, err, cpu, wall = _timed(run, **kw)
     row = dict(case, problem="girkmann", cpu=cpu, wall=wall, error_message=err)

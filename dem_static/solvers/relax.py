@@ -7,8 +7,8 @@ routines of paper eqs. 3, 13-15, 20), never the assembled K. It is kept as a bas
 cross-check of the direct and AMG solvers (``solve(problem, solver="relax")``).
 
 Masses (``mass=``)
-    ``"scaled"`` (default): the fictitious diagonal mass m_k = sum_l |K_kl| bounded from the
-    link, wall, volumetric and hoop stiffnesses (:func:`stiffness_row_bound`); by Gershgorin
+    ``"scaled"`` (default): the fictitious diagonal mass m_k = an upper bound of
+    sum_l |K_kl| from the energy terms (:func:`stiffness_row_bound`); by Gershgorin
     lambda_max(M^-1 K) <= 1, so the step dt = 2 * safety is stable and every DOF sees the same
     step (Underwood's mass scaling). ``"physical"``: m = rho * integral of w over the cell and
     the rotational inertia rho * integral of w |x - x_i|^2 ~ m A_i / 6 (exact for a square
@@ -32,11 +32,14 @@ import time
 
 import numpy as np
 
-from .constraints import check_constrained
-from .errors import SolverError
-from .internal_forces import internal_forces
-from .model import volume_fractions
-from .solvers import Solution
+from ..assembly import row_bound
+from ..errors import SolverError
+from ..forces import internal_forces
+from ..laws import energy_terms
+
+NAME = "relax"
+ASSEMBLED = False
+DEFAULT_TOL = 1e-8
 
 MASSES = ("scaled", "physical")
 DAMPINGS = ("kinetic", "viscous")
@@ -46,10 +49,10 @@ STALL_STEPS = 20_000           # no new best residual in max(this, steps so far)
 FALLBACK_DENSITY = 1000.0      # kg/m^3 where the materials give none (scales time only)
 
 
-def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kinetic",
-                step_estimate="gershgorin", safety=None, dt=None, dt_factor=1.0,
-                damping_coefficient=None, density=None, progress=5.0, callback=None,
-                divergence_limit=1e6) -> Solution:
+def run(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kinetic",
+        step_estimate="gershgorin", safety=None, dt=None, dt_factor=1.0,
+        damping_coefficient=None, density=None, progress=5.0, callback=None,
+        divergence_limit=1e6):
     """Dynamic relaxation of ``problem`` to ||f - f_int(u)|| / ||b|| < ``tol`` on the free DOFs.
 
     Parameters
@@ -75,7 +78,7 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
         Fixed c of the viscous damping (1/s, or per step unit with scaled masses); default:
         2 sqrt(Rayleigh quotient) updated every step.
     density : float, array (N,) or dict {region: kg/m^3}, optional
-        For physical masses; default ``model.density`` if the model has one. Zero densities
+        For physical masses; default the materials' densities (``model.density``). Zero densities
         are replaced by the mean of the positive ones (1000 kg/m^3 if none): the density only
         scales time.
     progress : float or None
@@ -88,8 +91,9 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
 
     Returns
     -------
-    Solution
-        ``info``: relative_residual, iterations, setup_time, solve_time, assemble_time (0: no
+    x : (3N,) the DOF vector
+    info : dict
+        relative_residual, iterations, setup_time, solve_time, assemble_time (0: no
         assembly), solver="relax", mass, damping, dt, lambda_max, step_estimate, resets (kinetic
         energy peaks), force_evaluations, damping_coefficient (last c, viscous).
 
@@ -104,10 +108,10 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
     Examples
     --------
     >>> from dem_static import Material, Problem, build_model, solve
-    >>> from dem_static.testing import square_lattice
+    >>> from dem_static.gallery.lattices import square_lattice
     >>> p = Problem(build_model(square_lattice(4, 4, 0.25), Material(1.0, 0.25)))
     >>> p.prescribe("bottom", (0.0, 0.0)); p.traction("top", (0.0, 1e-3))
-    >>> s = solve_relax(p, tol=1e-10, progress=None)
+    >>> s = solve(p, "relax", tol=1e-10, progress=None)
     >>> bool(abs(s.u - solve(p).u).max() < 1e-8 * abs(s.u).max())
     True
     """
@@ -118,7 +122,6 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
         raise ValueError(f"tol must be a finite number > 0, got {tol!r}")
     maxiter = DEFAULT_MAXITER if maxiter is None else int(maxiter)
     start = time.perf_counter()
-    check_constrained(problem)
     model = problem.model
     N = model.n_particles
     n = 3 * N
@@ -250,104 +253,35 @@ def solve_relax(problem, tol=1e-8, maxiter=None, *, mass="scaled", damping="kine
     info.update(relative_residual=rel, iterations=it, solve_time=solve_time, resets=resets,
                 force_evaluations=evaluations[0], damping_coefficient=c,
                 stopped_by_callback=stopped)
-    X = x.reshape(N, 3)
-    return Solution(X[:, :2].copy(), X[:, 2].copy(), info)
+    return x, info
 
 
 def stiffness_row_bound(problem, weights=None) -> np.ndarray:
     """Upper bound (3N,) of the weighted absolute row sums sum_l |K_kl| w_l of the stiffness,
-    matrix-free (``weights`` w (3N,), default 1).
-
-    K is the Hessian of W = sum of terms (FORMULATION.md); each term's Hessian is known in
-    closed form from the link, wall and particle arrays (a spring k B^T B, flexion, the rank-one
-    volumetric term lambda V g a a^T, the hoop term), and by the triangle inequality the sum of
-    the terms' absolute row sums bounds that of K. With w = 1/sqrt(m) and m > 0,
+    matrix-free (``weights`` w (3N,), default 1), from the energy terms of the laws
+    (:func:`dem_static.assembly.row_bound`). With w = 1/sqrt(m) and m > 0,
     max_k bound_k / sqrt(m_k) bounds lambda_max(M^-1 K) (Gershgorin on M^-1/2 K M^-1/2).
     """
-    model, walls = problem.model, problem.walls()
-    N = model.n_particles
-    w = np.ones((N, 3)) if weights is None else np.asarray(weights, float).reshape(N, 3)
-    out = np.zeros((N, 3))
-    i, j = model.link_i, model.link_j
-    a_i, a_j = model.c - model.x[i], model.c - model.x[j]
-    L = model.n_links
-    w_link = np.concatenate([w[i], w[j]], axis=1)                 # (L, 6)
-    # springs: Delta = B q, q = (u_i, theta_i, u_j, theta_j), k x a = (-a_y, a_x)
-    B = np.zeros((L, 2, 6))
-    B[:, 0, 0], B[:, 1, 1] = -1.0, -1.0
-    B[:, 0, 2], B[:, 1, 2] = a_i[:, 1], -a_i[:, 0]
-    B[:, 0, 3], B[:, 1, 4] = 1.0, 1.0
-    B[:, 0, 5], B[:, 1, 5] = -a_j[:, 1], a_j[:, 0]
-    H = np.abs(np.einsum("l,lrk,lrm->lkm", model.k_spring, B, B))
-    rows = np.einsum("lkm,lm->lk", H, w_link)
-    _scatter(out, i, rows[:, :3])
-    _scatter(out, j, rows[:, 3:])
-    # flexion: k (theta_j - theta_i)^2 / 2
-    flex = model.k_flex * (w[i, 2] + w[j, 2])
-    out[:, 2] += np.bincount(i, flex, N) + np.bincount(j, flex, N)
-    # wall half-links (full: both components; roller: the normal one)
-    for faces, roller in ((walls.full, False), (walls.roller, True)):
-        cell = model.face_cell[faces]
-        arm = model.face_c[faces] - model.x[cell]
-        k = model.k_wall[faces]
-        if roller:
-            bw = _normal_row(model.face_n[faces], arm)
-            rw = (k * (np.abs(bw) * w[cell]).sum(axis=1))[:, None] * np.abs(bw)
-        else:
-            Bw = np.zeros((len(faces), 2, 3))
-            Bw[:, 0, 0] = Bw[:, 1, 1] = 1.0
-            Bw[:, 0, 2], Bw[:, 1, 2] = -arm[:, 1], arm[:, 0]
-            Hw = np.abs(np.einsum("l,lrk,lrm->lkm", k, Bw, Bw))
-            rw = np.einsum("lkm,lm->lk", Hw, w[cell])
-        _scatter(out, cell, rw)
-    # volumetric term 1/2 lambda V g (a.q)^2 with e_i (+ eps^theta_i) = a_i.q (eq. 13, 20)
-    _, _, _, g = volume_fractions(model, walls.contact_mask(model.n_faces))
-    weight = model.lam * model.V * g
-    ni, nj = _normal_row(-model.n, a_i), _normal_row(model.n, a_j)   # n.Delta = ni.q_i + nj.q_j
-    half = (0.5 * model.S)[:, None]
-    own = np.zeros((N, 3))
-    _scatter(own, i, half * ni / model.V[i, None])
-    _scatter(own, j, half * nj / model.V[j, None])
-    wall = walls.faces
-    cell = model.face_cell[wall]
-    bw = _normal_row(model.face_n[wall], model.face_c[wall] - model.x[cell])
-    _scatter(own, cell, -(model.face_S[wall] / model.V[cell])[:, None] * bw)
-    if model.axisymmetric:
-        own[:, 0] += 1.0 / model.r
-        own[:, 2] -= model.hoop_d / model.r                          # "cell" law: -d theta / r
-        m0, m1, m2 = model.hoop_m     # hoop block 2 mu [[m0, -m1], [-m1, m2]] (u_r, theta)
-        out[:, 0] += 2.0 * model.mu * (m0 * w[:, 0] + np.abs(m1) * w[:, 2])
-        out[:, 2] += 2.0 * model.mu * (np.abs(m1) * w[:, 0] + m2 * w[:, 2])
-    nbr_of_i = np.abs(half * nj / model.V[i, None])                # DOFs of j in e_i
-    nbr_of_j = np.abs(half * ni / model.V[j, None])                # DOFs of i in e_j
-    own = np.abs(own)
-    norm1 = ((own * w).sum(axis=1) + np.bincount(i, (nbr_of_i * w[j]).sum(axis=1), N)
-             + np.bincount(j, (nbr_of_j * w[i]).sum(axis=1), N))    # sum_l |a_l| w_l
-    wn = weight * norm1
-    out += wn[:, None] * own
-    _scatter(out, j, wn[i, None] * nbr_of_i)
-    _scatter(out, i, wn[j, None] * nbr_of_j)
-    return out.ravel()
+    model = problem.model
+    return row_bound(energy_terms(model, problem.walls()), 3 * model.n_particles, weights)
 
 
 def physical_masses(model, density=None) -> np.ndarray:
     """Lumped masses (3N,): rho * integral of w over the cell on u (kg, per radian in
     axisymmetric mode), and the rotational inertia ~ (that mass) * A_i / 6 on theta (kg m^2).
 
-    ``density``: float, (N,) array or dict {region name: kg/m^3}; default ``model.density``
-    when the model carries one. Zeros are replaced by the mean positive density
+    ``density``: float, (N,) array or dict {region name: kg/m^3}; default the materials'
+    densities (``model.density``). Zeros are replaced by the mean positive density
     (``FALLBACK_DENSITY`` when there is none).
 
     >>> from dem_static import Material, build_model
-    >>> from dem_static.testing import square_lattice
+    >>> from dem_static.gallery.lattices import square_lattice
     >>> physical_masses(build_model(square_lattice(1, 1, 2.0), Material(1.0, 0.0)), 3.0)
     array([12., 12.,  8.])
     """
     N = model.n_particles
     if density is None:
-        density = getattr(model, "density", None)
-    if density is None:
-        rho = np.zeros(N)
+        rho = np.asarray(model.density, float).copy()
     elif isinstance(density, dict):
         names = model.region_names
         unknown = sorted(set(density) - set(names))
@@ -419,18 +353,6 @@ def _dot(a, b):
 
 def _norm(a):
     return math.sqrt(_dot(a, a))
-
-
-def _normal_row(normal, arm):
-    """Coefficients of normal . (u + theta k x arm) on (u_x, u_y, theta), (M, 3)."""
-    return np.column_stack([normal[:, 0], normal[:, 1],
-                            arm[:, 0] * normal[:, 1] - arm[:, 1] * normal[:, 0]])
-
-
-def _scatter(out, cells, values):
-    N = out.shape[0]
-    for k in range(3):
-        out[:, k] += np.bincount(cells, values[:, k], N)
 
 
 def _check_choice(name, value, choices):

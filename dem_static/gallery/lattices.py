@@ -1,6 +1,7 @@
-"""A square-lattice tessellation built in closed form, for doctests and quick checks.
+"""Standard blocks: a square-lattice tessellation in closed form, meshed blocks, the block
+problem of the benchmarks, and the affine fields and particle sets of the patch tests.
 
-The general scenes come from :mod:`meshing`; this tiny builder needs no geometry.
+The general scenes come from :mod:`meshing`; :func:`square_lattice` needs no geometry.
 """
 
 from __future__ import annotations
@@ -68,6 +69,24 @@ def block(kind="square", h=0.1, x0=0.0, y0=0.0, width=1.0, height=1.0, lloyd=5, 
                else Lattice(kind, h=h))
     shape = rectangle(x0, y0, x0 + width, y0 + height, tags=("bottom", "right", "top", "left"))
     return tessellate(Scene([Region("block", shape, seeding=seeding)]))
+
+
+def block_problem(tess, nu=0.3, E=1.0e9, mode="plane_strain", traction=(1.0e5, -2.0e5),
+                  roller=False):
+    """The benchmarks' block: ``tess`` (or a :func:`block` kind name) on a bottom wall, the
+    top sheared and pressed by ``traction`` (Pa), optionally a roller on the left side."""
+    from ..materials import Material
+    from ..model import build_model
+    from ..problem import Problem
+
+    if isinstance(tess, str):
+        tess = block(tess)
+    p = Problem(build_model(tess, Material(E, nu), mode))
+    p.prescribe("bottom", (0.0, 0.0))
+    if roller:
+        p.roller("left", 0.0)
+    p.traction("top", traction)
+    return p
 
 
 def affine_field(model, G):

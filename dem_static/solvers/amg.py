@@ -32,9 +32,12 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import SolverError
+from ..errors import SolverError
+from .system import near_nullspace
 
-NULLSPACES = ("rigid", "quadratic")
+NAME = "amg"
+ASSEMBLED = True
+DEFAULT_TOL = 1e-10
 ROUNDOFF = 2 * np.finfo(float).eps     # backward error at which the residual is round-off
 DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
                 aggregate="standard", smooth=("jacobi", {"omega": 4.0 / 3.0}),
@@ -43,57 +46,22 @@ DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
                 max_coarse=300, coarse_solver="splu")
 
 
-def near_nullspace(model, kind="rigid") -> np.ndarray:
-    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta).
-
-    ``rigid``: x-, y-translation and the in-plane rotation about the centroid (k = 3).
-    ``quadratic``: also the three uniform strains and the six quadratic displacement fields
-    x^2, xy, y^2 in each component, with theta = (du_y/dx - du_x/dy)/2 (k = 12). Coordinates
-    are centred and scaled by the model's extent so that every column is of order one.
-
-    Examples
-    --------
-    >>> from dem_static import Material, build_model
-    >>> from dem_static.testing import square_lattice
-    >>> m = build_model(square_lattice(3, 3, 1.0), Material(1.0, 0.25))
-    >>> near_nullspace(m).shape, near_nullspace(m, "quadratic").shape
-    ((27, 3), (27, 12))
-    """
-    if kind not in NULLSPACES:
-        raise ValueError(f"unknown near-nullspace {kind!r}; choose one of {list(NULLSPACES)}")
-    centre = model.x.mean(axis=0)
-    length = float(np.ptp(model.x, axis=0).max()) or 1.0
-    X, Y = ((model.x - centre) / length).T
-    one, zero = np.ones_like(X), np.zeros_like(X)
-    # (u_x, u_y, theta) per field; the third is the rigid rotation by 1/length rad
-    fields = [(one, zero, zero), (zero, one, zero), (-Y, X, one / length)]
-    if kind == "quadratic":
-        fields += [(X, zero, zero), (zero, Y, zero), (Y, X, zero)]
-        fields += [(X * X, zero, zero), (X * Y, zero, -0.5 * X / length),
-                   (Y * Y, zero, -Y / length), (zero, X * X, X / length),
-                   (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
-    return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
-
-
-def amg_solve(problem, K, b, free, tol=1e-10, maxiter=None, options=None):
+def run(system, tol=1e-10, maxiter=None, **options):
     """Solve K_ff x_f = b_f by CG preconditioned with smoothed-aggregation AMG.
+
+    The hierarchy is built on the full 3x3-block matrix with the held DOFs replaced by
+    identity rows (so the blocks stay whole), equilibrated to a unit diagonal.
 
     Parameters
     ----------
-    problem : Problem
-        Gives the particle positions for the near-nullspace.
-    K : sparse (3N, 3N)
-        The full stiffness matrix.
-    b : (3N,)
-        Right-hand side with the prescribed DOFs moved over (only ``b[free]`` is used).
-    free : (3N,) bool
-        The DOFs to solve for; the others are held at zero.
+    system : FreeSystem
+        K (all DOFs), b, the ``free`` mask and the model (positions for the near-nullspace).
     tol : float
         Stop when ||K_ff x_f - b_f|| <= tol ||b_f|| (the residual :func:`solve` reports), or
         when that residual is at the round-off level of K x (see :func:`_pcg`).
     maxiter : int, optional
         CG iteration limit (default 1000).
-    options : dict, optional
+    **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
         ("V", "W", "F"; default "V"); every other key goes to
         ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS`.
@@ -113,7 +81,9 @@ def amg_solve(problem, K, b, free, tol=1e-10, maxiter=None, options=None):
     """
     import pyamg
 
-    opts = {**DEFAULTS, **(options or {})}
+    K, b, free = system.K, system.b, system.free
+    tol = DEFAULT_TOL if tol is None else tol
+    opts = {**DEFAULTS, **options}
     nullspace = opts.pop("nullspace", "rigid")
     cycle = opts.pop("cycle", "V")
     if opts.pop("accel", "cg") != "cg":
@@ -122,7 +92,7 @@ def amg_solve(problem, K, b, free, tol=1e-10, maxiter=None, options=None):
     free = np.asarray(free, bool)
     start = time.perf_counter()
     A, d = _equilibrated(K, free)
-    B = (near_nullspace(problem.model, nullspace) if isinstance(nullspace, str)
+    B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
          else np.asarray(nullspace, float))
     B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs carry none
     ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=B, **opts)

@@ -1,9 +1,9 @@
 """Matrix-free forces and torques on the particles, straight from the laws.
 
-An independent code path from :mod:`dem_static.operators` / :mod:`dem_static.assembly`: it
-computes Delta_f, e_i, g_i and eps^v_i itself and applies the force laws (paper eqs. 3, 13-15,
-20; tangential and flexion laws of FORMULATION.md), so that ``K u == internal_forces(u)``
-checks the assembly.
+An independent kinematic path from :mod:`dem_static.operators` / :mod:`dem_static.assembly`:
+it computes Delta_f, e_i and eps^v_i itself by gathers and bincounts, and takes the
+stiffnesses and the free-volume and hoop laws from :mod:`dem_static.laws` (paper eqs. 3,
+13-15, 20; FORMULATION.md), so that ``K u == internal_forces(u)`` checks the assembly.
 """
 
 from __future__ import annotations
@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from meshing.ragged import cross
+
+from . import laws
 from .walls import Walls
 
 
@@ -64,22 +67,15 @@ def contact_forces(problem_or_model, u) -> ContactForces:
     # raw volumetric strain e_i and the free-volume correction g_i (eqs. 4-13)
     e = (np.bincount(i, 0.5 * S * normal_opening, N) + np.bincount(j, 0.5 * S * normal_opening, N)
          + np.bincount(wall_cell, model.face_S[wall] * gap_n, N)) / model.V
-    half_ds = 0.25 * model.D * S                                 # (1/d) 1/2 D S, d = 2
-    is_wall = np.zeros(model.n_faces, bool)
-    is_wall[wall] = True
-    hs = 0.5 * model.face_h * model.face_S
-    V_c = (np.bincount(i, half_ds, N) + np.bincount(j, half_ds, N)
-           + np.bincount(model.face_cell[is_wall], hs[is_wall], N))
-    V_F = np.bincount(model.face_cell[~is_wall], hs[~is_wall], N)
-    g = 1.0 / (1.0 + 2.0 * model.c_free * V_F / (V_c + V_F))
+    is_wall = walls.contact_mask(model.n_faces)
+    g = laws.volume_fractions(model.V_c_links, model.face_cell, model.face_volume, is_wall,
+                              model.c_free)[3]
     # hoop strain, volume-averaged over the cell's rigid motion (d = 0: the seed value)
     eps_theta = ((u[:, 0] - model.hoop_d * u[:, 2]) / model.r if model.axisymmetric
                  else np.zeros(N))
     # loaded free faces: sigma_nn = t.n instead of 0 in the free-volume balance
-    shift = np.zeros(N)
-    if walls.sigma_n is not None:
-        sn = np.where(is_wall, 0.0, walls.sigma_n)
-        shift = np.bincount(model.face_cell, hs * sn, N) / (model.mu * model.V)
+    shift = laws.traction_strain_shift(model.face_cell, model.face_volume, is_wall,
+                                       walls.sigma_n, model.mu, model.V)
     eps_v = g * (e + eps_theta + shift)
     sigma_v = model.lam * eps_v                                  # K_v eps^v (eq. 15)
 
@@ -90,10 +86,8 @@ def contact_forces(problem_or_model, u) -> ContactForces:
                   + (model.face_S[wall] * sigma_v[wall_cell])[:, None] * wall_n)
     hoop, hoop_torque = np.zeros(N), np.zeros(N)
     if model.axisymmetric:      # eq. 20: -(2 mu eps_theta + sigma_v) A for the seed law
-        m0, m1, m2 = model.hoop_m
-        hoop = -2.0 * model.mu * (m0 * u[:, 0] - m1 * u[:, 2]) - sigma_v * model.A
-        hoop_torque = 2.0 * model.mu * (m1 * u[:, 0] - m2 * u[:, 2]) \
-            + sigma_v * model.A * model.hoop_d
+        hoop, hoop_torque = laws.hoop_forces(model.mu, model.hoop_m, model.hoop_d, model.A,
+                                             u[:, 0], u[:, 2], sigma_v)
     return ContactForces(link_force, link_moment, wall, wall_force, hoop, hoop_torque, eps_v,
                          eps_theta)
 
@@ -115,9 +109,9 @@ def internal_forces(problem_or_model, u) -> np.ndarray:
         out[:, k] = (np.bincount(i, F[:, k], N) - np.bincount(j, F[:, k], N)
                      + np.bincount(cell, cf.wall_force[:, k], N))
     out[:, 0] += cf.hoop_force
-    out[:, 2] = (np.bincount(i, _cross(arm_i, F) + cf.link_moment, N)
-                 - np.bincount(j, _cross(arm_j, F) + cf.link_moment, N)
-                 + np.bincount(cell, _cross(arm_w, cf.wall_force), N)
+    out[:, 2] = (np.bincount(i, cross(arm_i, F) + cf.link_moment, N)
+                 - np.bincount(j, cross(arm_j, F) + cf.link_moment, N)
+                 + np.bincount(cell, cross(arm_w, cf.wall_force), N)
                  + cf.hoop_torque)
     return -out
 
@@ -126,7 +120,3 @@ def _model_and_walls(problem_or_model):
     if hasattr(problem_or_model, "walls"):
         return problem_or_model.model, problem_or_model.walls()
     return problem_or_model, Walls.none()
-
-
-def _cross(a, b):
-    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]

@@ -1,0 +1,173 @@
+"""Parsers of the scene's materials, size fields, seedings and regions (README "Scene files")."""
+
+from __future__ import annotations
+
+import math
+
+from meshing import (Arc, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
+                     Segment, SizeField, polygon, rectangle)
+
+from ..errors import SceneError
+from ..materials import Material
+from .validate import boolean, err, join, keys, number, points, string, tables, vector
+
+
+def parse_materials(table) -> dict:
+    if not isinstance(table, dict) or not table:
+        raise err("materials", table, "must be a table of named materials, e.g. "
+                                       "[materials.steel] E = 210e9, nu = 0.3")
+    out = {}
+    for name, m in table.items():
+        path = f"materials.{name}"
+        keys(m, path, required=("E", "nu"), optional=("density",))
+        E = number(m["E"], f"{path}.E", lo=0, lo_open=True)
+        nu = number(m["nu"], f"{path}.nu", lo=-1, hi=0.5, lo_open=True, hi_open=True)
+        rho = number(m.get("density", 0.0), f"{path}.density", lo=0)
+        out[name] = Material(E, nu, rho)
+    return out
+
+def parse_size_field(table, path):
+    if isinstance(table, (int, float)) and not isinstance(table, bool):
+        return SizeField(number(table, path, lo=0, lo_open=True))
+    keys(table, path, required=("h_far",), optional=("refinements",))
+    h_far = number(table["h_far"], f"{path}.h_far", lo=0, lo_open=True)
+    refs = []
+    for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements")):
+        rp = f"{path}.refinements[{k}]"
+        keys(r, rp, required=("a", "h"), optional=("b", "rate"))
+        b = vector(r["b"], f"{rp}.b") if "b" in r else None
+        refs.append(Refinement(tuple(vector(r["a"], f"{rp}.a")),
+                               number(r["h"], f"{rp}.h", lo=0, lo_open=True),
+                               number(r.get("rate", 0.2), f"{rp}.rate", lo=0),
+                               None if b is None else tuple(b)))
+    return SizeField(h_far, tuple(refs))
+
+SEEDING_KEYS = {"lattice": ("kind", "h", "fit", "margin"),
+                "random": ("h", "lloyd", "seed", "jitter", "margin"),
+                "layered": ("layers", "h", "sides")}
+
+def parse_seeding(table, path, has_size):
+    if not isinstance(table, dict):
+        raise err(path, table, "must be a table, e.g. {type = \"lattice\", h = 0.1}")
+    kind = string(table.get("type"), f"{path}.type", tuple(SEEDING_KEYS)) \
+        if "type" in table else None
+    if kind is None:
+        raise SceneError(f"{path}.type: missing (one of {', '.join(SEEDING_KEYS)})")
+    keys(table, path, optional=("type",) + SEEDING_KEYS[kind])
+    h = None
+    if "h" in table:
+        h = (parse_size_field(table["h"], f"{path}.h") if isinstance(table["h"], dict)
+             else number(table["h"], f"{path}.h", lo=0, lo_open=True))
+    elif not has_size:
+        raise SceneError(f"{path}.h: missing (no [size_field] gives a default spacing)")
+    if kind == "lattice":
+        if isinstance(h, dict) or (h is not None and not isinstance(h, float)):
+            raise err(f"{path}.h", table["h"], "a lattice needs a number")
+        return Lattice(string(table.get("kind", "square"), f"{path}.kind", ("square", "hex")),
+                       h=h, fit=boolean(table.get("fit", True), f"{path}.fit"),
+                       margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
+    if kind == "random":
+        return RandomSeeding(
+            h=h, lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0, integer=True),
+            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, integer=True),
+            jitter=number(table.get("jitter", 0.35), f"{path}.jitter", lo=0, hi=0.5,
+                           hi_open=True),
+            margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
+    if "layers" not in table:
+        raise SceneError(f"{path}.layers: missing")
+    layers = number(table["layers"], f"{path}.layers", lo=1, integer=True)
+    sides = table.get("sides", [1, 3])
+    if not isinstance(sides, list) or len(sides) != 2 or \
+            sorted(number(s, f"{path}.sides", lo=0, hi=3, integer=True) for s in sides) \
+            not in ([0, 2], [1, 3]):
+        raise err(f"{path}.sides", sides, "must be two opposite edge indices, [0, 2] or [1, 3]")
+    return Layered(layers, h=h, sides=(int(sides[0]), int(sides[1])))
+
+def parse_edge(e, path):
+    if not isinstance(e, dict):
+        raise err(path, e, "must be a table {type = \"segment\" | \"arc\", ...}")
+    kind = string(e.get("type"), f"{path}.type", ("segment", "arc")) if "type" in e else None
+    if kind is None:
+        raise SceneError(f"{path}.type: missing (segment or arc)")
+    tag = parse_tag(e.get("tag"), f"{path}.tag")
+    if kind == "segment":
+        keys(e, path, required=("type", "start", "end"), optional=("tag",))
+        return Segment(tuple(vector(e["start"], f"{path}.start")),
+                       tuple(vector(e["end"], f"{path}.end")), tag)
+    keys(e, path, required=("type", "center", "radius", "start_deg", "end_deg"),
+          optional=("tag",))
+    a0 = number(e["start_deg"], f"{path}.start_deg")
+    a1 = number(e["end_deg"], f"{path}.end_deg")
+    if not 0 < abs(a1 - a0) <= 360:
+        raise err(f"{path}.end_deg", e["end_deg"], f"the arc from start_deg = {a0:g} must "
+                                                    f"sweep a non-zero angle of at most 360")
+    return Arc(tuple(vector(e["center"], f"{path}.center")),
+               number(e["radius"], f"{path}.radius", lo=0, lo_open=True),
+               math.radians(a0), math.radians(a1), tag)
+
+def parse_tag(value, path):
+    if value is None or value == "":
+        return None
+    if not isinstance(value, str) or "|" in value:
+        raise err(path, value, "must be a string without '|' (\"\" or omitted: an "
+                                "interface edge shared with another region)")
+    return value
+
+def parse_regions(items, materials, size):
+    if not isinstance(items, list) or not items:
+        raise err("regions", items, "must be a non-empty array of tables [[regions]]")
+    regions, region_material = [], {}
+    shapes = ("rectangle", "polygon", "boundary")
+    for k, r in enumerate(items):
+        path = f"regions[{k}]"
+        keys(r, path, required=("name", "material", "seeding"), optional=shapes + ("tags",))
+        name = string(r["name"], f"{path}.name")
+        if "|" in name:
+            raise err(f"{path}.name", name, "must not contain '|'")
+        if name in region_material:
+            raise err(f"{path}.name", name, "duplicate region name")
+        mat = string(r["material"], f"{path}.material")
+        if mat not in materials:
+            raise err(f"{path}.material", mat,
+                       f"unknown material; known: {', '.join(materials)}")
+        given = [s for s in shapes if s in r]
+        if len(given) != 1:
+            raise SceneError(f"{path}: give exactly one of {', '.join(shapes)}"
+                             + (f" (got {', '.join(given)})" if given else ""))
+        shape = given[0]
+        if "tags" in r and shape == "boundary":
+            raise SceneError(f"{path}.tags: unknown key with boundary (tag each edge instead)")
+        if shape == "rectangle":
+            x0, y0, x1, y1 = vector(r["rectangle"], f"{path}.rectangle", 4)
+            if not (x1 > x0 and y1 > y0):
+                raise err(f"{path}.rectangle", r["rectangle"], "must be [x0, y0, x1, y1] "
+                                                                "with x1 > x0 and y1 > y0")
+            tags = parse_tags(r.get("tags", ["bottom", "right", "top", "left"]), f"{path}.tags", 4)
+            edges = rectangle(x0, y0, x1, y1, tags)
+        elif shape == "polygon":
+            pts = points(r["polygon"], f"{path}.polygon", 3)
+            if "tags" not in r:
+                raise SceneError(f"{path}.tags: missing (one tag per edge, or one string)")
+            edges = polygon(pts, parse_tags(r["tags"], f"{path}.tags", len(pts)))
+        else:
+            b = r["boundary"]
+            if not isinstance(b, list) or len(b) < 2:
+                raise err(f"{path}.boundary", b, "must be an array of at least 2 edges")
+            edges = [parse_edge(e, f"{path}.boundary[{j}]") for j, e in enumerate(b)]
+        seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
+        regions.append(make_region(name, edges, seeding, path))
+        region_material[name] = materials[mat]
+    return regions, region_material
+
+def make_region(name, edges, seeding, path):
+    try:
+        return Region(name, edges, seeding=seeding)
+    except GeometryError as error:
+        raise SceneError(f"{path}: {error}") from None
+
+def parse_tags(value, path, n):
+    if isinstance(value, str):
+        return [parse_tag(value, path)] * n
+    if not isinstance(value, list) or len(value) != n:
+        raise err(path, value, f"must be one string or a list of {n} tags")
+    return [parse_tag(v, join(path, k)) for k, v in enumerate(value)]

@@ -1,0 +1,103 @@
+"""Results of a scene run: :class:`SceneResult`, the ``.npz`` file, the printed summary."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..export import atomic_write, atomic_write_many, vtk_writers
+
+
+@dataclass(eq=False)
+
+
+class SceneResult:
+    """Result of :func:`run_scene`: the arrays written to the ``.npz`` file plus the summary.
+
+    Particle arrays are in the tessellation's particle order. ``stress`` is (N, 3)
+    [sxx, syy, sxy] in plane modes, (N, 4) [srr, szz, srz, stt] in axisymmetric mode (Pa);
+    ``volume`` is V_i (m^3; per radian in axisymmetric mode); ``eps_v`` the volumetric strain.
+    """
+
+    seeds: np.ndarray
+    region: np.ndarray
+    region_names: tuple
+    u: np.ndarray
+    theta: np.ndarray
+    stress: np.ndarray
+    stress_components: tuple
+    volume: np.ndarray
+    area: np.ndarray
+    eps_v: np.ndarray
+    cell_offsets: np.ndarray
+    cell_vertices: np.ndarray
+    summary: dict
+    problem: Any = field(repr=False, default=None)
+    solution: Any = field(repr=False, default=None)
+    spec: Any = field(repr=False, default=None)
+
+    NPZ_FIELDS = ("seeds", "region", "region_names", "u", "theta", "stress",
+                  "stress_components", "volume", "area", "eps_v", "cell_offsets",
+                  "cell_vertices")
+
+
+def write_outputs(result: SceneResult, spec) -> None:
+    """Every output file of the scene, all or nothing (one :func:`atomic_write_many`)."""
+    out = spec.outputs
+    written, writers = {}, {}
+    if out.get("vtk"):
+        files, w = vtk_writers(out["vtk"], result.problem, result.solution, links=out["links"],
+                               revolve=out["revolve"])
+        written["vtk"] = [str(p) for p in files.values()]
+        writers.update(w)
+    if out.get("npz"):
+        written["npz"] = [out["npz"]]
+        writers[Path(out["npz"])] = npz_writer(result)
+    atomic_write_many(writers)
+    result.summary["outputs"] = written
+
+def npz_writer(result: SceneResult):
+    """writer(tmp) of the result's arrays and its summary (a JSON string) as a ``.npz``."""
+    arrays = {k: np.asarray(getattr(result, k)) for k in SceneResult.NPZ_FIELDS}
+    arrays["region_names"] = np.array(result.region_names, dtype=str)
+    arrays["stress_components"] = np.array(result.stress_components, dtype=str)
+    summary = json.dumps(result.summary, default=float)
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, summary=np.array(summary), **arrays)
+    return write
+
+def write_npz(path, result: SceneResult) -> None:
+    """The result's arrays and summary in a compressed ``.npz``, written atomically (a
+    temporary file in the same directory, then ``os.replace``)."""
+    atomic_write(path, npz_writer(result))
+
+def format_summary(summary: dict) -> str:
+    """The summary as the lines ``dem-static run`` prints."""
+    s = summary
+    axi = s["mode"] == "axisymmetric"
+    regions = ", ".join(f"{k} {v}" for k, v in s["regions"].items())
+    lines = [f"scene {s['scene']} ({s['mode']}) from {s['source']}",
+             f"  particles {s['particles']} ({regions}), links {s['links']}, free faces "
+             f"{s['free_faces']}, DOFs {s['dofs']}",
+             f"  solver {s['solver']}: relative residual {s['residual']:.2e}, iterations "
+             f"{s['iterations']}",
+             f"  max |u| {s['max_displacement']:.6e} m, max |theta| {s['max_rotation']:.6e} rad"]
+    unit = " per radian" if axi else ""
+    for name, r in s["sections"].items():
+        lines.append(f"  section {name} ({r['links']} links, forces on the chosen side{unit}): "
+                     f"N = {r['N']:.6g} N, Q = {r['Q']:.6g} N, M = {r['M']:.6g} N m")
+        if "per_length" in r:
+            p = r["per_length"]
+            lines.append(f"    per unit length at r = {p['r']:g} m: N = {p['N']:.6g} N/m, "
+                         f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
+    t = s["times"]
+    lines.append("  times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
+    for key, files in s.get("outputs", {}).items():
+        lines.append(f"  wrote {key}: " + ", ".join(files))
+    return "\n".join(lines)

@@ -1,0 +1,233 @@
+"""Running a scene: the stages (validate, mesh, model, loads, solve, post, write) with their
+times and progress lines, from a file or dict to a :class:`~dem_static.scene.results.SceneResult`."""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Callable
+
+import numpy as np
+
+from meshing import GeometryError, tessellate
+
+from ..errors import SceneError
+from ..forces import contact_forces
+from ..model import build_model
+from ..post import link_forces, particle_stress, section_resultants
+from ..problem import Problem
+from ..solvers import solve
+from .parse import validate_scene
+from .results import SceneResult, write_outputs
+from .spec import SceneSpec, load_scene
+
+
+class Stages:
+    """Times of the named stages; with ``progress``, a line on stderr for every stage that
+    takes longer than ``after`` seconds (printed when it passes that mark, then at its end)."""
+
+    def __init__(self, progress: Callable[[str], None] | None = None, after: float = 1.0):
+        self.times: dict[str, float] = {}
+        self.progress, self.after = progress, after
+
+    def run(self, name: str, func, *args, **kwargs):
+        announced = threading.Event()
+
+        def announce():
+            announced.set()
+            self.progress(f"{name} ...")
+
+        timer = threading.Timer(self.after, announce) if self.progress else None
+        if timer:
+            timer.daemon = True
+            timer.start()
+        start = time.perf_counter()
+        try:
+            return func(*args, **kwargs)
+        finally:
+            self.times[name] = time.perf_counter() - start
+            if timer:
+                timer.cancel()
+                if announced.is_set():
+                    self.progress(f"{name} done in {self.times[name]:.2f} s")
+
+def stderr_progress(prefix="dem-static"):
+    """A progress callback printing ``prefix: message`` lines on stderr."""
+    def report(message):
+        print(f"{prefix}: {message}", file=sys.stderr, flush=True)
+    return report
+
+def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
+              tol=None) -> SceneResult:
+    """Validate, mesh, build, solve and post-process a scene; write its outputs.
+
+    Parameters
+    ----------
+    scene : str, Path or dict
+        A TOML file or the same content as a dict.
+    solver : {"direct", "amg"}, optional
+        Overrides ``[solver] type``.
+    vtk, npz : str, optional
+        Override ``[outputs]``.
+    write : bool
+        Write the outputs named by the scene (False: compute only).
+    progress : callable(str), optional
+        Receives progress lines for stages longer than a second.
+
+    Returns
+    -------
+    SceneResult
+    """
+    stages = Stages(progress)
+    t_start = time.perf_counter()
+    if isinstance(scene, dict):
+        data, source = scene, "<dict>"
+    else:
+        data, source = load_scene(scene), str(scene)
+    overrides = dict(solver=solver, vtk=vtk, npz=npz)
+    spec = stages.run("validate", validate_scene, data, source, check_outputs=write,
+                      overrides=overrides)
+    if tol is not None:
+        spec.solver["tol"] = tol
+    return run_spec(spec, stages, write, t_start)
+
+def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
+                  check_outputs: bool = False):
+    """Validate, mesh, build the model and apply the conditions: (problem, spec).
+
+    ``scene`` is a TOML path, a dict or a :class:`SceneSpec`; ``stages`` records the times."""
+    stages = Stages() if stages is None else stages
+    if isinstance(scene, SceneSpec):
+        spec = scene
+    else:
+        data, source = (scene, "<dict>") if isinstance(scene, dict) else \
+            (load_scene(scene), str(scene))
+        spec = stages.run("validate", validate_scene, data, source,
+                          check_outputs=check_outputs, overrides=overrides)
+    try:
+        tess = stages.run("mesh", tessellate, spec.scene, spec.size, chord_tol=spec.chord_tol)
+    except GeometryError as error:
+        raise SceneError(f"meshing: {error}") from None
+    model = stages.run("model", build_model, tess, spec.region_material, spec.mode,
+                       spec.thickness, spec.beta, spec.hoop)
+    problem = Problem(model)
+    stages.run("loads", apply_conditions, problem, spec)
+    return problem, spec
+
+
+def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> SceneResult:
+    """Mesh, build, solve and post-process a validated scene; write its outputs."""
+    problem, _ = build_problem(spec, stages)
+    model = problem.model
+    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
+                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+    stages.times["assemble"] = sol.info["assemble_time"]
+    stages.times["solve"] -= sol.info["assemble_time"]
+
+    def post():
+        forces = contact_forces(problem, sol.vector)
+        sigma = particle_stress(problem, sol, forces)
+        return sigma, forces.eps_v, section_results(problem, sol, spec, forces)
+    sigma, eps_v, sections = stages.run("post", post)
+    comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
+             else ("sxx", "syy", "sxy"))
+    N = model.n_particles
+    summary = dict(
+        scene=spec.title, source=spec.source, mode=spec.mode, particles=N,
+        links=model.n_links, free_faces=model.n_faces, dofs=3 * N,
+        regions={name: int(np.sum(model.region == k))
+                 for k, name in enumerate(model.region_names)},
+        solver=spec.solver["type"], residual=sol.info.get("relative_residual"),
+        iterations=sol.info.get("iterations"),
+        max_displacement=float(np.hypot(*sol.u.T).max()),
+        max_rotation=float(np.abs(sol.theta).max()),
+        sections=sections, outputs={}, times={})
+    result = SceneResult(
+        seeds=model.x, region=model.region, region_names=tuple(model.region_names),
+        u=sol.u, theta=sol.theta, stress=sigma, stress_components=comps, volume=model.V,
+        area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
+        cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
+        spec=spec)
+    if write:
+        stages.run("write", write_outputs, result, spec)
+    summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
+                                                     "assemble", "solve", "post", "write")
+                        if k in stages.times}
+    summary["times"]["total"] = time.perf_counter() - t_start
+    return result
+
+
+def select(problem, sel) -> np.ndarray:
+    m = problem.model
+    cand = np.arange(m.n_particles)
+    if "region" in sel:
+        cand = np.flatnonzero(m.region == m.region_names.index(sel["region"]))
+    if "tag" in sel:
+        cand = np.unique(m.face_cell[problem.faces(sel["tag"])])
+    if "near" in sel:
+        d = np.hypot(*(m.x[cand] - sel["near"]).T)
+        cand = cand[[int(np.argmin(d))]]
+    return cand
+
+def apply_conditions(problem, spec: SceneSpec) -> None:
+    """Boundary conditions, loads and point constraints of the scene onto ``problem``."""
+    for bc in spec.bcs:
+        if bc["type"] == "prescribe":
+            u0, G = bc["u"], bc["gradient"]
+            problem.prescribe(bc["tag"], u0 if G is None else (lambda x, u0=u0, G=G:
+                                                               u0 + x @ G.T))
+        elif bc["type"] == "roller":
+            problem.roller(bc["tag"], bc["value"])
+        elif bc["type"] == "traction":
+            problem.traction(bc["tag"], bc["t"])
+        elif bc["p"] != "balance":
+            problem.pressure(bc["tag"], bc["p"])
+    for b in spec.body_forces:
+        problem.body_force(b["region"], b["b"], moment=b["moment"])
+    for bc in spec.bcs:            # after the body forces they balance
+        if bc["type"] == "pressure" and bc["p"] == "balance":
+            problem.pressure(bc["tag"], problem.balancing_pressure(bc["tag"]))
+    for c in spec.constraints:
+        p = select(problem, c["select"])
+        if c["gradient"] is not None:
+            G = c["gradient"]
+            U = problem.model.x[p] @ G.T
+            vals = dict(ux=U[:, 0], uy=U[:, 1], theta=0.5 * (G[1, 0] - G[0, 1]))
+            for d in c["dofs"]:
+                problem.fix(p, d, vals[d])
+        else:
+            for d, v in c["values"].items():
+                problem.fix(p, d, v)
+    for f in spec.point_forces:
+        problem.point_force(select(problem, f["select"]), f["F"], f["torque"])
+
+def section_results(problem, sol, spec, forces=None) -> dict:
+    """The resultants of every section of the scene (per radian and per unit length in
+    axisymmetric mode)."""
+    out = {}
+    m = problem.model
+    lf = link_forces(problem, sol, forces)
+    for s in spec.sections:
+        if "polyline" in s:
+            res = section_resultants(problem, sol, s["polyline"], s["point"], normal=s["normal"],
+                                     forces=lf)
+        else:
+            links = m.links_with_tag(s["interface"])
+            side = m.region[m.link_i[links]] == m.region_names.index(s["side"])
+            normal = s["normal"]
+            if normal is None:        # mean direction from the chosen side into the other
+                n = m.n[links] * np.where(side, 1.0, -1.0)[:, None]
+                normal = n.sum(0) if len(links) else np.array([1.0, 0.0])
+            res = section_resultants(problem, sol, links, s["point"], side=side, normal=normal,
+                                     forces=lf)
+        if len(res.links) == 0:
+            raise SceneError(f"sections: {s['name']!r} crosses no link")
+        item = dict(N=res.N, Q=res.Q, M=res.moment, force=res.force.tolist(),
+                    normal=res.normal.tolist(), links=int(len(res.links)))
+        if spec.mode == "axisymmetric":           # per radian -> per unit length at r(point)
+            r = float(s["point"][0])
+            if r > 0:
+                item["per_length"] = dict(r=r, N=res.N / r, Q=res.Q / r, M=res.moment / r)
+        out[s["name"]] = item
+    return out

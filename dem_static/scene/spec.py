@@ -1,0 +1,110 @@
+"""The validated scene: :class:`SceneSpec` (geometry objects plus plain condition lists) and
+the reading of TOML files."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import SceneError
+from .validate import unique
+
+
+@dataclass(eq=False)
+
+
+class SceneSpec:
+    """A validated scene: meshing and model objects plus plain lists of conditions."""
+
+    source: str
+    title: str
+    mode: str
+    thickness: float
+    beta: float
+    hoop: str
+    materials: dict            # material name -> Material
+    region_material: dict      # region name -> Material
+    scene: Any                 # meshing.Scene
+    size: Any                  # meshing.SizeField or None
+    chord_tol: float | None
+    bcs: list
+    body_forces: list
+    constraints: list
+    point_forces: list
+    sections: list
+    outputs: dict
+    solver: dict
+    data: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def tags(self) -> list[str]:
+        """Outer edge tags (the ones boundary conditions may name), in scene order."""
+        return unique([se.tag for se in self.scene.edges if not se.is_interface])
+
+    @property
+    def interfaces(self) -> list[str]:
+        return unique([se.tag for se in self.scene.edges if se.is_interface])
+
+    @property
+    def region_names(self) -> list[str]:
+        return [r.name for r in self.scene.regions]
+
+def load_scene(path) -> dict:
+    """Read a TOML scene file into a dict (syntax errors become :class:`SceneError`)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError(f"{path}: TOML syntax error: {error}") from None
+    except OSError as error:
+        raise SceneError(f"{path}: cannot read the scene file ({error.strerror})") from None
+
+
+def dump_toml(data: dict) -> str:
+    """A scene dict as TOML text that :func:`load_scene` reads back to the same dict
+    (tables for dicts, arrays of tables for lists of dicts, inline tables deeper down)."""
+    import json
+
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + "}"
+        return "[" + ", ".join(value(x) for x in v) + "]"
+
+    def table(d, name, lines):
+        plain = {k: v for k, v in d.items() if not _is_table(v)}
+        if name:
+            lines.append(name)
+        lines.extend(f"{k} = {value(v)}" for k, v in plain.items())
+        for k, v in d.items():
+            if isinstance(v, dict):
+                lines.append("")
+                table(v, f"[{_dotted(name, k)}]", lines)
+            elif _is_table(v):
+                for item in v:
+                    lines.append("")
+                    table(item, f"[[{_dotted(name, k)}]]", lines)
+
+    lines: list[str] = []
+    table(data, "", lines)
+    return "\n".join(lines) + "\n"
+
+
+def _is_table(v) -> bool:
+    return isinstance(v, dict) or (isinstance(v, list) and bool(v)
+                                   and all(isinstance(x, dict) for x in v))
+
+
+def _dotted(name, key) -> str:
+    base = name.strip("[]")
+    return f"{base}.{key}" if base else key

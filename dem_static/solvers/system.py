@@ -1,0 +1,96 @@
+"""The linear system a solver backend receives: K u = f with the point constraints moved over.
+
+K_ff u_f = b_f, b = f - K x0, with x0 the prescribed DOF values (zero elsewhere) and ``free``
+the mask of unknown DOFs. Backends that want the block structure (3 DOFs per particle) get
+the full K and the mask; others take :attr:`FreeSystem.K_ff`, :attr:`FreeSystem.b_f`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+NULLSPACES = ("rigid", "quadratic")
+
+
+@dataclass(eq=False)
+class FreeSystem:
+    """K (n x n CSR, all DOFs), b = f - K x0 (n,), the ``free`` mask, x0, the model."""
+
+    K: sp.csr_matrix
+    b: np.ndarray
+    free: np.ndarray
+    x0: np.ndarray
+    model: object
+    f: np.ndarray
+    block_size: int = 3
+    info: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_assembled(cls, asm, model) -> "FreeSystem":
+        K, b, free, x0 = asm.free_system()
+        return cls(K, b, free, x0, model, asm.f)
+
+    @cached_property
+    def K_ff(self) -> sp.csr_matrix:
+        return self.K[self.free][:, self.free].tocsr()
+
+    @property
+    def b_f(self) -> np.ndarray:
+        return self.b[self.free]
+
+    def nullspace(self, kind="rigid") -> np.ndarray:
+        """Near-nullspace of the free DOFs (n_free x k): :func:`near_nullspace` restricted."""
+        return near_nullspace(self.model, kind)[self.free]
+
+    def expand(self, x_free) -> np.ndarray:
+        """The full DOF vector from the free unknowns."""
+        x = self.x0.copy()
+        x[self.free] = x_free
+        return x
+
+    def residual_info(self, x) -> dict:
+        """relative_residual ||K_ff u_f - b_f|| / ||b_f|| (the absolute one when b_f = 0) and
+        the backward error ||r|| / (||K_ff||_F ||u_f|| + ||b_f||)."""
+        free = self.free
+        r = np.linalg.norm(self.K[free] @ x - self.f[free])
+        norm_b = np.linalg.norm(self.b[free])
+        from scipy.sparse.linalg import norm as spnorm
+        scale = spnorm(self.K_ff) * np.linalg.norm(x[free]) + norm_b
+        return dict(relative_residual=float(r / (norm_b if norm_b > 0 else 1.0)),
+                    backward_error=float(r / scale) if scale > 0 else 0.0)
+
+
+def near_nullspace(model, kind="rigid") -> np.ndarray:
+    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta).
+
+    ``rigid``: x-, y-translation and the in-plane rotation about the centroid (k = 3).
+    ``quadratic``: also the three uniform strains and the six quadratic displacement fields
+    x^2, xy, y^2 in each component, with theta = (du_y/dx - du_x/dy)/2 (k = 12). Coordinates
+    are centred and scaled by the model's extent so that every column is of order one.
+
+    Examples
+    --------
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> m = build_model(square_lattice(3, 3, 1.0), Material(1.0, 0.25))
+    >>> near_nullspace(m).shape, near_nullspace(m, "quadratic").shape
+    ((27, 3), (27, 12))
+    """
+    if kind not in NULLSPACES:
+        raise ValueError(f"unknown near-nullspace {kind!r}; choose one of {list(NULLSPACES)}")
+    centre = model.x.mean(axis=0)
+    length = float(np.ptp(model.x, axis=0).max()) or 1.0
+    X, Y = ((model.x - centre) / length).T
+    one, zero = np.ones_like(X), np.zeros_like(X)
+    # (u_x, u_y, theta) per field; the third is the rigid rotation by 1/length rad
+    fields = [(one, zero, zero), (zero, one, zero), (-Y, X, one / length)]
+    if kind == "quadratic":
+        fields += [(X, zero, zero), (zero, Y, zero), (Y, X, zero)]
+        fields += [(X * X, zero, zero), (X * Y, zero, -0.5 * X / length),
+                   (Y * Y, zero, -Y / length), (zero, X * X, X / length),
+                   (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
+    return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
