@@ -39,6 +39,8 @@ class ContactForces:
     hoop_torque: np.ndarray
     eps_v: np.ndarray
     eps_theta: np.ndarray
+    volumetric_fint: np.ndarray | None = None   # (N, 3) consistent law: f_int of W_vol
+    wall_moment: np.ndarray | None = None       # (W,) consistent law, axisymmetric (C7)
 
 
 def contact_forces(problem_or_model, u) -> ContactForces:
@@ -63,6 +65,9 @@ def contact_forces(problem_or_model, u) -> ContactForces:
     gap = np.concatenate([walls.g, walls.value[:, None] * model.face_n[roller]]) - u_c
     gap_n = np.sum(wall_n * gap, axis=1)                         # n.(g - u_c)
     gap[len(full):] = gap_n[len(full):, None] * wall_n[len(full):]  # roller: normal part
+
+    if model.volumetric == "consistent":        # laws.consistent: its own volumetric forces
+        return _consistent_forces(model, walls, u, delta, wall, gap)
 
     # raw volumetric strain e_i and the free-volume correction g_i (eqs. 4-13)
     e = (np.bincount(i, 0.5 * S * normal_opening, N) + np.bincount(j, 0.5 * S * normal_opening, N)
@@ -92,6 +97,40 @@ def contact_forces(problem_or_model, u) -> ContactForces:
                          eps_theta)
 
 
+def _consistent_forces(model, walls, u, delta, wall, gap) -> ContactForces:
+    """Consistent law (laws/consistent.py): springs (C7), walls, the 2 mu hoop term ("cell"
+    law), and W_vol (C6) as a separate force vector; link and wall forces exclude W_vol."""
+    from .laws import consistent as cs
+    N = model.n_particles
+    _, tr = cs.trace(model, walls, u)
+    p = model.lam * tr
+    shift = cs.spring_shift(model, u) if model.axisymmetric else np.zeros(model.n_links)
+    link_force = model.k_spring[:, None] * (delta + shift[:, None] * model.n)
+    link_moment = model.k_flex * (u[model.link_j, 2] - u[model.link_i, 2])
+    if model.axisymmetric:
+        js = np.divide(model.cons.link_J, model.S, out=np.zeros(model.n_links),
+                       where=model.S > 0)
+        link_moment = link_moment - js * np.sum(link_force * model.n, 1)
+    wall_moment = None
+    if model.axisymmetric:         # (C7) for the half-links: r-weighted mean normal opening
+        cell = model.face_cell[wall]
+        js = np.divide(model.cons.face_J[wall], model.face_S[wall],
+                       out=np.zeros(len(wall)), where=model.face_S[wall] > 0)
+        gap = gap + (js * u[cell, 2])[:, None] * model.face_n[wall]
+    wall_force = model.k_wall[wall][:, None] * gap
+    if model.axisymmetric:
+        wall_moment = -js * np.sum(wall_force * model.face_n[wall], 1)
+    hoop, hoop_torque, eps_theta = np.zeros(N), np.zeros(N), np.zeros(N)
+    if model.axisymmetric:
+        hoop, hoop_torque = laws.hoop_forces(model.mu, model.hoop_m, model.hoop_d, model.A,
+                                             u[:, 0], u[:, 2], 0.0)
+        eps_theta = (u[:, 0] - model.hoop_d * u[:, 2]) / model.r
+    fvol = (cs.volumetric_forces(model, walls, u, p) if np.any(model.lam != 0)
+            else np.zeros((N, 3)))
+    return ContactForces(link_force, link_moment, wall, wall_force, hoop, hoop_torque, tr,
+                         eps_theta, fvol, wall_moment)
+
+
 def internal_forces(problem_or_model, u) -> np.ndarray:
     """Internal force vector f_int(u) (N, 3): minus the forces and torques the links, walls
     and hoop terms exert on each particle. At equilibrium f_int(u) = external loads, and
@@ -113,6 +152,10 @@ def internal_forces(problem_or_model, u) -> np.ndarray:
                  - np.bincount(j, cross(arm_j, F) + cf.link_moment, N)
                  + np.bincount(cell, cross(arm_w, cf.wall_force), N)
                  + cf.hoop_torque)
+    if cf.wall_moment is not None:
+        out[:, 2] += np.bincount(cell, cf.wall_moment, N)
+    if cf.volumetric_fint is not None:          # consistent law
+        return cf.volumetric_fint - out
     return -out
 
 

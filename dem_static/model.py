@@ -82,6 +82,9 @@ class Model:
     hoop: str = "seed"
     hoop_d: np.ndarray | None = None
     hoop_m: np.ndarray | None = None    # (3, N): m0, m1, m2
+    # volumetric law: "seed" (FORMULATION.md 3) or "consistent" (dem_static.laws.consistent)
+    volumetric: str = "seed"
+    cons: object = None                 # laws.consistent.ConsistentGeometry (consistent only)
 
     @property
     def n_particles(self) -> int:
@@ -111,8 +114,12 @@ class Model:
         return np.sqrt(self.A)
 
 
+VOLUMETRIC_LAWS = ("seed", "consistent")
+DEFAULT_VOLUMETRIC = "consistent"
+
+
 def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
-                hoop="seed") -> Model:
+                hoop="seed", volumetric=DEFAULT_VOLUMETRIC) -> Model:
     """Build the DEM model of a :class:`meshing.tessellation.Tessellation`.
 
     Parameters
@@ -131,6 +138,12 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         motion integrated over its cell (see :func:`hoop_moments`); identical for u_r = a r,
         it adds the cell's own inertia that the seed value misses (an extension, measured on
         Girkmann in verification/results/girkmann_report.md).
+    volumetric : {"seed", "consistent"}
+        Volumetric law. "seed": FORMULATION.md 3 (eq. 13, free-volume correction).
+        "consistent": Green-Gauss strain with linearly exact shared face values and the
+        traction condition on free faces (:mod:`dem_static.laws.consistent`): the affine patch
+        test is exact on any Voronoi cells. In axisymmetric mode it implies hoop="cell" and
+        the r-weighted springs (C7) and traction torques (C8) of that module.
     """
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {list(MODES)}")
@@ -140,9 +153,12 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
     if hoop not in ("seed", "cell"):
         raise ValueError(f"unknown hoop law {hoop!r}; choose 'seed' or 'cell'")
+    if volumetric not in VOLUMETRIC_LAWS:
+        raise ValueError(f"unknown volumetric law {volumetric!r}; choose 'seed' or "
+                         "'consistent'")
     _check_tessellation(tess, mode)
     E, nu, density = _particle_materials(tess, materials)
-    _warn_extremes(tess, mode, E, nu)
+    _warn_extremes(tess, mode, E, nu, volumetric)
 
     x = np.asarray(tess.seeds, float)
     i, j = (np.asarray(tess.link_cells[:, k], np.int64) for k in (0, 1))
@@ -190,6 +206,13 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         cell_offsets=offsets, cell_vertices=vertices, weight_centroid=w_x / w_area[:, None])
     model.V_c, model.V_F, model.phi, model.g = laws.volume_fractions(
         V_c_links, face_cell, face_volume, np.zeros(model.n_faces, bool), model.c_free)
+    if volumetric == "consistent":
+        from .laws import consistent
+        hoop = "cell" if axi else hoop
+        model.volumetric = "consistent"
+        model.cons = consistent.build_geometry(
+            x, i, j, n, D, c, ell, S, face_cell, face_c, model.face_n, face_ell, face_S,
+            model.weight_area, axi)
     if axi:
         model.hoop = hoop
         model.hoop_d, model.hoop_m = laws.hoop_moments(x, A, offsets, vertices, hoop)
@@ -221,9 +244,9 @@ def _particle_materials(tess, materials):
     return E[region], nu[region], rho[region]
 
 
-def _warn_extremes(tess, mode, E, nu):
+def _warn_extremes(tess, mode, E, nu, volumetric="seed"):
     """Warnings for inputs that work but lose accuracy (measured in verification/extremes)."""
-    if np.any(nu >= 0.49):
+    if np.any(nu >= 0.49) and volumetric == "seed":
         warnings.warn(
             f"nu = {float(nu.max()):g} is nearly incompressible: the volumetric stiffness "
             f"lambda/mu = {float((2 * nu / (1 - 2 * nu)).max()):.3g} multiplies the "
@@ -235,7 +258,7 @@ def _warn_extremes(tess, mode, E, nu):
             f"stiffness contrast E_max/E_min = {float(E.max() / E.min()):.3g} > 1e6: the stiff "
             "region's own strain is resolved only to about contrast x 1e-16 x condition "
             "number (measured: 0.25-0.9 % at 1e6, 40x off at 1e8)", UserWarning, stacklevel=3)
-    if mode == "axisymmetric":
+    if mode == "axisymmetric" and volumetric == "seed":
         x = np.asarray(tess.seeds, float)
         near = x[:, 0] < 0.25 * np.sqrt(np.asarray(tess.area, float))
         if near.any():

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from meshing.ragged import cross
+
 from .forces import contact_forces
 
 
@@ -27,6 +29,10 @@ class LinkForces:
     normal: np.ndarray
     tangential: np.ndarray
     moment: np.ndarray
+    spring: np.ndarray | None = None            # consistent law: the spring part of force
+    volumetric_fint: np.ndarray | None = None   # consistent law: (N, 3) f_int of W_vol
+    pressure: np.ndarray | None = None          # consistent law: (N,) p_A = lambda tr_A
+    wall_faces: np.ndarray | None = None        # the wall faces of the problem
 
 
 def link_forces(problem, solution, forces=None) -> LinkForces:
@@ -34,9 +40,13 @@ def link_forces(problem, solution, forces=None) -> LinkForces:
     ``forces``: the :func:`~dem_static.forces.contact_forces` of this solution, if known."""
     m = problem.model
     cf = contact_forces(problem, solution.vector) if forces is None else forces
-    F = cf.link_force
+    F = spring = cf.link_force
+    if m.volumetric == "consistent":            # the pairwise part of W_vol (consistent.py)
+        from .laws.consistent import pairwise_volumetric_force
+        F = F + pairwise_volumetric_force(m, m.lam * cf.eps_v)
     t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
-    return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment)
+    return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment, spring,
+                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces)
 
 
 def particle_stress(problem, solution, forces=None) -> np.ndarray:
@@ -50,6 +60,11 @@ def particle_stress(problem, solution, forces=None) -> np.ndarray:
     m = problem.model
     N = m.n_particles
     cf = contact_forces(problem, solution.vector) if forces is None else forces
+    if m.volumetric == "consistent":            # consistent.py (C9)
+        from .laws.consistent import particle_stress as consistent_stress
+        arm = (np.column_stack([m.weight_area / m.A - m.r, m.hoop_d]) if m.axisymmetric
+               else None)
+        return consistent_stress(m, cf, problem.traction_forces(), arm)
     i, j = m.link_i, m.link_j
     cell_w = m.face_cell[cf.wall_faces]
     traction = problem.traction_forces()
@@ -81,6 +96,7 @@ class Resultants:
     normal: np.ndarray
     links: np.ndarray
     side: np.ndarray
+    exact: bool = True          # False: a cut that does not separate the body (see above)
 
 
 def section_resultants(problem, solution, cut, point, side=None, normal=None,
@@ -99,6 +115,13 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     normal : (2,) optional unit normal for N and Q (required with a link array).
     forces : LinkForces, optional
         :func:`link_forces` of this solution, when the caller has it already.
+
+    With the consistent volumetric law in plane modes the volumetric forces are not pairwise:
+    the resultant is then the force of the rest on the whole chosen part (the springs and
+    flexion of the cut links, plus minus the sum of the volumetric internal forces of every
+    particle of the part, found by a flood fill of the links not cut), which balances the
+    loads on that part exactly. ``exact`` is False where the cut does not separate the body
+    (the pairwise link sum is then reported).
     """
     m = problem.model
     cut = np.asarray(cut)
@@ -112,15 +135,48 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
         side = np.broadcast_to(np.asarray(side, bool), links.shape)
     normal = np.asarray(normal, float) / np.hypot(*normal)
     lf = link_forces(problem, solution) if forces is None else forces
+    point = np.asarray(point, float)
     sign = np.where(side, 1.0, -1.0)
-    F = lf.force[links] * sign[:, None]
-    arm = m.c[links] - np.asarray(point, float)
+    part = None
+    if lf.volumetric_fint is not None and not m.axisymmetric:
+        part = _part(m, links, side)
+    F = (lf.force if part is None else lf.spring)[links] * sign[:, None]
+    arm = m.c[links] - point
     force = F.sum(axis=0)
     moment = float(np.sum(arm[:, 0] * F[:, 1] - arm[:, 1] * F[:, 0])
                    + np.sum(sign * lf.moment[links]))
+    if part is not None:        # the volumetric forces of the whole part, from the rest
+        fv = lf.volumetric_fint[part]
+        force = force - fv[:, :2].sum(axis=0)
+        moment -= float(np.sum(cross(m.x[part] - point, fv[:, :2]) + fv[:, 2]))
+        # less what the walls of the part take: the pressure p_A S n on each wall face
+        w = lf.wall_faces[np.isin(m.face_cell[lf.wall_faces], part)]
+        pw = (lf.pressure[m.face_cell[w]] * m.face_S[w])[:, None] * m.face_n[w]
+        force = force - pw.sum(axis=0)
+        moment -= float(np.sum(cross(m.face_c[w] - point, pw)))
     tangent = np.array([-normal[1], normal[0]])
+    exact = part is not None or lf.volumetric_fint is None or not len(links)
     return Resultants(force, moment, float(force @ normal), float(force @ tangent), normal,
-                      links, side)
+                      links, side, bool(exact))
+
+
+def _part(m, links, side):
+    """Particles of the chosen part: the components, without the cut links, that hold the
+    chosen ends of the cut links; None if a component holds ends of both sides."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    N = m.n_particles
+    keep = np.ones(m.n_links, bool)
+    keep[links] = False
+    g = coo_matrix((np.ones(int(keep.sum())), (m.link_i[keep], m.link_j[keep])), (N, N))
+    _, comp = connected_components(g, directed=False)
+    ends_in = np.where(side, m.link_i[links], m.link_j[links])
+    ends_out = np.where(side, m.link_j[links], m.link_i[links])
+    chosen = np.unique(comp[ends_in])
+    if np.isin(comp[ends_out], chosen).any():
+        return None
+    return np.flatnonzero(np.isin(comp, chosen))
 
 
 def _crossing_links(m, polyline):

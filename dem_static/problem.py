@@ -102,6 +102,9 @@ class Problem:
         force = _vector_field(t, m.face_c[faces], "t") * m.face_S[faces, None]
         self._face_force[faces] += force
         self._add_at_points(m.face_cell[faces], m.face_c[faces], force)
+        if m.volumetric == "consistent" and m.axisymmetric:   # laws/consistent.py (C8)
+            from .laws.consistent import traction_torque
+            np.add.at(self._loads[:, 2], m.face_cell[faces], traction_torque(m, faces, force))
 
     def pressure(self, tag, p):
         """Pressure ``p`` (Pa; scalar or callable x(F,2) -> (F,)): traction t = -p n."""
@@ -165,7 +168,11 @@ class Problem:
         fn = np.einsum("ij,ij->i", self._face_force, m.face_n)
         sigma_n = np.divide(fn, m.face_S, out=np.zeros_like(fn), where=m.face_S > 0)  # axis: S=0
         sigma_n[self._wall_kind > 0] = 0.0
-        return Walls(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n)
+        ft = cross(m.face_n, self._face_force)
+        sigma_t = np.divide(ft, m.face_S, out=np.zeros_like(ft), where=m.face_S > 0)
+        sigma_t[self._wall_kind > 0] = 0.0
+        return Walls(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n,
+                     sigma_t)
 
     def traction_forces(self) -> np.ndarray:
         """Applied traction force t S_f of every free face (F, 2), at the face centroid."""

@@ -23,6 +23,7 @@ class Walls:
     roller: np.ndarray
     value: np.ndarray
     sigma_n: np.ndarray | None = None
+    sigma_t: np.ndarray | None = None   # t.(k x n): the consistent law's traction condition
 
     @classmethod
     def none(cls) -> "Walls":

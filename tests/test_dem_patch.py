@@ -92,14 +92,14 @@ def test_affine_field_is_exact_on_voronoi_cells_for_nu_0(mode):
                                      ("plane_stress", 0.45), ("axisymmetric", 0.0),
                                      ("axisymmetric", 0.25)])
 def test_affine_error_on_voronoi_cells_decreases_under_refinement(mode, nu):
-    """Not exact (face centroids off the line of centres; in axisymmetric mode also the
+    """The seed's law (the consistent law is exact: tests/test_consistent.py). Not exact (face centroids off the line of centres; in axisymmetric mode also the
     r-weighted torque of the faces): the error is measured and must decrease from the
     coarsest to the finest mesh. Measured: it halves from h = 0.1 to 0.05 and then stalls
     (a consistency error of the deviatoric part of sum 1/2 S D n n, see the report)."""
     errors = []
     hs = [0.1, 0.05, 0.025]
     for h in hs:
-        m = build_model(tess("random", mode, h), Material(1.0, nu), mode)
+        m = build_model(tess("random", mode, h), Material(1.0, nu), mode, volumetric="seed")
         fixed = neighbours(m, m.face_cell)
         free = np.setdiff1d(np.arange(m.n_particles), fixed)
         errors.append(affine_error(m, point_constrained(m, gradient(mode), fixed), free,

@@ -7,6 +7,8 @@ backward-stable direct solves).
 
 import math
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -89,20 +91,23 @@ def test_nearly_incompressible_condition_grows_as_one_over_one_minus_two_nu():
     assert 50 < c[1] / c[0] < 200
 
 
-def test_nearly_incompressible_irregular_cells_lose_accuracy():
-    """Lloyd cells: the patch-test error grows with lambda/mu (measured 7e-4 at nu = 0.3,
-    8.6e-3 at 0.49, 4.6e-2 at 0.4999, h = 0.05): the volumetric consistency error of
-    irregular cells multiplied by lambda. Documented, and warned about (test below)."""
+def test_nearly_incompressible_irregular_cells_lose_accuracy_with_the_seed_law():
+    """Lloyd cells, the seed's law: the patch-test error grows with lambda/mu (measured 7e-4
+    at nu = 0.3, 8.6e-3 at 0.49, 4.6e-2 at 0.4999, h = 0.05): the volumetric consistency
+    error of irregular cells multiplied by lambda. The consistent law (the default) is exact."""
     t = block("random", 0.05, lloyd=5)
-    e = [patch_error(t, nu, irregular=False)[0] for nu in (0.3, 0.49, 0.4999)]
+    e = [patch_error(t, nu, irregular=False, volumetric="seed")[0] for nu in (0.3, 0.49, 0.4999)]
     assert e[0] < 2e-3
     assert e[1] > 5 * e[0] and e[2] > 3 * e[1]
     assert e[2] < 0.1
+    c = [patch_error(t, nu, irregular=False)[0] for nu in (0.3, 0.49, 0.4999)]
+    assert max(c) < 1e-9
 
 
-def test_nearly_incompressible_on_irregular_cells_warns():
+def test_nearly_incompressible_on_irregular_cells_warns_with_the_seed_law():
     with pytest.warns(UserWarning, match="incompressible"):
-        build_model(block("random", 0.1, lloyd=5), Material(1.0e9, 0.4999), "plane_strain")
+        build_model(block("random", 0.1, lloyd=5), Material(1.0e9, 0.4999), "plane_strain",
+                    volumetric="seed")
 
 
 @pytest.mark.parametrize("nu", [-0.5, -0.9])
@@ -207,9 +212,9 @@ def test_seed_on_the_axis_is_a_clear_error():
         build_model(tess, Material(1.0e9, 0.3), "axisymmetric")
 
 
-def _rod_error(delta):
+def _rod_error(delta, volumetric="seed"):
     tess = tessellate(_rod(delta))
-    m = build_model(tess, Material(1.0e9, 0.3), "axisymmetric")
+    m = build_model(tess, Material(1.0e9, 0.3), "axisymmetric", volumetric=volumetric)
     p = Problem(m)
     p.pressure("outer", 1.0e6)
     p.roller("bottom", 0.0)
@@ -221,17 +226,22 @@ def _rod_error(delta):
 
 def test_seed_next_to_the_axis_solves_but_loses_accuracy():
     """u_r = A r is exact with the first column at r = h/2; with it at r = 1e-6 h the solve
-    is fine (residual ~1e-14) but u_r is off by several % of u_r(outer)."""
+    is fine (residual ~1e-14) but u_r is off by several % of u_r(outer): the seed's law.
+    The consistent law (r-weighted Green-Gauss trace, cell hoop law) is exact there too."""
     e_reg, _ = _rod_error(0.5)
     e_near, res = _rod_error(1e-6)
     assert e_reg < 1e-12
     assert res < 1e-10
     assert e_near > 0.01
+    assert _rod_error(1e-6, "consistent")[0] < 1e-10
 
 
-def test_seed_next_to_the_axis_warns():
+def test_seed_next_to_the_axis_warns_with_the_seed_law_only():
     tess = tessellate(_rod(1e-6))
     with pytest.warns(UserWarning, match="axis"):
+        build_model(tess, Material(1.0e9, 0.3), "axisymmetric", volumetric="seed")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         build_model(tess, Material(1.0e9, 0.3), "axisymmetric")
 
 

@@ -11,7 +11,8 @@ from dem_static.gallery.girkmann import run
 
 def axi_problem(seeding, nu, hoop):
     tess = tessellate(Scene([Region("b", rectangle(0.5, 0, 1.5, 1), seeding=seeding)]))
-    return Problem(build_model(tess, Material(1.0, nu), mode="axisymmetric", hoop=hoop))
+    return Problem(build_model(tess, Material(1.0, nu), mode="axisymmetric", hoop=hoop,
+                               volumetric="seed"))
 
 
 @pytest.mark.parametrize("nu", [0.0, 0.3])
@@ -48,7 +49,7 @@ def test_seed_law_is_the_paper_law():
 def test_cell_law_repairs_a_coarse_random_girkmann_ring():
     """Measured: seed law M +2.44 %, cell law M -0.083 % on this 4.9k-particle mesh."""
     kw = dict(junction_size=0.005, shell_rate=0.15, ring="random", ring_far=0.02)
-    seed, cell = run(**kw), run(hoop="cell", **kw)
+    seed, cell = run(volumetric="seed", **kw), run(hoop="cell", volumetric="seed", **kw)
     assert abs(seed["M_error"]) > 0.015
     assert abs(cell["M_error"]) < 0.002 and abs(cell["Q_error"]) < 0.0005
     assert cell["Q_ring"] == pytest.approx(-cell["Q"]) and cell["M_ring"] == pytest.approx(-cell["M"])

@@ -92,12 +92,13 @@ def stiffness_spectrum_unconstrained(model):
     return ev / ev[-1]
 
 
-def patch_error(tess, nu, mode="plane_strain", irregular=True):
+def patch_error(tess, nu, mode="plane_strain", irregular=True, volumetric=None):
     """Uniform strain prescribed by point constraints on the boundary band, the error of the
     other particles against the affine field, relative to max |G x|. ``irregular=True``
     constrains every irregular particle (exact-on-lattice test), False only the free-face
     band (the measured consistency error on irregular cells)."""
-    m = build_model(tess, Material(1.0e9, nu), mode)
+    m = build_model(tess, Material(1.0e9, nu), mode,
+                    **({} if volumetric is None else dict(volumetric=volumetric)))
     G = (np.array([[3e-3, 0.0], [0.0, -2e-3]]) if mode == "axisymmetric"
          else np.array([[3e-3, 1e-3], [-5e-4, -2e-3]]))
     U, theta = affine_field(m, G)

@@ -8,6 +8,7 @@ from meshing import GeometryError, Scene
 
 from ..errors import SceneError
 from ..materials import MODES
+from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
                                parse_sections, parse_solver, check_writable, output_files)
 from .parse_geometry import parse_materials, parse_regions, parse_size_field
@@ -15,7 +16,7 @@ from .spec import SceneSpec
 from .validate import err, keys, number, string
 
 
-TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "chord_tol",
+TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
             "sections", "outputs", "solver")
 
@@ -37,6 +38,8 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
                                                    "is r); remove it")
     beta = number(data.get("beta", 1.0), "beta", lo=0)
     hoop = string(data.get("hoop", "seed"), "hoop", ("seed", "cell"))
+    volumetric = string(data.get("volumetric", DEFAULT_VOLUMETRIC), "volumetric",
+                        VOLUMETRIC_LAWS)
     chord_tol = data.get("chord_tol")
     if chord_tol is not None:
         chord_tol = number(chord_tol, "chord_tol", lo=0, lo_open=True)
@@ -49,7 +52,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     except GeometryError as error:
         raise SceneError(f"regions: {error}") from None
     spec = SceneSpec(source=source, title=title, mode=mode, thickness=thickness, beta=beta,
-                     hoop=hoop,
+                     hoop=hoop, volumetric=volumetric,
                      materials=materials, region_material=region_material, scene=scene,
                      size=size, chord_tol=chord_tol, bcs=[], body_forces=[], constraints=[],
                      point_forces=[], sections=[], outputs={}, solver={}, data=data)

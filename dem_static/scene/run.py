@@ -110,7 +110,7 @@ def build_problem(scene, stages: Stages | None = None, overrides: dict | None = 
     except GeometryError as error:
         raise SceneError(f"meshing: {error}") from None
     model = stages.run("model", build_model, tess, spec.region_material, spec.mode,
-                       spec.thickness, spec.beta, spec.hoop)
+                       spec.thickness, spec.beta, spec.hoop, spec.volumetric)
     problem = Problem(model)
     stages.run("loads", apply_conditions, problem, spec)
     return problem, spec

@@ -24,6 +24,7 @@ class SceneSpec:
     thickness: float
     beta: float
     hoop: str
+    volumetric: str
     materials: dict            # material name -> Material
     region_material: dict      # region name -> Material
     scene: Any                 # meshing.Scene

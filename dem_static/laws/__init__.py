@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import operators as op
+from .. import operators as op
 
 DIM = 2  # d in eqs. 4 and 12 (2D, axisymmetric included)
 
@@ -186,6 +186,16 @@ def wall_term(model, walls) -> Term:
     rcell = model.face_cell[walls.roller]
     roller = op.normal_displacement(N, rcell, model.face_c[walls.roller] - model.x[rcell],
                                     model.face_n[walls.roller])
+    if model.volumetric == "consistent" and model.axisymmetric:
+        # consistent.py (C7) for the half-links: the normal spring stretches with the
+        # r-weighted mean opening, n.(g - u_c) + (J/S) theta (exact for a uniform g)
+        js = np.divide(model.cons.face_J, model.face_S, out=np.zeros(model.n_faces),
+                       where=model.face_S > 0)
+        jf, nf = js[walls.full], model.face_n[walls.full]
+        m, r = np.arange(len(cell)), np.arange(len(rcell))
+        full = op.coo_sum(full, op.coo(np.r_[2 * m, 2 * m + 1], np.r_[3 * cell + 2, 3 * cell + 2],
+                                       np.r_[-jf * nf[:, 0], -jf * nf[:, 1]], full.shape))
+        roller = op.coo_sum(roller, op.coo(r, 3 * rcell + 2, -js[walls.roller], roller.shape))
     B = sp.vstack([full, roller], format="coo")
     w = np.concatenate([np.repeat(model.k_wall[walls.full], 2), model.k_wall[walls.roller]])
     b = np.concatenate([np.ravel(walls.g), walls.value])
@@ -202,7 +212,13 @@ def raw_strain_constant(model, walls) -> np.ndarray:
 
 def energy_terms(model, walls) -> list[Term]:
     """Every term of W (F. "Elastic energy", terms 1-4, and the walls)."""
-    terms = [Term("springs", op.relative_displacement(model), np.repeat(model.k_spring, 2)),
+    consistent = model.volumetric == "consistent"
+    if consistent and model.axisymmetric:      # consistent.py (C7): r-weighted springs
+        from .consistent import spring_operator
+        B_spring = spring_operator(model)
+    else:
+        B_spring = op.relative_displacement(model)
+    terms = [Term("springs", B_spring, np.repeat(model.k_spring, 2)),
              wall_term(model, walls)]                                              # 1, eq. 15
     if model.beta > 0:
         terms.append(Term("flexion", op.rotation_jump(model), model.k_flex))     # 2
@@ -211,7 +227,11 @@ def energy_terms(model, walls) -> list[Term]:
         terms.append(Term("hoop", op.hoop_combination(model, ratio), w_ur))
         if np.any(w_own > 0):
             terms.append(Term("hoop_inertia", op.particle_rotation(model), w_own))
-    if np.any(model.lam != 0):                 # nu = 0 everywhere: no volumetric term
+    if consistent and np.any(model.lam != 0):  # consistent.py (C6)
+        from .consistent import volumetric_term
+        B, w, b = volumetric_term(model, walls)
+        terms.append(Term("volumetric", B, w, b))
+    elif np.any(model.lam != 0):               # nu = 0 everywhere: no volumetric term
         contact = walls.contact_mask(model.n_faces)
         g = volume_fractions(model.V_c_links, model.face_cell, model.face_volume, contact,
                              model.c_free)[3]

@@ -1,0 +1,182 @@
+"""The consistent volumetric law (dem_static/consistent.py, issue 11): affine patch tests on
+irregular Voronoi cells exact to round-off, symmetry, matrix-free forces, rigid modes."""
+
+import warnings
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from dem_static import (Material, Problem, build_model, internal_forces, particle_stress,
+                        solve)
+from dem_static.assembly import assemble_stiffness
+from dem_static.gallery.lattices import affine_field, block, neighbours
+from meshing import RandomSeeding, Refinement, Region, Scene, SizeField, rectangle, tessellate
+
+MODES = ["plane_strain", "plane_stress", "axisymmetric"]
+NUS = [0.25, 0.45, 0.49]
+SIDES = ("bottom", "right", "top", "left")
+
+
+@lru_cache(maxsize=None)
+def tess(kind, axi):
+    x0 = 1.0 if axi else 0.0                   # axisymmetric: [1, 2] x [0, 1]
+    if kind == "lloyd":
+        return block("random", 0.1, x0=x0, lloyd=10)
+    if kind == "lloyd-fine":
+        return block("random", 0.05, x0=x0, lloyd=10, seed=3)
+    if kind == "graded":
+        f = SizeField(0.12, (Refinement((x0, 0.0), 0.025, 0.3),))
+        return tessellate(Scene([Region("block", rectangle(x0, 0.0, x0 + 1.0, 1.0),
+                                        seeding=RandomSeeding(h=f, lloyd=10, seed=0))]))
+    if kind == "two-region":                   # mirrored interface x = x0 + 0.5
+        return tessellate(Scene([
+            Region("a", rectangle(x0, 0, x0 + 0.5, 1, tags=("bottom", None, "top", "left")),
+                   seeding=RandomSeeding(h=0.09, lloyd=10, seed=1)),
+            Region("b", rectangle(x0 + 0.5, 0, x0 + 1, 1, tags=("bottom", "right", "top", None)),
+                   seeding=RandomSeeding(h=0.07, lloyd=10, seed=2))]))
+    raise ValueError(kind)
+
+
+def model(kind, mode, nu, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_model(tess(kind, mode == "axisymmetric"), Material(2.0e9, nu), mode,
+                           volumetric="consistent", **kw)
+
+
+def gradient(mode):
+    if mode == "axisymmetric":                 # u_r = a r, u_z = b z
+        return np.array([[3e-3, 0.0], [0.0, -2e-3]])
+    return np.array([[3e-3, 1e-3], [-5e-4, -2e-3]])
+
+
+def exact_stress(m, G):
+    E = 0.5 * (G + G.T)
+    tr = np.trace(E) + (G[0, 0] if m.axisymmetric else 0.0)      # + hoop strain
+    return 2.0 * m.mu[0] * E + m.lam[0] * tr * np.eye(2), tr
+
+
+def relative_error(m, s, U, theta, which):
+    return max(np.abs(s.u[which] - U[which]).max(),
+               np.abs(s.theta[which] - theta).max()) / np.abs(U).max()
+
+
+def traction_problem(m, G):
+    """(a) tractions sigma.n on every free face and the point constraints of rigid modes."""
+    U, theta = affine_field(m, G)
+    sigma, _ = exact_stress(m, G)
+    p = Problem(m)
+    for tag in SIDES:
+        n = m.face_n[p.faces(tag)]
+        p.traction(tag, (n @ sigma.T))
+    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
+    p.fix(a, "uy", U[a, 1])
+    if not m.axisymmetric:
+        p.fix(a, "ux", U[a, 0])
+        p.fix(a, "theta", theta)
+    return p
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "lloyd-fine", "graded", "two-region"])
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("nu", NUS)
+def test_affine_patch_with_tractions_is_exact(kind, mode, nu):
+    m = model(kind, mode, nu)
+    G = gradient(mode)
+    p = traction_problem(m, G)
+    s = solve(p)
+    U, theta = affine_field(m, G)
+    assert relative_error(m, s, U, theta, slice(None)) < 1e-10
+    sigma, tr = exact_stress(m, G)
+    st = particle_stress(p, s)
+    scale = np.abs(sigma).max()
+    for k, (a, b) in enumerate([(0, 0), (1, 1), (0, 1)]):
+        assert np.abs(st[:, k] - sigma[a, b]).max() < 1e-9 * scale
+    if m.axisymmetric:
+        expected_tt = 2.0 * m.mu[0] * G[0, 0] + m.lam[0] * tr
+        assert np.abs(st[:, 3] - expected_tt).max() < 1e-9 * scale
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "graded", "two-region"])
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("nu", NUS)
+def test_affine_patch_by_two_constrained_layers_is_exact(kind, mode, nu):
+    m = model(kind, mode, nu)
+    G = gradient(mode)
+    U, theta = affine_field(m, G)
+    fixed = neighbours(m, m.face_cell)
+    free = np.setdiff1d(np.arange(m.n_particles), fixed)
+    assert free.size >= 20
+    p = Problem(m)
+    p.fix(fixed, "ux", U[fixed, 0])
+    p.fix(fixed, "uy", U[fixed, 1])
+    p.fix(fixed, "theta", theta)
+    assert relative_error(m, solve(p), U, theta, free) < 1e-10
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_negative_poisson_ratio_keeps_K_positive_definite(mode):
+    m = model("lloyd", mode, -0.5)
+    K = assemble_stiffness(m)[0].toarray()
+    ev = np.linalg.eigvalsh(0.5 * (K + K.T))
+    rigid = 1 if mode == "axisymmetric" else 3
+    assert np.all(np.abs(ev[:rigid]) < 1e-10 * ev[-1])
+    assert ev[rigid] > 1e-8 * ev[-1]
+
+
+def problem_with_walls(kind, mode, nu):
+    p = Problem(model(kind, mode, nu, thickness=0.2))
+    p.prescribe("bottom", lambda x: np.column_stack([1e-3 * x[:, 0], -2e-3 * x[:, 0] ** 2]))
+    p.roller("right", 5e-4)
+    p.roller("left", lambda x: 1e-4 * x[:, 1])
+    p.traction("top", lambda x: np.column_stack([1e6 * x[:, 0], -3e6 + 0 * x[:, 0]]))
+    return p
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "two-region"])
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("nu", [0.0, 0.3, 0.49])
+def test_K_is_symmetric_and_equals_matrix_free_forces(kind, mode, nu):
+    p = problem_with_walls(kind, mode, nu)
+    asm = p.assemble()
+    K = asm.K
+    assert abs(K - K.T).max() / abs(K).max() < 1e-14
+    rng = np.random.default_rng(1)
+    for u in (rng.standard_normal(K.shape[0]), np.zeros(K.shape[0])):
+        expected = K @ u - asm.f_walls
+        assert np.abs(internal_forces(p, u).ravel() - expected).max() <= \
+            1e-12 * np.abs(expected).max()
+    K0, f0 = assemble_stiffness(p.model)
+    u = rng.standard_normal(K0.shape[0])
+    assert not f0.any()
+    assert np.abs(internal_forces(p.model, u).ravel() - K0 @ u).max() <= \
+        1e-12 * np.abs(K0 @ u).max()
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "two-region"])
+@pytest.mark.parametrize("mode", MODES)
+def test_rigid_modes_give_zero_force(kind, mode):
+    m = model(kind, mode, 0.3)
+    N = m.n_particles
+    modes = [np.tile([0.0, 1.0, 0.0], N)]
+    if mode != "axisymmetric":
+        c = np.array([0.3, 0.7])
+        modes += [np.tile([1.0, 0.0, 0.0], N),
+                  np.column_stack([-(m.x[:, 1] - c[1]), m.x[:, 0] - c[0], np.ones(N)]).ravel()]
+    scale = np.abs(internal_forces(m, np.random.default_rng(0).standard_normal(3 * N))).max()
+    for r in modes:
+        assert np.abs(internal_forces(m, r)).max() < 1e-13 * scale * np.abs(r).max()
+
+
+def test_lattice_plane_strain_coincides_with_the_seed_law():
+    """Face centroids on the line of centres: no correction, the seed's K."""
+    t = block("square", 0.125)
+    Ks = assemble_stiffness(build_model(t, Material(1.0, 0.3)))[0]
+    Kc = assemble_stiffness(build_model(t, Material(1.0, 0.3), volumetric="consistent"))[0]
+    assert abs(Ks - Kc).max() < 1e-13 * abs(Ks).max()
+
+
+def test_unknown_volumetric_law_is_an_error():
+    with pytest.raises(ValueError, match="volumetric"):
+        build_model(block("square", 0.25), Material(1.0, 0.3), volumetric="exact")
