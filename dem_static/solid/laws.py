@@ -1,0 +1,113 @@
+"""The 3D laws, each an elastic energy W = 1/2 (B u - b)^T W (B u - b) written as a term
+(B, W, b) (docs/formulation-3d.md; "eq. N" = the seed paper, "eq. 3D-N" = that page).
+
+W is a vector (a diagonal weight) or a sparse matrix (the 3x3 blocks of the flexion law). The
+stiffness is the sum of B^T W B (:mod:`dem_static.solid.assembly`), symmetric by construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import operators as op
+from .model import NDOF, Model3D, traction_strain_shift, volume_fractions
+
+
+@dataclass(eq=False)
+class Walls3D:
+    """Wall half-links: ``full`` faces with prescribed displacement ``g`` (W, 3) at their
+    centroid, ``roller`` faces with prescribed normal displacement ``value`` (R,) (symmetry
+    planes: value 0); ``sigma_n`` (F,) the applied normal traction of the loaded free faces."""
+
+    full: np.ndarray
+    g: np.ndarray
+    roller: np.ndarray
+    value: np.ndarray
+    sigma_n: np.ndarray | None = None
+
+    @classmethod
+    def none(cls):
+        return cls(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0))
+
+    @property
+    def faces(self):
+        return np.concatenate([self.full, self.roller]).astype(np.int64)
+
+    def contact_mask(self, n_faces):
+        mask = np.zeros(n_faces, bool)
+        mask[self.faces] = True
+        return mask
+
+
+def spring_energy(model: Model3D):
+    """eq. 3D-3: W = sum_f 1/2 K_s (S/D) |Delta_f|^2 (normal part = eq. 15, first term;
+    tangential spring of the same stiffness, Mka3D)."""
+    return op.relative_displacement(model), np.repeat(model.k_spring, 3), 0.0
+
+
+def flexion_energy(model: Model3D):
+    """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
+    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n)."""
+    return op.rotation_jump(model), op.block_diagonal(model.k_flex).tocsr(), 0.0
+
+
+def wall_energy(model: Model3D, walls: Walls3D):
+    """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part)."""
+    N = model.n_particles
+    cell = model.face_cell[walls.full]
+    full = op.point_displacement(N, cell, model.face_c[walls.full] - model.x[cell])
+    rcell = model.face_cell[walls.roller]
+    roller = op.normal_displacement(N, rcell, model.face_c[walls.roller] - model.x[rcell],
+                                    model.face_n[walls.roller])
+    B = sp.vstack([full, roller], format="coo")
+    w = np.concatenate([np.repeat(model.k_wall[walls.full], 3), model.k_wall[walls.roller]])
+    b = np.concatenate([np.ravel(walls.g), walls.value])
+    return B, w, b
+
+
+def wall_strain_constant(model: Model3D, walls: Walls3D):
+    """Prescribed part of e_i: (1/V_i) sum_walls S n.g (eq. 3D-14)."""
+    gn = np.concatenate([np.einsum("ij,ij->i", model.face_n[walls.full], walls.g), walls.value])
+    f = walls.faces
+    return np.bincount(model.face_cell[f], model.face_S[f] * gn, model.n_particles) / model.V
+
+
+def volumetric_energy(model: Model3D, walls: Walls3D):
+    """eqs. 3D-8..13: W = sum_i 1/2 lambda V_i g_i (e_i + s_i)^2 with
+    e_i = (1/V_i)[sum_links 1/2 S n.Delta + sum_walls S n.(g - u_c)] (eqs. 5, 13),
+    g_i = 1/(1 + 3 c phi_i) (eq. 12), s_i the traction shift (zero on traction-free faces).
+    Its gradient is eq. 15's second term: the normal force lambda S (eps_i + eps_j)/2."""
+    contact = walls.contact_mask(model.n_faces)
+    _, _, _, g = volume_fractions(model, contact)
+    B_e = op.raw_volumetric_strain(model, walls.faces)
+    e0 = wall_strain_constant(model, walls) + traction_strain_shift(model, contact,
+                                                                     walls.sigma_n)
+    return B_e, model.lam * model.V * g, -e0
+
+
+def energy_terms(model: Model3D, walls: Walls3D | None = None):
+    """Every term of W (springs, flexion/torsion, walls, volumetric)."""
+    walls = Walls3D.none() if walls is None else walls
+    terms = [spring_energy(model), wall_energy(model, walls)]
+    if model.beta > 0:
+        terms.append(flexion_energy(model))
+    if np.any(model.lam != 0):
+        terms.append(volumetric_energy(model, walls))
+    return terms
+
+
+def energy(model: Model3D, walls: Walls3D | None, u):
+    """W(u) = sum of 1/2 (B u - b)^T W (B u - b) over the terms (for tests)."""
+    u = np.ravel(u)
+    total = 0.0
+    for B, W, b in energy_terms(model, walls):
+        r = B @ u - b
+        total += 0.5 * float(r @ (W @ r if sp.issparse(W) else W * r))
+    return total
+
+
+__all__ = ["NDOF", "Walls3D", "energy", "energy_terms", "flexion_energy", "spring_energy",
+           "volumetric_energy", "wall_energy"]
