@@ -14,6 +14,12 @@
   data ``link_id``, ``i``, ``j``, ``force`` (on i from j, 3 components), ``normal_force``
   (tension positive), ``tangential_force``, ``moment`` (flexion moment on i from j) and
   ``interface`` (-1, or the index of the interface tag).
+- ``out.faces.vtu`` (with a recovered field, ``recovery=``; scene runs write it) -- the free
+  faces as lines, cell data ``face_id``, ``cell`` (the owner particle), ``tag``, ``normal``,
+  ``surface_stress`` (3x3) and its components ``surface_sxx ...``: the recovered stress at
+  the face centroid with sigma n = t imposed (:func:`dem_static.recovery.surface_stress`).
+  The particles file then also has ``recovered_stress`` (3x3), ``recovered_sxx ...`` and
+  ``error_indicator`` (the ZZ energy of the particle, eta_i^2).
 - ``out.revolved.vtu`` (axisymmetric, ``revolve=angle`` in degrees) -- the section swept
   about the z axis into 3D wedges (each cell fan-triangulated), with the cell data of the
   particle they come from (``particle_id``) and the displacement and stress turned into
@@ -37,7 +43,7 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["write_vtk", "vtk_writers", "vtk_files", "atomic_write", "atomic_write_many", "particle_grid",
-           "link_grid", "revolved_grid"]
+           "link_grid", "revolved_grid", "face_grid"]
 
 
 # ---------------------------------------------------------------- atomic writing
@@ -74,7 +80,7 @@ def atomic_write(path, writer: Callable[[Path], None]) -> None:
 
 
 # ---------------------------------------------------------------- file names
-def vtk_files(path, links=True, revolve=None) -> dict:
+def vtk_files(path, links=True, revolve=None, faces=False) -> dict:
     """The files :func:`write_vtk` writes: {"particles": ..., "links": ..., "revolved": ...}.
 
     >>> {k: str(v) for k, v in vtk_files("out/beam.vtu").items()}
@@ -86,6 +92,8 @@ def vtk_files(path, links=True, revolve=None) -> dict:
     out = {"particles": path}
     if links:
         out["links"] = path.with_name(f"{path.stem}.links{path.suffix}")
+    if faces:
+        out["faces"] = path.with_name(f"{path.stem}.faces{path.suffix}")
     if revolve:
         out["revolved"] = path.with_name(f"{path.stem}.revolved.vtu")
     return out
@@ -129,7 +137,40 @@ def _fields(problem, solution):
     return sigma, names, T, eps_v
 
 
-def particle_grid(problem, solution, polydata=False):
+def _tensor(s):
+    from .recovery import full_tensor
+    return full_tensor(None, s).reshape(len(s), 9)
+
+
+def face_grid(problem, recovery, polydata=False):
+    """The free faces as lines with the surface stress (see module doc)."""
+    import pyvista as pv
+
+    from .recovery import surface_stress
+
+    m = problem.model
+    F = m.n_faces
+    w = m.face_c[:, 0] if m.axisymmetric else m.thickness
+    ell = np.divide(m.face_S, w, out=np.zeros(F), where=np.broadcast_to(w, (F,)) > 0)
+    tau = np.column_stack([-m.face_n[:, 1], m.face_n[:, 0]])
+    ends = np.concatenate([m.face_c - 0.5 * ell[:, None] * tau, m.face_c + 0.5 * ell[:, None] * tau])
+    lines = np.column_stack([np.full(F, 2), np.arange(F), F + np.arange(F)]).ravel()
+    if polydata:
+        grid = pv.PolyData(_xyz(ends), lines=lines)
+    else:
+        grid = pv.UnstructuredGrid(lines, np.full(F, pv.CellType.LINE, np.uint8), _xyz(ends))
+    s = surface_stress(problem, recovery)
+    grid.cell_data["face_id"] = np.arange(F)
+    grid.cell_data["cell"] = m.face_cell
+    grid.cell_data["tag"] = m.face_tag
+    grid.cell_data["normal"] = _xyz(m.face_n)
+    grid.cell_data["surface_stress"] = _tensor(s)
+    for k, name in enumerate(recovery.components):
+        grid.cell_data[f"surface_{name}"] = s[:, k]
+    return grid
+
+
+def particle_grid(problem, solution, polydata=False, recovery=None):
     """The particles as a pyvista grid of polygons (see module doc for the fields)."""
     import pyvista as pv
 
@@ -152,6 +193,11 @@ def particle_grid(problem, solution, polydata=False):
         grid.cell_data[name] = sigma[:, k]
     grid.cell_data["volumetric_strain"] = eps_v
     grid.cell_data["volume"] = m.V
+    if recovery is not None:
+        grid.cell_data["recovered_stress"] = _tensor(recovery.stress)
+        for k, name in enumerate(names):
+            grid.cell_data[f"recovered_{name}"] = recovery.stress[:, k]
+        grid.cell_data["error_indicator"] = recovery.indicator
     # rigid motion of every vertex: u_i + theta_i k x (v - x_i)
     owner = np.repeat(np.arange(N), np.diff(offsets))
     arm = verts - m.x[owner]
@@ -249,7 +295,8 @@ def revolved_grid(problem, solution, angle=90.0, steps=None):
 
 
 # ---------------------------------------------------------------- the writer
-def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=None) -> dict:
+def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=None,
+              recovery=None) -> dict:
     """Write the particles (and links, and a revolved view) to VTK files for ParaView.
 
     Parameters
@@ -261,25 +308,32 @@ def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=N
         Also write the links file.
     revolve : float, optional
         Axisymmetric models only: sweep the section by this angle (degrees) into 3D.
+    recovery : :class:`dem_static.recovery.Recovery`, optional
+        Also write the recovered field and the free faces (``out.faces.vtu``).
 
     Returns
     -------
     dict of the files written, as in :func:`vtk_files`.
     """
-    files, writers = vtk_writers(path, problem, solution, links, revolve, revolve_steps)
+    files, writers = vtk_writers(path, problem, solution, links, revolve, revolve_steps,
+                                 recovery)
     atomic_write_many(writers)
     return files
 
 
-def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None):
+def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None,
+                recovery=None):
     """The grids of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
     for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
-    write)."""
-    files = vtk_files(path, links=links, revolve=revolve)
+    write). With ``recovery`` (a :class:`dem_static.recovery.Recovery`) the particles carry
+    the recovered field and the free faces are written too."""
+    files = vtk_files(path, links=links, revolve=revolve, faces=recovery is not None)
     if revolve and not problem.model.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
     poly = Path(path).suffix == ".vtp"
-    grids = {"particles": particle_grid(problem, solution, polydata=poly)}
+    grids = {"particles": particle_grid(problem, solution, polydata=poly, recovery=recovery)}
+    if recovery is not None:
+        grids["faces"] = face_grid(problem, recovery, polydata=poly)
     if links:
         grids["links"] = link_grid(problem, solution, polydata=poly)
     if revolve:

@@ -25,7 +25,7 @@ LAYERS = [
     ("problem", ["dem_static.problem", "dem_static.constraints", "dem_static.limits"]),
     ("solver backends", ["dem_static.solvers"]),
     ("3D model", ["dem_static.solid"]),
-    ("post-processing", ["dem_static.post"]),
+    ("post-processing", ["dem_static.post", "dem_static.recovery"]),
     ("export", ["dem_static.export"]),
     ("scene runner", ["dem_static.scene"]),
     ("gallery, verify, plots", ["dem_static.gallery", "dem_static.verify", "dem_static.plots"]),

@@ -39,10 +39,21 @@ class SceneResult:
     problem: Any = field(repr=False, default=None)
     solution: Any = field(repr=False, default=None)
     spec: Any = field(repr=False, default=None)
+    # recovered field (dem_static.recovery): at the seeds (N, nc), the ZZ indicator eta_i^2
+    # (N,), the surface stress at the free-face centroids (F, nc) with the faces' owner,
+    # centroid and outward normal
+    recovered_stress: np.ndarray | None = None
+    error_indicator: np.ndarray | None = None
+    surface_stress: np.ndarray | None = None
+    face_cell: np.ndarray | None = None
+    face_centroid: np.ndarray | None = None
+    face_normal: np.ndarray | None = None
+    recovery: Any = field(repr=False, default=None)
 
     NPZ_FIELDS = ("seeds", "region", "region_names", "u", "theta", "stress",
                   "stress_components", "volume", "area", "eps_v", "cell_offsets",
-                  "cell_vertices")
+                  "cell_vertices", "recovered_stress", "error_indicator", "surface_stress",
+                  "face_cell", "face_centroid", "face_normal")
 
 
 def write_outputs(result: SceneResult, spec) -> None:
@@ -51,7 +62,7 @@ def write_outputs(result: SceneResult, spec) -> None:
     written, writers = {}, {}
     if out.get("vtk"):
         files, w = vtk_writers(out["vtk"], result.problem, result.solution, links=out["links"],
-                               revolve=out["revolve"])
+                               revolve=out["revolve"], recovery=result.recovery)
         written["vtk"] = [str(p) for p in files.values()]
         writers.update(w)
     if out.get("npz"):
@@ -62,7 +73,8 @@ def write_outputs(result: SceneResult, spec) -> None:
 
 def npz_writer(result: SceneResult):
     """writer(tmp) of the result's arrays and its summary (a JSON string) as a ``.npz``."""
-    arrays = {k: np.asarray(getattr(result, k)) for k in SceneResult.NPZ_FIELDS}
+    arrays = {k: np.asarray(getattr(result, k)) for k in SceneResult.NPZ_FIELDS
+              if getattr(result, k) is not None}
     arrays["region_names"] = np.array(result.region_names, dtype=str)
     arrays["stress_components"] = np.array(result.stress_components, dtype=str)
     summary = json.dumps(result.summary, default=float)
@@ -96,8 +108,31 @@ def format_summary(summary: dict) -> str:
             p = r["per_length"]
             lines.append(f"    per unit length at r = {p['r']:g} m: N = {p['N']:.6g} N/m, "
                          f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
+        if "estimate" in r:
+            e = r["estimate"]
+            lines.append(f"    estimate (link resultant - recovered traction): |dN| = "
+                         f"{e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
+    lines += readable_lines(s)
     t = s["times"]
     lines.append("  times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
     for key, files in s.get("outputs", {}).items():
         lines.append(f"  wrote {key}: " + ", ".join(files))
     return "\n".join(lines)
+
+
+def readable_lines(s: dict) -> list:
+    """Summary lines of the recovered stresses and the error estimate (dem_static.recovery)."""
+    lines = []
+    if "recovered" in s:
+        for key, label in (("von_mises", "von Mises"), ("max_principal", "max principal")):
+            v = s["recovered"][key]
+            where = "surface" if v["surface"] else "particle"
+            lines.append(f"  recovered {label} stress {v['value']:.6g} Pa at ({v['at'][0]:.6g}, "
+                         f"{v['at'][1]:.6g}) ({where}, particle {v['particle']})")
+    if "error" in s:
+        e = s["error"]
+        regions = ", ".join(f"{k} {100 * v['relative']:.3g} %" for k, v in e["regions"].items())
+        lines.append(f"  error estimate (ZZ, energy norm): {e['percent']:.3g} % of the recovered "
+                     f"stress energy norm ({regions}); largest indicator at particle "
+                     f"{e['worst_particle']} ({e['worst_at'][0]:.6g}, {e['worst_at'][1]:.6g})")
+    return lines

@@ -15,6 +15,7 @@ from meshing import GeometryError, tessellate
 from ..errors import SceneError
 from ..forces import contact_forces
 from ..model import build_model
+from .. import recovery
 from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
 from ..solvers import solve
@@ -130,6 +131,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         sigma = particle_stress(problem, sol, forces)
         return sigma, forces.eps_v, section_results(problem, sol, spec, forces)
     sigma, eps_v, sections = stages.run("post", post)
+    rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
+                                        sections)
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
     N = model.n_particles
@@ -142,20 +145,40 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         iterations=sol.info.get("iterations"),
         max_displacement=float(np.hypot(*sol.u.T).max()),
         max_rotation=float(np.abs(sol.theta).max()),
-        sections=sections, outputs={}, times={})
+        sections=sections, outputs={}, times={}, **readable)
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names),
         u=sol.u, theta=sol.theta, stress=sigma, stress_components=comps, volume=model.V,
         area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
         cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
-        spec=spec)
+        spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))
     if write:
         stages.run("write", write_outputs, result, spec)
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
-                                                     "assemble", "solve", "post", "write")
+                                                     "assemble", "solve", "post", "recover",
+                                                     "write")
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
+
+
+def recover_stresses(problem, sol, sigma, spec, sections):
+    """The recovered field, its surface values and the summary entries (recovered extremes,
+    error estimate per region and per section) of :mod:`dem_static.recovery`."""
+    rec = recovery.recover(problem, sol, sigma)
+    surface = recovery.surface_stress(problem, rec)
+    readable = recovery.summary_block(problem, rec, surface)
+    est = recovery.section_estimates(problem, rec, spec.sections, sections)
+    for name, e in est.items():
+        sections[name]["estimate"] = e
+    return rec, surface, readable
+
+
+def recovered_arrays(model, rec, surface) -> dict:
+    """The result arrays of the recovered field (also written to the ``.npz``)."""
+    return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
+                surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
+                face_normal=model.face_n)
 
 
 def select(problem, sel) -> np.ndarray:

@@ -1,0 +1,512 @@
+"""Recovered stresses and the Zienkiewicz-Zhu error estimate (issue 11, items 3 and 4).
+
+The particle stress sigma_i (:func:`dem_static.post.particle_stress`) is the average of the
+stress over cell i (its w-weighted average: w = t, or r in axisymmetric mode), i.e. the
+value of a smooth field at the cell's w-centroid, h/2 inside the surface for a boundary cell.
+This module builds a smooth field from those averages by superconvergent patch recovery in
+the spirit of Zienkiewicz and Zhu (1992, SPR):
+
+(R1) Patch of particle i: i and its link neighbours in the same region (1-ring), or the
+     neighbours of those too (2-ring). Interface links end a patch: the stress may jump across
+     a material interface.
+(R2) Fit: per stress component, the polynomial sigma*_i(x) = sum_k a_k phi_k((x - x_i)/s_i)
+     (phi = 1, xi, eta; with ``degree=2`` also xi^2, xi eta, eta^2; s_i = sqrt(A_i)) that
+     minimises sum_{k in patch} (sigma*_i(c_k) - sigma_k)^2 at the cell centroids c_k. All
+     particles at once: stacked normal equations (N, nb, nb) solved by a batched
+     eigen-decomposition (a pseudo-inverse, so a patch without extent in one direction, e.g.
+     a single row of cells, gives a zero slope there instead of a singular system).
+(R3) Boundary particles (a free face, a wall face or an interface link) take ZZ's rule: their
+     field is the mean of the fits of their interior neighbours (same region), evaluated at
+     their own points; a boundary particle without interior neighbour keeps its own fit.
+(R4) The recovered field at any point y of cell i is the field of particle i at y
+     (:meth:`Recovery.evaluate`); at the seeds: :attr:`Recovery.stress`; on free faces
+     (:func:`surface_stress`): the field at the face centroid with the exact traction
+     sigma n = t imposed on every face that is not a wall (t = 0 on a free face).
+
+Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material and mode:
+
+(E1) eta_i^2 = V_i (sigma_i - sigma*_i(c_i)) : C^-1 (sigma_i - sigma*_i(c_i)): the energy of
+     the difference between the particle's average and the recovered field at its centroid
+     (for a linear fit, the recovered cell average): an estimate of the error of the cell
+     averages. eta^2 = sum eta_i^2; relative: eta / ||sigma*||_E, ||sigma*||_E^2 = sum V_i
+     sigma*_i : C^-1 sigma*_i, globally and per region.
+(E2) Section resultants: the difference between the link-force resultant and the integral of
+     the recovered traction sigma* n over the section (:func:`section_estimate`).
+
+    >>> from dem_static import Material, Problem, build_model, solve
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> p = Problem(build_model(square_lattice(4, 4, 0.25), Material(1.0, 0.25)))
+    >>> p.prescribe("bottom", (0.0, 0.0)); p.traction("top", (0.0, 1e-3))
+    >>> rec = recover(p, solve(p))
+    >>> rec.stress.shape, float(abs(stress_at(p, rec, [[0.5, 1.0]])[0, 1] - 1e-3)) < 1e-4
+    ((16, 3), True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import DemStaticError
+
+PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dropped
+
+
+class OutsideError(DemStaticError, ValueError):
+    """A point where the recovered stress was asked lies outside the body."""
+
+
+@dataclass(eq=False)
+class Recovery:
+    """The recovered stress field of one solution (see module doc).
+
+    coef : (N, nb, nc) polynomial coefficients of every particle's own fit (R2), about its
+        seed in units of its scale
+    donor_ptr, donor_idx : the fits whose mean is particle i's field (R3): donors of i are
+        ``donor_idx[donor_ptr[i]:donor_ptr[i+1]]``
+    stress : (N, nc) the field at the seeds; ``centroid`` : (N, nc) at the cell centroids
+    raw : (N, nc) the particle stresses it was recovered from
+    boundary : (N,) bool, particles of rule (R3)
+    indicator : (N,) eta_i^2 of (E1) (J; per radian in axisymmetric mode)
+    energy : (N,) V_i sigma*_i : C^-1 sigma*_i
+    """
+
+    components: tuple
+    degree: int
+    x: np.ndarray
+    scale: np.ndarray
+    coef: np.ndarray
+    donor_ptr: np.ndarray
+    donor_idx: np.ndarray
+    stress: np.ndarray
+    centroid: np.ndarray
+    raw: np.ndarray
+    boundary: np.ndarray
+    indicator: np.ndarray
+    energy: np.ndarray
+
+    def evaluate(self, particles, points) -> np.ndarray:
+        """The field of ``particles`` (n,) at ``points`` (n, 2): (n, nc)."""
+        particles = np.asarray(particles, np.int64)
+        points = np.atleast_2d(np.asarray(points, float))
+        counts = np.diff(self.donor_ptr)[particles]
+        row = np.repeat(np.arange(len(particles)), counts)
+        start = np.repeat(self.donor_ptr[particles], counts)
+        local = np.arange(len(row)) - np.repeat(np.cumsum(counts) - counts, counts)
+        d = self.donor_idx[start + local]
+        phi = basis((points[row] - self.x[d]) / self.scale[d, None], self.degree)
+        vals = np.einsum("pb,pbc->pc", phi, self.coef[d])
+        out = np.zeros((len(particles), self.coef.shape[2]))
+        np.add.at(out, row, vals)
+        return out / counts[:, None]
+
+    @property
+    def estimate(self) -> float:
+        """eta = sqrt(sum eta_i^2) (E1)."""
+        return float(np.sqrt(self.indicator.sum()))
+
+    @property
+    def relative(self) -> float:
+        """eta / ||sigma*||_E (0 when the recovered field has no energy)."""
+        e = float(np.sqrt(self.energy.sum()))
+        return self.estimate / e if e > 0 else 0.0
+
+
+def basis(xi, degree) -> np.ndarray:
+    """Monomials of (R2) at scaled offsets ``xi`` (n, 2): (n, 3) or (n, 6)."""
+    one = np.ones(len(xi))
+    cols = [one, xi[:, 0], xi[:, 1]]
+    if degree == 2:
+        cols += [xi[:, 0] ** 2, xi[:, 0] * xi[:, 1], xi[:, 1] ** 2]
+    return np.stack(cols, axis=1)
+
+
+def _adjacency(m) -> sp.csr_matrix:
+    """Same-region link graph with the diagonal (N x N, 0/1)."""
+    same = m.region[m.link_i] == m.region[m.link_j]
+    i, j = m.link_i[same], m.link_j[same]
+    N = m.n_particles
+    A = sp.coo_matrix((np.ones(2 * len(i) + N), (np.r_[i, j, np.arange(N)],
+                                                  np.r_[j, i, np.arange(N)])), (N, N)).tocsr()
+    A.data[:] = 1.0
+    return A
+
+
+def boundary_particles(m) -> np.ndarray:
+    """(N,) bool: particles with a free or wall face, or an interface link (R3)."""
+    b = np.zeros(m.n_particles, bool)
+    b[m.face_cell] = True
+    cut = m.region[m.link_i] != m.region[m.link_j]
+    b[m.link_i[cut]] = True
+    b[m.link_j[cut]] = True
+    return b
+
+
+def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
+    """(R2): coefficients (N, nb, nc) of every particle's least-squares patch fit.
+
+    ``points`` (N, 2): where each particle's value is sampled (default the w-centroids).
+    ``degree=2`` is used only where the patch has at least 9 particles (else linear)."""
+    N = m.n_particles
+    x = m.x
+    s = np.sqrt(m.A)
+    c = m.weight_centroid if points is None else points
+    A1 = _adjacency(m)
+    A = A1 if rings == 1 else (A1 @ A1).tocsr()
+    A.sum_duplicates()
+    A.data[:] = 1.0
+    A = A.tocoo()
+    own, k = A.row, A.col
+    nb = 3 if degree == 1 else 6
+    phi = basis((c[k] - x[own]) / s[own, None], degree)          # (P, nb)
+    M = np.zeros((N, nb, nb))
+    R = np.zeros((N, nb, sigma.shape[1]))
+    np.add.at(M, own, phi[:, :, None] * phi[:, None, :])
+    np.add.at(R, own, phi[:, :, None] * sigma[k][:, None, :])
+    if degree == 2:                    # small patches: the quadratic terms are dropped
+        small = np.bincount(own, minlength=N) < 9
+        M[small, 3:, :] = 0.0
+        M[small, :, 3:] = 0.0
+        R[small, 3:, :] = 0.0
+    lam, vec = np.linalg.eigh(M)
+    keep = lam > PINV_TOL * lam[:, -1:]
+    inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+    return np.einsum("nab,nb,ncb,ncd->nad", vec, inv, vec, R)
+
+
+def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) -> Recovery:
+    """The recovered stress field and the error indicators of a solution (module doc).
+
+    Parameters
+    ----------
+    problem, solution : the solved :class:`~dem_static.Problem` and its Solution
+    sigma : (N, nc), optional
+        The particle stresses (default :func:`~dem_static.post.particle_stress`).
+    rings : {1, 2}
+        Patch size (R1).
+    degree : {1, 2}
+        Fit degree (R2); 2 only where the patch has 9 or more particles.
+    zz_boundary : bool
+        Rule (R3) for boundary particles (False: every particle keeps its own fit).
+    """
+    from .post import particle_stress
+
+    m = problem.model
+    if sigma is None:
+        sigma = particle_stress(problem, solution)
+    sigma = np.asarray(sigma, float)
+    N = m.n_particles
+    coef = fit(m, sigma, rings, degree)
+    bnd = boundary_particles(m)
+    if zz_boundary:
+        A = _adjacency(m).tocoo()
+        take = bnd[A.row] & ~bnd[A.col]
+        rows, cols = A.row[take], A.col[take]
+        has = np.bincount(rows, minlength=N) > 0
+        own = np.flatnonzero(~has)
+        rows, cols = np.r_[rows, own], np.r_[cols, own]
+        order = np.lexsort((cols, rows))
+        rows, cols = rows[order], cols[order]
+    else:
+        rows = cols = np.arange(N)
+    ptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=N))]
+    comps = ("srr", "szz", "srz", "stt") if m.axisymmetric else ("sxx", "syy", "sxy")
+    rec = Recovery(comps, degree, m.x, np.sqrt(m.A), coef, ptr, cols.astype(np.int64), None,
+                   None, sigma, bnd, None, None)
+    idx = np.arange(N)
+    rec.stress = rec.evaluate(idx, m.x)
+    rec.centroid = rec.evaluate(idx, m.weight_centroid)
+    diff = sigma - rec.centroid
+    rec.indicator = m.weight_area * compliance_product(m, diff, diff)
+    rec.energy = m.weight_area * compliance_product(m, rec.centroid, rec.centroid)
+    return rec
+
+
+def compliance_product(m, a, b, particles=None) -> np.ndarray:
+    """a : C^-1 b per row, with the compliance of the particle's material in the model's mode
+    (plane strain: the in-plane compliance with sigma_zz = nu (sxx + syy) condensed; plane
+    stress: sigma_zz = 0; axisymmetric: the 4 components srr, szz, srz, stt)."""
+    p = np.arange(m.n_particles) if particles is None else np.asarray(particles)
+    E, nu = m.E[p], m.nu[p]
+    if m.mode == "plane_strain":
+        E, nu = E / (1.0 - nu ** 2), nu / (1.0 - nu)
+    mu = E / (2.0 * (1.0 + nu))
+    if m.axisymmetric:
+        tra, trb = a[:, 0] + a[:, 1] + a[:, 3], b[:, 0] + b[:, 1] + b[:, 3]
+        dd = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 3] * b[:, 3] + 2 * a[:, 2] * b[:, 2]
+        return ((1.0 + nu) * dd - nu * tra * trb) / E
+    return ((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+             - nu * (a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0])) / E + a[:, 2] * b[:, 2] / mu)
+
+
+# ------------------------------------------------------------------ surface and points
+def _face_lengths(m):
+    w = m.face_c[:, 0] if m.axisymmetric else m.thickness
+    return np.divide(m.face_S, w, out=np.zeros(m.n_faces), where=w > 0)
+
+
+def surface_stress(problem, rec: Recovery, faces=None) -> np.ndarray:
+    """(R4): the recovered stress at the centroids of the free faces ``faces`` (default all)
+    with sigma n = t imposed where the face is not a wall (t the applied traction; 0 on an
+    unloaded face): (F, nc)."""
+    m = problem.model
+    faces = np.arange(m.n_faces) if faces is None else np.asarray(faces, np.int64)
+    s = rec.evaluate(m.face_cell[faces], m.face_c[faces])
+    walls = problem.walls()
+    wall = walls.contact_mask(m.n_faces)[faces]
+    S = m.face_S[faces]
+    t = np.divide(problem.traction_forces()[faces], S[:, None],
+                  out=np.zeros((len(faces), 2)), where=S[:, None] > 0)
+    n = m.face_n[faces]
+    tau = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    sxx, syy, sxy = s[:, 0], s[:, 1], s[:, 2]
+    s_tt = (tau[:, 0] ** 2 * sxx + tau[:, 1] ** 2 * syy + 2 * tau[:, 0] * tau[:, 1] * sxy)
+    s_nn, s_nt = np.sum(t * n, 1), np.sum(t * tau, 1)
+    new = (s_nn[:, None, None] * n[:, :, None] * n[:, None, :]
+           + s_nt[:, None, None] * (n[:, :, None] * tau[:, None, :]
+                                    + tau[:, :, None] * n[:, None, :])
+           + s_tt[:, None, None] * tau[:, :, None] * tau[:, None, :])
+    free = ~wall & (S > 0)
+    s[free, 0], s[free, 1], s[free, 2] = new[free, 0, 0], new[free, 1, 1], new[free, 0, 1]
+    return s
+
+
+def locate(m, points, tol=1e-9) -> np.ndarray:
+    """Index of the cell containing each point (n,), -1 outside the body.
+
+    The nearest seeds are the candidates (a Voronoi cell holds the points nearest its seed,
+    up to clipping at the boundary); the first candidate whose polygon holds the point, or
+    lies within ``tol`` cell sizes of it, wins."""
+    from scipy.spatial import cKDTree
+
+    points = np.atleast_2d(np.asarray(points, float))
+    n = len(points)
+    k = min(8, m.n_particles)
+    _, cand = cKDTree(m.x).query(points, k=k)
+    cand = cand.reshape(n, k)
+    out = np.full(n, -1, np.int64)
+    best = np.full(n, np.inf)
+    off, verts = m.cell_offsets, m.cell_vertices
+    for col in range(k):             # k fixed columns, vectorised over the points
+        c = cand[:, col]
+        inside, dist = _in_polygon(off, verts, c, points)
+        dist = dist / np.sqrt(m.A[c])
+        hit = (out < 0) & inside
+        out[hit] = c[hit]
+        near = (out < 0) & ~inside & (dist < best)
+        best[near] = dist[near]
+        if col == 0:
+            first_near = c.copy()
+        near_ok = near & (dist <= tol)
+        first_near[near_ok] = c[near_ok]
+    edge = (out < 0) & (best <= tol)
+    out[edge] = first_near[edge]
+    return out
+
+
+def _in_polygon(off, verts, cells, points):
+    """Crossing-number test of point p in polygon cells[p]; and the distance to its edges."""
+    counts = off[cells + 1] - off[cells]
+    row = np.repeat(np.arange(len(cells)), counts)
+    start = np.repeat(off[cells], counts)
+    local = np.arange(len(row)) - np.repeat(np.cumsum(counts) - counts, counts)
+    a = verts[start + local]
+    b = verts[start + (local + 1) % np.repeat(counts, counts)]
+    p = points[row]
+    up = (a[:, 1] <= p[:, 1]) != (b[:, 1] <= p[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = a[:, 0] + (p[:, 1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    cross = up & (xc > p[:, 0])
+    inside = np.bincount(row, cross, len(cells)) % 2 == 1
+    d = b - a
+    t = np.clip(np.sum((p - a) * d, 1) / np.maximum(np.sum(d * d, 1), 1e-300), 0, 1)
+    dist = np.hypot(*(p - a - t[:, None] * d).T)
+    dmin = np.full(len(cells), np.inf)
+    np.minimum.at(dmin, row, dist)
+    return inside, dmin
+
+
+def recovery_of(result_or_problem, solution=None) -> tuple:
+    """(problem, Recovery) of a SceneResult (cached on it) or of a problem and a solution
+    (or a problem and a Recovery)."""
+    if isinstance(solution, Recovery):
+        return result_or_problem, solution
+    if hasattr(result_or_problem, "problem") and hasattr(result_or_problem, "summary"):
+        res = result_or_problem
+        if getattr(res, "recovery", None) is None:
+            res.recovery = recover(res.problem, res.solution, res.stress)
+        return res.problem, res.recovery
+    if solution is None:
+        raise TypeError("stress_at needs a SceneResult, or a problem and its solution")
+    return result_or_problem, recover(result_or_problem, solution)
+
+
+def stress_at(result_or_problem, solution=None, points=None) -> np.ndarray:
+    """The recovered stress at any ``points`` (n, 2) of the body: (n, nc) in the components
+    of the particle stress (sxx, syy, sxy or srr, szz, srz, stt), Pa.
+
+    ``stress_at(result, points=...)`` with a :class:`~dem_static.scene.SceneResult`, or
+    ``stress_at(problem, solution, points)`` (``solution`` may be a :class:`Recovery`).
+    Each point takes the field (R4) of the particle whose cell holds it; a point outside
+    the body raises :class:`OutsideError` naming it."""
+    if points is None:
+        raise TypeError("stress_at needs points (n, 2)")
+    problem, rec = recovery_of(result_or_problem, solution)
+    pts = np.atleast_2d(np.asarray(points, float))
+    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise ValueError(f"points must be finite (n, 2) coordinates, got shape {pts.shape}")
+    cells = locate(problem.model, pts)
+    if np.any(cells < 0):
+        bad = np.flatnonzero(cells < 0)
+        raise OutsideError(f"stress_at: {len(bad)} point(s) outside the body, first "
+                           f"({pts[bad[0], 0]:.6g}, {pts[bad[0], 1]:.6g})")
+    return rec.evaluate(cells, pts)
+
+
+# ------------------------------------------------------------------ derived quantities
+def full_tensor(m, s) -> np.ndarray:
+    """(n, 3, 3) tensors of (n, nc) stresses; plane strain adds sigma_zz = nu (sxx + syy)
+    (with the particles' nu: ``s`` must be particle-ordered or carry ``m.nu`` of its rows)."""
+    T = np.zeros((len(s), 3, 3))
+    T[:, 0, 0], T[:, 1, 1] = s[:, 0], s[:, 1]
+    T[:, 0, 1] = T[:, 1, 0] = s[:, 2]
+    if s.shape[1] == 4:
+        T[:, 2, 2] = s[:, 3]
+    return T
+
+
+def von_mises(T) -> np.ndarray:
+    """Von Mises stress of (n, 3, 3) tensors."""
+    d = T - np.trace(T, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3.0
+    return np.sqrt(1.5 * np.einsum("nij,nij->n", d, d))
+
+
+def max_principal(T) -> np.ndarray:
+    """Largest principal stress of (n, 3, 3) tensors."""
+    return np.linalg.eigvalsh(T)[:, -1]
+
+
+def _tensors(m, s, cells):
+    T = full_tensor(m, s)
+    if m.mode == "plane_strain":
+        T[:, 2, 2] = m.nu[cells] * (s[:, 0] + s[:, 1])
+    return T
+
+
+def extremes(problem, rec: Recovery, surface=None) -> dict:
+    """Largest recovered von Mises and principal stress over the seeds and the free-face
+    centroids, and where: {"von_mises": {"value", "at", "particle", "surface"}, ...}."""
+    m = problem.model
+    if surface is None:
+        surface = surface_stress(problem, rec)
+    pts = np.concatenate([m.x, m.face_c])
+    cells = np.concatenate([np.arange(m.n_particles), m.face_cell])
+    T = _tensors(m, np.concatenate([rec.stress, surface]), cells)
+    out = {}
+    for name, val in (("von_mises", von_mises(T)), ("max_principal", max_principal(T))):
+        k = int(np.argmax(val))
+        out[name] = dict(value=float(val[k]), at=pts[k].tolist(), particle=int(cells[k]),
+                         surface=bool(k >= m.n_particles))
+    return out
+
+
+def region_estimates(m, rec: Recovery) -> dict:
+    """{region: {"estimate": eta (J^0.5), "relative": eta / ||sigma*||_E}} (E1)."""
+    out = {}
+    for k, name in enumerate(m.region_names):
+        sel = m.region == k
+        eta = float(np.sqrt(rec.indicator[sel].sum()))
+        e = float(np.sqrt(rec.energy[sel].sum()))
+        out[name] = dict(estimate=eta, relative=eta / e if e > 0 else 0.0)
+    return out
+
+
+# ------------------------------------------------------------------ sections (E2)
+def traction_resultant(problem, rec: Recovery, polyline=None, links=None, side=None,
+                       point=(0.0, 0.0), samples=None):
+    """Force (2,) and moment about ``point`` of the recovered traction sigma* n on a cut,
+    on the chosen side from the other (the convention of section_resultants).
+
+    Either ``polyline`` (P, 2) -- integrated along its length inside the body by the
+    midpoint rule on ``samples`` points per cell size (default 16), with n its right-hand
+    normal and the chosen side its left -- or interface ``links`` with ``side`` (True where
+    particle i is on the chosen side): the chosen side's field at each face centroid, S_f n.
+    Weights: t (plane) or r (axisymmetric, per radian)."""
+    m = problem.model
+    point = np.asarray(point, float)
+    if links is not None:
+        links = np.asarray(links, np.int64)
+        side = np.broadcast_to(np.asarray(side, bool), links.shape)
+        own = np.where(side, m.link_i[links], m.link_j[links])
+        y = m.c[links]
+        n = m.n[links] * np.where(side, 1.0, -1.0)[:, None]   # from the chosen side out
+        s = rec.evaluate(own, y)
+        w = m.S[links]
+    else:
+        poly = np.asarray(polyline, float)
+        h = float(np.sqrt(m.A.min()))
+        per = samples or 16
+        ys, ns, ws = [], [], []
+        for a, b in zip(poly[:-1], poly[1:]):          # polyline segments: a few
+            L = float(np.hypot(*(b - a)))
+            k = max(1, int(np.ceil(per * L / h)))
+            t = (np.arange(k) + 0.5) / k
+            ys.append(a + t[:, None] * (b - a))
+            d = (b - a) / L
+            ns.append(np.tile([d[1], -d[0]], (k, 1)))
+            ws.append(np.full(k, L / k))
+        y, n, w = np.concatenate(ys), np.concatenate(ns), np.concatenate(ws)
+        own = locate(m, y)
+        ok = own >= 0
+        y, n, w, own = y[ok], n[ok], w[ok], own[ok]
+        s = rec.evaluate(own, y)
+        w = w * (y[:, 0] if m.axisymmetric else m.thickness)
+    tx = s[:, 0] * n[:, 0] + s[:, 2] * n[:, 1]
+    ty = s[:, 2] * n[:, 0] + s[:, 1] * n[:, 1]
+    F = np.stack([tx, ty], 1) * w[:, None]             # force on the chosen side from the other
+    arm = y - point
+    return F.sum(0), float(np.sum(arm[:, 0] * F[:, 1] - arm[:, 1] * F[:, 0]))
+
+
+def section_estimates(problem, rec: Recovery, sections, results) -> dict:
+    """(E2) for the sections of a scene: {name: {"N", "Q", "M"}} the differences between the
+    link-force resultants ``results[name]`` (N, Q, M, normal) and the recovered traction
+    integrated over the same cut (:func:`traction_resultant`), in the same units.
+
+    Why this and not a re-solve on a refined mesh: it costs one evaluation of the recovered
+    field, and it compares two independent routes to the same resultant -- the statics of
+    the link forces (exact equilibrium of the part) and the smoothed stress field (the
+    distribution across the section); their difference is of the order of the recovered
+    stress error integrated over the section, the part of a resultant that statics alone
+    does not fix. Where a section is statically determinate the link resultant is exact and
+    the difference measures the recovered field, i.e. it overestimates."""
+    m = problem.model
+    out = {}
+    for s in sections:
+        r = results.get(s["name"])
+        if r is None:
+            continue
+        if "polyline" in s:
+            F, M = traction_resultant(problem, rec, polyline=s["polyline"], point=s["point"])
+        else:
+            links = m.links_with_tag(s["interface"])
+            side = m.region[m.link_i[links]] == m.region_names.index(s["side"])
+            F, M = traction_resultant(problem, rec, links=links, side=side, point=s["point"])
+        n = np.asarray(r["normal"], float)
+        tang = np.array([-n[1], n[0]])
+        out[s["name"]] = dict(N=abs(r["N"] - float(F @ n)), Q=abs(r["Q"] - float(F @ tang)),
+                              M=abs(r["M"] - M))
+    return out
+
+
+def summary_block(problem, rec: Recovery, surface=None) -> dict:
+    """The summary entries of a run: {"recovered": extremes, "error": {...}}."""
+    m = problem.model
+    return dict(
+        recovered=extremes(problem, rec, surface),
+        error=dict(estimate=rec.estimate, relative=rec.relative,
+                   percent=100.0 * rec.relative, regions=region_estimates(m, rec),
+                   worst_particle=int(np.argmax(rec.indicator)),
+                   worst_at=m.x[int(np.argmax(rec.indicator))].tolist()))
