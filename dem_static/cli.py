@@ -1,6 +1,7 @@
 """The ``dem-static`` command line.
 
     dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
+                   [--target-error PCT]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
                         [--vtk PATH] [--json] [--quiet]
@@ -62,8 +63,15 @@ def _progress(args):
 
 def _run(args) -> int:
     from dem_static.scene import format_summary, run_scene
+    on_step = None
+    if args.target_error is not None and not args.json:
+        from dem_static.scene.adapt import format_step
+
+        def on_step(step):
+            print(format_step(step), flush=True)
     result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
-                       progress=_progress(args))
+                       progress=_progress(args), target_error=args.target_error,
+                       on_step=on_step)
     if args.json:
         print(json.dumps(result.summary, default=float))
     else:
@@ -123,6 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--npz", metavar="PATH", help="write the result arrays to PATH (.npz)")
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    r.add_argument("--target-error", type=float, metavar="PCT", default=None,
+                   help="refine and re-solve until the ZZ error estimate is at most PCT %% "
+                        "(at most 6 solves)")
     r.set_defaults(func=_run)
 
     v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")

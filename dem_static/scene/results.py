@@ -113,6 +113,8 @@ def format_summary(summary: dict) -> str:
             lines.append(f"    estimate (link resultant - recovered traction): |dN| = "
                          f"{e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
     lines += readable_lines(s)
+    if "adapt" in s:
+        lines.append("  adapt: " + s["adapt"]["message"])
     t = s["times"]
     lines.append("  times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
     for key, files in s.get("outputs", {}).items():

@@ -60,7 +60,7 @@ def stderr_progress(prefix="dem-static"):
     return report
 
 def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
-              tol=None) -> SceneResult:
+              tol=None, target_error=None, on_step=None) -> SceneResult:
     """Validate, mesh, build, solve and post-process a scene; write its outputs.
 
     Parameters
@@ -75,6 +75,9 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
         Write the outputs named by the scene (False: compute only).
     progress : callable(str), optional
         Receives progress lines for stages longer than a second.
+    target_error : float, optional
+        Refine and re-solve until the ZZ error estimate is at most this percentage
+        (:mod:`dem_static.scene.adapt`); ``on_step(dict)`` receives each step.
 
     Returns
     -------
@@ -91,6 +94,9 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
                       overrides=overrides)
     if tol is not None:
         spec.solver["tol"] = tol
+    if target_error is not None:
+        from .adapt import run_adaptive
+        return run_adaptive(spec, target_error, write, t_start, progress, on_step)
     return run_spec(spec, stages, write, t_start)
 
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,

@@ -1,0 +1,193 @@
+"""Adaptive refinement to a target error: ``dem-static run SCENE --target-error PCT``.
+
+Each step solves the scene, takes the ZZ estimate of :mod:`dem_static.recovery` (eta as a
+percentage of the recovered stress energy norm) and, while it is above the target, refines
+the seedings' size fields where the indicator is large, then re-meshes and re-solves:
+
+(A1) Equidistribution: the target energy per unit volume is (tau ||sigma*||_E)^2 / V_total;
+     particle i's error density e_i = eta_i^2 / V_i, smoothed over its same-region 1-ring
+     (the indicator of one cell is noisy), gives the ratio rho_i = sqrt(e_i / e_target).
+(A2) New spacing at particle i: h_i' = h_i rho_i^(-1/p) where rho_i > 1 (never coarser),
+     at most 4x finer per step; h_i the spacing the seeding asked for at x_i; p the observed
+     order of eta against the spacing (N^(-1/2)): 1 at the first step (the error of cell
+     averages, measured ~1-1.2 on Lamé), then fitted to the last two steps, in [0.5, 2].
+(A3) The targets are made Lipschitz with slope ``rate`` along the links (a graded field
+     the Lloyd iterations can follow), and the new size field is min(old, h_bg) with h_bg(x)
+     = min over the 6 nearest old particles k of h_k' + rate |x - x_k|.
+(A4) Seedings: random (Lloyd) seedings take the new field; lattices (one spacing) take the
+     smallest target of their region (at most 2x finer per step); layered seedings take the
+     field for their column spacing and their layers grow by the ratio of the smallest
+     spacings (at most 2x per step).
+
+It stops when the estimate is at or below the target, or after ``max_steps`` solves (6) with
+a message saying so.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from meshing import Lattice, Layered, RandomSeeding, SizeField
+from meshing.sizefield import as_size_field
+
+from ..errors import SceneError
+
+MAX_STEPS = 6
+RATE = 0.3            # slope of the adapted size field (A3)
+MAX_FACTOR = 4.0      # at most this much finer per step (A2)
+
+
+@dataclass(frozen=True, eq=False)
+class AdaptedSize(SizeField):
+    """min(base(x), min_k (h_k + rate |x - x_k|)) over the nearest old particles (A3)."""
+
+    base: SizeField | None = None
+    points: np.ndarray | None = None
+    values: np.ndarray | None = None
+    rate: float = RATE
+
+    def __call__(self, x):
+        from scipy.spatial import cKDTree
+
+        x = np.atleast_2d(np.asarray(x, float))
+        h = self.base(x)
+        k = min(6, len(self.points))
+        d, idx = cKDTree(self.points).query(x, k=k)
+        d, idx = d.reshape(len(x), k), idx.reshape(len(x), k)
+        return np.minimum(h, np.min(self.values[idx] + self.rate * d, axis=1))
+
+    @property
+    def h_min(self) -> float:
+        return float(min(self.base.h_min, self.values.min()))
+
+
+def targets(problem, rec, target_pct, p):
+    """Per particle the factor h'/h (<= 1) of (A1)-(A2)."""
+    m = problem.model
+    V = m.weight_area
+    tau = target_pct / 100.0
+    e_target = tau ** 2 * rec.energy.sum() / V.sum()
+    same = m.region[m.link_i] == m.region[m.link_j]
+    i, j = m.link_i[same], m.link_j[same]
+    N = m.n_particles
+    num = rec.indicator + np.bincount(i, rec.indicator[j], N) + np.bincount(j, rec.indicator[i], N)
+    den = V + np.bincount(i, V[j], N) + np.bincount(j, V[i], N)
+    rho = np.sqrt(num / den / max(e_target, 1e-300))
+    return np.clip(np.where(rho > 1, rho ** (-1.0 / p), 1.0), 1.0 / MAX_FACTOR, 1.0)
+
+
+def lipschitz(m, values, rate, sweeps=200):
+    """(A3): v_i <- min(v_i, v_j + rate D_ij) along the links until nothing changes."""
+    v = values.copy()
+    i, j, D = m.link_i, m.link_j, m.D
+    for _ in range(sweeps):
+        old = v.copy()
+        np.minimum.at(v, i, v[j] + rate * D)
+        np.minimum.at(v, j, v[i] + rate * D)
+        if np.array_equal(v, old):
+            break
+    return v
+
+
+def refine_spec(spec, problem, rec, target_pct, p):
+    """A copy of ``spec`` with the seedings refined by (A1)-(A4)."""
+    m = problem.model
+    factor = targets(problem, rec, target_pct, p)
+    scene = copy.copy(spec.scene)
+    regions = []
+    for k, region in enumerate(spec.scene.regions):
+        s = region.seeding
+        sel = m.region == m.region_names.index(region.name)
+        old = s.size(spec.size)
+        h_old = old(m.x[sel])
+        h_new = lipschitz_region(m, sel, h_old * factor[sel])
+        fmin = float(np.min(h_new / h_old))
+        if isinstance(s, Lattice):
+            h0 = s.h if s.h is not None else old.h_min
+            new = dataclasses.replace(s, h=h0 * max(fmin, 0.5)) if fmin < 1 else s
+        elif isinstance(s, (RandomSeeding, Layered)):
+            field = AdaptedSize(old.h_far, (), base=as_size_field(old), points=m.x[sel],
+                                values=h_new)
+            new = dataclasses.replace(s, h=field)
+            if isinstance(s, Layered) and fmin < 1:
+                new = dataclasses.replace(new, layers=int(math.ceil(s.layers / max(fmin, 0.5))))
+        else:
+            raise SceneError(f"--target-error: region {region.name!r}: seeding "
+                             f"{type(s).__name__} cannot be refined")
+        regions.append(dataclasses.replace(region, seeding=new))
+    scene.regions = regions
+    return dataclasses.replace(spec, scene=scene)
+
+
+def lipschitz_region(m, sel, values):
+    full = np.full(m.n_particles, np.inf)
+    full[sel] = values
+    return lipschitz(m, full, RATE)[sel]
+
+
+def observed_order(steps):
+    """p of (A2) from the last two steps (1 before that)."""
+    if len(steps) < 2:
+        return 1.0
+    (n1, e1), (n2, e2) = [(s["particles"], s["percent"]) for s in steps[-2:]]
+    if n2 <= n1 or e1 <= 0 or e2 <= 0:
+        return 1.0
+    return float(np.clip(-2.0 * math.log(e2 / e1) / math.log(n2 / n1), 0.5, 2.0))
+
+
+def run_adaptive(spec, target_pct, write, t_start, progress=None, on_step=None,
+                 max_steps=MAX_STEPS):
+    """Solve, estimate, refine until the estimate is <= ``target_pct`` % (module doc).
+
+    ``on_step(dict)`` receives every step: {"step", "particles", "percent", "order"}.
+    Returns the last :class:`SceneResult`, its summary with ``adapt`` = {"target", "steps",
+    "converged", "message"}; the outputs are those of the last step."""
+    from .results import write_outputs
+    from .run import Stages, build_problem, run_spec
+
+    if not (np.isfinite(target_pct) and target_pct > 0):
+        raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
+    steps = []
+    current = spec
+    result = None
+    for k in range(1, max_steps + 1):
+        stages = Stages(progress)
+        result = run_spec(current, stages, False, time.perf_counter())
+        err = result.summary["error"]
+        p = observed_order(steps + [dict(particles=result.summary["particles"],
+                                         percent=err["percent"])])
+        step = dict(step=k, particles=result.summary["particles"], percent=err["percent"],
+                    order=p, time=result.summary["times"]["total"])
+        steps.append(step)
+        if on_step:
+            on_step(step)
+        if err["percent"] <= target_pct:
+            break
+        if k < max_steps:
+            current = refine_spec(current, result.problem, result.recovery, target_pct, p)
+    converged = steps[-1]["percent"] <= target_pct
+    message = (f"estimate {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
+               f"{len(steps)} step(s)" if converged else
+               f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
+               f"estimate {steps[-1]['percent']:.3g} %")
+    result.summary["adapt"] = dict(target=target_pct, steps=steps, converged=converged,
+                                   message=message)
+    if write:
+        stages = Stages(progress)
+        stages.run("write", write_outputs, result, current)
+        result.summary["times"]["write"] = stages.times["write"]
+    result.summary["times"].pop("total", None)
+    result.summary["times"]["total"] = time.perf_counter() - t_start
+    return result
+
+
+def format_step(step) -> str:
+    """The line ``dem-static run --target-error`` prints for a step."""
+    return (f"adapt step {step['step']}: {step['particles']} particles, error estimate "
+            f"{step['percent']:.4g} % (order {step['order']:.2f}, {step['time']:.2f} s)")
