@@ -1,0 +1,213 @@
+"""Recovered stresses, surface stresses, stress_at, the ZZ error estimate and its
+effectivity, and the adaptive run (dem_static/recovery.py, dem_static/scene/adapt.py)."""
+
+import json
+import warnings
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from dem_static import Material, Problem, build_model, run_scene, solve
+from dem_static.gallery import scene_path
+from dem_static.gallery.lattices import affine_field, block
+from dem_static.recovery import (OutsideError, recover, stress_at, surface_stress)
+from dem_static.scene.adapt import run_adaptive
+from dem_static.scene.parse import validate_scene
+from dem_static.scene.spec import load_scene
+from verification.effectivity import cantilever_case, lame_case, lame_stress
+
+SIDES = ("bottom", "right", "top", "left")
+
+
+@lru_cache(maxsize=None)
+def lloyd(axi):
+    return block("random", 0.1, x0=1.0 if axi else 0.0, lloyd=10, seed=4)
+
+
+def model(mode):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_model(lloyd(mode == "axisymmetric"), Material(2.0e9, 0.3), mode)
+
+
+def affine_problem(m):
+    """Tractions of the affine field's constant stress on every side, rigid modes fixed."""
+    G = (np.array([[3e-3, 0.0], [0.0, -2e-3]]) if m.axisymmetric
+         else np.array([[3e-3, 1e-3], [-5e-4, -2e-3]]))
+    U, theta = affine_field(m, G)
+    Es = 0.5 * (G + G.T)
+    tr = np.trace(Es) + (G[0, 0] if m.axisymmetric else 0.0)
+    sigma = 2 * m.mu[0] * Es + m.lam[0] * tr * np.eye(2)
+    p = Problem(m)
+    for tag in SIDES:
+        p.traction(tag, m.face_n[p.faces(tag)] @ sigma.T)
+    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
+    p.fix(a, "uy", U[a, 1])
+    if not m.axisymmetric:
+        p.fix(a, "ux", U[a, 0])
+        p.fix(a, "theta", theta)
+    hoop = 2 * m.mu[0] * G[0, 0] + m.lam[0] * tr
+    exact = [sigma[0, 0], sigma[1, 1], sigma[0, 1]] + ([hoop] if m.axisymmetric else [])
+    return p, np.array(exact)
+
+
+def inside_points(m, n=200, seed=0):
+    """Random points of the block, off its edges."""
+    rng = np.random.default_rng(seed)
+    lo, hi = m.cell_vertices.min(0), m.cell_vertices.max(0)
+    return lo + 0.02 + rng.random((n, 2)) * (hi - lo - 0.04)
+
+
+@pytest.mark.parametrize("mode", ["plane_strain", "plane_stress", "axisymmetric"])
+def test_patch_affine_displacement_recovered_exactly(mode):
+    """Affine displacement on Lloyd cells: the particle stresses are the constant exact
+    stress, and so is the recovered field at the seeds, on the surface and anywhere."""
+    m = model(mode)
+    p, exact = affine_problem(m)
+    s = solve(p)
+    rec = recover(p, s)
+    scale = np.abs(exact).max()
+    assert np.abs(rec.raw - exact).max() / scale < 1e-10
+    assert np.abs(rec.stress - exact).max() / scale < 1e-10
+    assert np.abs(surface_stress(p, rec) - exact).max() / scale < 1e-10
+    assert np.abs(stress_at(p, rec, inside_points(m)) - exact).max() / scale < 1e-10
+    assert rec.estimate / np.sqrt(rec.energy.sum()) < 1e-10
+
+
+@pytest.mark.parametrize("mode", ["plane_strain", "axisymmetric"])
+def test_patch_linear_stress_field_recovered_exactly(mode):
+    """Cell averages of a linear stress field (its values at the w-centroids): the fit
+    reproduces the field exactly at the seeds, at boundary particles (ZZ rule), at the
+    face centroids and at any point."""
+    m = model(mode)
+    p, _ = affine_problem(m)
+    nc = 4 if m.axisymmetric else 3
+    coef = np.arange(1.0, 1.0 + 3 * nc).reshape(3, nc)
+
+    def field(x):
+        return coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
+    rec = recover(p, None, sigma=field(m.weight_centroid))
+    scale = np.abs(field(m.x)).max()
+    assert np.abs(rec.stress - field(m.x)).max() / scale < 1e-10
+    assert np.abs(rec.evaluate(m.face_cell, m.face_c) - field(m.face_c)).max() / scale < 1e-10
+    pts = inside_points(m)
+    assert np.abs(stress_at(p, rec, pts) - field(pts)).max() / scale < 1e-10
+    assert rec.boundary.sum() > 0 and np.all(rec.indicator < 1e-20 * rec.energy.max())
+
+
+def test_stress_at_outside_is_a_clear_error():
+    m = model("plane_strain")
+    p, _ = affine_problem(m)
+    rec = recover(p, solve(p))
+    with pytest.raises(OutsideError, match=r"1 point\(s\) outside the body, first \(1.5, 0.5\)"):
+        stress_at(p, rec, [[0.5, 0.5], [1.5, 0.5]])
+
+
+@lru_cache(maxsize=None)
+def lame(mode, h):
+    return lame_case(mode, h)
+
+
+@pytest.mark.parametrize("mode,h", [("axisymmetric", 0.016), ("plane_strain", 0.08)])
+def test_effectivity_lame(mode, h):
+    """Measured (verification/results/effectivity.md): 0.94 axisymmetric, 1.29 plane strain
+    at these sizes; band 0.5-2."""
+    r = lame(mode, h)
+    assert 0.5 < r["effectivity"] < 2.0
+
+
+def test_effectivity_cantilever():
+    """Measured 0.72 at h = 0.2 (108 particles); band 0.5-2."""
+    r = cantilever_case(0.2)
+    assert 0.5 < r["effectivity"] < 2.0
+
+
+def test_stress_at_lame():
+    """The recovered field at random points of the Lamé section (1012 graded Lloyd cells,
+    axisymmetric): within 6e-3 p of the exact stress everywhere (measured 5.7e-3 at the
+    seeds), and twice more accurate than the raw value of the cell holding each point."""
+    r = lame("axisymmetric", 0.008)
+    prob, rec = r["_problem"], r["_rec"]
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([1.0 + rng.random(400), 0.5 * rng.random(400)])
+    s = stress_at(prob, rec, pts)
+    ex = lame_stress("axisymmetric", pts)
+    err = np.abs(s - ex).max(1) / 1.0e6
+    from dem_static.recovery import locate
+    raw = np.abs(rec.raw[locate(prob.model, pts)] - ex).max(1) / 1.0e6
+    assert err.max() < 6e-3
+    assert np.sqrt(np.mean(err ** 2)) < 0.5 * np.sqrt(np.mean(raw ** 2))
+
+
+def test_bore_hoop_recovered_beats_raw():
+    """Surface hoop stress at r = a: the raw first-cell average is off by the gradient times
+    h/2 (first order: 3.3e-2, 1.6e-2 p); the recovered surface stress is 2.0e-3, 2.4e-3 p."""
+    coarse, fine = lame("axisymmetric", 0.016), lame("axisymmetric", 0.008)
+    for r in (coarse, fine):
+        assert r["bore_recovered"] < r["bore_raw"] / 6
+    assert fine["bore_raw"] < 0.6 * coarse["bore_raw"]
+    assert fine["bore_recovered"] < 3e-3
+
+
+def test_scene_outputs_recovered_fields(tmp_path):
+    npz = tmp_path / "lame.npz"
+    r = run_scene(scene_path("lame"), npz=str(npz), vtk=str(tmp_path / "lame.vtu"))
+    s = r.summary
+    assert s["error"]["percent"] > 0 and set(s["error"]["regions"]) == {"wall"}
+    assert s["recovered"]["von_mises"]["surface"]
+    est = s["sections"]["axial"]["estimate"]
+    assert est["N"] < 1e-3 * abs(s["sections"]["axial"]["N"])
+    data = np.load(npz)
+    assert data["recovered_stress"].shape == (s["particles"], 4)
+    assert data["surface_stress"].shape == (s["free_faces"], 4)
+    assert json.loads(str(data["summary"]))["error"]["percent"] == pytest.approx(
+        s["error"]["percent"])
+    import pyvista as pv
+    faces = pv.read(str(tmp_path / "lame.faces.vtu"))
+    assert "surface_stt" in faces.cell_data and faces.n_cells == s["free_faces"]
+    assert "recovered_stt" in pv.read(str(tmp_path / "lame.vtu")).cell_data
+
+
+def random_scene():
+    return {"mode": "plane_stress", "materials": {"s": {"E": 1e9, "nu": 0.3}},
+            "regions": [{"name": "plate", "material": "s", "boundary": [
+                {"type": "segment", "start": [1, 0], "end": [3, 0], "tag": "bottom"},
+                {"type": "segment", "start": [3, 0], "end": [3, 3], "tag": "right"},
+                {"type": "segment", "start": [3, 3], "end": [0, 3], "tag": "top"},
+                {"type": "segment", "start": [0, 3], "end": [0, 1], "tag": "left"},
+                {"type": "arc", "center": [0, 0], "radius": 1, "start_deg": 90,
+                 "end_deg": 0, "tag": "hole"}],
+                "seeding": {"type": "random", "h": 0.4, "lloyd": 5}}],
+            "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "left", "type": "roller"},
+                    {"tag": "right", "type": "traction", "t": [1e6, 0.0]}]}
+
+
+def test_target_error_random_seeding_refines_where_needed():
+    steps = []
+    r = run_scene(random_scene(), write=False, target_error=2.0, on_step=steps.append)
+    a = r.summary["adapt"]
+    assert a["converged"] and a["steps"][-1]["percent"] <= 2.0 and len(steps) >= 2
+    assert steps[0]["percent"] > 2.0
+    assert [s["particles"] for s in steps] == sorted(s["particles"] for s in steps)
+    # refined around the hole: the smallest cells are at r < 1.5
+    m = r.problem.model
+    small = m.A < np.quantile(m.A, 0.1)
+    assert np.median(np.hypot(*m.x[small].T)) < 1.5
+
+
+def test_target_error_cap_message():
+    spec = validate_scene(load_scene(scene_path("lame")), "lame", check_outputs=False)
+    r = run_adaptive(spec, 1e-6, False, 0.0, max_steps=2)
+    a = r.summary["adapt"]
+    assert not a["converged"] and len(a["steps"]) == 2
+    assert "not reached after 2 steps (the cap)" in a["message"]
+    assert a["steps"][1]["particles"] > a["steps"][0]["particles"]
+
+
+def test_cli_target_error(capsys):
+    from dem_static.cli import main
+    assert main(["run", str(scene_path("lame")), "--target-error", "0.1", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "adapt step 1: 200 particles" in out and "adapt: estimate" in out
+    assert main(["run", str(scene_path("lame")), "--target-error", "-1", "--quiet"]) == 2
