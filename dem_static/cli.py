@@ -22,6 +22,7 @@ def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
+                  volumetric=args.volumetric,
                   shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
     if args.write_scene:            # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
@@ -38,7 +39,8 @@ def _girkmann(args) -> int:
     p, ref = out["parameters"], G.REFERENCE
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
-          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law {p['hoop']}")
+          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}")
+    print(f"  laws: volumetric {p['volumetric']}, hoop {p['hoop']}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
     print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
@@ -98,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--hoop", choices=("seed", "cell"), default="seed",
                    help="hoop law: the paper's eq. 20 at the seed (default) or integrated "
                         "over the cell (more accurate on coarse rings)")
+    g.add_argument("--volumetric", choices=("consistent", "seed"), default=None,
+                   help="volumetric law (default consistent; in axisymmetric mode it implies "
+                        "the cell hoop law)")
     g.add_argument("--beta", type=float, default=1.0, help="flexion factor (default 1)")
     g.add_argument("--ring", choices=("random", "square", "hex"), default="hex",
                    help="ring seeding (default hex lattice)")

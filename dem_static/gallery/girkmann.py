@@ -204,6 +204,7 @@ def _resolved(params):
     keys = ("size", "junction_size", "layers", "rate", "shell_rate", "ring", "ring_size")
     p = parameters(**{k: params[k] for k in keys if k in params})
     p.update(ring_lloyd=params.get("ring_lloyd", 10), ring_far=params.get("ring_far"),
+             volumetric=params.get("volumetric"),
              weight_torque=bool(params.get("weight_torque", True)), seed=params.get("seed", 0),
              beta=params.get("beta", 1.0), hoop=params.get("hoop", "seed"))
     return p
@@ -264,6 +265,7 @@ def report(result, parameters=None) -> dict:
     weight = DENSITY * GRAVITY * m.weight_area[shell].sum()
     base = problem.faces("base")
     t = s["times"]
+    parameters = dict(parameters or {}, volumetric=m.volumetric, hoop=m.hoop)  # as used
     return dict(
         Q=Q, M=M, Q_ring=-ring_side["Q"], M_ring=ring_side["M"], N=shell_side["N"],
         Q_error=(Q - REFERENCE["Q"]) / REFERENCE["Q"],
