@@ -98,9 +98,9 @@ class Recovery:
         d = self.donor_idx[start + local]
         phi = basis((points[row] - self.x[d]) / self.scale[d, None], self.degree)
         vals = np.einsum("pb,pbc->pc", phi, self.coef[d])
-        out = np.zeros((len(particles), self.coef.shape[2]))
-        np.add.at(out, row, vals)
-        return out / counts[:, None]
+        G = sp.csr_matrix((np.ones(len(row)), (row, np.arange(len(row)))),
+                          (len(particles), len(row)))
+        return np.asarray(G @ vals) / counts[:, None]
 
     @property
     def estimate(self) -> float:
@@ -161,10 +161,11 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     own, k = A.row, A.col
     nb = 3 if degree == 1 else 6
     phi = basis((c[k] - x[own]) / s[own, None], degree)          # (P, nb)
-    M = np.zeros((N, nb, nb))
-    R = np.zeros((N, nb, sigma.shape[1]))
-    np.add.at(M, own, phi[:, :, None] * phi[:, None, :])
-    np.add.at(R, own, phi[:, :, None] * sigma[k][:, None, :])
+    nc = sigma.shape[1]
+    G = sp.csr_matrix((np.ones(len(own)), (own, np.arange(len(own)))), (N, len(own)))
+    M = np.asarray(G @ (phi[:, :, None] * phi[:, None, :]).reshape(len(own), -1))
+    R = np.asarray(G @ (phi[:, :, None] * sigma[k][:, None, :]).reshape(len(own), -1))
+    M, R = M.reshape(N, nb, nb), R.reshape(N, nb, nc)
     if degree == 2:                    # small patches: the quadratic terms are dropped
         small = np.bincount(own, minlength=N) < 9
         M[small, 3:, :] = 0.0
@@ -173,7 +174,7 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     lam, vec = np.linalg.eigh(M)
     keep = lam > PINV_TOL * lam[:, -1:]
     inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
-    return np.einsum("nab,nb,ncb,ncd->nad", vec, inv, vec, R)
+    return ((vec * inv[:, None, :]) @ np.swapaxes(vec, 1, 2)) @ R
 
 
 def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) -> Recovery:

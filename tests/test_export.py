@@ -117,9 +117,11 @@ def test_scene_outputs_and_names(tmp_path):
     d = copy.deepcopy(RANDOM_PLATE)
     d["outputs"] = {"vtk": str(tmp_path / "out.vtu"), "npz": str(tmp_path / "out.npz")}
     r = run_scene(d)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.links.vtu", "out.npz", "out.vtu"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.faces.vtu", "out.links.vtu",
+                                                          "out.npz", "out.vtu"]
     assert r.summary["outputs"]["vtk"] == [str(tmp_path / "out.vtu"),
-                                           str(tmp_path / "out.links.vtu")]
+                                           str(tmp_path / "out.links.vtu"),
+                                           str(tmp_path / "out.faces.vtu")]
     assert {k: v.name for k, v in vtk_files("a/b.vtp", revolve=10).items()} == {
         "particles": "b.vtp", "links": "b.links.vtp", "revolved": "b.revolved.vtu"}
 

@@ -14,6 +14,7 @@ from dem_static.gallery.lattices import affine_field, block
 from dem_static.recovery import (OutsideError, recover, stress_at, surface_stress)
 from dem_static.scene.adapt import run_adaptive
 from dem_static.scene.parse import validate_scene
+from dem_static.scene.run import Stages, run_spec
 from dem_static.scene.spec import load_scene
 from verification.effectivity import cantilever_case, lame_case, lame_stress
 
@@ -198,7 +199,7 @@ def test_target_error_random_seeding_refines_where_needed():
 
 def test_target_error_cap_message():
     spec = validate_scene(load_scene(scene_path("lame")), "lame", check_outputs=False)
-    r = run_adaptive(spec, 1e-6, False, 0.0, max_steps=2)
+    r = run_adaptive(spec, 1e-6, False, 0.0, run_spec, Stages, max_steps=2)
     a = r.summary["adapt"]
     assert not a["converged"] and len(a["steps"]) == 2
     assert "not reached after 2 steps (the cap)" in a["message"]

@@ -53,9 +53,11 @@ def test_summary_outputs_list_every_written_file(tmp_path):
     d = scene("patch")
     d["outputs"] = {"vtk": str(tmp_path / "p.vtu"), "npz": str(tmp_path / "p.npz")}
     out = run_scene(d).summary["outputs"]
-    assert out == {"vtk": [str(tmp_path / "p.vtu"), str(tmp_path / "p.links.vtu")],
+    assert out == {"vtk": [str(tmp_path / "p.vtu"), str(tmp_path / "p.links.vtu"),
+                           str(tmp_path / "p.faces.vtu")],
                    "npz": [str(tmp_path / "p.npz")]}
-    assert all((tmp_path / f).exists() for f in ("p.vtu", "p.links.vtu", "p.npz"))
+    assert all((tmp_path / f).exists() for f in ("p.vtu", "p.links.vtu", "p.faces.vtu",
+                                                 "p.npz"))
 
 
 def test_example_scenes_load_from_the_installed_package():

@@ -141,16 +141,18 @@ def observed_order(steps):
     return float(np.clip(-2.0 * math.log(e2 / e1) / math.log(n2 / n1), 0.5, 2.0))
 
 
-def run_adaptive(spec, target_pct, write, t_start, progress=None, on_step=None,
-                 max_steps=MAX_STEPS):
+def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progress=None,
+                 on_step=None, max_steps=MAX_STEPS):
     """Solve, estimate, refine until the estimate is <= ``target_pct`` % (module doc).
 
     ``on_step(dict)`` receives every step: {"step", "particles", "percent", "order"}.
     Returns the last :class:`SceneResult`, its summary with ``adapt`` = {"target", "steps",
-    "converged", "message"}; the outputs are those of the last step."""
+    "converged", "message"}; the outputs are those of the last step. ``run_spec`` and
+    ``stages_class`` are :func:`dem_static.scene.run.run_spec` and its ``Stages`` (passed in:
+    the runner imports this module)."""
     from .results import write_outputs
-    from .run import Stages, build_problem, run_spec
 
+    Stages = stages_class
     if not (np.isfinite(target_pct) and target_pct > 0):
         raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
     steps = []

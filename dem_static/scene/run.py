@@ -96,7 +96,8 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
         spec.solver["tol"] = tol
     if target_error is not None:
         from .adapt import run_adaptive
-        return run_adaptive(spec, target_error, write, t_start, progress, on_step)
+        return run_adaptive(spec, target_error, write, t_start, run_spec, Stages, progress,
+                            on_step)
     return run_spec(spec, stages, write, t_start)
 
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
