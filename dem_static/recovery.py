@@ -21,7 +21,8 @@ the spirit of Zienkiewicz and Zhu (1992, SPR):
 (R4) The recovered field at any point y of cell i is the field of particle i at y
      (:meth:`Recovery.evaluate`); at the seeds: :attr:`Recovery.stress`; on free faces
      (:func:`surface_stress`): the field at the face centroid with the exact traction
-     sigma n = t imposed on every face that is not a wall (t = 0 on a free face).
+     sigma n = t imposed on every face that is not a wall (t = 0 on a free face), and
+     sigma_nt = 0 on rollers (their tangential motion is free).
 
 Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material and mode:
 
@@ -251,7 +252,7 @@ def _face_lengths(m):
 def surface_stress(problem, rec: Recovery, faces=None) -> np.ndarray:
     """(R4): the recovered stress at the centroids of the free faces ``faces`` (default all)
     with sigma n = t imposed where the face is not a wall (t the applied traction; 0 on an
-    unloaded face): (F, nc)."""
+    unloaded face) and sigma_nt = 0 on rollers: (F, nc). On prescribed walls: the field."""
     m = problem.model
     faces = np.arange(m.n_faces) if faces is None else np.asarray(faces, np.int64)
     s = rec.evaluate(m.face_cell[faces], m.face_c[faces])
@@ -271,6 +272,15 @@ def surface_stress(problem, rec: Recovery, faces=None) -> np.ndarray:
            + s_tt[:, None, None] * tau[:, :, None] * tau[:, None, :])
     free = ~wall & (S > 0)
     s[free, 0], s[free, 1], s[free, 2] = new[free, 0, 0], new[free, 1, 1], new[free, 0, 1]
+    roller = np.isin(faces, walls.roller)          # shear-free: sigma_nt = 0, sigma_nn kept
+    if roller.any():
+        nr, tr = n[roller], tau[roller]
+        sr = s[roller]
+        snn = nr[:, 0] ** 2 * sr[:, 0] + nr[:, 1] ** 2 * sr[:, 1] + 2 * nr[:, 0] * nr[:, 1] * sr[:, 2]
+        stt = s_tt[roller]
+        T = (snn[:, None, None] * nr[:, :, None] * nr[:, None, :]
+             + stt[:, None, None] * tr[:, :, None] * tr[:, None, :])
+        s[roller, 0], s[roller, 1], s[roller, 2] = T[:, 0, 0], T[:, 1, 1], T[:, 0, 1]
     return s
 
 
@@ -348,10 +358,13 @@ def stress_at(result_or_problem, solution=None, points=None) -> np.ndarray:
     """The recovered stress at any ``points`` (n, 2) of the body: (n, nc) in the components
     of the particle stress (sxx, syy, sxy or srr, szz, srz, stt), Pa.
 
-    ``stress_at(result, points=...)`` with a :class:`~dem_static.scene.SceneResult`, or
+    ``stress_at(result, points)`` with a :class:`~dem_static.scene.SceneResult`, or
     ``stress_at(problem, solution, points)`` (``solution`` may be a :class:`Recovery`).
     Each point takes the field (R4) of the particle whose cell holds it; a point outside
     the body raises :class:`OutsideError` naming it."""
+    if points is None and hasattr(result_or_problem, "summary") and solution is not None \
+            and not isinstance(solution, Recovery):
+        points, solution = solution, None          # stress_at(result, points)
     if points is None:
         raise TypeError("stress_at needs points (n, 2)")
     problem, rec = recovery_of(result_or_problem, solution)

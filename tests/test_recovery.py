@@ -212,3 +212,29 @@ def test_cli_target_error(capsys):
     out = capsys.readouterr().out
     assert "adapt step 1: 200 particles" in out and "adapt: estimate" in out
     assert main(["run", str(scene_path("lame")), "--target-error", "-1", "--quiet"]) == 2
+
+
+def test_surface_stress_keeps_the_exact_traction():
+    """sigma n = -p n on the pressurised bore, sigma_rz = 0 on the rollers (exactly), the
+    recovered hoop stress there."""
+    r = lame("axisymmetric", 0.016)
+    prob, rec = r["_problem"], r["_rec"]
+    bore = surface_stress(prob, rec, prob.faces("inner"))
+    assert np.abs(bore[:, 0] + 1.0e6).max() < 1e-9 * 1.0e6 and np.abs(bore[:, 2]).max() < 1e-3
+    roll = surface_stress(prob, rec, prob.faces("bottom"))
+    assert np.abs(roll[:, 2]).max() < 1e-9 * 1.0e6
+    assert np.abs(roll[:, 3] - rec.evaluate(prob.model.face_cell[prob.faces("bottom")],
+                                            prob.model.face_c[prob.faces("bottom")])[:, 3]
+                  ).max() == 0.0
+
+
+def test_stress_at_scene_result():
+    """On a scene result (the Lamé lattice scene, 200 particles; exact hoop stress
+    k (1 + b^2/r^2), k = p/3)."""
+    r = run_scene(scene_path("lame"), write=False)
+    pts = np.array([[1.2, 0.25], [1.5, 0.1], [1.9, 0.4]])
+    s = stress_at(r, pts)
+    k = 10e6 / 3
+    exact = k * (1 + 4 / pts[:, 0] ** 2)
+    assert np.abs(s[:, 3] - exact).max() < 2e-3 * 10e6        # measured 1.2e-3
+    assert r.recovery is not None and np.array_equal(stress_at(r, points=pts), s)
