@@ -152,6 +152,45 @@ def _measure(m, prob, sol, field, scale):
                 _rec=rec, _sigma=sigma, _problem=prob)
 
 
+def lame_scene_dict(h=0.25):
+    """The plane-strain quarter annulus of the Lamé cases as a scene (random seeding)."""
+    return {"mode": "plane_strain", "materials": {"m": {"E": E, "nu": NU}},
+            "regions": [{"name": "tube", "material": "m", "boundary": [
+                {"type": "segment", "start": [A_IN, 0], "end": [B_OUT, 0], "tag": "bottom"},
+                {"type": "arc", "center": [0, 0], "radius": B_OUT, "start_deg": 0,
+                 "end_deg": 90, "tag": "outer"},
+                {"type": "segment", "start": [0, B_OUT], "end": [0, A_IN], "tag": "left"},
+                {"type": "arc", "center": [0, 0], "radius": A_IN, "start_deg": 90,
+                 "end_deg": 0, "tag": "inner"}],
+                "seeding": {"type": "random", "h": h, "lloyd": 10}}],
+            "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "left", "type": "roller"},
+                    {"tag": "inner", "type": "pressure", "p": P}]}
+
+
+def adaptive_lame(target=0.3, steps=6):
+    """The --target-error loop (dem_static.scene.adapt) on the plane-strain Lamé quarter,
+    with the true error and the effectivity of every step."""
+    from dem_static.scene.adapt import observed_order, refine_spec
+    from dem_static.scene.parse import validate_scene
+    from dem_static.scene.run import Stages, run_spec
+
+    warnings.simplefilter("ignore")
+    spec = validate_scene(lame_scene_dict(), "lame", check_outputs=False)
+    rows, hist = [], []
+    for k in range(steps):
+        r = run_spec(spec, Stages(), False, 0.0)
+        m, rec = r.problem.model, r.recovery
+        e = true_error(m, rec.raw, cell_average(m, lambda q: lame_stress("plane_strain", q)))
+        hist.append(dict(particles=m.n_particles, percent=100 * rec.relative))
+        rows.append(dict(step=k + 1, N=m.n_particles, percent=100 * rec.relative,
+                         true_percent=100 * e / np.sqrt(rec.energy.sum()),
+                         effectivity=rec.estimate / e))
+        if 100 * rec.relative <= target:
+            break
+        spec = refine_spec(spec, r.problem, rec, target, observed_order(hist))
+    return rows
+
+
 CASES = {
     "Lamé axisymmetric": (lambda h: lame_case("axisymmetric", h), (0.016, 0.008, 0.004)),
     "Lamé plane strain": (lambda h: lame_case("plane_strain", h), (0.08, 0.04, 0.02)),
@@ -172,13 +211,23 @@ def main(quick=False):
                     f"{r['raw_max']:.2e} | {r['recovered_max']:.2e} | {bore} |")
             print(line, flush=True)
             lines.append(line)
+    ad = ["| step | N | estimate % | true % | effectivity |", "|---|---|---|---|---|"]
+    print("\nadaptive (--target-error 0.3) on the plane-strain Lamé quarter, random seeding")
+    print(ad[0])
+    for row in adaptive_lame(0.3, 3 if quick else 6):
+        line = (f"| {row['step']} | {row['N']} | {row['percent']:.3g} | "
+                f"{row['true_percent']:.3g} | {row['effectivity']:.2f} |")
+        print(line, flush=True)
+        ad.append(line)
     text = ("# Effectivity of the ZZ error estimate\n\n"
             "`PYTHONPATH=. python3 verification/effectivity.py` (nu = 0.3, consistent law, graded "
             "random Lloyd cells). Effectivity = estimate / true error in the energy norm of the "
             "cell-average stresses; errors relative to p (Lamé) or the largest bending stress "
             "(cantilever); bore hoop: the largest error of the surface hoop stress at r = a, "
             "raw = the first cell's average, recovered = the recovered surface stress.\n\n"
-            + "\n".join(lines) + "\n")
+            + "\n".join(lines) + "\n\nAdaptive refinement to 0.3 % (dem_static/scene/adapt.py) "
+            "on the plane-strain Lamé quarter annulus, random Lloyd seeding h = 0.25 to start; "
+            "true % = true error / ||sigma*||_E:\n\n" + "\n".join(ad) + "\n")
     if not quick:
         (RESULTS / "effectivity.md").write_text(text)
     return lines
