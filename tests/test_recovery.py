@@ -238,3 +238,12 @@ def test_stress_at_scene_result():
     exact = k * (1 + 4 / pts[:, 0] ** 2)
     assert np.abs(s[:, 3] - exact).max() < 2e-3 * 10e6        # measured 1.2e-3
     assert r.recovery is not None and np.array_equal(stress_at(r, points=pts), s)
+
+
+def test_target_error_layered_seeding():
+    """The layered cantilever (640 particles, estimate 0.87 %): its columns and layers are
+    refined (1376 particles, 0.44 %)."""
+    r = run_scene(scene_path("cantilever"), write=False, target_error=0.5)
+    steps = r.summary["adapt"]["steps"]
+    assert [s["particles"] for s in steps] == [640, 1376]
+    assert steps[0]["percent"] > 0.5 >= steps[1]["percent"]
