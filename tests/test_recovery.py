@@ -241,9 +241,10 @@ def test_stress_at_scene_result():
 
 
 def test_target_error_layered_seeding():
-    """The layered cantilever (640 particles, estimate 0.87 %): its columns and layers are
-    refined (1376 particles, 0.44 %)."""
+    """The layered cantilever (8 layers, 640 particles, estimate 0.87 %): its columns and
+    layers are refined (16 layers, 1328 particles, 0.46 %)."""
     r = run_scene(scene_path("cantilever"), write=False, target_error=0.5)
     steps = r.summary["adapt"]["steps"]
-    assert [s["particles"] for s in steps] == [640, 1376]
+    assert [s["particles"] for s in steps] == [640, 1328]
     assert steps[0]["percent"] > 0.5 >= steps[1]["percent"]
+    assert r.spec.scene.regions[0].seeding.layers == 16
