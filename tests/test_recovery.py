@@ -203,6 +203,8 @@ def test_target_error_cap_message():
     a = r.summary["adapt"]
     assert not a["converged"] and len(a["steps"]) == 2
     assert "not reached after 2 steps (the cap)" in a["message"]
+    change = r.summary["sections"]["axial"]["change"]
+    assert 0 < change["M"] < 1e-3 * abs(r.summary["sections"]["axial"]["M"])
     assert a["steps"][1]["particles"] > a["steps"][0]["particles"]
 
 

@@ -107,7 +107,31 @@ def lame_case(mode, h_near, seed=0):
     hoop = _hoop(m, inner)
     out["bore_raw"] = float(np.abs(hoop(out["_sigma"][own]) - hoop(ex)).max() / P)
     out["bore_recovered"] = float(np.abs(hoop(surf) - hoop(ex)).max() / P)
+    out.update(_section(m, prob, sol, out["_rec"], mode))
     return out
+
+
+def _section(m, prob, sol, rec, mode):
+    """The radial cut (axisymmetric: r = 1.5, N per radian = int sigma_rr r dz; plane strain:
+    the 45-degree line, N = the hoop resultant): the true error of the link resultant and
+    the section estimate (E2), both relative to p times the cut length (times r)."""
+    from dem_static import section_resultants
+    from dem_static.recovery import traction_resultant
+
+    k = P * A_IN ** 2 / (B_OUT ** 2 - A_IN ** 2)
+    if mode == "axisymmetric":
+        rc, H = 0.5 * (A_IN + B_OUT), 0.5
+        cut = np.array([[rc, -1.0], [rc, H + 1.0]])
+        exact_N = -(2 * k - lame_exact(rc, A_IN, B_OUT, P, E, NU)[1]) * rc * H
+        scale = P * rc * H
+    else:
+        cut = np.array([[0.0, 0.0], [2.0 * B_OUT, 2.0 * B_OUT]]) / math.sqrt(2.0)
+        exact_N = -(k * (B_OUT - A_IN) + k * B_OUT ** 2 * (1 / A_IN - 1 / B_OUT))
+        scale = P * (B_OUT - A_IN)
+    res = section_resultants(prob, sol, cut, point=cut[0])
+    F, _ = traction_resultant(prob, rec, polyline=cut, point=cut[0])
+    return dict(section_true=abs(abs(res.N) - abs(exact_N)) / scale,
+                section_estimate=abs(res.N - float(F @ res.normal)) / scale)
 
 
 def _hoop(m, faces):
@@ -200,13 +224,15 @@ CASES = {
 
 def main(quick=False):
     lines = ["| case | N | estimate % | effectivity | raw max err | recovered max err | "
-             "bore hoop raw | bore hoop recovered |", "|---|---|---|---|---|---|---|---|"]
+             "bore hoop raw | bore hoop recovered | section N: true | section N: estimate |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     print(lines[0])
     for name, (run, hs) in CASES.items():
         for h in (hs[:2] if quick else hs):
             r = run(h)
-            bore = (f"{r['bore_raw']:.2e} | {r['bore_recovered']:.2e}" if "bore_raw" in r
-                    else "- | -")
+            bore = (f"{r['bore_raw']:.2e} | {r['bore_recovered']:.2e} | "
+                    f"{r['section_true']:.2e} | {r['section_estimate']:.2e}" if "bore_raw" in r
+                    else "- | - | - | -")
             line = (f"| {name} | {r['N']} | {r['percent']:.3g} | {r['effectivity']:.2f} | "
                     f"{r['raw_max']:.2e} | {r['recovered_max']:.2e} | {bore} |")
             print(line, flush=True)
@@ -224,7 +250,10 @@ def main(quick=False):
             "random Lloyd cells). Effectivity = estimate / true error in the energy norm of the "
             "cell-average stresses; errors relative to p (Lamé) or the largest bending stress "
             "(cantilever); bore hoop: the largest error of the surface hoop stress at r = a, "
-            "raw = the first cell's average, recovered = the recovered surface stress.\n\n"
+            "raw = the first cell's average, recovered = the recovered surface stress; section "
+            "N: the radial cut (axisymmetric r = 1.5; plane strain the 45-degree line), true "
+            "error of the link resultant and the section estimate (link resultant - recovered "
+            "traction), relative to p times the cut's length (times r).\n\n"
             + "\n".join(lines) + "\n\nAdaptive refinement to 0.3 % (dem_static/scene/adapt.py) "
             "on the plane-strain Lamé quarter annulus, random Lloyd seeding h = 0.25 to start; "
             "true % = true error / ||sigma*||_E:\n\n" + "\n".join(ad) + "\n")

@@ -20,7 +20,9 @@ the seedings' size fields where the indicator is large, then re-meshes and re-so
      spacings (at most 2x per step).
 
 It stops when the estimate is at or below the target, or after ``max_steps`` solves (6) with
-a message saying so.
+a message saying so. Each section of the last step also gets ``change`` = {N, Q, M}: the
+change of its resultant over the last refinement (a refinement estimate of its error, free
+here).
 """
 
 from __future__ import annotations
@@ -157,7 +159,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
     steps = []
     current = spec
-    result = None
+    result = previous = None
     for k in range(1, max_steps + 1):
         stages = Stages(progress)
         result = run_spec(current, stages, False, time.perf_counter())
@@ -172,7 +174,12 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         if err["percent"] <= target_pct:
             break
         if k < max_steps:
+            previous = result.summary["sections"]
             current = refine_spec(current, result.problem, result.recovery, target_pct, p)
+    if previous is not None:         # the change of every resultant over the last step
+        for name, sec in result.summary["sections"].items():
+            if name in previous:
+                sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
     converged = steps[-1]["percent"] <= target_pct
     message = (f"estimate {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
                f"{len(steps)} step(s)" if converged else

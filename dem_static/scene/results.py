@@ -112,6 +112,10 @@ def format_summary(summary: dict) -> str:
             e = r["estimate"]
             lines.append(f"    estimate (link resultant - recovered traction): |dN| = "
                          f"{e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
+        if "change" in r:
+            e = r["change"]
+            lines.append(f"    change over the last refinement: |dN| = {e['N']:.3g} N, |dQ| = "
+                         f"{e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
     lines += readable_lines(s)
     if "adapt" in s:
         lines.append("  adapt: " + s["adapt"]["message"])
