@@ -97,9 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
     g.add_argument("--solver", choices=("direct", "amg", "relax"), default="direct")
-    g.add_argument("--hoop", choices=("seed", "cell"), default="seed",
-                   help="hoop law: the paper's eq. 20 at the seed (default) or integrated "
-                        "over the cell (more accurate on coarse rings)")
+    g.add_argument("--hoop", choices=("seed", "cell"), default=None,
+                   help="hoop law: integrated over the cell (default with the consistent "
+                        "volumetric law) or the paper's eq. 20 at the seed (default with "
+                        "--volumetric seed)")
     g.add_argument("--volumetric", choices=("consistent", "seed"), default=None,
                    help="volumetric law (default consistent; in axisymmetric mode it implies "
                         "the cell hoop law)")

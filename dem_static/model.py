@@ -119,7 +119,7 @@ DEFAULT_VOLUMETRIC = "consistent"
 
 
 def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
-                hoop="seed", volumetric=DEFAULT_VOLUMETRIC) -> Model:
+                hoop=None, volumetric=DEFAULT_VOLUMETRIC) -> Model:
     """Build the DEM model of a :class:`meshing.tessellation.Tessellation`.
 
     Parameters
@@ -132,8 +132,9 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         Out-of-plane thickness t in plane modes (m); ignored in axisymmetric mode (w = r).
     beta : float
         Flexion coefficient of FORMULATION.md, "Flexion" (Mka3D: 1).
-    hoop : {"seed", "cell"}
-        Axisymmetric hoop law. "seed" (default): the paper's eq. 20, hoop strain u_r,i / r_i
+    hoop : {"seed", "cell"}, optional
+        Axisymmetric hoop law (default: "cell" with the consistent volumetric law, which needs
+        it, "seed" with the seed's). "seed": the paper's eq. 20, hoop strain u_r,i / r_i
         of the seed times the volume A_i r_i. "cell": the hoop energy of the particle's rigid
         motion integrated over its cell (see :func:`hoop_moments`); identical for u_r = a r,
         it adds the cell's own inertia that the seed value misses (an extension, measured on
@@ -151,11 +152,17 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         raise ValueError(f"thickness must be a finite number > 0, got {thickness!r}")
     if not (np.isfinite(beta) and beta >= 0):
         raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
-    if hoop not in ("seed", "cell"):
+    if hoop not in (None, "seed", "cell"):
         raise ValueError(f"unknown hoop law {hoop!r}; choose 'seed' or 'cell'")
     if volumetric not in VOLUMETRIC_LAWS:
         raise ValueError(f"unknown volumetric law {volumetric!r}; choose 'seed' or "
                          "'consistent'")
+    if hoop is None:
+        hoop = "cell" if volumetric == "consistent" else "seed"
+    if mode == "axisymmetric" and volumetric == "consistent" and hoop == "seed":
+        raise ValueError("the consistent volumetric law needs the cell hoop law in "
+                         "axisymmetric mode (its affine patch test is exact only with it); "
+                         "use hoop='cell', or volumetric='seed' for the paper's laws")
     _check_tessellation(tess, mode)
     E, nu, density = _particle_materials(tess, materials)
     _warn_extremes(tess, mode, E, nu, volumetric)
@@ -208,7 +215,6 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         V_c_links, face_cell, face_volume, np.zeros(model.n_faces, bool), model.c_free)
     if volumetric == "consistent":
         from .laws import consistent
-        hoop = "cell" if axi else hoop
         model.volumetric = "consistent"
         model.cons = consistent.build_geometry(
             x, i, j, n, D, c, ell, S, face_cell, face_c, model.face_n, face_ell, face_S,

@@ -63,3 +63,13 @@ def test_example_scenes_load_from_the_installed_package():
     from dem_static.gallery import SCENES, scene_path
     assert all(scene_path(n).is_file() and scene_path(n).parent.name == "scenes"
                for n in SCENES)
+
+
+def test_the_consistent_law_refuses_the_seed_hoop_law_in_axisymmetric_mode():
+    """No silent override: hoop="seed" with the consistent law is an error naming both."""
+    import pytest
+    t = square_lattice(2, 2, 0.5, x0=1.0)
+    assert build_model(t, Material(1.0, 0.3), "axisymmetric").hoop == "cell"
+    assert build_model(t, Material(1.0, 0.3), "axisymmetric", volumetric="seed").hoop == "seed"
+    with pytest.raises(ValueError, match="cell hoop law"):
+        build_model(t, Material(1.0, 0.3), "axisymmetric", hoop="seed")

@@ -126,7 +126,7 @@ def _graded(junction, far, rate):
 
 def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_lloyd=10,
           ring="hex", ring_size=None, shell_rate=None, ring_far=None, ring_rate=None,
-          weight_torque=True, seed=0, hoop="seed", volumetric=None, solver="direct",
+          weight_torque=True, seed=0, hoop=None, volumetric=None, solver="direct",
           tol=None) -> dict:
     """The benchmark as a scene dict (for :func:`dem_static.run_scene`); see
     :func:`parameters` for the spacings.
@@ -164,11 +164,11 @@ def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
         dict(type="segment", start=list(P_OUT), end=list(P_IN)),             # cut (interface)
     ], seeding=ring_seeding)
     solver_table = dict(type=solver)
-    extra = {} if volumetric is None else dict(volumetric=volumetric)
+    extra = {k: v for k, v in (("volumetric", volumetric), ("hoop", hoop)) if v is not None}
     if tol is not None:
         solver_table["tol"] = tol
     return dict(
-        title="girkmann", mode="axisymmetric", beta=float(beta), hoop=hoop, **extra,
+        title="girkmann", mode="axisymmetric", beta=float(beta), **extra,
         description="Girkmann shell on a stiffening ring (axisymmetric), weightless ring",
         materials=dict(shell=dict(E=E, nu=NU, density=DENSITY), ring=dict(E=E, nu=NU)),
         regions=[shell, ring_region],
@@ -206,7 +206,7 @@ def _resolved(params):
     p.update(ring_lloyd=params.get("ring_lloyd", 10), ring_far=params.get("ring_far"),
              volumetric=params.get("volumetric"),
              weight_torque=bool(params.get("weight_torque", True)), seed=params.get("seed", 0),
-             beta=params.get("beta", 1.0), hoop=params.get("hoop", "seed"))
+             beta=params.get("beta", 1.0), hoop=params.get("hoop"))
     return p
 
 

@@ -37,7 +37,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
         raise err("thickness", data["thickness"], "not used in axisymmetric mode (the weight "
                                                    "is r); remove it")
     beta = number(data.get("beta", 1.0), "beta", lo=0)
-    hoop = string(data.get("hoop", "seed"), "hoop", ("seed", "cell"))
+    hoop = string(data["hoop"], "hoop", ("seed", "cell")) if "hoop" in data else None
     volumetric = string(data.get("volumetric", DEFAULT_VOLUMETRIC), "volumetric",
                         VOLUMETRIC_LAWS)
     chord_tol = data.get("chord_tol")
