@@ -12,8 +12,9 @@ the seedings' size fields where the indicator is large, then re-meshes and re-so
      order of eta against the spacing (N^(-1/2)): 1 at the first step (the error of cell
      averages, measured ~1-1.2 on Lamé), then fitted to the last two steps, in [0.5, 2].
 (A3) The targets are made Lipschitz with slope ``rate`` along the links (a graded field
-     the Lloyd iterations can follow), and the new size field is min(old, h_bg) with h_bg(x)
-     = min over the 6 nearest old particles k of h_k' + rate |x - x_k|.
+     the Lloyd iterations can follow), and the new size field is min(scene's field, h_bg)
+     with h_bg(x) = min over the 6 nearest old particles k of h_k' + rate |x - x_k| (the
+     targets already hold the earlier steps' refinements: h_k' <= the old field at x_k).
 (A4) Seedings: random (Lloyd) seedings take the new field; lattices (one spacing) take the
      smallest target of their region (at most 2x finer per step); layered seedings take the
      field for their column spacing and their layers grow by the ratio of the smallest
@@ -54,13 +55,17 @@ class AdaptedSize(SizeField):
     values: np.ndarray | None = None
     rate: float = RATE
 
-    def __call__(self, x):
+    def __post_init__(self):
         from scipy.spatial import cKDTree
 
+        super().__post_init__()
+        object.__setattr__(self, "_tree", cKDTree(self.points))
+
+    def __call__(self, x):
         x = np.atleast_2d(np.asarray(x, float))
         h = self.base(x)
         k = min(6, len(self.points))
-        d, idx = cKDTree(self.points).query(x, k=k)
+        d, idx = self._tree.query(x, k=k)
         d, idx = d.reshape(len(x), k), idx.reshape(len(x), k)
         return np.minimum(h, np.min(self.values[idx] + self.rate * d, axis=1))
 
@@ -114,8 +119,8 @@ def refine_spec(spec, problem, rec, target_pct, p):
             h0 = s.h if s.h is not None else old.h_min
             new = dataclasses.replace(s, h=h0 * max(fmin, 0.5)) if fmin < 1 else s
         elif isinstance(s, (RandomSeeding, Layered)):
-            field = AdaptedSize(old.h_far, (), base=as_size_field(old), points=m.x[sel],
-                                values=h_new)
+            root = old.base if isinstance(old, AdaptedSize) else as_size_field(old)
+            field = AdaptedSize(old.h_far, (), base=root, points=m.x[sel], values=h_new)
             new = dataclasses.replace(s, h=field)
             if isinstance(s, Layered) and fmin < 1:
                 new = dataclasses.replace(new, layers=int(math.ceil(s.layers / max(fmin, 0.5))))
