@@ -16,7 +16,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+
+SOLVERS = ("direct", "amg", "relax", "petsc")      # dem_static.solvers.BACKENDS
+
+
+def mpi_rank() -> int:
+    """This process's MPI rank from the launcher's environment (0 without mpiexec)."""
+    for key in ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"):
+        if key in os.environ:
+            return int(os.environ[key])
+    return 0
 
 
 def _girkmann(args) -> int:
@@ -71,6 +82,9 @@ def _run(args) -> int:
 
         def on_step(step):
             print(format_step(step), flush=True)
+    if mpi_rank() > 0:             # mpiexec -n P: every rank runs, rank 0 prints and writes
+        run_scene(args.scene, solver=args.solver, write=False)
+        return 0
     result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
                        progress=_progress(args), target_error=args.target_error,
                        on_step=on_step)
@@ -104,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spacing at the junction (m)")
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
-    g.add_argument("--solver", choices=("direct", "amg", "relax"), default="direct")
+    g.add_argument("--solver", choices=SOLVERS, default="direct")
     g.add_argument("--hoop", choices=("seed", "cell"), default=None,
                    help="hoop law: integrated over the cell (default with the consistent "
                         "volumetric law) or the paper's eq. 20 at the seed (default with "
@@ -130,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
     r.add_argument("scene", metavar="SCENE.toml")
-    r.add_argument("--solver", choices=("direct", "amg", "relax"), default=None,
+    r.add_argument("--solver", choices=SOLVERS, default=None,
                    help="override the scene's [solver] type")
     r.add_argument("--vtk", metavar="PATH", help="write particles (and links) to PATH (.vtu "
                                                  "or .vtp) and PATH's .links file")

@@ -41,7 +41,7 @@ AMG_BYTES = 1.6e3                  # per particle
 DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
 DIRECT_FILL_EXPONENT = 1.39
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
-SOLVERS = ("direct", "amg", "relax")
+SOLVERS = ("direct", "amg", "relax", "petsc")
 
 
 def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct") -> int:

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..export import vtk_files
+from ..solvers import BACKENDS
 from .validate import boolean, err, join, keys, matrix, number, points, string, tables, vector
 
 
@@ -179,7 +180,7 @@ def parse_sections(items, spec):
 
 def parse_solver(table, overrides):
     keys(table, "solver", optional=("type", "tol", "maxiter"))
-    kind = string(table.get("type", "direct"), "solver.type", ("direct", "amg", "relax"))
+    kind = string(table.get("type", "direct"), "solver.type", BACKENDS)
     tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
     if tol is not None:
         tol = number(tol, "solver.tol", lo=0, lo_open=True)
@@ -187,7 +188,7 @@ def parse_solver(table, overrides):
     if maxiter is not None:
         maxiter = number(maxiter, "solver.maxiter", lo=1, integer=True)
     if overrides.get("solver"):
-        kind = string(overrides["solver"], "--solver", ("direct", "amg", "relax"))
+        kind = string(overrides["solver"], "--solver", BACKENDS)
     return dict(type=kind, tol=tol, maxiter=maxiter)
 
 def parse_outputs(table, spec, overrides):

@@ -7,7 +7,9 @@ matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
 
 - ``direct``: SuperLU (:mod:`.direct`);
 - ``amg``: smoothed-aggregation AMG as the preconditioner of CG (:mod:`.amg`);
-- ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`).
+- ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`);
+- ``petsc``: PETSc through petsc4py, CG + GAMG or MUMPS, on one or more MPI ranks
+  (:mod:`.petsc`; optional, docs/petsc.md).
 
 Adding a backend is adding a module and its name to :data:`BACKENDS`.
 """
@@ -23,7 +25,7 @@ from ..constraints import check_constrained
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace
 
-BACKENDS = ("direct", "amg", "relax")
+BACKENDS = ("direct", "amg", "relax", "petsc")
 __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "BACKENDS"]
 
 

@@ -1,0 +1,426 @@
+"""PETSc backend: CG + GAMG with the rigid modes as near-nullspace, or MUMPS Cholesky.
+
+Solves ``system.K x = system.b`` (the free-DOF stiffness K_ff, sparse SPD) with PETSc through
+petsc4py, on one rank or distributed over MPI (``mpiexec -n P``). Install: see
+:data:`INSTALL` and ``docs/petsc.md`` (``bash .ci/install_petsc`` on Debian 12).
+
+Methods
+-------
+``method="gamg"`` (default)
+    KSPCG + PCGAMG (smoothed aggregation). The near-nullspace (``system.nullspace``, the rigid
+    modes on the free DOFs) is orthonormalised and handed to MatSetNearNullSpace. The stop
+    is ours (see :func:`run`): the true relative residual ||b - K x|| / ||b|| <= tol, or the
+    residual at its round-off floor (normwise backward error below 2 eps), as in
+    :mod:`dem_static.amg`.
+``method="mumps"``
+    KSPPREONLY + PCCHOLESKY with MUMPS as the factor package (sparse direct, distributed).
+
+Layout
+------
+The free system is not blocked (held DOFs are removed one by one). With ``layout="pad"``
+(the default when ``system.free``, the mask of free DOFs over all 3N/6N DOFs, is given) the
+held DOFs are put back as identity rows with a zero right-hand side and zero nullspace rows,
+so that the matrix is truly blocked (block size ``system.block_size``) and GAMG aggregates
+whole particles; ``layout="scalar"`` hands over K_ff as it is with block size 1.
+
+Distribution
+------------
+Under ``mpiexec -n P`` every rank calls :func:`run`; rank 0 holds the whole ``system`` (the
+others may pass ``None``). The rows are distributed in contiguous blocks by PETSc's own
+ownership ranges (whole blocks per rank), rank 0 sends each rank its rows (CSR) and its
+rows of the right-hand side and nullspace, and the solution is gathered on rank 0. The
+returned ``x`` is ``None`` on the other ranks; ``info`` is the same on every rank.
+
+Expert options go to PETSc's options database (``petsc_options="-ksp_type cg
+-pc_gamg_threshold 0.02"`` or a dict), under a private prefix so that solves do not leak
+options into each other; they override the defaults of :data:`GAMG_DEFAULTS`. The matrix is
+AIJ with the block size (GAMG in PETSc 3.18 refuses BAIJ); ``-mat_type sbaij`` converts it
+for MUMPS.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import DemStaticError, SolverError
+
+NAME = "petsc"
+ASSEMBLED = True
+DEFAULT_TOL = 1e-10
+METHODS = ("gamg", "mumps")
+LAYOUTS = ("auto", "pad", "scalar")
+ROUNDOFF = 2 * np.finfo(float).eps     # backward error of a residual at round-off
+STAGNATION = 1e3 * ROUNDOFF            # ... and of one where CG's true residual stagnates
+STALLS = 3                             # true-residual checks (5 iterations apart) without halving
+PETSC_DIR = "/usr/lib/petscdir/petsc3.18/x86_64-linux-gnu-real"
+INSTALL = ("apt-get install libpetsc-real3.18-dev && pip install numpy 'cython<3' wheel mpi4py "
+           f"&& PETSC_DIR={PETSC_DIR} pip install --no-build-isolation petsc4py==3.18.5 "
+           "(or: bash .ci/install_petsc; conda: conda install -c conda-forge petsc4py)")
+# Measured on the 2D hex block (1e5 particles) and the Girkmann shell (22k particles), to
+# the relative residual 1e-8: threshold 0.02 and SOR smoothing halve the iterations on the
+# shell against PETSc's threshold 0.01 / Jacobi (54 vs 237) and are as fast on the block.
+GAMG_DEFAULTS = {"pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
+                 "pc_gamg_threshold": 0.02, "mg_levels_ksp_type": "chebyshev",
+                 "mg_levels_pc_type": "sor"}
+
+_counter = [0]
+
+
+class PetscUnavailable(DemStaticError, ImportError):
+    """petsc4py (or mpi4py) cannot be imported; the message names the install commands."""
+
+
+def petsc():
+    """The ``petsc4py.PETSc`` module, or :class:`PetscUnavailable` naming the install."""
+    try:
+        from mpi4py import MPI  # noqa: F401  (MPI initialised by mpi4py, shared with PETSc)
+        from petsc4py import PETSc
+    except ImportError as err:
+        raise PetscUnavailable(f"solver 'petsc' needs petsc4py and mpi4py ({err}); install: "
+                               f"{INSTALL}") from None
+    return PETSc
+
+
+def parse_options(options) -> dict:
+    """PETSc options as a dict {name: value-string}, names without the leading '-'.
+
+    Examples
+    --------
+    >>> parse_options("-ksp_type cg -pc_gamg_threshold 0.02 -ksp_monitor")
+    {'ksp_type': 'cg', 'pc_gamg_threshold': '0.02', 'ksp_monitor': ''}
+    >>> parse_options({"-ksp_type": "cg", "ksp_max_it": 10})
+    {'ksp_type': 'cg', 'ksp_max_it': '10'}
+    """
+    if options is None:
+        return {}
+    if isinstance(options, dict):
+        return {str(k).lstrip("-"): "" if v is None else str(v) for k, v in options.items()}
+    out, key = {}, None
+    for tok in str(options).split():
+        if tok.startswith("-") and not _is_number(tok):
+            key = tok.lstrip("-")
+            out[key] = ""
+        elif key is None:
+            raise ValueError(f"petsc_options: value {tok!r} without an option name")
+        else:
+            out[key] = tok
+            key = None
+    return out
+
+
+def _is_number(tok):
+    try:
+        float(tok)
+        return True
+    except ValueError:
+        return False
+
+
+def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_options=None,
+        **options):
+    """Solve ``system.K x = system.b`` with PETSc.
+
+    Parameters
+    ----------
+    system : object or None
+        ``K`` (scipy sparse, n x n, SPD), ``b`` (n,), ``nullspace`` (n x k, the rigid modes on
+        the free DOFs), ``block_size`` (3 in 2D, 6 in 3D); optional ``free`` (mask over all
+        DOFs, for ``layout="pad"``). Needed on rank 0 only (``None`` elsewhere).
+    tol : float, optional
+        True relative residual ||b - K x|| / ||b|| to reach (default :data:`DEFAULT_TOL`).
+        CG's recursive residual proposes a stop (and every 10 iterations) and the true
+        residual decides: "tol" when it is below tol; "round-off" when its backward error
+        ||r|| / (|| |K| |x| || + ||b||) is below 2 eps; "stagnated" when the recursive one
+        passed but the true one has not halved over 3 checks 5 iterations apart (CG's
+        attainable accuracy: 1e-8 relative on the Girkmann shell), accepted if its backward
+        error is below :data:`STAGNATION`. ``-ksp_rtol`` in ``petsc_options`` overrides tol.
+        Ignored by ``mumps``.
+    maxiter : int, optional
+        CG iteration limit (default 1000; ``-ksp_max_it`` overrides).
+    method : {"gamg", "mumps"}
+    layout : {"auto", "pad", "scalar"}
+        See the module doc; ``auto`` is ``pad`` when ``system.free`` is given.
+    petsc_options : str or dict, optional
+        PETSc options (``-ksp_*``, ``-pc_*``, ``-mat_type baij``...), over the defaults.
+    **options
+        ``raise_on_failure`` (default True): raise RuntimeError when not converged.
+
+    Returns
+    -------
+    x : (n,) ndarray on every rank (gathered on rank 0, then broadcast)
+    info : dict
+        iterations, setup_time (distribution + matrix + preconditioner), solve_time,
+        distribute_time, residuals (relative residual per iteration, recursive),
+        relative_residual and backward_error (true, final), converged ("tol", "round-off",
+        "stagnated" or PETSc's reason name, e.g. DIVERGED_MAX_IT, CONVERGED_ITS for mumps),
+        reason (its code), method, layout, block_size, ranks, options (the PETSc options
+        used), operator_complexity (gamg).
+
+    Raises
+    ------
+    PetscUnavailable
+        petsc4py or mpi4py cannot be imported (the message names the install commands).
+    RuntimeError
+        No convergence within the iteration limit (one line, with the residual reached).
+    """
+    PETSc = petsc()
+    if system is not None and hasattr(system, "K_ff"):      # a solvers.FreeSystem
+        from types import SimpleNamespace
+        system = SimpleNamespace(K=system.K_ff, b=system.b_f, free=system.free,
+                                 nullspace=system.nullspace(), block_size=system.block_size)
+    if method not in METHODS:
+        raise ValueError(f"petsc: unknown method {method!r}; choose one of {list(METHODS)}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"petsc: unknown layout {layout!r}; choose one of {list(LAYOUTS)}")
+    raise_on_failure = options.pop("raise_on_failure", True)
+    if options:
+        raise TypeError(f"petsc: unknown options {sorted(options)}")
+    tol = DEFAULT_TOL if tol is None else float(tol)
+    maxiter = 1000 if maxiter is None else int(maxiter)
+    comm = PETSc.COMM_WORLD
+    mpi = comm.tompi4py()
+    rank, size = comm.getRank(), comm.getSize()
+
+    t0 = time.perf_counter()
+    prep = _prepare(system, layout) if rank == 0 else None
+    head = mpi.bcast(None if prep is None else {k: prep[k] for k in ("N", "bs", "layout")})
+    N, bs, layout_used = head["N"], head["bs"], head["layout"]
+    probe = PETSc.Vec().createMPI((PETSc.DECIDE, N), bsize=bs, comm=comm)
+    ranges = np.asarray(probe.getOwnershipRanges())      # PETSc's split, whole blocks
+    probe.destroy()
+    local = _scatter_rows(mpi, rank, size, ranges, prep)
+    t_dist = time.perf_counter() - t0
+    n_loc = int(ranges[rank + 1] - ranges[rank])
+    A = PETSc.Mat().create(comm=comm)
+    A.setSizes(((n_loc, N), (n_loc, N)), bsize=bs)
+    A.setType(PETSc.Mat.Type.AIJ)
+
+    indptr, indices, data, b_loc, B_loc = local
+    A.setPreallocationCSR((indptr, indices, data))
+    A.assemble()
+    A.setOption(PETSc.Mat.Option.SPD, True)
+    A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+    b = A.createVecLeft()
+    b.setArray(b_loc)
+    x = A.createVecRight()
+    x.set(0.0)
+
+    prefix = f"dem{_counter[0]}_"
+    _counter[0] += 1
+    opts = dict(GAMG_DEFAULTS) if method == "gamg" else {
+        "ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps"}
+    if method == "gamg":
+        opts.update(ksp_type="cg", pc_type="gamg")
+        if layout_used == "scalar":      # SOR's 3x3 inode kernel meets a zero pivot there
+            opts["mg_levels_pc_type"] = "jacobi"
+    opts.update(parse_options(petsc_options))
+    if opts.get("mat_type"):             # e.g. sbaij for mumps (GAMG in 3.18 needs AIJ)
+        A = A.convert(opts["mat_type"])
+    db = PETSc.Options()
+    for key, val in opts.items():
+        db[prefix + key] = val
+    vectors = []
+    if method == "gamg" and B_loc.shape[1]:
+        for j in range(B_loc.shape[1]):
+            v = A.createVecRight()
+            v.setArray(B_loc[:, j])
+            vectors.append(v)
+        A.setNearNullSpace(PETSc.NullSpace().create(constant=False, vectors=vectors, comm=comm))
+    ksp = PETSc.KSP().create(comm=comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A)
+    ksp.setTolerances(rtol=tol, atol=0.0, max_it=maxiter)
+    ksp.setFromOptions()
+    if ksp.getType() == PETSc.KSP.Type.CG and "ksp_norm_type" not in opts:
+        ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)     # rnorm = ||b - K x||
+    norm_b = b.norm()
+    # |K| for the round-off scale || |K| |x| || (a second copy of the matrix's values)
+    absA = PETSc.Mat().createAIJ(((n_loc, N), (n_loc, N)), bsize=bs, comm=comm,
+                                 csr=(indptr, indices, np.abs(data)))
+    residuals = []
+    state = dict(status="", next_check=0, best=np.inf, stalls=0)
+    xw, rw, work = A.createVecRight(), A.createVecLeft(), A.createVecLeft()
+
+    def converged(ksp_, its, rnorm):
+        """CG's recursive residual proposes a stop, the true residual decides (see run)."""
+        rtol, atol, _, max_it = ksp_.getTolerances()
+        residuals.append(float(rnorm / norm_b) if norm_b > 0 else float(rnorm))
+        goal = max(rtol * norm_b, atol)
+        if its >= state["next_check"] and (rnorm <= goal or its % 10 == 0 or its >= max_it):
+            true, scale = _true_residual(A, absA, b, ksp_.buildSolution(xw), rw, work)
+            if true <= goal:
+                state["status"] = "tol"
+                return PETSc.KSP.ConvergedReason.CONVERGED_RTOL
+            if true <= ROUNDOFF * scale:
+                state["status"] = "round-off"
+                return PETSc.KSP.ConvergedReason.CONVERGED_ATOL
+            if rnorm <= goal:        # recursive passed, true did not: CG's attainable accuracy
+                state["stalls"] = 0 if true < 0.5 * state["best"] else state["stalls"] + 1
+                state["best"] = min(state["best"], true)
+                state["next_check"] = its + 5
+                if state["stalls"] >= STALLS:
+                    state["status"] = "stagnated"
+                    return (PETSc.KSP.ConvergedReason.CONVERGED_ATOL
+                            if true <= STAGNATION * scale else
+                            PETSc.KSP.ConvergedReason.DIVERGED_BREAKDOWN)
+        if its >= max_it:
+            return PETSc.KSP.ConvergedReason.DIVERGED_MAX_IT
+        return PETSc.KSP.ConvergedReason.ITERATING
+
+    if ksp.getType() != PETSc.KSP.Type.PREONLY:
+        ksp.setConvergenceTest(converged)
+    ksp.setUp()
+    comm.barrier()
+    t_setup = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    if norm_b > 0:
+        ksp.solve(b, x)
+    comm.barrier()
+    t_solve = time.perf_counter() - t1
+
+    x.copy(xw)
+    true, scale = _true_residual(A, absA, b, xw, rw, work)
+    res = true / norm_b if norm_b > 0 else true
+    reason = int(ksp.getConvergedReason()) if norm_b > 0 else 2
+    names = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+    status = state["status"] or names.get(reason, str(reason))
+    info = dict(iterations=int(ksp.getIterationNumber()), setup_time=t_setup,
+                solve_time=t_solve, distribute_time=t_dist, residuals=residuals,
+                relative_residual=float(res), backward_error=float(true / scale) if scale else 0.0,
+                converged=status, reason=reason,
+                method=method, layout=layout_used, block_size=bs, ranks=size,
+                options={"-" + k: v for k, v in opts.items()})
+    if method == "gamg":
+        info["operator_complexity"] = _complexity(ksp.getPC())
+    if method == "mumps":
+        info["iterations"] = 1
+    out = _gather(mpi, rank, x.getArray(), prep)
+    for obj in [ksp, A, absA, b, x, xw, rw, work] + vectors:
+        obj.destroy()
+    for key in opts:
+        db.delValue(prefix + key)
+    if raise_on_failure and reason <= 0:
+        raise SolverError(f"petsc {method}: no convergence ({status}) after "
+                           f"{info['iterations']} iterations (relative residual {res:.3g} > "
+                           f"tol {tol:.3g}); try method='mumps' or a larger maxiter")
+    return out, info
+
+
+def _true_residual(A, absA, b, x, r, work):
+    """(||b - K x||, || |K| |x| || + ||b||); x is overwritten by |x|."""
+    A.mult(x, r)
+    r.aypx(-1.0, b)
+    x.abs()
+    absA.mult(x, work)
+    return r.norm(), work.norm() + b.norm()
+
+
+def _complexity(pc):
+    """Operator complexity sum(nnz(A_l)) / nnz(A_0) of the GAMG hierarchy (nan if hidden)."""
+    try:
+        levels = pc.getMGLevels()
+        nnz = [pc.getMGSmoother(lev).getOperators()[0].getInfo()["nz_used"]
+               for lev in range(levels)]
+        return float(sum(nnz) / nnz[-1])
+    except Exception:  # pragma: no cover - depends on the petsc4py build
+        return float("nan")
+
+
+def _prepare(system, layout):
+    """Rank 0: the matrix, right-hand side and orthonormal nullspace in the layout used."""
+    import scipy.sparse as sp
+
+    bs = int(getattr(system, "block_size", 1) or 1)
+    free = getattr(system, "free", None)
+    if layout == "auto":
+        layout = "pad" if free is not None else "scalar"
+    if layout == "pad" and free is None:
+        raise ValueError("petsc: layout='pad' needs system.free (the mask of free DOFs)")
+    K = sp.csr_matrix(system.K)
+    b = np.asarray(system.b, float)
+    B = np.asarray(getattr(system, "nullspace", np.zeros((len(b), 0))), float)
+    if layout == "pad":
+        free = np.asarray(free, bool)
+        N = free.size
+        if N % bs:
+            raise ValueError(f"petsc: {N} DOFs is not a multiple of block size {bs}")
+        idx = np.flatnonzero(free)
+        P = sp.csr_matrix((np.ones(idx.size), (idx, np.arange(idx.size))), shape=(N, idx.size))
+        K = (P @ K @ P.T + sp.diags((~free).astype(float))).tocsr()
+        b = P @ b
+        B = P @ B
+    else:
+        N, bs = K.shape[0], 1
+    K.sort_indices()
+    if B.shape[1]:
+        B = np.linalg.qr(B)[0]           # orthonormal columns (MatNullSpace requires it)
+    return dict(K=K, b=b, B=B, N=N, bs=bs, layout=layout,
+                free=None if layout != "pad" else free)
+
+
+def _scatter_rows(mpi, rank, size, ranges, prep):
+    """Each rank's CSR rows (local indptr, global indices, data), b rows, nullspace rows."""
+    if rank == 0:
+        K, b, B = prep["K"], prep["b"], prep["B"]
+        parts = []
+        for p in range(size):
+            lo, hi = int(ranges[p]), int(ranges[p + 1])
+            s, e = K.indptr[lo], K.indptr[hi]
+            parts.append(((K.indptr[lo:hi + 1] - s).astype(np.int32),
+                          K.indices[s:e].astype(np.int32), K.data[s:e], b[lo:hi], B[lo:hi]))
+    else:
+        parts = None
+    return mpi.scatter(parts, root=0) if size > 1 else parts[0]
+
+
+def _gather(mpi, rank, x_local, prep):
+    """The solution on rank 0 (free DOFs only), None elsewhere."""
+    pieces = mpi.gather(np.array(x_local), root=0) if mpi.Get_size() > 1 else [x_local]
+    x = None
+    if rank == 0:
+        x = np.concatenate(pieces)
+        x = x[prep["free"]] if prep["layout"] == "pad" else x.copy()
+    # on every rank: the scene runner goes on identically there, and only rank 0 writes
+    return mpi.bcast(x, root=0) if mpi.Get_size() > 1 else x
+
+
+def main(argv=None):
+    """``mpiexec -n P python3 -m dem_static.solvers.petsc [--h H] [--method M]``: a random
+    Lloyd block (left held, traction on the right) built on rank 0, solved on P ranks and
+    compared with the direct solver; prints one line on rank 0."""
+    import argparse
+    from types import SimpleNamespace
+
+    from dem_static import Material, Problem, build_model, solve
+    from dem_static.gallery.lattices import block
+    from dem_static.solvers import near_nullspace
+
+    ap = argparse.ArgumentParser(description=main.__doc__.split("\n")[0])
+    ap.add_argument("--h", type=float, default=0.02)
+    ap.add_argument("--method", choices=METHODS, default="gamg")
+    ap.add_argument("--petsc-options", default=None)
+    args = ap.parse_args(argv)
+    PETSc = petsc()
+    system = ref = None
+    if PETSc.COMM_WORLD.getRank() == 0:
+        p = Problem(build_model(block("random", h=args.h), Material(1.0, 0.3)))
+        p.prescribe("left", (0.0, 0.0))
+        p.traction("right", (1e-3, 0.0))
+        K, b, free, _ = p.assemble().free_system()
+        system = SimpleNamespace(K=K[free][:, free].tocsr(), b=b[free], free=free,
+                                 nullspace=near_nullspace(p.model)[free], block_size=3)
+        ref = solve(p, solver="direct").vector[free]
+    x, info = run(system, method=args.method, petsc_options=args.petsc_options)
+    if x is not None:
+        err = np.linalg.norm(x - ref) / np.linalg.norm(ref)
+        print(f"{args.method} on {info['ranks']} rank(s): {len(x)} DOFs, {info['iterations']} "
+              f"iterations, relative residual {info['relative_residual']:.2e} "
+              f"({info['converged']}), setup {info['setup_time']:.2f} s, solve "
+              f"{info['solve_time']:.2f} s, relative difference to direct {err:.1e}")
+
+
+if __name__ == "__main__":
+    main()
