@@ -22,15 +22,25 @@ Loops run over tiles and rounds only, never over seeds or triangles.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from scipy.spatial import Delaunay
 
+from . import _timer
 from . import ragged as R
 
+try:                                   # Shewchuk's Triangle (optional: the "fast" extra)
+    import triangle as _triangle
+except ImportError:                    # pragma: no cover - depends on the environment
+    _triangle = None
+
 QHULL_OPTIONS = "Qbb Qc Qz Q12 Qt"
+#: Delaunay engine: "auto" (Triangle if installed, else Qhull), "triangle" or "qhull";
+#: the environment variable DEM_DELAUNAY sets the default
+ENGINE = os.environ.get("DEM_DELAUNAY", "auto").strip().lower() or "auto"
 TILE_SEEDS = 3000        # target core seeds per tile
 HALO = 2.5               # halo width in local spacings (first round)
 MARGIN = 1e-6            # relative safety margin of the disk-in-box test
@@ -42,6 +52,32 @@ def frame_points(poly_xy: np.ndarray) -> np.ndarray:
     c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 1e-300
     ang = np.linspace(0, 2 * np.pi, 48, endpoint=False)
     return c + 4.0 * r * np.stack([np.cos(ang), np.sin(ang)], 1)
+
+
+def engine() -> str:
+    """The Delaunay engine in use: "triangle" or "qhull" (from :data:`ENGINE`)."""
+    e = ENGINE
+    if e not in ("auto", "triangle", "qhull"):
+        raise ValueError(f"Delaunay engine must be 'auto', 'triangle' or 'qhull', got {e!r}")
+    if e == "triangle" and _triangle is None:
+        raise ImportError("the Delaunay engine 'triangle' needs the triangle package "
+                          "(pip install 'dem-static[fast]')")
+    if e == "auto":
+        return "triangle" if _triangle is not None else "qhull"
+    return e
+
+
+def delaunay(pts: np.ndarray, which: str | None = None):
+    """Delaunay triangulation of ``pts``: (triangles (T, 3) counter-clockwise, neighbours
+    (T, 3): the triangle opposite each corner, -1 on the hull). Duplicate points are left
+    out of every triangle by both engines."""
+    which = engine() if which is None else which
+    with _timer.stage("delaunay"):
+        if which == "triangle":
+            out = _triangle.triangulate({"vertices": pts}, "Qzn")
+            return out["triangles"], out["neighbors"]
+        dt = Delaunay(pts, qhull_options=QHULL_OPTIONS)
+        return dt.simplices, dt.neighbors
 
 
 def circumcentres(a, b, c):
@@ -198,65 +234,73 @@ def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, lin
     (``idx`` and ``core`` ascending, ``core`` a subset of ``idx``)."""
     m = len(idx)
     pts = np.concatenate([seeds[idx], frame])
-    # Qhull decides on coordinates relative to the tile (its precision thresholds scale with
-    # the coordinates' magnitude: ~1e-13 of 15 m would misjudge near-cocircular quads of 1 mm
-    # seeds); the circumcentres below use the seeds' own coordinates
-    dt = Delaunay(pts - 0.5 * (seeds[idx].min(0) + seeds[idx].max(0)),
-                  qhull_options=QHULL_OPTIONS)
-    tri = dt.simplices
-    circ = circumcentres(pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]])
-    active = np.zeros(len(pts), bool)
-    loc_core = np.searchsorted(idx, core)
-    active[loc_core] = True
-    flat = np.flatnonzero(active[tri.ravel()])
-    inc_s = tri.ravel()[flat]
-    d = circ[flat // 3] - pts[inc_s]
-    # by seed, then by angle (two passes: angle, then a stable sort on the seed)
-    o = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
-    key = inc_s[o].astype(np.uint16) if len(pts) < 65536 else inc_s[o]   # radix sort
-    o = o[np.argsort(key, kind="stable")]
-    flat, inc_s, d = flat[o], inc_s[o], d[o]
-    ps = pts[inc_s]
-    inc_t = flat // 3
+    # the engines decide on coordinates relative to the tile (Qhull's precision thresholds
+    # scale with the coordinates' magnitude: ~1e-13 of 15 m would misjudge near-cocircular
+    # quads of 1 mm seeds); the circumcentres below use the seeds' own coordinates
+    tri, neighbors = delaunay(pts - 0.5 * (seeds[idx].min(0) + seeds[idx].max(0)))
     s = len(core)
-    cnt = np.bincount(inc_s, minlength=len(pts))[loc_core]
-    start = np.r_[0, np.cumsum(cnt)]
-    grp = np.repeat(np.arange(s), cnt)
-    # triangles used: inside test once per triangle
-    used = np.zeros(len(tri), bool)
-    used[inc_t] = True
-    u = np.flatnonzero(used)
-    tri_in = np.zeros(len(tri), bool)
-    tri_in[u] = shapely.contains_xy(polygon, circ[u, 0], circ[u, 1])
-    vert = circ[inc_t]
-    if np.all(np.isfinite(r)):
-        rho = np.hypot(d[:, 0], d[:, 1]) * (1 + MARGIN)
-        gap = r - np.abs(vert - centre)
-        bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
-        exact = np.bincount(grp, bad, minlength=s) == 0
-    else:
-        exact = np.ones(s, bool)
-    boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
-    # the real seed after the owner counter-clockwise in each triangle
-    b = tri.ravel()[flat - flat % 3 + (flat + 1) % 3]
-    real = b < m
-    dv = ps - pts[np.minimum(b, m - 1)]
-    dist = np.hypot(dv[:, 0], dv[:, 1])
-    far = np.maximum.reduceat(np.where(real, dist, 0.0), start[:-1]) if s else np.zeros(0)
-    # cells reaching across an empty concave bay have far neighbours but a small clipped
-    # part: the clipping box starts from the nearer of far and 4x the nearest neighbour
-    near = np.minimum.reduceat(np.where(real, dist, np.inf), start[:-1]) if s else far
-    far = np.minimum(far, 4.0 * near)
-    lk = None
-    if links:
-        # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
-        inner = (exact & ~boundary)[grp]
-        g_a = core[grp]
-        g_b = np.where(real, idx[np.minimum(b, m - 1)], -1)
-        e = np.flatnonzero(inner & (g_b > g_a))
-        t2 = dt.neighbors[inc_t[e], (flat[e] + 2) % 3]
-        lk = (g_a[e], g_b[e], vert[e], circ[t2])
-    off, verts = R.drop_duplicate_vertices(start, vert, eps)
+    with _timer.stage("stars"):
+        # corner -> local core rank (-1: not a wanted seed); incidences of wanted seeds
+        rank = np.full(len(pts), -1, np.int64)
+        loc_core = np.searchsorted(idx, core)
+        rank[loc_core] = np.arange(s)
+        tri_flat = tri.ravel()
+        flat = np.flatnonzero(rank[tri_flat] >= 0)
+        inc_t = flat // 3
+        if len(idx) > 2 * s:
+            used = np.zeros(len(tri), bool)
+            used[inc_t] = True
+            used = np.flatnonzero(used)
+        else:
+            used = np.arange(len(tri))
+        circ = np.empty((len(tri), 2))
+        circ[used] = circumcentres(pts[tri[used, 0]], pts[tri[used, 1]], pts[tri[used, 2]])
+        inc_s = tri_flat[flat]
+        d = circ[inc_t] - pts[inc_s]
+        # by seed, then by angle: one sort of the key rank + angle / 2 pi in [rank, rank + 1)
+        # (resolution 2 pi * s / 2^52 rad: 1.5e-9 rad at 10^6 seeds)
+        key = np.arctan2(d[:, 1], d[:, 0])
+        key *= 1.0 / (2.0 * np.pi * (1 + 1e-12))
+        key += 0.5 + rank[inc_s]
+        o = np.argsort(key)
+        del key
+        flat, inc_s, inc_t, d = flat[o], inc_s[o], inc_t[o], d[o]
+        cnt = np.bincount(rank[inc_s], minlength=s)
+        start = np.r_[0, np.cumsum(cnt)]
+        grp = np.repeat(np.arange(s), cnt)
+        ps = pts[inc_s]
+        # triangles used: inside test once per triangle
+        tri_in = np.zeros(len(tri), bool)
+        tri_in[used] = shapely.contains_xy(polygon, circ[used, 0], circ[used, 1])
+        vert = circ[inc_t]
+        if np.all(np.isfinite(r)):
+            rho = np.hypot(d[:, 0], d[:, 1]) * (1 + MARGIN)
+            gap = r - np.abs(vert - centre)
+            bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
+            exact = np.bincount(grp, bad, minlength=s) == 0
+        else:
+            exact = np.ones(s, bool)
+        boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
+        # the real seed after the owner counter-clockwise in each triangle
+        b = tri_flat[flat - flat % 3 + (flat + 1) % 3]
+        real = b < m
+        dv = ps - pts[np.minimum(b, m - 1)]
+        dist = np.hypot(dv[:, 0], dv[:, 1])
+        far = np.maximum.reduceat(np.where(real, dist, 0.0), start[:-1]) if s else np.zeros(0)
+        # cells reaching across an empty concave bay have far neighbours but a small clipped
+        # part: the clipping box starts from the nearer of far and 4x the nearest neighbour
+        near = np.minimum.reduceat(np.where(real, dist, np.inf), start[:-1]) if s else far
+        far = np.minimum(far, 4.0 * near)
+        lk = None
+        if links:
+            # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
+            inner = (exact & ~boundary)[grp]
+            g_a = core[grp]
+            g_b = np.where(real, idx[np.minimum(b, m - 1)], -1)
+            e = np.flatnonzero(inner & (g_b > g_a))
+            t2 = neighbors[inc_t[e], (flat[e] + 2) % 3]
+            lk = (g_a[e], g_b[e], vert[e], circ[t2])
+        off, verts = R.drop_duplicate_vertices(start, vert, eps)
     return Round(core, off, verts, exact, boundary, far,
                  np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,
                  core[cnt < 3])

@@ -17,6 +17,7 @@ import time
 import numpy as np
 import shapely
 
+from . import _timer
 from .geometry import GeometryError, Scene
 from .sizefield import SizeField, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
@@ -55,8 +56,9 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     for ri in order:
         region = scene.regions[ri]
         sp, rp = region.seeding, polys[ri]
-        own = sp.generate(scene, ri, rp, sizes[ri],
-                          np.random.default_rng(getattr(sp, "seed", 0)))
+        with _timer.stage("generate"):
+            own = sp.generate(scene, ri, rp, sizes[ri],
+                              np.random.default_rng(getattr(sp, "seed", 0)))
         bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
@@ -68,14 +70,17 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             own = own[keep]
         x = np.concatenate([fixed_pts, own])
         fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
-        x = sp.relax(x, rp, sizes[ri], fixed,
-                     _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
+        with _timer.stage("relax"):
+            x = sp.relax(x, rp, sizes[ri], fixed,
+                         _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
         if len(x) == 0:
             raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
                                 f"larger than the region")
         seeds[ri] = x
-        cells[ri] = clipped_voronoi(x, rp, face_tol)
-    tess = _assemble(scene, polys, seeds, cells, face_tol)
+        with _timer.stage("voronoi"):
+            cells[ri] = clipped_voronoi(x, rp, face_tol)
+    with _timer.stage("assemble"):
+        tess = _assemble(scene, polys, seeds, cells, face_tol)
     tess.stats.update(chord_tol=chord_tol, time=time.perf_counter() - t0)
     return tess
 

@@ -24,6 +24,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from . import _tiles as _T
+from . import _timer
 from . import ragged as R
 from .geometry import GeometryError, RegionPolygon
 
@@ -93,6 +94,8 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
         # boundary cells: clip; a star that is not certified is exact once clipped if the
         # disk through the seed around every vertex stays inside the tile box
         b_loc = np.flatnonzero(st.boundary)
+        clip_timer = _timer.stage("clip")
+        clip_timer.__enter__()
         if len(b_loc):
             exact = st.exact[b_loc]
             c_off, c_xy, valid = _clip_cells(seeds[st.seed[b_loc]], st.offsets, st.verts,
@@ -112,6 +115,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             c_parts.append((st.seed[b_loc[keep]], np.r_[0, np.cumsum(np.diff(c_off)[keep])],
                             c_xy[R.take(c_off, keep)]))
             boundary[st.seed[b_loc[keep]]] = True
+        clip_timer.__exit__(None, None, None)
         i_loc = np.flatnonzero(inner)
         c_parts.append((st.seed[i_loc], np.r_[0, np.cumsum(np.diff(st.offsets)[i_loc])],
                         st.verts[R.take(st.offsets, i_loc)]))
@@ -124,6 +128,8 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             break
 
     # cells in seed order
+    order_timer = _timer.stage("order")
+    order_timer.__enter__()
     ids = np.concatenate([p[0] for p in c_parts])
     cnts = np.concatenate([np.diff(p[1]) for p in c_parts])
     xy = np.concatenate([p[2] for p in c_parts])
@@ -132,9 +138,18 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     o = np.argsort(ids)
     offsets = np.r_[0, np.cumsum(cnts[o])]
     verts = xy[R.ranges(firsts[o], cnts[o])]
+    order_timer.__exit__(None, None, None)
     if not faces:
         return RegionCells(offsets, verts, *([None] * 7), 0, 0, stats)
 
+    with _timer.stage("faces"):
+        return _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts,
+                      stats)
+
+
+def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, stats):
+    """Links (interior Delaunay edges, then the edges of clipped cells) and free faces."""
+    n = len(seeds)
     # interior links: Delaunay edges between two unclipped cells
     la = np.concatenate([p[0] for p in l_parts])
     lb = np.concatenate([p[1] for p in l_parts])
