@@ -81,15 +81,40 @@ def delaunay(pts: np.ndarray, which: str | None = None):
 
 
 def circumcentres(a, b, c):
-    b = b - a
-    c = c - a
-    bb = np.einsum("ij,ij->i", b, b)
-    cc = np.einsum("ij,ij->i", c, c)
-    d = 2.0 * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
+    """Circumcentres of the triangles (a, b, c), each (T, 2)."""
+    return _circ(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c[:, 0], c[:, 1])
+
+
+def tri_circumcentres(pts, tri):
+    """Circumcentres of the triangles ``tri`` (T, 3) of ``pts``."""
+    x = np.ascontiguousarray(pts[:, 0])[tri]
+    y = np.ascontiguousarray(pts[:, 1])[tri]
+    return _circ(x[:, 0], y[:, 0], x[:, 1], y[:, 1], x[:, 2], y[:, 2])
+
+
+def _circ(ax, ay, bx, by, cx, cy):
+    bx = bx - ax
+    by = by - ay
+    cx = cx - ax
+    cy = cy - ay
+    bb = bx * bx
+    bb += by * by
+    cc = cx * cx
+    cc += cy * cy
+    d = bx * cy
+    d -= by * cx
+    d *= 2.0
+    out = np.empty((len(ax), 2))
     with np.errstate(divide="ignore", invalid="ignore"):
-        ux = (c[:, 1] * bb - b[:, 1] * cc) / d
-        uy = (b[:, 0] * cc - c[:, 0] * bb) / d
-    return a + np.stack([ux, uy], 1)
+        ux = cy * bb
+        ux -= by * cc
+        ux /= d
+        uy = bx * cc
+        uy -= cx * bb
+        uy /= d
+    out[:, 0] = ax + ux
+    out[:, 1] = ay + uy
+    return out
 
 
 # ------------------------------------------------------------------ tiles
@@ -173,7 +198,8 @@ class Round:
     ``seed`` the seeds, ``offsets``/``verts`` their cells (circumcentres by angle, duplicate
     vertices merged), ``exact`` the star is certified, ``boundary`` a vertex is not strictly
     inside the region or a polygon vertex is nearest to the seed, ``far`` the distance to the
-    farthest real Delaunay neighbour (at most 4x the nearest one; sizes the clipping box),
+    farthest real Delaunay neighbour (at most 4x the nearest one; sizes the clipping box;
+    boundary cells only, 0 elsewhere),
     ``box_c``/``box_r`` the tile box (centre, half sides); ``links`` (a, b, end0, end1): the
     Delaunay edges a < b of exact interior stars.
     """
@@ -240,67 +266,96 @@ def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, lin
     tri, neighbors = delaunay(pts - 0.5 * (seeds[idx].min(0) + seeds[idx].max(0)))
     s = len(core)
     with _timer.stage("stars"):
-        # corner -> local core rank (-1: not a wanted seed); incidences of wanted seeds
-        rank = np.full(len(pts), -1, np.int64)
-        loc_core = np.searchsorted(idx, core)
-        rank[loc_core] = np.arange(s)
-        tri_flat = tri.ravel()
-        flat = np.flatnonzero(rank[tri_flat] >= 0)
-        inc_t = flat // 3
-        if len(idx) > 2 * s:
-            used = np.zeros(len(tri), bool)
-            used[inc_t] = True
-            used = np.flatnonzero(used)
-        else:
-            used = np.arange(len(tri))
+        return _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
+                         centre, r, links)
+
+
+def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core, centre, r,
+              links) -> Round:
+    s = len(core)
+    # corner -> local core rank (-1: not a wanted seed); incidences of wanted seeds
+    rank = np.full(len(pts), -1, np.int64)
+    loc_core = np.searchsorted(idx, core)
+    rank[loc_core] = np.arange(s)
+    tri_flat = tri.ravel()
+    r_flat = rank[tri_flat]
+    flat = np.flatnonzero(r_flat >= 0)
+    r_inc = r_flat[flat]
+    del r_flat
+    inc_t = flat // 3
+    if len(idx) > 2 * s:
+        used = np.zeros(len(tri), bool)
+        used[inc_t] = True
+        used = np.flatnonzero(used)
         circ = np.empty((len(tri), 2))
-        circ[used] = circumcentres(pts[tri[used, 0]], pts[tri[used, 1]], pts[tri[used, 2]])
-        inc_s = tri_flat[flat]
-        d = circ[inc_t] - pts[inc_s]
-        # by seed, then by angle: one sort of the key rank + angle / 2 pi in [rank, rank + 1)
-        # (resolution 2 pi * s / 2^52 rad: 1.5e-9 rad at 10^6 seeds)
-        key = np.arctan2(d[:, 1], d[:, 0])
-        key *= 1.0 / (2.0 * np.pi * (1 + 1e-12))
-        key += 0.5 + rank[inc_s]
-        o = np.argsort(key)
-        del key
-        flat, inc_s, inc_t, d = flat[o], inc_s[o], inc_t[o], d[o]
-        cnt = np.bincount(rank[inc_s], minlength=s)
-        start = np.r_[0, np.cumsum(cnt)]
-        grp = np.repeat(np.arange(s), cnt)
-        ps = pts[inc_s]
-        # triangles used: inside test once per triangle
+        circ[used] = tri_circumcentres(pts, tri[used])
+    else:
+        used = None
+        circ = tri_circumcentres(pts, tri)
+    # by seed, then by angle: one sort of the key rank + angle / 2 pi in [rank, rank + 1)
+    # (resolution 2 pi * s / 2^52 rad: 1.5e-9 rad at 10^6 seeds)
+    d = circ[inc_t] - pts[tri_flat[flat]]
+    key = np.arctan2(d[:, 1], d[:, 0])
+    del d
+    key *= 1.0 / (2.0 * np.pi * (1 + 1e-12))
+    key += 0.5
+    key += r_inc
+    o = np.argsort(key)
+    del key
+    cnt = np.bincount(r_inc, minlength=s)
+    del r_inc
+    flat = flat[o]
+    inc_t = flat // 3
+    start = np.r_[0, np.cumsum(cnt)]
+    grp = np.repeat(np.arange(s), cnt)
+    # triangles used: inside test once per triangle
+    if used is None:
+        tri_in = shapely.contains_xy(polygon, circ[:, 0], circ[:, 1])
+    else:
         tri_in = np.zeros(len(tri), bool)
         tri_in[used] = shapely.contains_xy(polygon, circ[used, 0], circ[used, 1])
-        vert = circ[inc_t]
-        if np.all(np.isfinite(r)):
-            rho = np.hypot(d[:, 0], d[:, 1]) * (1 + MARGIN)
-            gap = r - np.abs(vert - centre)
-            bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
-            exact = np.bincount(grp, bad, minlength=s) == 0
-        else:
-            exact = np.ones(s, bool)
-        boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
-        # the real seed after the owner counter-clockwise in each triangle
-        b = tri_flat[flat - flat % 3 + (flat + 1) % 3]
+    vert = circ[inc_t]
+    if np.all(np.isfinite(r)):
+        ps = np.repeat(pts[loc_core], cnt, axis=0)
+        rho = np.hypot(*(vert - ps).T) * (1 + MARGIN)
+        gap = r - np.abs(vert - centre)
+        bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
+        exact = np.bincount(grp, bad, minlength=s) == 0
+    else:
+        exact = np.ones(s, bool)
+    boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
+    # the seed after the owner counter-clockwise in each triangle
+    nxt_corner = flat - flat % 3 + (flat + 1) % 3
+    # boundary cells: distance to the farthest real Delaunay neighbour, at most 4x the
+    # nearest one (cells reaching across an empty concave bay have far neighbours but a
+    # small clipped part); it sizes the clipping box
+    far = np.zeros(s)
+    bnd = np.flatnonzero(boundary)
+    if len(bnd):
+        sel = R.take(start, bnd)
+        b = tri_flat[nxt_corner[sel]]
         real = b < m
-        dv = ps - pts[np.minimum(b, m - 1)]
-        dist = np.hypot(dv[:, 0], dv[:, 1])
-        far = np.maximum.reduceat(np.where(real, dist, 0.0), start[:-1]) if s else np.zeros(0)
-        # cells reaching across an empty concave bay have far neighbours but a small clipped
-        # part: the clipping box starts from the nearer of far and 4x the nearest neighbour
-        near = np.minimum.reduceat(np.where(real, dist, np.inf), start[:-1]) if s else far
-        far = np.minimum(far, 4.0 * near)
-        lk = None
-        if links:
-            # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
-            inner = (exact & ~boundary)[grp]
-            g_a = core[grp]
-            g_b = np.where(real, idx[np.minimum(b, m - 1)], -1)
-            e = np.flatnonzero(inner & (g_b > g_a))
-            t2 = neighbors[inc_t[e], (flat[e] + 2) % 3]
-            lk = (g_a[e], g_b[e], vert[e], circ[t2])
-        off, verts = R.drop_duplicate_vertices(start, vert, eps)
+        dist = np.hypot(*(pts[loc_core[grp[sel]]] - pts[np.minimum(b, m - 1)]).T)
+        b_start = np.r_[0, np.cumsum(cnt[bnd])][:-1]
+        f = np.maximum.reduceat(np.where(real, dist, 0.0), b_start)
+        near = np.minimum.reduceat(np.where(real, dist, np.inf), b_start)
+        far[bnd] = np.minimum(f, 4.0 * near)
+    lk = None
+    if links:
+        # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
+        inner = exact & ~boundary
+        e = np.flatnonzero(inner[grp])
+        g_b = tri_flat[nxt_corner[e]]
+        g_a = loc_core[grp[e]]
+        keep = (g_b > g_a) & (g_b < m)
+        if s == m and not np.all(np.isfinite(r)):
+            # one global triangulation, every seed wanted: its boundary flags are final, so
+            # the links to clipped cells are dropped here
+            keep &= ~boundary[np.minimum(g_b, m - 1)]
+        e, g_a, g_b = e[keep], g_a[keep], g_b[keep]
+        t2 = neighbors[inc_t[e], (flat[e] + 2) % 3]
+        lk = (idx[g_a], idx[g_b], vert[e], circ[t2])
+    off, verts = R.drop_duplicate_vertices(start, vert, eps)
     return Round(core, off, verts, exact, boundary, far,
                  np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,
                  core[cnt < 3])

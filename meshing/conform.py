@@ -20,7 +20,8 @@ import shapely
 from . import _timer
 from .geometry import GeometryError, Scene
 from .sizefield import SizeField, segment_distance
-from .tessellation import Tessellation, polygon_areas, polygon_first_moments
+from .ragged import areas_and_moments
+from .tessellation import Tessellation
 from .voronoi import RegionCells, clipped_voronoi
 
 
@@ -214,8 +215,8 @@ def _assemble(scene: Scene, polys, seeds, cells, face_tol) -> Tessellation:
     f_cen = fe.mean(1)
     f_dist = np.einsum("ij,ij->i", f_cen - all_seeds[fc], normal)
 
-    area = polygon_areas(offsets, verts)
-    r_area = polygon_first_moments(offsets, verts)[:, 0]
+    area, moments = areas_and_moments(offsets, verts)
+    r_area = moments[:, 0]
     tess = Tessellation(
         seeds=all_seeds, region=region, cell_offsets=offsets, cell_vertices=verts, area=area,
         cell_r_area=r_area, link_cells=link_cells, link_length=link_length,
@@ -270,7 +271,6 @@ def _match_interface(curve, ca, ea, cb, eb, seeds, face_tol):
 def perpendicularity(tess: Tessellation) -> np.ndarray:
     """|n . t| of every link: n the unit line of centres, t the unit face direction."""
     n = tess.seeds[tess.link_cells[:, 1]] - tess.seeds[tess.link_cells[:, 0]]
-    n /= np.hypot(*n.T)[:, None]
     t = tess.link_ends[:, 1] - tess.link_ends[:, 0]
-    t /= np.maximum(np.hypot(*t.T), 1e-300)[:, None]
-    return np.abs(np.einsum("ij,ij->i", n, t))
+    dot = np.abs(n[:, 0] * t[:, 0] + n[:, 1] * t[:, 1])
+    return dot / (np.hypot(n[:, 0], n[:, 1]) * np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-300))

@@ -28,6 +28,17 @@ def next_vertex(offsets: np.ndarray) -> np.ndarray:
     return nxt
 
 
+def next_values(offsets: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values[next_vertex(offsets)]`` by a shifted copy (no gather)."""
+    offsets = np.asarray(offsets)
+    out = np.empty_like(values)
+    if len(values) == 0:
+        return out
+    out[:-1] = values[1:]
+    out[offsets[1:] - 1] = values[offsets[:-1]]
+    return out
+
+
 def owner(offsets: np.ndarray) -> np.ndarray:
     """Polygon index of every vertex."""
     offsets = np.asarray(offsets)
@@ -55,8 +66,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def edge_cross(offsets: np.ndarray, vertices: np.ndarray):
     """(v_k x v_k+1 for every vertex, polygon of every vertex): the shoelace terms."""
-    nxt = next_vertex(offsets)
-    return cross(vertices, vertices[nxt]), owner(offsets)
+    return cross(vertices, next_values(offsets, vertices)), owner(offsets)
 
 
 def areas(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -68,11 +78,22 @@ def areas(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 def first_moments(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Integrals of x and y over each polygon, (N, 2)."""
     c, cell = edge_cross(offsets, vertices)
-    nxt = next_vertex(offsets)
     n = len(offsets) - 1
-    s = vertices + vertices[nxt]
+    s = vertices + next_values(offsets, vertices)
     return np.stack([np.bincount(cell, c * s[:, 0], minlength=n),
                      np.bincount(cell, c * s[:, 1], minlength=n)], axis=1) / 6.0
+
+
+def areas_and_moments(offsets: np.ndarray, vertices: np.ndarray):
+    """(signed areas (N,), first moments (N, 2)) in one pass: the same numbers as
+    :func:`areas` and :func:`first_moments`."""
+    nv = next_values(offsets, vertices)
+    c, cell = cross(vertices, nv), owner(offsets)
+    n = len(offsets) - 1
+    s = vertices + nv
+    return (0.5 * np.bincount(cell, c, minlength=n),
+            np.stack([np.bincount(cell, c * s[:, 0], minlength=n),
+                      np.bincount(cell, c * s[:, 1], minlength=n)], axis=1) / 6.0)
 
 
 def centroids(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -112,8 +133,14 @@ def weighted_moments(offsets: np.ndarray, vertices: np.ndarray, weight=None):
 
 def drop_duplicate_vertices(offsets: np.ndarray, verts: np.ndarray, eps: float):
     """Remove vertices within ``eps`` of the next one around their polygon (keeps >= 3)."""
-    nxt = next_vertex(offsets)
-    dup = np.hypot(*(verts[nxt] - verts).T) <= eps
+    dv = next_values(offsets, verts)
+    dv -= verts
+    np.abs(dv, out=dv)
+    cand = np.flatnonzero((dv[:, 0] <= eps) & (dv[:, 1] <= eps))
+    if len(cand) == 0:
+        return offsets, verts
+    dup = np.zeros(len(verts), bool)
+    dup[cand] = np.hypot(dv[cand, 0], dv[cand, 1]) <= eps
     if not dup.any():
         return offsets, verts
     cell = owner(offsets)

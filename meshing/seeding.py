@@ -39,10 +39,21 @@ def keep_inside(rp: RegionPolygon, x: np.ndarray, margin: np.ndarray | float) ->
     """Points strictly inside the region and at least ``margin`` from its boundary."""
     if len(x) == 0:
         return x
-    inside = shapely.contains_xy(rp.polygon, x[:, 0], x[:, 1])
-    x = x[inside]
-    margin = np.broadcast_to(margin, inside.shape)[inside]
-    return x[boundary_distance(rp, x) >= margin] if len(x) else x
+    margin = np.broadcast_to(margin, (len(x),))
+    # points inside the region eroded by the largest margin (a little more: GEOS rounds the
+    # eroded corners with chords) keep without a distance query
+    m_max = float(np.max(margin))
+    keep = np.zeros(len(x), bool)
+    if m_max > 0:
+        core = shapely.buffer(rp.polygon, -1.02 * m_max)
+        if not core.is_empty:
+            keep = shapely.contains_xy(core, x[:, 0], x[:, 1])
+    near = np.flatnonzero(~keep)
+    if len(near):
+        near = near[shapely.contains_xy(rp.polygon, x[near, 0], x[near, 1])]
+    if len(near):
+        keep[near] = boundary_distance(rp, x[near]) >= margin[near]
+    return x[keep]
 
 
 @dataclass(frozen=True)

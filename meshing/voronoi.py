@@ -69,7 +69,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     eps = 1e-12 * scale
     frame = _T.frame_points(rp.xy)
     shapely.prepare(rp.polygon)
-    tree = cKDTree(seeds)
+    tree = cKDTree(seeds, balanced_tree=False, compact_nodes=False)
     # a polygon vertex inside a cell makes it a boundary cell
     at_vertex = np.zeros(n, bool)
     at_vertex[tree.query(rp.xy)[1]] = True
@@ -151,14 +151,16 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     """Links (interior Delaunay edges, then the edges of clipped cells) and free faces."""
     n = len(seeds)
     # interior links: Delaunay edges between two unclipped cells
-    la = np.concatenate([p[0] for p in l_parts])
-    lb = np.concatenate([p[1] for p in l_parts])
+    la, lb, e0, e1 = (np.concatenate([p[k] for p in l_parts]) for k in range(4))
     sel = ~boundary[lb]
-    link_cells = np.stack([la[sel], lb[sel]], 1)
-    link_ends = np.stack([np.concatenate([p[2] for p in l_parts])[sel],
-                          np.concatenate([p[3] for p in l_parts])[sel]], 1)
-    link_len = np.hypot(*(link_ends[:, 1] - link_ends[:, 0]).T)
-    link_cen = link_ends.mean(1)
+    if not sel.all():
+        la, lb, e0, e1 = la[sel], lb[sel], e0[sel], e1[sel]
+    link_cells = np.stack([la, lb], 1)
+    link_ends = np.stack([e0, e1], 1)
+    dx = e1 - e0
+    link_len = np.hypot(dx[:, 0], dx[:, 1])
+    link_cen = 0.5 * (e0 + e1)
+    del la, lb, e0, e1, dx
 
     # edges of clipped cells: free faces on the polygon, the rest are link faces
     b_idx = np.flatnonzero(boundary)
@@ -166,7 +168,7 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     c_off = np.r_[0, np.cumsum(np.diff(offsets)[b_idx])]
     c_xy = verts[sel]
     e_cell = np.repeat(b_idx, np.diff(c_off))
-    e_ends = np.stack([c_xy, c_xy[R.next_vertex(c_off)]], 1)
+    e_ends = np.stack([c_xy, R.next_values(c_off, c_xy)], 1)
     mid = e_ends.mean(1)
     pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
     on_tree = shapely.STRtree(pieces)
@@ -195,12 +197,15 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     D = np.hypot(*(seeds[link_cells[:, 1]] - seeds[link_cells[:, 0]]).T)
     ok = L > face_tol * D
     numerical_zero = L <= 1e-12 * scale
+    all_ok = bool(ok.all())
     f_ends = e_ends[is_free]
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
     c_area = R.areas(c_off, c_xy)
     f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
                                                               np.diff(c_off))[is_free]]))
-    return RegionCells(offsets, verts, link_cells[ok], link_ends[ok], L[ok], link_cen[ok],
+    if not all_ok:
+        link_cells, link_ends, L, link_cen = link_cells[ok], link_ends[ok], L[ok], link_cen[ok]
+    return RegionCells(offsets, verts, link_cells, link_ends, L, link_cen,
                        e_cell[is_free][f_ok], on_piece[is_free][f_ok], f_ends[f_ok],
                        int(np.count_nonzero(~ok & ~numerical_zero)),
                        int(np.count_nonzero(~f_ok)), stats)
