@@ -142,7 +142,61 @@ class RandomSeeding:
 
     def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
                  rng) -> np.ndarray:
+        """Jittered hex lattices of spacing h_k = h_min 2^k, each thinned to the band
+        h_k <= h(x) < 2 h_k (level 0: h(x) < 2 h_0) with probability (h_k / h(x))^2.
+
+        Only lattice blocks whose spacing band can meet h(x) are visited (a quadtree per
+        level, pruned with the Lipschitz bound of h and the region polygon), and every
+        lattice point draws its jitter from a hash of (seed, level, i, j): the cost is
+        linear in the seed count, and the seeds do not depend on the blocks visited. The
+        hash key is the first draw of ``rng``.
+
+        While all the level lattices together hold at most :data:`DENSE_CANDIDATES` points
+        (small regions: every test and study scene so far), the lattices are drawn whole
+        from ``rng`` instead, point by point as before the quadtree existed, so those meshes
+        are unchanged."""
         f = size
+        lo, hi = rp.xy.min(0), rp.xy.max(0)
+        h_min = max(f.h_min, 1e-12)
+        total = 0
+        for level in range(40):
+            hk = h_min * 2.0 ** level
+            if level and hk > 2.0 * f.h_far:
+                break
+            total += (math.ceil((hi[0] - lo[0]) / hk) + 3) \
+                * (math.ceil((hi[1] - lo[1]) / (hk * math.sqrt(3) / 2)) + 3)
+            if total > DENSE_CANDIDATES:
+                break
+        if total <= DENSE_CANDIDATES:
+            return self._generate_dense(rp, f, rng)
+        lip = max([0.0] + [float(r.rate) for r in f.refinements])
+        if hasattr(rp.polygon, "prepare"):
+            shapely.prepare(rp.polygon)
+        key = int(rng.integers(0, 2 ** 63))
+        out = []
+        for level in range(40):
+            hk = h_min * 2.0 ** level
+            if level and hk > 2.0 * f.h_far:
+                break
+            band = (hk if level else -np.inf, 2.0 * hk)
+            i, j = _band_lattice(f, lip, rp, lo, hi, hk, self.jitter, band)
+            if len(i) == 0:
+                continue
+            u = _hash_uniforms(key, level, i, j, 3)
+            x = lo + np.stack([(i + 0.5 * (j % 2)) * hk, j * hk * math.sqrt(3) / 2], 1)
+            r = self.jitter * hk * np.sqrt(u[0])
+            a = 2 * np.pi * u[1]
+            x += np.stack([r * np.cos(a), r * np.sin(a)], 1)
+            hx = f(x)
+            keep = (hx >= band[0]) & (hx < band[1]) & (u[2] < np.clip((hk / hx) ** 2, 0, 1))
+            out.append(x[keep])
+        pts = np.concatenate(out) if out else np.zeros((0, 2))
+        return keep_inside(rp, pts, self.margin * f(pts))
+
+
+    def _generate_dense(self, rp, f, rng):
+        """The whole lattice of every level, jittered and thinned with ``rng``: cost
+        (extent / h_min)^2 (small regions only, see :meth:`generate`)."""
         lo, hi = rp.xy.min(0), rp.xy.max(0)
         h_min = max(f.h_min, 1e-12)
         out = []
@@ -165,6 +219,92 @@ class RandomSeeding:
             out.append(x)
         pts = np.concatenate(out)
         return keep_inside(rp, pts, self.margin * f(pts))
+
+
+#: largest lattice point count (all levels) drawn whole by RandomSeeding (see generate)
+DENSE_CANDIDATES = 65536
+
+#: lattice points per side of a leaf block of :func:`_band_lattice`
+BLOCK = 16
+
+
+def _band_lattice(f, lip, rp, lo, hi, hk, jitter, band):
+    """Indices (i, j) of the hex lattice of spacing ``hk`` (origin ``lo``, i in [-1, nx),
+    j in [-1, ny)) in the blocks where h(x) may lie in ``band``: a quadtree on the index
+    box, a node kept while f(centre) -+ lip * (its half diagonal + jitter) meets the band
+    and its box meets the region. Sorted by (j, i)."""
+    dy = hk * math.sqrt(3) / 2
+    nx = math.ceil((hi[0] - lo[0]) / hk) + 2
+    ny = math.ceil((hi[1] - lo[1]) / dy) + 2
+    # nodes: index boxes [i0, i1) x [j0, j1)
+    i0, i1 = np.array([-1]), np.array([nx])
+    j0, j1 = np.array([-1]), np.array([ny])
+    leaves = []
+    for _ in range(64):
+        if len(i0) == 0:
+            break
+        # coordinate box of the node's points (with the odd-row shift and the jitter)
+        bx0 = lo[0] + i0 * hk - jitter * hk
+        bx1 = lo[0] + (i1 - 0.5) * hk + jitter * hk
+        by0 = lo[1] + j0 * dy - jitter * hk
+        by1 = lo[1] + (j1 - 1) * dy + jitter * hk
+        c = np.stack([0.5 * (bx0 + bx1), 0.5 * (by0 + by1)], 1)
+        rho = 0.5 * np.hypot(bx1 - bx0, by1 - by0)
+        fc = f(c)
+        ok = (fc - lip * rho < band[1]) & (fc + lip * rho >= band[0])
+        big = np.maximum(i1 - i0, j1 - j0) > BLOCK
+        # prune boxes outside the region (only worth a shapely call on large nodes)
+        test = ok & big
+        if test.any():
+            boxes = shapely.box(bx0[test], by0[test], bx1[test], by1[test])
+            ok[np.flatnonzero(test)] = shapely.intersects(rp.polygon, boxes)
+        leaf = ok & ~big
+        if leaf.any():
+            leaves.append((i0[leaf], i1[leaf], j0[leaf], j1[leaf]))
+        s = ok & big
+        i0, i1, j0, j1 = i0[s], i1[s], j0[s], j1[s]
+        im = (i0 + i1) // 2
+        jm = (j0 + j1) // 2
+        i0, i1 = np.concatenate([i0, im, i0, im]), np.concatenate([im, i1, im, i1])
+        j0, j1 = np.concatenate([j0, j0, jm, jm]), np.concatenate([jm, jm, j1, j1])
+        keep = (i1 > i0) & (j1 > j0)
+        i0, i1, j0, j1 = i0[keep], i1[keep], j0[keep], j1[keep]
+    if not leaves:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    i0, i1, j0, j1 = (np.concatenate([lv[k] for lv in leaves]) for k in range(4))
+    wi, wj = i1 - i0, j1 - j0
+    cnt = wi * wj
+    node = np.repeat(np.arange(len(cnt)), cnt)
+    loc = np.arange(int(cnt.sum())) - np.repeat(np.r_[0, np.cumsum(cnt)[:-1]], cnt)
+    ii = i0[node] + loc % wi[node]
+    jj = j0[node] + loc // wi[node]
+    o = np.lexsort((ii, jj))
+    return ii[o], jj[o]
+
+
+def _mix64(z):
+    """splitmix64 finaliser (uint64 arrays, wrapping arithmetic)."""
+    z = z ^ (z >> np.uint64(30))
+    z = z * np.uint64(0xBF58476D1CE4E5B9)
+    z = z ^ (z >> np.uint64(27))
+    z = z * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def _hash_uniforms(seed, level, i, j, k):
+    """``k`` arrays of uniforms in [0, 1), one value per lattice point (i, j), from a hash of
+    (seed, level, i, j): the same point always gets the same numbers."""
+    with np.errstate(over="ignore"):
+        base = _mix64(np.uint64(int(seed) & (2 ** 64 - 1)) ^ np.uint64(0x9E3779B97F4A7C15)
+                      * np.uint64(level + 1))
+        key = _mix64(base ^ _mix64((i.astype(np.int64).view(np.uint64) << np.uint64(32))
+                                   ^ (j.astype(np.int64).view(np.uint64)
+                                      & np.uint64(0xFFFFFFFF))))
+        out = []
+        for m in range(k):
+            z = _mix64(key + np.uint64(0x9E3779B97F4A7C15) * np.uint64(m + 1))
+            out.append((z >> np.uint64(11)).astype(np.float64) * (1.0 / 2 ** 53))
+    return out
 
 
 @dataclass(frozen=True)
