@@ -41,7 +41,9 @@ QHULL_OPTIONS = "Qbb Qc Qz Q12 Qt"
 #: Delaunay engine: "auto" (Triangle if installed, else Qhull), "triangle" or "qhull";
 #: the environment variable DEM_DELAUNAY sets the default
 ENGINE = os.environ.get("DEM_DELAUNAY", "auto").strip().lower() or "auto"
-TILE_SEEDS = 3000        # target core seeds per tile
+TILE_SEEDS = 3000        # target core seeds per tile (Qhull)
+TRIANGLE_TILE_SEEDS = 50000   # with Triangle (its cost per point does not grow with the
+                              # count; tiles only keep the star arrays in cache at 1e6)
 HALO = 2.5               # halo width in local spacings (first round)
 MARGIN = 1e-6            # relative safety margin of the disk-in-box test
 
@@ -65,6 +67,11 @@ def engine() -> str:
     if e == "auto":
         return "triangle" if _triangle is not None else "qhull"
     return e
+
+
+def tile_target() -> int:
+    """Default core seeds per tile for the engine in use."""
+    return TRIANGLE_TILE_SEEDS if engine() == "triangle" else TILE_SEEDS
 
 
 def delaunay(pts: np.ndarray, which: str | None = None):

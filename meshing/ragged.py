@@ -35,7 +35,9 @@ def next_values(offsets: np.ndarray, values: np.ndarray) -> np.ndarray:
     if len(values) == 0:
         return out
     out[:-1] = values[1:]
-    out[offsets[1:] - 1] = values[offsets[:-1]]
+    first, end = offsets[:-1], offsets[1:]
+    ne = end > first                      # empty polygons have no vertex to wrap
+    out[end[ne] - 1] = values[first[ne]]
     return out
 
 

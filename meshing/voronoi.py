@@ -57,9 +57,9 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     rp : RegionPolygon (counter-clockwise, straight pieces).
     face_tol : faces shorter than ``face_tol`` times the local spacing are dropped.
     faces : if False only the cells are computed (Lloyd iterations).
-    tile_seeds : seeds per Delaunay tile (default :data:`_tiles.TILE_SEEDS`); regions with
-        fewer than ``2 * TILE_SEEDS`` seeds use one triangulation. The result does not
-        depend on it (up to round-off).
+    tile_seeds : seeds per Delaunay tile (default :func:`_tiles.tile_target`: 3000 with
+        Qhull, 50000 with Triangle); regions with fewer than twice that use one
+        triangulation. The result does not depend on it (up to round-off).
     """
     seeds = np.asarray(seeds, float)
     n = len(seeds)
@@ -73,7 +73,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     # a polygon vertex inside a cell makes it a boundary cell
     at_vertex = np.zeros(n, bool)
     at_vertex[tree.query(rp.xy)[1]] = True
-    target = _T.TILE_SEEDS if tile_seeds is None else int(tile_seeds)
+    target = _T.tile_target() if tile_seeds is None else int(tile_seeds)
     tiles = _T.make_tiles(seeds, tree, target) if n >= 2 * target else None
 
     boundary = np.zeros(n, bool)

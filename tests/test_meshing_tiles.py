@@ -60,7 +60,7 @@ def _region_inputs(scene):
 def _compare(seeds, rp, tile_seeds=None):
     scale = float(np.ptp(rp.xy, axis=0).max())
     one = clipped_voronoi(seeds, rp, tile_seeds=10 ** 9)
-    tiled = clipped_voronoi(seeds, rp, tile_seeds=tile_seeds)
+    tiled = clipped_voronoi(seeds, rp, tile_seeds=tile_seeds or _tiles.TILE_SEEDS)
     assert one.stats["tiles"] == 1 and tiled.stats["tiles"] > 1
     assert_same_cells(one, tiled, scale)
     # shoelace about each seed (absolute coordinates ~20 m would cost 1e-12 in round-off)
