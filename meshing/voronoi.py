@@ -241,6 +241,28 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         for axis in (0, 1):
             for sign in (1.0, -1.0):
                 p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
+        if attempt == 0:
+            # cells crossed by one straight piece only: cell ∩ its inner half-plane, in numpy
+            fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp)
+            if len(fast):
+                out = shapely.polygons(shapely.linearrings(
+                    f_xy, indices=np.repeat(np.arange(len(fast)), np.diff(f_off))))
+                result[todo[fast]] = out
+                slow = np.ones(len(todo), bool)
+                slow[fast] = False
+                # the box check below, for the fast cells
+                bnd = shapely.bounds(out)
+                lo = s[fast] - h[fast, None] * (1 - 1e-9)
+                hi = s[fast] + h[fast, None] * (1 - 1e-9)
+                bad = ~(np.all(bnd[:, :2] > lo, 1) & np.all(bnd[:, 2:] < hi, 1))
+                slow[fast[bad]] = True
+                keep = np.flatnonzero(slow)
+                sub_off = np.r_[0, np.cumsum(np.diff(p_off)[keep])]
+                p_xy = p_xy[R.take(p_off, keep)]
+                p_off = sub_off
+                todo, s, h = todo[keep], s[keep], h[keep]
+                if len(todo) == 0:
+                    break
         pre = shapely.polygons(shapely.linearrings(
             p_xy, indices=np.repeat(np.arange(len(todo)), np.diff(p_off))))
         if attempt == 3:    # last resort: the whole polygon
@@ -311,6 +333,89 @@ def _clip_halfplane(off, xy, axis, sign, c):
     t = f[k] / (f[k] - f_n[k])
     p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
     p[:, axis] = c[cell[k]]
+    out[pos[k] + inside[k]] = p
+    new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
+    return np.r_[0, np.cumsum(new_cnt)], out
+
+
+def _clip_single_piece(off, xy, rp):
+    """The convex polygons (``off``, ``xy``) whose bounding box meets exactly one straight
+    piece of the region, which enters and leaves the box through its sides: inside the box
+    the region is then the piece's inner (left) half-plane, so polygon ∩ region is polygon ∩
+    half-plane. Returns (their indices, offsets, vertices of the clipped polygons)."""
+    n = len(off) - 1
+    empty = (np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 2)))
+    if n == 0:
+        return empty
+    lo = np.minimum.reduceat(xy, off[:-1], axis=0)
+    hi = np.maximum.reduceat(xy, off[:-1], axis=0)
+    a, b = rp.piece_start, rp.piece_end
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], 1)))
+        try:
+            object.__setattr__(rp, "_piece_tree", tree)
+        except (AttributeError, TypeError):
+            pass
+    q_cell, q_piece = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+    cnt = np.bincount(q_cell, minlength=n)
+    one = cnt[q_cell] == 1
+    cell, piece = q_cell[one], q_piece[one]
+    # Liang-Barsky: the part of the piece inside the box is [t0, t1], strictly inside (0, 1)
+    p0, d = a[piece], b[piece] - a[piece]
+    t0 = np.full(len(cell), -np.inf)
+    t1 = np.full(len(cell), np.inf)
+    ok = np.ones(len(cell), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in (0, 1):
+            ta = (lo[cell, k] - p0[:, k]) / d[:, k]
+            tb = (hi[cell, k] - p0[:, k]) / d[:, k]
+            par = d[:, k] == 0
+            ok &= ~par | ((p0[:, k] > lo[cell, k]) & (p0[:, k] < hi[cell, k]))
+            t0 = np.where(par, t0, np.maximum(t0, np.minimum(ta, tb)))
+            t1 = np.where(par, t1, np.minimum(t1, np.maximum(ta, tb)))
+    ok &= (t0 > 0) & (t1 < 1) & (t0 < t1)
+    cell, p0, d = cell[ok], p0[ok], d[ok]
+    if len(cell) == 0:
+        return empty
+    o = np.argsort(cell)
+    cell, p0, d = cell[o], p0[o], d[o]
+    sub_off = np.r_[0, np.cumsum(np.diff(off)[cell])]
+    c_off, c_xy = _clip_line(sub_off, xy[R.take(off, cell)], p0, d)
+    # a polygon cut down to nothing (cannot happen for a cell around an inside seed) stays
+    # on the general path
+    good = np.diff(c_off) >= 3
+    if not good.all():
+        c_xy = c_xy[R.take(c_off, np.flatnonzero(good))]
+        c_off = np.r_[0, np.cumsum(np.diff(c_off)[good])]
+        cell = cell[good]
+    return cell, c_off, c_xy
+
+
+def _clip_line(off, xy, p0, d):
+    """Clip ragged convex polygons to the left of the lines p0 + t d (one line each)."""
+    n = len(off) - 1
+    cnt = np.diff(off)
+    cell = np.repeat(np.arange(n), cnt)
+    nxt = R.next_vertex(off)
+    rel = xy - p0[cell]
+    f = -(d[cell, 0] * rel[:, 1] - d[cell, 1] * rel[:, 0])      # <= 0: inside (left)
+    f_n = f[nxt]
+    inside = f <= 0
+    cross = ((f < 0) & (f_n > 0)) | ((f > 0) & (f_n < 0))
+    if inside.all():
+        return off, xy
+    emit = inside.astype(np.int64) + cross
+    pos = np.cumsum(emit) - emit
+    out = np.empty((int(emit.sum()), 2))
+    out[pos[inside]] = xy[inside]
+    k = np.flatnonzero(cross)
+    t = f[k] / (f[k] - f_n[k])
+    p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
+    # points on an axis-parallel piece lie exactly on it (as GEOS puts them)
+    for ax in (0, 1):
+        on = d[cell[k], ax] == 0
+        p[on, ax] = p0[cell[k][on], ax]
     out[pos[k] + inside[k]] = p
     new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
     return np.r_[0, np.cumsum(new_cnt)], out
