@@ -243,7 +243,7 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
                 p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
         if attempt == 0:
             # cells crossed by one straight piece only: cell ∩ its inner half-plane, in numpy
-            fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp)
+            fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp, scale)
             if len(fast):
                 out = shapely.polygons(shapely.linearrings(
                     f_xy, indices=np.repeat(np.arange(len(fast)), np.diff(f_off))))
@@ -338,52 +338,66 @@ def _clip_halfplane(off, xy, axis, sign, c):
     return np.r_[0, np.cumsum(new_cnt)], out
 
 
-def _clip_single_piece(off, xy, rp):
-    """The convex polygons (``off``, ``xy``) whose bounding box meets exactly one straight
-    piece of the region, which enters and leaves the box through its sides: inside the box
-    the region is then the piece's inner (left) half-plane, so polygon ∩ region is polygon ∩
-    half-plane. Returns (their indices, offsets, vertices of the clipped polygons)."""
+def _clip_single_piece(off, xy, rp, scale):
+    """The convex polygons (``off``, ``xy``) that at most one straight piece of the region
+    enters (by more than 1e-9 ``scale``), and that one from outside to outside: the piece
+    then cuts the polygon into two convex parts, the left one inside the region, so polygon
+    ∩ region is polygon ∩ the piece's inner half-plane (or the whole polygon). Returns
+    (their indices, offsets, vertices of the clipped polygons)."""
     n = len(off) - 1
     empty = (np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 2)))
     if n == 0:
         return empty
+    tol = 1e-9 * scale
     lo = np.minimum.reduceat(xy, off[:-1], axis=0)
     hi = np.maximum.reduceat(xy, off[:-1], axis=0)
     a, b = rp.piece_start, rp.piece_end
     tree = getattr(rp, "_piece_tree", None)
     if tree is None:
         tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], 1)))
-        try:
-            object.__setattr__(rp, "_piece_tree", tree)
-        except (AttributeError, TypeError):
-            pass
-    q_cell, q_piece = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
-    cnt = np.bincount(q_cell, minlength=n)
-    one = cnt[q_cell] == 1
-    cell, piece = q_cell[one], q_piece[one]
-    # Liang-Barsky: the part of the piece inside the box is [t0, t1], strictly inside (0, 1)
-    p0, d = a[piece], b[piece] - a[piece]
-    t0 = np.full(len(cell), -np.inf)
-    t1 = np.full(len(cell), np.inf)
-    ok = np.ones(len(cell), bool)
+        rp._piece_tree = tree
+    q_cell, q_piece = tree.query(shapely.box(lo[:, 0] - tol, lo[:, 1] - tol,
+                                             hi[:, 0] + tol, hi[:, 1] + tol))
+    o = np.argsort(q_cell, kind="stable")
+    q_cell, q_piece = q_cell[o], q_piece[o]
+    # Cyrus-Beck: the parameter interval [t_in, t_out] of each piece inside each polygon
+    cnt = np.diff(off)
+    k_cnt = cnt[q_cell]
+    pair = np.repeat(np.arange(len(q_cell)), k_cnt)
+    v = R.take(off, q_cell)
+    nxt = R.next_vertex(off)[v]
+    e = xy[nxt] - xy[v]
+    nrm = np.stack([-e[:, 1], e[:, 0]], 1)                   # inward (left) normals
+    p0 = a[q_piece]
+    d = b[q_piece] - p0
+    num = np.einsum("ij,ij->i", nrm, p0[pair] - xy[v])
+    den = np.einsum("ij,ij->i", nrm, d[pair])
     with np.errstate(divide="ignore", invalid="ignore"):
-        for k in (0, 1):
-            ta = (lo[cell, k] - p0[:, k]) / d[:, k]
-            tb = (hi[cell, k] - p0[:, k]) / d[:, k]
-            par = d[:, k] == 0
-            ok &= ~par | ((p0[:, k] > lo[cell, k]) & (p0[:, k] < hi[cell, k]))
-            t0 = np.where(par, t0, np.maximum(t0, np.minimum(ta, tb)))
-            t1 = np.where(par, t1, np.minimum(t1, np.maximum(ta, tb)))
-    ok &= (t0 > 0) & (t1 < 1) & (t0 < t1)
-    cell, p0, d = cell[ok], p0[ok], d[ok]
-    if len(cell) == 0:
+        t = -num / den
+    enter = np.where(den > 0, t, np.where((den == 0) & (num < 0), np.inf, -np.inf))
+    leave = np.where(den < 0, t, np.inf)
+    start = np.r_[0, np.cumsum(k_cnt)[:-1]]
+    t_in = np.maximum.reduceat(enter, start) if len(enter) else np.zeros(0)
+    t_out = np.minimum.reduceat(leave, start) if len(leave) else np.zeros(0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    pen = (np.minimum(t_out, 1.0) - np.maximum(t_in, 0.0)) * length
+    meets = pen > tol
+    n_meet = np.bincount(q_cell[meets], minlength=n)
+    # the one meeting piece enters and leaves (its ends outside, or on the boundary)
+    dt = tol / np.maximum(length, 1e-300)
+    through = meets & (t_in > -dt) & (t_out < 1.0 + dt)
+    one = n_meet == 1
+    cut = np.flatnonzero(through & one[q_cell])
+    whole = np.flatnonzero(n_meet == 0)
+    cells_cut = q_cell[cut]
+    if len(cells_cut) + len(whole) == 0:
         return empty
-    o = np.argsort(cell)
-    cell, p0, d = cell[o], p0[o], d[o]
-    sub_off = np.r_[0, np.cumsum(np.diff(off)[cell])]
-    c_off, c_xy = _clip_line(sub_off, xy[R.take(off, cell)], p0, d)
-    # a polygon cut down to nothing (cannot happen for a cell around an inside seed) stays
-    # on the general path
+    sub_off = np.r_[0, np.cumsum(cnt[cells_cut])]
+    c_off, c_xy = _clip_line(sub_off, xy[R.take(off, cells_cut)], p0[cut], d[cut])
+    w_off = np.r_[0, np.cumsum(cnt[whole])]
+    cell = np.concatenate([cells_cut, whole])
+    c_xy = np.concatenate([c_xy, xy[R.take(off, whole)]])
+    c_off = np.r_[c_off, c_off[-1] + w_off[1:]]
     good = np.diff(c_off) >= 3
     if not good.all():
         c_xy = c_xy[R.take(c_off, np.flatnonzero(good))]
