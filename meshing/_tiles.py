@@ -17,6 +17,14 @@ own, so lattices stay exact. Cocircular seeds may get the other diagonal in a ti
 global triangulation; both give the same cells up to round-off (coincident circumcentres are
 merged) and zero-length links that are dropped either way.
 
+Delaunay engine (:func:`engine`): Shewchuk's Triangle when the optional ``triangle`` package
+is installed (``pip install 'dem-static[fast]'``; exact predicates, about 1 us per point at
+any count, so its tiles are larger: :data:`TRIANGLE_TILE_SEEDS`), else scipy's Qhull. The
+module constant :data:`ENGINE` (default from the environment variable ``DEM_DELAUNAY``:
+``auto``, ``triangle`` or ``qhull``) forces either. Both give counter-clockwise triangles
+with the neighbour opposite each corner and leave duplicate points out, so the cells are the
+same up to round-off (tests/test_meshing_engines.py).
+
 Loops run over tiles and rounds only, never over seeds or triangles.
 """
 
