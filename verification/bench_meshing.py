@@ -176,7 +176,10 @@ def main(argv=None) -> None:
             row += f" {r['wall']:.3f} | {r['cpu']:.3f} | {r['cpu'] / r['cells'] * 1e5:.3f} |"
         if len(engines) == 2:
             row += f" {res['qhull']['cpu'] / res['triangle']['cpu']:.2f} |"
-        if base:
+        if base and case.startswith("plate") and float(case.split()[2]) < 0.01:
+            # the old whole-lattice seeding: 3e7 / 2e8 candidates here, minutes and GBs
+            row += " skipped | - |"
+        elif base:
             rb = worker(case, n, "qhull", args.repeat, base)
             row += f" {rb['cpu']:.3f} | {rb['cpu'] / res[engines[-1]]['cpu']:.2f} |"
         say(row)
