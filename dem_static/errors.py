@@ -16,3 +16,17 @@ class UnconstrainedModelError(DemStaticError, ValueError):
 
 class SolverError(DemStaticError, RuntimeError):
     """A linear solve failed: singular factorisation, non-convergence or a non-finite result."""
+
+
+class ResourceError(DemStaticError, MemoryError):
+    """A run that would not fit in memory or would take unreasonably long (refused up front,
+    naming the quantity, the estimate and the way out), or that ran out of memory."""
+
+
+class ConflictError(SceneError):
+    """Two conditions act on the same edge or particles (the message names both)."""
+
+
+class MechanismError(UnconstrainedModelError):
+    """The boundary conditions barely hold a rigid-body mode that the loads drive (a
+    near-mechanism: the answer would be mostly that rigid motion)."""

@@ -28,12 +28,14 @@ estimate does not take that into account (it is an upper bound there).
     >>> check_memory(10**9, "plane_strain", "direct", available=16e9)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    MemoryError: 1000000000 particles (plane_strain, direct solver) needs about ... GB, this machine has 16.0 GB available ...
+    dem_static.errors.ResourceError: 1000000000 particles (plane_strain, direct solver) needs about ... GB, this machine has 16.0 GB available ...
 """
 
 from __future__ import annotations
 
 import os
+
+from .errors import ResourceError
 
 BASE_BYTES = 80e6
 MESH_ASSEMBLY_BYTES = 8.8e3        # per particle
@@ -79,7 +81,7 @@ def available_memory() -> int:
 
 def check_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct",
                  available: float | None = None, fraction: float = 0.9) -> int:
-    """Raise MemoryError if the estimate exceeds ``fraction`` of the available memory.
+    """Raise :class:`~dem_static.errors.ResourceError` (a ``MemoryError``) if the estimate exceeds ``fraction`` of the available memory.
 
     Returns the estimate (bytes) when it fits. ``available`` (bytes) defaults to
     :func:`available_memory`; 0 or an unknown amount skips the check.
@@ -92,8 +94,254 @@ def check_memory(n_particles: int, mode: str = "plane_strain", solver: str = "di
             amg = estimate_memory(n_particles, mode, "amg")
             if amg <= fraction * have:
                 alt = f"; solver='amg' needs about {amg / 1e9:.1f} GB"
-        raise MemoryError(
+        raise ResourceError(
             f"{int(n_particles)} particles ({mode}, {solver} solver) needs about "
             f"{need / 1e9:.1f} GB, this machine has {have / 1e9:.1f} GB available "
             f"(limit {fraction:.0%}){alt}: use a coarser mesh or a graded size field")
     return need
+
+
+# ------------------------------------------------------------------ up-front scene estimate
+# Stage costs per particle (seconds, 2-core machine, verification/results/scaling_report.md:
+# CPU times of the plane-strain blocks and the Girkmann scene at 1e4 ... 1e6 particles).
+MESH_SECONDS = 1.7e-5              # lattice / layered tessellation, per particle
+LLOYD_SECONDS = 2.1e-6             # one Lloyd iteration, per particle (random 1e5: 3.8 s)
+CANDIDATE_SECONDS = 5e-8           # one candidate seed of the random seeding
+CANDIDATE_BYTES = 120.0            # per candidate seed (coordinates, jitter, h, masks)
+ASSEMBLY_SECONDS = 2.0e-5          # per particle
+AMG_SECONDS = 1.8e-4               # per particle (CG with ~40 iterations)
+DIRECT_SECONDS = 2.5e-7            # times N ** DIRECT_TIME_EXPONENT (SuperLU, MMD_AT_PLUS_A)
+DIRECT_TIME_EXPONENT = 1.68
+MAX_SECONDS = 3600.0               # refuse a run estimated to take longer (env override)
+MAX_PARTICLES = 5e7                # beyond one machine's reach in any case
+MIN_PARTICLES = 2                  # per region: fewer is a spacing larger than the region
+SQRT3_2 = 0.8660254037844386
+
+# Caps on the counts a scene can set (validated in the scene parsers, one line each).
+CAPS = dict(layers=100_000, lloyd=10_000, refinements=1_000, polygon_points=100_000,
+            boundary_edges=10_000, regions=1_000, conditions=10_000, maxiter=10_000_000,
+            seed=2**63 - 1, magnitude=1e100)
+
+
+def limit_from_env(name: str, default: float) -> float:
+    """``DEM_STATIC_<NAME>`` from the environment when it is a positive number, else
+    ``default`` (e.g. ``DEM_STATIC_MAX_SECONDS=36000`` to allow ten-hour runs)."""
+    try:
+        v = float(os.environ.get(f"DEM_STATIC_{name.upper()}", ""))
+    except ValueError:
+        return default
+    return v if v > 0 else default
+
+
+def _integral_inv_h2(rp, size, budget=40_000, levels=14):
+    """(integral of 1/h^2 over the region polygon, its area): a quadtree over the bounding
+    box, cells on the boundary or coarser than the local spacing split in four, the rest
+    summed at their centres (vectorised per level; at most ``budget`` cells per level)."""
+    import numpy as np
+    import shapely
+
+    from meshing.seeding import boundary_distance
+    lo, hi = rp.xy.min(0), rp.xy.max(0)
+    w = hi - lo
+    d = float(max(w.max(), 1e-300)) / 64
+    nx, ny = max(1, int(np.ceil(w[0] / d))), max(1, int(np.ceil(w[1] / d)))
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    c = lo + d * (np.stack([i.ravel(), j.ravel()], 1) + 0.5)
+    graded = bool(size.refinements)
+    total = area = 0.0
+    for level in range(levels):
+        h = size(c)
+        dist = boundary_distance(rp, c)
+        inside = shapely.contains_xy(rp.polygon, c[:, 0], c[:, 1])
+        split = ((dist < 0.7072 * d) & (d > 0.5 * h) & (level < 5)) | \
+            (graded & (h < 2 * d) & inside)
+        last = level == levels - 1 or 4 * int(split.sum()) > budget
+        keep = inside & (~split | last)
+        with np.errstate(divide="ignore", over="ignore"):
+            total += float(np.sum(d * d / h[keep] ** 2))
+        area += d * d * int(keep.sum())
+        if last or not split.any():
+            break
+        c = c[split]
+        q = 0.25 * d
+        c = (c[:, None, :] + np.array([[-q, -q], [q, -q], [-q, q], [q, q]])).reshape(-1, 2)
+        d *= 0.5
+    return total, area
+
+
+def _boundary_inv_h(rp, size) -> float:
+    """Integral of 1/h along the region's boundary polygon (piece midpoints, 8 per piece)."""
+    import numpy as np
+    a, b = rp.piece_start, rp.piece_end
+    t = (np.arange(8) + 0.5) / 8
+    x = (a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]).reshape(-1, 2)
+    length = np.repeat(np.hypot(*(b - a).T) / 8, 8)
+    return float(np.sum(length / size(x)))
+
+
+def _region_estimate(spec, ri, path):
+    """(particles, candidate seeds, Lloyd particle-iterations) of region ``ri``."""
+    import math
+
+    import numpy as np
+
+    from meshing import GeometryError, Lattice, Layered, RandomSeeding
+    from meshing.sizefield import as_size_field
+    scene = spec.scene
+    region = scene.regions[ri]
+    seeding = region.seeding
+    try:
+        size = seeding.size(spec.size)
+    except GeometryError as error:
+        raise ResourceError(f"{path}.seeding: {error}") from None
+    rp = scene.region_polygon(ri)
+    lo, hi = rp.xy.min(0), rp.xy.max(0)
+    w = hi - lo
+    if isinstance(seeding, Lattice):
+        h = seeding.h if seeding.h is not None else size.h_min
+        hx, hy = (h, h) if seeding.kind == "square" else (h, h * SQRT3_2)
+        if seeding.fit:
+            nx, ny = max(1.0, round(w[0] / hx)), max(1.0, round(w[1] / hy))
+            hx, hy = w[0] / nx, w[1] / ny
+        with np.errstate(divide="ignore", over="ignore"):
+            return float(np.float64(rp.polygon.area) / (np.float64(hx) * hy)), 0.0, 0.0, h
+    if isinstance(seeding, Layered):
+        try:
+            _, ea, eb, polar = seeding._frame(scene, ri)
+        except GeometryError as error:
+            raise ResourceError(f"{path}.seeding: {error}") from None
+        f = as_size_field(seeding.h) if seeding.h is not None else size
+        s = np.linspace(0, 1, 8193)
+        mid = Layered._mid(ea, eb, polar, s)
+        seg = np.hypot(*np.diff(mid, axis=0).T)
+        columns = max(1.0, round(float(np.sum(seg / f(0.5 * (mid[1:] + mid[:-1]))))))
+        return columns * seeding.layers, 0.0, 0.0, f.h_min
+    assert isinstance(seeding, RandomSeeding)
+    inv_h2, _ = _integral_inv_h2(rp, size)
+    density = 1.0 / SQRT3_2
+    n = density * (inv_h2 - seeding.margin * _boundary_inv_h(rp, size))
+    h_min = max(size.h_min, 1e-12)
+    candidates = 0.0
+    for level in range(40):           # the hex candidates of every level over the bounding box
+        hk = h_min * 2.0 ** level
+        if level and hk > 2.0 * size.h_far:
+            break
+        candidates += (w[0] / hk + 3) * (w[1] / (hk * SQRT3_2) + 3)
+    return max(n, 0.0), candidates, max(n, 0.0) * seeding.lloyd, h_min
+
+
+def estimate_scene(spec) -> dict:
+    """The particle count, peak memory and stage times of a validated scene, before meshing.
+
+    Counts: a lattice fills the region's area at its (fitted) spacing, area / h^2 (square)
+    or area / (h^2 sqrt(3)/2) (hex); a random seeding places 2 / (sqrt(3) h(x)^2) seeds per
+    unit area (hexagonal candidates thinned to the size field), less a band of ``margin`` h
+    along the boundary, the integral of 1/h^2 taken on a quadtree clipped to the region
+    polygon; a layered seeding has columns = integral of ds / h along its mid-curve, times
+    its layers. Memory: :func:`estimate_memory` of the total, or the random seeding's
+    candidate seeds over the bounding box at the finest spacing, if more. Times: the
+    per-particle costs above (meshing with Lloyd iterations, assembly, the solver).
+
+    Parameters
+    ----------
+    spec : dem_static.scene.SceneSpec
+        A validated scene (geometry objects built, nothing meshed).
+
+    Returns
+    -------
+    dict
+        ``particles`` (float), ``regions`` {name: particles}, ``spacing`` {name: h_min},
+        ``memory`` (bytes), ``mesh_memory`` (bytes), ``seconds`` {stage: s}, ``total_seconds``.
+    """
+    regions, spacing = {}, {}
+    candidates = lloyd_work = 0.0
+    for ri, region in enumerate(spec.scene.regions):
+        n, cand, work, h = _region_estimate(spec, ri, f"regions[{ri}]")
+        regions[region.name], spacing[region.name] = n, h
+        candidates += cand
+        lloyd_work += work
+    N = float(sum(regions.values()))
+    solver = spec.solver.get("type", "direct") if spec.solver else "direct"
+    mode = spec.mode
+    n_int = int(min(N, 1e18))
+    mem = estimate_memory(n_int, mode, "direct" if solver == "direct" else "amg") \
+        if N < 1e18 else float("inf")
+    mesh_mem = BASE_BYTES + CANDIDATE_BYTES * candidates + MESH_ASSEMBLY_BYTES * N
+    seconds = dict(mesh=MESH_SECONDS * N + LLOYD_SECONDS * lloyd_work
+                   + CANDIDATE_SECONDS * candidates,
+                   assemble=ASSEMBLY_SECONDS * N,
+                   solve=(DIRECT_SECONDS * N ** DIRECT_TIME_EXPONENT if solver == "direct"
+                          else AMG_SECONDS * N))
+    return dict(particles=N, regions=regions, spacing=spacing, memory=max(mem, mesh_mem),
+                mesh_memory=mesh_mem, solver=solver, mode=mode, seconds=seconds,
+                total_seconds=float(sum(seconds.values())))
+
+
+def _fmt_bytes(b: float) -> str:
+    if b == float("inf") or b >= 1e30:
+        return "more than 1e30 bytes"
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if b >= scale:
+            return f"{b / scale:.3g} {unit}"
+    return f"{b:.3g} bytes"
+
+
+def _fmt_count(n: float) -> str:
+    if not n < 1e30:
+        return "more than 1e30"
+    return f"{n:.3g}" if n >= 1e6 else f"{int(round(n))}"
+
+
+def check_scene(spec, available: float | None = None, max_seconds: float | None = None,
+                fraction: float = 0.9) -> dict:
+    """:func:`estimate_scene`, then refuse (:class:`~dem_static.errors.ResourceError`, one
+    line naming the quantity, the estimate and the way out) a scene whose memory exceeds
+    ``fraction`` of the available memory, whose estimated time exceeds ``max_seconds``
+    (default :data:`MAX_SECONDS`, or ``DEM_STATIC_MAX_SECONDS``), with more than
+    :data:`MAX_PARTICLES` particles, or with a region of fewer than :data:`MIN_PARTICLES`
+    particles (a spacing larger than the region). Returns the estimate."""
+    est = estimate_scene(spec)
+    N = est["particles"]
+    for k, (name, n) in enumerate(est["regions"].items()):
+        if n < MIN_PARTICLES - 0.5:
+            rp = spec.scene.region_polygon(k)
+            w = rp.xy.max(0) - rp.xy.min(0)
+            raise ResourceError(
+                f"regions[{k}] ({name!r}): spacing h = {est['spacing'][name]:.6g} gives about "
+                f"{_fmt_count(n)} particle(s) in a region of {w[0]:.6g} x {w[1]:.6g}: a "
+                f"one-particle model; use h <= {min(w) / 3:.6g}")
+    have = available_memory() if available is None else float(available)
+    limit_s = limit_from_env("max_seconds", MAX_SECONDS) if max_seconds is None else max_seconds
+    finest = min(est["spacing"].values())
+    way_out = (f"use a coarser spacing (finest h = {finest:.3g})"
+               + ("" if est["solver"] != "direct" else " or solver = \"amg\"")
+               + "; larger models need a distributed backend (not available)")
+    if N > MAX_PARTICLES:
+        raise ResourceError(f"particles: about {_fmt_count(N)} estimated, more than the "
+                            f"{MAX_PARTICLES:.0e} one machine can hold: use a coarser spacing "
+                            f"(finest h = {finest:.3g}); larger models need a distributed "
+                            f"backend (not available)")
+    if est["mesh_memory"] > fraction * have > 0 and est["mesh_memory"] >= est["memory"]:
+        raise ResourceError(
+            f"meshing memory: about {_fmt_bytes(est['mesh_memory'])} (random seeding "
+            f"candidates at the finest spacing h = {finest:.3g} over the bounding box), this "
+            f"machine has {_fmt_bytes(have)} available: refine only where needed (size field "
+            f"refinements with a larger h) or use a lattice")
+    if est["memory"] > fraction * have > 0:
+        alt = ""
+        if est["solver"] == "direct" and N < 1e18:
+            amg = estimate_memory(int(N), est["mode"], "amg")
+            if amg <= fraction * have:
+                alt = f"; solver = \"amg\" needs about {_fmt_bytes(amg)}"
+        raise ResourceError(
+            f"memory: about {_fmt_count(N)} particles ({est['mode']}, {est['solver']} "
+            f"solver) need about {_fmt_bytes(est['memory'])}, this machine has "
+            f"{_fmt_bytes(have)} available{alt}: {way_out}")
+    if est["total_seconds"] > limit_s:
+        stage = max(est["seconds"], key=est["seconds"].get)
+        raise ResourceError(
+            f"time: about {_fmt_count(N)} particles would take about "
+            f"{est['total_seconds']:.3g} s (mostly {stage}), over the limit of {limit_s:.0f} s "
+            f"(DEM_STATIC_MAX_SECONDS): {way_out}"
+            + ("; or fewer Lloyd iterations" if stage == "mesh" else ""))
+    return est

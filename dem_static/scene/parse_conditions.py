@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..export import vtk_files
+from ..limits import CAPS
 from .validate import boolean, err, join, keys, matrix, number, points, string, tables, vector
 
 
@@ -185,7 +186,7 @@ def parse_solver(table, overrides):
         tol = number(tol, "solver.tol", lo=0, lo_open=True)
     maxiter = table.get("maxiter")
     if maxiter is not None:
-        maxiter = number(maxiter, "solver.maxiter", lo=1, integer=True)
+        maxiter = number(maxiter, "solver.maxiter", lo=1, hi=CAPS["maxiter"], integer=True)
     if overrides.get("solver"):
         kind = string(overrides["solver"], "--solver", ("direct", "amg", "relax"))
     return dict(type=kind, tol=tol, maxiter=maxiter)

@@ -9,7 +9,8 @@ from meshing import (Arc, GeometryError, Lattice, Layered, RandomSeeding, Refine
 
 from ..errors import SceneError
 from ..materials import Material
-from .validate import boolean, err, join, keys, number, points, string, tables, vector
+from ..limits import CAPS
+from .validate import boolean, count, err, join, keys, number, points, string, tables, vector
 
 
 def parse_materials(table) -> dict:
@@ -32,7 +33,8 @@ def parse_size_field(table, path):
     keys(table, path, required=("h_far",), optional=("refinements",))
     h_far = number(table["h_far"], f"{path}.h_far", lo=0, lo_open=True)
     refs = []
-    for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements")):
+    for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements",
+                                 "refinements")):
         rp = f"{path}.refinements[{k}]"
         keys(r, rp, required=("a", "h"), optional=("b", "rate"))
         b = vector(r["b"], f"{rp}.b") if "b" in r else None
@@ -68,14 +70,16 @@ def parse_seeding(table, path, has_size):
                        margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
     if kind == "random":
         return RandomSeeding(
-            h=h, lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0, integer=True),
-            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, integer=True),
+            h=h, lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0,
+                              hi=CAPS["lloyd"], integer=True),
+            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, hi=CAPS["seed"],
+                        integer=True),
             jitter=number(table.get("jitter", 0.35), f"{path}.jitter", lo=0, hi=0.5,
                            hi_open=True),
             margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
     if "layers" not in table:
         raise SceneError(f"{path}.layers: missing")
-    layers = number(table["layers"], f"{path}.layers", lo=1, integer=True)
+    layers = number(table["layers"], f"{path}.layers", lo=1, hi=CAPS["layers"], integer=True)
     sides = table.get("sides", [1, 3])
     if not isinstance(sides, list) or len(sides) != 2 or \
             sorted(number(s, f"{path}.sides", lo=0, hi=3, integer=True) for s in sides) \
@@ -116,6 +120,7 @@ def parse_tag(value, path):
 def parse_regions(items, materials, size):
     if not isinstance(items, list) or not items:
         raise err("regions", items, "must be a non-empty array of tables [[regions]]")
+    count(items, "regions", "regions")
     regions, region_material = [], {}
     shapes = ("rectangle", "polygon", "boundary")
     for k, r in enumerate(items):
@@ -151,8 +156,12 @@ def parse_regions(items, materials, size):
             edges = polygon(pts, parse_tags(r["tags"], f"{path}.tags", len(pts)))
         else:
             b = r["boundary"]
+            if isinstance(b, list) and len(b) == 1:
+                raise SceneError(f"{path}.boundary: a single edge; a closed boundary needs at "
+                                 f"least 2 (a full circle: two arcs, 0-180 and 180-360 deg)")
             if not isinstance(b, list) or len(b) < 2:
                 raise err(f"{path}.boundary", b, "must be an array of at least 2 edges")
+            count(b, f"{path}.boundary", "boundary_edges")
             edges = [parse_edge(e, f"{path}.boundary[{j}]") for j, e in enumerate(b)]
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
         regions.append(make_region(name, edges, seeding, path))

@@ -3,6 +3,7 @@ times and progress lines, from a file or dict to a :class:`~dem_static.scene.res
 
 from __future__ import annotations
 
+import contextvars
 import sys
 import threading
 import time
@@ -12,8 +13,9 @@ import numpy as np
 
 from meshing import GeometryError, tessellate
 
-from ..errors import SceneError
+from ..errors import ResourceError, SceneError
 from ..forces import contact_forces
+from ..limits import check_scene
 from ..model import build_model
 from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
@@ -25,7 +27,14 @@ from .spec import SceneSpec, load_scene
 
 class Stages:
     """Times of the named stages; with ``progress``, a line on stderr for every stage that
-    takes longer than ``after`` seconds (printed when it passes that mark, then at its end)."""
+    takes longer than ``after`` seconds (printed when it passes that mark, then at its end;
+    no "done" line for a stage that failed or was interrupted).
+
+    Each stage runs in a worker thread while the main thread waits in short slices, so that
+    Ctrl-C (SIGINT, delivered to the main thread) is honoured within a fraction of a second
+    even inside a long numpy or C call (:func:`interruptible`); the abandoned worker is a
+    daemon thread that dies with the process. An out-of-memory failure of a stage becomes
+    a :class:`~dem_static.errors.ResourceError` naming the stage."""
 
     def __init__(self, progress: Callable[[str], None] | None = None, after: float = 1.0):
         self.times: dict[str, float] = {}
@@ -44,13 +53,45 @@ class Stages:
             timer.start()
         start = time.perf_counter()
         try:
-            return func(*args, **kwargs)
+            out = (func(*args, **kwargs) if name == "write"      # its finally removes temps
+                   else interruptible(func, *args, **kwargs))
+        except MemoryError as error:
+            if isinstance(error, ResourceError):
+                raise
+            raise ResourceError(f"{name}: out of memory ({error or 'MemoryError'}); use a "
+                                f"coarser spacing or solver = \"amg\"") from None
         finally:
             self.times[name] = time.perf_counter() - start
             if timer:
                 timer.cancel()
-                if announced.is_set():
-                    self.progress(f"{name} done in {self.times[name]:.2f} s")
+        if timer and announced.is_set():
+            self.progress(f"{name} done in {self.times[name]:.2f} s")
+        return out
+
+
+def interruptible(func, *args, **kwargs):
+    """``func(*args, **kwargs)`` in a daemon worker thread, the calling (main) thread waiting
+    in 0.1 s slices so that a KeyboardInterrupt reaches it at once; the worker's result or
+    exception is passed on. Outside the main thread it is a plain call."""
+    if threading.current_thread() is not threading.main_thread():
+        return func(*args, **kwargs)
+    box = {}
+
+    def work():
+        try:
+            box["out"] = func(*args, **kwargs)
+        except BaseException as error:          # handed to the caller below
+            box["error"] = error
+
+    context = contextvars.copy_context()        # numpy's errstate and the like
+    worker = threading.Thread(target=context.run, args=(work,), daemon=True,
+                              name="dem-static stage")
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.1)
+    if "error" in box:
+        raise box["error"].with_traceback(box["error"].__traceback__)
+    return box["out"]
 
 def stderr_progress(prefix="dem-static"):
     """A progress callback printing ``prefix: message`` lines on stderr."""
@@ -105,6 +146,7 @@ def build_problem(scene, stages: Stages | None = None, overrides: dict | None = 
             (load_scene(scene), str(scene))
         spec = stages.run("validate", validate_scene, data, source,
                           check_outputs=check_outputs, overrides=overrides)
+    stages.run("estimate", check_scene, spec)   # refuse what cannot fit, before meshing
     try:
         tess = stages.run("mesh", tessellate, spec.scene, spec.size, chord_tol=spec.chord_tol)
     except GeometryError as error:

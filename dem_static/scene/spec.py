@@ -52,18 +52,51 @@ class SceneSpec:
     def region_names(self) -> list[str]:
         return [r.name for r in self.scene.regions]
 
-def load_scene(path) -> dict:
-    """Read a TOML scene file into a dict (syntax errors become :class:`SceneError`)."""
+MAX_SCENE_BYTES = 10_000_000     # a scene file is text: larger is refused before reading
+
+
+def load_scene(path, max_bytes: int = MAX_SCENE_BYTES) -> dict:
+    """Read a TOML scene file into a dict.
+
+    The file must be a regular file of at most ``max_bytes`` bytes (not a device, pipe or
+    directory: ``/dev/zero`` is refused before a byte is read), UTF-8 encoded; every failure
+    is a :class:`SceneError` naming the file."""
+    import os
+    import stat
     path = Path(path)
+    name = str(path)
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            info = os.fstat(fh.fileno())
+            if stat.S_ISDIR(info.st_mode):
+                raise SceneError(f"{name}: is a directory, not a scene file")
+            if not stat.S_ISREG(info.st_mode):
+                raise SceneError(f"{name}: not a regular file (a device or a pipe); give a "
+                                 f"TOML scene file")
+            if info.st_size > max_bytes:
+                raise SceneError(f"{name}: {info.st_size} bytes, more than the limit of "
+                                 f"{max_bytes} for a scene file (is it a scene?)")
+            raw = fh.read(max_bytes + 1)
     except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise SceneError(f"{path}: TOML syntax error: {error}") from None
+        raise SceneError(f"{name}: no such scene file") from None
+    except IsADirectoryError:
+        raise SceneError(f"{name}: is a directory, not a scene file") from None
     except OSError as error:
-        raise SceneError(f"{path}: cannot read the scene file ({error.strerror})") from None
+        raise SceneError(f"{name}: cannot read the scene file ({error.strerror})") from None
+    if len(raw) > max_bytes:
+        raise SceneError(f"{name}: more than the limit of {max_bytes} bytes for a scene file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = raw[:error.start].count(b"\n") + 1
+        raise SceneError(f"{name}: not UTF-8 text (byte {error.start}, line {line}); save the "
+                         f"scene as UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError(f"{name}: TOML syntax error: {error}") from None
+    except RecursionError:
+        raise SceneError(f"{name}: TOML nested too deeply") from None
 
 
 def dump_toml(data: dict) -> str:

@@ -9,10 +9,22 @@ import math
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import CAPS
+
+
+MAX_REPR = 80        # characters of a value quoted in a message
 
 
 def fmt(value) -> str:
-    return repr(value) if not isinstance(value, float) else f"{value!r}"
+    """The value as quoted in a message: repr, shortened past :data:`MAX_REPR` characters
+    (an integer by its number of digits, a list by its first items and length)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return f"<an integer of {len(str(abs(value)))} digits>"
+    text = repr(value)
+    if len(text) <= MAX_REPR:
+        return text
+    size = f", {len(value)} items" if isinstance(value, (list, dict, tuple)) else ""
+    return f"{text[:MAX_REPR - 20]}...{size}"
 
 def err(path: str, value, problem: str) -> SceneError:
     return SceneError(f"{path} = {fmt(value)}: {problem}")
@@ -43,8 +55,14 @@ def number(value, path: str, lo=None, hi=None, lo_open=False, hi_open=False,
     """A finite number (bools are not numbers) within optional bounds."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise err(path, value, "must be a number")
+    if isinstance(value, int) and abs(value) > CAPS["magnitude"]:
+        raise err(path, value, f"too large (at most {CAPS['magnitude']:.0e} in magnitude)")
     if not math.isfinite(value):
         raise err(path, value, "must be finite")
+    if abs(value) > CAPS["magnitude"] or 0 < abs(value) < 1 / CAPS["magnitude"]:
+        raise err(path, value, f"out of range: a non-zero number must be between "
+                               f"{1 / CAPS['magnitude']:.0e} and {CAPS['magnitude']:.0e} in "
+                               f"magnitude (change the units?)")
     if integer and int(value) != value:
         raise err(path, value, "must be an integer")
     bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
@@ -83,12 +101,20 @@ def matrix(value, path: str) -> np.ndarray:
 def points(value, path: str, minimum=2) -> np.ndarray:
     if not isinstance(value, list) or len(value) < minimum:
         raise err(path, value, f"must be a list of at least {minimum} points [x, y]")
+    count(value, path, "polygon_points")
     return np.stack([vector(p, join(path, k)) for k, p in enumerate(value)])
 
-def tables(value, path: str) -> list:
+def tables(value, path: str, cap: str = "conditions") -> list:
     if not isinstance(value, list):
         raise err(path, value, "must be an array of tables")
+    count(value, path, cap)
     return value
+
+
+def count(items, path: str, cap: str) -> None:
+    """Refuse a list longer than ``CAPS[cap]`` (:data:`dem_static.limits.CAPS`)."""
+    if len(items) > CAPS[cap]:
+        raise SceneError(f"{path}: {len(items)} items, more than the limit of {CAPS[cap]}")
 
 def unique(items):
     return list(dict.fromkeys(items))
