@@ -17,9 +17,36 @@ import argparse
 import json
 import sys
 
+from dem_static.errors import DemStaticError, SceneError
+
+
+def _check_girkmann_args(args) -> None:
+    """One line naming the option for a bad spacing, slope, factor or layer count."""
+    import math
+
+    from dem_static.gallery import girkmann as G
+    from dem_static.limits import CAPS
+    for name in ("size", "junction_size", "ring_size", "ring_far", "shell_rate", "beta"):
+        v = getattr(args, name)
+        if v is None:
+            continue
+        ok = math.isfinite(v) and (v >= 0 if name == "beta" else v > 0) and v < 1e6
+        if not ok:
+            what = "a finite factor >= 0" if name == "beta" else "a positive finite number"
+            raise SceneError(f"--{name.replace('_', '-')} = {v!r}: must be {what}")
+    if args.layers is not None and not 1 <= args.layers <= CAPS["layers"]:
+        raise SceneError(f"--layers = {args.layers}: must be in [1, {CAPS['layers']}]")
+    if args.layers is None:
+        p = G.parameters(args.size, args.junction_size)
+        if p["layers"] > CAPS["layers"]:
+            raise SceneError(f"--junction-size = {p['junction_size']!r} gives {p['layers']} "
+                             f"layers across the shell (limit {CAPS['layers']}): use a "
+                             f"coarser spacing or give --layers")
+
 
 def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
+    _check_girkmann_args(args)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
@@ -132,15 +159,31 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def one_line(err: BaseException) -> str:
+    """The message of an expected failure as one line (a KeyError without its quotes, a bare
+    MemoryError named, newlines folded, at most 500 characters)."""
+    if isinstance(err, KeyError) and err.args:
+        text = str(err.args[0])
+    elif isinstance(err, DemStaticError):
+        text = str(err)
+    else:
+        text = str(err) or type(err).__name__
+        if isinstance(err, MemoryError):
+            text = f"out of memory ({text}); use a coarser spacing or --solver amg"
+        elif not isinstance(err, (ValueError, OSError)):
+            text = f"{type(err).__name__}: {text}"
+    text = " ".join(text.split())
+    return text if len(text) <= 500 else text[:480] + " ... (shortened)"
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from dem_static.errors import DemStaticError
     from meshing import GeometryError
     try:
         return args.func(args)
-    except (DemStaticError, ValueError, KeyError, GeometryError, OSError, MemoryError) as err:
-        message = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"dem-static {args.command}: error: {message}", file=sys.stderr)
+    except (DemStaticError, ValueError, KeyError, IndexError, ArithmeticError, GeometryError,
+            OSError, MemoryError, RecursionError) as err:
+        print(f"dem-static {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"dem-static {args.command}: interrupted", file=sys.stderr)

@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .laws import wall_term
-from .errors import UnconstrainedModelError
+from .errors import MechanismError, UnconstrainedModelError
 
 _REL_TOL = 1e-12    # eigenvalue / largest eigenvalue of the block: round-off of an exact zero
 _ABS_TOL = 1e-14    # eigenvalue / penalty: a component without any constraint
@@ -105,3 +105,114 @@ def _rotation(v, centre) -> str:
     # a Tx + b Ty + c k x (x - centre) = c k x (x - p) with p = centre + (-b, a)/c
     p = centre + np.array([-v[1], v[0]]) / v[2]
     return f"rotation about ({p[0]:.6g}, {p[1]:.6g})"
+
+
+# ------------------------------------------------------------------ near-mechanisms
+MECHANISM_SHARE = 0.5     # the rigid part carries at least this share of the displacement
+MECHANISM_DRIVE = 0.5     # ... and the loads drive it at least this much (see below)
+
+
+def rigid_part(model, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rigid motion of each connected component closest to the DOF vector ``x`` (3N,):
+    (r (3N,), coefficients (n_comp, 3) of (T_x, T_y, rotation about the centroid), the
+    component of each particle). The metric is |u|^2 + h^2 theta^2 per particle (the Gram
+    matrix of :func:`free_rigid_modes`, diagonal with centred arms); axisymmetric: the
+    translation along z only."""
+    N = model.n_particles
+    adjacency = sp.coo_matrix((np.ones(model.n_links), (model.link_i, model.link_j)),
+                              shape=(N, N))
+    n_comp, comp = connected_components(adjacency, directed=False)
+    count = np.bincount(comp, minlength=n_comp).astype(float)
+    centre = np.stack([np.bincount(comp, model.x[:, k], n_comp) for k in (0, 1)], 1) \
+        / count[:, None]
+    X = x.reshape(-1, 3)
+    coeff = np.zeros((n_comp, 3))
+    coeff[:, 1] = np.bincount(comp, X[:, 1], n_comp) / count
+    if not model.axisymmetric:
+        h = model.cell_size
+        arm = model.x - centre[comp]
+        coeff[:, 0] = np.bincount(comp, X[:, 0], n_comp) / count
+        moment = -arm[:, 1] * X[:, 0] + arm[:, 0] * X[:, 1] + h ** 2 * X[:, 2]
+        coeff[:, 2] = np.bincount(comp, moment, n_comp) / \
+            np.bincount(comp, np.sum(arm ** 2, 1) + h ** 2, n_comp)
+        c = coeff[comp]
+        r = np.stack([c[:, 0] - c[:, 2] * arm[:, 1], c[:, 1] + c[:, 2] * arm[:, 0], c[:, 2]], 1)
+    else:
+        r = np.zeros_like(X)
+        r[:, 1] = coeff[comp, 1]
+    return r.ravel(), coeff, comp
+
+
+def near_mechanism(problem, K, x, f_loads) -> str | None:
+    """Describe the near-mechanism of a solved problem, or None.
+
+    A near-mechanism is a rigid motion that the boundary conditions hold only weakly (e.g.
+    the rotation of a disc held by rollers all round: its chords hold it, barely) while the
+    loads drive it: the answer is then mostly that rigid motion, its size set by the weak
+    restraint. Let r be the rigid part of the solution x (:func:`rigid_part`) and E(r) =
+    rᵀ K r + the penalty on its point-constrained DOFs its energy (links give a rigid
+    motion none: only walls and point constraints hold it). The test is
+
+    - share = |r|² / |x|² >= :data:`MECHANISM_SHARE` (the answer is mostly rigid), and
+    - drive = (f_loads · r) / E(r) >= :data:`MECHANISM_DRIVE`, the ratio of the rigid
+      amplitude that the loads would give the rigid motion alone to the amplitude in the
+      answer (about 1 for a near-mechanism; for a well-held body the rigid fit of the
+      deformation meets a stiff restraint and the ratio is of order h / L or smaller; a
+      balanced load, e.g. a weight and its support pressure, or walls that move the body,
+      give about 0).
+
+    Its cost is that of two sparse products (no eigenvalue solve)."""
+    m = problem.model
+    share, drive, coeff, comp = mechanism_measures(problem, K, x, f_loads)
+    if share < MECHANISM_SHARE or drive < MECHANISM_DRIVE:
+        return None
+    big = int(np.argmax(np.bincount(comp, minlength=len(coeff))))
+    c = coeff[big]
+    centre = m.x[comp == big].mean(0)
+    if m.axisymmetric:
+        mode = "translation along z"
+    else:
+        arm = np.sqrt(np.mean(np.sum((m.x[comp == big] - centre) ** 2, 1)))
+        if abs(c[2]) * arm > 0.5 * np.hypot(c[0], c[1]):
+            p = centre + np.array([-c[1], c[0]]) / c[2]
+            mode = f"rotation about ({p[0]:.6g}, {p[1]:.6g})"
+        else:
+            mode = _translation(c[:2])
+    return (f"a near-mechanism: {100 * share:.1f} % of the displacement is a rigid {mode} "
+            f"that the boundary conditions barely hold (load drive {drive:.2f} >= "
+            f"{MECHANISM_DRIVE}): the answer would be that rigid motion; add a wall or point "
+            f"constraint that holds it")
+
+
+def mechanism_measures(problem, K, x, f_loads):
+    """(share, drive, rigid coefficients, component of each particle) of
+    :func:`near_mechanism`."""
+    m = problem.model
+    r, coeff, comp = rigid_part(m, x)
+    h2 = np.repeat(m.cell_size ** 2, 3)
+    h2[0::3] = h2[1::3] = 1.0
+    norm_r, norm_x = float(r @ (h2 * r)), float(x @ (h2 * x))
+    if norm_x == 0 or norm_r == 0:
+        return 0.0, 0.0, coeff, comp
+    penalty_u = float(np.mean(m.k_spring)) if m.n_links else float(np.mean(m.K_s))
+    pen = np.full(3 * m.n_particles, penalty_u)
+    pen[2::3] = penalty_u * m.cell_size ** 2
+    fixed = problem.fixed_dofs
+    energy = float(r @ (K @ r)) + float(np.sum(pen[fixed] * r[fixed] ** 2))
+    drive = float(f_loads @ r) / energy if energy > 0 else 0.0
+    return norm_r / norm_x, drive, coeff, comp
+
+
+def check_near_mechanism(problem, K, x, f_loads, action="refuse") -> None:
+    """Raise :class:`~dem_static.errors.MechanismError` (``action="refuse"``), warn
+    (``"warn"``) or do nothing (``"ignore"``) on a near-mechanism (:func:`near_mechanism`)."""
+    if action == "ignore":
+        return
+    message = near_mechanism(problem, K, x, f_loads)
+    if message is None:
+        return
+    if action == "warn":
+        import warnings
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
+        return
+    raise MechanismError(message)

@@ -118,7 +118,7 @@ MIN_PARTICLES = 2                  # per region: fewer is a spacing larger than 
 SQRT3_2 = 0.8660254037844386
 
 # Caps on the counts a scene can set (validated in the scene parsers, one line each).
-CAPS = dict(layers=100_000, lloyd=10_000, refinements=1_000, polygon_points=100_000,
+CAPS = dict(layers=10_000, lloyd=10_000, refinements=1_000, polygon_points=100_000,
             boundary_edges=10_000, regions=1_000, conditions=10_000, maxiter=10_000_000,
             seed=2**63 - 1, magnitude=1e100)
 
@@ -336,7 +336,8 @@ def check_scene(spec, available: float | None = None, max_seconds: float | None 
         raise ResourceError(
             f"memory: about {_fmt_count(N)} particles ({est['mode']}, {est['solver']} "
             f"solver) need about {_fmt_bytes(est['memory'])}, this machine has "
-            f"{_fmt_bytes(have)} available{alt}: {way_out}")
+            f"{_fmt_bytes(have)} available{alt}: "
+            + (way_out.replace(' or solver = "amg"', "") if alt else way_out))
     if est["total_seconds"] > limit_s:
         stage = max(est["seconds"], key=est["seconds"].get)
         raise ResourceError(

@@ -231,6 +231,9 @@ def screenshot(obj, path, solution=None, component="srr", window=None,
         if window is not None:
             grid = grid.clip_box([window[0], window[1], window[2], window[3], -1, 1],
                                  invert=False, crinkle=True)
+        if component not in grid.cell_data:
+            raise ValueError(f"component {component!r}: not a cell array of the particles; "
+                             f"choose one of {', '.join(grid.cell_data.keys())}")
         v = grid.cell_data[component]
         lim = float(np.abs(v).max())
         clim = (-lim, lim) if symmetric else (float(v.min()), float(v.max()))

@@ -15,6 +15,7 @@ import scipy.sparse as sp
 from meshing.ragged import cross
 
 from .assembly import assemble_stiffness
+from .errors import ConflictError
 from .model import Model
 from .walls import Walls
 
@@ -65,6 +66,8 @@ class Problem:
         self._wall_value = np.zeros(F)
         self._fixed = np.zeros(3 * N, bool)
         self._fixed_value = np.zeros(3 * N)
+        self._fix_source = np.full(3 * N, -1)          # index into _sources (scene labels)
+        self._sources: list[str] = []
         self._loads = np.zeros((N, 3))
         self._body = np.zeros(3)                      # resultant of the body forces
         self._face_force = np.zeros((F, 2))           # applied traction forces t S_f
@@ -74,6 +77,7 @@ class Problem:
         """Prescribed displacement ``u`` (2-vector or callable x(F,2) -> (F,2)) on the faces
         tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls)."""
         faces = self.faces(tag)
+        self._no_load(tag, faces, "a prescribed wall")
         self._wall_kind[faces] = 1
         self._wall_g[faces] = _vector_field(u, self.model.face_c[faces], "u")
 
@@ -81,23 +85,74 @@ class Problem:
         """Prescribed normal displacement ``value`` (along the outward normal) on ``tag``;
         the tangential motion is free. Still a contact for e_i."""
         faces = self.faces(tag)
+        self._no_load(tag, faces, "a roller")
         self._wall_kind[faces] = 2
         self._wall_value[faces] = _scalar_field(value, self.model.face_c[faces], "value")
 
-    def fix(self, particles, dof, value=0.0):
-        """Point constraint: DOF ``dof`` ("ux", "uy" or "theta") of ``particles`` = ``value``."""
+    def fix(self, particles, dof, value=0.0, source=None):
+        """Point constraint: DOF ``dof`` ("ux", "uy" or "theta") of ``particles`` = ``value``.
+
+        ``source`` (e.g. ``"constraints[2]"``) names the condition: a DOF held by an earlier
+        fix of another source, or (u_x, u_y) of a particle whose faces have a prescribed wall,
+        is then refused (:class:`~dem_static.errors.ConflictError`, naming both) when the
+        values differ, and as redundant when they agree. Without ``source`` a later fix
+        overrides an earlier one (the values differing or not)."""
         if dof not in DOFS:
             raise ValueError(f"unknown dof {dof!r}; choose one of {list(DOFS)}")
         p = self._particles(particles)
         index = 3 * p + DOFS[dof]
+        values = np.broadcast_to(np.asarray(value, float), p.shape)
+        if source is not None:
+            self._check_fix(p, dof, index, values, source)
+            self._fix_source[index] = len(self._sources)
+            self._sources.append(source)
         self._fixed[index] = True
-        self._fixed_value[index] = np.broadcast_to(np.asarray(value, float), p.shape)
+        self._fixed_value[index] = values
+
+    def _check_fix(self, p, dof, index, values, source):
+        def same(a, b):
+            return np.isclose(a, b, rtol=1e-9, atol=1e-12 * max(np.abs(a).max(initial=0),
+                                                                np.abs(b).max(initial=0)))
+        held = self._fixed[index] & (self._fix_source[index] >= 0)
+        if held.any():
+            k = int(np.flatnonzero(held)[0])
+            old = self._sources[self._fix_source[index[k]]]
+            what = "is redundant with" if same(values[held], self._fixed_value[index][held]).all() \
+                else "conflicts with"
+            raise ConflictError(f"{source}: {dof} = {values[k]:g} of particle {int(p[k])} "
+                                f"{what} {old} ({dof} = {self._fixed_value[index[k]]:g}); "
+                                f"remove one of them")
+        if dof == "theta":
+            return
+        m = self.model
+        walled = (self._wall_kind == 1) & np.isin(m.face_cell, p)
+        if walled.any():
+            f = np.flatnonzero(walled)
+            pos = np.searchsorted(np.sort(p), m.face_cell[f])
+            v = np.sort(p)  # values in the order of the sorted particles
+            order = np.argsort(p)
+            given = values[order][pos]
+            wall = self._wall_g[f, DOFS[dof]]
+            if not same(wall, wall[0]).all():
+                return          # a graded wall (u0 + G x): its face values are not the seeds'
+            ok = same(given, wall)
+            tag = m.tags[int(m.face_tag[f[0]])]
+            k = int(np.flatnonzero(~ok)[0]) if not ok.all() else 0
+            what = "is redundant with" if ok.all() else "conflicts with"
+            raise ConflictError(f"{source}: {dof} = {given[k]:g} of particle "
+                                f"{int(v[pos[k]])} {what} the prescribed wall on {tag!r} "
+                                f"({dof} = {wall[k]:g} on its face); remove one of them")
 
     # ------------------------------------------------------------------------ loads
     def traction(self, tag, t):
         """Traction ``t`` (Pa; 2-vector or callable x(F,2) -> (F,2)) on the faces ``tag``:
         force t S_f at the face centroid, i.e. a force and a torque on the owner."""
         faces = self.faces(tag)
+        walled = self._wall_kind[faces] > 0
+        if walled.any():
+            kind = "a prescribed wall" if (self._wall_kind[faces] == 1).any() else "a roller"
+            raise ConflictError(f"tag {tag!r}: a traction on faces that have {kind}: the wall "
+                                f"would take the load itself; remove one of them")
         m = self.model
         force = _vector_field(t, m.face_c[faces], "t") * m.face_S[faces, None]
         self._face_force[faces] += force
@@ -206,6 +261,11 @@ class Problem:
         if p.size and (p.min() < 0 or p.max() >= self.model.n_particles):
             raise IndexError(f"particle index out of range [0, {self.model.n_particles})")
         return p
+
+    def _no_load(self, tag, faces, kind):
+        if np.any(self._face_force[faces] != 0):
+            raise ConflictError(f"tag {tag!r}: {kind} on faces that carry a traction: the "
+                                f"wall would take the load itself; remove one of them")
 
     def _region_id(self, region) -> int:
         names = self.model.region_names

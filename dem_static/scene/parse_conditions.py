@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import ConflictError, SceneError
 from ..export import vtk_files
 from ..limits import CAPS
 from .validate import boolean, err, join, keys, matrix, number, points, string, tables, vector
@@ -32,7 +32,7 @@ def known_region(value, path, spec):
     return name
 
 def parse_bcs(items, spec):
-    out, kinematic = [], {}
+    out, kinematic, loaded = [], {}, {}
     for k, bc in enumerate(tables(items, "bcs")):
         path = f"bcs[{k}]"
         if not isinstance(bc, dict):
@@ -46,7 +46,21 @@ def parse_bcs(items, spec):
             if item["tag"] in kinematic:
                 raise err(f"{path}.tag", item["tag"], f"already has a wall "
                                                        f"({kinematic[item['tag']]})")
+            if item["tag"] in loaded:
+                raise ConflictError(f"{path}.tag = {item['tag']!r}: a {kind} wall on an edge "
+                                    f"loaded by {loaded[item['tag']]}: a wall takes the load "
+                                    f"itself; remove one of them")
             kinematic[item["tag"]] = f"bcs[{k}], {kind}"
+        else:
+            if item["tag"] in kinematic:
+                raise ConflictError(f"{path}.tag = {item['tag']!r}: a {kind} on an edge that "
+                                    f"has a wall ({kinematic[item['tag']]}): the wall would "
+                                    f"take the load itself; remove one of them")
+            if item["tag"] in loaded:
+                raise ConflictError(f"{path}.tag = {item['tag']!r}: a {kind} on an edge "
+                                    f"already loaded by {loaded[item['tag']]}: give their sum "
+                                    f"as one condition")
+            loaded[item["tag"]] = f"bcs[{k}], {kind}"
         if kind == "prescribe":
             item["u"] = vector(bc.get("u", [0.0, 0.0]), f"{path}.u")
             item["gradient"] = (matrix(bc["gradient"], f"{path}.gradient")
@@ -127,8 +141,73 @@ def parse_constraints(items, spec):
             raise err(f"{path}.dofs", dofs, "must be a non-empty list of ux, uy, theta")
         for j, d in enumerate(dofs):
             string(d, f"{path}.dofs[{j}]", ("ux", "uy", "theta"))
-        out.append(dict(select=sel, values=values, gradient=gradient, dofs=dofs))
+        item = dict(select=sel, values=values, gradient=gradient, dofs=dofs)
+        if "tag" in sel:
+            wall_conflict(item, path, spec)
+        out.append(item)
     return out
+
+
+def wall_conflict(c, path, spec) -> None:
+    """Refuse a point constraint on the particles of a walled edge that holds the same
+    displacement components: conflicting (another value) or redundant (the same value)."""
+    tag = c["select"]["tag"]
+    walls = [(k, bc) for k, bc in enumerate(spec.bcs) if bc["tag"] == tag and
+             bc["type"] in ("prescribe", "roller")]
+    if not walls:
+        return
+    k, bc = walls[0]
+    dofs = [d for d in (c["dofs"] if c["gradient"] is not None else c["values"])
+            if d in ("ux", "uy")]
+    if not dofs:
+        return                      # a rotation constraint: walls do not hold theta
+    if bc["type"] == "roller":
+        normal = edge_normal(spec, tag)
+        if normal is None:
+            return
+        axis = int(np.argmax(np.abs(normal)))
+        d = ("ux", "uy")[axis]
+        if d not in dofs:
+            return                  # the tangential component: free on a roller
+        if c["gradient"] is None:
+            same = np.isclose(c["values"][d], bc["value"] * normal[axis], rtol=1e-9,
+                              atol=1e-300)
+            held = f"{d} = {bc['value'] * normal[axis] + 0.0:g}"
+            given = f"{d} = {c['values'][d]:g}"
+        else:
+            same, held, given = False, f"{d} = {bc['value'] * normal[axis] + 0.0:g}", "a gradient"
+    else:
+        def wall(x):
+            return bc["u"] + (0 if bc["gradient"] is None else bc["gradient"] @ x)
+        if c["gradient"] is None:
+            u = wall(np.zeros(2))
+            same = bc["gradient"] is None and all(
+                np.isclose(c["values"][d], u[("ux", "uy").index(d)], rtol=1e-9, atol=1e-300)
+                for d in dofs)
+            given = ", ".join(f"{d} = {c['values'][d]:g}" for d in dofs)
+        else:
+            same = bool(np.allclose(bc["u"], 0) and bc["gradient"] is not None and
+                        np.allclose(bc["gradient"], c["gradient"], rtol=1e-9, atol=0))
+            given = "u = G x"
+        held = ("u = " + str(list(map(float, bc["u"])))) if bc["gradient"] is None \
+            else "u = u0 + G x"
+    what = "is redundant with" if same else "conflicts with"
+    raise ConflictError(f"{path}: the constraint ({given}) on the particles of edge {tag!r} "
+                        f"{what} bcs[{k}] ({bc['type']}, {held}); remove one of them")
+
+
+def edge_normal(spec, tag):
+    """The common outward unit normal of the straight pieces of edge ``tag``, or None when
+    they do not share one (a curved or bent edge)."""
+    scene = spec.scene
+    for ri in range(len(scene.regions)):
+        rp = scene.region_polygon(ri)
+        pieces = np.array([scene.edges[e].tag == tag for e in rp.piece_edge])
+        if pieces.any():
+            t = (rp.piece_end - rp.piece_start)[pieces]
+            n = np.stack([t[:, 1], -t[:, 0]], 1) / np.hypot(*t.T)[:, None]
+            return n[0] if np.allclose(n, n[0], atol=1e-9) else None
+    return None
 
 def parse_point_forces(items, spec):
     out = []
@@ -139,10 +218,28 @@ def parse_point_forces(items, spec):
             raise SceneError(f"{path}.near: missing (the force acts on the particle nearest "
                              f"to this point)")
         sel = parse_selector(c, path, spec)
+        inside_body(sel, f"{path}.near", spec)
         F = vector(c.get("F", [0.0, 0.0]), f"{path}.F")
         out.append(dict(select=sel, F=F, torque=number(c.get("torque", 0.0),
                                                         f"{path}.torque")))
     return out
+
+def inside_body(sel, path, spec) -> None:
+    """Refuse a point outside the body (or outside the selected region), naming the point and
+    its distance to the body: the load would silently go to the nearest particle."""
+    import shapely
+    scene = spec.scene
+    names = spec.region_names
+    ks = [names.index(sel["region"])] if "region" in sel else range(len(names))
+    polys = [scene.region_polygon(k).polygon for k in ks]
+    x, y = map(float, sel["near"])
+    point = shapely.Point(x, y)
+    dist = min(float(poly.distance(point)) for poly in polys)
+    if dist > 1e-6 * scene.size:
+        where = f"region {sel['region']!r}" if "region" in sel else "the body"
+        raise SceneError(f"{path} = [{x:g}, {y:g}]: outside {where} (nearest boundary point "
+                         f"at distance {dist:.6g}); a point force must act inside the body")
+
 
 def parse_sections(items, spec):
     out, names = [], set()
@@ -195,8 +292,12 @@ def parse_outputs(table, spec, overrides):
     keys(table, "outputs", optional=("vtk", "npz", "links", "revolve"))
     out = dict(vtk=None, npz=None, links=True, revolve=None, origin={})
     for key in ("vtk", "npz"):
-        origin = f"--{key}" if overrides.get(key) else f"outputs.{key}"
-        value = overrides.get(key) or table.get(key)
+        given = overrides.get(key)
+        origin = f"--{key}" if given is not None else f"outputs.{key}"
+        value = given if given is not None else table.get(key)
+        if value == "":
+            raise err(origin, value, f"an empty path: give a file name ending in "
+                                     f"{' or '.join(('.vtu', '.vtp') if key == 'vtk' else ('.npz',))}")
         if value is not None:
             value = string(value, origin)
             suffixes = (".vtu", ".vtp") if key == "vtk" else (".npz",)

@@ -13,7 +13,7 @@ import numpy as np
 
 from meshing import GeometryError, tessellate
 
-from ..errors import ResourceError, SceneError
+from ..errors import ResourceError, SceneError, own_errors
 from ..forces import contact_forces
 from ..limits import check_scene
 from ..model import build_model
@@ -99,6 +99,7 @@ def stderr_progress(prefix="dem-static"):
         print(f"{prefix}: {message}", file=sys.stderr, flush=True)
     return report
 
+@own_errors
 def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
               tol=None) -> SceneResult:
     """Validate, mesh, build, solve and post-process a scene; write its outputs.
@@ -230,17 +231,17 @@ def apply_conditions(problem, spec: SceneSpec) -> None:
     for bc in spec.bcs:            # after the body forces they balance
         if bc["type"] == "pressure" and bc["p"] == "balance":
             problem.pressure(bc["tag"], problem.balancing_pressure(bc["tag"]))
-    for c in spec.constraints:
-        p = select(problem, c["select"])
+    for k, c in enumerate(spec.constraints):
+        p, source = select(problem, c["select"]), f"constraints[{k}]"
         if c["gradient"] is not None:
             G = c["gradient"]
             U = problem.model.x[p] @ G.T
             vals = dict(ux=U[:, 0], uy=U[:, 1], theta=0.5 * (G[1, 0] - G[0, 1]))
             for d in c["dofs"]:
-                problem.fix(p, d, vals[d])
+                problem.fix(p, d, vals[d], source=source)
         else:
             for d, v in c["values"].items():
-                problem.fix(p, d, v)
+                problem.fix(p, d, v, source=source)
     for f in spec.point_forces:
         problem.point_force(select(problem, f["select"]), f["F"], f["torque"])
 

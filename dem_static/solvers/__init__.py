@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constraints import check_constrained
+from ..constraints import check_constrained, check_near_mechanism
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace
 
@@ -48,7 +48,8 @@ def backend(name: str):
     return importlib.import_module(f"{__name__}.{name}")
 
 
-def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Solution:
+def solve(problem, solver="direct", tol=None, maxiter=None, near_mechanism="refuse",
+          **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
@@ -61,6 +62,9 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
         see :func:`dem_static.solvers.relax.run`); ignored by ``direct``.
     maxiter : int, optional
         Iteration limit (``amg``: CG iterations, default 1000; ``relax``: time steps).
+    near_mechanism : {"refuse", "warn", "ignore"}
+        What to do when the answer is mostly a rigid motion that the conditions barely hold
+        (:func:`dem_static.constraints.near_mechanism`; assembled backends only).
     **options
         Keywords of the backend: ``direct``: of ``scipy.sparse.linalg.splu`` (default
         :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``;
@@ -90,6 +94,7 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
         x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
         x = system.expand(x_free)
         info.update(system.residual_info(x), assemble_time=asm.time)
+        check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
     info["solver"] = solver
     X = x.reshape(-1, 3)
     return Solution(X[:, :2].copy(), X[:, 2].copy(), info)
