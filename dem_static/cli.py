@@ -6,9 +6,13 @@
                         [--vtk PATH] [--json] [--quiet]
     dem-static --version          (also: python -m dem_static ...)
 
-Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
-one-line messages on stderr with exit status 2; no traceback. ``verify`` exits with 1 when a
-check fails. Progress lines go to stderr for stages longer than a second.
+Errors (bad scenes, runs refused up front for their memory or time, conflicting conditions,
+unconstrained models and near-mechanisms, solver failures, out of memory, unwritable output
+paths) are one-line messages on stderr with exit status 2; no traceback (docs/bad-inputs.md
+lists them). Warnings are one line each (``dem-static run: warning: ...``). Ctrl-C stops any
+stage within a second with exit status 130 and no partial output. ``verify`` exits with 1
+when a check fails. Progress lines go to stderr for stages longer than a second (``--quiet``:
+none).
 """
 
 from __future__ import annotations
@@ -178,9 +182,18 @@ def one_line(err: BaseException) -> str:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    import warnings
+
     from meshing import GeometryError
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        print(f"dem-static {args.command}: warning: {text}", file=sys.stderr, flush=True)
+
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line_warning
+            return args.func(args)
     except (DemStaticError, ValueError, KeyError, IndexError, ArithmeticError, GeometryError,
             OSError, MemoryError, RecursionError) as err:
         print(f"dem-static {args.command}: error: {one_line(err)}", file=sys.stderr)

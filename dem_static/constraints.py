@@ -175,7 +175,8 @@ def near_mechanism(problem, K, x, f_loads) -> str | None:
         arm = np.sqrt(np.mean(np.sum((m.x[comp == big] - centre) ** 2, 1)))
         if abs(c[2]) * arm > 0.5 * np.hypot(c[0], c[1]):
             p = centre + np.array([-c[1], c[0]]) / c[2]
-            mode = f"rotation about ({p[0]:.6g}, {p[1]:.6g})"
+            p = np.where(np.abs(p) < 1e-3 * arm, 0.0, p) + 0.0     # round-off off the origin
+            mode = f"rotation about ({p[0]:.4g}, {p[1]:.4g})"
         else:
             mode = _translation(c[:2])
     return (f"a near-mechanism: {100 * share:.1f} % of the displacement is a rigid {mode} "

@@ -47,7 +47,8 @@ def parse_bcs(items, spec):
                 raise err(f"{path}.tag", item["tag"], f"already has a wall "
                                                        f"({kinematic[item['tag']]})")
             if item["tag"] in loaded:
-                raise ConflictError(f"{path}.tag = {item['tag']!r}: a {kind} wall on an edge "
+                wall = "prescribed" if kind == "prescribe" else kind
+                raise ConflictError(f"{path}.tag = {item['tag']!r}: a {wall} wall on an edge "
                                     f"loaded by {loaded[item['tag']]}: a wall takes the load "
                                     f"itself; remove one of them")
             kinematic[item["tag"]] = f"bcs[{k}], {kind}"
@@ -276,7 +277,7 @@ def parse_sections(items, spec):
     return out
 
 def parse_solver(table, overrides):
-    keys(table, "solver", optional=("type", "tol", "maxiter"))
+    keys(table, "solver", optional=("type", "tol", "maxiter", "near_mechanism"))
     kind = string(table.get("type", "direct"), "solver.type", ("direct", "amg", "relax"))
     tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
     if tol is not None:
@@ -286,7 +287,9 @@ def parse_solver(table, overrides):
         maxiter = number(maxiter, "solver.maxiter", lo=1, hi=CAPS["maxiter"], integer=True)
     if overrides.get("solver"):
         kind = string(overrides["solver"], "--solver", ("direct", "amg", "relax"))
-    return dict(type=kind, tol=tol, maxiter=maxiter)
+    near = string(table.get("near_mechanism", "refuse"), "solver.near_mechanism",
+                  ("refuse", "warn", "ignore"))
+    return dict(type=kind, tol=tol, maxiter=maxiter, near_mechanism=near)
 
 def parse_outputs(table, spec, overrides):
     keys(table, "outputs", optional=("vtk", "npz", "links", "revolve"))

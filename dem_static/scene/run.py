@@ -164,7 +164,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     problem, _ = build_problem(spec, stages)
     model = problem.model
     sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
-                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"],
+                     near_mechanism=spec.solver.get("near_mechanism", "refuse"))
     stages.times["assemble"] = sol.info["assemble_time"]
     stages.times["solve"] -= sol.info["assemble_time"]
 

@@ -59,10 +59,12 @@ def number(value, path: str, lo=None, hi=None, lo_open=False, hi_open=False,
         raise err(path, value, f"too large (at most {CAPS['magnitude']:.0e} in magnitude)")
     if not math.isfinite(value):
         raise err(path, value, "must be finite")
-    if abs(value) > CAPS["magnitude"] or 0 < abs(value) < 1 / CAPS["magnitude"]:
-        raise err(path, value, f"out of range: a non-zero number must be between "
-                               f"{1 / CAPS['magnitude']:.0e} and {CAPS['magnitude']:.0e} in "
-                               f"magnitude (change the units?)")
+    if abs(value) > CAPS["magnitude"]:
+        raise err(path, value, f"out of range: at most {CAPS['magnitude']:.0e} in magnitude "
+                               f"(change the units?)")
+    if lo == 0 and lo_open and 0 < value < 1 / CAPS["magnitude"]:   # a modulus, a spacing
+        raise err(path, value, f"out of range: a positive quantity must be at least "
+                               f"{1 / CAPS['magnitude']:.0e} (change the units?)")
     if integer and int(value) != value:
         raise err(path, value, "must be an integer")
     bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
