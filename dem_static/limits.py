@@ -216,7 +216,8 @@ def _region_estimate(spec, ri, path):
         seg = np.hypot(*np.diff(mid, axis=0).T)
         columns = max(1.0, round(float(np.sum(seg / f(0.5 * (mid[1:] + mid[:-1]))))))
         return columns * seeding.layers, 0.0, 0.0, f.h_min
-    assert isinstance(seeding, RandomSeeding)
+    if not isinstance(seeding, RandomSeeding):    # a seeding this estimate does not know:
+        return float("nan"), 0.0, 0.0, size.h_min  # unknown count, nothing refused for it
     inv_h2, _ = _integral_inv_h2(rp, size)
     density = 1.0 / SQRT3_2
     n = density * (inv_h2 - seeding.margin * _boundary_inv_h(rp, size))
@@ -260,7 +261,7 @@ def estimate_scene(spec) -> dict:
         regions[region.name], spacing[region.name] = n, h
         candidates += cand
         lloyd_work += work
-    N = float(sum(regions.values()))
+    N = float(sum(n for n in regions.values() if n == n))     # known counts (nan: unknown)
     solver = spec.solver.get("type", "direct") if spec.solver else "direct"
     mode = spec.mode
     n_int = int(min(N, 1e18))

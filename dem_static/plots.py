@@ -214,6 +214,10 @@ def plot_convergence(h, errors, labels=None, orders=(1, 2), path=None, ax=None,
     return _save(fig, path)
 
 
+class _BadComponent(ValueError):
+    """A component that the particle grid does not have (not a renderer failure)."""
+
+
 def screenshot(obj, path, solution=None, component="srr", window=None,
                window_size=(1200, 900), edges=True, symmetric=True, title=None):
     """An off-screen pyvista rendering of the particles coloured by ``component`` (a cell
@@ -232,8 +236,8 @@ def screenshot(obj, path, solution=None, component="srr", window=None,
             grid = grid.clip_box([window[0], window[1], window[2], window[3], -1, 1],
                                  invert=False, crinkle=True)
         if component not in grid.cell_data:
-            raise ValueError(f"component {component!r}: not a cell array of the particles; "
-                             f"choose one of {', '.join(grid.cell_data.keys())}")
+            raise _BadComponent(f"component {component!r}: not a cell array of the "
+                                f"particles; choose one of {', '.join(grid.cell_data.keys())}")
         v = grid.cell_data[component]
         lim = float(np.abs(v).max())
         clim = (-lim, lim) if symmetric else (float(v.min()), float(v.max()))
@@ -253,6 +257,8 @@ def screenshot(obj, path, solution=None, component="srr", window=None,
         atomic_write(path, lambda tmp: plotter.screenshot(str(tmp)))
         plotter.close()
         return "pyvista"
+    except _BadComponent:
+        raise
     except Exception as err:        # no OpenGL context: say so, draw it with matplotlib
         print(f"pyvista off-screen rendering failed ({err}); drawing with matplotlib",
               file=sys.stderr)

@@ -98,6 +98,9 @@ ROWS = [
      scene(size_field=dict(h_far=0.1, refinements=[dict(a=[0.5, 0.2], h=0.05)] * 1001))),
     ("a polygon of 100001 points", ["run", "{scene}"], "POLYGON"),
     ("solver.maxiter = 0", ["run", "{scene}"], scene(solver=dict(maxiter=0))),
+    ("chord_tol = 1e-15 on a disc", ["run", "{scene}"],
+     scene(chord_tol=1e-15, regions=seeding(dict(type="lattice", h=0.1), boundary=DISC),
+           bcs=[dict(tag="rim", type="prescribe")])),
     ("a single 360-degree arc", ["run", "{scene}"],
      scene(regions=seeding(dict(type="lattice", h=0.1), boundary=[
          dict(type="arc", center=[0.0, 0.0], radius=1.0, start_deg=0, end_deg=360,

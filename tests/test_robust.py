@@ -321,3 +321,13 @@ def test_girkmann_quiet_prints_nothing_on_stderr(capsys):
     assert main(["girkmann", "--size", "0.02", "--quiet"]) == 0
     out = capsys.readouterr()
     assert out.err == "" and "Q = " in out.out
+
+
+def test_screenshot_with_a_bad_component_names_it(tmp_path):
+    pytest.importorskip("pyvista")
+    from dem_static.plots import screenshot
+    r = run_scene(scene(), write=False)
+    with pytest.raises(ValueError, match=r"component 'srr': not a cell array of the particles; "
+                                         r"choose one of .*sxx"):
+        screenshot(r, tmp_path / "s.png", component="srr")
+    assert not (tmp_path / "s.png").exists()

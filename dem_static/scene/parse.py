@@ -7,6 +7,7 @@ from pathlib import Path
 from meshing import GeometryError, Scene
 
 from ..errors import SceneError
+from ..limits import CAPS
 from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
@@ -47,6 +48,16 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     materials = parse_materials(data["materials"])
     size = parse_size_field(data["size_field"], "size_field") if "size_field" in data else None
     regions, region_material = parse_regions(data["regions"], materials, size)
+    if chord_tol is not None:         # chords of sagitta chord_tol: sweep / sqrt(8 tol / r)
+        import math
+
+        from meshing import Arc
+        pieces = sum(abs(e.sweep) / math.sqrt(8 * min(chord_tol, e.radius) / e.radius)
+                     for r in regions for e in r.edges if isinstance(e, Arc))
+        if pieces > CAPS["polygon_points"]:
+            raise err("chord_tol", data["chord_tol"], f"gives about {pieces:.3g} chords on the "
+                                                      f"arcs, more than the limit of "
+                                                      f"{CAPS['polygon_points']}")
     try:
         scene = Scene(regions, chord_tol=chord_tol)
     except GeometryError as error:
