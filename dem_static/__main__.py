@@ -1,8 +1,6 @@
 """``python -m dem_static``: the ``dem-static`` command line."""
 
-import sys
-
-from .cli import main
+from .cli import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

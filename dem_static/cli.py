@@ -209,5 +209,18 @@ def main(argv=None) -> int:
         return 130
 
 
+def entry(argv=None) -> None:
+    """The console script: :func:`main`, then exit with its status. After an interrupt the
+    process ends at once (``os._exit``) so that the abandoned stage's daemon thread cannot
+    write or fail during interpreter shutdown."""
+    code = main(argv)
+    if code == 130:
+        import os
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
