@@ -140,6 +140,7 @@ ROWS = [
     ("--vtk with a wrong suffix", ["run", "{scene}", "--vtk", "{tmp}/out.vtk"], scene()),
     ("--npz into a missing directory", ["run", "{scene}", "--npz", "{tmp}/no/out.npz"],
      scene()),
+    ("--target-error nan", ["run", "{scene}", "--target-error", "nan"], scene()),
     ("girkmann --size 0", ["girkmann", "--size", "0"], None),
     ("girkmann --size nan", ["girkmann", "--size", "nan"], None),
     ("girkmann --size -1", ["girkmann", "--size", "-1"], None),
