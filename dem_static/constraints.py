@@ -108,7 +108,7 @@ def _rotation(v, centre) -> str:
 
 
 # ------------------------------------------------------------------ near-mechanisms
-MECHANISM_SHARE = 0.5     # the rigid part carries at least this share of the displacement
+MECHANISM_SHARE = 0.995   # the rigid part carries at least this share of |x|^2
 MECHANISM_DRIVE = 0.5     # ... and the loads drive it at least this much (see below)
 
 
@@ -153,7 +153,8 @@ def near_mechanism(problem, K, x, f_loads) -> str | None:
     rᵀ K r + the penalty on its point-constrained DOFs its energy (links give a rigid
     motion none: only walls and point constraints hold it). The test is
 
-    - share = |r|² / |x|² >= :data:`MECHANISM_SHARE` (the answer is mostly rigid), and
+    - share = |r|² / |x|² >= :data:`MECHANISM_SHARE` (the answer is rigid but for a few %:
+      bending of a cantilever is at most 0.992 rigid, a near-mechanism 0.9997 and more), and
     - drive = (f_loads · r) / E(r) >= :data:`MECHANISM_DRIVE`, the ratio of the rigid
       amplitude that the loads would give the rigid motion alone to the amplitude in the
       answer (about 1 for a near-mechanism; for a well-held body the rigid fit of the

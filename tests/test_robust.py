@@ -331,3 +331,35 @@ def test_screenshot_with_a_bad_component_names_it(tmp_path):
                                          r"choose one of .*sxx"):
         screenshot(r, tmp_path / "s.png", component="srr")
     assert not (tmp_path / "s.png").exists()
+
+
+COARSE_SUPPORTS = {
+    "roller + point, shear": dict(bcs=[dict(tag="bottom", type="roller"),
+                                       dict(tag="right", type="traction", t=[0, 1e6])],
+                                  constraints=[dict(near=[0.0, 0.0], ux=0.0)]),
+    "roller + point, pressure": dict(bcs=[dict(tag="bottom", type="roller"),
+                                          dict(tag="top", type="pressure", p=1e6)],
+                                     constraints=[dict(near=[0.5, 0.0], ux=0.0)]),
+    "roller + point, side push": dict(bcs=[dict(tag="bottom", type="roller"),
+                                           dict(tag="right", type="traction", t=[-1e6, 0])],
+                                      constraints=[dict(near=[0.0, 0.0], ux=0.0)]),
+    "cantilever, tip load": dict(bcs=[dict(tag="left", type="prescribe"),
+                                      dict(tag="right", type="traction", t=[0, -1e6])]),
+}
+
+
+@pytest.mark.parametrize("kind", ["random", "lattice"])
+@pytest.mark.parametrize("name", list(COARSE_SUPPORTS))
+def test_statically_determinate_supports_on_coarse_meshes_are_not_refused(name, kind):
+    """2 x 4 cells: the load drive of the rigid fit reaches 0.5 to 1.1 (it falls like h / L);
+    the rigid share stays below 0.98, under the 0.995 threshold."""
+    d = scene(regions=region(dict(type=kind, h=0.25)), **COARSE_SUPPORTS[name])
+    assert run_scene(d, write=False).summary["residual"] < 1e-8
+
+
+def test_a_body_pinned_at_one_particle_under_a_side_load_is_caught():
+    d = scene(regions=region(dict(type="random", h=0.05)), bcs=[
+        dict(tag="right", type="traction", t=[0, 1e6])],
+        constraints=[dict(near=[0.5, 0.25], ux=0.0, uy=0.0, theta=0.0)])
+    with pytest.raises(MechanismError, match="rigid rotation about"):
+        run_scene(d, write=False)
