@@ -7,9 +7,13 @@
                         [--vtk PATH] [--json] [--quiet]
     dem-static --version          (also: python -m dem_static ...)
 
-Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
-one-line messages on stderr with exit status 2; no traceback. ``verify`` exits with 1 when a
-check fails. Progress lines go to stderr for stages longer than a second.
+Errors (bad scenes, runs refused up front for their memory or time, conflicting conditions,
+unconstrained models and near-mechanisms, solver failures, out of memory, unwritable output
+paths) are one-line messages on stderr with exit status 2; no traceback (docs/bad-inputs.md
+lists them). Warnings are one line each (``dem-static run: warning: ...``). Ctrl-C stops any
+stage within a second with exit status 130 and no partial output. ``verify`` exits with 1
+when a check fails. Progress lines go to stderr for stages longer than a second (``--quiet``:
+none).
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import argparse
 import json
 import os
 import sys
+
+from dem_static.errors import DemStaticError, SceneError
 
 SOLVERS = ("direct", "amg", "relax", "petsc")      # dem_static.solvers.BACKENDS
 
@@ -30,8 +36,34 @@ def mpi_rank() -> int:
     return 0
 
 
+
+def _check_girkmann_args(args) -> None:
+    """One line naming the option for a bad spacing, slope, factor or layer count."""
+    import math
+
+    from dem_static.gallery import girkmann as G
+    from dem_static.limits import CAPS
+    for name in ("size", "junction_size", "ring_size", "ring_far", "shell_rate", "beta"):
+        v = getattr(args, name)
+        if v is None:
+            continue
+        ok = math.isfinite(v) and (v >= 0 if name == "beta" else v > 0) and v < 1e6
+        if not ok:
+            what = "a finite factor >= 0" if name == "beta" else "a positive finite number"
+            raise SceneError(f"--{name.replace('_', '-')} = {v!r}: must be {what}")
+    if args.layers is not None and not 1 <= args.layers <= CAPS["layers"]:
+        raise SceneError(f"--layers = {args.layers}: must be in [1, {CAPS['layers']}]")
+    if args.layers is None:
+        p = G.parameters(args.size, args.junction_size)
+        if p["layers"] > CAPS["layers"]:
+            raise SceneError(f"--junction-size = {p['junction_size']!r} gives {p['layers']} "
+                             f"layers across the shell (limit {CAPS['layers']}): use a "
+                             f"coarser spacing or give --layers")
+
+
 def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
+    _check_girkmann_args(args)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   volumetric=args.volumetric,
@@ -163,20 +195,58 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def one_line(err: BaseException) -> str:
+    """The message of an expected failure as one line (a KeyError without its quotes, a bare
+    MemoryError named, newlines folded, at most 500 characters)."""
+    if isinstance(err, KeyError) and err.args:
+        text = str(err.args[0])
+    elif isinstance(err, DemStaticError):
+        text = str(err)
+    else:
+        text = str(err) or type(err).__name__
+        if isinstance(err, MemoryError):
+            text = f"out of memory ({text}); use a coarser spacing or --solver amg"
+        elif not isinstance(err, (ValueError, OSError)):
+            text = f"{type(err).__name__}: {text}"
+    text = " ".join(text.split())
+    return text if len(text) <= 500 else text[:480] + " ... (shortened)"
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from dem_static.errors import DemStaticError
+    import warnings
+
     from meshing import GeometryError
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        print(f"dem-static {args.command}: warning: {text}", file=sys.stderr, flush=True)
+
     try:
-        return args.func(args)
-    except (DemStaticError, ValueError, KeyError, GeometryError, OSError, MemoryError) as err:
-        message = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"dem-static {args.command}: error: {message}", file=sys.stderr)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line_warning
+            return args.func(args)
+    except (DemStaticError, ValueError, KeyError, IndexError, ArithmeticError, GeometryError,
+            OSError, MemoryError, RecursionError) as err:
+        print(f"dem-static {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"dem-static {args.command}: interrupted", file=sys.stderr)
         return 130
 
 
+def entry(argv=None) -> None:
+    """The console script: :func:`main`, then exit with its status. After an interrupt the
+    process ends at once (``os._exit``) so that the abandoned stage's daemon thread cannot
+    write or fail during interpreter shutdown."""
+    code = main(argv)
+    if code == 130:
+        import os
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -11,7 +11,7 @@ from meshing import (Lattice, RandomSeeding, Refinement, Region, Scene, SizeFiel
                      rectangle, tessellate)
 from meshing import _tiles
 from meshing.voronoi import clipped_voronoi
-from verification import girkmann_geometry as G
+from dem_static.gallery import girkmann as G
 
 from test_meshing_tiles import _region_inputs, assert_same_cells
 
@@ -52,7 +52,7 @@ def test_engines_same_region_cells(monkeypatch, name, tile_seeds):
 
 def test_engines_same_tessellation_girkmann(monkeypatch):
     # layered shell (cocircular layers), random ring with Lloyd: seeds, areas, links
-    q, t = _both(monkeypatch, lambda: tessellate(G.scene(layers=6, junction=0.01)))
+    q, t = _both(monkeypatch, lambda: tessellate(G.mesh_scene(layers=6, junction_size=0.01, size=0.01, shell_rate=0.15, ring="random")))
     np.testing.assert_allclose(q.seeds, t.seeds, rtol=0, atol=1e-12)
     np.testing.assert_allclose(q.area, t.area, rtol=0, atol=2e-13)
     assert q.n_links == t.n_links and q.n_faces == t.n_faces

@@ -51,10 +51,10 @@ def rectangle_scene(n: int, kind: str):
 
 
 def girkmann_scene(n: int):
-    from verification import girkmann_geometry as G
+    from dem_static.gallery import girkmann as G
     area = G.ALPHA * G.RM * G.H + G.A_RING * G.B_RING
     h = math.sqrt(area / n)
-    return G.scene(layers=max(1, round(G.H / h)), junction=h, ring_lloyd=0), None
+    return G.mesh_scene(layers=max(1, round(G.H / h)), junction_size=h, size=h, shell_rate=0.15, ring="random", ring_lloyd=0), None
 
 
 def plate_scene(side: float, h: float = 0.0125, rate: float = 0.2, far: float = 0.5,
