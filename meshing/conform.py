@@ -17,7 +17,7 @@ import time
 import numpy as np
 import shapely
 
-from .geometry import GeometryError, Scene
+from .geometry import Arc, GeometryError, Scene, size_breakpoints
 from .sizefield import SizeField, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
 from .voronoi import RegionCells, clipped_voronoi
@@ -32,20 +32,29 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     scene : Scene
     size : default size field for seedings that give no spacing of their own.
     face_tol : faces shorter than ``face_tol`` x local spacing are dropped (and counted).
-    chord_tol : largest sagitta of the chords replacing arcs; default 1e-3 x smallest spacing.
+    chord_tol : largest sagitta of the chords replacing arcs; default (None) the chord rule
+        of :mod:`meshing.geometry`: a seeding's own breakpoints on an arc (layered and
+        conforming seedings: one chord per boundary cell), else chords of about the local
+        spacing (:func:`~meshing.geometry.size_breakpoints`), never turning more than 30 deg.
     """
     t0 = time.perf_counter()
     for r in scene.regions:
         if r.seeding is None:
             raise GeometryError(f"region {r.name!r} has no seeding")
     sizes = [r.seeding.size(size) for r in scene.regions]
-    h_min = min(s.h_min for s in sizes)
     if chord_tol is None:
-        chord_tol = scene.chord_tol if scene.chord_tol is not None else 1e-3 * h_min
+        chord_tol = scene.chord_tol
     breaks: dict[int, list] = {}
     for ri, r in enumerate(scene.regions):
         for si, b in r.seeding.breaks(scene, ri, sizes[ri]).items():
             breaks.setdefault(si, []).extend(b)
+    if chord_tol is None:      # the chord rule: about one chord per local spacing
+        for si, se in enumerate(scene.edges):
+            if isinstance(se.curve, Arc) and si not in breaks:
+                f = sizes[se.regions[0]] if len(se.regions) == 1 else \
+                    (lambda x, a=sizes[se.regions[0]], b=sizes[se.regions[1]]:
+                     np.minimum(a(x), b(x)))
+                breaks[si] = [size_breakpoints(se.curve, f)]
     polys = [scene.region_polygon(ri, chord_tol, breaks) for ri in range(len(scene.regions))]
 
     owners = _interface_owners(scene, sizes)
@@ -76,8 +85,23 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
         seeds[ri] = x
         cells[ri] = clipped_voronoi(x, rp, face_tol)
     tess = _assemble(scene, polys, seeds, cells, face_tol)
-    tess.stats.update(chord_tol=chord_tol, time=time.perf_counter() - t0)
+    tess.stats.update(chord_tol="spacing" if chord_tol is None else chord_tol,
+                      max_sagitta=_max_sagitta(scene, polys), time=time.perf_counter() - t0)
     return tess
+
+
+def _max_sagitta(scene: Scene, polys) -> float:
+    """The largest sagitta of the chords that replace the scene's arcs (0 without arcs)."""
+    out = 0.0
+    for rp in polys:
+        for si in np.unique(rp.piece_edge):
+            curve = scene.edges[si].curve
+            if isinstance(curve, Arc):
+                k = rp.piece_edge == si
+                mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
+                gap = curve.radius - np.hypot(*(mid - np.asarray(curve.center)).T)
+                out = max(out, float(gap.max()))
+    return out
 
 
 # --------------------------------------------------------------- interfaces

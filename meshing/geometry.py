@@ -142,6 +142,32 @@ class Arc:
 
 Edge = Segment | Arc
 
+#: No chord turns by more than this (radians), whatever the spacing: a safeguard for arcs
+#: smaller than the spacing.
+MAX_CHORD_ANGLE = math.pi / 6
+
+#: The default chord rule (:func:`meshing.tessellate` with ``chord_tol=None``): an arc is cut
+#: into chords of about CHORDS_PER_SPACING x the local spacing h (measured along the arc from
+#: the size field), i.e. about one chord per boundary cell; seedings that place their own
+#: breakpoints on an arc (layered, conforming: the bisectors of their boundary row) get
+#: exactly those. A fixed sagitta tolerance instead (the old default 1e-3 h) splits each
+#: boundary cell's face into several chords when h is small (the sagitta of a chord of length
+#: h is h^2 / 8R, shrinking like h^2), which breaks convergence
+#: (verification/results/curved_study.md).
+CHORDS_PER_SPACING = 1.0
+
+
+def size_breakpoints(curve: "Arc", size, chords_per_spacing: float = CHORDS_PER_SPACING,
+                     samples: int = 2000) -> np.ndarray:
+    """Parameters along ``curve`` cutting it into chords of about the local spacing
+    ``size(x) / chords_per_spacing`` (equal steps of the integral of ds / h)."""
+    s = np.linspace(0.0, 1.0, samples + 1)
+    mid = curve.points(0.5 * (s[1:] + s[:-1]))
+    h = np.asarray(size(mid), float) / chords_per_spacing
+    cum = np.r_[0.0, np.cumsum(curve.length / samples / h)]
+    m = max(1, int(round(cum[-1])))
+    return np.interp(np.arange(1, m) * cum[-1] / m, cum, s)
+
 
 def polygon(points: Sequence, tags: Sequence[str | None] | str) -> list[Segment]:
     """Closed loop of segments through ``points``; ``tags[k]`` tags the edge from point k."""
@@ -222,8 +248,9 @@ class Scene:
     ----------
     regions : list of Region
     chord_tol : float, optional
-        Largest sagitta allowed when an arc is replaced by chords; default
-        1e-3 times the smallest seeding spacing (set by :func:`meshing.tessellate`).
+        Largest sagitta allowed when an arc is replaced by chords; default (None) the chord
+        rule of :func:`meshing.tessellate`: about one chord per local spacing
+        (:data:`CHORDS_PER_SPACING`).
     tol : float, optional
         Coordinate tolerance for matching edge end points, default 1e-9 times the
         scene's size.
@@ -346,15 +373,18 @@ class Scene:
     def edge_breakpoints(self, si: int, chord_tol: float, extra=()) -> np.ndarray:
         """Parameters of the chord end points of edge ``si``: the breakpoints ``extra`` a
         seeding asked for (arrays of parameters in [0, 1]), each interval then cut uniformly
-        until its sagitta is at most ``chord_tol``."""
+        until its sagitta is at most ``chord_tol`` (None: the breakpoints alone) and it turns
+        by at most :data:`MAX_CHORD_ANGLE`."""
         se = self.edges[si]
         t = np.unique(np.clip(np.concatenate([[0.0, 1.0]] + [np.asarray(b, float)
                                                              for b in extra]), 0, 1))
         t = t[np.r_[True, np.diff(t) * se.curve.length > 10 * self.tol]]
         t[-1] = 1.0
         if isinstance(se.curve, Arc):
-            base = se.curve.breakpoints(chord_tol)
-            pieces = np.maximum(1, np.ceil(np.diff(t) * (len(base) - 1) - 1e-9)).astype(int)
+            base = se.curve.breakpoints(chord_tol) if chord_tol is not None else [0, 1]
+            turn = abs(se.curve.sweep) / MAX_CHORD_ANGLE
+            pieces = np.maximum(1, np.ceil(np.diff(t) * max(len(base) - 1, turn) - 1e-9))
+            pieces = pieces.astype(int)
             k = np.repeat(np.arange(len(pieces)), pieces)
             frac = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) \
                 / np.repeat(pieces, pieces)

@@ -1,7 +1,7 @@
 """Size fields h(x): the target seed spacing at every point of a scene.
 
 A :class:`SizeField` is the spacing ``h_far`` everywhere except near refinement features
-(points or segments), where the spacing is ``h_near`` and grows linearly with the distance d:
+(points, segments or circular arcs), where the spacing is ``h_near`` and grows linearly with the distance d:
 h(x) = min(h_far, min_k (h_k + rate_k * d_k(x))). A linear growth with slope ``rate`` makes
 successive cells grow by about the factor (1 + rate): a smooth grading, the same function on
 both sides of a region interface.
@@ -9,6 +9,7 @@ both sides of a region interface.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,20 +17,33 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Refinement:
-    """Spacing ``h`` on a point (``a`` only) or on the segment ``a``-``b``, growing at ``rate``."""
+    """Spacing ``h`` on a point (``a`` only), on the segment ``a``-``b``, or on the circular
+    arc ``arc = (cx, cy, radius, start_angle, end_angle)`` (radians; ``a`` then unused),
+    growing at ``rate`` with the distance to that exact curve.
 
-    a: tuple[float, float]
+    >>> r = Refinement(None, 0.01, arc=(0.0, 0.0, 1.0, 0.0, math.pi / 2))
+    >>> [round(float(d), 6) for d in r.distance(np.array([[2.0, 2.0], [0.0, -1.0]]))]
+    [1.828427, 1.414214]
+    """
+
+    a: tuple[float, float] | None
     h: float
     rate: float = 0.2
     b: tuple[float, float] | None = None
+    arc: tuple[float, float, float, float, float] | None = None
 
     def __post_init__(self):
         if not (np.isfinite(self.h) and self.h > 0):
             raise ValueError(f"refinement size must be positive, got {self.h!r}")
         if not (np.isfinite(self.rate) and self.rate >= 0):
             raise ValueError(f"refinement rate must be >= 0, got {self.rate!r}")
+        if (self.a is None) == (self.arc is None):
+            raise ValueError("a refinement needs a point a (and b for a segment) or an arc")
 
     def distance(self, x: np.ndarray) -> np.ndarray:
+        if self.arc is not None:
+            cx, cy, radius, a0, a1 = self.arc
+            return arc_distance(x, (cx, cy), radius, a0, a1)
         a = np.asarray(self.a, float)
         if self.b is None:
             return np.hypot(*(x - a).T)
@@ -41,6 +55,25 @@ def segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     d = b - a
     t = np.clip(((x - a) @ d) / (d @ d), 0.0, 1.0)
     return np.hypot(*(x - a - t[:, None] * d).T)
+
+
+def arc_distance(x: np.ndarray, center, radius: float, start_angle: float,
+                 end_angle: float) -> np.ndarray:
+    """Distance from points ``x`` (n, 2) to the circular arc about ``center`` from
+    ``start_angle`` to ``end_angle`` (radians, either direction): the radial distance where
+    the point's angle lies within the arc's span, else the distance to the nearer end."""
+    x = np.atleast_2d(np.asarray(x, float))
+    c = np.asarray(center, float)
+    lo, sweep = (start_angle, end_angle - start_angle) if end_angle >= start_angle else \
+        (end_angle, start_angle - end_angle)
+    rel = x - c
+    rho = np.hypot(*rel.T)
+    phi = np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - lo, 2 * np.pi)
+    within = phi <= sweep + 1e-14
+    ends = c + radius * np.array([[np.cos(lo), np.sin(lo)],
+                                  [np.cos(lo + sweep), np.sin(lo + sweep)]])
+    d_end = np.minimum(np.hypot(*(x - ends[0]).T), np.hypot(*(x - ends[1]).T))
+    return np.where(within, np.abs(rho - radius), d_end)
 
 
 @dataclass(frozen=True)

@@ -110,9 +110,10 @@ def test_girkmann_domain(layers, junction, far):
     scene = G.mesh_scene(layers=layers, junction_size=junction, size=far, shell_rate=0.15, ring="random")
     tess = tessellate(scene)
     assert tess.region_names == ("shell", "ring")
-    # chord tolerance: inscribed chords lose at most (2/3) sagitta per unit arc length
+    # inscribed chords lose at most (2/3) sagitta per unit arc length
     arcs = sum(e.length for e in scene.regions[0].edges if isinstance(e, Arc))
-    assert 0 <= scene.area() - tess.area.sum() <= (2 / 3) * tess.stats["chord_tol"] * arcs
+    assert 0 < tess.stats["max_sagitta"]
+    assert 0 <= scene.area() - tess.area.sum() <= (2 / 3) * tess.stats["max_sagitta"] * arcs
     # the interface lies exactly on the cut line phi = alpha
     k = tess.links_with_tag("shell|ring")
     ends = tess.link_ends[k].reshape(-1, 2)

@@ -11,7 +11,8 @@ from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
                                parse_sections, parse_solver, check_writable, output_files)
-from .parse_geometry import parse_materials, parse_regions, parse_size_field
+from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
+                             resolve_scene_refinements)
 from .spec import SceneSpec
 from .validate import err, keys, number, string
 
@@ -51,6 +52,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
         scene = Scene(regions, chord_tol=chord_tol)
     except GeometryError as error:
         raise SceneError(f"regions: {error}") from None
+    size = resolve_scene_refinements(scene, size)
     spec = SceneSpec(source=source, title=title, mode=mode, thickness=thickness, beta=beta,
                      hoop=hoop, volumetric=volumetric,
                      materials=materials, region_material=region_material, scene=scene,

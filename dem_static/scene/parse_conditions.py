@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..export import vtk_files
+from .expressions import coordinate_names, scalar_field, vector_field
 from .validate import boolean, err, join, keys, matrix, number, points, string, tables, vector
 
 
@@ -55,18 +56,24 @@ def parse_bcs(items, spec):
         elif kind == "traction":
             if "t" not in bc:
                 raise SceneError(f"{path}.t: missing (traction vector [tx, ty], Pa)")
-            item["t"] = vector(bc["t"], f"{path}.t")
+            item["t"] = traction_value(bc["t"], f"{path}.t", spec)
         else:
             if "p" not in bc:
                 raise SceneError(f"{path}.p: missing (pressure, Pa, or \"balance\")")
             item["p"] = ("balance" if bc["p"] == "balance" else
                          number(bc["p"], f"{path}.p") if not isinstance(bc["p"], str) else
-                         None)
-            if item["p"] is None:
-                raise err(f"{path}.p", bc["p"], "must be a number (Pa) or \"balance\" (the "
-                                               "uniform pressure balancing the body forces)")
+                         scalar_field(bc["p"], f"{path}.p", coordinate_names(spec.mode)))
         out.append(item)
     return out
+
+def traction_value(value, path, spec):
+    """[tx, ty]: numbers (a constant vector) or expressions of the coordinates (a field)."""
+    if isinstance(value, list) and len(value) == 2 and any(isinstance(v, str) for v in value):
+        for k, v in enumerate(value):
+            if not isinstance(v, str):
+                number(v, f"{path}[{k}]")
+        return vector_field(value, path, coordinate_names(spec.mode))
+    return vector(value, path)
 
 def parse_body_forces(items, spec):
     out = []

@@ -34,6 +34,12 @@ def parse_size_field(table, path):
     refs = []
     for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements")):
         rp = f"{path}.refinements[{k}]"
+        if isinstance(r, dict) and "edge" in r:
+            keys(r, rp, required=("edge", "h"), optional=("rate",))
+            refs.append(EdgeRefinement(string(r["edge"], f"{rp}.edge"),
+                                       number(r["h"], f"{rp}.h", lo=0, lo_open=True),
+                                       number(r.get("rate", 0.2), f"{rp}.rate", lo=0), rp))
+            continue
         keys(r, rp, required=("a", "h"), optional=("b", "rate"))
         b = vector(r["b"], f"{rp}.b") if "b" in r else None
         refs.append(Refinement(tuple(vector(r["a"], f"{rp}.a")),
@@ -41,6 +47,48 @@ def parse_size_field(table, path):
                                number(r.get("rate", 0.2), f"{rp}.rate", lo=0),
                                None if b is None else tuple(b)))
     return SizeField(h_far, tuple(refs))
+
+class EdgeRefinement:
+    """A refinement around every edge tagged ``tag`` (segments and arcs), resolved into
+    exact-curve refinements by :func:`resolve_edge_refinements` once the geometry exists."""
+
+    def __init__(self, tag, h, rate, path):
+        self.tag, self.h, self.rate, self.path = tag, h, rate, path
+
+    def curves(self, scene):
+        found = [se.curve for se in scene.edges if se.tag == self.tag]
+        if not found:
+            known = ", ".join(dict.fromkeys(se.tag for se in scene.edges))
+            raise SceneError(f"{self.path}.edge = {self.tag!r}: unknown edge tag; known: {known}")
+        out = []
+        for c in found:
+            if isinstance(c, Arc):
+                out.append(Refinement(None, self.h, self.rate, arc=(
+                    c.center[0], c.center[1], c.radius, c.start_angle, c.end_angle)))
+            else:
+                out.append(Refinement(tuple(c.start), self.h, self.rate, tuple(c.end)))
+        return out
+
+def resolve_edge_refinements(field, scene):
+    """``field`` with its edge refinements replaced by refinements on the exact curves."""
+    if not isinstance(field, SizeField) or \
+            not any(isinstance(r, EdgeRefinement) for r in field.refinements):
+        return field
+    refs = []
+    for r in field.refinements:
+        refs.extend(r.curves(scene) if isinstance(r, EdgeRefinement) else [r])
+    return SizeField(field.h_far, tuple(refs))
+
+def resolve_scene_refinements(scene, size):
+    """Resolve the edge refinements of the scene's size field and of every seeding's own
+    size field (in place for the regions); returns the resolved scene size field."""
+    import dataclasses
+    for region in scene.regions:
+        h = getattr(region.seeding, "h", None)
+        if isinstance(h, SizeField):
+            region.seeding = dataclasses.replace(region.seeding,
+                                                 h=resolve_edge_refinements(h, scene))
+    return resolve_edge_refinements(size, scene)
 
 SEEDING_KEYS = {"lattice": ("kind", "h", "fit", "margin"),
                 "random": ("h", "lloyd", "seed", "jitter", "margin"),
