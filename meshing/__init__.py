@@ -9,10 +9,10 @@
 
 from .conform import perpendicularity, tessellate
 from .geometry import Arc, GeometryError, Region, Scene, Segment, polygon, rectangle
-from .seeding import Lattice, Layered, RandomSeeding
+from .seeding import Conforming, Lattice, Layered, RandomSeeding
 from .sizefield import Refinement, SizeField
 from .tessellation import Tessellation
 
-__all__ = ["Arc", "GeometryError", "Lattice", "Layered", "RandomSeeding", "Refinement",
+__all__ = ["Arc", "Conforming", "GeometryError", "Lattice", "Layered", "RandomSeeding", "Refinement",
            "Region", "Scene", "Segment", "SizeField", "Tessellation", "perpendicularity",
            "polygon", "rectangle", "tessellate"]

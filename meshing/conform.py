@@ -12,12 +12,15 @@ a non-perpendicular link, which :func:`tessellate` reports in ``stats``.
 
 from __future__ import annotations
 
+import math
 import time
+import warnings
 
 import numpy as np
 import shapely
 
 from .geometry import Arc, GeometryError, Scene, size_breakpoints
+from .seeding import OFF_FOOT, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
 from .voronoi import RegionCells, clipped_voronoi
@@ -55,7 +58,8 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
                     (lambda x, a=sizes[se.regions[0]], b=sizes[se.regions[1]]:
                      np.minimum(a(x), b(x)))
                 breaks[si] = [size_breakpoints(se.curve, f)]
-    polys = [scene.region_polygon(ri, chord_tol, breaks) for ri in range(len(scene.regions))]
+    polys = [scene.region_polygon(ri, math.inf if chord_tol is None else chord_tol, breaks)
+             for ri in range(len(scene.regions))]
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
@@ -85,6 +89,17 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
         seeds[ri] = x
         cells[ri] = clipped_voronoi(x, rp, face_tol)
     tess = _assemble(scene, polys, seeds, cells, face_tol)
+    quality = boundary_cell_quality(tess)
+    tess.stats["boundary_cells"] = quality
+    poor = quality["off_foot"] + quality["sliver"]
+    if poor:
+        warnings.warn(
+            f"{poor} of {quality['cells']} boundary cells are poor ({quality['off_foot']} with "
+            f"the free face's centroid more than {OFF_FOOT:g} cell sizes from the foot of the "
+            f"seed's perpendicular, {quality['sliver']} slivers with the seed within "
+            f"{SLIVER:g} cell sizes of its face): stresses there may be off by several %; "
+            f"seed such regions with type = \"conforming\" (any region) or \"layered\" "
+            f"(four-sided)", UserWarning, stacklevel=2)
     tess.stats.update(chord_tol="spacing" if chord_tol is None else chord_tol,
                       max_sagitta=_max_sagitta(scene, polys), time=time.perf_counter() - t0)
     return tess

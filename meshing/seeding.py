@@ -1,4 +1,4 @@
-"""Seed generators, chosen per region: lattice, random (+ Lloyd) and layered.
+"""Seed generators, chosen per region: lattice, random (+ Lloyd), layered and conforming.
 
 Every seeding has the same small interface, used by :func:`meshing.tessellate`:
 
@@ -299,3 +299,270 @@ def weighted_centroids(offsets, verts, density) -> np.ndarray:
     tot = np.bincount(cell, w, minlength=n)
     return np.stack([np.bincount(cell, w * cen[:, 0], minlength=n),
                      np.bincount(cell, w * cen[:, 1], minlength=n)], 1) / tot[:, None]
+
+
+@dataclass(frozen=True)
+class Conforming:
+    """Boundary-conforming seeds for any region: a row along every outer edge, then an
+    interior fill.
+
+    Each outer edge (segment or arc) gets a row of seeds at distance h/2 inside it, spaced
+    by the local h along the edge (the first and last half a spacing from the edge's ends).
+    A row seed and its mirror image across the edge have the edge as their bisector (the
+    idea of VoroCrust's mirrored pairs, Abdelkader et al. 2020), so the seed's cell meets the
+    boundary in one free face whose centroid is the foot of the seed's perpendicular. Arcs are
+    cut into chords at the bisectors between consecutive row seeds (one chord per boundary
+    cell), as :class:`Layered` does for its sides. At a corner the two rows' end seeds closer
+    than 0.6 h are merged into one corner seed (at a right angle: the point h/2 from both
+    edges). Interior seeds (``interior = "random"``: graded jittered seeds, or ``"hex"``: a
+    hexagonal lattice at the smallest spacing) are kept at least ``clear`` x h from the
+    boundary, then ``lloyd`` density-weighted Lloyd iterations move them with the row held.
+    Interface edges get no row: there the neighbour's or this region's seeds are mirrored
+    (:func:`meshing.tessellate`).
+
+    >>> from meshing import Scene, Region, Arc, Segment, tessellate
+    >>> ring = [Segment((1, 0), (2, 0), "bottom"), Arc((0, 0), 2, 0, math.pi / 2, "outer"),
+    ...         Segment((0, 2), (0, 1), "left"), Arc((0, 0), 1, math.pi / 2, 0, "inner")]
+    >>> tess = tessellate(Scene([Region("ring", ring, seeding=Conforming(h=0.1))]))
+    >>> k = tess.faces_with_tag("outer")
+    >>> len(k) == len(np.unique(tess.face_cell[k]))      # one chord per boundary cell
+    True
+    """
+
+    h: float | SizeField | None = None
+    interior: str = "random"
+    lloyd: int = 10
+    seed: int = 0
+    clear: float = 0.9
+
+    def __post_init__(self):
+        if self.interior not in ("random", "hex"):
+            raise ValueError(f"conforming interior must be 'random' or 'hex', got "
+                             f"{self.interior!r}")
+        if self.lloyd < 0 or int(self.lloyd) != self.lloyd:
+            raise ValueError(f"lloyd must be a non-negative integer, got {self.lloyd!r}")
+        if not (0.5 < self.clear <= 2.0):
+            raise ValueError(f"clear must be in (0.5, 2], got {self.clear!r}")
+
+    owns_interfaces = False
+
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    # ------------------------------------------------------------- the boundary row
+    def _rows(self, scene: Scene, ri: int, size: SizeField):
+        """Row seeds and, per outer arc, the bisector parameters: (seeds, {edge: params})."""
+        region = scene.regions[ri]
+        f = as_size_field(self.h) if self.h is not None else size
+        ccw = _region_is_ccw(region)
+        seeds, owner, params = [], [], []
+        for k, e in enumerate(region.edges):
+            si, rev = scene.region_edges[ri][k]
+            if scene.edges[si].is_interface:
+                continue
+            n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
+            s = np.linspace(0, 1, n_samp + 1)
+            p = e.points(s)
+            hm = f(0.5 * (p[1:] + p[:-1]))
+            cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
+            m = max(1, int(round(cum[-1])))
+            sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
+            x, hj = e.points(sj), f(e.points(sj))
+            tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
+            tang /= np.hypot(*tang.T)[:, None]
+            inward = np.stack([-tang[:, 1], tang[:, 0]], 1) * (1.0 if ccw else -1.0)
+            seeds.append(x + 0.5 * hj[:, None] * inward)
+            owner.append(np.full(m, k))
+            params.append(sj)
+        if not seeds:
+            return np.zeros((0, 2)), np.zeros(0, int), []
+        return np.concatenate(seeds), np.concatenate(owner), params
+
+    def _row(self, scene, ri, size):
+        seeds, owner, _ = self._rows(scene, ri, size)
+        f = as_size_field(self.h) if self.h is not None else size
+        return _merge_close(seeds, owner, 0.6 * f(seeds)) if len(seeds) else (seeds, owner)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        """Every outer arc cut at the bisectors of consecutive row seeds: {scene edge: t}."""
+        region = scene.regions[ri]
+        seeds, owner = self._row(scene, ri, size)
+        out = {}
+        for k, e in enumerate(region.edges):
+            si, rev = scene.region_edges[ri][k]
+            if not isinstance(e, Arc) or scene.edges[si].is_interface:
+                continue
+            mine = seeds[owner == k]
+            if len(mine) < 2:
+                continue
+            rel = mine - np.asarray(e.center)
+            ang = e.start_angle + np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - e.start_angle
+                                         + (0 if e.sweep > 0 else 2 * np.pi), 2 * np.pi) \
+                - (0 if e.sweep > 0 else 2 * np.pi)
+            order = np.argsort((ang - e.start_angle) / e.sweep)
+            a, b = mine[order[:-1]], mine[order[1:]]
+            t = _bisector_on_circle(a, b, np.asarray(e.center), e.radius, e)
+            t = t[(t > 0) & (t < 1)]
+            out.setdefault(si, []).append(1 - t if rev else t)
+        return out
+
+    def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
+                 rng) -> np.ndarray:
+        f = as_size_field(self.h) if self.h is not None else size
+        row, _ = self._row(scene, ri, f)
+        row = keep_inside(rp, row, 0.2 * f(row)) if len(row) else row
+        if self.interior == "hex":
+            fill = Lattice("hex", h=f.h_min, fit=False, margin=0.0).generate(scene, ri, rp, f,
+                                                                             rng)
+        else:
+            fill = RandomSeeding(h=f, lloyd=0, seed=self.seed).generate(scene, ri, rp, f, rng)
+        if len(fill):
+            d_row = _outer_distance(scene, ri, rp, fill)
+            fill = fill[d_row >= self.clear * f(fill)]
+            if len(row) and len(fill):
+                from scipy.spatial import cKDTree
+                dist, _ = cKDTree(row).query(fill)
+                fill = fill[dist >= 0.6 * f(fill)]
+        return np.concatenate([row, fill])
+
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        """Lloyd iterations with the boundary row (seeds nearer than 0.75 h to the boundary)
+        held, and the interior kept ``clear`` x h away from it."""
+        if not self.lloyd or len(seeds) == 0:
+            return seeds
+        f = as_size_field(self.h) if self.h is not None else size
+        d = boundary_distance(rp, seeds)
+        row = d < 0.75 * f(seeds)
+        held = fixed | row
+        clear = self.clear
+
+        def push(x, movable):
+            if keep_away is not None:
+                x = keep_away(x, movable)
+            return _push_from_boundary(rp, x, movable & ~row, clear * f(x))
+        return lloyd(seeds, rp, self.lloyd, f, held, push)
+
+
+def _region_is_ccw(region) -> bool:
+    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in region.edges])
+    return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
+
+
+def _merge_close(seeds, owner, radius):
+    """Seeds of different rows (corners) nearer than ``radius`` merged into their mean."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+    pairs = cKDTree(seeds).query_pairs(float(np.max(radius)), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs.T
+        dist = np.hypot(*(seeds[i] - seeds[j]).T)
+        ok = (dist < np.minimum(radius[i], radius[j])) & (owner[i] != owner[j])
+        i, j = i[ok], j[ok]
+    else:
+        i = j = np.zeros(0, int)
+    n = len(seeds)
+    g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    nc, label = connected_components(g, directed=False)
+    cnt = np.bincount(label, minlength=nc)
+    merged = np.stack([np.bincount(label, seeds[:, 0], nc), np.bincount(label, seeds[:, 1], nc)],
+                      1) / cnt[:, None]
+    first = np.full(nc, -1)
+    first[label[::-1]] = np.arange(n)[::-1]
+    return merged, owner[first]
+
+
+def _bisector_on_circle(a, b, c, radius, arc):
+    """Parameters on ``arc`` where the perpendicular bisectors of seeds a-b (rows) cross it."""
+    m = 0.5 * (a + b)
+    d = b - a
+    d = np.stack([-d[:, 1], d[:, 0]], 1)
+    d /= np.hypot(*d.T)[:, None]
+    w = m - c
+    bq = np.einsum("ij,ij->i", w, d)
+    cq = np.einsum("ij,ij->i", w, w) - radius ** 2
+    disc = np.sqrt(np.maximum(bq * bq - cq, 0))
+    t1, t2 = -bq + disc, -bq - disc
+    t = np.where(np.abs(t1) < np.abs(t2), t1, t2)      # the crossing nearer to the seeds
+    p = m + t[:, None] * d - c
+    ang = np.arctan2(p[:, 1], p[:, 0])
+    rel = np.mod((ang - arc.start_angle) * np.sign(arc.sweep) + np.pi, 2 * np.pi) - np.pi
+    return rel / abs(arc.sweep)
+
+
+def _outer_distance(scene, ri, rp, x):
+    """Distance to the region's outer (non-interface) boundary pieces."""
+    outer = ~np.array([scene.edges[e].is_interface for e in rp.piece_edge])
+    if not outer.any():
+        return np.full(len(x), np.inf)
+    pieces = shapely.linestrings(np.stack([rp.piece_start[outer], rp.piece_end[outer]], 1))
+    tree = shapely.STRtree(pieces)
+    (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
+    return dist
+
+
+def _push_from_boundary(rp, x, movable, clear):
+    """Move ``movable`` seeds nearer than ``clear`` to the boundary back to that distance,
+    along the normal from the nearest boundary point."""
+    if not movable.any():
+        return x
+    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
+    tree = shapely.STRtree(pieces)
+    idx = np.flatnonzero(movable)
+    (_, near), dist = tree.query_nearest(shapely.points(x[idx]), return_distance=True,
+                                         all_matches=False)
+    bad = dist < clear[idx]
+    if not bad.any():
+        return x
+    k, j = idx[bad], near[bad]
+    a, b = rp.piece_start[j], rp.piece_end[j]
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", x[k] - a, d) / np.einsum("ij,ij->i", d, d), 0, 1)
+    foot = a + t[:, None] * d
+    away = x[k] - foot
+    away /= np.maximum(np.hypot(*away.T), 1e-300)[:, None]
+    x = x.copy()
+    x[k] = foot + clear[k][:, None] * away
+    return x
+
+
+#: A boundary cell is poor when its free face's centroid lies farther than this fraction of
+#: the cell's size (sqrt of its area) from the foot of the seed's perpendicular, or when the
+#: seed is nearer to its free face than SLIVER x the cell's size (verification/curved_study.py).
+OFF_FOOT = 0.25
+SLIVER = 0.3
+
+
+def boundary_cell_quality(tess) -> dict:
+    """Poor boundary cells of a tessellation: per (cell, edge tag) group of free faces, the
+    offset of the group's length-weighted centroid from the foot of the seed's perpendicular
+    (along the group's mean normal) and the seed's distance to it, both over sqrt(cell area).
+
+    Returns ``dict(cells, off_foot, sliver, max_offset, min_distance)``: the number of
+    boundary cells, of cells off their foot (> OFF_FOOT), of slivers (< SLIVER) and the
+    extreme ratios.
+    """
+    if tess.n_faces == 0:
+        return dict(cells=0, off_foot=0, sliver=0, max_offset=0.0, min_distance=np.inf)
+    key = tess.face_cell.astype(np.int64) * (len(tess.tags) + 1) + tess.face_tag
+    groups, g = np.unique(key, return_inverse=True)
+    n = len(groups)
+    L = np.bincount(g, tess.face_length, n)
+    c = np.stack([np.bincount(g, tess.face_length * tess.face_centroid[:, k], n)
+                  for k in range(2)], 1) / L[:, None]
+    nrm = np.stack([np.bincount(g, tess.face_length * tess.face_normal[:, k], n)
+                    for k in range(2)], 1)
+    nrm /= np.maximum(np.hypot(*nrm.T), 1e-300)[:, None]
+    cell = groups // (len(tess.tags) + 1)
+    d = c - tess.seeds[cell]
+    normal = np.einsum("ij,ij->i", d, nrm)
+    tangential = np.hypot(*(d - normal[:, None] * nrm).T)
+    size = np.sqrt(tess.area[cell])
+    off, dist = tangential / size, normal / size
+    bad_off = np.zeros(tess.n_cells, bool)
+    bad_off[cell[off > OFF_FOOT]] = True
+    bad_sliver = np.zeros(tess.n_cells, bool)
+    bad_sliver[cell[dist < SLIVER]] = True
+    return dict(cells=int(len(np.unique(cell))), off_foot=int(bad_off.sum()),
+                sliver=int(bad_sliver.sum()), max_offset=float(off.max()),
+                min_distance=float(dist.min()))

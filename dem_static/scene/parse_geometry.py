@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from meshing import (Arc, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
+from meshing import (Arc, Conforming, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
                      Segment, SizeField, polygon, rectangle)
 
 from ..errors import SceneError
@@ -92,7 +92,8 @@ def resolve_scene_refinements(scene, size):
 
 SEEDING_KEYS = {"lattice": ("kind", "h", "fit", "margin"),
                 "random": ("h", "lloyd", "seed", "jitter", "margin"),
-                "layered": ("layers", "h", "sides")}
+                "layered": ("layers", "h", "sides"),
+                "conforming": ("h", "interior", "lloyd", "seed", "clear")}
 
 def parse_seeding(table, path, has_size):
     if not isinstance(table, dict):
@@ -121,6 +122,14 @@ def parse_seeding(table, path, has_size):
             jitter=number(table.get("jitter", 0.35), f"{path}.jitter", lo=0, hi=0.5,
                            hi_open=True),
             margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
+    if kind == "conforming":
+        return Conforming(
+            h=h, interior=string(table.get("interior", "random"), f"{path}.interior",
+                                 ("random", "hex")),
+            lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0, integer=True),
+            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, integer=True),
+            clear=number(table.get("clear", 0.9), f"{path}.clear", lo=0.5, hi=2.0,
+                         lo_open=True))
     if "layers" not in table:
         raise SceneError(f"{path}.layers: missing")
     layers = number(table["layers"], f"{path}.layers", lo=1, integer=True)
