@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from .gallery import curved as C
 from .gallery import girkmann as G
 from .gallery import scene
 from .scene import Stages, run_scene
@@ -148,7 +149,127 @@ def check_girkmann(junction=0.01, far=0.05, layers=6):
             _row(tag, "M (N m/m)", r["M"], M_REF, abs(M_REF), 0.03)]
 
 
-CHECKS = {"patch": check_patch, "patch_affine": check_patch_affine,
+# ------------------------------------------------- irregular cells and curved boundaries
+def _quiet_run(data):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _run(data)
+
+
+def patch_lloyd_scene(mode, nu, h=0.1):
+    """Affine patch on Lloyd cells through a scene: the exact tractions sigma.n on the four
+    sides, rigid modes held at the particle nearest the centre (constraint by gradient)."""
+    x0 = 1.0 if mode == "axisymmetric" else 0.0
+    G = [[3e-3, 0.0], [0.0, -2e-3]] if mode == "axisymmetric" else [[3e-3, 1e-3],
+                                                                     [-5e-4, -2e-3]]
+    Gm = np.array(G)
+    eps = 0.5 * (Gm + Gm.T)
+    E = 2e9
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    if mode == "plane_stress":
+        lam = 2 * lam * mu / (lam + 2 * mu)
+    tr = np.trace(eps) + (Gm[0, 0] if mode == "axisymmetric" else 0.0)
+    sig = 2 * mu * eps + lam * tr * np.eye(2)
+    t = {"bottom": -sig[:, 1], "right": sig[:, 0], "top": sig[:, 1], "left": -sig[:, 0]}
+    d = {"mode": mode, "materials": {"m": {"E": E, "nu": nu}},
+         "regions": [{"name": "block", "material": "m", "rectangle": [x0, 0.0, x0 + 1, 1.0],
+                      "seeding": {"type": "random", "h": h, "lloyd": 10}}],
+         "bcs": [{"tag": k, "type": "traction", "t": v.tolist()} for k, v in t.items()],
+         "constraints": [{"near": [x0 + 0.5, 0.5], "gradient": G,
+                          "dofs": ["uy"] if mode == "axisymmetric" else ["ux", "uy", "theta"]}]}
+    return d, Gm, sig
+
+
+def check_patch_lloyd():
+    """Affine patch on Lloyd cells (consistent law, the default), nu = 0.25, 0.45, 0.49, in the
+    three modes: displacements and particle stresses exact to round-off."""
+    rows = []
+    for mode in ("plane_strain", "plane_stress", "axisymmetric"):
+        for nu in (0.25, 0.45, 0.49):
+            d, Gm, sig = patch_lloyd_scene(mode, nu)
+            r = _quiet_run(d)
+            U = r.seeds @ Gm.T
+            err_u = np.abs(r.u - U).max() / np.abs(U).max()
+            err_s = np.abs(r.stress[:, :3] - sig[[0, 1, 0], [0, 1, 1]]).max() / np.abs(sig).max()
+            rows.append(_row(f"patch lloyd {mode} nu={nu:g}", "max u, stress error (rel)",
+                             max(err_u, err_s), 0.0, 1.0, 1e-9,
+                             particles=r.summary["particles"]))
+    return rows
+
+
+def lame_stress_error(r) -> float:
+    """Largest particle stress error of a Lamé run over p (all components, hoop included)."""
+    x = r.seeds
+    if r.spec.mode == "axisymmetric":
+        srr, stt = C.lame_stress(np.c_[x[:, 0], 0 * x[:, 0]])
+        szz = r.spec.region_material["wall"].nu * (srr + stt)       # plane strain along z
+        return float(max(np.abs(r.stress[:, 0] - srr).max(), np.abs(r.stress[:, 1] - szz).max(),
+                         np.abs(r.stress[:, 3] - stt).max()) / C.P)
+    srr, stt = C.lame_stress(x)
+    rho = np.hypot(*x.T)
+    c, s = x[:, 0] / rho, x[:, 1] / rho
+    exact = np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
+    return float(np.abs(r.stress - exact).max() / C.P)
+
+
+def check_lame_curved():
+    """Stresses of the Lamé cylinder with curved boundaries and irregular cells.
+
+    - plane-strain quarter annulus, layered seeding along the arcs with the default chord
+      rule (one chord per boundary cell): largest particle stress error at two spacings and
+      its order (measured 8.0e-4, 2.0e-4: order 2.0);
+    - graded random cells (consistent law, nu = 0.3), axisymmetric slice refined towards
+      r = a (h_near = h/3): largest particle stress error and order (measured 1.1e-2 at 264
+      particles, 6.0e-3 at 966: order 0.9);
+    - the quarter annulus on conforming graded cells (measured 2.3e-2 at 1232 particles).
+    """
+    rows, errs = [], []
+    for h in (0.05, 0.025):
+        r = _quiet_run(C.lame_quarter(h, None, "layered"))
+        errs.append(lame_stress_error(r))
+        rows.append(_row(f"lame arcs layered h={h:g}", "max |sigma - exact| / p", errs[-1],
+                         0.0, 1.0, 1.5 * 0.8e-3 * (h / 0.05) ** 2,
+                         particles=r.summary["particles"]))
+    rows.append(_row("lame arcs layered", "observed order of max stress", math.log(
+        errs[0] / errs[1]) / math.log(2), 2.0, 1.0, 0.5))
+    errs = []
+    for h in (0.05, 0.025):
+        r = _quiet_run(C.lame_axisymmetric(h, h / 3, "random"))
+        errs.append(lame_stress_error(r))
+        rows.append(_row(f"lame graded random axi h={h:g}", "max |sigma - exact| / p",
+                         errs[-1], 0.0, 1.0, 0.015 if h == 0.05 else 0.008,
+                         particles=r.summary["particles"]))
+    order = math.log(errs[0] / errs[1]) / math.log(2)
+    rows.append(_row("lame graded random axi", "observed order >= 0.6", min(order, 1.0), 1.0,
+                     1.0, 0.4))
+    r = _quiet_run(C.lame_quarter(0.05, 0.05 / 3, "conforming"))
+    rows.append(_row("lame quarter conforming", "max |sigma - exact| / p",
+                     lame_stress_error(r), 0.0, 1.0, 0.03, particles=r.summary["particles"]))
+    return rows
+
+
+def check_kirsch(h_far=0.04, h_near=0.005):
+    """Plate with a hole (Kirsch), exact infinite-plate tractions on the outer edges given as
+    expressions: sigma_xx at the particle nearest the hole's top against the exact field
+    there (over 3 sigma_0), and the largest stress error along the symmetry line x = 0 (the
+    particles within h_near of it, over sigma_0). Measured (graded random, 918 particles):
+    0.3 % and 3.1 %; at 3 187 particles 0.06 % and 1.0 %."""
+    r = _quiet_run(C.kirsch(h_far, h_near, "random", rate=0.15))
+    x = r.seeds
+    exact = C.kirsch_stress(x)
+    i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
+    line = x[:, 0] < h_near
+    e_line = np.abs(r.stress[line] - exact[line]).max() / C.S0
+    n = r.summary["particles"]
+    return [_row("kirsch", "sigma_xx at the hole / 3 sigma_0", r.stress[i, 0] / (3 * C.S0),
+                 exact[i, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
+            _row("kirsch", "max error on x = 0 / sigma_0", e_line, 0.0, 1.0, 0.04,
+                 particles=n)]
+
+
+CHECKS = {"patch": check_patch, "patch_lloyd": check_patch_lloyd,
+          "lame_curved": check_lame_curved, "kirsch": check_kirsch, "patch_affine": check_patch_affine,
           "patch_axisymmetric": check_axisymmetric_patch, "lame": check_lame,
           "cantilever": check_cantilever, "girkmann": check_girkmann}
 

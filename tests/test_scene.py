@@ -266,7 +266,8 @@ def test_readme_documents_every_scene_key():
     from dem_static.scene import parse as P
     from dem_static.scene import parse_conditions as S
     from dem_static.scene import parse_geometry as PG
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    root = Path(__file__).resolve().parent.parent
+    readme = (root / "README.md").read_text() + (root / "docs" / "scene-format.md").read_text()
     keys = set(P.TOP_KEYS) | {k for v in PG.SEEDING_KEYS.values() for k in v} \
         | {k for v in S.BC_KEYS.values() for k in v} | set(S.SELECTORS) | {
         "E", "nu", "density", "h_far", "refinements", "rate", "name", "material",
