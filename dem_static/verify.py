@@ -219,9 +219,10 @@ def check_lame_curved():
     - plane-strain quarter annulus, layered seeding along the arcs with the default chord
       rule (one chord per boundary cell): largest particle stress error at two spacings and
       its order (measured 8.0e-4, 2.0e-4: order 2.0);
-    - graded random cells (consistent law, nu = 0.3), axisymmetric slice refined towards
-      r = a (h_near = h/3): largest particle stress error and order (measured 1.1e-2 at 264
-      particles, 6.0e-3 at 966: order 0.9);
+    - graded random cells (consistent law, nu = 0.3) refined towards r = a (h_near = h/3,
+      rate 0.25): the axisymmetric slice (measured 1.1e-2 at 264 particles, 6.0e-3 at 966:
+      order 0.9) and the plane-strain quarter annulus with 40 Lloyd iterations (1.7e-2 at
+      1 183 particles, 9.7e-3 at 4 632: order 0.8; with the default 10 iterations 1.5e-2);
     - the quarter annulus on conforming graded cells (measured 2.3e-2 at 1232 particles).
     """
     rows, errs = [], []
@@ -242,6 +243,16 @@ def check_lame_curved():
                          particles=r.summary["particles"]))
     order = math.log(errs[0] / errs[1]) / math.log(2)
     rows.append(_row("lame graded random axi", "observed order >= 0.6", min(order, 1.0), 1.0,
+                     1.0, 0.4))
+    errs = []
+    for h in (0.05, 0.025):
+        r = _quiet_run(C.lame_quarter(h, h / 3, "random", lloyd=40))
+        errs.append(lame_stress_error(r))
+        rows.append(_row(f"lame graded random plane h={h:g}", "max |sigma - exact| / p",
+                         errs[-1], 0.0, 1.0, 0.02 if h == 0.05 else 0.01,
+                         particles=r.summary["particles"]))
+    order = math.log(errs[0] / errs[1]) / math.log(2)
+    rows.append(_row("lame graded random plane", "observed order >= 0.6", min(order, 1.0), 1.0,
                      1.0, 0.4))
     r = _quiet_run(C.lame_quarter(0.05, 0.05 / 3, "conforming"))
     rows.append(_row("lame quarter conforming", "max |sigma - exact| / p",

@@ -20,7 +20,7 @@ import numpy as np
 import shapely
 
 from .geometry import Arc, GeometryError, Scene, size_breakpoints
-from .seeding import OFF_FOOT, SLIVER, boundary_cell_quality
+from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .tessellation import Tessellation, polygon_areas, polygon_first_moments
 from .voronoi import RegionCells, clipped_voronoi
@@ -92,14 +92,15 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     quality = boundary_cell_quality(tess)
     tess.stats["boundary_cells"] = quality
     poor = quality["off_foot"] + quality["sliver"]
-    if poor:
+    if poor and poor >= POOR_FRACTION * quality["cells"]:
+        worst = ", ".join(f"{v:.4g}" for v in quality["worst"])
         warnings.warn(
             f"{poor} of {quality['cells']} boundary cells are poor ({quality['off_foot']} with "
-            f"the free face's centroid more than {OFF_FOOT:g} cell sizes from the foot of the "
-            f"seed's perpendicular, {quality['sliver']} slivers with the seed within "
-            f"{SLIVER:g} cell sizes of its face): stresses there may be off by several %; "
-            f"seed such regions with type = \"conforming\" (any region) or \"layered\" "
-            f"(four-sided)", UserWarning, stacklevel=2)
+            f"the free face's centroid more than {OFF_FOOT:g} face lengths from the foot of "
+            f"the seed's perpendicular, {quality['sliver']} cut cells with the seed nearer "
+            f"to its face than {SLIVER:g} x the cell's depth; worst at ({worst})): stresses "
+            f"there may be off by several %; seed such regions with type = \"conforming\" "
+            f"(any region) or \"layered\" (four-sided)", UserWarning, stacklevel=2)
     tess.stats.update(chord_tol="spacing" if chord_tol is None else chord_tol,
                       max_sagitta=_max_sagitta(scene, polys), time=time.perf_counter() - t0)
     return tess

@@ -526,24 +526,36 @@ def _push_from_boundary(rp, x, movable, clear):
     return x
 
 
-#: A boundary cell is poor when its free face's centroid lies farther than this fraction of
-#: the cell's size (sqrt of its area) from the foot of the seed's perpendicular, or when the
-#: seed is nearer to its free face than SLIVER x the cell's size (verification/curved_study.py).
-OFF_FOOT = 0.25
+#: A boundary cell is poor when the centroid of its free face (on one edge) lies farther than
+#: OFF_FOOT x the face's length from the foot of the seed's perpendicular, or when its seed is
+#: nearer to that face than SLIVER x the cell's depth behind the seed (a cut cell: the seed
+#: near the boundary, the cell reaching far inside). Both ratios are scale-free, so thin but
+#: centred cells (layered shells) pass. :func:`meshing.tessellate` warns when at least
+#: POOR_FRACTION of the boundary cells are poor (measured in verification/curved_study.py:
+#: a lattice cut by an arc 2-7 %, random + Lloyd, conforming and layered 0-0.2 %).
+#: Faces shorter than SHORT x sqrt(cell area) (corner pieces) are not judged off their foot.
+OFF_FOOT = 0.4
 SLIVER = 0.3
+SHORT = 0.3
+POOR_FRACTION = 0.01
 
 
 def boundary_cell_quality(tess) -> dict:
-    """Poor boundary cells of a tessellation: per (cell, edge tag) group of free faces, the
-    offset of the group's length-weighted centroid from the foot of the seed's perpendicular
-    (along the group's mean normal) and the seed's distance to it, both over sqrt(cell area).
+    """Poor boundary cells of a tessellation (see :data:`OFF_FOOT`, :data:`SLIVER`).
 
-    Returns ``dict(cells, off_foot, sliver, max_offset, min_distance)``: the number of
-    boundary cells, of cells off their foot (> OFF_FOOT), of slivers (< SLIVER) and the
-    extreme ratios.
+    Per (cell, edge tag) group of free faces: ``offset`` is the distance from the group's
+    length-weighted centroid to the foot of the seed's perpendicular (along the group's mean
+    normal) over the group's length; ``distance`` is the seed's distance to the face over the
+    depth of the cell behind the seed (the largest extent of its vertices from the seed
+    against the normal).
+
+    Returns ``dict(cells, off_foot, sliver, max_offset, min_distance, worst)``: the number of
+    boundary cells, of cells off their foot, of cut cells, the extreme ratios and the seed of
+    the worst cell.
     """
     if tess.n_faces == 0:
-        return dict(cells=0, off_foot=0, sliver=0, max_offset=0.0, min_distance=np.inf)
+        return dict(cells=0, off_foot=0, sliver=0, max_offset=0.0, min_distance=np.inf,
+                    worst=None)
     key = tess.face_cell.astype(np.int64) * (len(tess.tags) + 1) + tess.face_tag
     groups, g = np.unique(key, return_inverse=True)
     n = len(groups)
@@ -557,12 +569,21 @@ def boundary_cell_quality(tess) -> dict:
     d = c - tess.seeds[cell]
     normal = np.einsum("ij,ij->i", d, nrm)
     tangential = np.hypot(*(d - normal[:, None] * nrm).T)
-    size = np.sqrt(tess.area[cell])
-    off, dist = tangential / size, normal / size
+    counts = np.diff(tess.cell_offsets)[cell]
+    grp = np.repeat(np.arange(n), counts)
+    vidx = np.repeat(tess.cell_offsets[cell] - np.r_[0, np.cumsum(counts)[:-1]], counts) \
+        + np.arange(counts.sum())
+    behind = np.einsum("ij,ij->i", tess.seeds[cell][grp] - tess.cell_vertices[vidx], nrm[grp])
+    depth = np.full(n, -np.inf)
+    np.maximum.at(depth, grp, behind)
+    off, dist = tangential / L, normal / np.maximum(depth, 1e-300)
+    off[L < SHORT * np.sqrt(tess.area[cell])] = 0.0      # corner pieces: little load
     bad_off = np.zeros(tess.n_cells, bool)
     bad_off[cell[off > OFF_FOOT]] = True
     bad_sliver = np.zeros(tess.n_cells, bool)
     bad_sliver[cell[dist < SLIVER]] = True
+    score = np.maximum(off / OFF_FOOT, SLIVER / np.maximum(dist, 1e-300))
+    worst = tuple(float(v) for v in tess.seeds[cell[int(np.argmax(score))]])
     return dict(cells=int(len(np.unique(cell))), off_foot=int(bad_off.sum()),
                 sliver=int(bad_sliver.sum()), max_offset=float(off.max()),
-                min_distance=float(dist.min()))
+                min_distance=float(dist.min()), worst=worst)

@@ -73,9 +73,12 @@ def quality(lines):
              Arc((0, 0), 0.1, math.pi / 2, 0, "hole")]
     g = SizeField(0.05, [Refinement(None, 0.01, 0.25, arc=(0, 0, 0.1, 0, math.pi / 2))])
     lines += ["## 2. Boundary cells by seeding (default chord rule)", "",
-              "Per boundary cell and edge: the offset of the free face's centroid from the foot"
-              " of the seed's perpendicular and the seed's distance to it, over sqrt(cell "
-              "area); warned above 0.25 (off foot) and below 0.3 (sliver).", "",
+              "Per boundary cell and edge: `offset` = distance from the free face's centroid to "
+              "the foot of the seed's perpendicular over the face length (faces shorter than "
+              "0.3 sqrt(area) skipped); `distance` = the seed's distance to the face over the "
+              "cell's depth behind the seed. Poor: offset > 0.4 (off foot) or distance < 0.3 "
+              "(cut cell); tessellate warns when at least 1 % of the boundary cells are poor.",
+              "",
               "| domain | seeding | cells | chords per arc cell | max offset | min distance |"
               " off foot | slivers |", "|---|---|---|---|---|---|---|---|"]
     for dname, geo, tags, h in (("quarter annulus", ring, ("inner", "outer"), 0.05),
@@ -99,16 +102,17 @@ def lame(lines):
     lines += ["## 3. Lamé cylinder on graded cells (h_near = h/3 at r = a, rate 0.25)", "",
               "| mode | seeding | h | particles | max stress error / p | order (in h) |",
               "|---|---|---|---|---|---|"]
-    hs = (0.1, 0.05, 0.025)
+    hs = (0.1, 0.05, 0.025, 0.0125)
     for mode, make in (("axisymmetric", C.lame_axisymmetric), ("plane strain", C.lame_quarter)):
-        for kind in ("random", "conforming"):
+        for kind, lloyd in (("random", 10), ("random", 40), ("conforming", 10),
+                            ("conforming", 40)):
             errs, ns = [], []
             for h in hs:
-                r = run(make(h, h / 3, kind))
+                r = run(make(h, h / 3, kind, lloyd=lloyd))
                 errs.append(lame_stress_error(r))
                 ns.append(r.summary["particles"])
             for h, n, e, o in zip(hs, ns, errs, orders(hs, errs)):
-                lines.append(f"| {mode} | {kind} | {h:g} | {n} | {e:.2e} | {o} |")
+                lines.append(f"| {mode} | {kind}, lloyd {lloyd} | {h:g} | {n} | {e:.2e} | {o} |")
     lines.append("")
 
 
@@ -117,15 +121,15 @@ def kirsch(lines):
               "expressions, rate 0.15)", "",
               "| seeding | h_far / h_near | particles | sigma_xx at hole particle / exact - 1 |"
               " max error on x = 0 / s0 | max error anywhere / s0 |", "|---|---|---|---|---|---|"]
-    for kind in ("random", "conforming"):
-        for hf, hn in ((0.08, 0.01), (0.04, 0.005), (0.02, 0.0025)):
-            r = run(C.kirsch(hf, hn, kind, rate=0.15))
+    for kind, lloyd in (("random", 10), ("random", 40), ("conforming", 10)):
+        for hf, hn in ((0.08, 0.01), (0.04, 0.005), (0.02, 0.0025), (0.01, 0.00125)):
+            r = run(C.kirsch(hf, hn, kind, rate=0.15, lloyd=lloyd))
             x = r.seeds
             ex = C.kirsch_stress(x)
             i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
             line = x[:, 0] < hn
             e = np.abs(r.stress - ex).max(1) / C.S0
-            lines.append(f"| {kind} | {hf:g} / {hn:g} | {r.summary['particles']} | "
+            lines.append(f"| {kind}, lloyd {lloyd} | {hf:g} / {hn:g} | {r.summary['particles']} | "
                          f"{r.stress[i, 0] / ex[i, 0] - 1:+.2e} | {e[line].max():.2e} | "
                          f"{e.max():.2e} |")
     lines.append("")
@@ -138,7 +142,7 @@ def main():
              "nu = 0.3, direct solver).", ""]
     for part in (chord_rule, quality, lame, kirsch):
         part(lines)
-        print("\n".join(lines), flush=True) if part is kirsch else None
+        print(f"{part.__name__} done at {time.time() - t0:.0f} s", flush=True)
     lines.append(f"Total time {time.time() - t0:.0f} s.")
     (RESULTS / "curved_study.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -27,7 +27,7 @@ def _seeding(kind, h_far, h_near, edge, rate=0.25, lloyd=10, seed=0):
 
 
 def lame_quarter(h_far=0.1, h_near=None, seeding="conforming", nu=NU, layers=None,
-                 chord_tol=None) -> dict:
+                 chord_tol=None, lloyd=10) -> dict:
     """Plane-strain quarter annulus a <= r <= b, 0 <= phi <= 90 deg, pressure P inside.
 
     ``seeding``: "conforming", "random" (graded towards the inner arc when ``h_near``) or
@@ -36,7 +36,7 @@ def lame_quarter(h_far=0.1, h_near=None, seeding="conforming", nu=NU, layers=Non
         sd = {"type": "layered", "layers": layers or max(1, round((B - A) / h_far)),
               "h": h_far, "sides": [1, 3]}
     else:
-        sd = _seeding(seeding, h_far, h_near, "inner")
+        sd = _seeding(seeding, h_far, h_near, "inner", lloyd=lloyd)
     d = {"mode": "plane_strain", "title": "lame quarter",
          "materials": {"steel": {"E": E, "nu": nu}},
          "regions": [{"name": "wall", "material": "steel", "seeding": sd, "boundary": [
@@ -53,13 +53,13 @@ def lame_quarter(h_far=0.1, h_near=None, seeding="conforming", nu=NU, layers=Non
     return d
 
 
-def lame_axisymmetric(h_far=0.1, h_near=None, seeding="conforming", nu=NU) -> dict:
+def lame_axisymmetric(h_far=0.1, h_near=None, seeding="conforming", nu=NU, lloyd=10) -> dict:
     """The (r, z) slice [a, b] x [0, 0.5] between rollers, pressure P on r = a."""
     return {"mode": "axisymmetric", "title": "lame axisymmetric",
             "materials": {"steel": {"E": E, "nu": nu}},
             "regions": [{"name": "wall", "material": "steel", "rectangle": [A, 0.0, B, 0.5],
                          "tags": ["bottom", "outer", "top", "inner"],
-                         "seeding": _seeding(seeding, h_far, h_near, "inner")}],
+                         "seeding": _seeding(seeding, h_far, h_near, "inner", lloyd=lloyd)}],
             "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "top", "type": "roller"},
                     {"tag": "inner", "type": "pressure", "p": P}]}
 
@@ -88,11 +88,11 @@ def kirsch_expressions(a=HOLE, s=S0) -> dict:
     return {k: v.format(a=repr(a), s=repr(s)) for k, v in _KIRSCH.items()}
 
 
-def kirsch(h_far=0.05, h_near=0.01, seeding="conforming", nu=NU, rate=0.25) -> dict:
+def kirsch(h_far=0.05, h_near=0.01, seeding="conforming", nu=NU, rate=0.25, lloyd=10) -> dict:
     """Quarter plate [0, SIDE]^2 minus the hole r < HOLE: rollers on x = 0 and y = 0, the
     exact Kirsch tractions on x = SIDE and y = SIDE (expressions), free hole; plane strain."""
     k = kirsch_expressions()
-    sd = _seeding(seeding, h_far, h_near, "hole", rate=rate)
+    sd = _seeding(seeding, h_far, h_near, "hole", rate=rate, lloyd=lloyd)
     return {"mode": "plane_strain", "title": "kirsch",
             "materials": {"steel": {"E": E, "nu": nu}},
             "regions": [{"name": "plate", "material": "steel", "seeding": sd, "boundary": [
