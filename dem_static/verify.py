@@ -260,22 +260,33 @@ def check_lame_curved():
     return rows
 
 
-def check_kirsch(h_far=0.04, h_near=0.005):
+def check_kirsch(h_far=0.02, h_near=0.0025):
     """Plate with a hole (Kirsch), exact infinite-plate tractions on the outer edges given as
-    expressions: sigma_xx at the particle nearest the hole's top against the exact field
-    there (over 3 sigma_0), and the largest stress error along the symmetry line x = 0 (the
-    particles within h_near of it, over sigma_0). Measured (graded random, 918 particles):
-    0.3 % and 3.1 %; at 3 187 particles 0.06 % and 1.0 %."""
+    expressions, graded random cells: sigma_xx at the particle nearest the hole's top against
+    the exact field at its seed, the recovered surface stress there
+    (:func:`dem_static.recovery.surface_stress`) against the exact 3 sigma_0-field at the face,
+    and the largest particle stress error along the symmetry line x = 0 (particles within
+    h_near of it, over sigma_0). Measured (3 187 particles): 0.06 %, 0.30 %, 1.00 %; at 918
+    particles 0.3 %, 2.7 %, 3.1 %; at 12 087 the line error is 0.73 %
+    (verification/curved_study.py)."""
+    from .recovery import recover, surface_stress
     r = _quiet_run(C.kirsch(h_far, h_near, "random", rate=0.15))
     x = r.seeds
     exact = C.kirsch_stress(x)
     i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
     line = x[:, 0] < h_near
     e_line = np.abs(r.stress[line] - exact[line]).max() / C.S0
+    p = r.problem
+    hole = p.faces("hole")
+    c = p.model.face_c[hole]
+    k = int(np.argmin(np.hypot(c[:, 0], c[:, 1] - C.HOLE)))
+    surf = surface_stress(p, recover(p, r.solution, r.stress), hole[[k]])[0, 0]
     n = r.summary["particles"]
-    return [_row("kirsch", "sigma_xx at the hole / 3 sigma_0", r.stress[i, 0] / (3 * C.S0),
+    return [_row("kirsch", "particle sigma_xx at hole / 3 s0", r.stress[i, 0] / (3 * C.S0),
                  exact[i, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
-            _row("kirsch", "max error on x = 0 / sigma_0", e_line, 0.0, 1.0, 0.04,
+            _row("kirsch", "surface sigma_xx at hole / 3 s0", surf / (3 * C.S0),
+                 C.kirsch_stress(c[[k]])[0, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
+            _row("kirsch", "max error on x = 0 / s0", e_line, 0.0, 1.0, 0.0105,
                  particles=n)]
 
 

@@ -177,5 +177,5 @@ def test_expression_traction_equals_the_callable():
 def test_curved_verify_rows_pass():
     from dem_static.verify import run_checks
     rows = run_checks(only=["patch_lloyd", "kirsch", "lame_curved"])
-    assert len(rows) == 21 and all(r["passed"] for r in rows), \
+    assert len(rows) == 22 and all(r["passed"] for r in rows), \
         [r for r in rows if not r["passed"]]

@@ -18,6 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from dem_static.gallery import curved as C          # noqa: E402
+from dem_static.recovery import recover, surface_stress  # noqa: E402
 from dem_static.scene import run_scene              # noqa: E402
 from dem_static.verify import lame_stress_error     # noqa: E402
 from meshing import (Arc, Conforming, Lattice, Layered, RandomSeeding, Refinement,  # noqa: E402
@@ -120,7 +121,9 @@ def kirsch(lines):
     lines += ["## 4. Kirsch plate (hole a = 0.1, quarter plate 1 x 1, exact tractions as "
               "expressions, rate 0.15)", "",
               "| seeding | h_far / h_near | particles | sigma_xx at hole particle / exact - 1 |"
-              " max error on x = 0 / s0 | max error anywhere / s0 |", "|---|---|---|---|---|---|"]
+              " recovered surface sigma_xx at hole / exact - 1 |"
+              " max error on x = 0 / s0 | max error anywhere / s0 |",
+              "|---|---|---|---|---|---|---|"]
     for kind, lloyd in (("random", 10), ("random", 40), ("conforming", 10)):
         for hf, hn in ((0.08, 0.01), (0.04, 0.005), (0.02, 0.0025), (0.01, 0.00125)):
             r = run(C.kirsch(hf, hn, kind, rate=0.15, lloyd=lloyd))
@@ -129,8 +132,15 @@ def kirsch(lines):
             i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
             line = x[:, 0] < hn
             e = np.abs(r.stress - ex).max(1) / C.S0
+            p = r.problem
+            hole = p.faces("hole")
+            c = p.model.face_c[hole]
+            k = int(np.argmin(np.hypot(c[:, 0], c[:, 1] - C.HOLE)))
+            surf = surface_stress(p, recover(p, r.solution, r.stress), hole[[k]])[0, 0]
+            surf_err = surf / C.kirsch_stress(c[[k]])[0, 0] - 1
             lines.append(f"| {kind}, lloyd {lloyd} | {hf:g} / {hn:g} | {r.summary['particles']} | "
-                         f"{r.stress[i, 0] / ex[i, 0] - 1:+.2e} | {e[line].max():.2e} | "
+                         f"{r.stress[i, 0] / ex[i, 0] - 1:+.2e} | {surf_err:+.2e} | "
+                         f"{e[line].max():.2e} | "
                          f"{e.max():.2e} |")
     lines.append("")
 
