@@ -127,7 +127,7 @@ def _graded(junction, far, rate):
 def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_lloyd=10,
           ring="hex", ring_size=None, shell_rate=None, ring_far=None, ring_rate=None,
           weight_torque=True, seed=0, hoop="seed", volumetric=None, solver="direct",
-          tol=None) -> dict:
+          tol=None, collar=None) -> dict:
     """The benchmark as a scene dict (for :func:`dem_static.run_scene`); see
     :func:`parameters` for the spacings.
 
@@ -137,6 +137,14 @@ def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
     ``rate``) and is Lloyd-relaxed ``ring_lloyd`` times; a lattice ring is uniform.
     ``weight_torque``: the shell's weight with its moment about each seed (the
     work-equivalent load of the particle's rigid motion).
+
+    ``collar`` (a number of columns n, default none): the ring's corner at the junction
+    becomes a layered region "collar" (ring material) that continues the shell's layers into
+    the ring: the quadrilateral P_in, P_in - (0, d), P_out + (d, 0), P_out with
+    d = sqrt(2) n junction (its mid-line is n junction spacings long), n columns of the
+    shell's junction spacing. The shell's cut cells then meet a structured band instead
+    of the ring lattice's arbitrary phase (the cause of the scatter of M on coarse rings,
+    verification/results/girkmann_scatter.md); the ring lattice starts ``collar`` away.
     """
     p = parameters(size, junction_size, layers, rate, shell_rate, ring, ring_size)
     junction, far = p["junction_size"], p["size"]
@@ -156,13 +164,37 @@ def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
         dict(arc, radius=RI, start_deg=DEG_AXIS, end_deg=DEG_CUT, tag="inner"),
     ], seeding=dict(type="layered", layers=p["layers"], sides=[1, 3],
                     h=_graded(junction, far, p["shell_rate"])))
-    ring_region = dict(name="ring", material="ring", boundary=[
-        dict(type="segment", start=list(P_IN), end=list(B1), tag="ring_inner"),
-        dict(type="segment", start=list(B1), end=list(B2), tag="base"),
-        dict(type="segment", start=list(B2), end=list(B3), tag="ring_outer"),
-        dict(type="segment", start=list(B3), end=list(P_OUT), tag="ring_top"),
-        dict(type="segment", start=list(P_OUT), end=list(P_IN)),             # cut (interface)
-    ], seeding=ring_seeding)
+    if collar is None:
+        ring_region = dict(name="ring", material="ring", boundary=[
+            dict(type="segment", start=list(P_IN), end=list(B1), tag="ring_inner"),
+            dict(type="segment", start=list(B1), end=list(B2), tag="base"),
+            dict(type="segment", start=list(B2), end=list(B3), tag="ring_outer"),
+            dict(type="segment", start=list(B3), end=list(P_OUT), tag="ring_top"),
+            dict(type="segment", start=list(P_OUT), end=list(P_IN)),         # cut (interface)
+        ], seeding=ring_seeding)
+        regions, junction = [shell, ring_region], "shell|ring"
+    else:
+        if int(collar) != collar or collar < 1:
+            raise ValueError(f"collar must be a positive number of columns, got {collar!r}")
+        d = math.sqrt(2.0) * int(collar) * junction
+        if d > 0.5 * (B_RING - H):
+            raise ValueError(f"collar of {collar} columns of {junction} m is deeper than "
+                             f"half the ring ({d:.3g} m)")
+        c_in, c_out = [P_IN[0], P_IN[1] - d], [P_OUT[0] + d, P_OUT[1]]
+        collar_region = dict(name="collar", material="ring", boundary=[
+            dict(type="segment", start=list(P_OUT), end=list(P_IN)),         # cut (interface)
+            dict(type="segment", start=list(P_IN), end=c_in, tag="ring_inner"),
+            dict(type="segment", start=c_in, end=c_out),                     # into the ring
+            dict(type="segment", start=c_out, end=list(P_OUT), tag="ring_top"),
+        ], seeding=dict(type="layered", layers=p["layers"], sides=[1, 3], h=junction))
+        ring_region = dict(name="ring", material="ring", boundary=[
+            dict(type="segment", start=c_in, end=list(B1), tag="ring_inner"),
+            dict(type="segment", start=list(B1), end=list(B2), tag="base"),
+            dict(type="segment", start=list(B2), end=list(B3), tag="ring_outer"),
+            dict(type="segment", start=list(B3), end=c_out, tag="ring_top"),
+            dict(type="segment", start=c_out, end=c_in),                     # collar|ring
+        ], seeding=ring_seeding)
+        regions, junction = [shell, collar_region, ring_region], "shell|collar"
     solver_table = dict(type=solver)
     extra = {} if volumetric is None else dict(volumetric=volumetric)
     if tol is not None:
@@ -171,13 +203,13 @@ def scene(size=None, junction_size=None, layers=None, rate=0.15, beta=1.0, ring_
         title="girkmann", mode="axisymmetric", beta=float(beta), hoop=hoop, **extra,
         description="Girkmann shell on a stiffening ring (axisymmetric), weightless ring",
         materials=dict(shell=dict(E=E, nu=NU, density=DENSITY), ring=dict(E=E, nu=NU)),
-        regions=[shell, ring_region],
+        regions=regions,
         bcs=[dict(tag="base", type="pressure", p="balance")],
         body_forces=[dict(region="shell", gravity=[0.0, -GRAVITY], moment=bool(weight_torque))],
         constraints=[dict(near=[R0 + A_RING / 2, Z0], region="ring", uy=0.0)],
-        sections=[dict(name="junction", interface="shell|ring", side="shell",
+        sections=[dict(name="junction", interface=junction, side="shell",
                        point=[RC, ZC], normal=list(CUT_NORMAL)),
-                  dict(name="junction_ring", interface="shell|ring", side="ring",
+                  dict(name="junction_ring", interface=junction, side=junction.split("|")[1],
                        point=[RC, ZC], normal=[-CUT_NORMAL[0], -CUT_NORMAL[1]])],
         solver=solver_table)
 
@@ -271,7 +303,7 @@ def report(result, parameters=None) -> dict:
         M_max=float(M_b[k]), phi_max_deg=math.degrees(phi_b[k]),
         M_max_distance=float(RM * (ALPHA - phi_b[k])),
         particles=s["particles"], shell_particles=s["regions"]["shell"],
-        ring_particles=s["regions"]["ring"], dofs=s["dofs"],
+        ring_particles=s["regions"]["ring"] + s["regions"].get("collar", 0), dofs=s["dofs"],
         junction_links=s["sections"]["junction"]["links"],
         residual=s["residual"], iterations=s["iterations"], reaction=reaction,
         weight_per_radian=float(weight),
@@ -288,3 +320,32 @@ def run(vtk=None, progress=None, **params) -> dict:
     from ..scene import run_scene
     result = run_scene(scene(**params), vtk=vtk, write=vtk is not None, progress=progress)
     return report(result, _resolved(params))
+
+
+def pipeline(**params) -> dict:
+    """The benchmark's solve pipeline only, timed in-process: validate and mesh the scene,
+    build the model and loads, assemble, solve, and the two junction resultants (no stresses,
+    moment curve or outputs). What the speed comparisons with other solvers time.
+
+    Returns Q, M, their errors, the counts and ``time`` (s, the whole pipeline) with the
+    stage ``times``.
+    """
+    import time
+    from ..post import link_forces
+    from ..scene import Stages, build_problem
+    from ..scene.run import section_results
+    from ..solvers import solve
+
+    t0 = time.perf_counter()
+    stages = Stages()
+    problem, spec = build_problem(scene(**params), stages)
+    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
+                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+    spec.sections = spec.sections[:1]            # the shell side is Q and M
+    sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
+    total = time.perf_counter() - t0
+    Q, M = sec["Q"], sec["M"]
+    return dict(Q=Q, M=M, Q_error=(Q - REFERENCE["Q"]) / REFERENCE["Q"],
+                M_error=(M - REFERENCE["M"]) / abs(REFERENCE["M"]),
+                particles=int(problem.model.n_particles), dofs=3 * int(problem.model.n_particles),
+                time=total, times=dict(stages.times))

@@ -1,0 +1,121 @@
+"""Recipes for ``dem-static girkmann --target PCT``: worst error over neighbouring meshes, and cost.
+
+    python3 -m verification.girkmann_target [--quick]
+
+For every candidate recipe (a dict of :func:`dem_static.gallery.girkmann.scene` parameters)
+the benchmark runs on the 27 neighbouring meshes junction size x {0.9, 1, 1.1}, shell rate
+x {0.8, 1, 1.25} and three ring variants (ring seeds 0, 1, 2 for a random ring; for a lattice
+ring, whose seeding has no randomness, its spacing x {0.9, 1, 1.1}, which moves the lattice's
+phase against the junction). The recipe's bound is the worst |Q| and |M| error over those 27
+meshes (against Devloo et al.); its cost is the median of 3 in-process pipeline times
+(:func:`dem_static.gallery.girkmann.pipeline`: mesh -> model -> assemble -> solve ->
+resultants) of the recipe itself.
+
+Writes verification/results/girkmann_target.md and .json. The recipe table of
+dem_static/gallery/girkmann.py (``RECIPES``) is copied from the printed ``RECIPES = ...``
+block: bounds are the measured worst errors rounded up to 0.01 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import platform
+import statistics
+
+from dem_static.gallery import girkmann as G
+
+from verification.common import RESULTS
+
+# candidates, cheapest first (every one with the layered collar: see girkmann_scatter.md)
+CANDIDATES = [
+    dict(junction_size=0.03, size=0.1, shell_rate=0.3, ring="hex", ring_size=0.06, collar=3),
+    dict(junction_size=0.02, size=0.1, shell_rate=0.3, ring="hex", ring_size=0.05, collar=4),
+    dict(junction_size=0.02, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.05, collar=4),
+    dict(junction_size=0.015, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.04, collar=4),
+    dict(junction_size=0.01, size=0.05, shell_rate=0.15, ring="hex", ring_size=0.03, collar=4),
+    dict(junction_size=0.0075, size=0.05, shell_rate=0.1, ring="hex", ring_size=0.02, collar=4),
+    dict(junction_size=0.005, size=0.05, shell_rate=0.05, ring="hex", ring_size=0.015, collar=4),
+    dict(junction_size=0.0035, size=0.05, shell_rate=0.02, ring="hex", ring_size=0.01, collar=4),
+]
+FACTORS = (0.9, 1.0, 1.1)
+RATE_FACTORS = (0.8, 1.0, 1.25)
+
+
+def neighbours(recipe):
+    """The 27 neighbouring parameter sets of ``recipe``."""
+    ring_variants = ([dict(seed=s) for s in (0, 1, 2)] if recipe["ring"] == "random" else
+                     [dict(ring_size=recipe["ring_size"] * f) for f in FACTORS])
+    for fj, fr, rv in itertools.product(FACTORS, RATE_FACTORS, ring_variants):
+        p = dict(recipe)
+        p.update(junction_size=recipe["junction_size"] * fj,
+                 shell_rate=recipe["shell_rate"] * fr, **rv)
+        yield p
+
+
+def study(recipe, repeats=3):
+    rows = []
+    for p in neighbours(recipe):
+        r = G.pipeline(**p)
+        rows.append(dict(params=p, Q_error_pct=100 * r["Q_error"], M_error_pct=100 * r["M_error"],
+                         particles=r["particles"]))
+    times = [G.pipeline(**recipe)["time"] for _ in range(repeats)]
+    me = G.pipeline(**recipe)
+    worst_Q = max(abs(r["Q_error_pct"]) for r in rows)
+    worst_M = max(abs(r["M_error_pct"]) for r in rows)
+    return dict(recipe=recipe, particles=me["particles"], Q_error_pct=100 * me["Q_error"],
+                M_error_pct=100 * me["M_error"], worst_Q_pct=worst_Q, worst_M_pct=worst_M,
+                worst_pct=max(worst_Q, worst_M),
+                M_range_pct=[min(r["M_error_pct"] for r in rows),
+                             max(r["M_error_pct"] for r in rows)],
+                time_s=statistics.median(times), times_s=times, neighbours=rows)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the three cheapest candidates only")
+    args = ap.parse_args(argv)
+    cands = CANDIDATES[:3] if args.quick else CANDIDATES
+    out = []
+    for c in cands:
+        s = study(c)
+        out.append(s)
+        print(f"{s['particles']:6d} particles  worst |Q| {s['worst_Q_pct']:.3f} %  worst |M| "
+              f"{s['worst_M_pct']:.3f} %  (M {s['M_range_pct'][0]:+.3f}..{s['M_range_pct'][1]:+.3f})"
+              f"  time {s['time_s']:.3f} s  {c}", flush=True)
+    RESULTS.mkdir(exist_ok=True)
+    meta = dict(machine=platform.node(), python=platform.python_version())
+    (RESULTS / "girkmann_target.json").write_text(json.dumps(dict(meta=meta, studies=out),
+                                                             indent=1, default=float))
+    lines = ["# Girkmann recipes: worst error over neighbouring meshes, and cost", "",
+             "Regenerate: `python3 -m verification.girkmann_target` (times depend on the load).",
+             "Neighbours: junction size x {0.9, 1, 1.1}, shell rate x {0.8, 1, 1.25}, "
+             "ring lattice spacing x {0.9, 1, 1.1} (ring seeds 0-2 for a random ring): 27 "
+             "meshes per recipe. Time: median of 3 in-process pipelines "
+             "(`girkmann.pipeline`: mesh -> model -> assemble -> solve -> resultants).", "",
+             "| particles | Q err % | M err % | worst abs Q % | worst abs M % | M range % | "
+             "time s | recipe |", "|---|---|---|---|---|---|---|---|"]
+    for s in out:
+        lines.append(f"| {s['particles']} | {s['Q_error_pct']:+.3f} | {s['M_error_pct']:+.3f} | "
+                     f"{s['worst_Q_pct']:.3f} | {s['worst_M_pct']:.3f} | "
+                     f"{s['M_range_pct'][0]:+.3f}..{s['M_range_pct'][1]:+.3f} | "
+                     f"{s['time_s']:.3f} | `{json.dumps(s['recipe'])}` |")
+    # the table for dem_static/gallery/girkmann.py: cheapest first, only recipes that beat
+    # every cheaper one on the bound
+    table, best = [], math.inf
+    for s in sorted(out, key=lambda s: s["time_s"]):
+        bound = math.ceil(100 * s["worst_pct"] - 1e-9) / 100
+        if bound < best:
+            table.append((bound, s["time_s"], s["recipe"]))
+            best = bound
+    block = ["RECIPES = ("] + [f"    ({b}, {t:.3f}, {r!r})," for b, t, r in table] + [")"]
+    lines += ["", "Recipe table (bound %, time s, parameters), cheapest first, for "
+              "dem_static/gallery/girkmann.py:", "", "```python", *block, "```"]
+    (RESULTS / "girkmann_target.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(block))
+
+
+if __name__ == "__main__":
+    main()
