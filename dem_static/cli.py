@@ -3,7 +3,7 @@
     dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
-                        [--vtk PATH] [--json] [--quiet]
+                        [--collar N] [--target PCT] [--vtk PATH] [--json] [--quiet]
     dem-static --version          (also: python -m dem_static ...)
 
 Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
@@ -22,7 +22,18 @@ def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
-                  shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
+                  shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far,
+                  collar=args.collar)
+    chosen = None
+    if args.target is not None:
+        given = [f"--{k.replace('_', '-')}" for k in ("size", "junction_size", "layers",
+                                                      "shell_rate", "ring_size", "ring_far",
+                                                      "collar")
+                 if params[k] is not None]
+        if given:
+            raise ValueError(f"--target picks the mesh; drop {', '.join(given)}")
+        chosen = G.recipe(args.target)
+        params.update(chosen[2])
     if args.write_scene:            # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
         from dem_static.scene.spec import dump_toml
@@ -32,13 +43,22 @@ def _girkmann(args) -> int:
         return 0
     out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args), **params).items()
            if not k.startswith("_")}
+    if chosen is not None:
+        out["target"] = dict(target_pct=args.target, bound_pct=chosen[0], recipe=chosen[2],
+                             study_time_s=chosen[1])
     if args.json:
         print(json.dumps(out))
         return 0
     p, ref = out["parameters"], G.REFERENCE
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
+    if chosen is not None:
+        print(f"  target {args.target} %: recipe " + " ".join(
+            f"--{k.replace('_', '-')} {v}" for k, v in chosen[2].items()) +
+            f"; guaranteed |Q|, |M| errors <= {chosen[0]} % over neighbouring meshes "
+            f"(verification/results/girkmann_target.md)")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
-          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law {p['hoop']}")
+          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law "
+          f"{p['hoop']}, collar {p['collar'] or 'none'}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
     print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
@@ -107,6 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ring lattice spacing, or the random ring's spacing at the junction")
     g.add_argument("--ring-far", type=float, default=None,
                    help="random ring: spacing far from the junction")
+    g.add_argument("--collar", type=int, default=None,
+                   help="columns of the layered ring band continuing the shell's layers at "
+                        "the junction (default none)")
+    g.add_argument("--target", type=float, default=None, metavar="PCT",
+                   help="pick the cheapest measured recipe whose Q and M errors stay <= PCT "
+                        "%% over neighbouring meshes (verification/results/girkmann_target.md)")
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

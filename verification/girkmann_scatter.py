@@ -1,0 +1,66 @@
+"""Controlled experiments on the scatter of the Girkmann M error on coarse meshes.
+
+    python3 -m verification.girkmann_scatter [NAME ...]
+
+Each experiment sweeps one mesh parameter with everything else fixed and prints the range and
+standard deviation of the Q and M errors (%, against Devloo et al.) and the M error of every
+point. Names: base_<ring>, E1_fine_ring, E2_ring_size, E2b_ring_seed, E3_no_torque,
+E4_seed_law, C1_collar_ring_size, C2_collar_ring_seed, C3_collar_<ring> (all by default).
+The evidence and its reading: verification/results/girkmann_scatter.md.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from dem_static.gallery import girkmann as G
+
+JS = tuple(np.round(np.arange(0.0125, 0.03001, 0.00125), 5))   # 0.0125 .. 0.03 m
+RING_SIZES = tuple(np.round(np.linspace(0.016, 0.024, 9), 4))
+BASE = dict(shell_rate=0.2)
+EXPERIMENTS = {
+    "base_hex": ("junction_size", JS, dict(BASE, ring="hex")),
+    "base_square": ("junction_size", JS, dict(BASE, ring="square")),
+    "base_random0": ("junction_size", JS, dict(BASE, ring="random", seed=0)),
+    "base_random1": ("junction_size", JS, dict(BASE, ring="random", seed=1)),
+    "base_random2": ("junction_size", JS, dict(BASE, ring="random", seed=2)),
+    "E1_fine_ring": ("junction_size", JS, dict(BASE, ring="hex", ring_size=0.005)),
+    "E2_ring_size": ("ring_size", RING_SIZES, dict(BASE, junction_size=0.02, ring="hex")),
+    "E2b_ring_seed": ("seed", range(8), dict(BASE, junction_size=0.02, ring="random")),
+    "E3_no_torque": ("junction_size", JS, dict(BASE, ring="hex", weight_torque=False)),
+    "E4_seed_law": ("junction_size", JS, dict(BASE, ring="hex", volumetric="seed",
+                                              hoop="cell")),
+    "C1_collar_ring_size": ("ring_size", RING_SIZES, dict(BASE, junction_size=0.02, ring="hex",
+                                                          collar=4)),
+    "C2_collar_ring_seed": ("seed", range(8), dict(BASE, junction_size=0.02, ring="random",
+                                                   collar=4)),
+    "C3_collar_hex": ("junction_size", JS, dict(BASE, ring="hex", collar=4)),
+    "C3_collar_square": ("junction_size", JS, dict(BASE, ring="square", collar=4)),
+    "C3_collar_random1": ("junction_size", JS, dict(BASE, ring="random", seed=1, collar=4)),
+}
+
+
+def sweep(var, values, base):
+    Q, M = [], []
+    for v in values:
+        p = dict(base)
+        p[var] = int(v) if var == "seed" else float(v)
+        r = G.pipeline(**p)
+        Q.append(100 * r["Q_error"])
+        M.append(100 * r["M_error"])
+    return np.array(Q), np.array(M)
+
+
+def main(argv=None):
+    names = (sys.argv[1:] if argv is None else argv) or list(EXPERIMENTS)
+    for name in names:
+        var, values, base = EXPERIMENTS[name]
+        Q, M = sweep(var, values, base)
+        print(f"{name:20s} M {M.min():+.3f}..{M.max():+.3f} sd {M.std():.3f} | Q {Q.min():+.3f}.."
+              f"{Q.max():+.3f} | M: " + " ".join(f"{m:+.2f}" for m in M), flush=True)
+
+
+if __name__ == "__main__":
+    main()
