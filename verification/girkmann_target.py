@@ -31,15 +31,19 @@ from verification.common import RESULTS
 
 # candidates, cheapest first (every one with the layered collar: see girkmann_scatter.md)
 CANDIDATES = [
-    dict(junction_size=0.03, size=0.1, shell_rate=0.3, ring="hex", ring_size=0.06, collar=3),
-    dict(junction_size=0.02, size=0.1, shell_rate=0.3, ring="hex", ring_size=0.05, collar=4),
+    dict(junction_size=0.04, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.08, collar=2),
+    dict(junction_size=0.03, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.06, collar=3),
+    dict(junction_size=0.03, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.06, collar=3),
+    dict(junction_size=0.02, size=0.07, shell_rate=0.2, ring="hex", ring_size=0.05, collar=4),
     dict(junction_size=0.02, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.05, collar=4),
     dict(junction_size=0.015, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.04, collar=4),
     dict(junction_size=0.01, size=0.05, shell_rate=0.15, ring="hex", ring_size=0.03, collar=4),
     dict(junction_size=0.0075, size=0.05, shell_rate=0.1, ring="hex", ring_size=0.02, collar=4),
-    dict(junction_size=0.005, size=0.05, shell_rate=0.05, ring="hex", ring_size=0.015, collar=4),
-    dict(junction_size=0.0035, size=0.05, shell_rate=0.02, ring="hex", ring_size=0.01, collar=4),
 ]
+# measured and dropped (first study, 2026-12-16): size 0.1 with shell rate 0.3 (junction 0.03
+# or 0.02: worst M 0.63 %, 0.59 %, the shell too coarse where its moment peaks); junction 0.005
+# and 0.0035 with collar 4 (worst M 0.34 %, 0.19 %: the collar adds about +0.25 % on fine
+# junctions, see girkmann_scatter.md)
 FACTORS = (0.9, 1.0, 1.1)
 RATE_FACTORS = (0.8, 1.0, 1.25)
 

@@ -73,11 +73,13 @@ RINGS = ("random", "square", "hex")
 # x {0.8, 1, 1.25}, ring lattice spacing x {0.9, 1, 1.1}), rounded up to 0.01 %; the time
 # is the median of 3 in-process :func:`pipeline` runs on the study's (shared, loaded) machine.
 RECIPES = (
-    (0.64, 0.219, {'junction_size': 0.03, 'size': 0.1, 'shell_rate': 0.3, 'ring': 'hex', 'ring_size': 0.06, 'collar': 3}),
-    (0.59, 0.248, {'junction_size': 0.02, 'size': 0.1, 'shell_rate': 0.3, 'ring': 'hex', 'ring_size': 0.05, 'collar': 4}),
-    (0.27, 0.264, {'junction_size': 0.02, 'size': 0.05, 'shell_rate': 0.2, 'ring': 'hex', 'ring_size': 0.05, 'collar': 4}),
-    (0.23, 0.443, {'junction_size': 0.01, 'size': 0.05, 'shell_rate': 0.15, 'ring': 'hex', 'ring_size': 0.03, 'collar': 4}),
-    (0.13, 1.068, {'junction_size': 0.0075, 'size': 0.05, 'shell_rate': 0.1, 'ring': 'hex', 'ring_size': 0.02, 'collar': 4}),
+    (0.41, 0.198, {'junction_size': 0.03, 'size': 0.07, 'shell_rate': 0.25, 'ring': 'hex', 'ring_size': 0.06, 'collar': 3}),
+    (0.37, 0.201, {'junction_size': 0.02, 'size': 0.07, 'shell_rate': 0.2, 'ring': 'hex', 'ring_size': 0.05, 'collar': 4}),
+    (0.29, 0.246, {'junction_size': 0.03, 'size': 0.05, 'shell_rate': 0.2, 'ring': 'hex', 'ring_size': 0.06, 'collar': 3}),
+    (0.28, 0.333, {'junction_size': 0.015, 'size': 0.05, 'shell_rate': 0.2, 'ring': 'hex', 'ring_size': 0.04, 'collar': 4}),
+    (0.27, 0.401, {'junction_size': 0.02, 'size': 0.05, 'shell_rate': 0.2, 'ring': 'hex', 'ring_size': 0.05, 'collar': 4}),
+    (0.23, 0.552, {'junction_size': 0.01, 'size': 0.05, 'shell_rate': 0.15, 'ring': 'hex', 'ring_size': 0.03, 'collar': 4}),
+    (0.13, 0.790, {'junction_size': 0.0075, 'size': 0.05, 'shell_rate': 0.1, 'ring': 'hex', 'ring_size': 0.02, 'collar': 4}),
 )
 
 
@@ -363,10 +365,67 @@ def run(vtk=None, progress=None, **params) -> dict:
     return report(result, _resolved(params))
 
 
-def pipeline(**params) -> dict:
+class blas_threads:
+    """Context manager: at most ``n`` OpenBLAS threads inside (``None``: unchanged), for the
+    OpenBLAS libraries loaded by numpy and scipy (found in /proc/self/maps; elsewhere a
+    no-op). Restores the previous counts on exit.
+
+    >>> import numpy as np
+    >>> with blas_threads(1):
+    ...     float(np.ones(4) @ np.ones(4))
+    4.0
+    """
+
+    _NAMES = (("scipy_openblas_set_num_threads64_", "scipy_openblas_get_num_threads64_"),
+              ("scipy_openblas_set_num_threads", "scipy_openblas_get_num_threads"),
+              ("openblas_set_num_threads", "openblas_get_num_threads"))
+
+    def __init__(self, n):
+        self.n, self.saved = n, []
+
+    @classmethod
+    def _libraries(cls):
+        import ctypes
+        try:
+            with open("/proc/self/maps") as f:
+                paths = {line.split()[-1] for line in f
+                         if "openblas" in line.rsplit("/", 1)[-1].lower()}
+        except OSError:
+            return []
+        out = []
+        for path in sorted(paths):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for set_name, get_name in cls._NAMES:
+                if hasattr(lib, set_name) and hasattr(lib, get_name):
+                    out.append((getattr(lib, set_name), getattr(lib, get_name)))
+                    break
+        return out
+
+    def __enter__(self):
+        if self.n is not None:
+            for setter, getter in self._libraries():
+                self.saved.append((setter, int(getter())))
+                setter(int(self.n))
+        return self
+
+    def __exit__(self, *exc):
+        for setter, n in self.saved:
+            setter(n)
+        self.saved = []
+        return False
+
+
+def pipeline(small=True, **params) -> dict:
     """The benchmark's solve pipeline only, timed in-process: validate and mesh the scene,
-    build the model and loads, assemble, solve, and the two junction resultants (no stresses,
+    build the model and loads, assemble, solve, and the junction resultants (no stresses,
     moment curve or outputs). What the speed comparisons with other solvers time.
+
+    ``small``: run with one BLAS thread (:func:`blas_threads`); on the benchmark's small
+    meshes every BLAS call is a few microseconds of work, and waking OpenBLAS's thread pool
+    costs more than that (tens of milliseconds per call on a loaded machine).
 
     Returns Q, M, their errors, the counts and ``time`` (s, the whole pipeline) with the
     stage ``times``.
@@ -379,11 +438,12 @@ def pipeline(**params) -> dict:
 
     t0 = time.perf_counter()
     stages = Stages()
-    problem, spec = build_problem(scene(**params), stages)
-    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
-                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
-    spec.sections = spec.sections[:1]            # the shell side is Q and M
-    sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
+    with blas_threads(1 if small else None):
+        problem, spec = build_problem(scene(**params), stages)
+        sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
+                         tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+        spec.sections = spec.sections[:1]            # the shell side is Q and M
+        sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
     total = time.perf_counter() - t0
     Q, M = sec["Q"], sec["M"]
     return dict(Q=Q, M=M, Q_error=(Q - REFERENCE["Q"]) / REFERENCE["Q"],
