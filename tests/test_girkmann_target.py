@@ -18,8 +18,8 @@ SHELL = dict(junction_size=0.02, shell_rate=0.2, ring="hex")
 
 def test_collar_removes_the_ring_lattice_phase_from_M():
     """Same shell, ring lattice spacing 0.018 / 0.022 m (its phase against the cut moves).
-    Measured: without the collar M moves by 0.47 % (+0.17 % / -0.30 %); with 4 collar columns
-    by 0.02 % (scatter sd 0.009 % over 0.016-0.024 m). A regression to half the old
+    Measured: without the collar M moves by 0.52 % (+0.22 % / -0.30 %); with 4 collar columns
+    by 0.01 % (scatter sd 0.005 % over 0.016-0.024 m). A regression to half the old
     sensitivity fails the first bound."""
     def M(**kw):
         return [100 * G.pipeline(**SHELL, ring_size=h, **kw)["M_error"] for h in (0.018, 0.022)]
