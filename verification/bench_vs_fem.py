@@ -56,13 +56,14 @@ def main(argv=None):
     print(f"FEM: {Path(FEM_SCRIPT).name} {' '.join(a.fem_args)}")
     G.pipeline(**params)                       # warm-up (imports, caches) for both sides
     run_fem(a.fem_args)
-    dem_t, fem_t = [], []
+    dem_t, fem_t, stages = [], [], []
     for k in range(a.pairs):
         d = G.pipeline(**params)
         f = run_fem(a.fem_args)
         fe_q = 100 * (f["Q"] - G.Q_REF) / G.Q_REF
         fe_m = 100 * (f["M"] - G.M_REF) / abs(G.M_REF)
         dem_t.append(d["time"])
+        stages.append(d["times"])
         fem_t.append(f["time"])
         print(f"pair {k + 1}: DEM {d['time']:.3f} s ({d['particles']} particles, Q "
               f"{100 * d['Q_error']:+.3f} %, M {100 * d['M_error']:+.3f} %)  FEM {f['time']:.3f} s "
@@ -72,6 +73,8 @@ def main(argv=None):
     ratios = [d / f for d, f in zip(dem_t, fem_t)]
     print(f"medians: DEM {md:.3f} s, FEM {mf:.3f} s, ratio of medians {md / mf:.2f}, "
           f"median pair ratio {statistics.median(ratios):.2f}")
+    print("DEM stage medians (s): " + ", ".join(
+        f"{k} {statistics.median(t[k] for t in stages):.3f}" for k in stages[0]))
     return 0
 
 

@@ -4,8 +4,9 @@
 
 Each experiment sweeps one mesh parameter with everything else fixed and prints the range and
 standard deviation of the Q and M errors (%, against Devloo et al.) and the M error of every
-point. Names: base_<ring>, E1_fine_ring, E2_ring_size, E2b_ring_seed, E3_no_torque,
-E4_seed_law, C1_collar_ring_size, C2_collar_ring_seed, C3_collar_<ring> (all by default).
+point. Names: base_<ring>, E1_fine_ring, E2_ring_size, E2b_ring_seed, E5_shell_rate,
+E3_no_torque, E4_seed_law, C1_collar_ring_size, C2_collar_ring_seed, C3_collar_<ring>,
+C4_collar_shell_rate (all by default).
 The evidence and its reading: verification/results/girkmann_scatter.md.
 """
 
@@ -19,6 +20,7 @@ from dem_static.gallery import girkmann as G
 
 JS = tuple(np.round(np.arange(0.0125, 0.03001, 0.00125), 5))   # 0.0125 .. 0.03 m
 RING_SIZES = tuple(np.round(np.linspace(0.016, 0.024, 9), 4))
+RATES = tuple(np.round(np.linspace(0.1, 0.3, 9), 3))
 BASE = dict(shell_rate=0.2)
 EXPERIMENTS = {
     "base_hex": ("junction_size", JS, dict(BASE, ring="hex")),
@@ -29,6 +31,9 @@ EXPERIMENTS = {
     "E1_fine_ring": ("junction_size", JS, dict(BASE, ring="hex", ring_size=0.005)),
     "E2_ring_size": ("ring_size", RING_SIZES, dict(BASE, junction_size=0.02, ring="hex")),
     "E2b_ring_seed": ("seed", range(8), dict(BASE, junction_size=0.02, ring="random")),
+    "E5_shell_rate": ("shell_rate", RATES, dict(junction_size=0.02, ring="hex")),
+    "C4_collar_shell_rate": ("shell_rate", RATES, dict(junction_size=0.02, ring="hex",
+                                                       collar=4)),
     "E3_no_torque": ("junction_size", JS, dict(BASE, ring="hex", weight_torque=False)),
     "E4_seed_law": ("junction_size", JS, dict(BASE, ring="hex", volumetric="seed",
                                               hoop="cell")),

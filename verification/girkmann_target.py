@@ -7,9 +7,9 @@ the benchmark runs on the 27 neighbouring meshes junction size x {0.9, 1, 1.1}, 
 x {0.8, 1, 1.25} and three ring variants (ring seeds 0, 1, 2 for a random ring; for a lattice
 ring, whose seeding has no randomness, its spacing x {0.9, 1, 1.1}, which moves the lattice's
 phase against the junction). The recipe's bound is the worst |Q| and |M| error over those 27
-meshes (against Devloo et al.); its cost is the median of 3 in-process pipeline times
+meshes (against Devloo et al.); its cost is the median of 5 in-process pipeline times
 (:func:`dem_static.gallery.girkmann.pipeline`: mesh -> model -> assemble -> solve ->
-resultants) of the recipe itself.
+resultants) of the recipe itself, after a warm-up run.
 
 Writes verification/results/girkmann_target.md and .json. The recipe table of
 dem_static/gallery/girkmann.py (``RECIPES``) is copied from the printed ``RECIPES = ...``
@@ -29,7 +29,8 @@ from dem_static.gallery import girkmann as G
 
 from verification.common import RESULTS
 
-# candidates, cheapest first (every one with the layered collar: see girkmann_scatter.md)
+# candidates, cheapest first: coarse junctions with the layered collar (girkmann_scatter.md),
+# and the default mesh (fine junction and ring, no collar: the collar biases fine junctions)
 CANDIDATES = [
     dict(junction_size=0.04, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.08, collar=2),
     dict(junction_size=0.03, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.06, collar=3),
@@ -39,6 +40,8 @@ CANDIDATES = [
     dict(junction_size=0.015, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.04, collar=4),
     dict(junction_size=0.01, size=0.05, shell_rate=0.15, ring="hex", ring_size=0.03, collar=4),
     dict(junction_size=0.0075, size=0.05, shell_rate=0.1, ring="hex", ring_size=0.02, collar=4),
+    dict(junction_size=G.JUNCTION_SIZE, size=G.FAR_SIZE, shell_rate=G.SHELL_RATE, ring="hex",
+         ring_size=G.RING_SIZE),
 ]
 # measured and dropped (first study, 2026-12-16): size 0.1 with shell rate 0.3 (junction 0.03
 # or 0.02: worst M 0.63 %, 0.59 %, the shell too coarse where its moment peaks); junction 0.005
@@ -59,14 +62,14 @@ def neighbours(recipe):
         yield p
 
 
-def study(recipe, repeats=3):
+def study(recipe, repeats=5):
     rows = []
     for p in neighbours(recipe):
         r = G.pipeline(**p)
         rows.append(dict(params=p, Q_error_pct=100 * r["Q_error"], M_error_pct=100 * r["M_error"],
                          particles=r["particles"]))
-    times = [G.pipeline(**recipe)["time"] for _ in range(repeats)]
     me = G.pipeline(**recipe)
+    times = [G.pipeline(**recipe)["time"] for _ in range(repeats)]
     worst_Q = max(abs(r["Q_error_pct"]) for r in rows)
     worst_M = max(abs(r["M_error_pct"]) for r in rows)
     return dict(recipe=recipe, particles=me["particles"], Q_error_pct=100 * me["Q_error"],
@@ -97,7 +100,7 @@ def main(argv=None):
              "Regenerate: `python3 -m verification.girkmann_target` (times depend on the load).",
              "Neighbours: junction size x {0.9, 1, 1.1}, shell rate x {0.8, 1, 1.25}, "
              "ring lattice spacing x {0.9, 1, 1.1} (ring seeds 0-2 for a random ring): 27 "
-             "meshes per recipe. Time: median of 3 in-process pipelines "
+             "meshes per recipe. Time: median of 5 in-process pipelines "
              "(`girkmann.pipeline`: mesh -> model -> assemble -> solve -> resultants).", "",
              "| particles | Q err % | M err % | worst abs Q % | worst abs M % | M range % | "
              "time s | recipe |", "|---|---|---|---|---|---|---|---|"]

@@ -442,6 +442,8 @@ def pipeline(small=True, **params) -> dict:
         problem, spec = build_problem(scene(**params), stages)
         sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
                          tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+        stages.times["assemble"] = sol.info["assemble_time"]
+        stages.times["solve"] -= sol.info["assemble_time"]
         spec.sections = spec.sections[:1]            # the shell side is Q and M
         sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
     total = time.perf_counter() - t0
