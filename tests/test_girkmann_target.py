@@ -93,3 +93,16 @@ def test_blas_threads_restores_and_computes():
     assert np.array_equal(inside, a @ a.T)
     with G.blas_threads(None) as ctx:
         assert ctx.saved == []
+
+
+@pytest.mark.parametrize("owner", ["shell", "collar"])
+def test_collar_owner_decides_whose_cut_column_is_mirrored(owner):
+    """With the shell owning the cut its cut column stays on its radial line (all layers at one
+    distance from the cut); with the collar owning it the column follows the collar's fan."""
+    from meshing import tessellate
+    tess = tessellate(G.mesh_scene(**SHELL, ring_size=0.05, collar=4, collar_owner=owner))
+    x = tess.seeds[np.asarray(tess.region) == 0]
+    phi = np.arctan2(x[:, 0], x[:, 1])
+    first = np.sort(G.ALPHA - phi)[:3]          # the 3 layers of the cut column (angles)
+    spread = np.ptp(first) / first.mean()
+    assert (spread < 1e-6) if owner == "shell" else (spread > 0.05), first

@@ -6,7 +6,8 @@ Each experiment sweeps one mesh parameter with everything else fixed and prints 
 standard deviation of the Q and M errors (%, against Devloo et al.) and the M error of every
 point. Names: base_<ring>, E1_fine_ring, E2_ring_size, E2b_ring_seed, E5_shell_rate,
 E3_no_torque, E4_seed_law, C1_collar_ring_size, C2_collar_ring_seed, C3_collar_<ring>,
-C4_collar_shell_rate (all by default).
+C4_collar_shell_rate, the collar ones with the collar owning the cut (suffix _cown), F0/F1 on a
+fine junction (all by default).
 The evidence and its reading: verification/results/girkmann_scatter.md.
 """
 
@@ -45,13 +46,27 @@ EXPERIMENTS = {
     "C3_collar_square": ("junction_size", JS, dict(BASE, ring="square", collar=4)),
     "C3_collar_random1": ("junction_size", JS, dict(BASE, ring="random", seed=1, collar=4)),
 }
+# the same collar experiments with the collar owning the cut (its tilted first column
+# mirrored into the shell): names ending in _cown
+EXPERIMENTS.update({name + "_cown": (var, values, dict(base, collar_owner="collar"))
+                    for name, (var, values, base) in list(EXPERIMENTS.items())
+                    if "collar" in base})
+EXPERIMENTS["F1_collar_fine"] = ("collar", (4, 8, 12), dict(junction_size=0.005,
+                                                             shell_rate=0.05, ring="hex",
+                                                             ring_size=0.01))
+EXPERIMENTS["F1_collar_fine_cown"] = ("collar", (4, 8, 12), dict(junction_size=0.005,
+                                                                  shell_rate=0.05, ring="hex",
+                                                                  ring_size=0.01,
+                                                                  collar_owner="collar"))
+EXPERIMENTS["F0_no_collar_fine"] = ("ring_size", (0.005, 0.0075, 0.01),
+                                    dict(junction_size=0.005, shell_rate=0.05, ring="hex"))
 
 
 def sweep(var, values, base):
     Q, M = [], []
     for v in values:
         p = dict(base)
-        p[var] = int(v) if var == "seed" else float(v)
+        p[var] = int(v) if var in ("seed", "collar") else float(v)
         r = G.pipeline(**p)
         Q.append(100 * r["Q_error"])
         M.append(100 * r["M_error"])

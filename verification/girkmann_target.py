@@ -29,24 +29,29 @@ from dem_static.gallery import girkmann as G
 
 from verification.common import RESULTS
 
-# candidates, cheapest first: coarse junctions with the layered collar (girkmann_scatter.md),
-# and the default mesh (fine junction and ring, no collar: the collar biases fine junctions)
+# candidates: the layered collar (girkmann_scatter.md) owning nothing ("shell": the shell's
+# cut column mirrored into the collar, the default) or the cut ("collar": coarse junctions)
+_C = dict(ring="hex")
 CANDIDATES = [
-    dict(junction_size=0.04, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.08, collar=2),
-    dict(junction_size=0.03, size=0.07, shell_rate=0.25, ring="hex", ring_size=0.06, collar=3),
-    dict(junction_size=0.03, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.06, collar=3),
-    dict(junction_size=0.02, size=0.07, shell_rate=0.2, ring="hex", ring_size=0.05, collar=4),
-    dict(junction_size=0.02, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.05, collar=4),
-    dict(junction_size=0.015, size=0.05, shell_rate=0.2, ring="hex", ring_size=0.04, collar=4),
-    dict(junction_size=0.01, size=0.05, shell_rate=0.15, ring="hex", ring_size=0.03, collar=4),
-    dict(junction_size=0.0075, size=0.05, shell_rate=0.1, ring="hex", ring_size=0.02, collar=4),
-    dict(junction_size=G.JUNCTION_SIZE, size=G.FAR_SIZE, shell_rate=G.SHELL_RATE, ring="hex",
-         ring_size=G.RING_SIZE),
+    dict(_C, junction_size=0.03, size=0.07, shell_rate=0.25, ring_size=0.06, collar=3,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.03, size=0.05, shell_rate=0.2, ring_size=0.06, collar=3,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.02, size=0.07, shell_rate=0.2, ring_size=0.05, collar=4,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.02, size=0.05, shell_rate=0.2, ring_size=0.05, collar=4,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.02, size=0.05, shell_rate=0.2, ring_size=0.05, collar=4),
+    dict(_C, junction_size=0.015, size=0.07, shell_rate=0.25, ring_size=0.05, collar=4),
+    dict(_C, junction_size=0.015, size=0.05, shell_rate=0.2, ring_size=0.04, collar=4),
+    dict(_C, junction_size=0.01, size=0.05, shell_rate=0.15, ring_size=0.03, collar=5),
+    dict(_C, junction_size=0.0075, size=0.05, shell_rate=0.1, ring_size=0.02, collar=6),
+    dict(_C, junction_size=0.005, size=0.05, shell_rate=0.05, ring_size=0.01, collar=8),
 ]
-# measured and dropped (first study, 2026-12-16): size 0.1 with shell rate 0.3 (junction 0.03
-# or 0.02: worst M 0.63 %, 0.59 %, the shell too coarse where its moment peaks); junction 0.005
-# and 0.0035 with collar 4 (worst M 0.34 %, 0.19 %: the collar adds about +0.25 % on fine
-# junctions, see girkmann_scatter.md)
+# measured and dropped (first studies, 2026-12-16, collar owning the cut): size 0.1 with shell
+# rate 0.3 (worst M 0.63 %, 0.59 %: the shell too coarse where its moment peaks); junction
+# 0.04 (one layer among the neighbours: worst M 0.45 %); junction 0.005 and 0.0035 with the
+# collar owning the cut (worst M 0.34 %, 0.19 %: its tilted first column biases fine junctions)
 FACTORS = (0.9, 1.0, 1.1)
 RATE_FACTORS = (0.8, 1.0, 1.25)
 
