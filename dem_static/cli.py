@@ -4,7 +4,8 @@
                    [--target-error PCT]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
-                        [--collar N] [--target PCT] [--vtk PATH] [--json] [--quiet]
+                        [--collar N] [--collar-owner shell|collar] [--target PCT]
+                        [--vtk PATH] [--json] [--quiet]
     dem-static --version          (also: python -m dem_static ...)
 
 Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
@@ -25,17 +26,19 @@ def _girkmann(args) -> int:
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   volumetric=args.volumetric,
                   shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far,
-                  collar=args.collar)
+                  collar=args.collar, collar_owner=args.collar_owner)
     chosen = None
     if args.target is not None:
         given = [f"--{k.replace('_', '-')}" for k in ("size", "junction_size", "layers",
                                                       "shell_rate", "ring_size", "ring_far",
-                                                      "collar")
+                                                      "collar", "collar_owner")
                  if params[k] is not None]
         if given:
             raise ValueError(f"--target picks the mesh; drop {', '.join(given)}")
         chosen = G.recipe(args.target)
         params.update(chosen[2])
+    if params["collar_owner"] is None:
+        del params["collar_owner"]
     if args.write_scene:            # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
         from dem_static.scene.spec import dump_toml
@@ -144,6 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--collar", type=int, default=None,
                    help="columns of the layered ring band continuing the shell's layers at "
                         "the junction (default none)")
+    g.add_argument("--collar-owner", choices=("shell", "collar"), default=None,
+                   help="which side's cut column is mirrored across the junction (default "
+                        "shell; see docs/girkmann-target.md)")
     g.add_argument("--target", type=float, default=None, metavar="PCT",
                    help="pick the cheapest measured recipe whose Q and M errors stay <= PCT "
                         "%% over neighbouring meshes (verification/results/girkmann_target.md)")

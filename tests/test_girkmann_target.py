@@ -106,3 +106,16 @@ def test_collar_owner_decides_whose_cut_column_is_mirrored(owner):
     first = np.sort(G.ALPHA - phi)[:3]          # the 3 layers of the cut column (angles)
     spread = np.ptp(first) / first.mean()
     assert (spread < 1e-6) if owner == "shell" else (spread > 0.05), first
+
+
+def test_printed_recipe_options_reproduce_the_recipe(capsys):
+    """The options that ``--target`` prints are valid options that give the same mesh."""
+    from dem_static.cli import build_parser
+    p = InProcess(capsys, "girkmann", "--target", 0.35, "--quiet")
+    assert p.returncode == 0, p.stderr
+    line = next(ln for ln in p.stdout.splitlines() if "recipe --" in ln)
+    options = line.split("recipe ", 1)[1].split(";")[0].split()
+    args = build_parser().parse_args(["girkmann", *options])
+    _, _, params = G.recipe(0.35)
+    for k, v in params.items():
+        assert getattr(args, k) == v, k
