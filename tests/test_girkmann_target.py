@@ -86,15 +86,6 @@ def test_pipeline_matches_the_full_run():
     assert p["time"] > 0 and set(p["times"]) >= {"mesh", "model", "solve", "post"}
 
 
-def test_blas_threads_restores_and_computes():
-    a = np.arange(12.0).reshape(3, 4)
-    with G.blas_threads(1):
-        inside = a @ a.T
-    assert np.array_equal(inside, a @ a.T)
-    with G.blas_threads(None) as ctx:
-        assert ctx.saved == []
-
-
 @pytest.mark.parametrize("owner", ["shell", "collar"])
 def test_collar_owner_decides_whose_cut_column_is_mirrored(owner):
     """With the shell owning the cut its cut column stays on its radial line (all layers at one

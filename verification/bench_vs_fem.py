@@ -11,14 +11,21 @@ interpreter start-up). Prints every pair with its ratio DEM / FEM, then the medi
 The peer (../shared/peers/girkmann_fem.py, scikit-fem + gmsh) runs in its own environment,
 ``FEM_PYTHON`` (default /work/fem-peer/bin/python; set up as the peers' README says), never
 imported here; ``FEM_SCRIPT`` overrides the script's path. Without them the benchmark prints
-why and exits 0.
+why and exits 0. Both sides run with ``OPENBLAS_NUM_THREADS`` (default 1, see below).
 """
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread for both sides (set before numpy loads; the peer's process inherits it): on
+# these small problems OpenBLAS's thread pool costs more than it computes on a shared machine
+# (DEM solve 0.034 -> 0.015 s here; the peer's time does not change). Override with
+# OPENBLAS_NUM_THREADS in the environment.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import ast
-import os
 import re
 import statistics
 import subprocess
@@ -53,7 +60,8 @@ def main(argv=None):
         return 0
     bound, _, params = G.recipe(a.target)
     print(f"DEM: dem-static girkmann --target {a.target} -> {params} (guaranteed {bound} %)")
-    print(f"FEM: {Path(FEM_SCRIPT).name} {' '.join(a.fem_args)}")
+    print(f"FEM: {Path(FEM_SCRIPT).name} {' '.join(a.fem_args)}; both with "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
     G.pipeline(**params)                       # warm-up (imports, caches) for both sides
     run_fem(a.fem_args)
     dem_t, fem_t, stages = [], [], []

@@ -376,87 +376,28 @@ def run(vtk=None, progress=None, **params) -> dict:
     return report(result, _resolved(params))
 
 
-class blas_threads:
-    """Context manager: at most ``n`` OpenBLAS threads inside (``None``: unchanged), for the
-    OpenBLAS libraries loaded by numpy and scipy (found in /proc/self/maps; elsewhere a
-    no-op). Restores the previous counts on exit.
-
-    >>> import numpy as np
-    >>> with blas_threads(1):
-    ...     float(np.ones(4) @ np.ones(4))
-    4.0
-    """
-
-    _NAMES = (("scipy_openblas_set_num_threads64_", "scipy_openblas_get_num_threads64_"),
-              ("scipy_openblas_set_num_threads", "scipy_openblas_get_num_threads"),
-              ("openblas_set_num_threads", "openblas_get_num_threads"))
-
-    def __init__(self, n):
-        self.n, self.saved = n, []
-
-    @classmethod
-    def _libraries(cls):
-        import ctypes
-        try:
-            with open("/proc/self/maps") as f:
-                paths = {line.split()[-1] for line in f
-                         if "openblas" in line.rsplit("/", 1)[-1].lower()}
-        except OSError:
-            return []
-        out = []
-        for path in sorted(paths):
-            try:
-                lib = ctypes.CDLL(path)
-            except OSError:
-                continue
-            for set_name, get_name in cls._NAMES:
-                if hasattr(lib, set_name) and hasattr(lib, get_name):
-                    out.append((getattr(lib, set_name), getattr(lib, get_name)))
-                    break
-        return out
-
-    def __enter__(self):
-        if self.n is not None:
-            for setter, getter in self._libraries():
-                self.saved.append((setter, int(getter())))
-                setter(int(self.n))
-        return self
-
-    def __exit__(self, *exc):
-        for setter, n in self.saved:
-            setter(n)
-        self.saved = []
-        return False
-
-
-def pipeline(small=True, **params) -> dict:
+def pipeline(**params) -> dict:
     """The benchmark's solve pipeline only, timed in-process: validate and mesh the scene,
     build the model and loads, assemble, solve, and the junction resultants (no stresses,
     moment curve or outputs). What the speed comparisons with other solvers time.
-
-    ``small``: run with one BLAS thread (:func:`blas_threads`); on the benchmark's small
-    meshes every BLAS call is a few microseconds of work, and waking OpenBLAS's thread pool
-    costs more than that (tens of milliseconds per call on a loaded machine).
 
     Returns Q, M, their errors, the counts and ``time`` (s, the whole pipeline) with the
     stage ``times``.
     """
     import time
-    from ..post import link_forces
     from ..scene import Stages, build_problem
     from ..scene.run import section_results
     from ..solvers import solve
 
     t0 = time.perf_counter()
     stages = Stages()
-    with blas_threads(1 if small else None):
-        problem, spec = build_problem(scene(**params), stages)
-        sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
-                         tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
-        stages.times["assemble"] = sol.info["assemble_time"]
-        stages.times["solve"] -= sol.info["assemble_time"]
-        spec.sections = spec.sections[:1]            # the shell side is Q and M
-        sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
+    problem, spec = build_problem(scene(**params), stages)
+    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
+                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"])
+    stages.times["assemble"] = sol.info["assemble_time"]
+    stages.times["solve"] -= sol.info["assemble_time"]
+    spec.sections = spec.sections[:1]            # the shell side is Q and M
+    sec = stages.run("post", section_results, problem, sol, spec)["junction"]["per_length"]
     total = time.perf_counter() - t0
     Q, M = sec["Q"], sec["M"]
     return dict(Q=Q, M=M, Q_error=(Q - REFERENCE["Q"]) / REFERENCE["Q"],
