@@ -33,25 +33,38 @@ from verification.common import RESULTS
 # cut column mirrored into the collar, the default) or the cut ("collar": coarse junctions)
 _C = dict(ring="hex")
 CANDIDATES = [
+    # shell graded slowly (rate 0.02-0.03) to a coarse far size: the edge zone (the moment
+    # peaks 0.77 m from the junction) stays fine, the membrane part far away is cheap
+    dict(_C, junction_size=0.04, size=0.15, shell_rate=0.02, ring_size=0.08, collar=2,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.03, size=0.2, shell_rate=0.02, ring_size=0.06, collar=3,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.03, size=0.15, shell_rate=0.02, ring_size=0.06, collar=3,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.03, size=0.1, shell_rate=0.03, ring_size=0.06, collar=3,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.02, size=0.15, shell_rate=0.02, ring_size=0.05, collar=4,
+         collar_owner="collar"),
+    dict(_C, junction_size=0.015, size=0.15, shell_rate=0.02, ring_size=0.05, collar=4),
+    dict(_C, junction_size=0.01, size=0.15, shell_rate=0.02, ring_size=0.03, collar=5),
+    # shell graded fast (rate 0.2-0.25) to 0.05-0.07 m
     dict(_C, junction_size=0.03, size=0.07, shell_rate=0.25, ring_size=0.06, collar=3,
          collar_owner="collar"),
     dict(_C, junction_size=0.03, size=0.05, shell_rate=0.2, ring_size=0.06, collar=3,
          collar_owner="collar"),
-    dict(_C, junction_size=0.02, size=0.07, shell_rate=0.2, ring_size=0.05, collar=4,
-         collar_owner="collar"),
     dict(_C, junction_size=0.02, size=0.05, shell_rate=0.2, ring_size=0.05, collar=4,
          collar_owner="collar"),
-    dict(_C, junction_size=0.02, size=0.05, shell_rate=0.2, ring_size=0.05, collar=4),
-    dict(_C, junction_size=0.015, size=0.07, shell_rate=0.25, ring_size=0.05, collar=4),
     dict(_C, junction_size=0.015, size=0.05, shell_rate=0.2, ring_size=0.04, collar=4),
     dict(_C, junction_size=0.01, size=0.05, shell_rate=0.15, ring_size=0.03, collar=5),
     dict(_C, junction_size=0.0075, size=0.05, shell_rate=0.1, ring_size=0.02, collar=6),
-    dict(_C, junction_size=0.005, size=0.05, shell_rate=0.05, ring_size=0.01, collar=8),
 ]
 # measured and dropped (first studies, 2026-12-16, collar owning the cut): size 0.1 with shell
 # rate 0.3 (worst M 0.63 %, 0.59 %: the shell too coarse where its moment peaks); junction
 # 0.04 (one layer among the neighbours: worst M 0.45 %); junction 0.005 and 0.0035 with the
-# collar owning the cut (worst M 0.34 %, 0.19 %: its tilted first column biases fine junctions)
+# collar owning the cut (worst M 0.34 %, 0.19 %: its tilted first column biases fine junctions);
+# second study: junction 0.02 m far 0.07 m (collar owns, 0.36 %), 0.02 m far 0.05 m (shell
+# owns, 0.29 %), 0.015 m far 0.07 m (0.11 %, slower than far 0.05 m), 0.005 m far 0.05 m
+# (shell owns, 0.069 %, 1.0 s)
 FACTORS = (0.9, 1.0, 1.1)
 RATE_FACTORS = (0.8, 1.0, 1.25)
 

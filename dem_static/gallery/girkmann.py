@@ -78,11 +78,10 @@ OWN = 1.0 + 1e-6
 # x {0.8, 1, 1.25}, ring lattice spacing x {0.9, 1, 1.1}), rounded up to 0.01 %; the time
 # is the median of 5 in-process :func:`pipeline` runs on the study's (shared, loaded) machine.
 RECIPES = (
-    (0.41, 0.119, {'ring': 'hex', 'junction_size': 0.03, 'size': 0.07, 'shell_rate': 0.25, 'ring_size': 0.06, 'collar': 3, 'collar_owner': 'collar'}),
-    (0.29, 0.196, {'ring': 'hex', 'junction_size': 0.03, 'size': 0.05, 'shell_rate': 0.2, 'ring_size': 0.06, 'collar': 3, 'collar_owner': 'collar'}),
-    (0.27, 0.205, {'ring': 'hex', 'junction_size': 0.02, 'size': 0.05, 'shell_rate': 0.2, 'ring_size': 0.05, 'collar': 4, 'collar_owner': 'collar'}),
-    (0.13, 0.258, {'ring': 'hex', 'junction_size': 0.015, 'size': 0.05, 'shell_rate': 0.2, 'ring_size': 0.04, 'collar': 4}),
-    (0.06, 0.315, {'ring': 'hex', 'junction_size': 0.01, 'size': 0.05, 'shell_rate': 0.15, 'ring_size': 0.03, 'collar': 5}),
+    (0.63, 0.184, {'ring': 'hex', 'junction_size': 0.04, 'size': 0.15, 'shell_rate': 0.02, 'ring_size': 0.08, 'collar': 2, 'collar_owner': 'collar'}),
+    (0.17, 0.192, {'ring': 'hex', 'junction_size': 0.03, 'size': 0.2, 'shell_rate': 0.02, 'ring_size': 0.06, 'collar': 3, 'collar_owner': 'collar'}),
+    (0.13, 0.231, {'ring': 'hex', 'junction_size': 0.015, 'size': 0.05, 'shell_rate': 0.2, 'ring_size': 0.04, 'collar': 4}),
+    (0.06, 0.330, {'ring': 'hex', 'junction_size': 0.01, 'size': 0.05, 'shell_rate': 0.15, 'ring_size': 0.03, 'collar': 5}),
 )
 
 
