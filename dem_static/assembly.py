@@ -1,8 +1,19 @@
 """Assembly of the stiffness as the Hessian of one elastic energy, generic over the laws.
 
 W = sum over terms of 1/2 sum_k w_k (B u - b)_k^2 (:func:`dem_static.laws.energy_terms`),
-so K = B^T diag(w) B and the load of the prescribed part is f = B^T diag(w) b, with the
-operators B of all terms stacked in COO and converted once. Nothing here names a law.
+so K = B^T diag(w) B and the load of the prescribed part is f = B^T diag(w) b. Nothing here
+names a law. Two kinds of terms (:class:`dem_static.laws.Term`):
+
+- **grouped** terms (springs, flexion, walls, hoop): every group of rows touches a fixed
+  small set of particles (a link: two), so its Hessian is a dense block R^T diag(w) R. The
+  blocks of the terms that share one particle array are summed, split into 3 x 3 particle
+  blocks, the diagonal ones accumulated by ``bincount`` and the others sorted once into a
+  block-sparse (BSR) matrix, converted to CSR once;
+- **sparse** terms (the volumetric strain of a cell: a ragged row): K = B^T (w B) by one
+  CSR x CSR product, with B^T built in CSR directly (no CSC conversions).
+
+The grouped blocks are processed in chunks of :data:`CHUNK` groups, so the dense temporaries
+stay small; every index array is int32 when the sizes allow.
 """
 
 from __future__ import annotations
@@ -13,17 +24,119 @@ import scipy.sparse as sp
 from .laws import energy_terms
 from .walls import Walls
 
+CHUNK = 1 << 17          # groups per chunk of dense blocks
+
+
+def _index_dtype(n):
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
+
+
+def _as_vector(value, n):
+    return np.broadcast_to(np.asarray(value, float), (n,))
+
+
+def grouped_hessian(terms, n_particles: int):
+    """K (3N x 3N CSR) and f (3N,) of grouped terms sharing the 3-DOF particle layout."""
+    N = n_particles
+    diag = np.zeros(9 * N)
+    f = np.zeros(3 * N)
+    pr, pc, pv = [], [], []
+    shared = {}
+    for t in terms:                                   # terms on one particle array: summed
+        shared.setdefault(id(t.particles), []).append(t)
+    nine, three = np.arange(9), np.arange(3)
+    for group in shared.values():
+        P = group[0].particles
+        G, p = P.shape
+        for s in range(0, G, CHUNK):
+            e = min(G, s + CHUNK)
+            Pc = P[s:e]
+            H = np.zeros((e - s, 3 * p, 3 * p))
+            fb = np.zeros((e - s, 3 * p))
+            for t in group:
+                R = t.rows[s:e]
+                r = R.shape[1]
+                w = _as_vector(t.w, G * r)[s * r:e * r].reshape(-1, r)
+                Rw = R * w[:, :, None]
+                H += np.matmul(R.transpose(0, 2, 1), Rw)
+                b = _as_vector(t.b, G * r)[s * r:e * r].reshape(-1, r)
+                fb += np.matmul(b[:, None, :], Rw)[:, 0]            # R^T (w b)
+            for a in range(p):
+                f += np.bincount((3 * Pc[:, a:a + 1] + three).ravel(),
+                                 fb[:, 3 * a:3 * a + 3].ravel(), 3 * N)
+                for c in range(p):
+                    blk = np.ascontiguousarray(H[:, 3 * a:3 * a + 3, 3 * c:3 * c + 3])
+                    blk = blk.reshape(-1, 9)
+                    cell = Pc[:, a]
+                    if a != c:
+                        same = cell == Pc[:, c]
+                        off = ~same
+                        pr.append(cell[off])
+                        pc.append(Pc[off, c])
+                        pv.append(blk[off])
+                        if not same.any():
+                            continue
+                        blk, cell = blk[same], cell[same]
+                    diag += np.bincount((9 * cell[:, None] + nine).ravel(), blk.ravel(), 9 * N)
+    n_blocks = N + sum(len(r) for r in pr)
+    idx = _index_dtype(9 * n_blocks)
+    key = np.concatenate([r.astype(np.int64) * N + c for r, c in zip(pr, pc)]
+                         + [np.arange(N, dtype=np.int64) * (N + 1)])
+    del pr, pc
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    data = np.concatenate(pv + [diag.reshape(N, 9)])[order]
+    del pv, diag, order
+    if len(start) < len(key):
+        data = np.add.reduceat(data, start, axis=0)
+        key = key[start]
+    indices = (key % N).astype(idx)
+    indptr = np.zeros(N + 1, idx)
+    np.cumsum(np.bincount(key // N, minlength=N), out=indptr[1:])
+    del key
+    K = sp.bsr_matrix((data.reshape(-1, 3, 3), indices, indptr), shape=(3 * N, 3 * N))
+    return K.tocsr(), f
+
+
+def sparse_hessian(terms, n_dofs: int):
+    """K = sum B^T (w B) (CSR) and f = sum B^T (w b) of terms given by a sparse B."""
+    K, f = None, np.zeros(n_dofs)
+    for t in terms:
+        B = t.B.tocoo()
+        m = B.shape[0]
+        w = _as_vector(t.w, m)
+        WB = sp.csr_matrix((w[B.row] * B.data, (B.row, B.col)), shape=B.shape)
+        Bt = sp.csr_matrix((B.data, (B.col, B.row)), shape=(B.shape[1], m))
+        Kt = Bt @ WB
+        Kt.sort_indices()                 # canonical: the sums below are linear merges
+        f += Bt @ (w * _as_vector(t.b, m))
+        K = Kt if K is None else K + Kt
+    return K, f
+
 
 def assemble_terms(terms, n_dofs: int):
-    """K (n x n CSR, symmetric) and f (n,) of a list of :class:`~dem_static.laws.Term`."""
+    """K (n x n CSR, symmetric, sorted indices) and f (n,) of a list of
+    :class:`~dem_static.laws.Term`."""
     if not terms:
         return sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
-    B = sp.vstack([t.B for t in terms], format="coo").tocsr()
-    w = np.concatenate([np.broadcast_to(t.w, t.B.shape[0]) for t in terms])
-    b = np.concatenate([np.broadcast_to(t.b, t.B.shape[0]) for t in terms])
-    WB = sp.diags(w) @ B
-    K = (B.T @ WB).tocsr()
-    return K, WB.T @ b
+    grouped = [t for t in terms if t.grouped and n_dofs % 3 == 0
+               and t.rows.shape[2] == 3 * t.particles.shape[1]]
+    others = [t for t in terms if not any(t is g for g in grouped)]
+    parts = []
+    f = np.zeros(n_dofs)
+    if grouped:
+        K, fg = grouped_hessian(grouped, n_dofs // 3)
+        parts.append(K)
+        f += fg
+    if others:
+        K, fs = sparse_hessian(others, n_dofs)
+        parts.append(K)
+        f += fs
+    K = parts[0] if len(parts) == 1 else parts[0] + parts[1]
+    K = K.tocsr()
+    K.sort_indices()
+    return K, f
 
 
 def assemble_stiffness(model, walls: Walls | None = None):
@@ -52,5 +165,5 @@ def row_bound(terms, n_dofs: int, weights=None) -> np.ndarray:
     out = np.zeros(n_dofs)
     for t in terms:
         B = abs(t.B.tocsr())
-        out += B.T @ (np.abs(np.broadcast_to(t.w, B.shape[0])) * (B @ x))
+        out += B.T @ (np.abs(_as_vector(t.w, B.shape[0])) * (B @ x))
     return out

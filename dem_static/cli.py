@@ -1,8 +1,8 @@
 """The ``dem-static`` command line.
 
-    dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
+    dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
     dem-static verify [--json]
-    dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
+    dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver auto|direct|pardiso|amg]
                         [--vtk PATH] [--json] [--quiet]
     dem-static --version          (also: python -m dem_static ...)
 
@@ -94,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spacing at the junction (m)")
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
-    g.add_argument("--solver", choices=("direct", "amg", "relax"), default="direct")
+    g.add_argument("--solver", choices=("auto", "direct", "pardiso", "amg", "relax"),
+                   default="auto", help="default auto: the cheapest predicted (docs/solvers.md)")
     g.add_argument("--hoop", choices=("seed", "cell"), default="seed",
                    help="hoop law: the paper's eq. 20 at the seed (default) or integrated "
                         "over the cell (more accurate on coarse rings)")
@@ -116,7 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
     r.add_argument("scene", metavar="SCENE.toml")
-    r.add_argument("--solver", choices=("direct", "amg", "relax"), default=None,
+    r.add_argument("--solver", choices=("auto", "direct", "pardiso", "amg", "relax"),
+                   default=None,
                    help="override the scene's [solver] type")
     r.add_argument("--vtk", metavar="PATH", help="write particles (and links) to PATH (.vtu "
                                                  "or .vtp) and PATH's .links file")

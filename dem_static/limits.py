@@ -41,7 +41,7 @@ AMG_BYTES = 1.6e3                  # per particle
 DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
 DIRECT_FILL_EXPONENT = 1.39
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
-SOLVERS = ("direct", "amg", "relax")
+SOLVERS = ("direct", "pardiso", "amg", "relax")
 
 
 def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct") -> int:
@@ -54,7 +54,7 @@ def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = 
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {list(SOLVERS)}")
     per = MESH_ASSEMBLY_BYTES * n
-    if solver == "direct":
+    if solver in ("direct", "pardiso"):
         per += DIRECT_FILL_BYTES * float(n) ** DIRECT_FILL_EXPONENT
     elif solver == "amg":
         per += AMG_BYTES * n
@@ -88,7 +88,7 @@ def check_memory(n_particles: int, mode: str = "plane_strain", solver: str = "di
     have = available_memory() if available is None else float(available)
     if have > 0 and need > fraction * have:
         alt = ""
-        if solver == "direct":
+        if solver in ("direct", "pardiso"):
             amg = estimate_memory(n_particles, mode, "amg")
             if amg <= fraction * have:
                 alt = f"; solver='amg' needs about {amg / 1e9:.1f} GB"

@@ -15,8 +15,6 @@ Units: SI (Pa, m, N); in axisymmetric mode surfaces and volumes are per radian.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .. import operators as op
@@ -166,40 +164,102 @@ def hoop_forces(mu, m, d, A, u_r, theta, sigma_v):
 
 
 # ------------------------------------------------------------------ the energy as terms
-@dataclass(eq=False)
 class Term:
-    """W_term = 1/2 sum_k w_k (B u - b)_k^2: ``B`` (M x 3N COO), ``w`` (M,), ``b`` (M,)."""
+    """W_term = 1/2 sum_k w_k (B u - b)_k^2, with ``w`` (M,) and ``b`` (M,) or a scalar.
 
-    name: str
-    B: object
-    w: np.ndarray
-    b: np.ndarray | float = 0.0
+    The operator B (M x 3N) is given either as a sparse matrix ``B`` (any ragged rows, e.g.
+    the volumetric strain of a cell), or as dense **row groups**: ``particles`` (G, p) and
+    ``rows`` (G, r, 3p), group g holding the rows g r ... g r + r - 1 of B on the 3p DOFs of
+    its p particles (a link: p = 2; a wall or a particle law: p = 1). A grouped term's
+    Hessian is assembled as G dense blocks R_g^T diag(w_g) R_g (no sparse product), and B is
+    built from the groups only when asked for (:attr:`B`).
+    """
+
+    def __init__(self, name, B=None, w=None, b=0.0, particles=None, rows=None, n_dofs=None):
+        if (B is None) == (rows is None):
+            raise ValueError("a Term needs exactly one of B or (particles, rows)")
+        self.name, self._B, self.w, self.b = name, B, w, b
+        self.particles, self.rows = particles, rows
+        self.n_dofs = n_dofs if B is None else B.shape[1]
+
+    @property
+    def grouped(self) -> bool:
+        return self.rows is not None
+
+    @property
+    def n_rows(self) -> int:
+        return self._B.shape[0] if self._B is not None else self.rows.shape[0] * self.rows.shape[1]
+
+    @property
+    def B(self):
+        """The operator (M x 3N COO); built from the row groups of a grouped term."""
+        if self._B is None:
+            G, r, k = self.rows.shape
+            dofs = (3 * self.particles[:, :, None] + np.arange(3)).reshape(G, 1, k)
+            self._B = op.coo(np.broadcast_to(np.arange(G * r).reshape(G, r, 1), (G, r, k)),
+                             np.broadcast_to(dofs, (G, r, k)), self.rows, (G * r, self.n_dofs))
+        return self._B
+
+
+def _link_rows(arm_i, arm_j, e):
+    """(L, 6) rows e.(u_j + theta_j k x arm_j - u_i - theta_i k x arm_i) on the [i, j] DOFs."""
+    return np.stack([-e[:, 0], -e[:, 1], -cross2(arm_i, e), e[:, 0], e[:, 1],
+                     cross2(arm_j, e)], axis=1)
+
+
+def cross2(a, b):
+    """z component of a x b for (M, 2) arrays."""
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+def spring_rows(model) -> np.ndarray:
+    """(L, 2, 6) rows of the spring operator on [i, j]: Delta_f in x and y (F. "Relative
+    displacement"), or with the consistent law in axisymmetric mode its (n, t) components
+    with the r-weighted mean normal opening n.Delta_c - (J/S)(theta_j - theta_i) (C7)."""
+    L = model.n_links
+    arm_i, arm_j = model.c - model.x[model.link_i], model.c - model.x[model.link_j]
+    if model.volumetric == "consistent" and model.axisymmetric:
+        n = model.n
+        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        rn, rt = _link_rows(arm_i, arm_j, n), _link_rows(arm_i, arm_j, t)
+        js = np.divide(model.cons.link_J, model.S, out=np.zeros(L), where=model.S > 0)
+        rn[:, 2] += js
+        rn[:, 5] -= js
+        return np.stack([rn, rt], axis=1)
+    ex, ey = np.tile([1.0, 0.0], (L, 1)), np.tile([0.0, 1.0], (L, 1))
+    return np.stack([_link_rows(arm_i, arm_j, ex), _link_rows(arm_i, arm_j, ey)],
+                    axis=1)
 
 
 def wall_term(model, walls) -> Term:
-    """Wall half-link springs 1/2 k_w |g - u_c|^2, rollers their normal part (F., walls)."""
-    import scipy.sparse as sp
-
+    """Wall half-links 1/2 k_w |g - u_c|^2, rollers their normal part (F., walls): one
+    grouped term of two rows per wall face (a roller's second row has weight 0)."""
     N = model.n_particles
-    cell = model.face_cell[walls.full]
-    full = op.point_displacement(N, cell, model.face_c[walls.full] - model.x[cell])
-    rcell = model.face_cell[walls.roller]
-    roller = op.normal_displacement(N, rcell, model.face_c[walls.roller] - model.x[rcell],
-                                    model.face_n[walls.roller])
+    cell, rcell = model.face_cell[walls.full], model.face_cell[walls.roller]
+    arm = model.face_c[walls.full] - model.x[cell]
+    one, zero = np.ones(len(cell)), np.zeros(len(cell))
+    full = np.stack([np.stack([one, zero, -arm[:, 1]], 1), np.stack([zero, one, arm[:, 0]], 1)],
+                    axis=1)                                               # (W, 2, 3)
+    rn = model.face_n[walls.roller]
+    roller = np.zeros((len(rcell), 2, 3))
+    roller[:, 0, :2] = rn
+    roller[:, 0, 2] = cross2(model.face_c[walls.roller] - model.x[rcell], rn)
     if model.volumetric == "consistent" and model.axisymmetric:
         # consistent.py (C7) for the half-links: the normal spring stretches with the
         # r-weighted mean opening, n.(g - u_c) + (J/S) theta (exact for a uniform g)
         js = np.divide(model.cons.face_J, model.face_S, out=np.zeros(model.n_faces),
                        where=model.face_S > 0)
         jf, nf = js[walls.full], model.face_n[walls.full]
-        m, r = np.arange(len(cell)), np.arange(len(rcell))
-        full = op.coo_sum(full, op.coo(np.r_[2 * m, 2 * m + 1], np.r_[3 * cell + 2, 3 * cell + 2],
-                                       np.r_[-jf * nf[:, 0], -jf * nf[:, 1]], full.shape))
-        roller = op.coo_sum(roller, op.coo(r, 3 * rcell + 2, -js[walls.roller], roller.shape))
-    B = sp.vstack([full, roller], format="coo")
-    w = np.concatenate([np.repeat(model.k_wall[walls.full], 2), model.k_wall[walls.roller]])
-    b = np.concatenate([np.ravel(walls.g), walls.value])
-    return Term("walls", B, w, b)
+        full[:, 0, 2] -= jf * nf[:, 0]
+        full[:, 1, 2] -= jf * nf[:, 1]
+        roller[:, 0, 2] -= js[walls.roller]
+    k_roller = model.k_wall[walls.roller]
+    w = np.concatenate([np.repeat(model.k_wall[walls.full], 2),
+                        np.stack([k_roller, np.zeros_like(k_roller)], 1).ravel()])
+    value = np.asarray(walls.value, float)
+    b = np.concatenate([np.ravel(walls.g), np.stack([value, np.zeros_like(value)], 1).ravel()])
+    return Term("walls", w=w, b=b, particles=np.concatenate([cell, rcell])[:, None],
+                rows=np.concatenate([full, roller]), n_dofs=3 * N)
 
 
 def raw_strain_constant(model, walls) -> np.ndarray:
@@ -213,20 +273,22 @@ def raw_strain_constant(model, walls) -> np.ndarray:
 def energy_terms(model, walls) -> list[Term]:
     """Every term of W (F. "Elastic energy", terms 1-4, and the walls)."""
     consistent = model.volumetric == "consistent"
-    if consistent and model.axisymmetric:      # consistent.py (C7): r-weighted springs
-        from .consistent import spring_operator
-        B_spring = spring_operator(model)
-    else:
-        B_spring = op.relative_displacement(model)
-    terms = [Term("springs", B_spring, np.repeat(model.k_spring, 2)),
-             wall_term(model, walls)]                                              # 1, eq. 15
-    if model.beta > 0:
-        terms.append(Term("flexion", op.rotation_jump(model), model.k_flex))     # 2
+    N, links = model.n_particles, np.stack([model.link_i, model.link_j], axis=1)
+    L = model.n_links
+    terms = [Term("springs", w=np.repeat(model.k_spring, 2), particles=links,
+                  rows=spring_rows(model), n_dofs=3 * N)]                  # 1, eq. 15
+    terms.append(wall_term(model, walls))
+    if model.beta > 0:                                                      # 2
+        flex = np.zeros((L, 1, 6))
+        flex[:, 0, 2], flex[:, 0, 5] = -1.0, 1.0
+        terms.append(Term("flexion", w=model.k_flex, particles=links, rows=flex, n_dofs=3 * N))
     if model.axisymmetric:                                                      # 4, eq. 20
         ratio, w_ur, w_own = hoop_weights(model.mu, model.hoop_m)
-        terms.append(Term("hoop", op.hoop_combination(model, ratio), w_ur))
-        if np.any(w_own > 0):
-            terms.append(Term("hoop_inertia", op.particle_rotation(model), w_own))
+        own = np.arange(N)[:, None]
+        rows = np.zeros((N, 2, 3))
+        rows[:, 0, 0], rows[:, 0, 2], rows[:, 1, 2] = 1.0, -ratio, 1.0
+        terms.append(Term("hoop", w=np.stack([w_ur, w_own], 1).ravel(), particles=own,
+                          rows=rows, n_dofs=3 * N))
     if consistent and np.any(model.lam != 0):  # consistent.py (C6)
         from .consistent import volumetric_term
         B, w, b = volumetric_term(model, walls)

@@ -179,7 +179,8 @@ def parse_sections(items, spec):
 
 def parse_solver(table, overrides):
     keys(table, "solver", optional=("type", "tol", "maxiter"))
-    kind = string(table.get("type", "direct"), "solver.type", ("direct", "amg", "relax"))
+    kinds = ("auto", "direct", "pardiso", "amg", "relax")
+    kind = string(table.get("type", "auto"), "solver.type", kinds)
     tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
     if tol is not None:
         tol = number(tol, "solver.tol", lo=0, lo_open=True)
@@ -187,7 +188,7 @@ def parse_solver(table, overrides):
     if maxiter is not None:
         maxiter = number(maxiter, "solver.maxiter", lo=1, integer=True)
     if overrides.get("solver"):
-        kind = string(overrides["solver"], "--solver", ("direct", "amg", "relax"))
+        kind = string(overrides["solver"], "--solver", kinds)
     return dict(type=kind, tol=tol, maxiter=maxiter)
 
 def parse_outputs(table, spec, overrides):

@@ -66,7 +66,7 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
     ----------
     scene : str, Path or dict
         A TOML file or the same content as a dict.
-    solver : {"direct", "amg"}, optional
+    solver : {"auto", "direct", "pardiso", "amg", "relax"}, optional
         Overrides ``[solver] type``.
     vtk, npz : str, optional
         Override ``[outputs]``.

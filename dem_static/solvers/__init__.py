@@ -6,10 +6,14 @@ A backend is one module of this package with ``NAME``, ``DEFAULT_TOL``, ``ASSEMB
 matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
 
 - ``direct``: SuperLU (:mod:`.direct`);
+- ``pardiso``: MKL PARDISO, SPD mode (:mod:`.pardiso`; optional, ``pip install
+  "dem-static[fast]"``);
 - ``amg``: smoothed-aggregation AMG as the preconditioner of CG (:mod:`.amg`);
 - ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`).
 
-Adding a backend is adding a module and its name to :data:`BACKENDS`.
+``solver="auto"`` (the default) picks one of them from the predicted cost
+(:func:`choose`, measured in docs/solvers.md). Adding a backend is adding a module and its
+name to :data:`BACKENDS`.
 """
 
 from __future__ import annotations
@@ -23,8 +27,19 @@ from ..constraints import check_constrained
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace
 
-BACKENDS = ("direct", "amg", "relax")
-__all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "BACKENDS"]
+BACKENDS = ("direct", "pardiso", "amg", "relax")
+__all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
+           "predicted_costs", "BACKENDS", "AUTO"]
+AUTO = "auto"
+
+# Cost model of choose() (CPU seconds; fitted in docs/solvers.md on this project's matrices,
+# verification/bench_backends.py): a sparse direct factorisation of a 2D mesh costs about
+# N w flops per DOF pair, w the number of particles across the narrowest dimension
+# (nested dissection: N^1.5 on a compact domain, N w on a strip); AMG-CG costs N times its
+# iteration count, which grows on thin members (w small).
+COST = dict(direct=2.0e-7, pardiso=4.0e-8, amg=5.0e-5)
+VOLUMETRIC_FACTOR = dict(direct=2.0, pardiso=2.0, amg=1.3)   # nu != 0: the 2-ring coupling
+THIN_ITERATIONS = 8.0          # AMG: extra iterations factor 1 + THIN / w
 
 
 @dataclass(eq=False)
@@ -44,17 +59,64 @@ class Solution:
 def backend(name: str):
     """The backend module ``name`` (a clear error naming the choices)."""
     if name not in BACKENDS:
-        raise ValueError(f"unknown solver {name!r}; choose one of {', '.join(BACKENDS)}")
+        raise ValueError(f"unknown solver {name!r}; choose one of auto, {', '.join(BACKENDS)}")
     return importlib.import_module(f"{__name__}.{name}")
 
 
-def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Solution:
+def width(model) -> float:
+    """Particles across the model's narrowest dimension: 2 N / (free faces), at most
+    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N))."""
+    N = model.n_particles
+    return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
+
+
+def predicted_costs(model) -> dict:
+    """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`)."""
+    N = model.n_particles
+    w = width(model)
+    volumetric = bool(np.any(model.lam != 0))
+    out = {}
+    for name in ("direct", "pardiso"):
+        out[name] = COST[name] * N * max(w, 1.0) * (VOLUMETRIC_FACTOR[name] if volumetric else 1.0)
+    out["amg"] = (COST["amg"] * N * (1.0 + THIN_ITERATIONS / max(w, 1.0))
+                  * (VOLUMETRIC_FACTOR["amg"] if volumetric else 1.0))
+    return out
+
+
+def choose(model) -> str:
+    """The backend ``solver="auto"`` runs: the cheapest predicted of ``direct`` (or
+    ``pardiso`` when it is installed, which then replaces SuperLU) and ``amg``, among those
+    that fit in memory.
+
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> choose(build_model(square_lattice(10, 10, 0.1), Material(1.0, 0.25))) in BACKENDS
+    True
+    """
+    from . import pardiso
+    cost = predicted_costs(model)
+    direct = "pardiso" if pardiso.available() else "direct"
+    fits = _fits(model, "direct")
+    return direct if fits and cost[direct] <= cost["amg"] else "amg"
+
+
+def _fits(model, solver) -> bool:
+    try:
+        check_memory(model.n_particles, model.mode, solver)
+    except MemoryError:
+        return False
+    return True
+
+
+def solve(problem, solver=AUTO, tol=None, maxiter=None, **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
     ----------
     problem : Problem
-    solver : {"direct", "amg", "relax"}
+    solver : {"auto", "direct", "pardiso", "amg", "relax"}
+        "auto" (default): :func:`choose` (the cheapest predicted assembled backend);
+        ``info["solver"]`` says which ran.
     tol : float, optional
         Relative residual of the preconditioned CG (``amg``, default 1e-10) or of the dynamic
         relaxation (``relax``, default 1e-8: its residual floor from round-off is near 1e-10;
@@ -76,10 +138,13 @@ def solve(problem, solver="direct", tol=None, maxiter=None, **options) -> Soluti
         relative residual is ~1e-16 ||K|| ||u|| / ||b||: 1e-9 on the Girkmann shell),
         iterations, assemble_time, setup_time, solve_time, solver.
     """
+    model = problem.model
+    if solver == AUTO:
+        solver = choose(model)
     module = backend(solver)
     tol = module.DEFAULT_TOL if tol is None else tol
-    model = problem.model
-    check_memory(model.n_particles, model.mode, "direct" if solver == "direct" else "amg")
+    check_memory(model.n_particles, model.mode,
+                 "direct" if solver in ("direct", "pardiso") else "amg")
     check_constrained(problem)
     if not module.ASSEMBLED:
         x, info = module.run(problem, tol=tol, maxiter=maxiter, **options)

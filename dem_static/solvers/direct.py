@@ -46,8 +46,15 @@ def run(system, tol=None, maxiter=None, **options):
     x = lu.solve(b)
     x += lu.solve(b - A @ x)      # one refinement step: recovers the digits partial pivoting
     solve_time = time.perf_counter() - start
+    check_solution(A, b, x, NAME)
+    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
+
+
+def check_solution(A, b, x, name):
+    """Raise :class:`SolverError` for a non-finite solution or a backward error above 1e-10
+    (a numerically singular K_ff); warn for a relative residual above 1e-6 (ill-conditioned)."""
     if not np.all(np.isfinite(x)):
-        raise SolverError("direct solver: non-finite solution (singular stiffness matrix)")
+        raise SolverError(f"{name} solver: non-finite solution (singular stiffness matrix)")
     r = A @ x - b
     res = np.linalg.norm(r) / max(np.linalg.norm(b), np.finfo(float).tiny)
     # normwise backward error: a backward-stable solve of an ill-conditioned (not singular)
@@ -55,11 +62,10 @@ def run(system, tol=None, maxiter=None, **options):
     a_inf = float(abs(A).sum(axis=1).max())
     backward = np.abs(r).max() / max(a_inf * np.abs(x).max() + np.abs(b).max(), 1e-300)
     if backward > 1e-10:
-        raise SolverError(f"direct solver: backward error {backward:.3g} (relative residual "
+        raise SolverError(f"{name} solver: backward error {backward:.3g} (relative residual "
                           f"{res:.3g}): the stiffness matrix is numerically singular")
     if res > 1e-6:
-        warnings.warn(f"direct solver: relative residual {res:.3g} with backward error "
+        warnings.warn(f"{name} solver: relative residual {res:.3g} with backward error "
                       f"{backward:.2g}: the stiffness matrix is ill-conditioned (thin member, "
                       "stiffness contrast or nu near 0.5); the answer is the exact one of a "
-                      "nearby problem", RuntimeWarning, stacklevel=4)
-    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
+                      "nearby problem", RuntimeWarning, stacklevel=5)
