@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from .laws import energy_terms
 from .walls import Walls
 
-CHUNK = 1 << 17          # groups per chunk of dense blocks
+CHUNK = 1 << 15          # groups per chunk of dense blocks
 
 
 def _index_dtype(n):
@@ -100,43 +100,83 @@ def grouped_hessian(terms, n_particles: int):
 
 
 def sparse_hessian(terms, n_dofs: int):
-    """K = sum B^T (w B) (CSR) and f = sum B^T (w b) of terms given by a sparse B."""
+    """K = sum B^T (w B) (CSR) and f = sum B^T (w b) of terms given by a sparse B.
+    The list ``terms`` is emptied as its terms are used (their operators can be freed)."""
     K, f = None, np.zeros(n_dofs)
-    for t in terms:
+    while terms:
+        t = terms.pop(0)
         B = t.B.tocoo()
+        t = dict(w=t.w, b=t.b)
         m = B.shape[0]
-        w = _as_vector(t.w, m)
+        w = _as_vector(t["w"], m)
         WB = sp.csr_matrix((w[B.row] * B.data, (B.row, B.col)), shape=B.shape)
         Bt = sp.csr_matrix((B.data, (B.col, B.row)), shape=(B.shape[1], m))
+        del B
         Kt = Bt @ WB
+        del WB
         Kt.sort_indices()                 # canonical: the sums below are linear merges
-        f += Bt @ (w * _as_vector(t.b, m))
-        K = Kt if K is None else K + Kt
+        f += Bt @ (w * _as_vector(t["b"], m))
+        del Bt
+        if K is None:
+            K = Kt
+        else:
+            mats = [K, Kt]
+            del K, Kt
+            K = _sum_consumed(mats)
     return K, f
 
 
-def assemble_terms(terms, n_dofs: int):
+def assemble_terms(terms, n_dofs: int, consume: bool = False):
     """K (n x n CSR, symmetric, sorted indices) and f (n,) of a list of
-    :class:`~dem_static.laws.Term`."""
+    :class:`~dem_static.laws.Term`; ``consume``: empty the list as the terms are used, so
+    that their operators are freed during the assembly (the caller keeps no reference)."""
     if not terms:
         return sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
     grouped = [t for t in terms if t.grouped and n_dofs % 3 == 0
                and t.rows.shape[2] == 3 * t.particles.shape[1]]
     others = [t for t in terms if not any(t is g for g in grouped)]
-    parts = []
-    f = np.zeros(n_dofs)
-    if grouped:
-        K, fg = grouped_hessian(grouped, n_dofs // 3)
-        parts.append(K)
-        f += fg
-    if others:
+    if consume:
+        terms.clear()
+    K, f = None, np.zeros(n_dofs)
+    if others:                        # first: its temporaries are gone before the blocks
         K, fs = sparse_hessian(others, n_dofs)
-        parts.append(K)
         f += fs
-    K = parts[0] if len(parts) == 1 else parts[0] + parts[1]
+    if grouped:
+        mats = [] if K is None else [K]
+        K = None
+        Kg, fg = grouped_hessian(grouped, n_dofs // 3)
+        f += fg
+        mats.append(Kg)
+        del Kg
+        K = mats[0] if len(mats) == 1 else _sum_consumed(mats)
+        del mats
     K = K.tocsr()
     K.sort_indices()
     return K, f
+
+
+def _sum_consumed(mats, chunks=16):
+    """Sum of CSR matrices of one shape, by row chunks, emptying the list ``mats`` (so that
+    the inputs are freed before the chunks are joined: peak = inputs + output, not the
+    nnz(A) + nnz(B) arrays that scipy's sum allocates and keeps)."""
+    n = mats[0].shape[0]
+    step = max(1, -(-n // chunks))
+    data, indices, lengths = [], [], []
+    for r0 in range(0, n, step):
+        part = mats[0][r0:r0 + step]
+        for M in mats[1:]:
+            part = part + M[r0:r0 + step]
+        part.sort_indices()
+        data.append(part.data.copy())
+        indices.append(part.indices.copy())
+        lengths.append(np.diff(part.indptr))
+    shape = mats[0].shape
+    mats.clear()
+    idx = _index_dtype(sum(len(d) for d in data))
+    indptr = np.zeros(n + 1, idx)
+    np.cumsum(np.concatenate(lengths), out=indptr[1:])
+    indices = np.concatenate(indices).astype(idx, copy=False)
+    return sp.csr_matrix((np.concatenate(data), indices, indptr), shape=shape)
 
 
 def assemble_stiffness(model, walls: Walls | None = None):
@@ -154,7 +194,7 @@ def assemble_stiffness(model, walls: Walls | None = None):
     True
     """
     walls = Walls.none() if walls is None else walls
-    return assemble_terms(energy_terms(model, walls), 3 * model.n_particles)
+    return assemble_terms(energy_terms(model, walls), 3 * model.n_particles, consume=True)
 
 
 def row_bound(terms, n_dofs: int, weights=None) -> np.ndarray:

@@ -179,32 +179,40 @@ def build_geometry(x, i, j, n, D, c, ell, S, face_cell, face_c, face_n, face_ell
 
 # ------------------------------------------------------------------ operators (assembly)
 def strain_operator(model, wall_faces):
-    """B_e (N x 3N COO): the linear part of e_A of (C1), (C4)."""
+    """B_e (N x 3N COO, int32 indices when the size allows): the linear part of e_A of (C1),
+    (C4). Stencil entries of zero weight (the (C3) slots of skipped links) are left out."""
     N, L, geo = model.n_particles, model.n_links, model.cons
+    idx = np.int32 if 3 * N < np.iinfo(np.int32).max else np.int64
     i, j, n = model.link_i, model.link_j, model.n
-    f = np.repeat(np.arange(L), 4)
-    p = geo.link_p.ravel()
-    w = geo.link_w.ravel()
-    rows, cols, vals = [], [], []
-    for owner, sign in ((i, 1.0), (j, -1.0)):
-        o = owner[f]
-        for k in range(2):
-            rows.append(o)
-            cols.append(3 * p + k)
-            vals.append(sign * w * n[f, k] / geo.V[o])
+    keep = geo.link_w.ravel() != 0
+    f = np.repeat(np.arange(L, dtype=idx), 4)[keep]
+    p = geo.link_p.ravel()[keep].astype(idx)
+    w = geo.link_w.ravel()[keep]
     free = np.ones(model.n_faces, bool)
     free[wall_faces] = False
     fc = np.flatnonzero(free)
-    A = model.face_cell[fc]
+    A = model.face_cell[fc].astype(idx)
+    m, F = len(f), len(fc)
+    total = 4 * m + 3 * F
+    rows, cols, vals = np.empty(total, idx), np.empty(total, idx), np.empty(total)
+    pos = 0
+    for owner, sign in ((i, 1.0), (j, -1.0)):
+        o = owner[f]
+        scale = sign * w / geo.V[o]
+        for k in range(2):
+            rows[pos:pos + m] = o
+            cols[pos:pos + m] = 3 * p + k
+            vals[pos:pos + m] = scale * n[f, k]
+            pos += m
     fn, S = model.face_n[fc], model.face_S[fc]
     arm = model.face_c[fc] - model.x[A]
     for k, v in ((0, S * fn[:, 0]), (1, S * fn[:, 1]),
                  (2, S * cross(arm, fn) - geo.face_J[fc])):
-        rows.append(A)
-        cols.append(3 * A + k)
-        vals.append(v / geo.V[A])
-    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         (N, 3 * N))
+        rows[pos:pos + F] = A
+        cols[pos:pos + F] = 3 * A + k
+        vals[pos:pos + F] = v / geo.V[A]
+        pos += F
+    return sp.coo_matrix((vals, (rows, cols)), (N, 3 * N))
 
 
 def wall_strain(model, walls):

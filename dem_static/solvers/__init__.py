@@ -32,14 +32,17 @@ __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choo
            "predicted_costs", "BACKENDS", "AUTO"]
 AUTO = "auto"
 
-# Cost model of choose() (CPU seconds; fitted in docs/solvers.md on this project's matrices,
-# verification/bench_backends.py): a sparse direct factorisation of a 2D mesh costs about
-# N w flops per DOF pair, w the number of particles across the narrowest dimension
-# (nested dissection: N^1.5 on a compact domain, N w on a strip); AMG-CG costs N times its
-# iteration count, which grows on thin members (w small).
-COST = dict(direct=2.0e-7, pardiso=4.0e-8, amg=5.0e-5)
-VOLUMETRIC_FACTOR = dict(direct=2.0, pardiso=2.0, amg=1.3)   # nu != 0: the 2-ring coupling
-THIN_ITERATIONS = 8.0          # AMG: extra iterations factor 1 + THIN / w
+# Cost model of choose(): CPU seconds, fitted on this project's matrices (plane-strain hex
+# blocks of 1e4 ... 1e5 particles, nu = 0 and 0.3, and the Girkmann default mesh; the table is
+# in docs/solvers.md, produced by verification/bench_backends.py). N particles, w particles
+# across the narrowest dimension (:func:`width`), v = 1 with nu = 0 everywhere, else the
+# volumetric factor (the 2-ring coupling of the volumetric term):
+#   direct (SuperLU)   c N w v           (nested dissection: N^1.5 on a block, N w on a strip)
+#   pardiso            (o + c N^1.2) v   (o: loading MKL and its threads)
+#   amg                (o + c N (1 + t / w)) v   (iterations grow on thin members: 22 vs 12)
+COST = dict(direct=dict(c=1.0e-6, v=8.0),
+            pardiso=dict(o=0.5, c=3.1e-6, v=2.3),
+            amg=dict(o=0.8, c=5.2e-5, t=30.0, v=2.1))
 
 
 @dataclass(eq=False)
@@ -71,16 +74,21 @@ def width(model) -> float:
 
 
 def predicted_costs(model) -> dict:
-    """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`)."""
-    N = model.n_particles
-    w = width(model)
-    volumetric = bool(np.any(model.lam != 0))
-    out = {}
-    for name in ("direct", "pardiso"):
-        out[name] = COST[name] * N * max(w, 1.0) * (VOLUMETRIC_FACTOR[name] if volumetric else 1.0)
-    out["amg"] = (COST["amg"] * N * (1.0 + THIN_ITERATIONS / max(w, 1.0))
-                  * (VOLUMETRIC_FACTOR["amg"] if volumetric else 1.0))
-    return out
+    """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`).
+
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> c = predicted_costs(build_model(square_lattice(20, 20, 0.05), Material(1.0, 0.0)))
+    >>> c["direct"] < c["pardiso"] < c["amg"]
+    True
+    """
+    N = float(model.n_particles)
+    w = max(width(model), 1.0)
+    vol = bool(np.any(model.lam != 0))
+    d, p, a = COST["direct"], COST["pardiso"], COST["amg"]
+    return dict(direct=d["c"] * N * w * (d["v"] if vol else 1.0),
+                pardiso=(p["o"] + p["c"] * N ** 1.2) * (p["v"] if vol else 1.0),
+                amg=(a["o"] + a["c"] * N * (1.0 + a["t"] / w)) * (a["v"] if vol else 1.0))
 
 
 def choose(model) -> str:
@@ -95,9 +103,14 @@ def choose(model) -> str:
     """
     from . import pardiso
     cost = predicted_costs(model)
-    direct = "pardiso" if pardiso.available() else "direct"
-    fits = _fits(model, "direct")
-    return direct if fits and cost[direct] <= cost["amg"] else "amg"
+    if not _fits(model, "direct"):
+        return "amg"
+    best = min(cost["direct"], cost["pardiso"])
+    if best > cost["amg"]:
+        return "amg"
+    if cost["pardiso"] < cost["direct"] and pardiso.installed():
+        return "pardiso"
+    return "direct" if cost["direct"] <= cost["amg"] else "amg"
 
 
 def _fits(model, solver) -> bool:

@@ -95,7 +95,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
     B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
          else np.asarray(nullspace, float))
     B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs carry none
-    ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=B, **opts)
+    ml = pyamg.smoothed_aggregation_solver(A, B=B, **opts)
     M = ml.aspreconditioner(cycle=cycle)
     setup = time.perf_counter() - start
 
@@ -115,18 +115,45 @@ def run(system, tol=1e-10, maxiter=None, **options):
 
 def _equilibrated(K, free):
     """A = D^-1/2 K~ D^-1/2 with K~ = K on the free DOFs and the identity on the fixed ones;
-    returns (A in CSR, d = diag(K~)^1/2)."""
-    keep = sp.diags(free.astype(float))
-    Kt = (keep @ K @ keep).tocsr()
-    diag = Kt.diagonal()
+    returns (A in BSR 3 x 3 when K's size allows, else CSR; d = diag(K~)^1/2). One copy of
+    K's values: the rows and columns of held DOFs are zeroed in it, not sliced out."""
+    K = K.tocsr()
+    n = K.shape[0]
+    diag = K.diagonal()
     if np.any(diag[free] <= 0):
         raise SolverError("amg: the stiffness matrix has a non-positive diagonal entry on a "
                           "free DOF (a particle with no link?)")
-    diag = np.where(free, diag, 1.0)
-    Kt = Kt + sp.diags(np.where(free, 0.0, 1.0))
-    d = np.sqrt(diag)
-    Dinv = sp.diags(1.0 / d)
-    return (Dinv @ Kt @ Dinv).tocsr(), d
+    d = np.sqrt(np.where(free, diag, 1.0))
+    rows = np.repeat(np.arange(n, dtype=K.indices.dtype), np.diff(K.indptr))
+    cols = K.indices
+    data = K.data / d[rows]
+    data /= d[cols]
+    held = ~(free[rows] & free[cols])
+    data[held] = np.where(rows[held] == cols[held], 1.0, 0.0)
+    del rows, held
+    A = sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
+    del data
+    if not K.has_sorted_indices:
+        A.sort_indices()
+    if n % 3 == 0:
+        A = A.tobsr(blocksize=(3, 3))
+    return A, d
+
+
+def _abs_matvec(A, v, chunks=8):
+    """|A| @ v for a CSR or BSR matrix, by chunks of rows (no full copy of |A|)."""
+    R = A.blocksize[0] if A.format == "bsr" else 1
+    nb = len(A.indptr) - 1
+    out = np.empty(A.shape[0])
+    step = max(1, -(-nb // chunks))
+    for r0 in range(0, nb, step):
+        r1 = min(nb, r0 + step)
+        a, b = A.indptr[r0], A.indptr[r1]
+        ip = A.indptr[r0:r1 + 1] - a
+        part = A.__class__((np.abs(A.data[a:b]), A.indices[a:b], ip),
+                           shape=((r1 - r0) * R, A.shape[1]))
+        out[r0 * R:r1 * R] = part @ v
+    return out
 
 
 def _pcg(A, rhs, M, d, tol, maxiter):
@@ -142,7 +169,6 @@ def _pcg(A, rhs, M, d, tol, maxiter):
     norm_b = np.linalg.norm(d * rhs)
     if norm_b == 0:
         return np.zeros_like(rhs), [0.0], "tol"
-    absA = sp.csr_matrix((np.abs(A.data), A.indices, A.indptr), shape=A.shape)  # shares A's
     y = np.zeros_like(rhs)
     r = rhs.copy()
     residuals = [1.0]
@@ -161,11 +187,11 @@ def _pcg(A, rhs, M, d, tol, maxiter):
         r -= alpha * q
         res = np.linalg.norm(d * r)
         if k % 10 == 9:
-            scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+            scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
         if res <= tol * norm_b or res <= ROUNDOFF * scale:
             r = rhs - A @ y
             res = np.linalg.norm(d * r)
-            scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+            scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
             status = ("tol" if res <= tol * norm_b else
                       "round-off" if res <= ROUNDOFF * scale else "")
         residuals.append(float(res / norm_b))
@@ -176,7 +202,7 @@ def _pcg(A, rhs, M, d, tol, maxiter):
         p = z + (rz / rz_old) * p
     r = rhs - A @ y
     res = np.linalg.norm(d * r)
-    scale = np.linalg.norm(d * (absA @ np.abs(y))) + norm_b
+    scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
     residuals[-1] = float(res / norm_b)
     status = "tol" if res <= tol * norm_b else "round-off" if res <= ROUNDOFF * scale else ""
     return y, residuals, status

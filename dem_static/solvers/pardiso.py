@@ -28,6 +28,12 @@ DEFAULT_TOL = None
 INSTALL = 'pip install "dem-static[fast]" (or: pip install pypardiso)'
 
 
+def installed() -> bool:
+    """True when pypardiso is importable (without loading MKL: a cheap check)."""
+    import importlib.util
+    return importlib.util.find_spec("pypardiso") is not None
+
+
 def available() -> bool:
     """True when pypardiso and its MKL library load."""
     try:

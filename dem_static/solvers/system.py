@@ -54,14 +54,21 @@ class FreeSystem:
 
     def residual_info(self, x) -> dict:
         """relative_residual ||K_ff u_f - b_f|| / ||b_f|| (the absolute one when b_f = 0) and
-        the backward error ||r|| / (||K_ff||_F ||u_f|| + ||b_f||)."""
+        the backward error ||r|| / (||K_ff||_F ||u_f|| + ||b_f||), without a copy of K_ff."""
         free = self.free
-        r = np.linalg.norm(self.K[free] @ x - self.f[free])
+        r = np.linalg.norm((self.K @ x - self.f)[free])
         norm_b = np.linalg.norm(self.b[free])
-        from scipy.sparse.linalg import norm as spnorm
-        scale = spnorm(self.K_ff) * np.linalg.norm(x[free]) + norm_b
+        scale = frobenius_free(self.K, free) * np.linalg.norm(x[free]) + norm_b
         return dict(relative_residual=float(r / (norm_b if norm_b > 0 else 1.0)),
                     backward_error=float(r / scale) if scale > 0 else 0.0)
+
+
+def frobenius_free(K, free) -> float:
+    """||K_ff||_F of the CSR matrix K restricted to the rows and columns ``free``."""
+    K = K.tocsr()
+    rows = np.repeat(free, np.diff(K.indptr))
+    keep = rows & free[K.indices]
+    return float(np.sqrt(np.sum(K.data[keep] ** 2)))
 
 
 def near_nullspace(model, kind="rigid") -> np.ndarray:
