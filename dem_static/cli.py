@@ -1,6 +1,7 @@
 """The ``dem-static`` command line.
 
     dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
+                   [--target-error PCT]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver auto|direct|pardiso|amg]
                         [--vtk PATH] [--json] [--quiet]
@@ -22,6 +23,7 @@ def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
+                  volumetric=args.volumetric,
                   shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
     if args.write_scene:            # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
@@ -38,7 +40,8 @@ def _girkmann(args) -> int:
     p, ref = out["parameters"], G.REFERENCE
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
-          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, hoop law {p['hoop']}")
+          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}")
+    print(f"  laws: volumetric {p['volumetric']}, hoop {p['hoop']}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
     print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
@@ -62,8 +65,15 @@ def _progress(args):
 
 def _run(args) -> int:
     from dem_static.scene import format_summary, run_scene
+    on_step = None
+    if args.target_error is not None and not args.json:
+        from dem_static.scene.adapt import format_step
+
+        def on_step(step):
+            print(format_step(step), flush=True)
     result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
-                       progress=_progress(args))
+                       progress=_progress(args), target_error=args.target_error,
+                       on_step=on_step)
     if args.json:
         print(json.dumps(result.summary, default=float))
     else:
@@ -96,9 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="particle layers across the shell (default: thickness / junction size)")
     g.add_argument("--solver", choices=("auto", "direct", "pardiso", "amg", "relax"),
                    default="auto", help="default auto: the cheapest predicted (docs/solvers.md)")
-    g.add_argument("--hoop", choices=("seed", "cell"), default="seed",
-                   help="hoop law: the paper's eq. 20 at the seed (default) or integrated "
-                        "over the cell (more accurate on coarse rings)")
+    g.add_argument("--hoop", choices=("seed", "cell"), default=None,
+                   help="hoop law: integrated over the cell (default with the consistent "
+                        "volumetric law) or the paper's eq. 20 at the seed (default with "
+                        "--volumetric seed)")
+    g.add_argument("--volumetric", choices=("consistent", "seed"), default=None,
+                   help="volumetric law (default consistent; in axisymmetric mode it implies "
+                        "the cell hoop law)")
     g.add_argument("--beta", type=float, default=1.0, help="flexion factor (default 1)")
     g.add_argument("--ring", choices=("random", "square", "hex"), default="hex",
                    help="ring seeding (default hex lattice)")
@@ -125,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--npz", metavar="PATH", help="write the result arrays to PATH (.npz)")
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    r.add_argument("--target-error", type=float, metavar="PCT", default=None,
+                   help="refine and re-solve until the ZZ error estimate is at most PCT %% "
+                        "(at most 6 solves)")
     r.set_defaults(func=_run)
 
     v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")

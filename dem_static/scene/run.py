@@ -15,6 +15,7 @@ from meshing import GeometryError, tessellate
 from ..errors import SceneError
 from ..forces import contact_forces
 from ..model import build_model
+from .. import recovery
 from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
 from ..solvers import solve
@@ -59,7 +60,7 @@ def stderr_progress(prefix="dem-static"):
     return report
 
 def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
-              tol=None) -> SceneResult:
+              tol=None, target_error=None, on_step=None) -> SceneResult:
     """Validate, mesh, build, solve and post-process a scene; write its outputs.
 
     Parameters
@@ -74,6 +75,9 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
         Write the outputs named by the scene (False: compute only).
     progress : callable(str), optional
         Receives progress lines for stages longer than a second.
+    target_error : float, optional
+        Refine and re-solve until the ZZ error estimate is at most this percentage
+        (:mod:`dem_static.scene.adapt`); ``on_step(dict)`` receives each step.
 
     Returns
     -------
@@ -90,6 +94,10 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
                       overrides=overrides)
     if tol is not None:
         spec.solver["tol"] = tol
+    if target_error is not None:
+        from .adapt import run_adaptive
+        return run_adaptive(spec, target_error, write, t_start, run_spec, Stages, progress,
+                            on_step)
     return run_spec(spec, stages, write, t_start)
 
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
@@ -130,6 +138,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         sigma = particle_stress(problem, sol, forces)
         return sigma, forces.eps_v, section_results(problem, sol, spec, forces)
     sigma, eps_v, sections = stages.run("post", post)
+    rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
+                                        sections)
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
     N = model.n_particles
@@ -142,20 +152,40 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         iterations=sol.info.get("iterations"),
         max_displacement=float(np.hypot(*sol.u.T).max()),
         max_rotation=float(np.abs(sol.theta).max()),
-        sections=sections, outputs={}, times={})
+        sections=sections, outputs={}, times={}, **readable)
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names),
         u=sol.u, theta=sol.theta, stress=sigma, stress_components=comps, volume=model.V,
         area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
         cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
-        spec=spec)
+        spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))
     if write:
         stages.run("write", write_outputs, result, spec)
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
-                                                     "assemble", "solve", "post", "write")
+                                                     "assemble", "solve", "post", "recover",
+                                                     "write")
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
+
+
+def recover_stresses(problem, sol, sigma, spec, sections):
+    """The recovered field, its surface values and the summary entries (recovered extremes,
+    error estimate per region and per section) of :mod:`dem_static.recovery`."""
+    rec = recovery.recover(problem, sol, sigma)
+    surface = recovery.surface_stress(problem, rec)
+    readable = recovery.summary_block(problem, rec, surface)
+    est = recovery.section_estimates(problem, rec, spec.sections, sections)
+    for name, e in est.items():
+        sections[name]["estimate"] = e
+    return rec, surface, readable
+
+
+def recovered_arrays(model, rec, surface) -> dict:
+    """The result arrays of the recovered field (also written to the ``.npz``)."""
+    return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
+                surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
+                face_normal=model.face_n)
 
 
 def select(problem, sel) -> np.ndarray:
