@@ -152,6 +152,11 @@ def assemble_terms(terms, n_dofs: int, consume: bool = False):
         del mats
     K = K.tocsr()
     K.sort_indices()
+    nnz = K.nnz
+    K.eliminate_zeros()               # the structural zeros of the 3 x 3 blocks (lattices)
+    if K.nnz < nnz:                   # compact: eliminate_zeros keeps the longer arrays
+        K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
+        K.has_sorted_indices = True
     return K, f
 
 
