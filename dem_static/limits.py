@@ -6,12 +6,14 @@ Lloyd-relaxed cells, nu = 0.3; see verification/results/scaling_report.md):
 
 - the interpreter with numpy, scipy, shapely and pyamg loaded: ``BASE_BYTES`` (80 MB;
   measured 77 MB);
-- tessellation + model + assembly: ``MESH_ASSEMBLY_BYTES`` per particle (measured peak after
-  the assembly: 6.9 ... 8.8 kB per particle, 3e4 ... 1e6 particles; the tessellation alone
-  1.5 kB; the COO operators and the 3N x 3N stiffness, about 45 nonzeros per row, dominate);
+- tessellation + model + assembly: ``MESH_ASSEMBLY_BYTES`` per particle (the block assembly
+  of issue 13: assembly peak 4.1 kB per particle above the model's 0.6 kB, tracemalloc at
+  1e5; the tessellation stage peaks at 1.5 kB per particle);
 - ``amg``: the smoothed-aggregation hierarchy and the CG vectors on top of that,
-  ``AMG_BYTES`` per particle (measured total peak 7.5 ... 9.9 kB per particle, 1e5 ... 1e6;
-  7.5 GB at 1e6 particles);
+  ``AMG_BYTES`` per particle (measured total peak of a whole ``dem-static run``: 7.1 kB per
+  particle at 1e6, 7.17 GB; verification/results/stages.md);
+- ``pardiso``: ``PARDISO_BYTES`` per particle on top (measured whole-run peak 13.9 and 14.6 kB
+  per particle at 3e4 and 1e5 particles, nearly linear: nested dissection);
 - ``direct``: the SuperLU factors (fitted with the former default ordering COLAMD; the
   present MMD_AT_PLUS_A fills less, so this is an upper bound), whose fill grows faster than N:
   ``DIRECT_FILL_BYTES * N ** DIRECT_FILL_EXPONENT`` (fitted on the hexagonal block, 1e4 and
@@ -36,8 +38,9 @@ from __future__ import annotations
 import os
 
 BASE_BYTES = 80e6
-MESH_ASSEMBLY_BYTES = 8.8e3        # per particle
-AMG_BYTES = 1.6e3                  # per particle
+MESH_ASSEMBLY_BYTES = 5.0e3        # per particle
+AMG_BYTES = 2.1e3                  # per particle
+PARDISO_BYTES = 10.0e3             # per particle (fill + MKL), on top of the assembly
 DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
 DIRECT_FILL_EXPONENT = 1.39
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
@@ -54,8 +57,10 @@ def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = 
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {list(SOLVERS)}")
     per = MESH_ASSEMBLY_BYTES * n
-    if solver in ("direct", "pardiso"):
+    if solver == "direct":
         per += DIRECT_FILL_BYTES * float(n) ** DIRECT_FILL_EXPONENT
+    elif solver == "pardiso":
+        per += PARDISO_BYTES * n
     elif solver == "amg":
         per += AMG_BYTES * n
     return int(BASE_BYTES + MODE_FACTOR[mode] * per)

@@ -139,41 +139,45 @@ def main(argv=None):
         write(rows, out, args)
 
 
-def write(rows, out: Path, args):
+def write(rows, out: Path, args, note=""):
+    import numpy as np
     out.mkdir(parents=True, exist_ok=True)
     (out / "stages.json").write_text(json.dumps(rows, indent=1))
     stages = [k for k in STAGES if any(r["times"].get(k) for r in rows)]
-    lines = ["# Stages of a whole `dem-static run`, 10^3 ... 10^6 particles",
-             "", f"Produced by `python3 -m verification.bench_stages --sizes {args.sizes} "
+    lines = ["# Stages of a whole `dem-static run`, 10^3 ... 10^6 particles", "",
+             f"Produced by `python3 -m verification.bench_stages --sizes {args.sizes} "
              f"--solver {args.solver} --nu {args.nu}` (plane strain 2 x 1 hexagonal block; "
-             "see the module doc). Times in s (medians), memory = peak resident MB at the end "
-             "of the stage; qhull = `scipy.spatial.Voronoi` of the same seeds in the same "
-             "process; ratio = total / qhull.", "",
-             "| particles | solver | " + " | ".join(stages) + " | total | qhull | ratio | "
-             + " | ".join(f"MB {k}" for k in stages if k != "write") + " | MB peak | B/particle |",
-             "|" + "---|" * (2 * len(stages) + 6 - ("write" in stages))]
+             "see the module doc). Wall seconds per stage (medians; `solve` without the "
+             "assembly, which has its own column), then the whole run's wall and CPU seconds, "
+             "Qhull's bare Voronoi of the same seeds (wall, CPU) and the ratios run / qhull. "
+             "Memory: peak resident MB at the end of the mesh stage and of the solve (assembly "
+             "included), and the peak above the interpreter per particle.", "", note, "",
+             "| particles | solver | " + " | ".join(stages) + " | total | CPU | qhull | qhull CPU"
+             " | ratio | ratio CPU | MB mesh | MB solve | MB peak | B/particle |",
+             "|" + "---|" * (len(stages) + 12)]
     for r in rows:
         t, m = r["times"], r["memory"]
+        qc = r.get("qhull_cpu") or float("nan")
         lines.append(f"| {r['particles']} | {r['solver_used']} | "
                      + " | ".join(f"{t.get(k, 0):.3g}" for k in stages)
-                     + f" | {t['total']:.3g} | {r['qhull']:.3g} | {t['total'] / r['qhull']:.2f} | "
-                     + " | ".join(f"{m.get(k, 0) / 1e6:.0f}" for k in stages if k != "write")
-                     + f" | {m['run'] / 1e6:.0f} | "
-                     f"{(m['run'] - m['start']) / r['particles']:.0f} |")
+                     + f" | {t['total']:.3g} | {r['cpu']:.3g} | {r['qhull']:.3g} | {qc:.3g} | "
+                     f"{t['total'] / r['qhull']:.1f} | {r['cpu'] / qc:.1f} | "
+                     f"{m.get('mesh', 0) / 1e6:.0f} | {m.get('solve', 0) / 1e6:.0f} | "
+                     f"{m['run'] / 1e6:.0f} | {(m['run'] - m['start']) / r['particles']:.0f} |")
     big = [r for r in rows if r["particles"] >= 9000]
     if len(big) >= 2:
-        import numpy as np
         N = np.array([r["particles"] for r in big], float)
-        lines += ["", "Growth exponents (sizes >= 10^4): time ~ N^a, memory above the "
-                  "interpreter ~ N^b.", "", "| stage | a (time) | b (memory) |", "|---|---|---|"]
+        lines += ["", "Growth exponents (sizes >= 10^4): wall time ~ N^a, peak memory above "
+                  "the interpreter at the end of the stage ~ N^b.", "",
+                  "| stage | a (time) | b (memory) |", "|---|---|---|"]
         for k in stages + ["total"]:
-            tk = np.array([max(r["times"].get(k, 0), 1e-6) for r in big])
-            mk = np.array([max(r["memory"].get(k, r["memory"]["run"]) - r["memory"]["start"], 1)
-                           for r in big]) if k != "total" else \
-                np.array([r["memory"]["run"] - r["memory"]["start"] for r in big], float)
+            tk = [max(r["times"].get(k, 0), 1e-6) for r in big]
+            mk = [max(r["memory"].get(k, r["memory"]["run"]) - r["memory"]["start"], 1)
+                  for r in big]
             lines.append(f"| {k} | {fit_exponent(N, tk):.2f} | {fit_exponent(N, mk):.2f} |")
-        q = np.array([r["qhull"] for r in big])
-        lines.append(f"| qhull | {fit_exponent(N, q):.2f} | |")
+        lines.append(f"| total CPU | {fit_exponent(N, [r['cpu'] for r in big]):.2f} | |")
+        lines.append(f"| qhull | {fit_exponent(N, [r['qhull'] for r in big]):.2f} | |")
+        lines.append(f"| qhull CPU | {fit_exponent(N, [r.get('qhull_cpu') for r in big]):.2f} | |")
     (out / "stages.md").write_text("\n".join(lines) + "\n")
 
 

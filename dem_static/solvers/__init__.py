@@ -103,14 +103,11 @@ def choose(model) -> str:
     """
     from . import pardiso
     cost = predicted_costs(model)
-    if not _fits(model, "direct"):
-        return "amg"
-    best = min(cost["direct"], cost["pardiso"])
-    if best > cost["amg"]:
-        return "amg"
-    if cost["pardiso"] < cost["direct"] and pardiso.installed():
-        return "pardiso"
-    return "direct" if cost["direct"] <= cost["amg"] else "amg"
+    options = [name for name in ("direct", "pardiso") if _fits(model, name)]
+    if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.installed():
+        if "direct" not in options or cost["pardiso"] < cost["direct"]:
+            return "pardiso"
+    return "direct" if "direct" in options and cost["direct"] <= cost["amg"] else "amg"
 
 
 def _fits(model, solver) -> bool:
@@ -157,7 +154,7 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, **options) -> Solution:
     module = backend(solver)
     tol = module.DEFAULT_TOL if tol is None else tol
     check_memory(model.n_particles, model.mode,
-                 "direct" if solver in ("direct", "pardiso") else "amg")
+                 solver if solver in ("direct", "pardiso") else "amg")
     check_constrained(problem)
     if not module.ASSEMBLED:
         x, info = module.run(problem, tol=tol, maxiter=maxiter, **options)
