@@ -24,6 +24,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from . import _tiles as _T
+from . import _timer
 from . import ragged as R
 from .geometry import GeometryError, RegionPolygon
 
@@ -56,9 +57,9 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     rp : RegionPolygon (counter-clockwise, straight pieces).
     face_tol : faces shorter than ``face_tol`` times the local spacing are dropped.
     faces : if False only the cells are computed (Lloyd iterations).
-    tile_seeds : seeds per Delaunay tile (default :data:`_tiles.TILE_SEEDS`); regions with
-        fewer than ``2 * TILE_SEEDS`` seeds use one triangulation. The result does not
-        depend on it (up to round-off).
+    tile_seeds : seeds per Delaunay tile (default :func:`_tiles.tile_target`: 3000 with
+        Qhull, 50000 with Triangle); regions with fewer than twice that use one
+        triangulation. The result does not depend on it (up to round-off).
     """
     seeds = np.asarray(seeds, float)
     n = len(seeds)
@@ -68,11 +69,11 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     eps = 1e-12 * scale
     frame = _T.frame_points(rp.xy)
     shapely.prepare(rp.polygon)
-    tree = cKDTree(seeds)
+    tree = cKDTree(seeds, balanced_tree=False, compact_nodes=False)
     # a polygon vertex inside a cell makes it a boundary cell
     at_vertex = np.zeros(n, bool)
     at_vertex[tree.query(rp.xy)[1]] = True
-    target = _T.TILE_SEEDS if tile_seeds is None else int(tile_seeds)
+    target = _T.tile_target() if tile_seeds is None else int(tile_seeds)
     tiles = _T.make_tiles(seeds, tree, target) if n >= 2 * target else None
 
     boundary = np.zeros(n, bool)
@@ -93,6 +94,8 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
         # boundary cells: clip; a star that is not certified is exact once clipped if the
         # disk through the seed around every vertex stays inside the tile box
         b_loc = np.flatnonzero(st.boundary)
+        clip_timer = _timer.stage("clip")
+        clip_timer.__enter__()
         if len(b_loc):
             exact = st.exact[b_loc]
             c_off, c_xy, valid = _clip_cells(seeds[st.seed[b_loc]], st.offsets, st.verts,
@@ -112,6 +115,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             c_parts.append((st.seed[b_loc[keep]], np.r_[0, np.cumsum(np.diff(c_off)[keep])],
                             c_xy[R.take(c_off, keep)]))
             boundary[st.seed[b_loc[keep]]] = True
+        clip_timer.__exit__(None, None, None)
         i_loc = np.flatnonzero(inner)
         c_parts.append((st.seed[i_loc], np.r_[0, np.cumsum(np.diff(st.offsets)[i_loc])],
                         st.verts[R.take(st.offsets, i_loc)]))
@@ -124,6 +128,8 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             break
 
     # cells in seed order
+    order_timer = _timer.stage("order")
+    order_timer.__enter__()
     ids = np.concatenate([p[0] for p in c_parts])
     cnts = np.concatenate([np.diff(p[1]) for p in c_parts])
     xy = np.concatenate([p[2] for p in c_parts])
@@ -132,18 +138,29 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     o = np.argsort(ids)
     offsets = np.r_[0, np.cumsum(cnts[o])]
     verts = xy[R.ranges(firsts[o], cnts[o])]
+    order_timer.__exit__(None, None, None)
     if not faces:
         return RegionCells(offsets, verts, *([None] * 7), 0, 0, stats)
 
+    with _timer.stage("faces"):
+        return _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts,
+                      stats)
+
+
+def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, stats):
+    """Links (interior Delaunay edges, then the edges of clipped cells) and free faces."""
+    n = len(seeds)
     # interior links: Delaunay edges between two unclipped cells
-    la = np.concatenate([p[0] for p in l_parts])
-    lb = np.concatenate([p[1] for p in l_parts])
+    la, lb, e0, e1 = (np.concatenate([p[k] for p in l_parts]) for k in range(4))
     sel = ~boundary[lb]
-    link_cells = np.stack([la[sel], lb[sel]], 1)
-    link_ends = np.stack([np.concatenate([p[2] for p in l_parts])[sel],
-                          np.concatenate([p[3] for p in l_parts])[sel]], 1)
-    link_len = np.hypot(*(link_ends[:, 1] - link_ends[:, 0]).T)
-    link_cen = link_ends.mean(1)
+    if not sel.all():
+        la, lb, e0, e1 = la[sel], lb[sel], e0[sel], e1[sel]
+    link_cells = np.stack([la, lb], 1)
+    link_ends = np.stack([e0, e1], 1)
+    dx = e1 - e0
+    link_len = np.hypot(dx[:, 0], dx[:, 1])
+    link_cen = 0.5 * (e0 + e1)
+    del la, lb, e0, e1, dx
 
     # edges of clipped cells: free faces on the polygon, the rest are link faces
     b_idx = np.flatnonzero(boundary)
@@ -151,7 +168,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     c_off = np.r_[0, np.cumsum(np.diff(offsets)[b_idx])]
     c_xy = verts[sel]
     e_cell = np.repeat(b_idx, np.diff(c_off))
-    e_ends = np.stack([c_xy, c_xy[R.next_vertex(c_off)]], 1)
+    e_ends = np.stack([c_xy, R.next_values(c_off, c_xy)], 1)
     mid = e_ends.mean(1)
     pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
     on_tree = shapely.STRtree(pieces)
@@ -180,12 +197,15 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
     D = np.hypot(*(seeds[link_cells[:, 1]] - seeds[link_cells[:, 0]]).T)
     ok = L > face_tol * D
     numerical_zero = L <= 1e-12 * scale
+    all_ok = bool(ok.all())
     f_ends = e_ends[is_free]
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
     c_area = R.areas(c_off, c_xy)
     f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
                                                               np.diff(c_off))[is_free]]))
-    return RegionCells(offsets, verts, link_cells[ok], link_ends[ok], L[ok], link_cen[ok],
+    if not all_ok:
+        link_cells, link_ends, L, link_cen = link_cells[ok], link_ends[ok], L[ok], link_cen[ok]
+    return RegionCells(offsets, verts, link_cells, link_ends, L, link_cen,
                        e_cell[is_free][f_ok], on_piece[is_free][f_ok], f_ends[f_ok],
                        int(np.count_nonzero(~ok & ~numerical_zero)),
                        int(np.count_nonzero(~f_ok)), stats)
@@ -221,6 +241,28 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         for axis in (0, 1):
             for sign in (1.0, -1.0):
                 p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
+        if attempt == 0:
+            # cells crossed by one straight piece only: cell ∩ its inner half-plane, in numpy
+            fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp, scale)
+            if len(fast):
+                out = shapely.polygons(shapely.linearrings(
+                    f_xy, indices=np.repeat(np.arange(len(fast)), np.diff(f_off))))
+                result[todo[fast]] = out
+                slow = np.ones(len(todo), bool)
+                slow[fast] = False
+                # the box check below, for the fast cells
+                bnd = shapely.bounds(out)
+                lo = s[fast] - h[fast, None] * (1 - 1e-9)
+                hi = s[fast] + h[fast, None] * (1 - 1e-9)
+                bad = ~(np.all(bnd[:, :2] > lo, 1) & np.all(bnd[:, 2:] < hi, 1))
+                slow[fast[bad]] = True
+                keep = np.flatnonzero(slow)
+                sub_off = np.r_[0, np.cumsum(np.diff(p_off)[keep])]
+                p_xy = p_xy[R.take(p_off, keep)]
+                p_off = sub_off
+                todo, s, h = todo[keep], s[keep], h[keep]
+                if len(todo) == 0:
+                    break
         pre = shapely.polygons(shapely.linearrings(
             p_xy, indices=np.repeat(np.arange(len(todo)), np.diff(p_off))))
         if attempt == 3:    # last resort: the whole polygon
@@ -291,6 +333,103 @@ def _clip_halfplane(off, xy, axis, sign, c):
     t = f[k] / (f[k] - f_n[k])
     p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
     p[:, axis] = c[cell[k]]
+    out[pos[k] + inside[k]] = p
+    new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
+    return np.r_[0, np.cumsum(new_cnt)], out
+
+
+def _clip_single_piece(off, xy, rp, scale):
+    """The convex polygons (``off``, ``xy``) that at most one straight piece of the region
+    enters (by more than 1e-9 ``scale``), and that one from outside to outside: the piece
+    then cuts the polygon into two convex parts, the left one inside the region, so polygon
+    ∩ region is polygon ∩ the piece's inner half-plane (or the whole polygon). Returns
+    (their indices, offsets, vertices of the clipped polygons)."""
+    n = len(off) - 1
+    empty = (np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 2)))
+    if n == 0:
+        return empty
+    tol = 1e-9 * scale
+    lo = np.minimum.reduceat(xy, off[:-1], axis=0)
+    hi = np.maximum.reduceat(xy, off[:-1], axis=0)
+    a, b = rp.piece_start, rp.piece_end
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], 1)))
+        rp._piece_tree = tree
+    q_cell, q_piece = tree.query(shapely.box(lo[:, 0] - tol, lo[:, 1] - tol,
+                                             hi[:, 0] + tol, hi[:, 1] + tol))
+    o = np.argsort(q_cell, kind="stable")
+    q_cell, q_piece = q_cell[o], q_piece[o]
+    # Cyrus-Beck: the parameter interval [t_in, t_out] of each piece inside each polygon
+    cnt = np.diff(off)
+    k_cnt = cnt[q_cell]
+    pair = np.repeat(np.arange(len(q_cell)), k_cnt)
+    v = R.take(off, q_cell)
+    nxt = R.next_vertex(off)[v]
+    e = xy[nxt] - xy[v]
+    nrm = np.stack([-e[:, 1], e[:, 0]], 1)                   # inward (left) normals
+    p0 = a[q_piece]
+    d = b[q_piece] - p0
+    num = np.einsum("ij,ij->i", nrm, p0[pair] - xy[v])
+    den = np.einsum("ij,ij->i", nrm, d[pair])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -num / den
+    enter = np.where(den > 0, t, np.where((den == 0) & (num < 0), np.inf, -np.inf))
+    leave = np.where(den < 0, t, np.inf)
+    start = np.r_[0, np.cumsum(k_cnt)[:-1]]
+    t_in = np.maximum.reduceat(enter, start) if len(enter) else np.zeros(0)
+    t_out = np.minimum.reduceat(leave, start) if len(leave) else np.zeros(0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    pen = (np.minimum(t_out, 1.0) - np.maximum(t_in, 0.0)) * length
+    meets = pen > tol
+    n_meet = np.bincount(q_cell[meets], minlength=n)
+    # the one meeting piece enters and leaves (its ends outside, or on the boundary)
+    dt = tol / np.maximum(length, 1e-300)
+    through = meets & (t_in > -dt) & (t_out < 1.0 + dt)
+    one = n_meet == 1
+    cut = np.flatnonzero(through & one[q_cell])
+    whole = np.flatnonzero(n_meet == 0)
+    cells_cut = q_cell[cut]
+    if len(cells_cut) + len(whole) == 0:
+        return empty
+    sub_off = np.r_[0, np.cumsum(cnt[cells_cut])]
+    c_off, c_xy = _clip_line(sub_off, xy[R.take(off, cells_cut)], p0[cut], d[cut])
+    w_off = np.r_[0, np.cumsum(cnt[whole])]
+    cell = np.concatenate([cells_cut, whole])
+    c_xy = np.concatenate([c_xy, xy[R.take(off, whole)]])
+    c_off = np.r_[c_off, c_off[-1] + w_off[1:]]
+    good = np.diff(c_off) >= 3
+    if not good.all():
+        c_xy = c_xy[R.take(c_off, np.flatnonzero(good))]
+        c_off = np.r_[0, np.cumsum(np.diff(c_off)[good])]
+        cell = cell[good]
+    return cell, c_off, c_xy
+
+
+def _clip_line(off, xy, p0, d):
+    """Clip ragged convex polygons to the left of the lines p0 + t d (one line each)."""
+    n = len(off) - 1
+    cnt = np.diff(off)
+    cell = np.repeat(np.arange(n), cnt)
+    nxt = R.next_vertex(off)
+    rel = xy - p0[cell]
+    f = -(d[cell, 0] * rel[:, 1] - d[cell, 1] * rel[:, 0])      # <= 0: inside (left)
+    f_n = f[nxt]
+    inside = f <= 0
+    cross = ((f < 0) & (f_n > 0)) | ((f > 0) & (f_n < 0))
+    if inside.all():
+        return off, xy
+    emit = inside.astype(np.int64) + cross
+    pos = np.cumsum(emit) - emit
+    out = np.empty((int(emit.sum()), 2))
+    out[pos[inside]] = xy[inside]
+    k = np.flatnonzero(cross)
+    t = f[k] / (f[k] - f_n[k])
+    p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
+    # points on an axis-parallel piece lie exactly on it (as GEOS puts them)
+    for ax in (0, 1):
+        on = d[cell[k], ax] == 0
+        p[on, ax] = p0[cell[k][on], ax]
     out[pos[k] + inside[k]] = p
     new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
     return np.r_[0, np.cumsum(new_cnt)], out

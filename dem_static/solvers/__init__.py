@@ -9,7 +9,9 @@ matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
 - ``pardiso``: MKL PARDISO, SPD mode (:mod:`.pardiso`; optional, ``pip install
   "dem-static[fast]"``);
 - ``amg``: smoothed-aggregation AMG as the preconditioner of CG (:mod:`.amg`);
-- ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`).
+- ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`);
+- ``petsc``: PETSc through petsc4py, CG + GAMG or MUMPS, on one or more MPI ranks
+  (:mod:`.petsc`; optional, docs/petsc.md).
 
 ``solver="auto"`` (the default) picks one of them from the predicted cost
 (:func:`choose`, measured in docs/solvers.md). Adding a backend is adding a module and its
@@ -27,7 +29,7 @@ from ..constraints import check_constrained
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace
 
-BACKENDS = ("direct", "pardiso", "amg", "relax")
+BACKENDS = ("direct", "pardiso", "amg", "relax", "petsc")
 __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
            "predicted_costs", "BACKENDS", "AUTO"]
 AUTO = "auto"
