@@ -6,12 +6,16 @@ A backend is one module of this package with ``NAME``, ``DEFAULT_TOL``, ``ASSEMB
 matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
 
 - ``direct``: SuperLU (:mod:`.direct`);
+- ``pardiso``: MKL PARDISO, SPD mode (:mod:`.pardiso`; optional, ``pip install
+  "dem-static[fast]"``);
 - ``amg``: smoothed-aggregation AMG as the preconditioner of CG (:mod:`.amg`);
 - ``relax``: dynamic relaxation, the seed paper's explicit route (:mod:`.relax`);
 - ``petsc``: PETSc through petsc4py, CG + GAMG or MUMPS, on one or more MPI ranks
   (:mod:`.petsc`; optional, docs/petsc.md).
 
-Adding a backend is adding a module and its name to :data:`BACKENDS`.
+``solver="auto"`` (the default) picks one of them from the predicted cost
+(:func:`choose`, measured in docs/solvers.md). Adding a backend is adding a module and its
+name to :data:`BACKENDS`.
 """
 
 from __future__ import annotations
@@ -25,8 +29,22 @@ from ..constraints import check_constrained, check_near_mechanism
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace
 
-BACKENDS = ("direct", "amg", "relax", "petsc")
-__all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "BACKENDS"]
+BACKENDS = ("direct", "pardiso", "amg", "relax", "petsc")
+__all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
+           "predicted_costs", "BACKENDS", "AUTO"]
+AUTO = "auto"
+
+# Cost model of choose(): CPU seconds, fitted on this project's matrices (plane-strain hex
+# blocks of 1e4 ... 1e5 particles, nu = 0 and 0.3, and the Girkmann default mesh; the table is
+# in docs/solvers.md, produced by verification/bench_backends.py). N particles, w particles
+# across the narrowest dimension (:func:`width`), v = 1 with nu = 0 everywhere, else the
+# volumetric factor (the 2-ring coupling of the volumetric term):
+#   direct (SuperLU)   c N w v           (nested dissection: N^1.5 on a block, N w on a strip)
+#   pardiso            (o + c N^1.2) v   (o: loading MKL and its threads)
+#   amg                (o + c N (1 + t / w)) v   (iterations grow on thin members: 22 vs 12)
+COST = dict(direct=dict(c=1.0e-6, v=8.0),
+            pardiso=dict(o=0.5, c=3.1e-6, v=2.3),
+            amg=dict(o=0.8, c=5.2e-5, t=30.0, v=2.1))
 
 
 @dataclass(eq=False)
@@ -46,18 +64,72 @@ class Solution:
 def backend(name: str):
     """The backend module ``name`` (a clear error naming the choices)."""
     if name not in BACKENDS:
-        raise ValueError(f"unknown solver {name!r}; choose one of {', '.join(BACKENDS)}")
+        raise ValueError(f"unknown solver {name!r}; choose one of auto, {', '.join(BACKENDS)}")
     return importlib.import_module(f"{__name__}.{name}")
 
 
-def solve(problem, solver="direct", tol=None, maxiter=None, near_mechanism="refuse",
+def width(model) -> float:
+    """Particles across the model's narrowest dimension: 2 N / (free faces), at most
+    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N))."""
+    N = model.n_particles
+    return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
+
+
+def predicted_costs(model) -> dict:
+    """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`).
+
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> c = predicted_costs(build_model(square_lattice(20, 20, 0.05), Material(1.0, 0.0)))
+    >>> c["direct"] < c["pardiso"] < c["amg"]
+    True
+    """
+    N = float(model.n_particles)
+    w = max(width(model), 1.0)
+    vol = bool(np.any(model.lam != 0))
+    d, p, a = COST["direct"], COST["pardiso"], COST["amg"]
+    return dict(direct=d["c"] * N * w * (d["v"] if vol else 1.0),
+                pardiso=(p["o"] + p["c"] * N ** 1.2) * (p["v"] if vol else 1.0),
+                amg=(a["o"] + a["c"] * N * (1.0 + a["t"] / w)) * (a["v"] if vol else 1.0))
+
+
+def choose(model) -> str:
+    """The backend ``solver="auto"`` runs: the cheapest predicted of ``direct`` (or
+    ``pardiso`` when it is installed, which then replaces SuperLU) and ``amg``, among those
+    that fit in memory.
+
+    >>> from dem_static import Material, build_model
+    >>> from dem_static.gallery.lattices import square_lattice
+    >>> choose(build_model(square_lattice(10, 10, 0.1), Material(1.0, 0.25))) in BACKENDS
+    True
+    """
+    from . import pardiso
+    cost = predicted_costs(model)
+    options = [name for name in ("direct", "pardiso") if _fits(model, name)]
+    if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.installed():
+        if "direct" not in options or cost["pardiso"] < cost["direct"]:
+            return "pardiso"
+    return "direct" if "direct" in options and cost["direct"] <= cost["amg"] else "amg"
+
+
+def _fits(model, solver) -> bool:
+    try:
+        check_memory(model.n_particles, model.mode, solver)
+    except MemoryError:
+        return False
+    return True
+
+
+def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
           **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
     ----------
     problem : Problem
-    solver : {"direct", "amg", "relax", "petsc"}
+    solver : {"auto", "direct", "pardiso", "amg", "relax", "petsc"}
+        "auto" (default): :func:`choose` (the cheapest predicted assembled backend);
+        ``info["solver"]`` says which ran.
     tol : float, optional
         Relative residual of the preconditioned CG (``amg``, default 1e-10) or of the dynamic
         relaxation (``relax``, default 1e-8: its residual floor from round-off is near 1e-10;
@@ -82,10 +154,13 @@ def solve(problem, solver="direct", tol=None, maxiter=None, near_mechanism="refu
         relative residual is ~1e-16 ||K|| ||u|| / ||b||: 1e-9 on the Girkmann shell),
         iterations, assemble_time, setup_time, solve_time, solver.
     """
+    model = problem.model
+    if solver == AUTO:
+        solver = choose(model)
     module = backend(solver)
     tol = module.DEFAULT_TOL if tol is None else tol
-    model = problem.model
-    check_memory(model.n_particles, model.mode, "direct" if solver == "direct" else "amg")
+    check_memory(model.n_particles, model.mode,
+                 solver if solver in ("direct", "pardiso") else "amg")
     check_constrained(problem)
     if not module.ASSEMBLED:
         x, info = module.run(problem, tol=tol, maxiter=maxiter, **options)
