@@ -363,3 +363,16 @@ def test_a_body_pinned_at_one_particle_under_a_side_load_is_caught():
         constraints=[dict(near=[0.5, 0.25], ux=0.0, uy=0.0, theta=0.0)])
     with pytest.raises(MechanismError, match="rigid rotation about"):
         run_scene(d, write=False)
+
+
+def test_relaxation_of_a_near_mechanism_is_not_silent():
+    """The matrix-free backend: either it does not converge (a clear SolverError) or its
+    answer goes through the same near-mechanism check as the assembled backends."""
+    from dem_static.errors import SolverError
+    from dem_static.solvers import solve
+    d = scene(regions=region(dict(type="random", h=0.05)), bcs=[
+        dict(tag="right", type="traction", t=[0, 1e6])],
+        constraints=[dict(near=[0.5, 0.25], ux=0.0, uy=0.0, theta=0.0)])
+    problem, _ = build_problem(d)
+    with pytest.raises((MechanismError, SolverError)):
+        solve(problem, "relax", progress=None, maxiter=100000)

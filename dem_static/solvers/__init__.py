@@ -138,7 +138,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         Iteration limit (``amg``: CG iterations, default 1000; ``relax``: time steps).
     near_mechanism : {"refuse", "warn", "ignore"}
         What to do when the answer is mostly a rigid motion that the conditions barely hold
-        (:func:`dem_static.constraints.near_mechanism`; assembled backends only).
+        (:func:`dem_static.constraints.near_mechanism`; for the matrix-free ``relax`` the
+        stiffness is assembled for this check alone).
     **options
         Keywords of the backend: ``direct``: of ``scipy.sparse.linalg.splu`` (default
         :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``;
@@ -165,6 +166,9 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     if not module.ASSEMBLED:
         x, info = module.run(problem, tol=tol, maxiter=maxiter, **options)
         info.setdefault("assemble_time", 0.0)
+        if near_mechanism != "ignore":       # the same check, with K assembled for it alone
+            asm = problem.assemble()
+            check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
     else:
         asm = problem.assemble()
         system = FreeSystem.from_assembled(asm, model)
