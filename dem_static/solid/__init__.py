@@ -3,7 +3,7 @@
 
 from .constraints import check_constrained, free_rigid_modes, rigid_modes
 from .forces import contact_forces, internal_forces
-from .laws import Walls3D, energy, energy_terms
+from dem_static.laws.solid import Walls3D, energy, energy_terms
 from .model import DOF_NAMES, Model3D, build_model3d
 from .problem import Problem3D
 from .solve import Solution3D, solve3d

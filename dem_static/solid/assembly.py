@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .laws import Walls3D, energy_terms
+from dem_static.laws.solid import Walls3D, energy_terms
 
 
 def assemble_stiffness(model, walls: Walls3D | None = None):

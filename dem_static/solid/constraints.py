@@ -12,7 +12,7 @@ from scipy.sparse.csgraph import connected_components
 
 from dem_static.errors import UnconstrainedModelError
 
-from .laws import wall_energy
+from dem_static.laws.solid import wall_energy
 from .model import NDOF
 
 _REL_TOL = 1e-12

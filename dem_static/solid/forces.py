@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .laws import Walls3D
+from dem_static.laws.solid import Walls3D
 
 
 @dataclass(eq=False)

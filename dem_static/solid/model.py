@@ -10,11 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from dem_static.laws import free_volume_coefficient, lame_lambda, spring_modulus
+from dem_static.laws.solid import DIM, NDOF, traction_strain_shift, volume_fractions  # noqa: F401
 from dem_static.materials import Material
 from meshing.solid.tessellation import rotational_inertia
 
-DIM = 3                     # d of eqs. 4, 9-13
-NDOF = 6
 DOF_NAMES = ("ux", "uy", "uz", "tx", "ty", "tz")
 
 
@@ -130,28 +129,6 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0) -> Model3D:
         face_volume=face_h * face_S / DIM, k_wall=K_s[face_cell] * face_S / face_h)
     m.V_c, m.V_F, m.phi, m.g = volume_fractions(m, np.zeros(m.n_faces, bool))
     return m
-
-
-def volume_fractions(model: Model3D, contact_faces):
-    """V^c (eq. 4, walls as contacts with D = 2h), V^F (eq. 6, (1/3) sum h S), the free
-    fraction phi = V^F / (V^c + V^F) and g = 1/(1 + 3 c phi) (eq. 12)."""
-    N = model.n_particles
-    wall = np.asarray(contact_faces, bool)
-    V_c = model.V_c_links + np.bincount(model.face_cell[wall], model.face_volume[wall], N)
-    V_F = np.bincount(model.face_cell[~wall], model.face_volume[~wall], N)
-    phi = V_F / (V_c + V_F)
-    return V_c, V_F, phi, 1.0 / (1.0 + DIM * model.c_free * phi)
-
-
-def traction_strain_shift(model: Model3D, contact_faces, sigma_n):
-    """s_i of eps^v_i = g_i (e_i + s_i) for free faces loaded by a normal traction sigma_n
-    (the 2D extension with d = 3): s_i = (3 / (2 mu_i V_i)) sum_f V^F_f sigma_n,f."""
-    N = model.n_particles
-    if sigma_n is None:
-        return np.zeros(N)
-    free = ~np.asarray(contact_faces, bool)
-    w = model.face_volume[free] * np.asarray(sigma_n, float)[free]
-    return DIM * np.bincount(model.face_cell[free], w, N) / (2.0 * model.mu * model.V)
 
 
 def _series(a, b):

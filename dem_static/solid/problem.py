@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .assembly import assemble_stiffness
-from .laws import Walls3D
+from dem_static.laws.solid import Walls3D
 from .model import DOF_NAMES, NDOF, Model3D
 
 DOFS = {name: k for k, name in enumerate(DOF_NAMES)}

@@ -1,13 +1,14 @@
 """Sparse kinematic operators of the 3D DEM (COO, vectorised). They map the 6N DOF vector
 (u_x, u_y, u_z, theta_x, theta_y, theta_z per particle) to the kinematic quantities of
-docs/formulation-3d.md; the laws (weights) are in :mod:`dem_static.solid.laws`."""
+docs/formulation-3d.md; the laws (weights) are in :mod:`dem_static.laws.solid`. Pure
+geometry on any object with the model's arrays (x, link_i, link_j, c, n, S, V, face_*)."""
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 
-from .model import NDOF
+NDOF = 6                    # u_x, u_y, u_z, theta_x, theta_y, theta_z per particle
 
 
 def coo(rows, cols, vals, shape):

@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import operators as op
-from .model import NDOF, Model3D, traction_strain_shift, volume_fractions
+from . import solid_operators as op
+from .solid_operators import NDOF
+
+DIM = 3                     # d of eqs. 4, 9-13
 
 
 @dataclass(eq=False)
@@ -42,19 +44,41 @@ class Walls3D:
         return mask
 
 
-def spring_energy(model: Model3D):
+def volume_fractions(model, contact_faces):
+    """V^c (eq. 4, walls as contacts with D = 2h), V^F (eq. 6, (1/3) sum h S), the free
+    fraction phi = V^F / (V^c + V^F) and g = 1/(1 + 3 c phi) (eq. 12)."""
+    N = model.n_particles
+    wall = np.asarray(contact_faces, bool)
+    V_c = model.V_c_links + np.bincount(model.face_cell[wall], model.face_volume[wall], N)
+    V_F = np.bincount(model.face_cell[~wall], model.face_volume[~wall], N)
+    phi = V_F / (V_c + V_F)
+    return V_c, V_F, phi, 1.0 / (1.0 + DIM * model.c_free * phi)
+
+
+def traction_strain_shift(model, contact_faces, sigma_n):
+    """s_i of eps^v_i = g_i (e_i + s_i) for free faces loaded by a normal traction sigma_n
+    (the 2D extension with d = 3): s_i = (3 / (2 mu_i V_i)) sum_f V^F_f sigma_n,f."""
+    N = model.n_particles
+    if sigma_n is None:
+        return np.zeros(N)
+    free = ~np.asarray(contact_faces, bool)
+    w = model.face_volume[free] * np.asarray(sigma_n, float)[free]
+    return DIM * np.bincount(model.face_cell[free], w, N) / (2.0 * model.mu * model.V)
+
+
+def spring_energy(model):
     """eq. 3D-3: W = sum_f 1/2 K_s (S/D) |Delta_f|^2 (normal part = eq. 15, first term;
     tangential spring of the same stiffness, Mka3D)."""
     return op.relative_displacement(model), np.repeat(model.k_spring, 3), 0.0
 
 
-def flexion_energy(model: Model3D):
+def flexion_energy(model):
     """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
     dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n)."""
     return op.rotation_jump(model), op.block_diagonal(model.k_flex).tocsr(), 0.0
 
 
-def wall_energy(model: Model3D, walls: Walls3D):
+def wall_energy(model, walls: Walls3D):
     """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part)."""
     N = model.n_particles
     cell = model.face_cell[walls.full]
@@ -68,14 +92,14 @@ def wall_energy(model: Model3D, walls: Walls3D):
     return B, w, b
 
 
-def wall_strain_constant(model: Model3D, walls: Walls3D):
+def wall_strain_constant(model, walls: Walls3D):
     """Prescribed part of e_i: (1/V_i) sum_walls S n.g (eq. 3D-14)."""
     gn = np.concatenate([np.einsum("ij,ij->i", model.face_n[walls.full], walls.g), walls.value])
     f = walls.faces
     return np.bincount(model.face_cell[f], model.face_S[f] * gn, model.n_particles) / model.V
 
 
-def volumetric_energy(model: Model3D, walls: Walls3D):
+def volumetric_energy(model, walls: Walls3D):
     """eqs. 3D-8..13: W = sum_i 1/2 lambda V_i g_i (e_i + s_i)^2 with
     e_i = (1/V_i)[sum_links 1/2 S n.Delta + sum_walls S n.(g - u_c)] (eqs. 5, 13),
     g_i = 1/(1 + 3 c phi_i) (eq. 12), s_i the traction shift (zero on traction-free faces).
@@ -88,7 +112,7 @@ def volumetric_energy(model: Model3D, walls: Walls3D):
     return B_e, model.lam * model.V * g, -e0
 
 
-def energy_terms(model: Model3D, walls: Walls3D | None = None):
+def energy_terms(model, walls: Walls3D | None = None):
     """Every term of W (springs, flexion/torsion, walls, volumetric)."""
     walls = Walls3D.none() if walls is None else walls
     terms = [spring_energy(model), wall_energy(model, walls)]
@@ -99,7 +123,7 @@ def energy_terms(model: Model3D, walls: Walls3D | None = None):
     return terms
 
 
-def energy(model: Model3D, walls: Walls3D | None, u):
+def energy(model, walls: Walls3D | None, u):
     """W(u) = sum of 1/2 (B u - b)^T W (B u - b) over the terms (for tests)."""
     u = np.ravel(u)
     total = 0.0
