@@ -61,9 +61,11 @@ def test_cantilever_of_square_section_against_timoshenko():
     assert 0.96 < ratio < 1.0
     ratio0, *_ = cantilever(6, beta=0.0)
     assert abs(ratio0 - 1) < 0.01
-    # the section resultant carries the applied shear P and the moment P (L - z)
+    # the section resultant carries the applied shear P and the moment P (L - z); with the
+    # consistent law it is the force on the whole part (statically exact), so the solve's
+    # residual summed over the part's ~200 particles shows up (2e-12 P measured)
     r = section_resultant(p, s, (0.5, 0.5, 3.0), (0, 0, 1))
-    assert r.force == pytest.approx([0.0, P, 0.0], abs=1e-12 * P)
+    assert r.force == pytest.approx([0.0, P, 0.0], abs=1e-11 * P)
     assert r.moment[0] == pytest.approx(-P * 5.0, rel=1e-10)
 
 

@@ -100,27 +100,54 @@ def outer_layers(m, depth):
     return np.flatnonzero(d < depth * m.cell_size.mean())
 
 
-def patch_error(nu, depth=2.0):
-    m = build_model3d(mesh("lloyd"), Material(1.0, nu))
+def patch_error(nu, depth=2.0, volumetric="consistent", tractions=True, fixed=None):
+    """max |u - G x| / |G| and |theta - skew G| / |G| of the affine patch on 512 Lloyd cells:
+    the outer layers held at the affine field (or ``fixed`` particles only), the matching
+    tractions sigma n on every face of the box (they set the consistent law's s_A)."""
+    m = build_model3d(mesh("lloyd"), Material(1.0, nu), volumetric=volumetric)
     p = Problem3D(m)
+    E = 0.5 * (G + G.T)
+    sig = m.lam[0] * np.trace(E) * np.eye(3) + 2.0 * m.mu[0] * E
+    if tractions:
+        for tag in m.tags:
+            p.traction(tag, m.face_n[p.faces(tag)] @ sig.T)
     u0, t0 = affine_field(m, G)
-    fixed = outer_layers(m, depth)
+    fixed = outer_layers(m, depth) if fixed is None else np.asarray(fixed)
     p.fix_field(fixed, u0[fixed], t0[fixed])
     s = solve3d(p)
-    return np.abs(s.u - u0).max() / np.abs(G).max(), m.n_particles - len(fixed)
+    scale = np.abs(G).max()
+    return (np.abs(s.u - u0).max() / scale, np.abs(s.theta - t0).max() / scale,
+            m.n_particles - len(fixed))
 
 
-def test_affine_patch_exact_on_random_lloyd_cells_for_nu_0():
-    err, n_free = patch_error(0.0)
+@pytest.mark.parametrize("nu", [0.0, 0.25, 0.45])
+def test_consistent_law_affine_patch_exact_on_random_lloyd_cells(nu):
+    """The consistent law (default): every trace is exact (S1-S4), so the affine field is the
+    solution to round-off, with the outer layers held ..."""
+    err_u, err_t, n_free = patch_error(nu)
+    assert n_free > 50 and err_u <= 1e-13 and err_t <= 1e-12
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.25, 0.45])
+def test_consistent_law_pure_traction_patch_on_random_lloyd_cells(nu):
+    """... and with tractions only (one particle held against the rigid modes): the traction
+    condition on the free faces (S4) makes the boundary cells exact too."""
+    err_u, err_t, _ = patch_error(nu, fixed=[0])
+    assert err_u <= 1e-11 and err_t <= 1e-11
+
+
+def test_seed_law_affine_patch_exact_on_random_lloyd_cells_for_nu_0():
+    err, _, n_free = patch_error(0.0, volumetric="seed", tractions=False)
     assert n_free > 50 and err <= 1e-12
 
 
 @pytest.mark.parametrize("nu, bound", [(0.25, 0.01), (0.45, 0.1)])
-def test_affine_patch_error_on_random_cells_is_measured(nu, bound):
-    """nu != 0 on random cells: the volumetric sum is not exact (centroids off the lines of
-    centres); measured max |u - G x| / |G| (in units of the box side 1): 0.25 -> ~2.3e-3,
-    0.45 -> ~2.3e-2 on 512 Lloyd cells, two outer layers held (docs/formulation-3d.md)."""
-    err, _ = patch_error(nu)
+def test_seed_law_affine_patch_error_on_random_cells_is_measured(nu, bound):
+    """The seed's law, nu != 0 on random cells: the volumetric sum is not exact (centroids off
+    the lines of centres); measured max |u - G x| / |G| (in units of the box side 1): 0.25 ->
+    ~2.3e-3, 0.45 -> ~2.3e-2 on 512 Lloyd cells, two outer layers held
+    (docs/formulation-3d.md)."""
+    err, _, _ = patch_error(nu, volumetric="seed", tractions=False)
     print(f"nu={nu}: patch error {err:.3e}")
     assert 1e-6 < err < bound
 
@@ -157,7 +184,7 @@ def test_one_layer_extrusion_with_symmetry_planes_is_the_2d_plane_strain_model(n
     p2.traction("top", (1e-3, -2e-3))
     p2.roller("left", 0.0)
     s2 = solve(p2)
-    p3 = Problem3D(build_model3d(extrude(t2, 0.1, 1), Material(1.0, nu)))
+    p3 = Problem3D(build_model3d(extrude(t2, 0.1, 1), Material(1.0, nu), volumetric="seed"))
     p3.prescribe("bottom", (0.0, 0.0, 0.0))
     p3.traction("top", (1e-3, -2e-3, 0.0))
     p3.roller("left", 0.0)

@@ -110,7 +110,7 @@ def test_revolved_wedge_with_symmetry_planes_is_the_axisymmetric_model(nu, angle
     p2 = Problem(build_model(t2, Material(1.0, nu), mode="axisymmetric", volumetric="seed"))
     p2.roller("bottom", 0.0), p2.roller("top", 0.0), p2.pressure("left", 1e-3)
     s2 = solve(p2)
-    p3 = Problem3D(build_model3d(revolve(t2, angle), Material(1.0, nu)))
+    p3 = Problem3D(build_model3d(revolve(t2, angle), Material(1.0, nu), volumetric="seed"))
     for tag in ("bottom", "top", "wedge-", "wedge+"):
         p3.symmetry(tag)
     p3.pressure("left", 1e-3)

@@ -29,6 +29,7 @@ class Walls3D:
     roller: np.ndarray
     value: np.ndarray
     sigma_n: np.ndarray | None = None
+    face_force: np.ndarray | None = None    # (F, 3) applied force t S of the free faces
 
     @classmethod
     def none(cls):
@@ -100,7 +101,7 @@ def wall_strain_constant(model, walls: Walls3D):
 
 
 def volumetric_energy(model, walls: Walls3D):
-    """eqs. 3D-8..13: W = sum_i 1/2 lambda V_i g_i (e_i + s_i)^2 with
+    """The seed's law (``volumetric="seed"``), eqs. 3D-8..13: W = sum_i 1/2 lambda V_i g_i (e_i + s_i)^2 with
     e_i = (1/V_i)[sum_links 1/2 S n.Delta + sum_walls S n.(g - u_c)] (eqs. 5, 13),
     g_i = 1/(1 + 3 c phi_i) (eq. 12), s_i the traction shift (zero on traction-free faces).
     Its gradient is eq. 15's second term: the normal force lambda S (eps_i + eps_j)/2."""
@@ -113,13 +114,18 @@ def volumetric_energy(model, walls: Walls3D):
 
 
 def energy_terms(model, walls: Walls3D | None = None):
-    """Every term of W (springs, flexion/torsion, walls, volumetric)."""
+    """Every term of W (springs, flexion/torsion, walls, volumetric: the consistent
+    law of :mod:`dem_static.laws.solid_consistent` or the seed's, by ``model.volumetric``)."""
     walls = Walls3D.none() if walls is None else walls
     terms = [spring_energy(model), wall_energy(model, walls)]
     if model.beta > 0:
         terms.append(flexion_energy(model))
     if np.any(model.lam != 0):
-        terms.append(volumetric_energy(model, walls))
+        if getattr(model, "volumetric", "seed") == "consistent":
+            from .solid_consistent import volumetric_energy as consistent_energy
+            terms.append(consistent_energy(model, walls))
+        else:
+            terms.append(volumetric_energy(model, walls))
     return terms
 
 

@@ -22,6 +22,8 @@ class ContactForces3D:
     wall_faces: np.ndarray
     wall_force: np.ndarray
     eps_v: np.ndarray
+    volumetric_fint: np.ndarray | None = None   # (N, 6) consistent law: its internal forces
+    pressure: np.ndarray | None = None          # (N,) lambda eps_v
 
 
 def _model_and_walls(p):
@@ -64,6 +66,15 @@ def contact_forces(problem_or_model, u) -> ContactForces3D:
         sn = np.where(is_wall, 0.0, walls.sigma_n)
         shift = np.bincount(m.face_cell, third * sn, N) * 3.0 / (2.0 * m.mu * m.V)
     eps_v = g * (e + shift)                                        # eq. 13
+    if getattr(m, "volumetric", "seed") == "consistent":
+        from dem_static.laws.solid_consistent import trace, volumetric_forces
+        link_force = m.k_spring[:, None] * delta
+        link_moment = np.einsum("fab,fb->fa", m.k_flex, T[j] - T[i])
+        wall_force = m.k_wall[wall][:, None] * gap
+        _, tr = trace(m, walls, u)
+        p = m.lam * tr
+        return ContactForces3D(link_force, link_moment, wall, wall_force, tr,
+                               volumetric_forces(m, walls, p), p)
     sv = m.lam * eps_v
     link_force = (m.k_spring[:, None] * delta
                   + (0.5 * S * (sv[i] + sv[j]))[:, None] * n)      # eqs. 14-15 + shear
@@ -89,4 +100,6 @@ def internal_forces(problem_or_model, u) -> np.ndarray:
                      + np.bincount(wc, cf.wall_force[:, k], N))
         out[:, 3 + k] = (np.bincount(i, ti[:, k], N) - np.bincount(j, tj[:, k], N)
                          + np.bincount(wc, tw[:, k], N))
+    if cf.volumetric_fint is not None:
+        return cf.volumetric_fint - out
     return -out

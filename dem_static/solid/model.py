@@ -62,6 +62,9 @@ class Model3D:
     face_h: np.ndarray
     face_volume: np.ndarray  # (1/3) h S
     k_wall: np.ndarray       # K_s S / h
+    centroid: np.ndarray | None = None   # (N, 3) cell centroids
+    volumetric: str = "consistent"       # "consistent" (S1-S6) or "seed" (eqs. 3D-8..13)
+    cons: object = None                  # ConsistentGeometry3D of the consistent law
 
     @property
     def n_particles(self) -> int:
@@ -84,7 +87,10 @@ class Model3D:
         return np.cbrt(self.V)
 
 
-def build_model3d(tess, materials, beta=1.0, torsion=1.0) -> Model3D:
+VOLUMETRIC = ("consistent", "seed")
+
+
+def build_model3d(tess, materials, beta=1.0, torsion=1.0, volumetric="consistent") -> Model3D:
     """The 3D model of a :class:`meshing.solid.Tessellation3D`.
 
     materials : Material or {region name: Material}
@@ -92,7 +98,14 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0) -> Model3D:
     torsion : factor tau of the torsion part (default 1: the same modulus beta E on the
         polar moment, i.e. J = tr(Q) I - Q, the face's rotational inertia tensor);
         tau = 1/(2(1+nu)) would use the shear modulus instead.
+    volumetric : "consistent" (default: the Green-Gauss trace with linearly exact face values
+        and the traction condition on free faces, :mod:`dem_static.laws.solid_consistent`;
+        affine patch exact on any cells) or "seed" (the seed's eq. 13 with the factor-3
+        free-volume correction).
     """
+    if volumetric not in VOLUMETRIC:
+        raise ValueError(f"unknown volumetric law {volumetric!r}; choose one of "
+                         f"{list(VOLUMETRIC)}")
     if not (np.isfinite(beta) and beta >= 0):
         raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
     if not (np.isfinite(torsion) and torsion >= 0):
@@ -126,7 +139,12 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0) -> Model3D:
         face_tag=np.asarray(tess.face_tag, np.int64),
         face_c=np.asarray(tess.face_centroid, float),
         face_n=np.asarray(tess.face_normal, float), face_S=face_S, face_h=face_h,
-        face_volume=face_h * face_S / DIM, k_wall=K_s[face_cell] * face_S / face_h)
+        face_volume=face_h * face_S / DIM, k_wall=K_s[face_cell] * face_S / face_h,
+        centroid=(None if getattr(tess, "centroid", None) is None
+                  else np.asarray(tess.centroid, float)), volumetric=volumetric)
+    if volumetric == "consistent":
+        from dem_static.laws.solid_consistent import build_geometry
+        m.cons = build_geometry(x, i, j, n, D, m.c, S)
     m.V_c, m.V_F, m.phi, m.g = volume_fractions(m, np.zeros(m.n_faces, bool))
     return m
 

@@ -145,7 +145,9 @@ class Problem3D:
         fn = np.einsum("ij,ij->i", self._face_force, m.face_n)
         sigma_n = fn / m.face_S
         sigma_n[self._kind > 0] = 0.0
-        return Walls3D(full, self._g[full], roller, self._value[roller], sigma_n)
+        force = self._face_force.copy()
+        force[self._kind > 0] = 0.0
+        return Walls3D(full, self._g[full], roller, self._value[roller], sigma_n, force)
 
     def traction_forces(self):
         return self._face_force.copy()
