@@ -3,7 +3,7 @@
     dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
-                        [--vtk PATH] [--json] [--quiet]
+                        [--vtk PATH] [--json] [--quiet] [--sector DEG [--no-compare]]
     dem-static --version          (also: python -m dem_static ...)
 
 Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
@@ -18,8 +18,38 @@ import json
 import sys
 
 
+def _girkmann_sector(args) -> int:
+    from dem_static.gallery import girkmann as G
+    params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
+                  beta=args.beta, ring=args.ring)
+    out = G.run_sector(args.sector, solver="amg" if args.solver == "amg" else "direct",
+                       compare=not args.no_compare, **params)
+    if args.json:
+        print(json.dumps(out, default=float))
+        return 0
+    p, ref = out["parameters"], G.REFERENCE
+    print(f"Girkmann benchmark as a 3D wedge of {out['sector']:g} degrees (one cell thick, "
+          "symmetry planes on both sides)")
+    print(f"  section: junction spacing {p.get('junction_size')} m, far {p.get('size')} m, "
+          f"{p.get('layers')} layers; particles {out['particles']}, DOFs {out['dofs']}, "
+          f"junction links {out['junction_links']}")
+    print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
+    print(f"  M = {out['M']:10.3f} Nm/m  ({100 * out['M_error']:+.3f} % vs {ref['M']})")
+    if "axisymmetric" in out:
+        a = out["axisymmetric"]
+        print(f"  axisymmetric model, same section: Q = {a['Q']:.3f} N/m, M = {a['M']:.3f} Nm/m "
+              f"(wedge - axisymmetric: Q {100 * out['Q_vs_axisymmetric']:+.3f} %, "
+              f"M {100 * out['M_vs_axisymmetric']:+.3f} %)")
+    t = out["times"]
+    print(f"  solver {out['solver']}: relative residual {out['residual']:.2e}; times (s): "
+          + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
+    return 0
+
+
 def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
+    if args.sector is not None:
+        return _girkmann_sector(args)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
@@ -112,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     g.add_argument("--write-scene", metavar="PATH",
                    help="write the benchmark as a TOML scene file (with these options) and stop")
+    g.add_argument("--sector", type=float, default=None, metavar="DEG",
+                   help="3D: the section revolved by DEG degrees, one cell thick, symmetry "
+                        "planes on both sides (coarse default mesh; compares with the "
+                        "axisymmetric model)")
+    g.add_argument("--no-compare", action="store_true",
+                   help="with --sector: skip the axisymmetric run on the same section")
     g.set_defaults(func=_girkmann)
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")

@@ -288,3 +288,95 @@ def run(vtk=None, progress=None, **params) -> dict:
     from ..scene import run_scene
     result = run_scene(scene(**params), vtk=vtk, write=vtk is not None, progress=progress)
     return report(result, _resolved(params))
+
+
+# --------------------------------------------------------------------------- 3D wedge
+SECTOR_DEG = 2.0                    # default opening of the 3D wedge (degrees)
+SECTOR_MESH = dict(junction_size=0.006, size=0.05, layers=10)   # coarse default for 3D
+
+
+def sector_problem(sector=SECTOR_DEG, volumetric="consistent", **params):
+    """The benchmark as a 3D wedge: the 2D section of :func:`scene` (its tessellation)
+    revolved by ``sector`` degrees about the z axis, one cell thick, symmetry planes on both
+    sides (:func:`meshing.solid.revolve`). Returns (problem, info).
+
+    The apex: the shell's cells along the axis have their axis face (r = 0) collapsed to a
+    segment of zero area where the two symmetry planes meet; :func:`revolve` drops it, so those
+    cells are closed by the two symmetry planes alone (their seeds stay at r > 0). This is the
+    3D counterpart of the axisymmetric model's faces on the axis, whose weight r vanishes;
+    nothing is held there: the symmetry planes give the apex cells their hoop stiffness
+    K_s S / (r sin(a/2)), and a z translation held at one ring particle takes the only rigid
+    mode the two planes leave free.
+
+    Loads as in 2D: the shell's self-weight density * g V_i at every seed with its moment about
+    the seed (the cell centroid's arm), and the uniform base pressure that balances the
+    discrete weight. Everything of the wedge scales with its width 2 r tan(a/2).
+    """
+    from meshing import tessellate
+    from meshing.solid import revolve
+
+    from ..materials import Material
+    from ..solid import Problem3D, build_model3d
+
+    p = {**SECTOR_MESH, **{k: v for k, v in params.items() if v is not None}}
+    spec_scene = mesh_scene(**p)
+    tess2 = tessellate(spec_scene)
+    tess = revolve(tess2, float(sector))
+    mats = dict(shell=Material(E, NU), ring=Material(E, NU))
+    model = build_model3d(tess, mats, beta=float(p.get("beta", 1.0)), volumetric=volumetric)
+    prob = Problem3D(model, tess)
+    prob.symmetry("wedge-")
+    prob.symmetry("wedge+")
+    prob.body_force("shell", (0.0, 0.0, -DENSITY * GRAVITY), moment=True)
+    shell = model.region == model.region_names.index("shell")
+    weight = DENSITY * GRAVITY * model.V[shell].sum()
+    base = prob.faces("base")
+    prob.pressure("base", weight / model.face_S[base].sum())
+    ring = np.flatnonzero(model.region == model.region_names.index("ring"))
+    anchor = int(ring[np.argmin(np.hypot(model.x[ring, 0] - (R0 + A_RING / 2),
+                                         model.x[ring, 2] - Z0))])
+    prob.fix(anchor, "uz", 0.0)
+    return prob, dict(parameters=p, sector=float(sector), weight=float(weight), anchor=anchor,
+                      particles=model.n_particles, dofs=model.n_dofs,
+                      apex_cells=int(np.sum(np.abs(tess2.seeds[:, 0]) < 0.5 * H)))
+
+
+def sector_report(problem, solution, sector):
+    """Q and M (per unit length of the junction circle, the 2D conventions) from the links of
+    the wedge crossing the cut plane (statically exact resultant on the shell part)."""
+    from ..solid.post import section_resultant
+
+    a = math.radians(sector)
+    normal = np.array([CUT_NORMAL[0], 0.0, CUT_NORMAL[1]])
+    tangent = np.array([-CUT_NORMAL[1], 0.0, CUT_NORMAL[0]])
+    r = section_resultant(problem, solution, (RC, 0.0, ZC), normal)
+    width = 2.0 * RC * math.tan(a / 2.0)
+    Q = float(r.force @ tangent) / width
+    M = -float(r.moment[1]) / width          # the (r, z) moment r F_z - z F_r = -M_y
+    return dict(Q=Q, M=M, N=float(r.force @ normal) / width, junction_links=int(len(r.links)),
+                Q_error=(Q - Q_REF) / Q_REF, M_error=(M - M_REF) / abs(M_REF))
+
+
+def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, **params) -> dict:
+    """The 3D wedge end to end (:func:`sector_problem`, solve, :func:`sector_report`); with
+    ``compare`` also the axisymmetric model on the same 2D section (matched resolution)."""
+    import time
+
+    from ..solid import solve3d
+
+    t0 = time.perf_counter()
+    prob, info = sector_problem(sector, **params)
+    t_mesh = time.perf_counter() - t0
+    sol = solve3d(prob, solver)
+    out = dict(sector_report(prob, sol, sector), **info, residual=sol.info["relative_residual"],
+               iterations=sol.info.get("iterations"), solver=solver,
+               times=dict(mesh_and_model=t_mesh, assemble=sol.info["assemble_time"],
+                          solve=sol.info["total_solve_time"],
+                          total=time.perf_counter() - t0), reference=dict(REFERENCE))
+    if compare:
+        axi = run(**info["parameters"])
+        out["axisymmetric"] = dict(Q=axi["Q"], M=axi["M"], Q_error=axi["Q_error"],
+                                   M_error=axi["M_error"], particles=axi["particles"])
+        out["Q_vs_axisymmetric"] = (out["Q"] - axi["Q"]) / abs(axi["Q"])
+        out["M_vs_axisymmetric"] = (out["M"] - axi["M"]) / abs(axi["M"])
+    return out

@@ -114,14 +114,21 @@ class Problem3D:
         nrm = self.model.face_n[f]
         self.traction(tag, lambda x: -pn[:, None] * nrm)
 
-    def body_force(self, region, b):
-        """Body force (N/m^3, 3-vector or callable x (n,3) -> (n,3)): F_i = b V_i."""
+    def body_force(self, region, b, moment=False):
+        """Body force (N/m^3, 3-vector or callable x (n,3) -> (n,3)): F_i = b V_i at the seed;
+        ``moment``: also its moment (g_i - x_i) x F_i about the seed (g_i the cell centroid;
+        the work-equivalent load of a uniform b for the cell's rigid motion)."""
         names = self.model.region_names
         if region not in names:
             raise KeyError(f"unknown region {region!r}; the model has {list(names)}")
         cells = np.flatnonzero(self.model.region == names.index(region))
         F = _vector(b, self.model.x[cells], "b") * self.model.V[cells, None]
         np.add.at(self._loads, (cells[:, None], [0, 1, 2]), F)
+        if moment:
+            if self.model.centroid is None:
+                raise ValueError("body_force(moment=True) needs the cell centroids")
+            arm = self.model.centroid[cells] - self.model.x[cells]
+            np.add.at(self._loads, (cells[:, None], [3, 4, 5]), np.cross(arm, F))
 
     def point_force(self, particle, F, torque=(0.0, 0.0, 0.0)):
         p = self._particles(particle)
