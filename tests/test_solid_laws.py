@@ -194,3 +194,20 @@ def test_one_layer_extrusion_with_symmetry_planes_is_the_2d_plane_strain_model(n
     assert np.abs(s3.u[:, :2] - s2.u).max() <= 1e-12 * np.abs(s2.u).max()
     assert np.abs(s3.theta[:, 2] - s2.theta).max() <= 1e-12 * np.abs(s2.theta).max()
     assert np.abs(s3.u[:, 2]).max() == 0 and np.abs(s3.theta[:, :2]).max() == 0
+
+
+def test_memory_check_refuses_a_3d_direct_solve_too_large_and_names_amg():
+    from dem_static.solid.solve import check_memory3d
+    with pytest.raises(MemoryError, match="3D, direct solver.*solver='amg' needs about"):
+        check_memory3d(10**5, "direct", available=24e9)
+    assert check_memory3d(10**5, "amg", available=24e9) < 0.9 * 24e9
+
+
+def test_amg_stops_at_round_off_with_an_unreachable_tol():
+    """The backends' CG (dem_static.solvers.amg) with the six rigid modes: tol 1e-30 is not
+    reachable; it stops at the round-off floor and says so."""
+    p = loaded_problem(0.3)
+    a = solve3d(p, "amg", tol=1e-30)
+    assert a.info["converged"] == "round-off"
+    d = solve3d(p)
+    assert np.abs(a.u - d.u).max() <= 1e-9 * np.abs(d.u).max()

@@ -8,16 +8,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from dem_static.errors import SolverError
 
 from .constraints import check_constrained, rigid_modes
 from .model import NDOF
 
-DIRECT = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-              options=dict(SymmetricMode=True))
 AMG = dict(strength=("symmetric", {"theta": 0.0}), aggregate="standard",
            smooth=("jacobi", {"omega": 4.0 / 3.0}),
            presmoother=("gauss_seidel", {"sweep": "symmetric"}),
@@ -36,70 +32,108 @@ class Solution3D:
         return np.column_stack([self.u, self.theta]).ravel()
 
 
-def solve3d(problem, solver="direct", tol=1e-10, maxiter=1000, check=True, **options):
+# Peak memory per particle in 3D (verification/bench_solid.py, cubic box, nu = 0.3, ~183
+# nonzeros per row): mesh + model + assembly 1.15 GB and AMG 2.8 GB traced at 97 336
+# particles (3.4 GB max rss): 12 kB + 24 kB per particle. The SuperLU factors (MMD_AT_PLUS_A,
+# symmetric mode) of a cubic box, nu = 0.3: nnz(L+U) 1.87 M at 512 particles, 29.7 M at 2744
+# (32 s): 12 bytes per entry, 760 N^1.65 bytes (an upper bound for shells and wedges: the
+# 14 021-particle Girkmann wedge factors in about 1 GB); about 135 GB at 1e5 particles.
+MESH_ASSEMBLY_3D = 12e3
+AMG_3D = 24e3
+DIRECT_FILL_3D, DIRECT_EXPONENT_3D = 760.0, 1.65
+
+
+def estimate_memory3d(n_particles, solver="direct") -> int:
+    """Estimated peak bytes of a 3D run (mesh, assembly and solve) of ``n_particles``.
+
+    >>> estimate_memory3d(10**5, "amg") < estimate_memory3d(10**5, "direct")
+    True
+    """
+    n = float(n_particles)
+    extra = AMG_3D * n if solver == "amg" else DIRECT_FILL_3D * n ** DIRECT_EXPONENT_3D
+    return int(80e6 + MESH_ASSEMBLY_3D * n + extra)
+
+
+def check_memory3d(n_particles, solver="direct", available=None, fraction=0.9) -> int:
+    """MemoryError (one line, with the alternative) if the estimate exceeds ``fraction`` of
+    the available memory; returns the estimate.
+
+    >>> check_memory3d(10**8, "amg", available=24e9)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    MemoryError: 100000000 particles (3D, amg solver) needs about ... GB, this machine has 24.0 GB ...
+    """
+    from dem_static.limits import available_memory
+
+    need = estimate_memory3d(n_particles, solver)
+    have = available_memory() if available is None else float(available)
+    if have > 0 and need > fraction * have:
+        alt = ""
+        if solver == "direct" and estimate_memory3d(n_particles, "amg") <= fraction * have:
+            alt = (f"; solver='amg' needs about "
+                   f"{estimate_memory3d(n_particles, 'amg') / 1e9:.1f} GB")
+        raise MemoryError(f"{int(n_particles)} particles (3D, {solver} solver) needs about "
+                          f"{need / 1e9:.1f} GB, this machine has {have / 1e9:.1f} GB available "
+                          f"(limit {fraction:.0%}){alt}: use a coarser mesh, or the "
+                          "axisymmetric / plane-strain model if the scene allows")
+    return need
+
+
+def solve3d(problem, solver="direct", tol=None, maxiter=None, check=True, **options):
+    """Solve K_ff u_f = f_f - K_fp u_p through the solver backends of
+    :mod:`dem_static.solvers` (one :class:`~dem_static.solvers.FreeSystem` with 6x6 blocks).
+
+    ``direct``: the SuperLU backend (its backward-error check and ill-conditioning warning).
+    ``amg``: smoothed aggregation on the 6x6-block matrix with the six rigid modes as the
+    near-nullspace (:data:`AMG`), in the amg backend's equilibrated CG with its stop at the
+    round-off floor (``info["converged"]``: "tol" or "round-off"). Memory is checked first
+    (:func:`check_memory3d`), and the free rigid modes (``check``).
+    """
+    from dem_static.solvers import FreeSystem, backend
+
     if solver not in ("direct", "amg"):
         raise ValueError(f"unknown solver {solver!r}; choose 'direct' or 'amg'")
+    check_memory3d(problem.model.n_particles, solver)
     if check:
         check_constrained(problem)
     asm = problem.assemble()
-    K, b, free, x = asm.free_system()
+    K, b, free, x0 = asm.free_system()
+    system = FreeSystem(K, b, free, x0, problem.model, asm.f, block_size=NDOF)
     t0 = time.perf_counter()
     if solver == "direct":
-        x_f, info = _direct(K[free][:, free], b[free], options)
+        x_f, info = backend("direct").run(system, **options)
     else:
-        x_f, info = _amg(problem, K, b, free, tol, maxiter, options)
-    x[free] = x_f
-    r = np.linalg.norm(K[free] @ x - asm.f[free])
-    nb = np.linalg.norm(b[free])
-    info.update(relative_residual=float(r / (nb if nb > 0 else 1.0)), solver=solver,
-                assemble_time=asm.time, total_solve_time=time.perf_counter() - t0,
-                n_dofs=int(K.shape[0]), nnz=int(K.nnz))
+        x_f, info = _amg(system, 1e-10 if tol is None else tol,
+                         1000 if maxiter is None else int(maxiter), options)
+    x = system.expand(x_f)
+    info.update(system.residual_info(x), solver=solver, assemble_time=asm.time,
+                total_solve_time=time.perf_counter() - t0, n_dofs=int(K.shape[0]),
+                nnz=int(K.nnz))
     X = x.reshape(-1, NDOF)
     return Solution3D(X[:, :3].copy(), X[:, 3:].copy(), info)
 
 
-def _direct(A, b, options):
-    t0 = time.perf_counter()
-    try:
-        lu = spla.splu(A.tocsc(), **{**DIRECT, **options})
-    except RuntimeError as err:
-        raise SolverError(f"direct solver: singular stiffness matrix ({err})") from None
-    setup = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    x = lu.solve(b)
-    x += lu.solve(b - A @ x)
-    if not np.all(np.isfinite(x)):
-        raise SolverError("direct solver: non-finite solution (singular stiffness matrix)")
-    return x, dict(iterations=1, setup_time=setup, solve_time=time.perf_counter() - t0,
-                   factor_nnz=int(lu.L.nnz + lu.U.nnz))
-
-
-def _amg(problem, K, b, free, tol, maxiter, options):
+def _amg(system, tol, maxiter, options):
     import pyamg
 
+    from dem_static.solvers.amg import _equilibrated, _pcg
+
+    free = system.free
     t0 = time.perf_counter()
-    keep = sp.diags(free.astype(float))
-    Kt = (keep @ K @ keep).tocsr() + sp.diags(np.where(free, 0.0, 1.0))
-    diag = Kt.diagonal()
-    if np.any(diag <= 0):
-        raise SolverError("amg: non-positive diagonal entry (a particle with no link?)")
-    d = np.sqrt(diag)
-    Di = sp.diags(1.0 / d)
-    A = (Di @ Kt @ Di).tocsr()                     # unit diagonal: y = D^1/2 x
-    B = rigid_modes(problem.model)
+    A, d = _equilibrated(system.K, free)
+    B = rigid_modes(system.model)
     B = np.where(free[:, None], d[:, None] * B, 0.0)
-    opts = {**AMG, **options}
-    ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(NDOF, NDOF)), B=B, **opts)
+    ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(NDOF, NDOF)), B=B,
+                                           **{**AMG, **options})
     setup = time.perf_counter() - t0
     t0 = time.perf_counter()
-    rhs = np.where(free, b / d, 0.0)
-    res = []
-    y = ml.solve(rhs, tol=tol, accel="cg", maxiter=maxiter, residuals=res)
+    rhs = np.where(free, system.b / d, 0.0)
+    y, residuals, status = _pcg(A, rhs, ml.aspreconditioner(), d, tol, maxiter)
     solve_time = time.perf_counter() - t0
-    rel = np.linalg.norm(rhs - A @ y) / max(np.linalg.norm(rhs), 1e-300)
-    if not (np.all(np.isfinite(y)) and rel <= 10 * tol):
-        raise SolverError(f"amg: no convergence after {len(res) - 1} iterations (scaled "
-                          f"residual {rel:.3g} > tol {tol:.3g})")
-    return (y / d)[free], dict(iterations=len(res) - 1, setup_time=setup,
-                               solve_time=solve_time, levels=len(ml.levels),
+    if not (status and np.all(np.isfinite(y))):
+        raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
+                          f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
+                          "solver='direct'")
+    return (y / d)[free], dict(iterations=len(residuals) - 1, setup_time=setup,
+                               solve_time=solve_time, levels=len(ml.levels), converged=status,
                                operator_complexity=float(ml.operator_complexity()))
