@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from .gallery import girkmann as G
+from .materials import Material
 from .gallery import scene
 from .scene import Stages, run_scene
 
@@ -148,9 +149,92 @@ def check_girkmann(junction=0.01, far=0.05, layers=6):
             _row(tag, "M (N m/m)", r["M"], M_REF, abs(M_REF), 0.03)]
 
 
+# ----------------------------------------------------------------- 3D (dem_static.solid)
+def check_solid_patch():
+    """3D affine patch on random Lloyd cells (consistent law), tractions sigma n on the box,
+    one particle held: max |u - G x| / (|G| L), nu = 0.25 and 0.45."""
+    from meshing.solid import Random, box
+
+    from .solid import Problem3D, build_model3d, solve3d
+    from .solid.testing import affine_field
+    G3 = np.array([[1.0, 0.4, -0.3], [-0.2, -0.7, 0.5], [0.6, 0.1, 0.8]]) * 1e-3
+    tess = box((0, 0, 0), (1, 1, 1), Random(0.2, lloyd=10))
+    rows = []
+    for nu in (0.25, 0.45):
+        m = build_model3d(tess, Material(1.0, nu))
+        p = Problem3D(m)
+        E3 = 0.5 * (G3 + G3.T)
+        sig = m.lam[0] * np.trace(E3) * np.eye(3) + 2.0 * m.mu[0] * E3
+        for tag in m.tags:
+            p.traction(tag, m.face_n[p.faces(tag)] @ sig.T)
+        u0, t0 = affine_field(m, G3)
+        p.fix_field([0], u0[:1], t0[:1])
+        s = solve3d(p)
+        err = np.abs(s.u - u0).max() / np.abs(G3).max()
+        rows.append(_row(f"3d patch lloyd nu={nu:g}", "max |u - G x| / (|G| L)", err, 0.0, 1.0,
+                         1e-10, particles=m.n_particles))
+    return rows
+
+
+def check_solid_lame():
+    """Lame cylinder as an extruded quarter annulus (plane strain by symmetry planes):
+    max |u_r - exact| / u_r max at h = 0.2, 0.1 and the observed order."""
+    from meshing import Arc, Layered, Region, Scene, Segment, tessellate
+    from meshing.solid import extrude
+
+    from .solid import Problem3D, build_model3d, solve3d
+    a, b, E, nu, pin = 1.0, 2.0, 1.0, 0.3, 1e-3
+    errors, hs, rows = [], (0.2, 0.1), []
+    for h in hs:
+        edges = [Segment((a, 0), (b, 0), "bottom"), Arc((0, 0), b, 0, np.pi / 2, "outer"),
+                 Segment((0, b), (0, a), "left"), Arc((0, 0), a, np.pi / 2, 0, "inner")]
+        t2 = tessellate(Scene([Region("wall", edges, seeding=Layered(max(2, round((b - a) / h)),
+                                                                      h=h, sides=(3, 1)))]))
+        m = build_model3d(extrude(t2, 2 * h, 2), Material(E, nu))
+        p = Problem3D(m)
+        for tag in ("bottom", "left", "back", "front"):
+            p.symmetry(tag)
+        p.pressure("inner", pin)
+        s = solve3d(p)
+        r = np.hypot(m.x[:, 0], m.x[:, 1])
+        ur = (s.u[:, 0] * m.x[:, 0] + s.u[:, 1] * m.x[:, 1]) / r
+        A = (1 + nu) * (1 - 2 * nu) * pin * a * a / (E * (b * b - a * a))
+        B = (1 + nu) * pin * a * a * b * b / (E * (b * b - a * a))
+        exact = A * r + B / r
+        errors.append(np.abs(ur - exact).max() / np.abs(exact).max())
+        rows.append(_row(f"3d lame h={h:g}", "max |u_r - exact| / u_r max", errors[-1], 0.0,
+                         1.0, 0.01, particles=m.n_particles))
+    order = np.log(errors[0] / errors[1]) / np.log(hs[0] / hs[1])
+    rows.append(_row("3d lame", "observed order of u_r", order, 2.0, 1.0, 0.5))
+    return rows
+
+
+def check_solid_cantilever():
+    """Cantilever of square section, 6 cells across, L/b = 8, nu = 0.3: tip deflection /
+    Timoshenko (beta = 1 stiffens bending by ~(h/b)^2: 0.974 measured)."""
+    from meshing.solid import Cubic, box
+
+    from .solid import Problem3D, build_model3d, solve3d
+    E, nu, bb, P, n = 1.0, 0.3, 1.0, 1e-4, 6
+    L = 8.0 * bb
+    m = build_model3d(box((0, 0, 0), (bb, bb, L), Cubic(bb / n)), Material(E, nu))
+    p = Problem3D(m)
+    p.prescribe("zmin", (0.0, 0.0, 0.0))
+    p.traction("zmax", (0.0, P / bb**2, 0.0))
+    s = solve3d(p, "amg", tol=1e-10)
+    I, Gm = bb**4 / 12, E / (2 * (1 + nu))
+    kappa = 10 * (1 + nu) / (12 + 11 * nu)
+    exact = P * L**3 / (3 * E * I) + P * L / (kappa * Gm * bb * bb)
+    ratio = s.u[m.face_cell[p.faces("zmax")], 1].mean() / exact
+    return [_row("3d cantilever 6 across", "tip deflection / Timoshenko", ratio, 1.0, 1.0, 0.04,
+                 particles=m.n_particles, iterations=s.info["iterations"])]
+
+
 CHECKS = {"patch": check_patch, "patch_affine": check_patch_affine,
           "patch_axisymmetric": check_axisymmetric_patch, "lame": check_lame,
-          "cantilever": check_cantilever, "girkmann": check_girkmann}
+          "cantilever": check_cantilever, "girkmann": check_girkmann,
+          "solid_patch": check_solid_patch, "solid_lame": check_solid_lame,
+          "solid_cantilever": check_solid_cantilever}
 
 
 def run_checks(only=None, progress=None) -> list[dict]:

@@ -27,6 +27,9 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     ``overrides`` may set ``solver``, ``vtk``, ``npz`` (e.g. from the command line);
     output paths are checked for writability when ``check_outputs``.
     """
+    from .parse_solid import is_solid, validate_solid
+    if is_solid(data):                       # 3D scenes: extrude, revolve, mode = "3d"
+        return validate_solid(data, source, overrides=overrides)
     keys(data, "", required=("mode", "materials", "regions"), optional=TOP_KEYS)
     mode = string(data["mode"], "mode", MODES)
     title = string(data.get("title", Path(source).stem), "title")

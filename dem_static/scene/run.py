@@ -90,6 +90,11 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
                       overrides=overrides)
     if tol is not None:
         spec.solver["tol"] = tol
+    if getattr(spec, "solid", False):        # 3D scenes (dem_static/scene/parse_solid.py)
+        from .parse_solid import run_solid
+        result = run_solid(spec, stages, write)
+        result.summary["times"]["total"] = time.perf_counter() - t_start
+        return result
     return run_spec(spec, stages, write, t_start)
 
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
