@@ -79,10 +79,10 @@ def vector3(value, path):
 
 
 def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = None,
-                   **_) -> SolidSpec:
-    """Validate a 3D scene completely (geometry checked, no meshing)."""
-    from .parse import validate_scene
-
+                   validate_scene=None) -> SolidSpec:
+    """Validate a 3D scene completely (geometry checked, no meshing); ``validate_scene`` is
+    the 2D validator for the section (passed by the hook in :mod:`.parse`, which imports
+    this module)."""
     overrides = overrides or {}
     present = [k for k in SOLID_KEYS if k in data]
     if data.get("mode") == "3d":
