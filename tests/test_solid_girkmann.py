@@ -35,3 +35,16 @@ def test_cli_sector(capsys):
                  "--layers", "4", "--no-compare", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "3D wedge of 2 degrees" in out and "Q =" in out
+
+
+def test_amg_converges_on_the_coarse_wedge():
+    """The thin wedge defeated theta = 0 (400 iterations, no convergence); with the 2D
+    backend's theta = 0.1 and the round-off stop it converges (25 iterations measured)."""
+    import numpy as np
+
+    from dem_static.solid import solve3d
+    prob, _ = G.sector_problem(2.0, **COARSE)
+    d = solve3d(prob)
+    a = solve3d(prob, "amg", maxiter=200)
+    assert a.info["converged"] in ("tol", "round-off")
+    assert np.abs(a.u - d.u).max() <= 1e-8 * np.abs(d.u).max()

@@ -14,10 +14,14 @@ from dem_static.errors import SolverError
 from .constraints import check_constrained, rigid_modes
 from .model import NDOF
 
-AMG = dict(strength=("symmetric", {"theta": 0.0}), aggregate="standard",
+# Strength theta 0.1 and an exact coarse solve of 300 block rows, as the 2D amg backend
+# (dem_static/solvers/amg.py): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400
+# iterations without converging, theta 0.1 converged in 25 (round-off stop), 0.25 in 198; on
+# a cubic cantilever (1728) 15 -> 10 iterations, on Lloyd cells (4630) 21 -> 20.
+AMG = dict(strength=("symmetric", {"theta": 0.1}), aggregate="standard",
            smooth=("jacobi", {"omega": 4.0 / 3.0}),
            presmoother=("gauss_seidel", {"sweep": "symmetric"}),
-           postsmoother=("gauss_seidel", {"sweep": "symmetric"}), max_coarse=600,
+           postsmoother=("gauss_seidel", {"sweep": "symmetric"}), max_coarse=300,
            coarse_solver="splu")
 
 
