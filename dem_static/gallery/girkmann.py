@@ -367,9 +367,11 @@ def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, **params) -> di
     from ..solid import solve3d
 
     t0 = time.perf_counter()
+    from ..solid.solve import AMG_SHELL
+
     prob, info = sector_problem(sector, **params)
     t_mesh = time.perf_counter() - t0
-    sol = solve3d(prob, solver)
+    sol = solve3d(prob, solver, **(AMG_SHELL if solver == "amg" else {}))
     out = dict(sector_report(prob, sol, sector), **info, residual=sol.info["relative_residual"],
                iterations=sol.info.get("iterations"), solver=solver,
                times=dict(mesh_and_model=t_mesh, assemble=sol.info["assemble_time"],

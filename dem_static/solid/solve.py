@@ -14,15 +14,17 @@ from dem_static.errors import SolverError
 from .constraints import check_constrained, rigid_modes
 from .model import NDOF
 
-# Strength theta 0.1 and an exact coarse solve of 300 block rows, as the 2D amg backend
-# (dem_static/solvers/amg.py): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400
-# iterations without converging, theta 0.1 converged in 25 (round-off stop), 0.25 in 198; on
-# a cubic cantilever (1728) 15 -> 10 iterations, on Lloyd cells (4630) 21 -> 20.
-AMG = dict(strength=("symmetric", {"theta": 0.1}), aggregate="standard",
+# Strength theta 0 for solid bodies (cubic box of 1e5 particles: 22 iterations; theta 0.1
+# gave 89 at 1.6e5). Thin shells want theta 0.1 and a coarse solve of 300 block rows, as the
+# 2D amg backend (dem_static/solvers/amg.py): on the coarse Girkmann wedge (1829 particles)
+# theta 0 ran 400 iterations without converging, theta 0.1 converged in 25 (round-off stop);
+# :data:`AMG_SHELL`, used by the Girkmann wedge.
+AMG = dict(strength=("symmetric", {"theta": 0.0}), aggregate="standard",
            smooth=("jacobi", {"omega": 4.0 / 3.0}),
            presmoother=("gauss_seidel", {"sweep": "symmetric"}),
-           postsmoother=("gauss_seidel", {"sweep": "symmetric"}), max_coarse=300,
+           postsmoother=("gauss_seidel", {"sweep": "symmetric"}), max_coarse=600,
            coarse_solver="splu")
+AMG_SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 
 
 @dataclass(eq=False)
