@@ -4,19 +4,62 @@
                    [--target-error PCT]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
+                        [--collar N] [--collar-owner shell|collar] [--target PCT]
                         [--vtk PATH] [--json] [--quiet] [--sector DEG [--no-compare]]
     dem-static --version          (also: python -m dem_static ...)
 
-Errors (bad scenes, unconstrained models, solver failures, unwritable output paths) are
-one-line messages on stderr with exit status 2; no traceback. ``verify`` exits with 1 when a
-check fails. Progress lines go to stderr for stages longer than a second.
+Errors (bad scenes, runs refused up front for their memory or time, conflicting conditions,
+unconstrained models and near-mechanisms, solver failures, out of memory, unwritable output
+paths) are one-line messages on stderr with exit status 2; no traceback (docs/bad-inputs.md
+lists them). Warnings are one line each (``dem-static run: warning: ...``). Ctrl-C stops any
+stage within a second with exit status 130 and no partial output. ``verify`` exits with 1
+when a check fails. Progress lines go to stderr for stages longer than a second (``--quiet``:
+none).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+
+from dem_static.errors import DemStaticError, SceneError
+
+SOLVERS = ("direct", "amg", "relax", "petsc")      # dem_static.solvers.BACKENDS
+
+
+def mpi_rank() -> int:
+    """This process's MPI rank from the launcher's environment (0 without mpiexec)."""
+    for key in ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"):
+        if key in os.environ:
+            return int(os.environ[key])
+    return 0
+
+
+
+def _check_girkmann_args(args) -> None:
+    """One line naming the option for a bad spacing, slope, factor or layer count."""
+    import math
+
+    from dem_static.gallery import girkmann as G
+    from dem_static.limits import CAPS
+    for name in ("size", "junction_size", "ring_size", "ring_far", "shell_rate", "beta"):
+        v = getattr(args, name)
+        if v is None:
+            continue
+        ok = math.isfinite(v) and (v >= 0 if name == "beta" else v > 0) and v < 1e6
+        if not ok:
+            what = "a finite factor >= 0" if name == "beta" else "a positive finite number"
+            raise SceneError(f"--{name.replace('_', '-')} = {v!r}: must be {what}")
+    if args.layers is not None and not 1 <= args.layers <= CAPS["layers"]:
+        raise SceneError(f"--layers = {args.layers}: must be in [1, {CAPS['layers']}]")
+    if args.layers is None:
+        p = G.parameters(args.size, args.junction_size)
+        if p["layers"] > CAPS["layers"]:
+            raise SceneError(f"--junction-size = {p['junction_size']!r} gives {p['layers']} "
+                             f"layers across the shell (limit {CAPS['layers']}): use a "
+                             f"coarser spacing or give --layers")
 
 
 def _girkmann_sector(args) -> int:
@@ -51,10 +94,24 @@ def _girkmann(args) -> int:
     from dem_static.gallery import girkmann as G
     if args.sector is not None:
         return _girkmann_sector(args)
+    _check_girkmann_args(args)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   volumetric=args.volumetric,
-                  shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far)
+                  shell_rate=args.shell_rate, ring_size=args.ring_size, ring_far=args.ring_far,
+                  collar=args.collar, collar_owner=args.collar_owner)
+    chosen = None
+    if args.target is not None:
+        given = [f"--{k.replace('_', '-')}" for k in ("size", "junction_size", "layers",
+                                                      "shell_rate", "ring_size", "ring_far",
+                                                      "collar", "collar_owner")
+                 if params[k] is not None]
+        if given:
+            raise ValueError(f"--target picks the mesh; drop {', '.join(given)}")
+        chosen = G.recipe(args.target)
+        params.update(chosen[2])
+    if params["collar_owner"] is None:
+        del params["collar_owner"]
     if args.write_scene:            # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
         from dem_static.scene.spec import dump_toml
@@ -64,13 +121,22 @@ def _girkmann(args) -> int:
         return 0
     out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args), **params).items()
            if not k.startswith("_")}
+    if chosen is not None:
+        out["target"] = dict(target_pct=args.target, bound_pct=chosen[0], recipe=chosen[2],
+                             study_time_s=chosen[1])
     if args.json:
         print(json.dumps(out))
         return 0
     p, ref = out["parameters"], G.REFERENCE
     print("Girkmann benchmark (shell on a stiffening ring), axisymmetric DEM")
+    if chosen is not None:
+        print(f"  target {args.target} %: recipe " + " ".join(
+            f"--{k.replace('_', '-')} {v}" for k, v in chosen[2].items()) +
+            f"; guaranteed |Q|, |M| errors <= {chosen[0]} % over neighbouring meshes "
+            f"(verification/results/girkmann_target.md)")
     print(f"  mesh: junction spacing {p['junction_size']} m, far {p['size']} m, "
-          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}")
+          f"{p['layers']} layers across the shell, ring {p['ring']}, beta {p['beta']}, "
+          f"collar {p['collar'] or 'none'}")
     print(f"  laws: volumetric {p['volumetric']}, hoop {p['hoop']}")
     print(f"  particles {out['particles']} (shell {out['shell_particles']}, ring "
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
@@ -101,6 +167,9 @@ def _run(args) -> int:
 
         def on_step(step):
             print(format_step(step), flush=True)
+    if mpi_rank() > 0:             # mpiexec -n P: every rank runs, rank 0 prints and writes
+        run_scene(args.scene, solver=args.solver, write=False)
+        return 0
     result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
                        progress=_progress(args), target_error=args.target_error,
                        on_step=on_step)
@@ -134,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spacing at the junction (m)")
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
-    g.add_argument("--solver", choices=("direct", "amg", "relax"), default="direct")
+    g.add_argument("--solver", choices=SOLVERS, default="direct")
     g.add_argument("--hoop", choices=("seed", "cell"), default=None,
                    help="hoop law: integrated over the cell (default with the consistent "
                         "volumetric law) or the paper's eq. 20 at the seed (default with "
@@ -151,6 +220,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ring lattice spacing, or the random ring's spacing at the junction")
     g.add_argument("--ring-far", type=float, default=None,
                    help="random ring: spacing far from the junction")
+    g.add_argument("--collar", type=int, default=None,
+                   help="columns of the layered ring band continuing the shell's layers at "
+                        "the junction (default none)")
+    g.add_argument("--collar-owner", choices=("shell", "collar"), default=None,
+                   help="which side's cut column is mirrored across the junction (default "
+                        "shell; see docs/girkmann-target.md)")
+    g.add_argument("--target", type=float, default=None, metavar="PCT",
+                   help="pick the cheapest measured recipe whose Q and M errors stay <= PCT "
+                        "%% over neighbouring meshes (verification/results/girkmann_target.md)")
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -166,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
     r.add_argument("scene", metavar="SCENE.toml")
-    r.add_argument("--solver", choices=("direct", "amg", "relax"), default=None,
+    r.add_argument("--solver", choices=SOLVERS, default=None,
                    help="override the scene's [solver] type")
     r.add_argument("--vtk", metavar="PATH", help="write particles (and links) to PATH (.vtu "
                                                  "or .vtp) and PATH's .links file")
@@ -185,20 +263,58 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def one_line(err: BaseException) -> str:
+    """The message of an expected failure as one line (a KeyError without its quotes, a bare
+    MemoryError named, newlines folded, at most 500 characters)."""
+    if isinstance(err, KeyError) and err.args:
+        text = str(err.args[0])
+    elif isinstance(err, DemStaticError):
+        text = str(err)
+    else:
+        text = str(err) or type(err).__name__
+        if isinstance(err, MemoryError):
+            text = f"out of memory ({text}); use a coarser spacing or --solver amg"
+        elif not isinstance(err, (ValueError, OSError)):
+            text = f"{type(err).__name__}: {text}"
+    text = " ".join(text.split())
+    return text if len(text) <= 500 else text[:480] + " ... (shortened)"
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from dem_static.errors import DemStaticError
+    import warnings
+
     from meshing import GeometryError
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        print(f"dem-static {args.command}: warning: {text}", file=sys.stderr, flush=True)
+
     try:
-        return args.func(args)
-    except (DemStaticError, ValueError, KeyError, GeometryError, OSError, MemoryError) as err:
-        message = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"dem-static {args.command}: error: {message}", file=sys.stderr)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line_warning
+            return args.func(args)
+    except (DemStaticError, ValueError, KeyError, IndexError, ArithmeticError, GeometryError,
+            OSError, MemoryError, RecursionError) as err:
+        print(f"dem-static {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"dem-static {args.command}: interrupted", file=sys.stderr)
         return 130
 
 
+def entry(argv=None) -> None:
+    """The console script: :func:`main`, then exit with its status. After an interrupt the
+    process ends at once (``os._exit``) so that the abandoned stage's daemon thread cannot
+    write or fail during interpreter shutdown."""
+    code = main(argv)
+    if code == 130:
+        import os
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

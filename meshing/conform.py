@@ -12,14 +12,19 @@ a non-perpendicular link, which :func:`tessellate` reports in ``stats``.
 
 from __future__ import annotations
 
+import math
 import time
+import warnings
 
 import numpy as np
 import shapely
 
-from .geometry import GeometryError, Scene
+from . import _timer
+from .geometry import Arc, GeometryError, Scene, size_breakpoints
+from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
-from .tessellation import Tessellation, polygon_areas, polygon_first_moments
+from .ragged import areas_and_moments
+from .tessellation import Tessellation
 from .voronoi import RegionCells, clipped_voronoi
 
 
@@ -32,21 +37,31 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     scene : Scene
     size : default size field for seedings that give no spacing of their own.
     face_tol : faces shorter than ``face_tol`` x local spacing are dropped (and counted).
-    chord_tol : largest sagitta of the chords replacing arcs; default 1e-3 x smallest spacing.
+    chord_tol : largest sagitta of the chords replacing arcs; default (None) the chord rule
+        of :mod:`meshing.geometry`: a seeding's own breakpoints on an arc (layered and
+        conforming seedings: one chord per boundary cell), else chords of about the local
+        spacing (:func:`~meshing.geometry.size_breakpoints`), never turning more than 30 deg.
     """
     t0 = time.perf_counter()
     for r in scene.regions:
         if r.seeding is None:
             raise GeometryError(f"region {r.name!r} has no seeding")
     sizes = [r.seeding.size(size) for r in scene.regions]
-    h_min = min(s.h_min for s in sizes)
     if chord_tol is None:
-        chord_tol = scene.chord_tol if scene.chord_tol is not None else 1e-3 * h_min
+        chord_tol = scene.chord_tol
     breaks: dict[int, list] = {}
     for ri, r in enumerate(scene.regions):
         for si, b in r.seeding.breaks(scene, ri, sizes[ri]).items():
             breaks.setdefault(si, []).extend(b)
-    polys = [scene.region_polygon(ri, chord_tol, breaks) for ri in range(len(scene.regions))]
+    if chord_tol is None:      # the chord rule: about one chord per local spacing
+        for si, se in enumerate(scene.edges):
+            if isinstance(se.curve, Arc) and si not in breaks:
+                f = sizes[se.regions[0]] if len(se.regions) == 1 else \
+                    (lambda x, a=sizes[se.regions[0]], b=sizes[se.regions[1]]:
+                     np.minimum(a(x), b(x)))
+                breaks[si] = [size_breakpoints(se.curve, f)]
+    polys = [scene.region_polygon(ri, math.inf if chord_tol is None else chord_tol, breaks)
+             for ri in range(len(scene.regions))]
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
@@ -55,8 +70,9 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     for ri in order:
         region = scene.regions[ri]
         sp, rp = region.seeding, polys[ri]
-        own = sp.generate(scene, ri, rp, sizes[ri],
-                          np.random.default_rng(getattr(sp, "seed", 0)))
+        with _timer.stage("generate"):
+            own = sp.generate(scene, ri, rp, sizes[ri],
+                              np.random.default_rng(getattr(sp, "seed", 0)))
         bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
@@ -68,16 +84,46 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             own = own[keep]
         x = np.concatenate([fixed_pts, own])
         fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
-        x = sp.relax(x, rp, sizes[ri], fixed,
-                     _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
+        with _timer.stage("relax"):
+            x = sp.relax(x, rp, sizes[ri], fixed,
+                         _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
         if len(x) == 0:
             raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
                                 f"larger than the region")
         seeds[ri] = x
-        cells[ri] = clipped_voronoi(x, rp, face_tol)
-    tess = _assemble(scene, polys, seeds, cells, face_tol)
-    tess.stats.update(chord_tol=chord_tol, time=time.perf_counter() - t0)
+        with _timer.stage("voronoi"):
+            cells[ri] = clipped_voronoi(x, rp, face_tol)
+    with _timer.stage("assemble"):
+        tess = _assemble(scene, polys, seeds, cells, face_tol)
+    quality = boundary_cell_quality(tess)
+    tess.stats["boundary_cells"] = quality
+    poor = quality["off_foot"] + quality["sliver"]
+    if poor and poor >= POOR_FRACTION * quality["cells"]:
+        worst = ", ".join(f"{v:.4g}" for v in quality["worst"])
+        warnings.warn(
+            f"{poor} of {quality['cells']} boundary cells are poor ({quality['off_foot']} with "
+            f"the free face's centroid more than {OFF_FOOT:g} face lengths from the foot of "
+            f"the seed's perpendicular, {quality['sliver']} cut cells with the seed nearer "
+            f"to its face than {SLIVER:g} x the cell's depth; worst at ({worst})): stresses "
+            f"there may be off by several %; seed such regions with type = \"conforming\" "
+            f"(any region) or \"layered\" (four-sided)", UserWarning, stacklevel=2)
+    tess.stats.update(chord_tol="spacing" if chord_tol is None else chord_tol,
+                      max_sagitta=_max_sagitta(scene, polys), time=time.perf_counter() - t0)
     return tess
+
+
+def _max_sagitta(scene: Scene, polys) -> float:
+    """The largest sagitta of the chords that replace the scene's arcs (0 without arcs)."""
+    out = 0.0
+    for rp in polys:
+        for si in np.unique(rp.piece_edge):
+            curve = scene.edges[si].curve
+            if isinstance(curve, Arc):
+                k = rp.piece_edge == si
+                mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
+                gap = curve.radius - np.hypot(*(mid - np.asarray(curve.center)).T)
+                out = max(out, float(gap.max()))
+    return out
 
 
 # --------------------------------------------------------------- interfaces
@@ -209,8 +255,8 @@ def _assemble(scene: Scene, polys, seeds, cells, face_tol) -> Tessellation:
     f_cen = fe.mean(1)
     f_dist = np.einsum("ij,ij->i", f_cen - all_seeds[fc], normal)
 
-    area = polygon_areas(offsets, verts)
-    r_area = polygon_first_moments(offsets, verts)[:, 0]
+    area, moments = areas_and_moments(offsets, verts)
+    r_area = moments[:, 0]
     tess = Tessellation(
         seeds=all_seeds, region=region, cell_offsets=offsets, cell_vertices=verts, area=area,
         cell_r_area=r_area, link_cells=link_cells, link_length=link_length,
@@ -265,7 +311,6 @@ def _match_interface(curve, ca, ea, cb, eb, seeds, face_tol):
 def perpendicularity(tess: Tessellation) -> np.ndarray:
     """|n . t| of every link: n the unit line of centres, t the unit face direction."""
     n = tess.seeds[tess.link_cells[:, 1]] - tess.seeds[tess.link_cells[:, 0]]
-    n /= np.hypot(*n.T)[:, None]
     t = tess.link_ends[:, 1] - tess.link_ends[:, 0]
-    t /= np.maximum(np.hypot(*t.T), 1e-300)[:, None]
-    return np.abs(np.einsum("ij,ij->i", n, t))
+    dot = np.abs(n[:, 0] * t[:, 0] + n[:, 1] * t[:, 1])
+    return dot / (np.hypot(n[:, 0], n[:, 1]) * np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-300))

@@ -1,4 +1,4 @@
-"""Seed generators, chosen per region: lattice, random (+ Lloyd) and layered.
+"""Seed generators, chosen per region: lattice, random (+ Lloyd), layered and conforming.
 
 Every seeding has the same small interface, used by :func:`meshing.tessellate`:
 
@@ -39,10 +39,21 @@ def keep_inside(rp: RegionPolygon, x: np.ndarray, margin: np.ndarray | float) ->
     """Points strictly inside the region and at least ``margin`` from its boundary."""
     if len(x) == 0:
         return x
-    inside = shapely.contains_xy(rp.polygon, x[:, 0], x[:, 1])
-    x = x[inside]
-    margin = np.broadcast_to(margin, inside.shape)[inside]
-    return x[boundary_distance(rp, x) >= margin] if len(x) else x
+    margin = np.broadcast_to(margin, (len(x),))
+    # points inside the region eroded by the largest margin (a little more: GEOS rounds the
+    # eroded corners with chords) keep without a distance query
+    m_max = float(np.max(margin))
+    keep = np.zeros(len(x), bool)
+    if m_max > 0:
+        core = shapely.buffer(rp.polygon, -1.02 * m_max)
+        if not core.is_empty:
+            keep = shapely.contains_xy(core, x[:, 0], x[:, 1])
+    near = np.flatnonzero(~keep)
+    if len(near):
+        near = near[shapely.contains_xy(rp.polygon, x[near, 0], x[near, 1])]
+    if len(near):
+        keep[near] = boundary_distance(rp, x[near]) >= margin[near]
+    return x[keep]
 
 
 @dataclass(frozen=True)
@@ -131,7 +142,61 @@ class RandomSeeding:
 
     def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
                  rng) -> np.ndarray:
+        """Jittered hex lattices of spacing h_k = h_min 2^k, each thinned to the band
+        h_k <= h(x) < 2 h_k (level 0: h(x) < 2 h_0) with probability (h_k / h(x))^2.
+
+        Only lattice blocks whose spacing band can meet h(x) are visited (a quadtree per
+        level, pruned with the Lipschitz bound of h and the region polygon), and every
+        lattice point draws its jitter from a hash of (seed, level, i, j): the cost is
+        linear in the seed count, and the seeds do not depend on the blocks visited. The
+        hash key is the first draw of ``rng``.
+
+        While all the level lattices together hold at most :data:`DENSE_CANDIDATES` points
+        (small regions: every test and study scene so far), the lattices are drawn whole
+        from ``rng`` instead, point by point as before the quadtree existed, so those meshes
+        are unchanged."""
         f = size
+        lo, hi = rp.xy.min(0), rp.xy.max(0)
+        h_min = max(f.h_min, 1e-12)
+        total = 0
+        for level in range(40):
+            hk = h_min * 2.0 ** level
+            if level and hk > 2.0 * f.h_far:
+                break
+            total += (math.ceil((hi[0] - lo[0]) / hk) + 3) \
+                * (math.ceil((hi[1] - lo[1]) / (hk * math.sqrt(3) / 2)) + 3)
+            if total > DENSE_CANDIDATES:
+                break
+        if total <= DENSE_CANDIDATES:
+            return self._generate_dense(rp, f, rng)
+        lip = max([0.0] + [float(r.rate) for r in f.refinements])
+        if hasattr(rp.polygon, "prepare"):
+            shapely.prepare(rp.polygon)
+        key = int(rng.integers(0, 2 ** 63))
+        out = []
+        for level in range(40):
+            hk = h_min * 2.0 ** level
+            if level and hk > 2.0 * f.h_far:
+                break
+            band = (hk if level else -np.inf, 2.0 * hk)
+            i, j = _band_lattice(f, lip, rp, lo, hi, hk, self.jitter, band)
+            if len(i) == 0:
+                continue
+            u = _hash_uniforms(key, level, i, j, 3)
+            x = lo + np.stack([(i + 0.5 * (j % 2)) * hk, j * hk * math.sqrt(3) / 2], 1)
+            r = self.jitter * hk * np.sqrt(u[0])
+            a = 2 * np.pi * u[1]
+            x += np.stack([r * np.cos(a), r * np.sin(a)], 1)
+            hx = f(x)
+            keep = (hx >= band[0]) & (hx < band[1]) & (u[2] < np.clip((hk / hx) ** 2, 0, 1))
+            out.append(x[keep])
+        pts = np.concatenate(out) if out else np.zeros((0, 2))
+        return keep_inside(rp, pts, self.margin * f(pts))
+
+
+    def _generate_dense(self, rp, f, rng):
+        """The whole lattice of every level, jittered and thinned with ``rng``: cost
+        (extent / h_min)^2 (small regions only, see :meth:`generate`)."""
         lo, hi = rp.xy.min(0), rp.xy.max(0)
         h_min = max(f.h_min, 1e-12)
         out = []
@@ -154,6 +219,92 @@ class RandomSeeding:
             out.append(x)
         pts = np.concatenate(out)
         return keep_inside(rp, pts, self.margin * f(pts))
+
+
+#: largest lattice point count (all levels) drawn whole by RandomSeeding (see generate)
+DENSE_CANDIDATES = 65536
+
+#: lattice points per side of a leaf block of :func:`_band_lattice`
+BLOCK = 16
+
+
+def _band_lattice(f, lip, rp, lo, hi, hk, jitter, band):
+    """Indices (i, j) of the hex lattice of spacing ``hk`` (origin ``lo``, i in [-1, nx),
+    j in [-1, ny)) in the blocks where h(x) may lie in ``band``: a quadtree on the index
+    box, a node kept while f(centre) -+ lip * (its half diagonal + jitter) meets the band
+    and its box meets the region. Sorted by (j, i)."""
+    dy = hk * math.sqrt(3) / 2
+    nx = math.ceil((hi[0] - lo[0]) / hk) + 2
+    ny = math.ceil((hi[1] - lo[1]) / dy) + 2
+    # nodes: index boxes [i0, i1) x [j0, j1)
+    i0, i1 = np.array([-1]), np.array([nx])
+    j0, j1 = np.array([-1]), np.array([ny])
+    leaves = []
+    for _ in range(64):
+        if len(i0) == 0:
+            break
+        # coordinate box of the node's points (with the odd-row shift and the jitter)
+        bx0 = lo[0] + i0 * hk - jitter * hk
+        bx1 = lo[0] + (i1 - 0.5) * hk + jitter * hk
+        by0 = lo[1] + j0 * dy - jitter * hk
+        by1 = lo[1] + (j1 - 1) * dy + jitter * hk
+        c = np.stack([0.5 * (bx0 + bx1), 0.5 * (by0 + by1)], 1)
+        rho = 0.5 * np.hypot(bx1 - bx0, by1 - by0)
+        fc = f(c)
+        ok = (fc - lip * rho < band[1]) & (fc + lip * rho >= band[0])
+        big = np.maximum(i1 - i0, j1 - j0) > BLOCK
+        # prune boxes outside the region (only worth a shapely call on large nodes)
+        test = ok & big
+        if test.any():
+            boxes = shapely.box(bx0[test], by0[test], bx1[test], by1[test])
+            ok[np.flatnonzero(test)] = shapely.intersects(rp.polygon, boxes)
+        leaf = ok & ~big
+        if leaf.any():
+            leaves.append((i0[leaf], i1[leaf], j0[leaf], j1[leaf]))
+        s = ok & big
+        i0, i1, j0, j1 = i0[s], i1[s], j0[s], j1[s]
+        im = (i0 + i1) // 2
+        jm = (j0 + j1) // 2
+        i0, i1 = np.concatenate([i0, im, i0, im]), np.concatenate([im, i1, im, i1])
+        j0, j1 = np.concatenate([j0, j0, jm, jm]), np.concatenate([jm, jm, j1, j1])
+        keep = (i1 > i0) & (j1 > j0)
+        i0, i1, j0, j1 = i0[keep], i1[keep], j0[keep], j1[keep]
+    if not leaves:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    i0, i1, j0, j1 = (np.concatenate([lv[k] for lv in leaves]) for k in range(4))
+    wi, wj = i1 - i0, j1 - j0
+    cnt = wi * wj
+    node = np.repeat(np.arange(len(cnt)), cnt)
+    loc = np.arange(int(cnt.sum())) - np.repeat(np.r_[0, np.cumsum(cnt)[:-1]], cnt)
+    ii = i0[node] + loc % wi[node]
+    jj = j0[node] + loc // wi[node]
+    o = np.lexsort((ii, jj))
+    return ii[o], jj[o]
+
+
+def _mix64(z):
+    """splitmix64 finaliser (uint64 arrays, wrapping arithmetic)."""
+    z = z ^ (z >> np.uint64(30))
+    z = z * np.uint64(0xBF58476D1CE4E5B9)
+    z = z ^ (z >> np.uint64(27))
+    z = z * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def _hash_uniforms(seed, level, i, j, k):
+    """``k`` arrays of uniforms in [0, 1), one value per lattice point (i, j), from a hash of
+    (seed, level, i, j): the same point always gets the same numbers."""
+    with np.errstate(over="ignore"):
+        base = _mix64(np.uint64(int(seed) & (2 ** 64 - 1)) ^ np.uint64(0x9E3779B97F4A7C15)
+                      * np.uint64(level + 1))
+        key = _mix64(base ^ _mix64((i.astype(np.int64).view(np.uint64) << np.uint64(32))
+                                   ^ (j.astype(np.int64).view(np.uint64)
+                                      & np.uint64(0xFFFFFFFF))))
+        out = []
+        for m in range(k):
+            z = _mix64(key + np.uint64(0x9E3779B97F4A7C15) * np.uint64(m + 1))
+            out.append((z >> np.uint64(11)).astype(np.float64) * (1.0 / 2 ** 53))
+    return out
 
 
 @dataclass(frozen=True)
@@ -299,3 +450,291 @@ def weighted_centroids(offsets, verts, density) -> np.ndarray:
     tot = np.bincount(cell, w, minlength=n)
     return np.stack([np.bincount(cell, w * cen[:, 0], minlength=n),
                      np.bincount(cell, w * cen[:, 1], minlength=n)], 1) / tot[:, None]
+
+
+@dataclass(frozen=True)
+class Conforming:
+    """Boundary-conforming seeds for any region: a row along every outer edge, then an
+    interior fill.
+
+    Each outer edge (segment or arc) gets a row of seeds at distance h/2 inside it, spaced
+    by the local h along the edge (the first and last half a spacing from the edge's ends).
+    A row seed and its mirror image across the edge have the edge as their bisector (the
+    idea of VoroCrust's mirrored pairs, Abdelkader et al. 2020), so the seed's cell meets the
+    boundary in one free face whose centroid is the foot of the seed's perpendicular. Arcs are
+    cut into chords at the bisectors between consecutive row seeds (one chord per boundary
+    cell), as :class:`Layered` does for its sides. At a corner the two rows' end seeds closer
+    than 0.6 h are merged into one corner seed (at a right angle: the point h/2 from both
+    edges). Interior seeds (``interior = "random"``: graded jittered seeds, or ``"hex"``: a
+    hexagonal lattice at the smallest spacing) are kept at least ``clear`` x h from the
+    boundary, then ``lloyd`` density-weighted Lloyd iterations move them with the row held.
+    Interface edges get no row: there the neighbour's or this region's seeds are mirrored
+    (:func:`meshing.tessellate`).
+
+    >>> from meshing import Scene, Region, Arc, Segment, tessellate
+    >>> ring = [Segment((1, 0), (2, 0), "bottom"), Arc((0, 0), 2, 0, math.pi / 2, "outer"),
+    ...         Segment((0, 2), (0, 1), "left"), Arc((0, 0), 1, math.pi / 2, 0, "inner")]
+    >>> tess = tessellate(Scene([Region("ring", ring, seeding=Conforming(h=0.1))]))
+    >>> k = tess.faces_with_tag("outer")
+    >>> len(k) == len(np.unique(tess.face_cell[k]))      # one chord per boundary cell
+    True
+    """
+
+    h: float | SizeField | None = None
+    interior: str = "random"
+    lloyd: int = 10
+    seed: int = 0
+    clear: float = 0.9
+
+    def __post_init__(self):
+        if self.interior not in ("random", "hex"):
+            raise ValueError(f"conforming interior must be 'random' or 'hex', got "
+                             f"{self.interior!r}")
+        if self.lloyd < 0 or int(self.lloyd) != self.lloyd:
+            raise ValueError(f"lloyd must be a non-negative integer, got {self.lloyd!r}")
+        if not (0.5 < self.clear <= 2.0):
+            raise ValueError(f"clear must be in (0.5, 2], got {self.clear!r}")
+
+    owns_interfaces = False
+
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    # ------------------------------------------------------------- the boundary row
+    def _rows(self, scene: Scene, ri: int, size: SizeField):
+        """Row seeds and, per outer arc, the bisector parameters: (seeds, {edge: params})."""
+        region = scene.regions[ri]
+        f = as_size_field(self.h) if self.h is not None else size
+        ccw = _region_is_ccw(region)
+        seeds, owner, params = [], [], []
+        for k, e in enumerate(region.edges):
+            si, rev = scene.region_edges[ri][k]
+            if scene.edges[si].is_interface:
+                continue
+            n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
+            s = np.linspace(0, 1, n_samp + 1)
+            p = e.points(s)
+            hm = f(0.5 * (p[1:] + p[:-1]))
+            cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
+            m = max(1, int(round(cum[-1])))
+            sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
+            x, hj = e.points(sj), f(e.points(sj))
+            tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
+            tang /= np.hypot(*tang.T)[:, None]
+            inward = np.stack([-tang[:, 1], tang[:, 0]], 1) * (1.0 if ccw else -1.0)
+            seeds.append(x + 0.5 * hj[:, None] * inward)
+            owner.append(np.full(m, k))
+            params.append(sj)
+        if not seeds:
+            return np.zeros((0, 2)), np.zeros(0, int), []
+        return np.concatenate(seeds), np.concatenate(owner), params
+
+    def _row(self, scene, ri, size):
+        seeds, owner, _ = self._rows(scene, ri, size)
+        f = as_size_field(self.h) if self.h is not None else size
+        return _merge_close(seeds, owner, 0.6 * f(seeds)) if len(seeds) else (seeds, owner)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        """Every outer arc cut at the bisectors of consecutive row seeds: {scene edge: t}."""
+        region = scene.regions[ri]
+        seeds, owner = self._row(scene, ri, size)
+        out = {}
+        for k, e in enumerate(region.edges):
+            si, rev = scene.region_edges[ri][k]
+            if not isinstance(e, Arc) or scene.edges[si].is_interface:
+                continue
+            mine = seeds[owner == k]
+            if len(mine) < 2:
+                continue
+            rel = mine - np.asarray(e.center)
+            ang = e.start_angle + np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - e.start_angle
+                                         + (0 if e.sweep > 0 else 2 * np.pi), 2 * np.pi) \
+                - (0 if e.sweep > 0 else 2 * np.pi)
+            order = np.argsort((ang - e.start_angle) / e.sweep)
+            a, b = mine[order[:-1]], mine[order[1:]]
+            t = _bisector_on_circle(a, b, np.asarray(e.center), e.radius, e)
+            t = t[(t > 0) & (t < 1)]
+            out.setdefault(si, []).append(1 - t if rev else t)
+        return out
+
+    def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
+                 rng) -> np.ndarray:
+        f = as_size_field(self.h) if self.h is not None else size
+        row, _ = self._row(scene, ri, f)
+        row = keep_inside(rp, row, 0.2 * f(row)) if len(row) else row
+        if self.interior == "hex":
+            fill = Lattice("hex", h=f.h_min, fit=False, margin=0.0).generate(scene, ri, rp, f,
+                                                                             rng)
+        else:
+            fill = RandomSeeding(h=f, lloyd=0, seed=self.seed).generate(scene, ri, rp, f, rng)
+        if len(fill):
+            d_row = _outer_distance(scene, ri, rp, fill)
+            fill = fill[d_row >= self.clear * f(fill)]
+            if len(row) and len(fill):
+                from scipy.spatial import cKDTree
+                dist, _ = cKDTree(row).query(fill)
+                fill = fill[dist >= 0.6 * f(fill)]
+        return np.concatenate([row, fill])
+
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        """Lloyd iterations with the boundary row (seeds nearer than 0.75 h to the boundary)
+        held, and the interior kept ``clear`` x h away from it."""
+        if not self.lloyd or len(seeds) == 0:
+            return seeds
+        f = as_size_field(self.h) if self.h is not None else size
+        d = boundary_distance(rp, seeds)
+        row = d < 0.75 * f(seeds)
+        held = fixed | row
+        clear = self.clear
+
+        def push(x, movable):
+            if keep_away is not None:
+                x = keep_away(x, movable)
+            return _push_from_boundary(rp, x, movable & ~row, clear * f(x))
+        return lloyd(seeds, rp, self.lloyd, f, held, push)
+
+
+def _region_is_ccw(region) -> bool:
+    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in region.edges])
+    return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
+
+
+def _merge_close(seeds, owner, radius):
+    """Seeds of different rows (corners) nearer than ``radius`` merged into their mean."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+    pairs = cKDTree(seeds).query_pairs(float(np.max(radius)), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs.T
+        dist = np.hypot(*(seeds[i] - seeds[j]).T)
+        ok = (dist < np.minimum(radius[i], radius[j])) & (owner[i] != owner[j])
+        i, j = i[ok], j[ok]
+    else:
+        i = j = np.zeros(0, int)
+    n = len(seeds)
+    g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    nc, label = connected_components(g, directed=False)
+    cnt = np.bincount(label, minlength=nc)
+    merged = np.stack([np.bincount(label, seeds[:, 0], nc), np.bincount(label, seeds[:, 1], nc)],
+                      1) / cnt[:, None]
+    first = np.full(nc, -1)
+    first[label[::-1]] = np.arange(n)[::-1]
+    return merged, owner[first]
+
+
+def _bisector_on_circle(a, b, c, radius, arc):
+    """Parameters on ``arc`` where the perpendicular bisectors of seeds a-b (rows) cross it."""
+    m = 0.5 * (a + b)
+    d = b - a
+    d = np.stack([-d[:, 1], d[:, 0]], 1)
+    d /= np.hypot(*d.T)[:, None]
+    w = m - c
+    bq = np.einsum("ij,ij->i", w, d)
+    cq = np.einsum("ij,ij->i", w, w) - radius ** 2
+    disc = np.sqrt(np.maximum(bq * bq - cq, 0))
+    t1, t2 = -bq + disc, -bq - disc
+    t = np.where(np.abs(t1) < np.abs(t2), t1, t2)      # the crossing nearer to the seeds
+    p = m + t[:, None] * d - c
+    ang = np.arctan2(p[:, 1], p[:, 0])
+    rel = np.mod((ang - arc.start_angle) * np.sign(arc.sweep) + np.pi, 2 * np.pi) - np.pi
+    return rel / abs(arc.sweep)
+
+
+def _outer_distance(scene, ri, rp, x):
+    """Distance to the region's outer (non-interface) boundary pieces."""
+    outer = ~np.array([scene.edges[e].is_interface for e in rp.piece_edge])
+    if not outer.any():
+        return np.full(len(x), np.inf)
+    pieces = shapely.linestrings(np.stack([rp.piece_start[outer], rp.piece_end[outer]], 1))
+    tree = shapely.STRtree(pieces)
+    (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
+    return dist
+
+
+def _push_from_boundary(rp, x, movable, clear):
+    """Move ``movable`` seeds nearer than ``clear`` to the boundary back to that distance,
+    along the normal from the nearest boundary point."""
+    if not movable.any():
+        return x
+    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
+    tree = shapely.STRtree(pieces)
+    idx = np.flatnonzero(movable)
+    (_, near), dist = tree.query_nearest(shapely.points(x[idx]), return_distance=True,
+                                         all_matches=False)
+    bad = dist < clear[idx]
+    if not bad.any():
+        return x
+    k, j = idx[bad], near[bad]
+    a, b = rp.piece_start[j], rp.piece_end[j]
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", x[k] - a, d) / np.einsum("ij,ij->i", d, d), 0, 1)
+    foot = a + t[:, None] * d
+    away = x[k] - foot
+    away /= np.maximum(np.hypot(*away.T), 1e-300)[:, None]
+    x = x.copy()
+    x[k] = foot + clear[k][:, None] * away
+    return x
+
+
+#: A boundary cell is poor when the centroid of its free face (on one edge) lies farther than
+#: OFF_FOOT x the face's length from the foot of the seed's perpendicular, or when its seed is
+#: nearer to that face than SLIVER x the cell's depth behind the seed (a cut cell: the seed
+#: near the boundary, the cell reaching far inside). Both ratios are scale-free, so thin but
+#: centred cells (layered shells) pass. :func:`meshing.tessellate` warns when at least
+#: POOR_FRACTION of the boundary cells are poor (measured in verification/curved_study.py:
+#: a lattice cut by an arc 2-7 %, random + Lloyd, conforming and layered 0-0.2 %).
+#: Faces shorter than SHORT x sqrt(cell area) (corner pieces) are not judged off their foot.
+OFF_FOOT = 0.4
+SLIVER = 0.3
+SHORT = 0.3
+POOR_FRACTION = 0.01
+
+
+def boundary_cell_quality(tess) -> dict:
+    """Poor boundary cells of a tessellation (see :data:`OFF_FOOT`, :data:`SLIVER`).
+
+    Per (cell, edge tag) group of free faces: ``offset`` is the distance from the group's
+    length-weighted centroid to the foot of the seed's perpendicular (along the group's mean
+    normal) over the group's length; ``distance`` is the seed's distance to the face over the
+    depth of the cell behind the seed (the largest extent of its vertices from the seed
+    against the normal).
+
+    Returns ``dict(cells, off_foot, sliver, max_offset, min_distance, worst)``: the number of
+    boundary cells, of cells off their foot, of cut cells, the extreme ratios and the seed of
+    the worst cell.
+    """
+    if tess.n_faces == 0:
+        return dict(cells=0, off_foot=0, sliver=0, max_offset=0.0, min_distance=np.inf,
+                    worst=None)
+    key = tess.face_cell.astype(np.int64) * (len(tess.tags) + 1) + tess.face_tag
+    groups, g = np.unique(key, return_inverse=True)
+    n = len(groups)
+    L = np.bincount(g, tess.face_length, n)
+    c = np.stack([np.bincount(g, tess.face_length * tess.face_centroid[:, k], n)
+                  for k in range(2)], 1) / L[:, None]
+    nrm = np.stack([np.bincount(g, tess.face_length * tess.face_normal[:, k], n)
+                    for k in range(2)], 1)
+    nrm /= np.maximum(np.hypot(*nrm.T), 1e-300)[:, None]
+    cell = groups // (len(tess.tags) + 1)
+    d = c - tess.seeds[cell]
+    normal = np.einsum("ij,ij->i", d, nrm)
+    tangential = np.hypot(*(d - normal[:, None] * nrm).T)
+    counts = np.diff(tess.cell_offsets)[cell]
+    grp = np.repeat(np.arange(n), counts)
+    vidx = np.repeat(tess.cell_offsets[cell] - np.r_[0, np.cumsum(counts)[:-1]], counts) \
+        + np.arange(counts.sum())
+    behind = np.einsum("ij,ij->i", tess.seeds[cell][grp] - tess.cell_vertices[vidx], nrm[grp])
+    depth = np.full(n, -np.inf)
+    np.maximum.at(depth, grp, behind)
+    off, dist = tangential / L, normal / np.maximum(depth, 1e-300)
+    off[L < SHORT * np.sqrt(tess.area[cell])] = 0.0      # corner pieces: little load
+    bad_off = np.zeros(tess.n_cells, bool)
+    bad_off[cell[off > OFF_FOOT]] = True
+    bad_sliver = np.zeros(tess.n_cells, bool)
+    bad_sliver[cell[dist < SLIVER]] = True
+    score = np.maximum(off / OFF_FOOT, SLIVER / np.maximum(dist, 1e-300))
+    worst = tuple(float(v) for v in tess.seeds[cell[int(np.argmax(score))]])
+    return dict(cells=int(len(np.unique(cell))), off_foot=int(bad_off.sum()),
+                sliver=int(bad_sliver.sum()), max_offset=float(off.max()),
+                min_distance=float(dist.min()), worst=worst)

@@ -7,11 +7,13 @@ from pathlib import Path
 from meshing import GeometryError, Scene
 
 from ..errors import SceneError
+from ..limits import CAPS
 from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
                                parse_sections, parse_solver, check_writable, output_files)
-from .parse_geometry import parse_materials, parse_regions, parse_size_field
+from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
+                             resolve_scene_refinements)
 from .spec import SceneSpec
 from .validate import err, keys, number, string
 
@@ -51,10 +53,21 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     materials = parse_materials(data["materials"])
     size = parse_size_field(data["size_field"], "size_field") if "size_field" in data else None
     regions, region_material = parse_regions(data["regions"], materials, size)
+    if chord_tol is not None:         # chords of sagitta chord_tol: sweep / sqrt(8 tol / r)
+        import math
+
+        from meshing import Arc
+        pieces = sum(abs(e.sweep) / math.sqrt(8 * min(chord_tol, e.radius) / e.radius)
+                     for r in regions for e in r.edges if isinstance(e, Arc))
+        if pieces > CAPS["polygon_points"]:
+            raise err("chord_tol", data["chord_tol"], f"gives about {pieces:.3g} chords on the "
+                                                      f"arcs, more than the limit of "
+                                                      f"{CAPS['polygon_points']}")
     try:
         scene = Scene(regions, chord_tol=chord_tol)
     except GeometryError as error:
         raise SceneError(f"regions: {error}") from None
+    size = resolve_scene_refinements(scene, size)
     spec = SceneSpec(source=source, title=title, mode=mode, thickness=thickness, beta=beta,
                      hoop=hoop, volumetric=volumetric,
                      materials=materials, region_material=region_material, scene=scene,

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 
-from meshing import (Arc, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
+from meshing import (Arc, Conforming, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
                      Segment, SizeField, polygon, rectangle)
 
 from ..errors import SceneError
 from ..materials import Material
-from .validate import boolean, err, join, keys, number, points, string, tables, vector
+from ..limits import CAPS
+from .validate import boolean, count, err, join, keys, number, points, string, tables, vector
 
 
 def parse_materials(table) -> dict:
@@ -32,8 +33,15 @@ def parse_size_field(table, path):
     keys(table, path, required=("h_far",), optional=("refinements",))
     h_far = number(table["h_far"], f"{path}.h_far", lo=0, lo_open=True)
     refs = []
-    for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements")):
+    for k, r in enumerate(tables(table.get("refinements", []), f"{path}.refinements",
+                                 "refinements")):
         rp = f"{path}.refinements[{k}]"
+        if isinstance(r, dict) and "edge" in r:
+            keys(r, rp, required=("edge", "h"), optional=("rate",))
+            refs.append(EdgeRefinement(string(r["edge"], f"{rp}.edge"),
+                                       number(r["h"], f"{rp}.h", lo=0, lo_open=True),
+                                       number(r.get("rate", 0.2), f"{rp}.rate", lo=0), rp))
+            continue
         keys(r, rp, required=("a", "h"), optional=("b", "rate"))
         b = vector(r["b"], f"{rp}.b") if "b" in r else None
         refs.append(Refinement(tuple(vector(r["a"], f"{rp}.a")),
@@ -42,9 +50,52 @@ def parse_size_field(table, path):
                                None if b is None else tuple(b)))
     return SizeField(h_far, tuple(refs))
 
+class EdgeRefinement:
+    """A refinement around every edge tagged ``tag`` (segments and arcs), resolved into
+    exact-curve refinements by :func:`resolve_edge_refinements` once the geometry exists."""
+
+    def __init__(self, tag, h, rate, path):
+        self.tag, self.h, self.rate, self.path = tag, h, rate, path
+
+    def curves(self, scene):
+        found = [se.curve for se in scene.edges if se.tag == self.tag]
+        if not found:
+            known = ", ".join(dict.fromkeys(se.tag for se in scene.edges))
+            raise SceneError(f"{self.path}.edge = {self.tag!r}: unknown edge tag; known: {known}")
+        out = []
+        for c in found:
+            if isinstance(c, Arc):
+                out.append(Refinement(None, self.h, self.rate, arc=(
+                    c.center[0], c.center[1], c.radius, c.start_angle, c.end_angle)))
+            else:
+                out.append(Refinement(tuple(c.start), self.h, self.rate, tuple(c.end)))
+        return out
+
+def resolve_edge_refinements(field, scene):
+    """``field`` with its edge refinements replaced by refinements on the exact curves."""
+    if not isinstance(field, SizeField) or \
+            not any(isinstance(r, EdgeRefinement) for r in field.refinements):
+        return field
+    refs = []
+    for r in field.refinements:
+        refs.extend(r.curves(scene) if isinstance(r, EdgeRefinement) else [r])
+    return SizeField(field.h_far, tuple(refs))
+
+def resolve_scene_refinements(scene, size):
+    """Resolve the edge refinements of the scene's size field and of every seeding's own
+    size field (in place for the regions); returns the resolved scene size field."""
+    import dataclasses
+    for region in scene.regions:
+        h = getattr(region.seeding, "h", None)
+        if isinstance(h, SizeField):
+            region.seeding = dataclasses.replace(region.seeding,
+                                                 h=resolve_edge_refinements(h, scene))
+    return resolve_edge_refinements(size, scene)
+
 SEEDING_KEYS = {"lattice": ("kind", "h", "fit", "margin"),
                 "random": ("h", "lloyd", "seed", "jitter", "margin"),
-                "layered": ("layers", "h", "sides")}
+                "layered": ("layers", "h", "sides"),
+                "conforming": ("h", "interior", "lloyd", "seed", "clear")}
 
 def parse_seeding(table, path, has_size):
     if not isinstance(table, dict):
@@ -68,14 +119,24 @@ def parse_seeding(table, path, has_size):
                        margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
     if kind == "random":
         return RandomSeeding(
-            h=h, lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0, integer=True),
-            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, integer=True),
+            h=h, lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0,
+                              hi=CAPS["lloyd"], integer=True),
+            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, hi=CAPS["seed"],
+                        integer=True),
             jitter=number(table.get("jitter", 0.35), f"{path}.jitter", lo=0, hi=0.5,
                            hi_open=True),
             margin=number(table.get("margin", 0.3), f"{path}.margin", lo=0))
+    if kind == "conforming":
+        return Conforming(
+            h=h, interior=string(table.get("interior", "random"), f"{path}.interior",
+                                 ("random", "hex")),
+            lloyd=number(table.get("lloyd", 10), f"{path}.lloyd", lo=0, integer=True),
+            seed=number(table.get("seed", 0), f"{path}.seed", lo=0, integer=True),
+            clear=number(table.get("clear", 0.9), f"{path}.clear", lo=0.5, hi=2.0,
+                         lo_open=True))
     if "layers" not in table:
         raise SceneError(f"{path}.layers: missing")
-    layers = number(table["layers"], f"{path}.layers", lo=1, integer=True)
+    layers = number(table["layers"], f"{path}.layers", lo=1, hi=CAPS["layers"], integer=True)
     sides = table.get("sides", [1, 3])
     if not isinstance(sides, list) or len(sides) != 2 or \
             sorted(number(s, f"{path}.sides", lo=0, hi=3, integer=True) for s in sides) \
@@ -116,6 +177,7 @@ def parse_tag(value, path):
 def parse_regions(items, materials, size):
     if not isinstance(items, list) or not items:
         raise err("regions", items, "must be a non-empty array of tables [[regions]]")
+    count(items, "regions", "regions")
     regions, region_material = [], {}
     shapes = ("rectangle", "polygon", "boundary")
     for k, r in enumerate(items):
@@ -151,8 +213,12 @@ def parse_regions(items, materials, size):
             edges = polygon(pts, parse_tags(r["tags"], f"{path}.tags", len(pts)))
         else:
             b = r["boundary"]
+            if isinstance(b, list) and len(b) == 1:
+                raise SceneError(f"{path}.boundary: a single edge; a closed boundary needs at "
+                                 f"least 2 (a full circle: two arcs, 0-180 and 180-360 deg)")
             if not isinstance(b, list) or len(b) < 2:
                 raise err(f"{path}.boundary", b, "must be an array of at least 2 edges")
+            count(b, f"{path}.boundary", "boundary_edges")
             edges = [parse_edge(e, f"{path}.boundary[{j}]") for j, e in enumerate(b)]
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
         regions.append(make_region(name, edges, seeding, path))
