@@ -1,10 +1,11 @@
 """The ``dem-static`` command line.
 
-    dem-static run SCENE.toml [--solver direct|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
+    dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
                    [--target-error PCT]
     dem-static verify [--json]
-    dem-static girkmann [--size H] [--junction-size H] [--layers N] [--solver direct|amg]
-                        [--collar N] [--collar-owner shell|collar] [--target PCT]
+    dem-static girkmann [--size H] [--junction-size H] [--layers N]
+                        [--solver auto|direct|pardiso|amg|petsc] [--collar N]
+                        [--collar-owner shell|collar] [--target PCT]
                         [--vtk PATH] [--json] [--quiet] [--sector DEG [--no-compare]]
     dem-static --version          (also: python -m dem_static ...)
 
@@ -26,7 +27,7 @@ import sys
 
 from dem_static.errors import DemStaticError, SceneError
 
-SOLVERS = ("direct", "amg", "relax", "petsc")      # dem_static.solvers.BACKENDS
+SOLVERS = ("auto", "direct", "pardiso", "amg", "relax", "petsc")  # solvers.BACKENDS + auto
 
 
 def mpi_rank() -> int:
@@ -203,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spacing at the junction (m)")
     g.add_argument("--layers", type=int, default=None,
                    help="particle layers across the shell (default: thickness / junction size)")
-    g.add_argument("--solver", choices=SOLVERS, default="direct")
+    g.add_argument("--solver", choices=SOLVERS, default="auto",
+                   help="default auto: the cheapest predicted (docs/solvers.md)")
     g.add_argument("--hoop", choices=("seed", "cell"), default=None,
                    help="hoop law: integrated over the cell (default with the consistent "
                         "volumetric law) or the paper's eq. 20 at the seed (default with "

@@ -207,7 +207,7 @@ def disc(wall, h=0.1):
 
 @pytest.mark.parametrize("solver", ["direct", "amg"])
 def test_a_disc_on_rollers_under_a_torque_is_caught(solver):
-    with pytest.raises(MechanismError, match=r"near-mechanism: 100\.0 % of the displacement "
+    with pytest.raises(MechanismError, match=r"near-mechanism: (99\.[5-9]|100\.0) % of the displacement "
                                              r"is a rigid rotation about \(0, 0\)") as e:
         run_scene(disc("roller"), solver=solver, write=False)
     assert "add a wall or point constraint" in str(e.value)

@@ -10,8 +10,8 @@ import numpy as np
 
 from ..errors import ConflictError, SceneError
 from ..export import vtk_files
-from ..solvers import BACKENDS
 from ..limits import CAPS
+from ..solvers import AUTO, BACKENDS
 from .expressions import coordinate_names, scalar_field, vector_field
 from .validate import boolean, err, join, keys, matrix, number, points, string, tables, vector
 
@@ -286,7 +286,7 @@ def parse_sections(items, spec):
 
 def parse_solver(table, overrides):
     keys(table, "solver", optional=("type", "tol", "maxiter", "near_mechanism"))
-    kind = string(table.get("type", "direct"), "solver.type", BACKENDS)
+    kind = string(table.get("type", "auto"), "solver.type", (AUTO,) + BACKENDS)
     tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
     if tol is not None:
         tol = number(tol, "solver.tol", lo=0, lo_open=True)
@@ -294,7 +294,7 @@ def parse_solver(table, overrides):
     if maxiter is not None:
         maxiter = number(maxiter, "solver.maxiter", lo=1, hi=CAPS["maxiter"], integer=True)
     if overrides.get("solver"):
-        kind = string(overrides["solver"], "--solver", BACKENDS)
+        kind = string(overrides["solver"], "--solver", (AUTO,) + BACKENDS)
     near = string(table.get("near_mechanism", "refuse"), "solver.near_mechanism",
                   ("refuse", "warn", "ignore"))
     return dict(type=kind, tol=tol, maxiter=maxiter, near_mechanism=near)
