@@ -63,9 +63,11 @@ class SolidSpec:
 
 
 def is_solid(data) -> bool:
-    """True for a 3D scene (the hook in :func:`dem_static.scene.parse.validate_scene`)."""
+    """True for a 3D scene (the hook in :func:`dem_static.scene.parse.validate_scene`): a
+    top-level ``extrude`` or ``revolve``, or ``mode = "3d"`` with a ``box`` (without one, the
+    2D validator's "unknown mode" message stands)."""
     return isinstance(data, dict) and (any(k in data for k in ("extrude", "revolve"))
-                                       or data.get("mode") == "3d")
+                                       or (data.get("mode") == "3d" and "box" in data))
 
 
 def vector3(value, path):
