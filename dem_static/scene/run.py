@@ -136,6 +136,14 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
                       overrides=overrides)
     if tol is not None:
         spec.solver["tol"] = tol
+    if getattr(spec, "solid", False):        # 3D scenes (dem_static/scene/parse_solid.py)
+        if target_error is not None:
+            raise SceneError("target_error (adaptive refinement) is not available for 3D "
+                             "scenes")
+        from .parse_solid import run_solid
+        result = run_solid(spec, stages, write)
+        result.summary["times"]["total"] = time.perf_counter() - t_start
+        return result
     if target_error is not None:
         from .adapt import run_adaptive
         return run_adaptive(spec, target_error, write, t_start, run_spec, Stages, progress,
