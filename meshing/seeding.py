@@ -56,8 +56,25 @@ def keep_inside(rp: RegionPolygon, x: np.ndarray, margin: np.ndarray | float) ->
     return x[keep]
 
 
+class Seeding:
+    """The defaults of the seeding interface (module doc): the seeding's own ``h`` (else the
+    scene's size field), no extra chord breakpoints, no smoothing, interfaces owned by the
+    finer neighbour."""
+
+    owns_interfaces = False
+
+    def size(self, default: SizeField | None) -> SizeField:
+        return _own_size(self, default)
+
+    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
+        return {}
+
+    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
+        return seeds
+
+
 @dataclass(frozen=True)
-class Lattice:
+class Lattice(Seeding):
     """Square or hexagonal lattice of spacing ``h``.
 
     With ``fit=True`` (default) the spacings are adjusted so that a whole number of rows and
@@ -75,17 +92,6 @@ class Lattice:
             raise ValueError(f"lattice kind must be 'square' or 'hex', got {self.kind!r}")
         if self.h is not None and not (np.isfinite(self.h) and self.h > 0):
             raise ValueError(f"lattice spacing must be positive, got {self.h!r}")
-
-    owns_interfaces = False
-
-    def size(self, default: SizeField | None) -> SizeField:
-        return _own_size(self, default)
-
-    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
-        return {}
-
-    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
-        return seeds
 
     def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
                  rng) -> np.ndarray:
@@ -108,7 +114,7 @@ class Lattice:
 
 
 @dataclass(frozen=True)
-class RandomSeeding:
+class RandomSeeding(Seeding):
     """Jittered hexagonal seeds at the local spacing, then ``lloyd`` Lloyd iterations.
 
     A graded size field is followed level by level (spacings h_min * 2^k, thinned inside each
@@ -127,14 +133,6 @@ class RandomSeeding:
             raise ValueError(f"lloyd must be a non-negative integer, got {self.lloyd!r}")
         if not (0 <= self.jitter < 0.5):
             raise ValueError(f"jitter must be in [0, 0.5), got {self.jitter!r}")
-
-    owns_interfaces = False
-
-    def size(self, default: SizeField | None) -> SizeField:
-        return _own_size(self, default)
-
-    def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
-        return {}
 
     def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
         """``lloyd`` density-weighted Lloyd iterations, ``fixed`` seeds held."""
@@ -308,7 +306,7 @@ def _hash_uniforms(seed, level, i, j, k):
 
 
 @dataclass(frozen=True)
-class Layered:
+class Layered(Seeding):
     """Seeds in ``layers`` layers parallel to two opposite sides of a 4-edged region.
 
     ``sides`` are the indices of the two side edges in the region's edge list (the other two
@@ -364,9 +362,6 @@ class Layered:
 
     owns_interfaces = True
 
-    def size(self, default: SizeField | None) -> SizeField:
-        return _own_size(self, default)
-
     def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
         """The side edges cut into chords at the column bisectors: {scene edge: params}."""
         s = self.columns(scene, ri, size)
@@ -376,9 +371,6 @@ class Layered:
             si, rev = scene.region_edges[ri][k]
             out.setdefault(si, []).append(1 - t if rev else t)
         return out
-
-    def relax(self, seeds, rp, size, fixed, keep_away=None) -> np.ndarray:
-        return seeds
 
     def generate(self, scene: Scene, ri: int, rp: RegionPolygon, size: SizeField,
                  rng) -> np.ndarray:
@@ -453,7 +445,7 @@ def weighted_centroids(offsets, verts, density) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Conforming:
+class Conforming(Seeding):
     """Boundary-conforming seeds for any region: a row along every outer edge, then an
     interior fill.
 
@@ -494,11 +486,6 @@ class Conforming:
             raise ValueError(f"lloyd must be a non-negative integer, got {self.lloyd!r}")
         if not (0.5 < self.clear <= 2.0):
             raise ValueError(f"clear must be in (0.5, 2], got {self.clear!r}")
-
-    owns_interfaces = False
-
-    def size(self, default: SizeField | None) -> SizeField:
-        return _own_size(self, default)
 
     # ------------------------------------------------------------- the boundary row
     def _rows(self, scene: Scene, ri: int, size: SizeField):
