@@ -1,7 +1,10 @@
 """Axisymmetric affine patch (u_r = a r, u_z = b z) on Lloyd cells with each ingredient of the
 consistent law removed in turn (C7 springs, C8 traction torque, cell hoop law, l^2/12 flux
 terms). python3 -m verification.consistent_axisymmetric_ingredients"""
-import numpy as np, warnings
+import warnings
+
+import numpy as np
+
 warnings.simplefilter("ignore")
 import dem_static.laws.consistent as cs
 from dem_static import Material, Problem, build_model, solve
@@ -26,9 +29,14 @@ def run(h, nu, no_c7=False, no_c8=False, seed_hoop=False, no_l2=False):
     cs.traction_torque = orig_tt
     s = solve(p); U, th = affine_field(m, G)
     return T.relative_error(m, s, U, th, slice(None))
-print("axisymmetric u_r = a r, u_z = b z, tractions on all faces, Lloyd cells: max|u-u_ex|/max|u_ex|")
-print(f"{'variant':40s}" + "".join(f"  h={h:<6g}nu={nu:<5g}" for h in (0.1, 0.05) for nu in (0.0, 0.3)))
-for name, kw in [("consistent (all ingredients)", {}), ("without C7 (spring r-weighted opening)", dict(no_c7=True)),
-                 ("without C8 (traction torque)", dict(no_c8=True)), ("seed hoop law instead of cell", dict(seed_hoop=True)),
-                 ("without l^2/12 terms in the fluxes", dict(no_l2=True))]:
-    print(f"{name:40s}" + "".join(f"  {run(h, nu, **kw):17.2e}" for h in (0.1, 0.05) for nu in (0.0, 0.3)))
+def main():
+    print("axisymmetric u_r = a r, u_z = b z, tractions on all faces, Lloyd cells: max|u-u_ex|/max|u_ex|")
+    print(f"{'variant':40s}" + "".join(f"  h={h:<6g}nu={nu:<5g}" for h in (0.1, 0.05) for nu in (0.0, 0.3)))
+    for name, kw in [("consistent (all ingredients)", {}), ("without C7 (spring r-weighted opening)", dict(no_c7=True)),
+                     ("without C8 (traction torque)", dict(no_c8=True)), ("seed hoop law instead of cell", dict(seed_hoop=True)),
+                     ("without l^2/12 terms in the fluxes", dict(no_l2=True))]:
+        print(f"{name:40s}" + "".join(f"  {run(h, nu, **kw):17.2e}" for h in (0.1, 0.05) for nu in (0.0, 0.3)))
+
+
+if __name__ == "__main__":
+    main()

@@ -6,7 +6,7 @@ and a plane-strain quarter annulus with symmetry rollers): largest particle-stre
 (every particle, every component, relative to p), max displacement error, section resultant
 error, observed orders; (iii) nonzeros per row of K and assembly time (median of 3).
 
-    PYTHONPATH=. python3 verification/consistent_study.py [--quick]
+    python3 -m verification.consistent_study [--quick]
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ Also printed: the largest particle stress error (raw) and recovered-field error 
 (relative to the load scale), and for the Lamé cases the surface hoop stress at the bore
 (raw: the first cell's average; recovered: dem_static.recovery.surface_stress).
 
-    PYTHONPATH=. python3 verification/effectivity.py [--quick]
+    python3 -m verification.effectivity [--quick]
 """
 
 from __future__ import annotations
@@ -246,7 +246,7 @@ def main(quick=False):
         print(line, flush=True)
         ad.append(line)
     text = ("# Effectivity of the ZZ error estimate\n\n"
-            "`PYTHONPATH=. python3 verification/effectivity.py` (nu = 0.3, consistent law, graded "
+            "`python3 -m verification.effectivity` (nu = 0.3, consistent law, graded "
             "random Lloyd cells). Effectivity = estimate / true error in the energy norm of the "
             "cell-average stresses; errors relative to p (Lamé) or the largest bending stress "
             "(cantilever); bore hoop: the largest error of the surface hoop stress at r = a, "
