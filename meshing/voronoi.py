@@ -313,13 +313,12 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
     return c_off, coords[src], ok
 
 
-def _clip_halfplane(off, xy, axis, sign, c):
-    """Clip ragged convex polygons to ``sign * x[axis] <= sign * c`` (one c per polygon)."""
+def _clip_signed(off, xy, f, snap):
+    """Clip ragged convex polygons to ``f <= 0``, ``f`` (one value per vertex) affine along
+    the polygons' edges; ``snap(points, polygon)`` puts the new vertices exactly on the line."""
     n = len(off) - 1
-    cnt = np.diff(off)
-    cell = np.repeat(np.arange(n), cnt)
+    cell = R.owner(off)
     nxt = R.next_vertex(off)
-    f = sign * (xy[:, axis] - c[cell])
     f_n = f[nxt]
     inside = f <= 0
     cross = ((f < 0) & (f_n > 0)) | ((f > 0) & (f_n < 0))
@@ -332,10 +331,17 @@ def _clip_halfplane(off, xy, axis, sign, c):
     k = np.flatnonzero(cross)
     t = f[k] / (f[k] - f_n[k])
     p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
-    p[:, axis] = c[cell[k]]
+    snap(p, cell[k])
     out[pos[k] + inside[k]] = p
     new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
     return np.r_[0, np.cumsum(new_cnt)], out
+
+
+def _clip_halfplane(off, xy, axis, sign, c):
+    """Clip ragged convex polygons to ``sign * x[axis] <= sign * c`` (one c per polygon)."""
+    def snap(p, poly):
+        p[:, axis] = c[poly]
+    return _clip_signed(off, xy, sign * (xy[:, axis] - c[R.owner(off)]), snap)
 
 
 def _clip_single_piece(off, xy, rp, scale):
@@ -408,31 +414,14 @@ def _clip_single_piece(off, xy, rp, scale):
 
 def _clip_line(off, xy, p0, d):
     """Clip ragged convex polygons to the left of the lines p0 + t d (one line each)."""
-    n = len(off) - 1
-    cnt = np.diff(off)
-    cell = np.repeat(np.arange(n), cnt)
-    nxt = R.next_vertex(off)
+    cell = R.owner(off)
     rel = xy - p0[cell]
-    f = -(d[cell, 0] * rel[:, 1] - d[cell, 1] * rel[:, 0])      # <= 0: inside (left)
-    f_n = f[nxt]
-    inside = f <= 0
-    cross = ((f < 0) & (f_n > 0)) | ((f > 0) & (f_n < 0))
-    if inside.all():
-        return off, xy
-    emit = inside.astype(np.int64) + cross
-    pos = np.cumsum(emit) - emit
-    out = np.empty((int(emit.sum()), 2))
-    out[pos[inside]] = xy[inside]
-    k = np.flatnonzero(cross)
-    t = f[k] / (f[k] - f_n[k])
-    p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
-    # points on an axis-parallel piece lie exactly on it (as GEOS puts them)
-    for ax in (0, 1):
-        on = d[cell[k], ax] == 0
-        p[on, ax] = p0[cell[k][on], ax]
-    out[pos[k] + inside[k]] = p
-    new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
-    return np.r_[0, np.cumsum(new_cnt)], out
+
+    def snap(p, poly):          # points on an axis-parallel piece lie exactly on it (as GEOS)
+        for ax in (0, 1):
+            on = d[poly, ax] == 0
+            p[on, ax] = p0[poly[on], ax]
+    return _clip_signed(off, xy, -(d[cell, 0] * rel[:, 1] - d[cell, 1] * rel[:, 0]), snap)
 
 
 def _clip_local(cells, region, max_coords: int = 256):

@@ -108,14 +108,12 @@ def format_summary(summary: dict) -> str:
             p = r["per_length"]
             lines.append(f"    per unit length at r = {p['r']:g} m: N = {p['N']:.6g} N/m, "
                          f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
-        if "estimate" in r:
-            e = r["estimate"]
-            lines.append(f"    estimate (link resultant - recovered traction): |dN| = "
-                         f"{e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
-        if "change" in r:
-            e = r["change"]
-            lines.append(f"    change over the last refinement: |dN| = {e['N']:.3g} N, |dQ| = "
-                         f"{e['Q']:.3g} N, |dM| = {e['M']:.3g} N m")
+        for key, what in (("estimate", "estimate (link resultant - recovered traction)"),
+                          ("change", "change over the last refinement")):
+            if key in r:
+                e = r[key]
+                lines.append(f"    {what}: |dN| = {e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, "
+                             f"|dM| = {e['M']:.3g} N m")
     lines += readable_lines(s)
     if "adapt" in s:
         lines.append("  adapt: " + s["adapt"]["message"])
