@@ -184,6 +184,7 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
                      near_mechanism=spec.solver.get("near_mechanism", "refuse"))
     stages.times["assemble"] = sol.info["assemble_time"]
     stages.times["solve"] -= sol.info["assemble_time"]
+    sol.release()           # K and the solver setup: not needed by the post-processing
 
     def post():
         forces = contact_forces(problem, sol.vector)

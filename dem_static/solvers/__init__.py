@@ -21,6 +21,7 @@ name to :data:`BACKENDS`.
 from __future__ import annotations
 
 import importlib
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,11 +50,20 @@ COST = dict(direct=dict(c=1.0e-6, v=8.0),
 
 @dataclass(eq=False)
 class Solution:
-    """Displacements u (N, 2) in m, rotations theta (N,) in rad, and solver info."""
+    """Displacements u (N, 2) in m, rotations theta (N,) in rad, and solver info.
+
+    ``system`` is the solved :class:`FreeSystem` of an assembled backend, with the backend's
+    setup (the AMG hierarchy, the SuperLU factors) for further load cases
+    (``solve(..., reuse=solution)``); :meth:`release` drops it."""
 
     u: np.ndarray
     theta: np.ndarray
     info: dict = field(default_factory=dict)
+    system: FreeSystem | None = field(default=None, repr=False)
+
+    def release(self) -> None:
+        """Drop the stiffness and the solver setup kept for reuse (frees their memory)."""
+        self.system = None
 
     @property
     def vector(self) -> np.ndarray:
@@ -121,7 +131,7 @@ def _fits(model, solver) -> bool:
 
 
 def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
-          **options) -> Solution:
+          reuse=None, **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
@@ -140,6 +150,13 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         What to do when the answer is mostly a rigid motion that the conditions barely hold
         (:func:`dem_static.constraints.near_mechanism`; for the matrix-free ``relax`` the
         stiffness is assembled for this check alone).
+    reuse : Solution, optional
+        A solution of a problem on the same model with the same walls, rollers and
+        point-constrained DOFs (other loads or prescribed values: another load case). Its
+        stiffness and solver setup are reused: no assembly, no new AMG hierarchy or
+        factorisation (``info["setup_reused"]``); the wall loads come from the
+        matrix-free forces (:func:`dem_static.forces.internal_forces` at u = 0). A
+        solution of another layout is refused (ValueError).
     **options
         Keywords of the backend: ``direct``: of ``scipy.sparse.linalg.splu`` (default
         :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``;
@@ -170,12 +187,45 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
             asm = problem.assemble()
             check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
     else:
-        asm = problem.assemble()
-        system = FreeSystem.from_assembled(asm, model)
+        start = time.perf_counter()
+        if reuse is not None:
+            system = _load_case(problem, reuse)
+        else:
+            system = FreeSystem.from_assembled(problem.assemble(), model)
+            system.info["layout"] = layout(problem)
+        assemble_time = time.perf_counter() - start
         x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
         x = system.expand(x_free)
-        info.update(system.residual_info(x), assemble_time=asm.time)
-        check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
+        info.update(system.residual_info(x), assemble_time=assemble_time)
+        check_near_mechanism(problem, system.K, x, problem.loads, near_mechanism)
     info["solver"] = solver
     X = x.reshape(-1, 3)
-    return Solution(X[:, :2].copy(), X[:, 2].copy(), info)
+    return Solution(X[:, :2].copy(), X[:, 2].copy(), info,
+                    system if module.ASSEMBLED else None)
+
+
+def layout(problem) -> tuple:
+    """What the stiffness depends on besides the model: the faces with a full wall, with a
+    roller, and the point-constrained DOFs."""
+    walls = problem.walls()
+    return (id(problem.model), walls.full.tobytes(), walls.roller.tobytes(),
+            problem.fixed_dofs.tobytes())
+
+
+def _load_case(problem, previous) -> FreeSystem:
+    """The system of ``problem`` on the stiffness (and setup) of the solution ``previous``."""
+    from ..forces import internal_forces
+    system = previous.system if isinstance(previous, Solution) else None
+    if system is None:
+        raise ValueError("reuse: the solution keeps no system (a matrix-free solver, or "
+                         "released); solve without reuse")
+    if system.info.get("layout") != layout(problem):
+        raise ValueError("reuse: the problem's model, walls, rollers or point constraints "
+                         "differ from those of the reused solution; solve without reuse")
+    model = problem.model
+    f_walls = -internal_forces(problem, np.zeros((model.n_particles, 3))).ravel()
+    x0 = np.zeros(3 * model.n_particles)
+    x0[problem.fixed_dofs] = problem.fixed_values
+    case = system.with_loads(problem.loads + f_walls, x0)
+    case.info["layout"] = system.info["layout"]
+    return case

@@ -39,18 +39,22 @@ NAME = "amg"
 ASSEMBLED = True
 DEFAULT_TOL = 1e-10
 ROUNDOFF = 2 * np.finfo(float).eps     # backward error at which the residual is round-off
-DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
-                aggregate="standard", smooth=("jacobi", {"omega": 4.0 / 3.0}),
-                presmoother=("gauss_seidel", {"sweep": "symmetric"}),
-                postsmoother=("gauss_seidel", {"sweep": "symmetric"}),
-                max_coarse=300, coarse_solver="splu")
+BLOCK = 3                              # DOFs per particle (u_x, u_y, theta)
+DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
+                presmoother=("gauss_seidel", {"sweep": "forward"}),
+                postsmoother=("gauss_seidel", {"sweep": "backward"}),
+                max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10)
 
 
 def run(system, tol=1e-10, maxiter=None, **options):
     """Solve K_ff x_f = b_f by CG preconditioned with smoothed-aggregation AMG.
 
-    The hierarchy is built on the full 3x3-block matrix with the held DOFs replaced by
-    identity rows (so the blocks stay whole), equilibrated to a unit diagonal.
+    The hierarchy (:func:`hierarchy`) is built on the full matrix with the held DOFs replaced
+    by identity rows (so the particles' DOF triples stay whole), equilibrated to a unit
+    diagonal. It is kept in ``system.cache`` with the options it was built with: solving
+    the same system again, or a system made from it by
+    :meth:`~dem_static.solvers.system.FreeSystem.with_loads` (another load case), reuses
+    it (``info["setup_reused"]``).
 
     Parameters
     ----------
@@ -63,8 +67,8 @@ def run(system, tol=1e-10, maxiter=None, **options):
         CG iteration limit (default 1000).
     **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
-        ("V", "W", "F"; default "V"); every other key goes to
-        ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS`.
+        ("V", "W", "F"; default "V") and the keys of :data:`DEFAULTS` (see
+        :func:`hierarchy`); an unknown key is a ValueError.
 
     Returns
     -------
@@ -72,31 +76,35 @@ def run(system, tol=1e-10, maxiter=None, **options):
     info : dict
         iterations, setup_time, solve_time, operator_complexity, levels, residuals (the
         relative residual of the original system after every iteration), converged ("tol"
-        or "round-off").
+        or "round-off"), setup_reused.
 
     Raises
     ------
     SolverError
         Neither within ``maxiter`` iterations (the message gives the residual reached).
     """
-    import pyamg
-
-    K, b, free = system.K, system.b, system.free
+    b, free = system.b, np.asarray(system.free, bool)
     tol = DEFAULT_TOL if tol is None else tol
-    opts = {**DEFAULTS, **options}
-    nullspace = opts.pop("nullspace", "rigid")
-    cycle = opts.pop("cycle", "V")
-    if opts.pop("accel", "cg") != "cg":
-        raise ValueError("amg: only accel='cg' is supported (our CG, see the module doc)")
     maxiter = 1000 if maxiter is None else int(maxiter)
-    free = np.asarray(free, bool)
     start = time.perf_counter()
-    A, d = _equilibrated(K, free)
-    B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
-         else np.asarray(nullspace, float))
-    B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs carry none
-    ml = pyamg.smoothed_aggregation_solver(A, B=B, **opts)
-    M = ml.aspreconditioner(cycle=cycle)
+    key = _options_key(options)
+    cached = system.cache.get(NAME)
+    reused = cached is not None and cached[0] == key
+    if not reused:
+        system.cache.pop(NAME, None)            # the old hierarchy is freed before the new
+        opts = {**DEFAULTS, **options}
+        nullspace = opts.pop("nullspace", "rigid")
+        cycle = opts.pop("cycle", "V")
+        if opts.pop("accel", "cg") != "cg":
+            raise ValueError("amg: only accel='cg' is supported (our CG, see the module doc)")
+        A, d = _equilibrated(system.K, free)
+        B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
+             else np.asarray(nullspace, float))
+        B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs: none
+        ml = hierarchy(A, B, **opts)
+        del B
+        system.cache[NAME] = (key, A, d, ml, ml.aspreconditioner(cycle=cycle))
+    _, A, d, ml, M = system.cache[NAME]
     setup = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -105,7 +113,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
     solve_time = time.perf_counter() - start
     info = dict(iterations=len(residuals) - 1, setup_time=setup, solve_time=solve_time,
                 operator_complexity=float(ml.operator_complexity()), levels=len(ml.levels),
-                residuals=residuals, converged=status)
+                residuals=residuals, converged=status, setup_reused=reused)
     if not (status and np.all(np.isfinite(y))):
         raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
                           f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
@@ -113,30 +121,154 @@ def run(system, tol=1e-10, maxiter=None, **options):
     return (y / d)[free], info
 
 
-def _equilibrated(K, free):
+def _options_key(options) -> str:
+    """A comparable form of the options (arrays by their bytes) for the cache."""
+    return repr(sorted((k, v.tobytes() if isinstance(v, np.ndarray) else v)
+                       for k, v in options.items()))
+
+
+def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
+              presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
+              max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10):
+    """Smoothed-aggregation hierarchy of the CSR matrix ``A`` (unit diagonal, DOFs in
+    triples) with the near-nullspace ``B`` (n x k): a ``pyamg.MultilevelSolver``.
+
+    Per level: the strength of the particle (triple) couplings, ``||A_IJ||_F >= theta
+    sqrt(||A_II|| ||A_JJ||)`` (pyamg's symmetric strength on the block norms), pyamg's
+    standard aggregation and tentative prolongator T (exact on B), one Jacobi step
+    P = (I - omega / rho(A) A) T with rho from ``lanczos`` steps of Lanczos (every level has
+    a unit diagonal, so D^-1 A = A), the Galerkin product P^T A P, rescaled to a unit
+    diagonal by a change of the coarse basis (P D^-1/2); its coarse DOFs come in triples of
+    k. Every matrix is CSR and R is the transpose view of P (no copy), so the fine level
+    holds A and one copy of its values only. The smoothers are pyamg's (default: one
+    forward Gauss-Seidel sweep before, one backward after: a symmetric V-cycle at half the
+    cost of symmetric sweeps on both sides, measured in docs/solvers.md).
+    """
+    import pyamg
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.aggregation.tentative import fit_candidates
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+    kind, theta = strength if isinstance(strength, tuple) else (strength, {"theta": 0.1})
+    smoother, omega = smooth if isinstance(smooth, tuple) else (smooth, {"omega": 4.0 / 3.0})
+    if kind != "symmetric" or smoother != "jacobi":
+        raise ValueError(f"amg: strength {kind!r} / smooth {smoother!r} are not supported "
+                         "(symmetric strength, jacobi smoothing)")
+    theta, omega = float(theta.get("theta", 0.1)), float(omega.get("omega", 4.0 / 3.0))
+    block = BLOCK
+    levels = []
+    while True:
+        level = MultilevelSolver.Level()
+        level.A, level.B = A, B
+        levels.append(level)
+        if A.shape[0] <= max_coarse or len(levels) >= max_levels:
+            break
+        C = pyamg.strength.symmetric_strength_of_connection(_block_norms(A, block), theta)
+        aggregates, _ = standard_aggregation(C)
+        del C
+        if aggregates.shape[1] == 0 or aggregates.shape[1] * B.shape[1] >= A.shape[0]:
+            break                                   # no coarsening left
+        T, B = fit_candidates(aggregates, B)
+        T = T.tocsr()
+        AT = A @ T
+        AT *= omega / _spectral_radius(A, lanczos)
+        P = T - AT
+        del T, AT
+        P.sort_indices()
+        A = (P.T @ (A @ P)).tocsr()
+        diag = A.diagonal()
+        s = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+        A = sp.csr_matrix(A.multiply(s[:, None]).multiply(s[None, :]))
+        A.sort_indices()
+        P = sp.csr_matrix(P.multiply(s[None, :]))
+        B = B / s[:, None]
+        level.P, level.R = P, P.T
+        block = B.shape[1]
+    coarse = levels[-1].A
+    empty = coarse.diagonal() == 0                  # coarse DOFs of held DOFs only
+    if empty.any():
+        levels[-1].A = sp.csr_matrix(coarse + sp.diags(empty.astype(float)))
+    ml = MultilevelSolver(levels, coarse_solver=coarse_solver)
+    change_smoothers(ml, presmoother, postsmoother)
+    return ml
+
+
+def _block_norms(A, block, chunks=8):
+    """The matrix of Frobenius norms of A's block x block blocks (CSR, sorted indices), by
+    chunks of rows."""
+    n = A.shape[0] // block
+    parts = []
+    step = max(1, -(-n // chunks)) * block
+    for r0 in range(0, A.shape[0], step):
+        r1 = min(A.shape[0], r0 + step)
+        a, b = A.indptr[r0], A.indptr[r1]
+        counts = np.diff(A.indptr[r0:r1 + 1])
+        rows = np.repeat(np.arange(r0, r1, dtype=A.indices.dtype) // block, counts)
+        cols = A.indices[a:b] // block
+        key = rows.astype(np.int64) * n + cols
+        new = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        sq = np.add.reduceat(A.data[a:b] ** 2, new) if len(new) else np.zeros(0)
+        parts.append(sp.csr_matrix((sq, (rows[new], cols[new])), shape=(n, n)))
+    S = parts[0]
+    for part in parts[1:]:
+        S = S + part
+    S.sum_duplicates()
+    S.data = np.sqrt(S.data)
+    return S
+
+
+def _spectral_radius(A, steps=10, seed=0):
+    """The largest eigenvalue of the symmetric A from ``steps`` of Lanczos (seeded start)."""
+    v = np.random.default_rng(seed).standard_normal(A.shape[0])
+    v /= np.linalg.norm(v)
+    v_old, beta_old = np.zeros_like(v), 0.0
+    alpha, beta = [], []
+    for _ in range(min(steps, A.shape[0])):
+        w = A @ v
+        a = float(w @ v)
+        w -= a * v + beta_old * v_old
+        alpha.append(a)
+        beta_old = float(np.linalg.norm(w))
+        if beta_old <= 1e-12 * abs(a):
+            break
+        beta.append(beta_old)
+        v_old, v = v, w / beta_old
+    k = len(alpha)
+    off = np.array(beta[:k - 1])
+    T = np.diag(alpha) + np.diag(off, 1) + np.diag(off, -1)
+    return float(np.linalg.eigvalsh(T)[-1])
+
+
+def _equilibrated(K, free, chunks=8):
     """A = D^-1/2 K~ D^-1/2 with K~ = K on the free DOFs and the identity on the fixed ones;
-    returns (A in BSR 3 x 3 when K's size allows, else CSR; d = diag(K~)^1/2). One copy of
-    K's values: the rows and columns of held DOFs are zeroed in it, not sliced out."""
+    returns (A CSR sharing K's index arrays, d = diag(K~)^1/2). One copy of K's values:
+    the rows and columns of held DOFs are zeroed in it, not sliced out; built by chunks of
+    rows, so the only temporaries are a chunk's."""
     K = K.tocsr()
+    if not K.has_sorted_indices:
+        K = K.copy()
+        K.sort_indices()
     n = K.shape[0]
     diag = K.diagonal()
     if np.any(diag[free] <= 0):
         raise SolverError("amg: the stiffness matrix has a non-positive diagonal entry on a "
                           "free DOF (a particle with no link?)")
     d = np.sqrt(np.where(free, diag, 1.0))
-    rows = np.repeat(np.arange(n, dtype=K.indices.dtype), np.diff(K.indptr))
-    cols = K.indices
-    data = K.data / d[rows]
-    data /= d[cols]
-    held = ~(free[rows] & free[cols])
-    data[held] = np.where(rows[held] == cols[held], 1.0, 0.0)
-    del rows, held
+    inv = 1.0 / d
+    data = np.empty_like(K.data)
+    step = max(1, -(-n // chunks))
+    for r0 in range(0, n, step):
+        r1 = min(n, r0 + step)
+        a, b = K.indptr[r0], K.indptr[r1]
+        rows = np.repeat(np.arange(r0, r1, dtype=K.indices.dtype), np.diff(K.indptr[r0:r1 + 1]))
+        cols = K.indices[a:b]
+        part = data[a:b]
+        np.multiply(K.data[a:b], inv[rows], out=part)
+        part *= inv[cols]
+        held = ~(free[rows] & free[cols])
+        part[held] = rows[held] == cols[held]
     A = sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
-    del data
-    if not K.has_sorted_indices:
-        A.sort_indices()
-    if n % 3 == 0:
-        A = A.tobsr(blocksize=(3, 3))
+    A.has_sorted_indices = True
     return A, d
 
 

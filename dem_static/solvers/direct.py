@@ -33,21 +33,30 @@ DEFAULTS = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
 
 def run(system, tol=None, maxiter=None, **options):
     """Solve K_ff x = b_f by SuperLU (``options``: keywords of ``splu`` over
-    :data:`DEFAULTS`); ``tol`` and ``maxiter`` are ignored. Returns (x_f, info)."""
+    :data:`DEFAULTS`); ``tol`` and ``maxiter`` are ignored. Returns (x_f, info). The
+    factorisation is kept in ``system.cache``: another load case of the same system
+    (:meth:`~dem_static.solvers.system.FreeSystem.with_loads`) only solves."""
     A, b = system.K_ff, system.b_f
     opts = {**DEFAULTS, **options}
     start = time.perf_counter()
-    try:
-        lu = spla.splu(A.tocsc(), **opts)
-    except RuntimeError as err:
-        raise SolverError(f"direct solver: the stiffness matrix is singular ({err})") from None
+    key = repr(sorted(opts.items()))
+    cached = system.cache.get(NAME)
+    reused = cached is not None and cached[0] == key
+    if not reused:
+        system.cache.pop(NAME, None)
+        try:
+            system.cache[NAME] = (key, spla.splu(A.tocsc(), **opts))
+        except RuntimeError as err:
+            raise SolverError(f"direct solver: the stiffness matrix is singular ({err})") \
+                from None
+    lu = system.cache[NAME][1]
     setup = time.perf_counter() - start
     start = time.perf_counter()
     x = lu.solve(b)
     x += lu.solve(b - A @ x)      # one refinement step: recovers the digits partial pivoting
     solve_time = time.perf_counter() - start
     check_solution(A, b, x, NAME)
-    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
+    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time, setup_reused=reused)
 
 
 def check_solution(A, b, x, name):

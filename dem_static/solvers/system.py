@@ -8,8 +8,6 @@ the full K and the mask; others take :attr:`FreeSystem.K_ff`, :attr:`FreeSystem.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -28,15 +26,29 @@ class FreeSystem:
     f: np.ndarray
     block_size: int = 3
     info: dict = field(default_factory=dict)
+    cache: dict = field(default_factory=dict)    # a backend's setup of K (AMG hierarchy)
 
     @classmethod
     def from_assembled(cls, asm, model) -> "FreeSystem":
         K, b, free, x0 = asm.free_system()
         return cls(K, b, free, x0, model, asm.f)
 
-    @cached_property
+    def with_loads(self, f, x0=None) -> "FreeSystem":
+        """The same K and free DOFs with the total load ``f`` (3N,) and prescribed values
+        ``x0`` (default: this system's): another load case. It shares :attr:`cache`, so a
+        backend's setup (the AMG hierarchy) is built once for all the load cases."""
+        x0 = self.x0 if x0 is None else np.asarray(x0, float)
+        f = np.asarray(f, float)
+        return FreeSystem(self.K, f - self.K @ x0, self.free, x0, self.model, f,
+                          self.block_size, cache=self.cache)
+
+    @property
     def K_ff(self) -> sp.csr_matrix:
-        return self.K[self.free][:, self.free].tocsr()
+        """K restricted to the free DOFs (K itself when every DOF is free; otherwise one
+        copy, kept in :attr:`cache` for the other load cases)."""
+        if "K_ff" not in self.cache:
+            self.cache["K_ff"] = free_block(self.K, self.free)
+        return self.cache["K_ff"]
 
     @property
     def b_f(self) -> np.ndarray:
@@ -61,6 +73,27 @@ class FreeSystem:
         scale = frobenius_free(self.K, free) * np.linalg.norm(x[free]) + norm_b
         return dict(relative_residual=float(r / (norm_b if norm_b > 0 else 1.0)),
                     backward_error=float(r / scale) if scale > 0 else 0.0)
+
+
+def free_block(K, free) -> sp.csr_matrix:
+    """K[free][:, free] in one pass (one copy of the kept entries, none when all are free)."""
+    K = K.tocsr()
+    free = np.asarray(free, bool)
+    if free.all():
+        return K
+    keep = np.repeat(free, np.diff(K.indptr))
+    keep &= free[K.indices]
+    new = np.cumsum(free) - 1
+    kept = np.zeros(K.nnz + 1, K.indptr.dtype)
+    np.cumsum(keep, out=kept[1:])
+    counts = kept[K.indptr[1:]] - kept[K.indptr[:-1]]
+    del kept
+    indptr = np.zeros(int(free.sum()) + 1, K.indptr.dtype)
+    np.cumsum(counts[free], out=indptr[1:])
+    indices = new[K.indices[keep]].astype(K.indices.dtype)
+    A = sp.csr_matrix((K.data[keep], indices, indptr), shape=(len(indptr) - 1,) * 2)
+    A.has_sorted_indices = K.has_sorted_indices
+    return A
 
 
 def frobenius_free(K, free) -> float:
