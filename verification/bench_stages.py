@@ -2,20 +2,25 @@
 against Qhull's bare Voronoi diagram of the same seeds measured in the same process.
 
     python3 -m verification.bench_stages [--sizes 1e3,1e4,1e5,1e6] [--repeat 3]
-                                         [--solver auto] [--nu 0.3] [--out verification/results]
+                                         [--solver auto] [--nu 0.3] [--write]
+                                         [--out verification/results]
 
 Scene: plane strain 2 x 1 block, hexagonal lattice (spacing for the given particle count),
 E = 1 GPa, nu = 0.3, bottom wall u = 0, top traction (0, -1 MPa), one section across the
-middle; no output files (``write=False``). Every size runs in its own subprocess (its peak
-resident memory, ``ru_maxrss``, is its own; it is read after every stage, so the memory of a
-stage is the peak reached by its end). Sizes that take under 20 s are repeated ``--repeat``
-times in the child and the median of each stage kept. ``qhull`` is
-``scipy.spatial.Voronoi(seeds)`` on the run's seeds, after the run, in the same child; the
-``ratio`` column is total / qhull. Growth exponents are least-squares slopes of log(time) or
-log(memory above the interpreter) against log(N) over the sizes >= 10^4.
+middle; with ``--write`` the run also writes its ``.vtu`` and ``.npz`` (to a temporary
+directory), else nothing (``write=False``). Every size runs in its own subprocess. Stages:
+those of the run (validate, mesh, model, loads, solve, post, recover, write), the mesh split
+into ``seeding`` and ``tessellation`` (meshing's own timers) and the solve into ``assemble``,
+``setup`` (the free-DOF system, the AMG hierarchy or the factorisation) and ``iterate`` (CG
+or the triangular solves, and the checks). Memory: a thread samples the resident set size
+every 20 ms; the memory of a stage is the peak reached during it. Sizes that take under
+20 s are repeated ``--repeat`` times in the child and the median of each stage kept.
+``qhull`` is ``scipy.spatial.Voronoi(seeds)`` on the run's seeds, after the run, in the same
+child; the ``ratio`` columns are run / qhull. Growth exponents are least-squares slopes of
+log(time) or log(peak memory above the interpreter) against log(N) over the sizes >= 10^4.
 
 Writes ``stages.md`` and ``stages.json`` to ``--out``. The machine is shared: compare the
-stages and the ratio within one run.
+stages and the ratio within one run, and the CPU columns.
 """
 
 from __future__ import annotations
@@ -31,10 +36,12 @@ from pathlib import Path
 
 from verification.common import RESULTS, fit_exponent
 
-STAGES = ("validate", "mesh", "model", "loads", "assemble", "solve", "post", "write")
+STAGES = ("validate", "mesh", "model", "loads", "assemble", "solve", "post", "recover",
+          "write")
+SUB = ("seeding", "tessellation", "setup", "iterate")      # parts of mesh and solve
 
 
-def scene_dict(n: int, nu: float, solver: str) -> dict:
+def scene_dict(n: int, nu: float, solver: str, outputs: dict | None = None) -> dict:
     h = math.sqrt(2.0 * 2.0 / (math.sqrt(3.0) * n))
     return dict(
         title=f"block {n}", mode="plane_strain",
@@ -45,49 +52,108 @@ def scene_dict(n: int, nu: float, solver: str) -> dict:
         bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
              dict(tag="top", type="traction", t=[0.0, -1.0e6])],
         sections=[dict(name="middle", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
-        solver=dict(type=solver))
+        solver=dict(type=solver), outputs=outputs or {})
 
 
 def _rss() -> int:
-    import resource
-    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
+    """Current resident set size, bytes."""
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * 4096
 
 
-def child(n: int, nu: float, solver: str, repeat: int) -> dict:
+class PeakSampler:
+    """A daemon thread sampling the resident set size every ``dt`` s; :meth:`mark` starts a
+    stage (the peak restarts at the current size), :attr:`peak` is the stage's peak."""
+
+    def __init__(self, dt=0.02):
+        import threading
+        self.peak, self.dt = _rss(), dt
+        threading.Thread(target=self._loop, daemon=True).start()
+
+    def _loop(self):
+        while True:
+            self.peak = max(self.peak, _rss())
+            time.sleep(self.dt)
+
+    def mark(self):
+        self.peak = _rss()
+
+    def end(self) -> int:
+        self.peak = max(self.peak, _rss())
+        return self.peak
+
+
+def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> dict:
+    import tempfile
     import numpy as np
     from scipy.spatial import Voronoi
+    from meshing import _timer
     from dem_static.scene import run as run_module
+    sampler = PeakSampler()
     memory = {"start": _rss()}
     original = run_module.Stages.run
-
     stage_cpu = {}
 
-    def run(self, name, func, *args, **kwargs):       # the peak RSS at the end of each stage
+    def run(self, name, func, *args, **kwargs):       # the peak RSS during each stage
         c0 = time.process_time()
+        sampler.mark()
         try:
             return original(self, name, func, *args, **kwargs)
         finally:
-            memory[name] = max(memory.get(name, 0), _rss())
+            memory[name] = max(memory.get(name, 0), sampler.end())
             stage_cpu[name] = stage_cpu.get(name, 0.0) + time.process_time() - c0
 
     run_module.Stages.run = run
-    times, cpu, total = [], [], []
+    from dem_static import problem as problem_module
+    assemble = problem_module.Problem.assemble
+
+    def assemble_marked(self):                          # the assembly's own peak
+        try:
+            return assemble(self)
+        finally:
+            memory["assemble"] = max(memory.get("assemble", 0), sampler.end())
+            sampler.mark()
+
+    problem_module.Problem.assemble = assemble_marked
+    times, cpu, total, cpus = [], [], [], []
     info = {}
+    tmp = tempfile.TemporaryDirectory()
+    outputs = dict(vtk=f"{tmp.name}/block.vtu", npz=f"{tmp.name}/block.npz") if write else {}
     for k in range(repeat):
+        _timer.reset()
         c0, t0 = time.process_time(), time.perf_counter()
-        result = run_module.run_scene(scene_dict(n, nu, solver), write=False)
+        result = run_module.run_scene(scene_dict(n, nu, solver, outputs), write=write)
         cpu.append(time.process_time() - c0)
         total.append(time.perf_counter() - t0)
-        times.append(result.summary["times"])
-        s = result.summary
+        t = dict(result.summary["times"])
+        s, sol = result.summary, result.solution.info
+        mesh = _timer.STAGES
+        t["seeding"] = mesh.get("generate", 0.0) + mesh.get("relax", 0.0)
+        t["tessellation"] = mesh.get("voronoi", 0.0) + mesh.get("assemble", 0.0)
+        t["setup"] = sol.get("setup_time", 0.0)
+        t["iterate"] = t["solve"] - t["setup"]
+        times.append(t)
+        c = {k: v for k, v in stage_cpu.items()}
+        stage_cpu.clear()
+        c["seeding"] = _timer.CPU.get("generate", 0.0) + _timer.CPU.get("relax", 0.0)
+        c["tessellation"] = _timer.CPU.get("voronoi", 0.0) + _timer.CPU.get("assemble", 0.0)
+        c["assemble"] = sol.get("assemble_cpu", 0.0)
+        c["setup"] = sol.get("setup_cpu", 0.0)
+        c["iterate"] = c.get("solve", 0.0) - c["assemble"] - c["setup"]
+        c["solve"] = c.get("solve", 0.0) - c["assemble"]
+        cpus.append(c)
         info = dict(particles=s["particles"], links=s["links"], solver=s["solver"],
                     iterations=s["iterations"], residual=s["residual"],
-                    solver_used=result.solution.info.get("solver"))
+                    solver_used=sol.get("solver"),
+                    operator_complexity=sol.get("operator_complexity"),
+                    mesh_cpu={k: v for k, v in _timer.CPU.items()})
         seeds = np.array(result.seeds)
         del result
         if k == 0 and total[0] > 20:
             break
-    memory["run"] = _rss()
+    tmp.cleanup()
+    memory["run"] = int(__import__("resource").getrusage(
+        __import__("resource").RUSAGE_SELF).ru_maxrss) * 1024
     q, qc = [], []
     for _ in range(len(total)):
         t0, c0 = time.perf_counter(), time.process_time()
@@ -95,11 +161,11 @@ def child(n: int, nu: float, solver: str, repeat: int) -> dict:
         q.append(time.perf_counter() - t0)
         qc.append(time.process_time() - c0)
     memory["qhull"] = _rss()
-    med = {k: statistics.median(t.get(k, 0.0) for t in times) for k in STAGES + ("total",)}
+    med = {k: statistics.median(t.get(k, 0.0) for t in times) for k in STAGES + SUB + ("total",)}
+    med_cpu = {k: statistics.median(c.get(k, 0.0) for c in cpus) for k in STAGES + SUB}
     return dict(n=n, nu=nu, times=med, wall=statistics.median(total),
                 cpu=statistics.median(cpu), qhull=statistics.median(q),
-                qhull_cpu=statistics.median(qc), memory=memory,
-                stage_cpu={k: v / len(total) for k, v in stage_cpu.items()},
+                qhull_cpu=statistics.median(qc), memory=memory, stage_cpu=med_cpu,
                 repeats=len(total), **info)
 
 
@@ -109,19 +175,20 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--solver", default="auto")
     ap.add_argument("--nu", type=float, default=0.3)
+    ap.add_argument("--write", action="store_true", help="also write the .vtu and .npz")
     ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        n, nu, solver, repeat = json.loads(args.child)
-        print(json.dumps(child(n, nu, solver, repeat)))
+        n, nu, solver, repeat, outputs = json.loads(args.child)
+        print(json.dumps(child(n, nu, solver, repeat, outputs)))
         return
     rows = []
     out = Path(args.out)
     for size in args.sizes.split(","):
         n = int(float(size))
         proc = subprocess.run([sys.executable, "-m", "verification.bench_stages", "--child",
-                               json.dumps([n, args.nu, args.solver, args.repeat])],
+                               json.dumps([n, args.nu, args.solver, args.repeat, args.write])],
                               capture_output=True, text=True)
         if proc.returncode != 0:
             print(f"{n}: FAILED {proc.stderr.strip()[-400:]}", flush=True)
@@ -130,7 +197,7 @@ def main(argv=None):
         rows.append(row)
         t, m = row["times"], row["memory"]
         print(f"N {row['particles']:8d} solver {row['solver_used']:8s} "
-              + " ".join(f"{k} {t[k]:.2f}" for k in STAGES if t.get(k))
+              + " ".join(f"{k} {t[k]:.2f}" for k in STAGES + SUB if t.get(k))
               + f" | total {t['total']:.2f} (cpu {row['cpu']:.2f}) qhull {row['qhull']:.2f} "
               f"(cpu {row['qhull_cpu']:.2f}) ratio {t['total'] / row['qhull']:.2f} "
               f"(cpu {row['cpu'] / row['qhull_cpu']:.2f}) | peak {m['run'] / 1e6:.0f} MB\n"
@@ -139,45 +206,63 @@ def main(argv=None):
         write(rows, out, args)
 
 
+CPU_COLUMNS = ("validate", "seeding", "tessellation", "model", "loads", "assemble", "setup",
+               "iterate", "post", "recover", "write")
+MEMORY_COLUMNS = ("mesh", "model", "assemble", "solve", "post", "recover", "write")
+
+
 def write(rows, out: Path, args, note=""):
     import numpy as np
     out.mkdir(parents=True, exist_ok=True)
     (out / "stages.json").write_text(json.dumps(rows, indent=1))
-    stages = [k for k in STAGES if any(r["times"].get(k) for r in rows)]
+    cols = [k for k in CPU_COLUMNS if any(r["stage_cpu"].get(k) for r in rows)]
+    mcols = [k for k in MEMORY_COLUMNS if any(r["memory"].get(k) for r in rows)]
+    flags = " --write" if getattr(args, "write", False) else ""
     lines = ["# Stages of a whole `dem-static run`, 10^3 ... 10^6 particles", "",
              f"Produced by `python3 -m verification.bench_stages --sizes {args.sizes} "
-             f"--solver {args.solver} --nu {args.nu}` (plane strain 2 x 1 hexagonal block; "
-             "see the module doc). Wall seconds per stage (medians; `solve` without the "
-             "assembly, which has its own column), then the whole run's wall and CPU seconds, "
-             "Qhull's bare Voronoi of the same seeds (wall, CPU) and the ratios run / qhull. "
-             "Memory: peak resident MB at the end of the mesh stage and of the solve (assembly "
-             "included), and the peak above the interpreter per particle.", "", note, "",
-             "| particles | solver | " + " | ".join(stages) + " | total | CPU | qhull | qhull CPU"
-             " | ratio | ratio CPU | MB mesh | MB solve | MB peak | B/particle |",
-             "|" + "---|" * (len(stages) + 12)]
+             f"--solver {args.solver} --nu {args.nu}{flags}` (plane strain 2 x 1 hexagonal "
+             "block; see the module doc). CPU seconds per stage (medians; `seeding` and "
+             "`tessellation` are the mesh stage's parts, `assemble`, `setup` and `iterate` the "
+             "solve stage's: the stiffness, the AMG hierarchy or the factorisation, the CG "
+             "iterations or triangular solves with the checks), the whole run's CPU seconds, "
+             "Qhull's bare Voronoi of the same seeds (CPU) and the ratio run / Qhull; then the "
+             "same in wall seconds.", "", note, "",
+             "| particles | solver | " + " | ".join(cols) + " | run CPU | Qhull CPU | ratio CPU"
+             " | run wall | Qhull wall | ratio wall |",
+             "|" + "---|" * (len(cols) + 8)]
     for r in rows:
-        t, m = r["times"], r["memory"]
+        c = r["stage_cpu"]
         qc = r.get("qhull_cpu") or float("nan")
         lines.append(f"| {r['particles']} | {r['solver_used']} | "
-                     + " | ".join(f"{t.get(k, 0):.3g}" for k in stages)
-                     + f" | {t['total']:.3g} | {r['cpu']:.3g} | {r['qhull']:.3g} | {qc:.3g} | "
-                     f"{t['total'] / r['qhull']:.1f} | {r['cpu'] / qc:.1f} | "
-                     f"{m.get('mesh', 0) / 1e6:.0f} | {m.get('solve', 0) / 1e6:.0f} | "
-                     f"{m['run'] / 1e6:.0f} | {(m['run'] - m['start']) / r['particles']:.0f} |")
+                     + " | ".join(f"{c.get(k, 0):.3g}" for k in cols)
+                     + f" | {r['cpu']:.3g} | {qc:.3g} | {r['cpu'] / qc:.1f} | "
+                     f"{r['wall']:.3g} | {r['qhull']:.3g} | {r['wall'] / r['qhull']:.1f} |")
+    lines += ["", "Peak resident memory (MB) during each stage (`assemble`: the stiffness; "
+              "`solve`: the rest of the solve, after the assembly), the whole run's peak, and "
+              "that peak above the interpreter per particle.", "",
+              "| particles | " + " | ".join(mcols) + " | peak MB | B/particle |",
+              "|" + "---|" * (len(mcols) + 3)]
+    for r in rows:
+        m = r["memory"]
+        lines.append(f"| {r['particles']} | " + " | ".join(f"{m.get(k, 0) / 1e6:.0f}"
+                                                          for k in mcols)
+                     + f" | {m['run'] / 1e6:.0f} | {(m['run'] - m['start']) / r['particles']:.0f} |")
     big = [r for r in rows if r["particles"] >= 9000]
     if len(big) >= 2:
         N = np.array([r["particles"] for r in big], float)
-        lines += ["", "Growth exponents (sizes >= 10^4): wall time ~ N^a, peak memory above "
-                  "the interpreter at the end of the stage ~ N^b.", "",
-                  "| stage | a (time) | b (memory) |", "|---|---|---|"]
-        for k in stages + ["total"]:
-            tk = [max(r["times"].get(k, 0), 1e-6) for r in big]
-            mk = [max(r["memory"].get(k, r["memory"]["run"]) - r["memory"]["start"], 1)
-                  for r in big]
-            lines.append(f"| {k} | {fit_exponent(N, tk):.2f} | {fit_exponent(N, mk):.2f} |")
-        lines.append(f"| total CPU | {fit_exponent(N, [r['cpu'] for r in big]):.2f} | |")
-        lines.append(f"| qhull | {fit_exponent(N, [r['qhull'] for r in big]):.2f} | |")
-        lines.append(f"| qhull CPU | {fit_exponent(N, [r.get('qhull_cpu') for r in big]):.2f} | |")
+        lines += ["", "Growth exponents (sizes >= 10^4): CPU time ~ N^a, peak memory above "
+                  "the interpreter during the stage ~ N^b.", "",
+                  "| stage | a (CPU time) | b (memory) |", "|---|---|---|"]
+        for k in cols:
+            tk = [max(r["stage_cpu"].get(k, 0), 1e-6) for r in big]
+            mk = ([max(r["memory"].get(k, 0) - r["memory"]["start"], 1) for r in big]
+                  if all(r["memory"].get(k) for r in big) else None)
+            lines.append(f"| {k} | {fit_exponent(N, tk):.2f} | "
+                         + (f"{fit_exponent(N, mk):.2f} |" if mk else " |"))
+        peak = [max(r["memory"]["run"] - r["memory"]["start"], 1) for r in big]
+        lines.append(f"| whole run | {fit_exponent(N, [r['cpu'] for r in big]):.2f} | "
+                     f"{fit_exponent(N, peak):.2f} |")
+        lines.append(f"| Qhull | {fit_exponent(N, [r.get('qhull_cpu') for r in big]):.2f} | |")
     (out / "stages.md").write_text("\n".join(lines) + "\n")
 
 

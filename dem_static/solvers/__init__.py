@@ -170,7 +170,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         f_f - K_fp u_p; the absolute residual when b_f = 0), backward_error
         ||r|| / (||K_ff||_F ||u_f|| + ||b_f||) (its round-off floor is ~1e-16 while that of the
         relative residual is ~1e-16 ||K|| ||u|| / ||b||: 1e-9 on the Girkmann shell),
-        iterations, assemble_time, setup_time, solve_time, solver.
+        iterations, assemble_time, setup_time, solve_time, solver (and CPU seconds
+        assemble_cpu, setup_cpu, solve_cpu of the assembled backends).
     """
     model = problem.model
     if solver == AUTO:
@@ -187,16 +188,17 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
             asm = problem.assemble()
             check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
     else:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         if reuse is not None:
             system = _load_case(problem, reuse)
         else:
             system = FreeSystem.from_assembled(problem.assemble(), model)
             system.info["layout"] = layout(problem)
-        assemble_time = time.perf_counter() - start
+        assemble_time, assemble_cpu = time.perf_counter() - start, time.process_time() - cpu
         x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
         x = system.expand(x_free)
-        info.update(system.residual_info(x), assemble_time=assemble_time)
+        info.update(system.residual_info(x), assemble_time=assemble_time,
+                    assemble_cpu=assemble_cpu)
         check_near_mechanism(problem, system.K, x, problem.loads, near_mechanism)
     info["solver"] = solver
     X = x.reshape(-1, 3)

@@ -74,7 +74,8 @@ def run(system, tol=1e-10, maxiter=None, **options):
     -------
     x_f : (n_free,)
     info : dict
-        iterations, setup_time, solve_time, operator_complexity, levels, residuals (the
+        iterations, setup_time, solve_time (wall s), setup_cpu, solve_cpu (CPU s),
+        operator_complexity, levels, residuals (the
         relative residual of the original system after every iteration), converged ("tol"
         or "round-off"), setup_reused.
 
@@ -86,12 +87,16 @@ def run(system, tol=1e-10, maxiter=None, **options):
     b, free = system.b, np.asarray(system.free, bool)
     tol = DEFAULT_TOL if tol is None else tol
     maxiter = 1000 if maxiter is None else int(maxiter)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     key = _options_key(options)
     cached = system.cache.get(NAME)
     reused = cached is not None and cached[0] == key
     if not reused:
         system.cache.pop(NAME, None)            # the old hierarchy is freed before the new
+        unknown = sorted(set(options) - set(DEFAULTS) - {"nullspace", "cycle", "accel"})
+        if unknown:
+            raise ValueError(f"amg: unknown option(s) {unknown}; choose from "
+                             f"{sorted(set(DEFAULTS) | {'nullspace', 'cycle'})}")
         opts = {**DEFAULTS, **options}
         nullspace = opts.pop("nullspace", "rigid")
         cycle = opts.pop("cycle", "V")
@@ -101,18 +106,20 @@ def run(system, tol=1e-10, maxiter=None, **options):
         B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
              else np.asarray(nullspace, float))
         B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs: none
-        ml = hierarchy(A, B, **opts)
+        ml = hierarchy(A, B, cycle=cycle, **opts)
         del B
-        system.cache[NAME] = (key, A, d, ml, ml.aspreconditioner(cycle=cycle))
-    _, A, d, ml, M = system.cache[NAME]
-    setup = time.perf_counter() - start
+        system.cache[NAME] = (key, A, d, ml)
+    _, A, d, ml = system.cache[NAME]
+    M = ml
+    setup, setup_cpu = time.perf_counter() - start, time.process_time() - cpu
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     rhs = np.where(free, b / d, 0.0)
     y, residuals, status = _pcg(A, rhs, M, d, tol, maxiter)
     solve_time = time.perf_counter() - start
     info = dict(iterations=len(residuals) - 1, setup_time=setup, solve_time=solve_time,
-                operator_complexity=float(ml.operator_complexity()), levels=len(ml.levels),
+                setup_cpu=setup_cpu, solve_cpu=time.process_time() - cpu,
+                operator_complexity=float(ml.operator_complexity()), levels=len(ml),
                 residuals=residuals, converged=status, setup_reused=reused)
     if not (status and np.all(np.isfinite(y))):
         raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
@@ -127,11 +134,77 @@ def _options_key(options) -> str:
                        for k, v in options.items()))
 
 
+class Hierarchy:
+    """Matrices A_0 (fine) ... A_L and prolongators P_0 ... P_L-1 of a smoothed-aggregation
+    hierarchy, with Gauss-Seidel smoothing and an exact coarsest solve; ``M @ r`` applies one
+    cycle from a zero guess (the preconditioner of :func:`_pcg`: symmetric positive definite
+    when the post-smoother is the transpose of the pre-smoother, e.g. forward then
+    backward). Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
+    computes two residual norms per call (two extra fine-level products per CG iteration)."""
+
+    def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V"):
+        from pyamg.relaxation.relaxation import gauss_seidel
+        self.A, self.P = A, P
+        self.gauss_seidel = gauss_seidel
+        self.pre, self.post = (_smoother(presmoother), _smoother(postsmoother))
+        if cycle not in ("V", "W"):
+            raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
+        self.gamma = 1 if cycle == "V" else 2
+        coarse = A[-1].toarray() if A[-1].shape[0] else np.zeros((0, 0))
+        if coarse_solver == "splu":
+            import scipy.sparse.linalg as spla
+            lu = spla.splu(sp.csc_matrix(coarse)) if coarse.size else None
+            self.coarse = (lambda b: lu.solve(b)) if lu else (lambda b: b.copy())
+        elif coarse_solver == "pinv":
+            inverse = np.linalg.pinv(coarse)
+            self.coarse = lambda b: inverse @ b
+        else:
+            raise ValueError(f"amg: unknown coarse_solver {coarse_solver!r}; choose 'splu' "
+                             "or 'pinv'")
+        self.shape = A[0].shape
+
+    def __len__(self):
+        return len(self.A)
+
+    def operator_complexity(self) -> float:
+        return sum(a.nnz for a in self.A) / max(self.A[0].nnz, 1)
+
+    def __matmul__(self, b):
+        return self._cycle(0, np.asarray(b, float))
+
+    def _smooth(self, k, x, b, sweeps):
+        for sweep, count in sweeps:
+            self.gauss_seidel(self.A[k], x, b, iterations=count, sweep=sweep)
+
+    def _cycle(self, k, b):
+        if k == len(self.A) - 1:
+            return self.coarse(b)
+        A, P = self.A[k], self.P[k]
+        x = np.zeros_like(b)
+        self._smooth(k, x, b, self.pre)
+        for _ in range(self.gamma):
+            x += P @ self._cycle(k + 1, P.T @ (b - A @ x))
+        self._smooth(k, x, b, self.post)
+        return x
+
+
+def _smoother(spec):
+    """((sweep, iterations), ...) of a pyamg-style ("gauss_seidel", {"sweep", "iterations"})
+    or None (no smoothing)."""
+    if spec is None:
+        return ()
+    name, opts = spec if isinstance(spec, tuple) else (spec, {})
+    if name != "gauss_seidel":
+        raise ValueError(f"amg: unknown smoother {name!r}; only 'gauss_seidel' (sweep "
+                         "'forward', 'backward' or 'symmetric')")
+    return ((opts.get("sweep", "forward"), int(opts.get("iterations", 1))),)
+
+
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
-              max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10):
-    """Smoothed-aggregation hierarchy of the CSR matrix ``A`` (unit diagonal, DOFs in
-    triples) with the near-nullspace ``B`` (n x k): a ``pyamg.MultilevelSolver``.
+              max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V"):
+    """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (unit
+    diagonal, DOFs in triples) with the near-nullspace ``B`` (n x k).
 
     Per level: the strength of the particle (triple) couplings, ``||A_IJ||_F >= theta
     sqrt(||A_II|| ||A_JJ||)`` (pyamg's symmetric strength on the block norms), pyamg's
@@ -139,16 +212,14 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     P = (I - omega / rho(A) A) T with rho from ``lanczos`` steps of Lanczos (every level has
     a unit diagonal, so D^-1 A = A), the Galerkin product P^T A P, rescaled to a unit
     diagonal by a change of the coarse basis (P D^-1/2); its coarse DOFs come in triples of
-    k. Every matrix is CSR and R is the transpose view of P (no copy), so the fine level
-    holds A and one copy of its values only. The smoothers are pyamg's (default: one
-    forward Gauss-Seidel sweep before, one backward after: a symmetric V-cycle at half the
-    cost of symmetric sweeps on both sides, measured in docs/solvers.md).
+    k. Every matrix is CSR and R is P's transpose view (no copy), so the fine level holds A
+    and one copy of K's values. Smoothers: pyamg's Gauss-Seidel (default one forward sweep
+    before, one backward after: a symmetric cycle at half the cost of symmetric sweeps on
+    both sides; measured in docs/solvers.md).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
     from pyamg.aggregation.tentative import fit_candidates
-    from pyamg.multilevel import MultilevelSolver
-    from pyamg.relaxation.smoothing import change_smoothers
     kind, theta = strength if isinstance(strength, tuple) else (strength, {"theta": 0.1})
     smoother, omega = smooth if isinstance(smooth, tuple) else (smooth, {"omega": 4.0 / 3.0})
     if kind != "symmetric" or smoother != "jacobi":
@@ -156,13 +227,8 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
                          "(symmetric strength, jacobi smoothing)")
     theta, omega = float(theta.get("theta", 0.1)), float(omega.get("omega", 4.0 / 3.0))
     block = BLOCK
-    levels = []
-    while True:
-        level = MultilevelSolver.Level()
-        level.A, level.B = A, B
-        levels.append(level)
-        if A.shape[0] <= max_coarse or len(levels) >= max_levels:
-            break
+    matrices, prolongators = [A], []
+    while A.shape[0] > max_coarse and len(matrices) < max_levels:
         C = pyamg.strength.symmetric_strength_of_connection(_block_norms(A, block), theta)
         aggregates, _ = standard_aggregation(C)
         del C
@@ -176,21 +242,20 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         del T, AT
         P.sort_indices()
         A = (P.T @ (A @ P)).tocsr()
+        A.sort_indices()
         diag = A.diagonal()
         s = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
-        A = sp.csr_matrix(A.multiply(s[:, None]).multiply(s[None, :]))
-        A.sort_indices()
-        P = sp.csr_matrix(P.multiply(s[None, :]))
+        A.data *= np.repeat(s, np.diff(A.indptr))
+        A.data *= s[A.indices]
+        P.data *= s[P.indices]
         B = B / s[:, None]
-        level.P, level.R = P, P.T
+        matrices.append(A)
+        prolongators.append(P)
         block = B.shape[1]
-    coarse = levels[-1].A
-    empty = coarse.diagonal() == 0                  # coarse DOFs of held DOFs only
+    empty = matrices[-1].diagonal() == 0            # coarse DOFs of held DOFs only
     if empty.any():
-        levels[-1].A = sp.csr_matrix(coarse + sp.diags(empty.astype(float)))
-    ml = MultilevelSolver(levels, coarse_solver=coarse_solver)
-    change_smoothers(ml, presmoother, postsmoother)
-    return ml
+        matrices[-1] = sp.csr_matrix(matrices[-1] + sp.diags(empty.astype(float)))
+    return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle)
 
 
 def _block_norms(A, block, chunks=8):

@@ -38,7 +38,7 @@ def run(system, tol=None, maxiter=None, **options):
     (:meth:`~dem_static.solvers.system.FreeSystem.with_loads`) only solves."""
     A, b = system.K_ff, system.b_f
     opts = {**DEFAULTS, **options}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     key = repr(sorted(opts.items()))
     cached = system.cache.get(NAME)
     reused = cached is not None and cached[0] == key
@@ -50,13 +50,14 @@ def run(system, tol=None, maxiter=None, **options):
             raise SolverError(f"direct solver: the stiffness matrix is singular ({err})") \
                 from None
     lu = system.cache[NAME][1]
-    setup = time.perf_counter() - start
-    start = time.perf_counter()
+    setup, setup_cpu = time.perf_counter() - start, time.process_time() - cpu
+    start, cpu = time.perf_counter(), time.process_time()
     x = lu.solve(b)
     x += lu.solve(b - A @ x)      # one refinement step: recovers the digits partial pivoting
-    solve_time = time.perf_counter() - start
+    solve_time, solve_cpu = time.perf_counter() - start, time.process_time() - cpu
     check_solution(A, b, x, NAME)
-    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time, setup_reused=reused)
+    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time,
+                   setup_cpu=setup_cpu, solve_cpu=solve_cpu, setup_reused=reused)
 
 
 def check_solution(A, b, x, name):

@@ -58,7 +58,7 @@ def run(system, tol=None, maxiter=None, **options):
     ``iparm`` {index: value} for PyPardisoSolver.set_iparm. Returns (x_f, info)."""
     A, b = system.K_ff, system.b_f
     cls = _solver_class()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     solver = cls(mtype=2)
     for key, value in dict(options.pop("iparm", {})).items():
         solver.set_iparm(int(key), int(value))
@@ -72,13 +72,14 @@ def run(system, tol=None, maxiter=None, **options):
         solver.free_memory(everything=True)
         raise SolverError(f"pardiso solver: factorisation failed ({err}): the stiffness matrix "
                           "is singular or not positive definite") from None
-    setup = time.perf_counter() - start
-    start = time.perf_counter()
+    setup, setup_cpu = time.perf_counter() - start, time.process_time() - cpu
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         x = solver.solve(upper, b)
         x += solver.solve(upper, b - A @ x)   # one refinement step
     finally:
         solver.free_memory(everything=True)
-    solve_time = time.perf_counter() - start
+    solve_time, solve_cpu = time.perf_counter() - start, time.process_time() - cpu
     check_solution(A, b, x, NAME)
-    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time)
+    return x, dict(iterations=1, setup_time=setup, solve_time=solve_time,
+                   setup_cpu=setup_cpu, solve_cpu=solve_cpu)
