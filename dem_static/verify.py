@@ -280,19 +280,38 @@ def check_patch_lloyd():
     return rows
 
 
-def lame_stress_error(r) -> float:
-    """Largest particle stress error of a Lamé run over p (all components, hoop included)."""
+def lame_stress_error(r, stress=None) -> float:
+    """Largest particle stress error of a Lamé run over p (all components, hoop included),
+    of its particle stresses or of ``stress`` (N, nc) given at the seeds."""
     x = r.seeds
+    sig = r.stress if stress is None else stress
     if r.spec.mode == "axisymmetric":
         srr, stt = C.lame_stress(np.c_[x[:, 0], 0 * x[:, 0]])
         szz = r.spec.region_material["wall"].nu * (srr + stt)       # plane strain along z
-        return float(max(np.abs(r.stress[:, 0] - srr).max(), np.abs(r.stress[:, 1] - szz).max(),
-                         np.abs(r.stress[:, 3] - stt).max()) / C.P)
+        return float(max(np.abs(sig[:, 0] - srr).max(), np.abs(sig[:, 1] - szz).max(),
+                         np.abs(sig[:, 3] - stt).max()) / C.P)
     srr, stt = C.lame_stress(x)
     rho = np.hypot(*x.T)
     c, s = x[:, 0] / rho, x[:, 1] / rho
     exact = np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
-    return float(np.abs(r.stress - exact).max() / C.P)
+    return float(np.abs(sig - exact).max() / C.P)
+
+
+def lame_u_error(r) -> float:
+    """Largest displacement error of a plane-strain Lamé quarter run over max |u_exact|."""
+    m = r.spec.region_material["wall"]
+    x = r.seeds
+    rho = np.hypot(*x.T)
+    ur = lame_exact(rho, m.E, m.nu, C.P, C.A, C.B)
+    return float(np.abs(r.u - ur[:, None] * x / rho[:, None]).max() / ur.max())
+
+
+def kirsch_line_error(r) -> float:
+    """Largest particle stress error (all components, over sigma_0) of the cells with a face
+    on the symmetry line x = 0 (tag "left") of a Kirsch run."""
+    m = r.problem.model
+    line = np.unique(m.face_cell[m.face_tag == m.tags.index("left")])
+    return float(np.abs(r.stress[line] - C.kirsch_stress(r.seeds[line])).max() / C.S0)
 
 
 def check_lame_curved():
@@ -303,10 +322,13 @@ def check_lame_curved():
       its order (measured 8.0e-4, 2.0e-4: order 2.0);
     - graded random cells (consistent law, nu = 0.3) refined towards r = a (h_near = h/3,
       rate 0.25): the axisymmetric slice (measured 1.1e-2 at 264 particles, 6.0e-3 at 966:
-      order 0.9) and the plane-strain quarter annulus with 40 Lloyd iterations, whose
-      tolerances are the largest errors measured over the random seeds 0-3 with a 10 %
-      margin (1.7e-2 ... 2.2e-2 at ~1 200 particles, 0.96e-2 ... 1.42e-2 at ~4 640: the issue's
-      1 % goal is met for three seeds of four; the error decreases on every seed);
+      order 0.9);
+    - the plane-strain quarter annulus on graded random cells with 40 Lloyd iterations and the
+      size field that follows the stress gradient (gallery.curved.LAME_GRADING: h = 0.0105 m
+      at r = a growing at 0.05 to 0.06 m), on each of the random seeds 0-3: the issue's goal,
+      the largest particle stress error below 1 % of p at ~3 400 particles (measured 0.72 %
+      ... 0.81 %); the same field twice coarser (~850 particles, measured 1.3e-2 ... 1.7e-2)
+      and the observed order on seed 0 (0.85; verification/graded_study.py);
     - the quarter annulus on conforming graded cells (measured 2.3e-2 at 1232 particles).
     """
     rows, errs = [], []
@@ -328,38 +350,55 @@ def check_lame_curved():
     order = math.log(errs[0] / errs[1]) / math.log(2)
     rows.append(_row("lame graded random axi", "observed order >= 0.6", min(order, 1.0), 1.0,
                      1.0, 0.4))
-    errs = []
-    for h in (0.05, 0.025):
-        r = _quiet_run(C.lame_quarter(h, h / 3, "random", lloyd=40))
-        errs.append(lame_stress_error(r))
-        rows.append(_row(f"lame graded random plane h={h:g}", "max |sigma - exact| / p",
-                         errs[-1], 0.0, 1.0, 0.024 if h == 0.05 else 0.0156,
-                         particles=r.summary["particles"]))
-    rows.append(_row("lame graded random plane", "error at h/2 < error at h", float(
-        errs[1] < errs[0]), 1.0, 1.0, 0.0))
+    coarse = _quiet_run(lame_graded(0.5, seed=0))
+    e0, n0 = lame_stress_error(coarse), coarse.summary["particles"]
+    rows.append(_row("lame graded plane coarse", "max |sigma - exact| / p", e0, 0.0, 1.0,
+                     0.02, particles=n0))
+    for seed in (0, 1, 2, 3):
+        r = _quiet_run(lame_graded(1.0, seed=seed))
+        e, n = lame_stress_error(r), r.summary["particles"]
+        rows.append(_row(f"lame graded plane seed {seed}", "max |sigma - exact| / p", e, 0.0,
+                         1.0, 0.01, particles=n))
+        if seed == 0:
+            order = math.log(e0 / e) / math.log(math.sqrt(n / n0))
+            rows.append(_row("lame graded plane", "observed order >= 0.6", min(order, 1.0),
+                             1.0, 1.0, 0.4))
     r = _quiet_run(C.lame_quarter(0.05, 0.05 / 3, "conforming"))
     rows.append(_row("lame quarter conforming", "max |sigma - exact| / p",
                      lame_stress_error(r), 0.0, 1.0, 0.03, particles=r.summary["particles"]))
     return rows
 
 
-def check_kirsch(h_far=0.02, h_near=0.0025):
+def lame_graded(k=1.0, seed=0) -> dict:
+    """The plane-strain Lamé quarter on graded random cells (40 Lloyd iterations) with the
+    gradient-following size field LAME_GRADING made k times finer."""
+    h_far, h_near, rate = C.scaled(C.LAME_GRADING, k)
+    return C.lame_quarter(h_far, h_near, "random", lloyd=40, rate=rate, seed=seed)
+
+
+def kirsch_graded(k=1.0, seed=0) -> dict:
+    """The Kirsch plate on graded random cells with the gradient-following size field
+    KIRSCH_GRADING made k times finer."""
+    h_far, h_near, rate = C.scaled(C.KIRSCH_GRADING, k)
+    return C.kirsch(h_far, h_near, "random", rate=rate, seed=seed)
+
+
+def check_kirsch(seed=0):
     """Plate with a hole (Kirsch), exact infinite-plate tractions on the outer edges given as
-    expressions, graded random cells: sigma_xx at the particle nearest the hole's top against
-    the exact field at its seed, the recovered surface stress there
-    (:func:`dem_static.recovery.surface_stress`) against the exact 3 sigma_0-field at the face,
-    and the largest particle stress error along the symmetry line x = 0 (particles within
-    h_near of it, over sigma_0). Measured (~3 200 particles): 0.06 %, 0.30 %, and 1.1 % ... 2.6 %
-    on the line over the random seeds 0-3 (the issue's 1 % is not met there at this size;
-    0.73 % at 12 087 particles, verification/curved_study.py): the line tolerance is that
-    measured bound with a 15 % margin."""
+    expressions, graded random cells with the size field that follows the stress gradient
+    (gallery.curved.KIRSCH_GRADING: h = 0.0007 m at the hole growing at 0.05 to 0.02 m): the
+    issue's 1 % on sigma_xx at the particle nearest the hole's top against the exact field at
+    its seed, on the recovered surface stress there (:func:`dem_static.recovery.surface_stress`)
+    against the exact 3 sigma_0-field at the face, and on the largest particle stress error of
+    the cells along the symmetry line x = 0 (every cell with a face on it, over sigma_0).
+    Measured (~8 900 particles, random seeds 0-3): hole particle 0.06 % ... 0.09 %, line
+    0.39 % ... 0.72 % (verification/graded_study.py; the former field, h = 0.0025 m at the hole
+    growing at 0.15, gave 1.1 % ... 2.6 % on the line at ~3 200 particles)."""
     from .recovery import recover, surface_stress
-    r = _quiet_run(C.kirsch(h_far, h_near, "random", rate=0.15))
+    r = _quiet_run(kirsch_graded(1.0, seed))
     x = r.seeds
     exact = C.kirsch_stress(x)
     i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
-    line = x[:, 0] < h_near
-    e_line = np.abs(r.stress[line] - exact[line]).max() / C.S0
     p = r.problem
     hole = p.faces("hole")
     c = p.model.face_c[hole]
@@ -370,7 +409,7 @@ def check_kirsch(h_far=0.02, h_near=0.0025):
                  exact[i, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
             _row("kirsch", "surface sigma_xx at hole / 3 s0", surf / (3 * C.S0),
                  C.kirsch_stress(c[[k]])[0, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
-            _row("kirsch", "max error on x = 0 / s0", e_line, 0.0, 1.0, 0.03,
+            _row("kirsch", "max error on x = 0 / s0", kirsch_line_error(r), 0.0, 1.0, 0.01,
                  particles=n)]
 
 

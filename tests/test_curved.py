@@ -173,9 +173,32 @@ def test_expression_traction_equals_the_callable():
     assert np.abs(s.u - r.u).max() <= 1e-12 * np.abs(s.u).max()
 
 
+# ------------------------------------------------------------------ graded random cells
+def test_gradient_following_size_field_beats_the_fast_grading_with_fewer_cells():
+    """Issue 11 goal (a): the largest particle stress error of a graded random cell is about
+    0.3 h |grad sigma|, so the size field that grows as the gradient falls (LAME_GRADING)
+    is more accurate with fewer particles than the fast one (h/3 at r = a, rate 0.25)."""
+    from dem_static.verify import lame_graded, lame_stress_error
+    fast = run_scene(C.lame_quarter(0.05, 0.05 / 3, "random", lloyd=40, seed=1), write=False)
+    slow = run_scene(lame_graded(0.5, seed=1), write=False)
+    assert slow.summary["particles"] < fast.summary["particles"]
+    assert lame_stress_error(slow) < 0.85 * lame_stress_error(fast)
+
+
+def test_kirsch_symmetry_line_within_one_percent_on_the_worst_seed():
+    """Issue 11 goal (b) on random seed 2 (the largest line error of seeds 0-3, 0.72 %):
+    every cell on x = 0 within 1 % of sigma_0, the hole particle within 1 %."""
+    from dem_static.verify import kirsch_graded, kirsch_line_error
+    r = run_scene(kirsch_graded(1.0, seed=2), write=False)
+    assert kirsch_line_error(r) < 0.01
+    x = r.seeds
+    i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
+    assert abs(r.stress[i, 0] / C.kirsch_stress(x[[i]])[0, 0] - 1) < 0.01
+
+
 # ------------------------------------------------------------------ verify rows
 def test_curved_verify_rows_pass():
     from dem_static.verify import run_checks
     rows = run_checks(only=["patch_lloyd", "kirsch", "lame_curved"])
-    assert len(rows) == 22 and all(r["passed"] for r in rows), \
+    assert len(rows) == 25 and all(r["passed"] for r in rows), \
         [r for r in rows if not r["passed"]]

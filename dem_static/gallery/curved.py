@@ -17,6 +17,20 @@ import numpy as np
 A, B, P = 1.0, 2.0, 10e6            # Lamé radii (m) and pressure (Pa)
 E, NU = 200e9, 0.3
 
+# Size fields that follow the stress gradient, (h_far, h_near, rate): h = h_near + rate * d
+# grows with the distance d from the inner arc / the hole about as slowly as |grad sigma|
+# falls, so that no full-size cell sits where the gradient is still near its peak (the
+# largest particle stress error of a cell is ~0.3 h |grad sigma| on Lloyd cells,
+# verification/graded_study.py). ``scaled(g, k)`` is the same field k times finer.
+LAME_GRADING = (0.06, 0.0105, 0.05)       # ~3 400 particles
+KIRSCH_GRADING = (0.02, 0.0007, 0.05)     # ~8 900 particles
+
+
+def scaled(grading, k):
+    """The size field ``grading`` = (h_far, h_near, rate) made k times finer everywhere."""
+    h_far, h_near, rate = grading
+    return h_far / k, h_near / k, rate / k
+
 
 def _seeding(kind, h_far, h_near, edge, rate=0.25, lloyd=10, seed=0):
     h = {"h_far": h_far, "refinements": [{"edge": edge, "h": h_near, "rate": rate}]} \
@@ -27,16 +41,17 @@ def _seeding(kind, h_far, h_near, edge, rate=0.25, lloyd=10, seed=0):
 
 
 def lame_quarter(h_far=0.1, h_near=None, seeding="conforming", nu=NU, layers=None,
-                 chord_tol=None, lloyd=10) -> dict:
+                 chord_tol=None, lloyd=10, rate=0.25, seed=0) -> dict:
     """Plane-strain quarter annulus a <= r <= b, 0 <= phi <= 90 deg, pressure P inside.
 
-    ``seeding``: "conforming", "random" (graded towards the inner arc when ``h_near``) or
-    "layered" (``layers`` layers between the arcs, columns of spacing ``h_far``)."""
+    ``seeding``: "conforming", "random" (graded towards the inner arc when ``h_near``: h =
+    h_near + rate * distance, at most h_far; ``seed`` of the random seeds) or "layered"
+    (``layers`` layers between the arcs, columns of spacing ``h_far``)."""
     if seeding == "layered":
         sd = {"type": "layered", "layers": layers or max(1, round((B - A) / h_far)),
               "h": h_far, "sides": [1, 3]}
     else:
-        sd = _seeding(seeding, h_far, h_near, "inner", lloyd=lloyd)
+        sd = _seeding(seeding, h_far, h_near, "inner", rate=rate, lloyd=lloyd, seed=seed)
     d = {"mode": "plane_strain", "title": "lame quarter",
          "materials": {"steel": {"E": E, "nu": nu}},
          "regions": [{"name": "wall", "material": "steel", "seeding": sd, "boundary": [
@@ -88,11 +103,13 @@ def kirsch_expressions(a=HOLE, s=S0) -> dict:
     return {k: v.format(a=repr(a), s=repr(s)) for k, v in _KIRSCH.items()}
 
 
-def kirsch(h_far=0.05, h_near=0.01, seeding="conforming", nu=NU, rate=0.25, lloyd=10) -> dict:
+def kirsch(h_far=0.05, h_near=0.01, seeding="conforming", nu=NU, rate=0.25, lloyd=10,
+           seed=0) -> dict:
     """Quarter plate [0, SIDE]^2 minus the hole r < HOLE: rollers on x = 0 and y = 0, the
-    exact Kirsch tractions on x = SIDE and y = SIDE (expressions), free hole; plane strain."""
+    exact Kirsch tractions on x = SIDE and y = SIDE (expressions), free hole; plane strain.
+    Graded towards the hole when ``h_near``: h = h_near + rate * distance, at most h_far."""
     k = kirsch_expressions()
-    sd = _seeding(seeding, h_far, h_near, "hole", rate=rate, lloyd=lloyd)
+    sd = _seeding(seeding, h_far, h_near, "hole", rate=rate, lloyd=lloyd, seed=seed)
     return {"mode": "plane_strain", "title": "kirsch",
             "materials": {"steel": {"E": E, "nu": nu}},
             "regions": [{"name": "plate", "material": "steel", "seeding": sd, "boundary": [

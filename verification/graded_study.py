@@ -1,0 +1,167 @@
+"""Where the largest particle stress errors of graded random (Lloyd) cells sit, and the size
+field that removes them (consistent law, nu = 0.3, issue 11 goals (a) and (b)).
+
+Particle stress = the raw cell average of :func:`dem_static.post.particle_stress` (Love-Weber
+of the spring forces plus the cell pressure p_A I, consistent.py C9), compared with the exact
+field at the seed. Parts:
+
+1. where: on one mesh of the old grading, the largest error of interior / boundary cells, by
+   number of neighbours, normalised by the local size and stress gradient;
+2. Lamé quarter annulus (plane strain): old grading (h_near = h/3 at r = a, rate 0.25) against
+   the gradient-following one (gallery.curved.LAME_GRADING, scaled), seeds 0-3: largest
+   particle stress error / p (raw and recovered at the seeds), displacement error, orders;
+3. Kirsch plate: old grading (h_near = h/8 at the hole, rate 0.15) against KIRSCH_GRADING,
+   seeds 0-3: largest error on the symmetry line x = 0 (every cell with a face on it) and
+   anywhere, over sigma_0, and sigma_xx at the hole particle.
+
+Run: python3 -m verification.graded_study [--quick]   (writes results/graded_study.md)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from dem_static.gallery import curved as C
+from dem_static.recovery import boundary_particles
+from dem_static.scene import run_scene
+from dem_static.verify import kirsch_line_error, lame_stress_error, lame_u_error
+from verification.common import RESULTS
+
+SEEDS = (0, 1, 2, 3)
+
+
+def run(d):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_scene(d, write=False)
+
+
+def order(e0, e1, n0, n1):
+    """Observed order per h ~ N^-1/2."""
+    return math.log(e0 / e1) / math.log(math.sqrt(n1 / n0))
+
+
+def lame_exact_stress(x):
+    srr, stt = C.lame_stress(x)
+    rho = np.hypot(*x.T)
+    c, s = x[:, 0] / rho, x[:, 1] / rho
+    return np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
+
+
+def where(lines):
+    r = run(C.lame_quarter(0.025, 0.025 / 3, "random", lloyd=40))
+    m = r.problem.model
+    x = m.x
+    e = np.abs(r.stress - lame_exact_stress(x)).max(1) / C.P
+    bnd = boundary_particles(m)
+    nn = np.bincount(np.r_[m.link_i, m.link_j], minlength=m.n_particles)
+    rho = np.hypot(*x.T)
+    grad = 2 * C.P * C.A**2 / (C.B**2 - C.A**2) * C.B**2 / rho**3      # |d sigma_tt / dr|
+    size = np.sqrt(m.A)
+    norm = e * C.P / (size * grad)
+    off = np.hypot(*(m.weight_centroid - x).T) / size
+    lines += ["## 1. Where the errors sit (old grading, h = 0.025, lloyd 40, seed 0)", "",
+              f"{m.n_particles} particles. `e / (h |grad sigma|)`: the error over the cell size "
+              "sqrt(A) times the exact |d sigma_tt/dr| at the seed.", "",
+              "| cells | count | max error / p | max e / (h grad sigma) | max seed-centroid "
+              "offset / h |", "|---|---|---|---|---|"]
+    groups = [("boundary", bnd), ("interior", ~bnd)] + [
+        (f"interior, {k} neighbours", (~bnd) & (nn == k)) for k in (5, 6, 7)]
+    for name, k in groups:
+        lines.append(f"| {name} | {k.sum()} | {e[k].max():.2e} | {norm[k].max():.2f} | "
+                     f"{off[k].max():.3f} |")
+    worst = np.argsort(-e)[:5]
+    lines += ["", "Five largest: " + "; ".join(
+        f"r = {rho[k]:.3f}, h = {size[k]:.4f}, {nn[k]} neighbours, "
+        f"{'boundary' if bnd[k] else 'interior'}, {e[k]:.2e}" for k in worst), ""]
+
+
+def table(lines, title, cases, measure, head):
+    lines += [title, "", head, "|" + "---|" * (head.count("|") - 1)]
+    for label, make in cases:
+        rows = []
+        for k in make["levels"]:
+            vals = [measure(run(make["scene"](k, s))) for s in SEEDS]
+            rows.append((k, vals))
+        for li, (k, vals) in enumerate(rows):
+            n = [v["N"] for v in vals]
+            cells = []
+            for key in make["keys"]:
+                col = [v[key] for v in vals]
+                cells.append(f"{min(col):.2e} … {max(col):.2e}")
+            if li:
+                n0 = [v["N"] for v in rows[li - 1][1]]
+                o = [order(a[make["keys"][0]], b[make["keys"][0]], na, nb)
+                     for a, b, na, nb in zip(rows[li - 1][1], vals, n0, n)]
+                ords = f"{min(o):.2f} … {max(o):.2f}"
+            else:
+                ords = "-"
+            lines.append(f"| {label} | {min(n)} … {max(n)} | " + " | ".join(cells)
+                         + f" | {ords} |")
+        print(f"{label} done", flush=True)
+    lines.append("")
+
+
+def lame_measure(r):
+    return dict(N=r.summary["particles"], raw=lame_stress_error(r),
+                rec=lame_stress_error(r, r.recovered_stress), u=lame_u_error(r))
+
+
+def kirsch_measure(r):
+    x = r.seeds
+    ex = C.kirsch_stress(x)
+    i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
+    return dict(N=r.summary["particles"], line=kirsch_line_error(r),
+                all=float(np.abs(r.stress - ex).max() / C.S0),
+                hole=abs(r.stress[i, 0] / ex[i, 0] - 1))
+
+
+def main(quick=False):
+    t0 = time.time()
+    lines = ["# Graded random cells: where the stress errors sit, and the size field", "",
+             "Generated by `python3 -m verification.graded_study` (consistent law, nu = 0.3, "
+             "random Lloyd seeding, raw particle stresses against the exact field at the "
+             "seeds; ranges over the random seeds 0-3; orders per h ~ N^-1/2 of the first "
+             "column, seed by seed).", ""]
+    where(lines)
+    print(f"where done at {time.time() - t0:.0f} s", flush=True)
+    head = ("| grading | particles | max stress error / p (raw) | recovered at seeds | "
+            "max u error / u max | order (raw) |")
+    keys = ["raw", "rec", "u"]
+    old = dict(levels=(1, 2, 4, 8) if not quick else (2, 4),
+               scene=lambda k, s: C.lame_quarter(0.1 / k, 0.1 / k / 3, "random", lloyd=40,
+                                                 seed=s), keys=keys)
+    new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
+               scene=lambda k, s: C.lame_quarter(*C.scaled(C.LAME_GRADING, k)[:2], "random",
+                                                 lloyd=40, rate=C.scaled(C.LAME_GRADING, k)[2],
+                                                 seed=s), keys=keys)
+    table(lines, "## 2. Lamé quarter annulus, plane strain, lloyd 40", [
+        ("old: h_near = h/3, rate 0.25", old),
+        (f"new: LAME_GRADING {C.LAME_GRADING} / k, k = 0.5, 1, 2", new)], lame_measure, head)
+    print(f"lame done at {time.time() - t0:.0f} s", flush=True)
+    head = ("| grading | particles | max error on x = 0 / s0 | max error anywhere / s0 | "
+            "sigma_xx at hole particle / exact - 1 | order (line) |")
+    keys = ["line", "all", "hole"]
+    old = dict(levels=(1, 2, 4) if not quick else (1, 2),
+               scene=lambda k, s: C.kirsch(0.04 / k, 0.005 / k, "random", rate=0.15, seed=s),
+               keys=keys)
+    new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
+               scene=lambda k, s: C.kirsch(*C.scaled(C.KIRSCH_GRADING, k)[:2], "random",
+                                           rate=C.scaled(C.KIRSCH_GRADING, k)[2], seed=s),
+               keys=keys)
+    table(lines, "## 3. Kirsch plate, lloyd 10", [
+        ("old: h_far/h_near = 0.04/0.005 / k, rate 0.15", old),
+        (f"new: KIRSCH_GRADING {C.KIRSCH_GRADING} / k, k = 0.5, 1, 2", new)],
+        kirsch_measure, head)
+    lines.append(f"Total time {time.time() - t0:.0f} s.")
+    (RESULTS / "graded_study.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main("--quick" in sys.argv)
