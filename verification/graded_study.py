@@ -82,27 +82,25 @@ def where(lines):
 
 
 def table(lines, title, cases, measure, head):
+    """One row per level of every case: ranges over the seeds of each measured key, then the
+    observed orders (seed by seed, ranges) of the keys in ``make["orders"]``."""
     lines += [title, "", head, "|" + "---|" * (head.count("|") - 1)]
     for label, make in cases:
         rows = []
         for k in make["levels"]:
-            vals = [measure(run(make["scene"](k, s))) for s in SEEDS]
-            rows.append((k, vals))
-        for li, (k, vals) in enumerate(rows):
+            rows.append([measure(run(make["scene"](k, s))) for s in SEEDS])
+        for li, vals in enumerate(rows):
             n = [v["N"] for v in vals]
-            cells = []
-            for key in make["keys"]:
-                col = [v[key] for v in vals]
-                cells.append(f"{min(col):.2e} … {max(col):.2e}")
-            if li:
-                n0 = [v["N"] for v in rows[li - 1][1]]
-                o = [order(a[make["keys"][0]], b[make["keys"][0]], na, nb)
-                     for a, b, na, nb in zip(rows[li - 1][1], vals, n0, n)]
-                ords = f"{min(o):.2f} … {max(o):.2f}"
-            else:
-                ords = "-"
-            lines.append(f"| {label} | {min(n)} … {max(n)} | " + " | ".join(cells)
-                         + f" | {ords} |")
+            cells = [f"{min(v[key] for v in vals):.2e} … {max(v[key] for v in vals):.2e}"
+                     for key in make["keys"]]
+            for key in make["orders"]:
+                if li:
+                    o = [order(a[key], b[key], a["N"], b["N"])
+                         for a, b in zip(rows[li - 1], vals)]
+                    cells.append(f"{min(o):.2f} … {max(o):.2f}")
+                else:
+                    cells.append("-")
+            lines.append(f"| {label} | {min(n)} … {max(n)} | " + " | ".join(cells) + " |")
         print(f"{label} done", flush=True)
     lines.append("")
 
@@ -131,29 +129,29 @@ def main(quick=False):
     where(lines)
     print(f"where done at {time.time() - t0:.0f} s", flush=True)
     head = ("| grading | particles | max stress error / p (raw) | recovered at seeds | "
-            "max u error / u max | order (raw) |")
+            "max u error / u max | order (raw stress) | order (u) |")
     keys = ["raw", "rec", "u"]
     old = dict(levels=(1, 2, 4, 8) if not quick else (2, 4),
                scene=lambda k, s: C.lame_quarter(0.1 / k, 0.1 / k / 3, "random", lloyd=40,
-                                                 seed=s), keys=keys)
+                                                 seed=s), keys=keys, orders=("raw", "u"))
     new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
                scene=lambda k, s: C.lame_quarter(*C.scaled(C.LAME_GRADING, k)[:2], "random",
                                                  lloyd=40, rate=C.scaled(C.LAME_GRADING, k)[2],
-                                                 seed=s), keys=keys)
+                                                 seed=s), keys=keys, orders=("raw", "u"))
     table(lines, "## 2. Lamé quarter annulus, plane strain, lloyd 40", [
         ("old: h_near = h/3, rate 0.25", old),
         (f"new: LAME_GRADING {C.LAME_GRADING} / k, k = 0.5, 1, 2", new)], lame_measure, head)
     print(f"lame done at {time.time() - t0:.0f} s", flush=True)
     head = ("| grading | particles | max error on x = 0 / s0 | max error anywhere / s0 | "
-            "sigma_xx at hole particle / exact - 1 | order (line) |")
+            "sigma_xx at hole particle / exact - 1 | order (line) | order (anywhere) |")
     keys = ["line", "all", "hole"]
     old = dict(levels=(1, 2, 4) if not quick else (1, 2),
                scene=lambda k, s: C.kirsch(0.04 / k, 0.005 / k, "random", rate=0.15, seed=s),
-               keys=keys)
+               keys=keys, orders=("line", "all"))
     new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
                scene=lambda k, s: C.kirsch(*C.scaled(C.KIRSCH_GRADING, k)[:2], "random",
                                            rate=C.scaled(C.KIRSCH_GRADING, k)[2], seed=s),
-               keys=keys)
+               keys=keys, orders=("line", "all"))
     table(lines, "## 3. Kirsch plate, lloyd 10", [
         ("old: h_far/h_near = 0.04/0.005 / k, rate 0.15", old),
         (f"new: KIRSCH_GRADING {C.KIRSCH_GRADING} / k, k = 0.5, 1, 2", new)],

@@ -68,13 +68,16 @@ def lame_quarter(h_far=0.1, h_near=None, seeding="conforming", nu=NU, layers=Non
     return d
 
 
-def lame_axisymmetric(h_far=0.1, h_near=None, seeding="conforming", nu=NU, lloyd=10) -> dict:
-    """The (r, z) slice [a, b] x [0, 0.5] between rollers, pressure P on r = a."""
+def lame_axisymmetric(h_far=0.1, h_near=None, seeding="conforming", nu=NU, lloyd=10,
+                      rate=0.25, seed=0) -> dict:
+    """The (r, z) slice [a, b] x [0, 0.5] between rollers, pressure P on r = a (graded as in
+    :func:`lame_quarter`)."""
     return {"mode": "axisymmetric", "title": "lame axisymmetric",
             "materials": {"steel": {"E": E, "nu": nu}},
             "regions": [{"name": "wall", "material": "steel", "rectangle": [A, 0.0, B, 0.5],
                          "tags": ["bottom", "outer", "top", "inner"],
-                         "seeding": _seeding(seeding, h_far, h_near, "inner", lloyd=lloyd)}],
+                         "seeding": _seeding(seeding, h_far, h_near, "inner", rate=rate,
+                                             lloyd=lloyd, seed=seed)}],
             "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "top", "type": "roller"},
                     {"tag": "inner", "type": "pressure", "p": P}]}
 
