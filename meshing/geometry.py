@@ -129,6 +129,8 @@ class Arc:
         return Arc(self.center, self.radius, self.end_angle, self.start_angle, self.tag)
 
     def same_curve(self, other, tol: float) -> bool:
+        """True if ``other`` is this arc, possibly reversed: same circle, same end points and
+        the same midpoint (two half circles between one pair of points are different arcs)."""
         if not isinstance(other, Arc):
             return False
         if math.dist(self.center, other.center) > tol or abs(self.radius - other.radius) > tol:
@@ -137,7 +139,8 @@ class Arc:
         c, d = np.asarray(other.start), np.asarray(other.end)
         ends = ((np.hypot(*(a - c)) < tol and np.hypot(*(b - d)) < tol)
                 or (np.hypot(*(a - d)) < tol and np.hypot(*(b - c)) < tol))
-        return bool(ends and abs(abs(self.sweep) - abs(other.sweep)) * self.radius < tol)
+        mid = math.dist(self.points(np.array([0.5]))[0], other.points(np.array([0.5]))[0])
+        return bool(ends and mid < tol)
 
 
 Edge = Segment | Arc

@@ -134,3 +134,10 @@ def test_girkmann_domain(layers, junction, far):
     assert n_shell % layers == 0
     from meshing import perpendicularity
     assert perpendicularity(tess).max() < 1e-9
+
+
+def test_half_circles_between_one_pair_of_points_are_different_arcs():
+    upper = Arc((0.0, 0.0), 1.0, 0.0, math.pi)
+    lower = Arc((0.0, 0.0), 1.0, 0.0, -math.pi)
+    assert not upper.same_curve(lower, 1e-9)
+    assert upper.same_curve(upper.reversed(), 1e-9)

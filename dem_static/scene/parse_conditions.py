@@ -23,7 +23,7 @@ def known_tag(value, path, spec):
     tag = string(value, path)
     if tag not in spec.tags:
         hint = " (an interface: boundary conditions act on outer edges)" \
-            if tag in spec.interfaces else ""
+            if tag in getattr(spec, "interfaces", ()) else ""
         raise err(path, tag, f"unknown tag{hint}; known: {', '.join(spec.tags)}")
     return tag
 

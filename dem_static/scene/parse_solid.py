@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
+from .parse_conditions import known_tag
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
 
@@ -167,13 +168,6 @@ def _box(data, source):
     return spec
 
 
-def _tag(value, path, spec):
-    tag = string(value, path)
-    if tag not in spec.tags:
-        raise err(path, tag, f"unknown tag; known: {', '.join(spec.tags)}")
-    return tag
-
-
 def _bcs(items, spec):
     out, walls = [], {}
     for k, bc in enumerate(tables(items, "bcs")):
@@ -182,7 +176,7 @@ def _bcs(items, spec):
             raise SceneError(f"{path}.type: missing (one of {', '.join(BC3)})")
         kind = string(bc["type"], f"{path}.type", tuple(BC3))
         keys(bc, path, required=("tag", "type"), optional=BC3[kind])
-        item = dict(type=kind, tag=_tag(bc["tag"], f"{path}.tag", spec))
+        item = dict(type=kind, tag=known_tag(bc["tag"], f"{path}.tag", spec))
         if kind in ("prescribe", "roller", "symmetry"):
             if item["tag"] in walls:
                 raise err(f"{path}.tag", item["tag"], f"already has a wall ({walls[item['tag']]})")
