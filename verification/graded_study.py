@@ -12,7 +12,12 @@ field at the seed. Parts:
    particle stress error / p (raw and recovered at the seeds), displacement error, orders;
 3. Kirsch plate: old grading (h_near = h/8 at the hole, rate 0.15) against KIRSCH_GRADING,
    seeds 0-3: largest error on the symmetry line x = 0 (every cell with a face on it) and
-   anywhere, over sigma_0, and sigma_xx at the hole particle.
+   anywhere, over sigma_0, and sigma_xx at the hole particle;
+4. other stress definitions on the LAME_GRADING meshes, interior and boundary particles
+   apart: the raw cell averages, the recovered field at the seeds (dem_static.recovery, SPR)
+   and a study-only candidate, C : sym grad of a quadratic least-squares fit of the
+   displacements over the particle's 2-ring, at its seed;
+5. the goal sizes on further random seeds (Lamé 4-11, Kirsch 4-9).
 
 Run: python3 -m verification.graded_study [--quick]   (writes results/graded_study.md)
 """
@@ -25,6 +30,7 @@ import time
 import warnings
 
 import numpy as np
+import scipy.sparse as sp
 
 from dem_static.gallery import curved as C
 from dem_static.recovery import boundary_particles
@@ -119,6 +125,71 @@ def kirsch_measure(r):
                 hole=abs(r.stress[i, 0] / ex[i, 0] - 1))
 
 
+def displacement_fit_stress(m, u):
+    """Study-only: sigma = C : sym(grad q_i)(x_i), q_i the quadratic least-squares fit of the
+    displacements over the 2-ring of particle i (plane strain, one material)."""
+    N = m.n_particles
+    A = sp.coo_matrix((np.ones(2 * m.n_links), (np.r_[m.link_i, m.link_j],
+                                                  np.r_[m.link_j, m.link_i])), (N, N)).tocsr()
+    A = A + sp.eye(N)
+    P = (A @ A).tocoo()
+    r, c = P.row, P.col
+    s = np.sqrt(m.A)
+    d = (m.x[c] - m.x[r]) / s[r, None]
+    B = np.c_[np.ones(len(r)), d[:, 0], d[:, 1], d[:, 0] ** 2, d[:, 0] * d[:, 1], d[:, 1] ** 2]
+    M = np.zeros((N, 6, 6))
+    np.add.at(M, r, B[:, :, None] * B[:, None, :])
+    rhs = np.zeros((N, 6, 2))
+    np.add.at(rhs, r, B[:, :, None] * u[c][:, None, :])
+    G = np.linalg.solve(M, rhs)[:, 1:3, :].transpose(0, 2, 1) / s[:, None, None]
+    e = 0.5 * (G + G.transpose(0, 2, 1))
+    lam, mu = m.lam, m.mu
+    tr = e[:, 0, 0] + e[:, 1, 1]
+    return np.c_[lam * tr + 2 * mu * e[:, 0, 0], lam * tr + 2 * mu * e[:, 1, 1],
+                 2 * mu * e[:, 0, 1]]
+
+
+def definitions(lines):
+    lines += ["## 4. Stress definitions on the LAME_GRADING meshes (~3 430 particles)", "",
+              "Largest error / p over the seeds 0-3 (range), interior and boundary particles "
+              "apart. The displacement fit is a study-only candidate (not in the library).", "",
+              "| stress | interior | boundary |", "|---|---|---|"]
+    out = {"raw cell average (particle stress)": [], "recovered at the seeds (SPR)": [],
+           "quadratic displacement fit, 2-ring": []}
+    for seed in SEEDS:
+        r = run(C.lame_quarter(*C.LAME_GRADING[:2], "random", lloyd=40,
+                               rate=C.LAME_GRADING[2], seed=seed))
+        m = r.problem.model
+        bnd = boundary_particles(m)
+        ex = lame_exact_stress(m.x)
+        for key, sig in zip(out, (r.stress, r.recovered_stress,
+                                  displacement_fit_stress(m, r.u))):
+            e = np.abs(sig - ex).max(1) / C.P
+            out[key].append((e[~bnd].max(), e[bnd].max()))
+    for key, v in out.items():
+        a = np.array(v)
+        lines.append(f"| {key} | {a[:, 0].min():.2e} … {a[:, 0].max():.2e} | "
+                     f"{a[:, 1].min():.2e} … {a[:, 1].max():.2e} |")
+    lines.append("")
+
+
+def more_seeds(lines):
+    from dem_static.verify import kirsch_graded, lame_graded
+    lam = [run(lame_graded(1.0, seed=s)) for s in range(4, 12)]
+    kir = [run(kirsch_graded(1.0, seed=s)) for s in range(4, 10)]
+    le = [lame_stress_error(r) for r in lam]
+    ke = [kirsch_line_error(r) for r in kir]
+    hole = [kirsch_measure(r)["hole"] for r in kir]
+    lines += ["## 5. The goal sizes on further random seeds", "",
+              f"- Lamé, LAME_GRADING, seeds 4-11 ({min(r.summary['particles'] for r in lam)} … "
+              f"{max(r.summary['particles'] for r in lam)} particles): max particle stress "
+              f"error / p {min(le):.2e} … {max(le):.2e}",
+              f"- Kirsch, KIRSCH_GRADING, seeds 4-9 ({min(r.summary['particles'] for r in kir)}"
+              f" … {max(r.summary['particles'] for r in kir)} particles): symmetry line "
+              f"{min(ke):.2e} … {max(ke):.2e} of s0, hole particle sigma_xx {min(hole):.1e} … "
+              f"{max(hole):.1e}", ""]
+
+
 def main(quick=False):
     t0 = time.time()
     lines = ["# Graded random cells: where the stress errors sit, and the size field", "",
@@ -156,6 +227,8 @@ def main(quick=False):
         ("old: h_far/h_near = 0.04/0.005 / k, rate 0.15", old),
         (f"new: KIRSCH_GRADING {C.KIRSCH_GRADING} / k, k = 0.5, 1, 2", new)],
         kirsch_measure, head)
+    definitions(lines)
+    more_seeds(lines)
     lines.append(f"Total time {time.time() - t0:.0f} s.")
     (RESULTS / "graded_study.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
