@@ -63,12 +63,38 @@ def _check_girkmann_args(args) -> None:
                              f"coarser spacing or give --layers")
 
 
+SECTOR_UNUSED = dict(hoop="the wedge's symmetry planes are its hoop term",
+                     target="its recipes are for the axisymmetric model",
+                     write_scene="the wedge is built in Python (gallery.girkmann.sector_problem)")
+
+
 def _girkmann_sector(args) -> int:
+    import math
+
     from dem_static.gallery import girkmann as G
+    for name, why in SECTOR_UNUSED.items():
+        if getattr(args, name) is not None:
+            raise SceneError(f"--{name.replace('_', '-')} is not used with --sector: {why}")
+    if not (math.isfinite(args.sector) and 0 < args.sector < 180):
+        raise SceneError(f"--sector = {args.sector!r}: must be an angle in (0, 180) degrees")
+    if args.solver == "relax":
+        raise SceneError("--solver relax is 2D only; --sector takes auto, direct, pardiso, "
+                         "amg or petsc")
+    _check_girkmann_args(args)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
-                  beta=args.beta, ring=args.ring)
-    out = G.run_sector(args.sector, solver="amg" if args.solver == "amg" else "direct",
-                       compare=not args.no_compare, **params)
+                  beta=args.beta, ring=args.ring, shell_rate=args.shell_rate,
+                  ring_size=args.ring_size, ring_far=args.ring_far, collar=args.collar,
+                  collar_owner=args.collar_owner)
+    if args.vtk is not None and not args.vtk.endswith(".vtu"):
+        raise SceneError(f"--vtk = {args.vtk!r}: 3D VTK output must end in .vtu")
+    if args.vtk is not None:
+        from dem_static.scene.parse_conditions import check_writable
+        from dem_static.solid.export import vtk_files3d
+        for path in vtk_files3d(args.vtk, faces=True).values():
+            check_writable(path, "--vtk")
+    out = G.run_sector(args.sector, solver=args.solver, compare=not args.no_compare,
+                       vtk=args.vtk, progress=_progress(args),
+                       volumetric=args.volumetric or "consistent", **params)
     if args.json:
         print(json.dumps(out, default=float))
         return 0
@@ -88,6 +114,11 @@ def _girkmann_sector(args) -> int:
     t = out["times"]
     print(f"  solver {out['solver']}: relative residual {out['residual']:.2e}; times (s): "
           + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
+    print("  note: the wedge is a revolution with loads that do not vary around the axis: "
+          "the axisymmetric model (dem-static girkmann without --sector) gives the same "
+          "answer at a fraction of the cost")
+    for key, files in out.get("outputs", {}).items():
+        print(f"  wrote {key}: " + ", ".join(files))
     return 0
 
 

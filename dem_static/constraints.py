@@ -1,9 +1,12 @@
-"""Detection of the rigid-body modes that the boundary conditions leave free.
+"""Detection of the rigid-body modes that the boundary conditions leave free, and of
+near-mechanisms, for 2D and 3D models.
 
 The links give exactly zero energy to a rigid motion (FORMULATION.md, patch tests), so a
 component is free in a rigid mode iff the walls and point constraints give it none. The
 energy of each component's rigid modes is the small block Rᵀ (K_walls + P) R (P a penalty
-on the fixed DOFs), vectorised over the connected components.
+on the fixed DOFs), vectorised over the connected components. The 3D modes (three
+translations, three rotations) are built in :mod:`dem_static.solid.constraints`; the
+near-mechanism test below is one for both.
 """
 
 from __future__ import annotations
@@ -21,8 +24,12 @@ _ABS_TOL = 1e-14    # eigenvalue / penalty: a component without any constraint
 
 def free_rigid_modes(problem) -> list[str]:
     """Descriptions of the free rigid modes, e.g. ``["translation along y", "rotation about
-    (0.5, 0.5)"]``; empty when the problem is constrained."""
+    (0.5, 0.5)"]``; empty when the problem is constrained. 3D: "translation along (1, 0, 0)",
+    "rotation about the axis (0, 0, 1) through (x, y, z)"."""
     m = problem.model
+    if m.dim == 3:
+        from .solid.constraints import free_rigid_modes_3d
+        return free_rigid_modes_3d(problem)
     N = m.n_particles
     adjacency = sp.coo_matrix((np.ones(m.n_links), (m.link_i, m.link_j)), shape=(N, N))
     n_comp, comp = connected_components(adjacency, directed=False)
@@ -71,7 +78,8 @@ def check_constrained(problem) -> None:
     if modes:
         raise UnconstrainedModelError(
             "the boundary conditions leave free rigid modes: " + "; ".join(modes)
-            + " (add walls, rollers or point constraints with Problem.fix)")
+            + " (add walls, rollers" + (", symmetry planes" if problem.model.dim == 3 else "")
+            + " or point constraints with Problem.fix)")
 
 
 def _describe(coeff, centre, axisymmetric, length) -> list[str]:
@@ -117,7 +125,11 @@ def rigid_part(model, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (r (3N,), coefficients (n_comp, 3) of (T_x, T_y, rotation about the centroid), the
     component of each particle). The metric is |u|^2 + h^2 theta^2 per particle (the Gram
     matrix of :func:`free_rigid_modes`, diagonal with centred arms); axisymmetric: the
-    translation along z only."""
+    translation along z only. 3D: x (6N,), coefficients (n_comp, 6) of (t, w), the motion
+    t + w x (x - centroid), theta = w (:func:`dem_static.solid.constraints.rigid_part_3d`)."""
+    if model.dim == 3:
+        from .solid.constraints import rigid_part_3d
+        return rigid_part_3d(model, x)
     N = model.n_particles
     adjacency = sp.coo_matrix((np.ones(model.n_links), (model.link_i, model.link_j)),
                               shape=(N, N))
@@ -170,7 +182,11 @@ def near_mechanism(problem, K, x, f_loads) -> str | None:
     big = int(np.argmax(np.bincount(comp, minlength=len(coeff))))
     c = coeff[big]
     centre = m.x[comp == big].mean(0)
-    if m.axisymmetric:
+    if m.dim == 3:
+        from .solid.constraints import mode_name_3d
+        arm = np.sqrt(np.mean(np.sum((m.x[comp == big] - centre) ** 2, 1)))
+        mode = mode_name_3d(c[:3], c[3:], centre, arm)
+    elif m.axisymmetric:
         mode = "translation along z"
     else:
         arm = np.sqrt(np.mean(np.sum((m.x[comp == big] - centre) ** 2, 1)))
@@ -186,19 +202,100 @@ def near_mechanism(problem, K, x, f_loads) -> str | None:
             f"constraint that holds it")
 
 
+def symmetry_rows(problem) -> np.ndarray | None:
+    """Linear conditions C c = 0 on the rigid-mode coefficients c (2D: T_x, T_y, rotation;
+    3D: t, w) that make a rigid motion symmetric about every planar symmetry plane of the
+    problem (:meth:`~dem_static.Problem.symmetry`), or None without one.
+
+    A symmetry plane is no support: it says that the body goes on, mirrored, beyond it. The
+    rigid motions of that whole body are those symmetric about the plane: zero normal
+    translation and, in 3D, a rotation about the plane's normal only (2D: no rotation). A
+    wedge between two symmetry planes (a revolved section) keeps only the translation along
+    the axis: its radial "translation" is the hoop stretching, which the planes hold as the
+    axisymmetric model's hoop term does, not a rigid motion."""
+    m = problem.model
+    if m.axisymmetric or not getattr(problem, "symmetry_tags", None):
+        return None
+    rows = []
+    for tag in problem.symmetry_tags:
+        n = m.face_n[problem.faces(tag)]
+        mean = n.mean(0)
+        mean /= np.linalg.norm(mean)
+        if np.abs(n - mean).max() > 1e-6:         # a curved symmetry surface: no condition
+            continue
+        if m.dim == 2:
+            rows += [[mean[0], mean[1], 0.0], [0.0, 0.0, 1.0]]
+        else:
+            e = np.linalg.svd(mean[None, :])[2][1:]          # two in-plane directions
+            rows += [np.r_[mean, 0.0, 0.0, 0.0], np.r_[0.0, 0.0, 0.0, e[0]],
+                     np.r_[0.0, 0.0, 0.0, e[1]]]
+    return np.array(rows) if rows else None
+
+
+def _rigid_gram(model, comp):
+    """The Gram matrix of the rigid-mode coefficients per component in the metric of
+    :func:`rigid_part` (block diagonal with centred arms), (n_comp, k, k)."""
+    n_comp = int(comp.max()) + 1
+    count = np.bincount(comp, minlength=n_comp).astype(float)
+    centre = np.stack([np.bincount(comp, model.x[:, k], n_comp)
+                       for k in range(model.dim)], 1) / count[:, None]
+    arm = model.x - centre[comp]
+    h = model.cell_size
+    if model.dim == 3:
+        from .solid.constraints import _inertia
+        G = np.zeros((n_comp, 6, 6))
+        G[:, :3, :3] = count[:, None, None] * np.eye(3)
+        G[:, 3:, 3:] = _inertia(comp, n_comp, arm, h)
+        return G, arm
+    G = np.zeros((n_comp, 3, 3))
+    G[:, 0, 0] = G[:, 1, 1] = count
+    G[:, 2, 2] = np.bincount(comp, np.sum(arm ** 2, 1) + h ** 2, n_comp)
+    return G, arm
+
+
+def symmetric_part(problem, coeff, comp):
+    """The rigid part restricted to the motions symmetric about the problem's symmetry
+    planes (:func:`symmetry_rows`): (r, coefficients), the closest such rigid motion in the
+    metric of :func:`rigid_part`; unchanged (None for r) without symmetry planes."""
+    C = symmetry_rows(problem)
+    if C is None:
+        return None, coeff
+    m = problem.model
+    _, sv, vt = np.linalg.svd(C)
+    rank = int(np.sum(sv > 1e-9 * sv[0]))
+    N = vt[rank:].T                                     # (k, free) basis of C c = 0
+    G, arm = _rigid_gram(m, comp)
+    if N.shape[1] == 0:
+        coeff = np.zeros_like(coeff)
+    else:
+        A = np.einsum("ia,cij,jb->cab", N, G, N)
+        rhs = np.einsum("ia,cij,cj->ca", N, G, coeff)
+        coeff = np.linalg.solve(A, rhs[:, :, None])[:, :, 0] @ N.T
+    c = coeff[comp]
+    if m.dim == 3:
+        r = np.concatenate([c[:, :3] + np.cross(c[:, 3:], arm), c[:, 3:]], axis=1)
+    else:
+        r = np.stack([c[:, 0] - c[:, 2] * arm[:, 1], c[:, 1] + c[:, 2] * arm[:, 0], c[:, 2]], 1)
+    return r.ravel(), coeff
+
+
 def mechanism_measures(problem, K, x, f_loads):
     """(share, drive, rigid coefficients, component of each particle) of
-    :func:`near_mechanism`."""
+    :func:`near_mechanism`; with symmetry planes, of the rigid part symmetric about them
+    (:func:`symmetric_part`)."""
     m = problem.model
     r, coeff, comp = rigid_part(m, x)
-    h2 = np.repeat(m.cell_size ** 2, 3)
-    h2[0::3] = h2[1::3] = 1.0
+    r_sym, coeff = symmetric_part(problem, coeff, comp)
+    r = r if r_sym is None else r_sym
+    nd = 3 if m.dim == 2 else 6                  # DOFs per particle: d translations first
+    h2 = np.repeat(m.cell_size ** 2, nd).reshape(-1, nd)
+    h2[:, :m.dim] = 1.0
+    h2 = h2.ravel()
     norm_r, norm_x = float(r @ (h2 * r)), float(x @ (h2 * x))
     if norm_x == 0 or norm_r == 0:
         return 0.0, 0.0, coeff, comp
     penalty_u = float(np.mean(m.k_spring)) if m.n_links else float(np.mean(m.K_s))
-    pen = np.full(3 * m.n_particles, penalty_u)
-    pen[2::3] = penalty_u * m.cell_size ** 2
+    pen = penalty_u * h2
     fixed = problem.fixed_dofs
     energy = float(r @ (K @ r)) + float(np.sum(pen[fixed] * r[fixed] ** 2))
     drive = float(f_loads @ r) / energy if energy > 0 else 0.0

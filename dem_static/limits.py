@@ -25,6 +25,14 @@ Axisymmetric mode adds the hoop operator (about 5 %); nu = 0 everywhere removes 
 volumetric term (its 2-ring coupling), which roughly halves the assembly and the factors: the
 estimate does not take that into account (it is an upper bound there).
 
+3D models (mode ``"3d"``; ``python3 -m verification.bench_solid``, cubic box, nu = 0.3, ~183
+nonzeros per row): mesh + model + assembly 1.15 GB and AMG 2.8 GB traced at 97 336 particles
+(3.4 GB max rss), ``MESH_ASSEMBLY_3D`` + ``AMG_3D`` per particle; the SuperLU factors
+(MMD_AT_PLUS_A, symmetric mode) of a cubic box have nnz(L+U) 1.87 M at 512 particles and
+29.7 M at 2744, 12 bytes per entry: ``DIRECT_FILL_3D * N ** DIRECT_EXPONENT_3D`` (an upper
+bound for shells and wedges: the 14 021-particle Girkmann wedge factors in about 1 GB; about
+135 GB at 1e5 particles). PARDISO's nested dissection fills less: the same bound is used.
+
     >>> estimate_memory(10_000, "plane_strain", "amg") < estimate_memory(10_000, "plane_strain", "direct")
     True
     >>> check_memory(10**9, "plane_strain", "direct", available=16e9)  # doctest: +ELLIPSIS
@@ -47,6 +55,9 @@ DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
 DIRECT_FILL_EXPONENT = 1.39
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
 SOLVERS = ("direct", "pardiso", "amg", "relax", "petsc")
+MESH_ASSEMBLY_3D = 12e3            # per particle, 3D
+AMG_3D = 24e3                      # per particle, 3D
+DIRECT_FILL_3D, DIRECT_EXPONENT_3D = 760.0, 1.65
 
 
 def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct") -> int:
@@ -54,10 +65,14 @@ def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = 
     n = int(n_particles)
     if n < 0:
         raise ValueError(f"n_particles must be >= 0, got {n_particles!r}")
-    if mode not in MODE_FACTOR:
-        raise ValueError(f"unknown mode {mode!r}; choose one of {list(MODE_FACTOR)}")
+    if mode not in MODE_FACTOR and mode != "3d":
+        raise ValueError(f"unknown mode {mode!r}; choose one of {list(MODE_FACTOR) + ['3d']}")
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {list(SOLVERS)}")
+    if mode == "3d":
+        extra = (DIRECT_FILL_3D * float(n) ** DIRECT_EXPONENT_3D
+                 if solver in ("direct", "pardiso") else AMG_3D * n if solver == "amg" else 0.0)
+        return int(BASE_BYTES + MESH_ASSEMBLY_3D * n + extra)
     per = MESH_ASSEMBLY_BYTES * n
     if solver == "direct":
         per += DIRECT_FILL_BYTES * float(n) ** DIRECT_FILL_EXPONENT
@@ -102,7 +117,9 @@ def check_memory(n_particles: int, mode: str = "plane_strain", solver: str = "di
         raise ResourceError(
             f"{int(n_particles)} particles ({mode}, {solver} solver) needs about "
             f"{need / 1e9:.1f} GB, this machine has {have / 1e9:.1f} GB available "
-            f"(limit {fraction:.0%}){alt}: use a coarser mesh or a graded size field")
+            f"(limit {fraction:.0%}){alt}: use a coarser mesh or a graded size field"
+            + (", or the axisymmetric / plane-strain model if the scene allows"
+               if mode == "3d" else ""))
     return need
 
 

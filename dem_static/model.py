@@ -102,6 +102,8 @@ class Model:
     def axisymmetric(self) -> bool:
         return self.mode == "axisymmetric"
 
+    dim = 2                 # the 3D model (dem_static.solid.Model3D) has 3
+
     def links_with_tag(self, tag: str) -> np.ndarray:
         """Indices of the interface links carrying ``tag`` (e.g. ``"shell|ring"``)."""
         if tag not in self.tags:

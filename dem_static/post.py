@@ -56,8 +56,13 @@ def particle_stress(problem, solution, forces=None) -> np.ndarray:
     their applied tractions (body forces are not included). Returns (N, 3) [sxx, syy, sxy],
     or (N, 4) [srr, szz, srz, stt] in axisymmetric mode with the hoop stress
     sigma_tt = 2 mu eps_theta + lambda eps_v. ``forces`` as in :func:`link_forces`.
+    A 3D problem: (N, 6) [sxx, syy, szz, syz, sxz, sxy] of
+    :func:`dem_static.solid.post.particle_stress` (``forces`` unused).
     """
     m = problem.model
+    if m.dim == 3:
+        from .solid.post import particle_stress as solid_stress
+        return solid_stress(problem, solution)
     N = m.n_particles
     cf = contact_forces(problem, solution.vector) if forces is None else forces
     if m.volumetric == "consistent":            # consistent.py (C9)

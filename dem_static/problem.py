@@ -1,7 +1,10 @@
-"""Boundary conditions and loads on a DEM model, and their assembly into K u = f.
+"""Boundary conditions and loads on a DEM model, 2D or 3D, and their assembly into K u = f.
 
-FORMULATION.md, "Boundary conditions". Forces in N (per radian in axisymmetric mode),
-displacements in m, tractions and pressures in Pa, body forces in N/m^3.
+FORMULATION.md, "Boundary conditions" (docs/formulation-3d.md, "Conditions", in 3D). Forces
+in N (per radian in axisymmetric mode), displacements in m, tractions and pressures in Pa,
+body forces in N/m^3. One :class:`Problem` for both: the model's dimension (``model.dim``,
+2 or 3) sets the DOFs per particle (3: u_x, u_y, theta; 6: u_x, u_y, u_z, t_x, t_y, t_z),
+the width of the vectors (2 or 3 components) and the laws assembled.
 """
 
 from __future__ import annotations
@@ -14,17 +17,23 @@ import scipy.sparse as sp
 
 from meshing.ragged import cross
 
-from .assembly import assemble_stiffness
 from .errors import ConflictError
-from .model import Model
+from .laws.solid import Walls3D
 from .walls import Walls
 
 DOFS = {"ux": 0, "uy": 1, "theta": 2}
+DOFS_3D = {"ux": 0, "uy": 1, "uz": 2, "tx": 3, "ty": 4, "tz": 5}
+
+
+def dofs_of(model) -> dict:
+    """{DOF name: index within a particle} of the model's dimension."""
+    return DOFS_3D if model.dim == 3 else DOFS
 
 
 @dataclass(eq=False)
 class Assembled:
-    """K (3N x 3N CSR), total load f = f_loads + f_walls, and the point constraints."""
+    """K (n x n CSR, n = 3N or 6N), total load f = f_loads + f_walls, and the point
+    constraints."""
 
     K: sp.csr_matrix
     f: np.ndarray
@@ -46,7 +55,11 @@ class Assembled:
 
 
 class Problem:
-    """A model with its walls, point constraints and loads.
+    """A model (2D :class:`~dem_static.model.Model` or 3D
+    :class:`~dem_static.solid.Model3D`) with its walls, point constraints and loads.
+
+    Vectors have the model's dimension (2 or 3 components); DOF names are ``ux uy theta``
+    in 2D and ``ux uy uz tx ty tz`` in 3D (:data:`DOFS`, :data:`DOFS_3D`).
 
     Examples
     --------
@@ -56,30 +69,43 @@ class Problem:
     >>> p.prescribe("bottom", (0.0, 0.0)); p.traction("top", (0.0, 1e-3))
     >>> bool(solve(p).u[:, 1].max() > 0)
     True
+
+    The same in 3D:
+
+    >>> from meshing.solid import box, Cubic
+    >>> from dem_static.solid import build_model3d
+    >>> p = Problem(build_model3d(box((0, 0, 0), (1, 1, 1), Cubic(0.25)), Material(1.0, 0.3)))
+    >>> p.prescribe("zmin", (0, 0, 0)); p.traction("zmax", (0, 0, 1e-3))
+    >>> bool(solve(p).u[:, 2].max() > 0)
+    True
     """
 
-    def __init__(self, model: Model):
+    def __init__(self, model):
         self.model = model
-        F, N = model.n_faces, model.n_particles
+        self.dim = int(model.dim)
+        self.dofs = dofs_of(model)
+        self.ndof = len(self.dofs)
+        F, N, n = model.n_faces, model.n_particles, len(self.dofs) * model.n_particles
         self._wall_kind = np.zeros(F, np.int8)        # 0 free, 1 prescribed, 2 roller
-        self._wall_g = np.zeros((F, 2))
+        self._wall_g = np.zeros((F, self.dim))
         self._wall_value = np.zeros(F)
-        self._fixed = np.zeros(3 * N, bool)
-        self._fixed_value = np.zeros(3 * N)
-        self._fix_source = np.full(3 * N, -1)          # index into _sources (scene labels)
+        self._fixed = np.zeros(n, bool)
+        self._fixed_value = np.zeros(n)
+        self._fix_source = np.full(n, -1)              # index into _sources (scene labels)
         self._sources: list[str] = []
-        self._loads = np.zeros((N, 3))
-        self._body = np.zeros(3)                      # resultant of the body forces
-        self._face_force = np.zeros((F, 2))           # applied traction forces t S_f
+        self._loads = np.zeros((N, self.ndof))
+        self._body = np.zeros(self.dim)                # resultant of the body forces
+        self._face_force = np.zeros((F, self.dim))     # applied traction forces t S_f
+        self.symmetry_tags: list[str] = []             # tags given by symmetry()
 
     # ------------------------------------------------------------ boundary conditions
     def prescribe(self, tag, u):
-        """Prescribed displacement ``u`` (2-vector or callable x(F,2) -> (F,2)) on the faces
+        """Prescribed displacement ``u`` (a vector or callable x(F,d) -> (F,d)) on the faces
         tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls)."""
         faces = self.faces(tag)
         self._no_load(tag, faces, "a prescribed wall")
         self._wall_kind[faces] = 1
-        self._wall_g[faces] = _vector_field(u, self.model.face_c[faces], "u")
+        self._wall_g[faces] = _vector_field(u, self.model.face_c[faces], "u", self.dim)
 
     def roller(self, tag, value=0.0):
         """Prescribed normal displacement ``value`` (along the outward normal) on ``tag``;
@@ -89,18 +115,27 @@ class Problem:
         self._wall_kind[faces] = 2
         self._wall_value[faces] = _scalar_field(value, self.model.face_c[faces], "value")
 
+    def symmetry(self, tag):
+        """A symmetry plane on ``tag``: zero normal displacement, free tangential motion (a
+        roller with value 0). The near-mechanism check then looks for rigid motions of the
+        whole body, mirrored beyond the plane (:func:`dem_static.constraints.symmetry_rows`)."""
+        self.roller(tag, 0.0)
+        if tag not in self.symmetry_tags:
+            self.symmetry_tags.append(tag)
+
     def fix(self, particles, dof, value=0.0, source=None):
-        """Point constraint: DOF ``dof`` ("ux", "uy" or "theta") of ``particles`` = ``value``.
+        """Point constraint: DOF ``dof`` of ``particles`` = ``value`` ("ux", "uy" or "theta"
+        in 2D; "ux", "uy", "uz", "tx", "ty" or "tz" in 3D).
 
         ``source`` (e.g. ``"constraints[2]"``) names the condition: a DOF held by an earlier
         fix of another source, or (u_x, u_y) of a particle whose faces have a prescribed wall,
         is then refused (:class:`~dem_static.errors.ConflictError`, naming both) when the
         values differ, and as redundant when they agree. Without ``source`` a later fix
         overrides an earlier one (the values differing or not)."""
-        if dof not in DOFS:
-            raise ValueError(f"unknown dof {dof!r}; choose one of {list(DOFS)}")
+        if dof not in self.dofs:
+            raise ValueError(f"unknown dof {dof!r}; choose one of {list(self.dofs)}")
         p = self._particles(particles)
-        index = 3 * p + DOFS[dof]
+        index = self.ndof * p + self.dofs[dof]
         values = np.broadcast_to(np.asarray(value, float), p.shape)
         if source is not None:
             self._check_fix(p, dof, index, values, source)
@@ -108,6 +143,18 @@ class Problem:
             self._sources.append(source)
         self._fixed[index] = True
         self._fixed_value[index] = values
+
+    def fix_field(self, particles, u, theta=None):
+        """Point constraints of every DOF of ``particles``: u (n, d) and theta (n,) in 2D or
+        (n, 3) in 3D (default 0)."""
+        p = self._particles(particles)
+        vals = np.zeros((len(p), self.ndof))
+        vals[:, :self.dim] = u
+        if theta is not None:
+            vals[:, self.dim:] = np.reshape(theta, (len(p), self.ndof - self.dim))
+        idx = (self.ndof * p[:, None] + np.arange(self.ndof)).ravel()
+        self._fixed[idx] = True
+        self._fixed_value[idx] = vals.ravel()
 
     def _check_fix(self, p, dof, index, values, source):
         def same(a, b):
@@ -122,7 +169,7 @@ class Problem:
             raise ConflictError(f"{source}: {dof} = {values[k]:g} of particle {int(p[k])} "
                                 f"{what} {old} ({dof} = {self._fixed_value[index[k]]:g}); "
                                 f"remove one of them")
-        if dof == "theta":
+        if self.dofs[dof] >= self.dim:          # a rotation: walls do not hold it
             return
         m = self.model
         walled = (self._wall_kind == 1) & np.isin(m.face_cell, p)
@@ -132,7 +179,7 @@ class Problem:
             v = np.sort(p)  # values in the order of the sorted particles
             order = np.argsort(p)
             given = values[order][pos]
-            wall = self._wall_g[f, DOFS[dof]]
+            wall = self._wall_g[f, self.dofs[dof]]
             if not same(wall, wall[0]).all():
                 return          # a graded wall (u0 + G x): its face values are not the seeds'
             ok = same(given, wall)
@@ -145,7 +192,7 @@ class Problem:
 
     # ------------------------------------------------------------------------ loads
     def traction(self, tag, t):
-        """Traction ``t`` (Pa; 2-vector or callable x(F,2) -> (F,2)) on the faces ``tag``:
+        """Traction ``t`` (Pa; a vector or callable x(F,d) -> (F,d)) on the faces ``tag``:
         force t S_f at the face centroid, i.e. a force and a torque on the owner."""
         faces = self.faces(tag)
         walled = self._wall_kind[faces] > 0
@@ -154,7 +201,7 @@ class Problem:
             raise ConflictError(f"tag {tag!r}: a traction on faces that have {kind}: the wall "
                                 f"would take the load itself; remove one of them")
         m = self.model
-        force = _vector_field(t, m.face_c[faces], "t") * m.face_S[faces, None]
+        force = _vector_field(t, m.face_c[faces], "t", self.dim) * m.face_S[faces, None]
         self._face_force[faces] += force
         self._add_at_points(m.face_cell[faces], m.face_c[faces], force)
         if m.volumetric == "consistent" and m.axisymmetric:   # laws/consistent.py (C8)
@@ -162,27 +209,27 @@ class Problem:
             np.add.at(self._loads[:, 2], m.face_cell[faces], traction_torque(m, faces, force))
 
     def pressure(self, tag, p):
-        """Pressure ``p`` (Pa; scalar or callable x(F,2) -> (F,)): traction t = -p n."""
+        """Pressure ``p`` (Pa; scalar or callable x(F,d) -> (F,)): traction t = -p n."""
         faces = self.faces(tag)
         pn = _scalar_field(p, self.model.face_c[faces], "p")
         normal = self.model.face_n[faces]
         self.traction(tag, lambda x: -pn[:, None] * normal)
 
     def body_force(self, region, b, moment=True):
-        """Body force ``b`` (N/m^3; 2-vector or callable x(n,2) -> (n,2) at the seeds) in the
-        cells of ``region``: F_i = b * integral of w over the cell at the seed, and with
-        ``moment`` (default) its moment about the seed, (c_i - x_i) x F_i with c_i the
-        w-weighted centroid of the cell: the work-equivalent load of the particle's rigid
+        """Body force ``b`` (N/m^3; a vector or callable x(n,d) -> (n,d) at the seeds) in the
+        cells of ``region``: F_i = b * integral of w over the cell at the seed (in 3D: b V_i),
+        and with ``moment`` (default) its moment about the seed, (c_i - x_i) x F_i with c_i
+        the w-weighted centroid of the cell: the work-equivalent load of the particle's rigid
         motion. Without it the weight of a cell whose seed is off its centroid acts at the
         wrong point (a spurious distributed moment; measured on the graded Girkmann shell)."""
         m = self.model
         cells = np.flatnonzero(m.region == self._region_id(region))
-        F = _vector_field(b, m.x[cells], "b") * m.weight_area[cells, None]
-        np.add.at(self._loads, (cells[:, None], [0, 1]), F)
-        self._body[:2] += F.sum(axis=0)
+        F = _vector_field(b, m.x[cells], "b", self.dim) * m.weight_area[cells, None]
         if moment:
-            arm = m.weight_centroid[cells] - m.x[cells]
-            np.add.at(self._loads[:, 2], cells, cross(arm, F))
+            self._add_at_points(cells, m.weight_centroid[cells], F)
+        else:
+            np.add.at(self._loads, (cells[:, None], np.arange(self.dim)), F)
+        self._body += F.sum(axis=0)
 
     def balancing_pressure(self, tag) -> float:
         """The uniform pressure on ``tag`` whose resultant cancels the body forces applied so
@@ -191,19 +238,22 @@ class Problem:
         faces = self.faces(tag)
         m = self.model
         area = np.einsum("ij,i->j", m.face_n[faces], m.face_S[faces])
-        size = float(np.hypot(*area))
+        size = float(np.linalg.norm(area))
         if size == 0:
             raise ValueError(f"tag {tag!r}: its faces have no net normal (a closed curve?); "
                              "a balancing pressure needs an open edge")
-        return float(self._body[:2] @ (area / size)) / size
+        return float(self._body @ (area / size)) / size
 
-    def point_force(self, particle, F, torque=0.0):
-        """Force ``F`` (N, 2-vector or (n, 2)) and ``torque`` (N m) at the seeds of
-        ``particle`` (an index or an array of indices)."""
+    def point_force(self, particle, F, torque=None):
+        """Force ``F`` (N, a vector or (n, d)) and ``torque`` (N m; a scalar in 2D, a
+        3-vector in 3D; default 0) at the seeds of ``particle`` (an index or indices)."""
         p = self._particles(particle)
-        np.add.at(self._loads, (p[:, None], [0, 1]), np.broadcast_to(np.asarray(F, float),
-                                                                    (len(p), 2)))
-        np.add.at(self._loads[:, 2], p, np.broadcast_to(np.asarray(torque, float), p.shape))
+        d, rot = self.dim, self.ndof - self.dim
+        np.add.at(self._loads, (p[:, None], np.arange(d)),
+                  np.broadcast_to(np.asarray(F, float), (len(p), d)))
+        if torque is not None:
+            T = np.broadcast_to(np.asarray(torque, float), (len(p), rot) if rot > 1 else p.shape)
+            np.add.at(self._loads, (p[:, None], d + np.arange(rot)), T.reshape(len(p), rot))
 
     # ---------------------------------------------------------------------- queries
     def faces(self, tag) -> np.ndarray:
@@ -216,13 +266,20 @@ class Problem:
             raise ValueError(f"tag {tag!r} has no free faces (an interface tag?)")
         return faces
 
-    def walls(self) -> Walls:
+    def walls(self):
+        """The wall half-links and the applied tractions of the free faces
+        (:class:`~dem_static.walls.Walls`, in 3D :class:`~dem_static.laws.solid.Walls3D`)."""
         full = np.flatnonzero(self._wall_kind == 1)
         roller = np.flatnonzero(self._wall_kind == 2)
         m = self.model
         fn = np.einsum("ij,ij->i", self._face_force, m.face_n)
         sigma_n = np.divide(fn, m.face_S, out=np.zeros_like(fn), where=m.face_S > 0)  # axis: S=0
         sigma_n[self._wall_kind > 0] = 0.0
+        if self.dim == 3:
+            force = self._face_force.copy()
+            force[self._wall_kind > 0] = 0.0
+            return Walls3D(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n,
+                           force)
         ft = cross(m.face_n, self._face_force)
         sigma_t = np.divide(ft, m.face_S, out=np.zeros_like(ft), where=m.face_S > 0)
         sigma_t[self._wall_kind > 0] = 0.0
@@ -230,7 +287,7 @@ class Problem:
                      sigma_t)
 
     def traction_forces(self) -> np.ndarray:
-        """Applied traction force t S_f of every free face (F, 2), at the face centroid."""
+        """Applied traction force t S_f of every free face (F, d), at the face centroid."""
         return self._face_force.copy()
 
     @property
@@ -244,11 +301,15 @@ class Problem:
 
     @property
     def loads(self) -> np.ndarray:
-        """External load vector (3N,) of tractions, body and point forces."""
+        """External load vector (3N or 6N,) of tractions, body and point forces."""
         return self._loads.ravel().copy()
 
     def assemble(self) -> Assembled:
         """K, f and the point constraints (K u = f on the free DOFs)."""
+        if self.dim == 3:
+            from .solid.assembly import assemble_stiffness
+        else:
+            from .assembly import assemble_stiffness
         start = time.perf_counter()
         K, f_walls = assemble_stiffness(self.model, self.walls())
         fixed = self.fixed_dofs
@@ -274,18 +335,23 @@ class Problem:
         return names.index(region)
 
     def _add_at_points(self, cells, points, force):
+        """Forces (n, d) at ``points``: the force and its moment about the seed."""
         arm = points - self.model.x[cells]
-        np.add.at(self._loads, (cells[:, None], [0, 1]), force)
-        np.add.at(self._loads[:, 2], cells, arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0])
+        d = self.dim
+        np.add.at(self._loads, (cells[:, None], np.arange(d)), force)
+        if d == 3:
+            np.add.at(self._loads, (cells[:, None], [3, 4, 5]), np.cross(arm, force))
+        else:
+            np.add.at(self._loads[:, 2], cells, cross(arm, force))
 
 
-def _vector_field(value, points, name) -> np.ndarray:
+def _vector_field(value, points, name, dim=2) -> np.ndarray:
     out = np.asarray(value(points) if callable(value) else value, float)
     try:
-        return np.broadcast_to(out, (len(points), 2)).copy()
+        return np.broadcast_to(out, (len(points), dim)).copy()
     except ValueError:
-        raise ValueError(f"{name} must be a 2-vector or give an array of shape "
-                         f"({len(points)}, 2), got shape {out.shape}") from None
+        raise ValueError(f"{name} must be a {dim}-vector or give an array of shape "
+                         f"({len(points)}, {dim}), got shape {out.shape}") from None
 
 
 def _scalar_field(value, points, name) -> np.ndarray:

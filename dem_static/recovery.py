@@ -41,6 +41,13 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
     >>> rec = recover(p, solve(p))
     >>> rec.stress.shape, float(abs(stress_at(p, rec, [[0.5, 1.0]])[0, 1] - 1e-3)) < 1e-4
     ((16, 3), True)
+
+3D models (:class:`~dem_static.solid.Model3D`) go through the same functions: the particle
+stress (:func:`dem_static.solid.post.particle_stress`, components ``VOIGT_3D``), the fits
+with the monomials of (x, y, z) scaled by s_i = V_i^(1/3), (R3), the surface stress on the
+free faces (sigma n = t imposed), the indicators with the 3D compliance, and
+:func:`stress_at` on points (n, 3) located in the convex cells by their face planes. The
+section estimate (E2) is 2D only.
 """
 
 from __future__ import annotations
@@ -53,6 +60,8 @@ import scipy.sparse as sp
 from .errors import DemStaticError
 
 PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dropped
+VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
+_PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 
 class OutsideError(DemStaticError, ValueError):
@@ -116,12 +125,19 @@ class Recovery:
 
 
 def basis(xi, degree) -> np.ndarray:
-    """Monomials of (R2) at scaled offsets ``xi`` (n, 2): (n, 3) or (n, 6)."""
-    one = np.ones(len(xi))
-    cols = [one, xi[:, 0], xi[:, 1]]
+    """Monomials of (R2) at scaled offsets ``xi`` (n, d): 1 + d linear terms, with
+    ``degree=2`` also the d(d+1)/2 quadratic ones: (n, 3) or (n, 6) in 2D, (n, 4) or (n, 10)
+    in 3D."""
+    d = xi.shape[1]
+    cols = [np.ones(len(xi))] + [xi[:, a] for a in range(d)]
     if degree == 2:
-        cols += [xi[:, 0] ** 2, xi[:, 0] * xi[:, 1], xi[:, 1] ** 2]
+        cols += [xi[:, a] * xi[:, b] for a in range(d) for b in range(a, d)]
     return np.stack(cols, axis=1)
+
+
+def n_basis(dim, degree) -> int:
+    """Number of monomials of :func:`basis`."""
+    return 1 + dim + (dim * (dim + 1) // 2 if degree == 2 else 0)
 
 
 def _adjacency(m) -> sp.csr_matrix:
@@ -148,11 +164,12 @@ def boundary_particles(m) -> np.ndarray:
 def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     """(R2): coefficients (N, nb, nc) of every particle's least-squares patch fit.
 
-    ``points`` (N, 2): where each particle's value is sampled (default the w-centroids).
-    ``degree=2`` is used only where the patch has at least 9 particles (else linear)."""
+    ``points`` (N, d): where each particle's value is sampled (default the w-centroids).
+    ``degree=2`` is used only where the patch has at least 9 particles (3D: 16; else
+    linear)."""
     N = m.n_particles
     x = m.x
-    s = np.sqrt(m.A)
+    s = m.cell_size                     # sqrt(A_i) in 2D, V_i^(1/3) in 3D
     c = m.weight_centroid if points is None else points
     A1 = _adjacency(m)
     A = A1 if rings == 1 else (A1 @ A1).tocsr()
@@ -160,7 +177,7 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     A.data[:] = 1.0
     A = A.tocoo()
     own, k = A.row, A.col
-    nb = 3 if degree == 1 else 6
+    nb, lin = n_basis(m.dim, degree), n_basis(m.dim, 1)
     phi = basis((c[k] - x[own]) / s[own, None], degree)          # (P, nb)
     nc = sigma.shape[1]
     G = sp.csr_matrix((np.ones(len(own)), (own, np.arange(len(own)))), (N, len(own)))
@@ -168,10 +185,10 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     R = np.asarray(G @ (phi[:, :, None] * sigma[k][:, None, :]).reshape(len(own), -1))
     M, R = M.reshape(N, nb, nb), R.reshape(N, nb, nc)
     if degree == 2:                    # small patches: the quadratic terms are dropped
-        small = np.bincount(own, minlength=N) < 9
-        M[small, 3:, :] = 0.0
-        M[small, :, 3:] = 0.0
-        R[small, 3:, :] = 0.0
+        small = np.bincount(own, minlength=N) < (9 if m.dim == 2 else 16)
+        M[small, lin:, :] = 0.0
+        M[small, :, lin:] = 0.0
+        R[small, lin:, :] = 0.0
     lam, vec = np.linalg.eigh(M)
     keep = lam > PINV_TOL * lam[:, -1:]
     inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
@@ -214,8 +231,9 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) 
     else:
         rows = cols = np.arange(N)
     ptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=N))]
-    comps = ("srr", "szz", "srz", "stt") if m.axisymmetric else ("sxx", "syy", "sxy")
-    rec = Recovery(comps, degree, m.x, np.sqrt(m.A), coef, ptr, cols.astype(np.int64), None,
+    comps = (VOIGT_3D if m.dim == 3 else ("srr", "szz", "srz", "stt") if m.axisymmetric
+             else ("sxx", "syy", "sxy"))
+    rec = Recovery(comps, degree, m.x, m.cell_size, coef, ptr, cols.astype(np.int64), None,
                    None, sigma, bnd, None, None)
     idx = np.arange(N)
     rec.stress = rec.evaluate(idx, m.x)
@@ -232,6 +250,10 @@ def compliance_product(m, a, b, particles=None) -> np.ndarray:
     stress: sigma_zz = 0; axisymmetric: the 4 components srr, szz, srz, stt)."""
     p = np.arange(m.n_particles) if particles is None else np.asarray(particles)
     E, nu = m.E[p], m.nu[p]
+    if m.dim == 3:                           # Voigt (sxx syy szz syz sxz sxy)
+        tra, trb = a[:, :3].sum(1), b[:, :3].sum(1)
+        dd = np.sum(a[:, :3] * b[:, :3], 1) + 2.0 * np.sum(a[:, 3:] * b[:, 3:], 1)
+        return ((1.0 + nu) * dd - nu * tra * trb) / E
     if m.mode == "plane_strain":
         E, nu = E / (1.0 - nu ** 2), nu / (1.0 - nu)
     mu = E / (2.0 * (1.0 + nu))
@@ -252,10 +274,13 @@ def _face_lengths(m):
 def surface_stress(problem, rec: Recovery, faces=None) -> np.ndarray:
     """(R4): the recovered stress at the centroids of the free faces ``faces`` (default all)
     with sigma n = t imposed where the face is not a wall (t the applied traction; 0 on an
-    unloaded face) and sigma_nt = 0 on rollers: (F, nc). On prescribed walls: the field."""
+    unloaded face) and sigma_nt = 0 on rollers: (F, nc). On prescribed walls: the field.
+    2D and 3D (:func:`_surface_stress_3d`)."""
     m = problem.model
     faces = np.arange(m.n_faces) if faces is None else np.asarray(faces, np.int64)
     s = rec.evaluate(m.face_cell[faces], m.face_c[faces])
+    if m.dim == 3:
+        return _surface_stress_3d(problem, s, faces)
     walls = problem.walls()
     wall = walls.contact_mask(m.n_faces)[faces]
     S = m.face_S[faces]
@@ -284,6 +309,66 @@ def surface_stress(problem, rec: Recovery, faces=None) -> np.ndarray:
     return s
 
 
+def _surface_stress_3d(problem, s, faces):
+    """(R4) in 3D on the full tensors: with P = I - n n, sigma' = P sigma P + t n + n t -
+    (t.n) n n on the faces that are not walls (sigma' n = t), P sigma P + (n.sigma n) n n on
+    rollers (sigma_nt = 0), the field on prescribed walls."""
+    m = problem.model
+    T = full_tensor(m, s)
+    walls = problem.walls()
+    wall = walls.contact_mask(m.n_faces)[faces]
+    S = m.face_S[faces]
+    t = problem.traction_forces()[faces] / S[:, None]
+    n = m.face_n[faces]
+    P = np.eye(3) - n[:, :, None] * n[:, None, :]
+    PTP = P @ T @ P
+    nn = n[:, :, None] * n[:, None, :]
+    tn = np.sum(t * n, 1)
+    free = ~wall
+    T[free] = (PTP + t[:, :, None] * n[:, None, :] + n[:, :, None] * t[:, None, :]
+               - tn[:, None, None] * nn)[free]
+    roller = np.isin(faces, walls.roller)
+    snn = np.einsum("fi,fij,fj->f", n, T, n)
+    T[roller] = (PTP + snn[:, None, None] * nn)[roller]
+    return np.stack([T[:, a, b] for a, b in _PAIRS_3D], 1)
+
+
+def _cell_planes(m):
+    """The face planes of every cell, outward: (ptr (N+1,), centroid (., 3), normal (., 3))
+    sorted by cell; each link face twice (n for i, -n for j), each free face once."""
+    cell = np.concatenate([m.link_i, m.link_j, m.face_cell])
+    c = np.concatenate([m.c, m.c, m.face_c])
+    n = np.concatenate([m.n, -m.n, m.face_n])
+    order = np.argsort(cell, kind="stable")
+    ptr = np.r_[0, np.cumsum(np.bincount(cell, minlength=m.n_particles))]
+    return ptr, c[order], n[order]
+
+
+def _locate_3d(m, points, tol):
+    """:func:`locate` for convex polyhedral cells: a point is in cell i when it lies behind
+    every face plane of i, to ``tol`` cell sizes; the nearest seeds are the candidates."""
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    k = min(8, m.n_particles)
+    _, cand = cKDTree(m.x).query(points, k=k)
+    cand = cand.reshape(n, k)
+    ptr, fc, fn = _cell_planes(m)
+    out = np.full(n, -1, np.int64)
+    for col in range(k):             # k fixed columns, vectorised over the points
+        c = cand[:, col]
+        counts = ptr[c + 1] - ptr[c]
+        row = np.repeat(np.arange(n), counts)
+        idx = np.repeat(ptr[c], counts) + np.arange(counts.sum()) - np.repeat(
+            np.cumsum(counts) - counts, counts)
+        dist = np.einsum("ij,ij->i", points[row] - fc[idx], fn[idx])
+        worst = np.full(n, -np.inf)
+        np.maximum.at(worst, row, dist)
+        hit = (out < 0) & (worst <= tol * m.cell_size[c])
+        out[hit] = c[hit]
+    return out
+
+
 def locate(m, points, tol=1e-9) -> np.ndarray:
     """Index of the cell containing each point (n,), -1 outside the body.
 
@@ -293,6 +378,8 @@ def locate(m, points, tol=1e-9) -> np.ndarray:
     from scipy.spatial import cKDTree
 
     points = np.atleast_2d(np.asarray(points, float))
+    if m.dim == 3:
+        return _locate_3d(m, points, tol)
     n = len(points)
     k = min(8, m.n_particles)
     _, cand = cKDTree(m.x).query(points, k=k)
@@ -355,8 +442,9 @@ def recovery_of(result_or_problem, solution=None) -> tuple:
 
 
 def stress_at(result_or_problem, solution=None, points=None) -> np.ndarray:
-    """The recovered stress at any ``points`` (n, 2) of the body: (n, nc) in the components
-    of the particle stress (sxx, syy, sxy or srr, szz, srz, stt), Pa.
+    """The recovered stress at any ``points`` (n, d) of the body: (n, nc) in the components
+    of the particle stress (sxx, syy, sxy or srr, szz, srz, stt; 3D: sxx syy szz syz sxz
+    sxy), Pa.
 
     ``stress_at(result, points)`` with a :class:`~dem_static.scene.SceneResult`, or
     ``stress_at(problem, solution, points)`` (``solution`` may be a :class:`Recovery`).
@@ -366,16 +454,17 @@ def stress_at(result_or_problem, solution=None, points=None) -> np.ndarray:
             and not isinstance(solution, Recovery):
         points, solution = solution, None          # stress_at(result, points)
     if points is None:
-        raise TypeError("stress_at needs points (n, 2)")
+        raise TypeError("stress_at needs points (n, d)")
     problem, rec = recovery_of(result_or_problem, solution)
+    d = problem.model.dim
     pts = np.atleast_2d(np.asarray(points, float))
-    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
-        raise ValueError(f"points must be finite (n, 2) coordinates, got shape {pts.shape}")
+    if pts.ndim != 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
+        raise ValueError(f"points must be finite (n, {d}) coordinates, got shape {pts.shape}")
     cells = locate(problem.model, pts)
     if np.any(cells < 0):
         bad = np.flatnonzero(cells < 0)
         raise OutsideError(f"stress_at: {len(bad)} point(s) outside the body, first "
-                           f"({pts[bad[0], 0]:.6g}, {pts[bad[0], 1]:.6g})")
+                           f"({', '.join(f'{v:.6g}' for v in pts[bad[0]])})")
     return rec.evaluate(cells, pts)
 
 
@@ -384,6 +473,10 @@ def full_tensor(m, s) -> np.ndarray:
     """(n, 3, 3) tensors of (n, nc) stresses; plane strain adds sigma_zz = nu (sxx + syy)
     (with the particles' nu: ``s`` must be particle-ordered or carry ``m.nu`` of its rows)."""
     T = np.zeros((len(s), 3, 3))
+    if s.shape[1] == 6:                                  # 3D Voigt: sxx syy szz syz sxz sxy
+        for k, (a, b) in enumerate(_PAIRS_3D):
+            T[:, a, b] = T[:, b, a] = s[:, k]
+        return T
     T[:, 0, 0], T[:, 1, 1] = s[:, 0], s[:, 1]
     T[:, 0, 1] = T[:, 1, 0] = s[:, 2]
     if s.shape[1] == 4:
@@ -404,7 +497,7 @@ def max_principal(T) -> np.ndarray:
 
 def _tensors(m, s, cells):
     T = full_tensor(m, s)
-    if m.mode == "plane_strain":
+    if m.mode == "plane_strain" and m.dim == 2:
         T[:, 2, 2] = m.nu[cells] * (s[:, 0] + s[:, 1])
     return T
 

@@ -156,21 +156,23 @@ def check_solid_patch():
     one particle held: max |u - G x| / (|G| L), nu = 0.25 and 0.45."""
     from meshing.solid import Random, box
 
-    from .solid import Problem3D, build_model3d, solve3d
+    from .problem import Problem
+    from .solid import build_model3d
+    from .solvers import solve
     from .solid.testing import affine_field
     G3 = np.array([[1.0, 0.4, -0.3], [-0.2, -0.7, 0.5], [0.6, 0.1, 0.8]]) * 1e-3
     tess = box((0, 0, 0), (1, 1, 1), Random(0.2, lloyd=10))
     rows = []
     for nu in (0.25, 0.45):
         m = build_model3d(tess, Material(1.0, nu))
-        p = Problem3D(m)
+        p = Problem(m)
         E3 = 0.5 * (G3 + G3.T)
         sig = m.lam[0] * np.trace(E3) * np.eye(3) + 2.0 * m.mu[0] * E3
         for tag in m.tags:
             p.traction(tag, m.face_n[p.faces(tag)] @ sig.T)
         u0, t0 = affine_field(m, G3)
         p.fix_field([0], u0[:1], t0[:1])
-        s = solve3d(p)
+        s = solve(p, "direct")
         err = np.abs(s.u - u0).max() / np.abs(G3).max()
         rows.append(_row(f"3d patch lloyd nu={nu:g}", "max |u - G x| / (|G| L)", err, 0.0, 1.0,
                          1e-10, particles=m.n_particles))
@@ -183,7 +185,9 @@ def check_solid_lame():
     from meshing import Arc, Layered, Region, Scene, Segment, tessellate
     from meshing.solid import extrude
 
-    from .solid import Problem3D, build_model3d, solve3d
+    from .problem import Problem
+    from .solid import build_model3d
+    from .solvers import solve
     a, b, E, nu, pin = 1.0, 2.0, 1.0, 0.3, 1e-3
     errors, hs, rows = [], (0.2, 0.1), []
     for h in hs:
@@ -192,11 +196,11 @@ def check_solid_lame():
         t2 = tessellate(Scene([Region("wall", edges, seeding=Layered(max(2, round((b - a) / h)),
                                                                       h=h, sides=(3, 1)))]))
         m = build_model3d(extrude(t2, 2 * h, 2), Material(E, nu))
-        p = Problem3D(m)
+        p = Problem(m)
         for tag in ("bottom", "left", "back", "front"):
             p.symmetry(tag)
         p.pressure("inner", pin)
-        s = solve3d(p)
+        s = solve(p, "direct")
         r = np.hypot(m.x[:, 0], m.x[:, 1])
         ur = (s.u[:, 0] * m.x[:, 0] + s.u[:, 1] * m.x[:, 1]) / r
         A = (1 + nu) * (1 - 2 * nu) * pin * a * a / (E * (b * b - a * a))
@@ -215,14 +219,16 @@ def check_solid_cantilever():
     Timoshenko (beta = 1 stiffens bending by ~(h/b)^2: 0.974 measured)."""
     from meshing.solid import Cubic, box
 
-    from .solid import Problem3D, build_model3d, solve3d
+    from .problem import Problem
+    from .solid import build_model3d
+    from .solvers import solve
     E, nu, bb, P, n = 1.0, 0.3, 1.0, 1e-4, 6
     L = 8.0 * bb
     m = build_model3d(box((0, 0, 0), (bb, bb, L), Cubic(bb / n)), Material(E, nu))
-    p = Problem3D(m)
+    p = Problem(m)
     p.prescribe("zmin", (0.0, 0.0, 0.0))
     p.traction("zmax", (0.0, P / bb**2, 0.0))
-    s = solve3d(p, "amg", tol=1e-10)
+    s = solve(p, "amg", tol=1e-10)
     I, Gm = bb**4 / 12, E / (2 * (1 + nu))
     kappa = 10 * (1 + nu) / (12 + 11 * nu)
     exact = P * L**3 / (3 * E * I) + P * L / (kappa * Gm * bb * bb)

@@ -57,7 +57,7 @@ def test_check_memory_refuses_up_front_with_the_estimate():
     assert limits.available_memory() > 0
 
 
-@pytest.mark.parametrize("kw", [dict(mode="3d"), dict(solver="cg"), dict(n_particles=-1)])
+@pytest.mark.parametrize("kw", [dict(mode="4d"), dict(solver="cg"), dict(n_particles=-1)])
 def test_memory_estimate_rejects_bad_input(kw):
     args = dict(n_particles=10, mode="plane_strain", solver="direct") | kw
     with pytest.raises(ValueError):

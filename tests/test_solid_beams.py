@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from dem_static.materials import Material
-from dem_static.solid import Problem3D, build_model3d, solve3d
+from dem_static import Problem, solve
+from dem_static.solid import build_model3d
 from dem_static.solid.post import particle_stress, section_resultant
 from meshing import Layered, Region, Scene, Segment, Arc, tessellate
 from meshing.solid import Cubic, box, extrude
@@ -20,7 +21,7 @@ def test_uniaxial_stress_gives_lateral_strain_minus_nu_eps(nu, load):
     lattice, i.e. the free-volume correction g = 1/(1 + 3 c phi) is exact (eqs. 8-13)."""
     E, eps = 2.0, 1e-3
     m = build_model3d(box((0, 0, 0), (1, 1, 2), Cubic(0.2)), Material(E, nu))
-    p = Problem3D(m)
+    p = Problem(m)
     p.symmetry("zmin")
     if load == "roller":
         p.roller("zmax", 2.0 * eps)
@@ -30,7 +31,7 @@ def test_uniaxial_stress_gives_lateral_strain_minus_nu_eps(nu, load):
     exact = np.stack([-nu * eps * x[:, 0], -nu * eps * x[:, 1], eps * x[:, 2]], 1)
     b = np.argmax(x[:, 1])
     p.fix(0, "ux", exact[0, 0]), p.fix(0, "uy", exact[0, 1]), p.fix(b, "ux", exact[b, 0])
-    s = solve3d(p)
+    s = solve(p, "direct")
     assert np.abs(s.u - exact).max() <= 1e-13
     assert np.abs(s.theta).max() <= 1e-13
     sigma = particle_stress(p, s)
@@ -42,10 +43,10 @@ def cantilever(n, beta=1.0, nu=0.3, slenderness=8.0, solver="direct"):
     E, b, P = 1.0, 1.0, 1e-4
     L = slenderness * b
     m = build_model3d(box((0, 0, 0), (b, b, L), Cubic(b / n)), Material(E, nu), beta=beta)
-    p = Problem3D(m)
+    p = Problem(m)
     p.prescribe("zmin", (0.0, 0.0, 0.0))
     p.traction("zmax", (0.0, P / b**2, 0.0))
-    s = solve3d(p, solver)
+    s = solve(p, solver)
     I, G = b**4 / 12, E / (2 * (1 + nu))
     kappa = 10 * (1 + nu) / (12 + 11 * nu)
     exact = P * L**3 / (3 * E * I) + P * L / (kappa * G * b * b)
@@ -76,11 +77,11 @@ def lame(h=0.1, nu=0.3, a=1.0, b=2.0, pin=1e-3, E=1.0):
     t2 = tessellate(Scene([Region("wall", edges, seeding=Layered(layers, h=h, sides=(3, 1)))]))
     t = extrude(t2, 2 * h, 2)
     m = build_model3d(t, Material(E, nu))
-    p = Problem3D(m, t)
+    p = Problem(m)
     for tag in ("bottom", "left", "back", "front"):       # symmetry planes; plane strain
         p.symmetry(tag)
     p.pressure("inner", pin)
-    s = solve3d(p)
+    s = solve(p, "direct")
     x = m.x
     r = np.hypot(x[:, 0], x[:, 1])
     ur = (s.u[:, 0] * x[:, 0] + s.u[:, 1] * x[:, 1]) / r

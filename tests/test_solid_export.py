@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from dem_static.materials import Material
-from dem_static.solid import Problem3D, build_model3d, solve3d
+from dem_static import Problem, solve
+from dem_static.solid import build_model3d
 from dem_static.solid.export import picture, write_vtk3d
 from meshing.solid import Random, box
 
@@ -14,10 +15,10 @@ pv = pytest.importorskip("pyvista")
 @pytest.fixture(scope="module")
 def solved():
     t = box((0, 0, 0), (1, 1, 3), Random(0.3, lloyd=5))
-    p = Problem3D(build_model3d(t, Material(1.0, 0.3)), t)
+    p = Problem(build_model3d(t, Material(1.0, 0.3)))
     p.prescribe("zmin", (0, 0, 0))
     p.traction("zmax", (0, 1e-3, 0))
-    return p, solve3d(p)
+    return p, solve(p, "direct")
 
 
 def test_vtk_polyhedra_with_fields(tmp_path, solved):

@@ -39,13 +39,13 @@ def test_cli_sector(capsys):
 
 def test_amg_converges_on_the_coarse_wedge():
     """The thin wedge defeats theta = 0 (400 iterations, no convergence); with the 2D
-    backend's theta = 0.1 (AMG_SHELL) and the round-off stop it converges (25 iterations)."""
+    backend's theta = 0.1 (amg.SHELL) and the round-off stop it converges (25 iterations)."""
     import numpy as np
 
-    from dem_static.solid import solve3d
-    from dem_static.solid.solve import AMG_SHELL
+    from dem_static import solve
+    from dem_static.solvers.amg import SHELL
     prob, _ = G.sector_problem(2.0, **COARSE)
-    d = solve3d(prob)
-    a = solve3d(prob, "amg", maxiter=200, **AMG_SHELL)
+    d = solve(prob, "direct")
+    a = solve(prob, "amg", maxiter=200, **SHELL)
     assert a.info["converged"] in ("tol", "round-off")
     assert np.abs(a.u - d.u).max() <= 1e-8 * np.abs(d.u).max()

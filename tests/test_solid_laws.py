@@ -5,8 +5,8 @@ import pytest
 
 from dem_static.errors import UnconstrainedModelError
 from dem_static.materials import Material
-from dem_static.solid import (Problem3D, build_model3d, energy, internal_forces, rigid_modes,
-                              solve3d)
+from dem_static import Problem, free_rigid_modes, solve
+from dem_static.solid import build_model3d, energy, internal_forces, rigid_modes
 from dem_static.solid.testing import affine_field, irregular_particles, neighbours
 from dem_static.gallery.lattices import block
 from meshing.solid import BCC, Cubic, Random, box, extrude
@@ -30,7 +30,7 @@ def mesh(name):
 
 def loaded_problem(nu):
     m = build_model3d(mesh("lloyd"), Material(2.0, nu))
-    p = Problem3D(m)
+    p = Problem(m)
     p.prescribe("xmin", lambda c: 1e-3 * c[:, [1, 2, 0]])
     p.roller("zmin", 2e-4)
     p.symmetry("ymax")
@@ -57,7 +57,7 @@ def test_stiffness_is_symmetric_and_equals_the_matrix_free_forces(nu):
 @pytest.mark.parametrize("name", ["cubic", "bcc", "extruded-hex", "lloyd"])
 def test_six_rigid_modes_give_zero_force(name):
     m = build_model3d(mesh(name), Material(1.0, 0.3))
-    K = Problem3D(m).assemble().K
+    K = Problem(m).assemble().K
     R = rigid_modes(m)
     scale = abs(K).max() * np.abs(R).max()
     assert np.abs(K @ R).max() <= 1e-13 * scale
@@ -70,12 +70,12 @@ def test_affine_patch_exact_on_lattices(name, nu):
     exact (free faces, unbalanced centroid offsets: BCC and hex cells along the boundary) and
     on their neighbours: the remaining particles come out affine to round-off."""
     m = build_model3d(mesh(name), Material(1.0, nu))
-    p = Problem3D(m)
+    p = Problem(m)
     u0, t0 = affine_field(m, G)
     fixed = neighbours(m, irregular_particles(m))
     assert len(fixed) < m.n_particles
     p.fix_field(fixed, u0[fixed], t0[fixed])
-    s = solve3d(p)
+    s = solve(p, "direct")
     assert np.abs(s.u - u0).max() <= 1e-12 * np.abs(G).max()
     assert np.abs(s.theta - t0).max() <= 1e-11 * np.abs(G).max()
 
@@ -84,10 +84,10 @@ def test_affine_patch_exact_on_lattices(name, nu):
 @pytest.mark.parametrize("nu", [0.0, 0.25, 0.45])
 def test_affine_patch_with_walls_all_round(name, nu):
     m = build_model3d(mesh(name), Material(1.0, nu))
-    p = Problem3D(m)
+    p = Problem(m)
     for tag in m.tags:
         p.prescribe(tag, lambda c: c @ G.T)
-    s = solve3d(p)
+    s = solve(p, "direct")
     u0, t0 = affine_field(m, G)
     assert np.abs(s.u - u0).max() <= 1e-12 * np.abs(G).max()
     assert np.abs(s.theta - t0).max() <= 1e-11 * np.abs(G).max()
@@ -105,7 +105,7 @@ def patch_error(nu, depth=2.0, volumetric="consistent", tractions=True, fixed=No
     the outer layers held at the affine field (or ``fixed`` particles only), the matching
     tractions sigma n on every face of the box (they set the consistent law's s_A)."""
     m = build_model3d(mesh("lloyd"), Material(1.0, nu), volumetric=volumetric)
-    p = Problem3D(m)
+    p = Problem(m)
     E = 0.5 * (G + G.T)
     sig = m.lam[0] * np.trace(E) * np.eye(3) + 2.0 * m.mu[0] * E
     if tractions:
@@ -114,7 +114,7 @@ def patch_error(nu, depth=2.0, volumetric="consistent", tractions=True, fixed=No
     u0, t0 = affine_field(m, G)
     fixed = outer_layers(m, depth) if fixed is None else np.asarray(fixed)
     p.fix_field(fixed, u0[fixed], t0[fixed])
-    s = solve3d(p)
+    s = solve(p, "direct")
     scale = np.abs(G).max()
     return (np.abs(s.u - u0).max() / scale, np.abs(s.theta - t0).max() / scale,
             m.n_particles - len(fixed))
@@ -154,20 +154,23 @@ def test_seed_law_affine_patch_error_on_random_cells_is_measured(nu, bound):
 
 def test_unconstrained_model_is_a_clear_error():
     m = build_model3d(mesh("cubic"), Material(1.0, 0.3))
-    p = Problem3D(m)
-    with pytest.raises(UnconstrainedModelError, match="6 free rigid mode"):
-        solve3d(p)
+    p = Problem(m)
+    assert len(free_rigid_modes(p)) == 6
+    with pytest.raises(UnconstrainedModelError, match=r"free rigid modes: translation along "
+                                                      r"\(1, 0, 0\);.*symmetry planes"):
+        solve(p, "direct")
     p.symmetry("zmin")
-    with pytest.raises(UnconstrainedModelError, match="3 free rigid mode.*translation along"):
-        solve3d(p)
+    assert len(free_rigid_modes(p)) == 3
+    with pytest.raises(UnconstrainedModelError, match="translation along"):
+        solve(p, "direct")
     p.fix(0, "ux"), p.fix(0, "uy"), p.fix(m.n_particles - 1, "uy")
-    solve3d(p)
+    solve(p, "direct")
 
 
 def test_amg_matches_direct():
     p = loaded_problem(0.3)
-    d = solve3d(p)
-    a = solve3d(p, "amg", tol=1e-11)
+    d = solve(p, "direct")
+    a = solve(p, "amg", tol=1e-11)
     assert a.info["iterations"] < 60
     assert np.abs(a.u - d.u).max() <= 1e-8 * np.abs(d.u).max()
 
@@ -184,30 +187,31 @@ def test_one_layer_extrusion_with_symmetry_planes_is_the_2d_plane_strain_model(n
     p2.traction("top", (1e-3, -2e-3))
     p2.roller("left", 0.0)
     s2 = solve(p2)
-    p3 = Problem3D(build_model3d(extrude(t2, 0.1, 1), Material(1.0, nu), volumetric="seed"))
+    p3 = Problem(build_model3d(extrude(t2, 0.1, 1), Material(1.0, nu), volumetric="seed"))
     p3.prescribe("bottom", (0.0, 0.0, 0.0))
     p3.traction("top", (1e-3, -2e-3, 0.0))
     p3.roller("left", 0.0)
     p3.symmetry("back")
     p3.symmetry("front")
-    s3 = solve3d(p3)
+    s3 = solve(p3, "direct")
     assert np.abs(s3.u[:, :2] - s2.u).max() <= 1e-12 * np.abs(s2.u).max()
     assert np.abs(s3.theta[:, 2] - s2.theta).max() <= 1e-12 * np.abs(s2.theta).max()
     assert np.abs(s3.u[:, 2]).max() == 0 and np.abs(s3.theta[:, :2]).max() == 0
 
 
 def test_memory_check_refuses_a_3d_direct_solve_too_large_and_names_amg():
-    from dem_static.solid.solve import check_memory3d
-    with pytest.raises(MemoryError, match="3D, direct solver.*solver='amg' needs about"):
-        check_memory3d(10**5, "direct", available=24e9)
-    assert check_memory3d(10**5, "amg", available=24e9) < 0.9 * 24e9
+    from dem_static.limits import check_memory
+    with pytest.raises(MemoryError, match="3d, direct solver.*solver='amg' needs about.*"
+                                          "axisymmetric / plane-strain"):
+        check_memory(10**5, "3d", "direct", available=24e9)
+    assert check_memory(10**5, "3d", "amg", available=24e9) < 0.9 * 24e9
 
 
 def test_amg_stops_at_round_off_with_an_unreachable_tol():
     """The backends' CG (dem_static.solvers.amg) with the six rigid modes: tol 1e-30 is not
     reachable; it stops at the round-off floor and says so."""
     p = loaded_problem(0.3)
-    a = solve3d(p, "amg", tol=1e-30)
+    a = solve(p, "amg", tol=1e-30)
     assert a.info["converged"] == "round-off"
-    d = solve3d(p)
+    d = solve(p, "direct")
     assert np.abs(a.u - d.u).max() <= 1e-9 * np.abs(d.u).max()

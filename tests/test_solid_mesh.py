@@ -104,16 +104,16 @@ def test_revolved_wedge_with_symmetry_planes_is_the_axisymmetric_model(nu, angle
     reproduces the axisymmetric model (seed hoop law, eq. 20) to round-off at any angle — the
     symmetry-plane half-links (h = r sin(a/2)) are the hoop term."""
     from dem_static import Material, Problem, build_model, solve
-    from dem_static.solid import Problem3D, build_model3d, solve3d
+    from dem_static.solid import build_model3d
 
     t2 = square_lattice(10, 4, 0.1, x0=1.0)
     p2 = Problem(build_model(t2, Material(1.0, nu), mode="axisymmetric", volumetric="seed"))
     p2.roller("bottom", 0.0), p2.roller("top", 0.0), p2.pressure("left", 1e-3)
     s2 = solve(p2)
-    p3 = Problem3D(build_model3d(revolve(t2, angle), Material(1.0, nu), volumetric="seed"))
+    p3 = Problem(build_model3d(revolve(t2, angle), Material(1.0, nu), volumetric="seed"))
     for tag in ("bottom", "top", "wedge-", "wedge+"):
         p3.symmetry(tag)
     p3.pressure("left", 1e-3)
-    s3 = solve3d(p3)
+    s3 = solve(p3, "direct")
     assert np.abs(s3.u[:, 0] - s2.u[:, 0]).max() <= 1e-12 * np.abs(s2.u[:, 0]).max()
     assert np.abs(s3.u[:, 1]).max() <= 1e-12 * np.abs(s2.u[:, 0]).max()

@@ -20,7 +20,9 @@ import tracemalloc
 import numpy as np
 
 from dem_static.materials import Material
-from dem_static.solid import Problem3D, build_model3d, check_constrained, solve3d
+from dem_static import Problem, solve
+from dem_static.constraints import check_constrained
+from dem_static.solid import build_model3d
 from meshing.solid import Cubic, box
 
 
@@ -47,14 +49,14 @@ def run(n_target, solver="amg"):
     rows = {}
     tess, *rows["mesh"] = _stage(lambda: box((0, 0, 0), (1, 1, 1), Cubic(h)))
     model, *rows["model"] = _stage(lambda: build_model3d(tess, Material(1.0, 0.3)))
-    prob = Problem3D(model, tess)
+    prob = Problem(model)
     prob.prescribe("zmin", (0, 0, 0))
     prob.traction("zmax", (1e-3, 0, 1e-3))
     check_constrained(prob)
     asm, *rows["assemble"] = _stage(prob.assemble)
-    sol, *rows["solve"] = _stage(lambda: solve3d(prob, solver, tol=1e-8, check=False))
+    sol, *rows["solve"] = _stage(lambda: solve(prob, solver, tol=1e-8))
     info = sol.info
-    rows["solve"][0] -= info["assemble_time"]          # solve3d assembles again
+    rows["solve"][0] -= info["assemble_time"]          # solve assembles again
     return dict(N=model.n_particles, dofs=6 * model.n_particles, nnz=asm.K.nnz, rows=rows,
                 iterations=info["iterations"], residual=info["relative_residual"],
                 qhull=tess.stats["qhull_time"])

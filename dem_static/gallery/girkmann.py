@@ -401,7 +401,8 @@ def sector_problem(sector=SECTOR_DEG, volumetric="consistent", **params):
     from meshing.solid import revolve
 
     from ..materials import Material
-    from ..solid import Problem3D, build_model3d
+    from ..problem import Problem
+    from ..solid import build_model3d
 
     p = {**SECTOR_MESH, **{k: v for k, v in params.items() if v is not None}}
     spec_scene = mesh_scene(**p)
@@ -409,7 +410,7 @@ def sector_problem(sector=SECTOR_DEG, volumetric="consistent", **params):
     tess = revolve(tess2, float(sector))
     mats = dict(shell=Material(E, NU), ring=Material(E, NU))
     model = build_model3d(tess, mats, beta=float(p.get("beta", 1.0)), volumetric=volumetric)
-    prob = Problem3D(model, tess)
+    prob = Problem(model)
     prob.symmetry("wedge-")
     prob.symmetry("wedge+")
     prob.body_force("shell", (0.0, 0.0, -DENSITY * GRAVITY), moment=True)
@@ -442,30 +443,50 @@ def sector_report(problem, solution, sector):
                 Q_error=(Q - Q_REF) / Q_REF, M_error=(M - M_REF) / abs(M_REF))
 
 
-def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, **params) -> dict:
-    """The 3D wedge end to end (:func:`sector_problem`, solve, :func:`sector_report`); with
-    ``compare`` also the axisymmetric model on the same 2D section (matched resolution)."""
+def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, vtk=None, progress=None,
+               volumetric="consistent", **params) -> dict:
+    """The 3D wedge end to end (:func:`sector_problem`, :func:`dem_static.solve`,
+    :func:`sector_report`); with ``compare`` also the axisymmetric model on the same 2D
+    section (matched resolution and volumetric law). ``solver``: any 3D backend ("auto",
+    "direct", "pardiso", "amg" with the thin-shell options :data:`amg.SHELL`, "petsc");
+    ``vtk``: also write the polyhedra with the particle and recovered stresses, the links
+    and the free faces with the surface stress (:func:`dem_static.solid.export.write_vtk3d`);
+    ``progress``: receives a line per stage."""
     import time
 
-    from ..solid import solve3d
+    from .. import recovery
+    from ..solvers import choose, solve
+    from ..solvers.amg import SHELL
 
+    say = progress or (lambda message: None)
     t0 = time.perf_counter()
-    from ..solid.solve import AMG_SHELL
-
-    prob, info = sector_problem(sector, **params)
+    say("mesh and model ...")
+    prob, info = sector_problem(sector, volumetric=volumetric, **params)
     t_mesh = time.perf_counter() - t0
-    sol = solve3d(prob, solver, **(AMG_SHELL if solver == "amg" else {}))
+    chosen = choose(prob.model) if solver == "auto" else solver
+    say(f"solve ({chosen}, {info['dofs']} DOFs) ...")
+    sol = solve(prob, chosen, **(SHELL if chosen == "amg" else {}))
+    times = dict(mesh_and_model=t_mesh, assemble=sol.info["assemble_time"],
+                 solve=sol.info.get("setup_time", 0.0) + sol.info.get("solve_time", 0.0))
     out = dict(sector_report(prob, sol, sector), **info, residual=sol.info["relative_residual"],
-               iterations=sol.info.get("iterations"), solver=solver,
-               times=dict(mesh_and_model=t_mesh, assemble=sol.info["assemble_time"],
-                          solve=sol.info["total_solve_time"],
-                          total=time.perf_counter() - t0), reference=dict(REFERENCE))
+               iterations=sol.info.get("iterations"), solver=chosen, volumetric=volumetric,
+               times=times, reference=dict(REFERENCE))
+    if vtk is not None:
+        from ..solid.export import write_vtk3d
+        say("write ...")
+        t1 = time.perf_counter()
+        rec = recovery.recover(prob, sol)
+        out["outputs"] = dict(vtk=[str(f) for f in
+                                   write_vtk3d(vtk, prob, sol, recovery=rec).values()])
+        times["write"] = time.perf_counter() - t1
     if compare:
-        axi = run(**info["parameters"])
+        say("the axisymmetric model on the same section ...")
+        axi = run(**info["parameters"], volumetric=volumetric)
         out["axisymmetric"] = dict(Q=axi["Q"], M=axi["M"], Q_error=axi["Q_error"],
                                    M_error=axi["M_error"], particles=axi["particles"])
         out["Q_vs_axisymmetric"] = (out["Q"] - axi["Q"]) / abs(axi["Q"])
         out["M_vs_axisymmetric"] = (out["M"] - axi["M"]) / abs(axi["M"])
+    times["total"] = time.perf_counter() - t0
     return out
 
 

@@ -93,3 +93,18 @@ def block_diagonal(blocks):
     r = base[:, None, None] + np.arange(3)[None, :, None] + 0 * np.arange(3)[None, None, :]
     c = base[:, None, None] + 0 * np.arange(3)[None, :, None] + np.arange(3)[None, None, :]
     return coo(r, c, blocks, (3 * L, 3 * L))
+
+
+def rigid_modes_3d(x, centre, length=1.0) -> np.ndarray:
+    """The six rigid modes (6N x 6) at the points ``x`` (N, 3): translations along x, y, z and
+    rotations by 1/length rad about the axes through ``centre`` (u = w x (x - centre),
+    theta = w), in the DOFs (u_x, u_y, u_z, theta_x, theta_y, theta_z)."""
+    arm = np.asarray(x, float) - centre
+    N = len(arm)
+    R = np.zeros((N, 6, 6))
+    eye = np.eye(3)
+    R[:, :3, :3] = eye
+    for a in range(3):
+        R[:, :3, 3 + a] = np.cross(eye[a], arm) / length
+        R[:, 3 + a, 3 + a] = 1.0 / length
+    return R.reshape(6 * N, 6)

@@ -32,7 +32,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     from .parse_solid import is_solid, validate_solid
     if is_solid(data):                       # 3D scenes: extrude, revolve, mode = "3d"
         return validate_solid(data, source, overrides=overrides,
-                              validate_scene=validate_scene)
+                              validate_scene=validate_scene, check_outputs=check_outputs)
     keys(data, "", required=("mode", "materials", "regions"), optional=TOP_KEYS)
     mode = string(data["mode"], "mode", MODES)
     title = string(data.get("title", Path(source).stem), "title")

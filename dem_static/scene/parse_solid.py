@@ -13,7 +13,8 @@ Conditions use 3-vectors: ``bcs`` of type ``prescribe`` (u), ``roller`` (value),
 ``symmetry``, ``traction`` (t), ``pressure`` (p, a number or "balance"); ``body_forces``
 (region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool);
 ``constraints`` (particle = k or near = [x, y, z], and any of ux uy uz tx ty tz);
-``sections`` (name, point, normal); ``[solver]`` type direct | amg, tol; ``[outputs]`` vtk.
+``sections`` (name, point, normal); ``[solver]`` type (auto, direct, pardiso, amg, petsc),
+tol, maxiter, near_mechanism; ``[outputs]`` vtk (.vtu), npz, links.
 Top-level ``beta``, ``volumetric`` ("consistent" or "seed"), ``title``, ``description``.
 """
 
@@ -36,6 +37,7 @@ BC3 = {"prescribe": ("u",), "roller": ("value",), "symmetry": (), "traction": ("
        "pressure": ("p",)}
 DOFS = ("ux", "uy", "uz", "tx", "ty", "tz")
 BOX_TAGS = ("xmin", "xmax", "ymin", "ymax", "zmin", "zmax")
+SOLVERS_3D = ("auto", "direct", "pardiso", "amg", "petsc")     # relax is 2D only
 
 
 @dataclass(eq=False)
@@ -81,10 +83,10 @@ def vector3(value, path):
 
 
 def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = None,
-                   validate_scene=None) -> SolidSpec:
+                   validate_scene=None, check_outputs: bool = False) -> SolidSpec:
     """Validate a 3D scene completely (geometry checked, no meshing); ``validate_scene`` is
     the 2D validator for the section (passed by the hook in :mod:`.parse`, which imports
-    this module)."""
+    this module); output paths are checked for writability when ``check_outputs``."""
     overrides = overrides or {}
     present = [k for k in SOLID_KEYS if k in data]
     if data.get("mode") == "3d":
@@ -125,19 +127,33 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
     spec.constraints = _constraints(data.get("constraints", []))
     spec.sections = _sections(data.get("sections", []))
-    sol = keys(data.get("solver", {}), "solver", optional=("type", "tol", "maxiter"))
-    spec.solver = dict(type=string(overrides.get("solver") or sol.get("type", "direct"),
-                                   "solver.type", ("direct", "amg")),
-                       tol=number(sol["tol"], "solver.tol", lo=0, lo_open=True)
-                       if "tol" in sol else None,
-                       maxiter=int(number(sol["maxiter"], "solver.maxiter", lo=1,
-                                          integer=True)) if "maxiter" in sol else None)
-    out = keys(data.get("outputs", {}), "outputs", optional=("vtk",))
-    vtk = overrides.get("vtk") or out.get("vtk")
-    spec.outputs = dict(vtk=string(vtk, "outputs.vtk") if vtk else None)
-    if spec.outputs["vtk"] and not spec.outputs["vtk"].endswith(".vtu"):
-        raise err("outputs.vtk", vtk, "3D VTK output must end in .vtu")
+    from .parse_conditions import parse_solver
+    spec.solver = parse_solver(data.get("solver", {}), overrides)
+    if spec.solver["type"] not in SOLVERS_3D:
+        raise err("solver.type", spec.solver["type"], f"is 2D only; a 3D scene takes "
+                                                      f"{', '.join(SOLVERS_3D)}")
+    spec.outputs = _outputs(data.get("outputs", {}), overrides, check_outputs)
     return spec
+
+
+def _outputs(table, overrides, check_outputs):
+    """``[outputs]`` of a 3D scene: vtk (.vtu: particles, links, faces), npz, links (the
+    2D parser's keys and messages; no ``revolve``)."""
+    from types import SimpleNamespace
+
+    from ..solid.export import vtk_files3d
+    from .parse_conditions import check_writable, parse_outputs
+    out = parse_outputs(table, SimpleNamespace(mode="3d"), overrides)
+    if out["vtk"] and not out["vtk"].endswith(".vtu"):
+        raise err(out["origin"]["vtk"], out["vtk"], "3D VTK output must end in .vtu")
+    if check_outputs:
+        files = {"npz": [out["npz"]] if out["npz"] else [],
+                 "vtk": list(vtk_files3d(out["vtk"], out["links"], faces=True).values())
+                 if out["vtk"] else []}
+        for key, paths in files.items():
+            for p in paths:
+                check_writable(p, out["origin"][key])
+    return out
 
 
 def _box(data, source):
@@ -258,17 +274,6 @@ def _sections(items):
 
 
 # ----------------------------------------------------------------------------- running
-@dataclass(eq=False)
-class SolidResult:
-    """A solved 3D scene: ``summary`` (the dict ``dem-static run`` prints), the problem, the
-    solution and the tessellation."""
-
-    summary: dict
-    problem: object
-    solution: object
-    tessellation: object
-
-
 def mesh_solid(spec: SolidSpec):
     """The 3D tessellation of a validated 3D scene."""
     from meshing import GeometryError, tessellate
@@ -317,12 +322,21 @@ def reducible_warning(spec: SolidSpec):
             "answer at a fraction of the cost")
 
 
-def run_solid(spec: SolidSpec, stages, write=True) -> SolidResult:
-    """Mesh, build, load, solve and post-process a 3D scene; write its VTK output."""
+def run_solid(spec: SolidSpec, stages, write=True):
+    """Mesh, build, load, solve and post-process a 3D scene (particle and recovered
+    stresses, surface stresses, sections); write its VTK and npz outputs. Returns a
+    :class:`~dem_static.scene.results.SceneResult` with the 2D field names (``stress`` and
+    the recovered fields in the components ``sxx syy szz syz sxz sxy``; no ``area`` and no
+    cell polygons: the polyhedra are in the VTK file)."""
     import warnings
 
-    from ..solid import Problem3D, build_model3d, solve3d
-    from ..solid.post import section_resultant
+    from .. import recovery
+    from ..problem import Problem
+    from ..solid import build_model3d, contact_forces
+    from ..solid.post import VOIGT, particle_stress, section_resultant
+    from ..solvers import solve
+    from .results import SceneResult, write_outputs
+    from .run import recovered_arrays
 
     msg = reducible_warning(spec)
     if msg:
@@ -330,40 +344,62 @@ def run_solid(spec: SolidSpec, stages, write=True) -> SolidResult:
     tess = stages.run("mesh", mesh_solid, spec)
     model = stages.run("model", build_model3d, tess, spec.region_material, spec.beta, 1.0,
                        spec.volumetric)
-    problem = Problem3D(model, tess)
+    problem = Problem(model)
     stages.run("loads", apply_solid, problem, spec)
-    sol = stages.run("solve", solve3d, problem, spec.solver["type"], spec.solver["tol"],
-                     spec.solver["maxiter"])
-    sections = {}
-    for s in spec.sections:
-        r = section_resultant(problem, sol, s["point"], s["normal"])
-        nrm = s["normal"] / np.linalg.norm(s["normal"])
-        N_ = float(r.force @ nrm)
-        sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
-                                   M=float(np.linalg.norm(r.moment)), force=r.force.tolist(),
-                                   moment=r.moment.tolist(), links=int(len(r.links)))
-    outputs = {}
-    if write and spec.outputs.get("vtk"):
-        from ..solid.export import write_vtk3d
-        files = write_vtk3d(spec.outputs["vtk"], problem, sol, tess)
-        outputs["vtk"] = [str(f) for f in files.values()]
+    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
+                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"],
+                     near_mechanism=spec.solver["near_mechanism"])
+    stages.times["assemble"] = sol.info["assemble_time"]
+    stages.times["solve"] -= sol.info["assemble_time"]
+
+    def post():
+        sigma = particle_stress(problem, sol)
+        eps_v = contact_forces(problem, sol.vector).eps_v
+        sections = {}
+        for s in spec.sections:
+            r = section_resultant(problem, sol, s["point"], s["normal"])
+            nrm = s["normal"] / np.linalg.norm(s["normal"])
+            N_ = float(r.force @ nrm)
+            sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
+                                       M=float(np.linalg.norm(r.moment)),
+                                       force=r.force.tolist(), moment=r.moment.tolist(),
+                                       normal=nrm.tolist(), links=int(len(r.links)))
+        return sigma, eps_v, sections
+    sigma, eps_v, sections = stages.run("post", post)
+
+    def recover():
+        rec = recovery.recover(problem, sol, sigma)
+        surface = recovery.surface_stress(problem, rec)
+        return rec, surface, recovery.summary_block(problem, rec, surface)
+    rec, surface, readable = stages.run("recover", recover)
     N = model.n_particles
     summary = dict(scene=spec.title, source=spec.source, mode=f"3d ({spec.kind})",
                    particles=N, links=model.n_links, free_faces=model.n_faces,
                    dofs=model.n_dofs,
                    regions={name: int(np.sum(model.region == k))
                             for k, name in enumerate(model.region_names)},
-                   solver=spec.solver["type"], residual=sol.info["relative_residual"],
+                   solver=sol.info["solver"], residual=sol.info["relative_residual"],
                    iterations=sol.info.get("iterations"),
                    max_displacement=float(np.linalg.norm(sol.u, axis=1).max()),
                    max_rotation=float(np.linalg.norm(sol.theta, axis=1).max()),
-                   sections=sections, outputs=outputs, times=dict(stages.times),
-                   warning=msg)
-    return SolidResult(summary, problem, sol, tess)
+                   sections=sections, outputs={}, times={}, **readable)
+    if msg:
+        summary["note"] = msg
+    result = SceneResult(
+        seeds=model.x, region=model.region, region_names=tuple(model.region_names), u=sol.u,
+        theta=sol.theta, stress=sigma, stress_components=VOIGT, volume=model.V, area=None,
+        eps_v=eps_v, cell_offsets=None, cell_vertices=None, summary=summary, problem=problem,
+        solution=sol, spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))
+    if write:
+        stages.run("write", write_outputs, result, spec)
+    summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
+                                                     "assemble", "solve", "post", "recover",
+                                                     "write") if k in stages.times}
+    return result
 
 
 def apply_solid(problem, spec: SolidSpec):
-    """The scene's conditions and loads on a :class:`~dem_static.solid.Problem3D`."""
+    """The scene's conditions and loads on a 3D :class:`~dem_static.Problem`."""
     m = problem.model
     for bc in spec.bcs:
         kind, tag = bc["type"], bc["tag"]
@@ -381,11 +417,7 @@ def apply_solid(problem, spec: SolidSpec):
         if bc["type"] == "pressure":
             p = bc["p"]
             if p == "balance":
-                f = problem.faces(bc["tag"])
-                n = m.face_n[f]
-                total = problem.loads.reshape(-1, 6)[:, :3].sum(0)
-                area_n = (m.face_S[f, None] * n).sum(0)        # pressure p gives -p area_n
-                p = float(total @ area_n / (area_n @ area_n)) if area_n @ area_n > 0 else 0.0
+                p = problem.balancing_pressure(bc["tag"])
             problem.pressure(bc["tag"], p)
     for c in spec.constraints:
         k = c["particle"]
@@ -395,23 +427,3 @@ def apply_solid(problem, spec: SolidSpec):
             raise SceneError(f"constraints: particle {k} out of range [0, {m.n_particles})")
         for dof, v in c["dofs"].items():
             problem.fix(k, dof, v)
-
-
-def format_solid_summary(s: dict) -> str:
-    lines = [f"scene {s['scene']} ({s['mode']}) from {s['source']}",
-             f"  particles {s['particles']}, links {s['links']}, free faces {s['free_faces']}, "
-             f"DOFs {s['dofs']}",
-             f"  solver {s['solver']}: relative residual {s['residual']:.2e}, iterations "
-             f"{s['iterations']}",
-             f"  max |u| {s['max_displacement']:.6e} m, max |theta| {s['max_rotation']:.6e} rad"]
-    for name, r in s["sections"].items():
-        f, mo = r["force"], r["moment"]
-        lines.append(f"  section {name} ({r['links']} links, force on the back side): F = "
-                     f"[{f[0]:.6g}, {f[1]:.6g}, {f[2]:.6g}] N, M = [{mo[0]:.6g}, {mo[1]:.6g}, "
-                     f"{mo[2]:.6g}] N m")
-    if s.get("warning"):
-        lines.append(f"  note: {s['warning']}")
-    lines.append("  times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in s["times"].items()))
-    for key, files in s.get("outputs", {}).items():
-        lines.append(f"  wrote {key}: " + ", ".join(files))
-    return "\n".join(lines)

@@ -60,7 +60,13 @@ def write_outputs(result: SceneResult, spec) -> None:
     """Every output file of the scene, all or nothing (one :func:`atomic_write_many`)."""
     out = spec.outputs
     written, writers = {}, {}
-    if out.get("vtk"):
+    if out.get("vtk") and result.problem.model.dim == 3:
+        from ..solid.export import vtk_writers3d
+        files, w = vtk_writers3d(out["vtk"], result.problem, result.solution,
+                                 links=out["links"], recovery=result.recovery)
+        written["vtk"] = [str(p) for p in files.values()]
+        writers.update(w)
+    elif out.get("vtk"):
         files, w = vtk_writers(out["vtk"], result.problem, result.solution, links=out["links"],
                                revolve=out["revolve"], recovery=result.recovery)
         written["vtk"] = [str(p) for p in files.values()]
@@ -102,8 +108,15 @@ def format_summary(summary: dict) -> str:
              f"  max |u| {s['max_displacement']:.6e} m, max |theta| {s['max_rotation']:.6e} rad"]
     unit = " per radian" if axi else ""
     for name, r in s["sections"].items():
-        lines.append(f"  section {name} ({r['links']} links, forces on the chosen side{unit}): "
+        solid = isinstance(r.get("moment"), list)         # 3D: also the vectors
+        side = "force on the back side from the front" if solid else \
+            f"forces on the chosen side{unit}"
+        lines.append(f"  section {name} ({r['links']} links, {side}): "
                      f"N = {r['N']:.6g} N, Q = {r['Q']:.6g} N, M = {r['M']:.6g} N m")
+        if solid:
+            f, mo = r["force"], r["moment"]
+            lines.append(f"    F = [{f[0]:.6g}, {f[1]:.6g}, {f[2]:.6g}] N, "
+                         f"M = [{mo[0]:.6g}, {mo[1]:.6g}, {mo[2]:.6g}] N m")
         if "per_length" in r:
             p = r["per_length"]
             lines.append(f"    per unit length at r = {p['r']:g} m: N = {p['N']:.6g} N/m, "
@@ -115,6 +128,8 @@ def format_summary(summary: dict) -> str:
                 lines.append(f"    {what}: |dN| = {e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, "
                              f"|dM| = {e['M']:.3g} N m")
     lines += readable_lines(s)
+    if s.get("note"):
+        lines.append(f"  note: {s['note']}")
     if "adapt" in s:
         lines.append("  adapt: " + s["adapt"]["message"])
     t = s["times"]
@@ -131,12 +146,14 @@ def readable_lines(s: dict) -> list:
         for key, label in (("von_mises", "von Mises"), ("max_principal", "max principal")):
             v = s["recovered"][key]
             where = "surface" if v["surface"] else "particle"
-            lines.append(f"  recovered {label} stress {v['value']:.6g} Pa at ({v['at'][0]:.6g}, "
-                         f"{v['at'][1]:.6g}) ({where}, particle {v['particle']})")
+            at = ", ".join(f"{c:.6g}" for c in v["at"])
+            lines.append(f"  recovered {label} stress {v['value']:.6g} Pa at ({at}) ({where}, "
+                         f"particle {v['particle']})")
     if "error" in s:
         e = s["error"]
         regions = ", ".join(f"{k} {100 * v['relative']:.3g} %" for k, v in e["regions"].items())
+        at = ", ".join(f"{c:.6g}" for c in e["worst_at"])
         lines.append(f"  error estimate (ZZ, energy norm): {e['percent']:.3g} % of the recovered "
                      f"stress energy norm ({regions}); largest indicator at particle "
-                     f"{e['worst_particle']} ({e['worst_at'][0]:.6g}, {e['worst_at'][1]:.6g})")
+                     f"{e['worst_particle']} ({at})")
     return lines

@@ -1,8 +1,11 @@
-"""Detection of the rigid-body modes (3 translations, 3 rotations per connected component)
-that the walls and point constraints leave free. The links give a rigid motion exactly zero
-energy, so a mode is free iff the walls and point constraints give it none: the 6x6 block
-R^T (K_walls + P) R of each component (P a penalty on the fixed DOFs) is compared with the
-mode Gram matrix (theta measured as a length h theta), vectorised over the components."""
+"""The 3D rigid-body modes (3 translations, 3 rotations per connected component): those the
+walls and point constraints leave free, and the rigid part of a solution (for the
+near-mechanism test of :mod:`dem_static.constraints`, which calls these for 3D models).
+
+The links give a rigid motion exactly zero energy, so a mode is free iff the walls and point
+constraints give it none: the 6x6 block R^T (K_walls + P) R of each component (P a penalty
+on the fixed DOFs) is compared with the mode Gram matrix (theta measured as a length h
+theta), vectorised over the components."""
 
 from __future__ import annotations
 
@@ -10,10 +13,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from dem_static.errors import UnconstrainedModelError
-
 from dem_static.laws.solid import wall_energy
-from .model import NDOF
+from dem_static.laws.solid_operators import NDOF, rigid_modes_3d
 
 _REL_TOL = 1e-12
 _ABS_TOL = 1e-14
@@ -21,26 +22,67 @@ _ABS_TOL = 1e-14
 
 def rigid_modes(model, centre=None):
     """The six rigid modes (6N x 6) of the whole model: u = t + w x (x - centre), theta = w
-    (translations along x, y, z; rotations about x, y, z through ``centre``)."""
-    x = model.x - (model.x.mean(0) if centre is None else centre)
-    N = model.n_particles
-    R = np.zeros((N, 6, 6))
-    for a in range(3):
-        R[:, a, a] = 1.0
-        e = np.zeros(3)
-        e[a] = 1.0
-        R[:, :3, 3 + a] = np.cross(e, x)
-        R[:, 3 + a, 3 + a] = 1.0
-    return R.reshape(NDOF * N, 6)
+    (translations along x, y, z; rotations about x, y, z through ``centre``, default the
+    mean seed)."""
+    return rigid_modes_3d(model.x, model.x.mean(0) if centre is None else centre)
 
 
-def free_rigid_modes(problem) -> list[str]:
-    m = problem.model
+def _components(m):
     N = m.n_particles
     adj = sp.coo_matrix((np.ones(m.n_links), (m.link_i, m.link_j)), shape=(N, N))
     n_comp, comp = connected_components(adj, directed=False)
     count = np.bincount(comp, minlength=n_comp).astype(float)
     centre = np.stack([np.bincount(comp, m.x[:, k], n_comp) for k in range(3)], 1) / count[:, None]
+    return n_comp, comp, count, centre
+
+
+def _inertia(comp, n_comp, arm, h):
+    """Per component: sum (|arm|^2 + h^2) I - arm arm^T (the rotation block of the Gram
+    matrix of the modes with theta measured as a length h theta), (n_comp, 3, 3)."""
+    return (np.bincount(comp, np.sum(arm**2, 1) + h**2, n_comp)[:, None, None] * np.eye(3)
+            - np.stack([np.stack([np.bincount(comp, arm[:, a] * arm[:, b], n_comp)
+                                  for b in range(3)], -1) for a in range(3)], -2))
+
+
+def rigid_part_3d(model, x):
+    """The rigid motion of each connected component closest to ``x`` (6N,) in the metric
+    |u|^2 + h^2 |theta|^2 per particle: (r (6N,), coefficients (n_comp, 6) of (t, w) for
+    u = t + w x (x - centroid), theta = w, the component of each particle). With centred
+    arms the normal equations split: t = mean u, J w = sum(arm x u + h^2 theta)."""
+    m = model
+    n_comp, comp, count, centre = _components(m)
+    X = np.asarray(x, float).reshape(-1, NDOF)
+    arm = m.x - centre[comp]
+    h2 = m.cell_size ** 2
+    t = np.stack([np.bincount(comp, X[:, k], n_comp) for k in range(3)], 1) / count[:, None]
+    rhs = np.cross(arm, X[:, :3]) + h2[:, None] * X[:, 3:]
+    rhs = np.stack([np.bincount(comp, rhs[:, k], n_comp) for k in range(3)], 1)
+    w = np.linalg.solve(_inertia(comp, n_comp, arm, m.cell_size), rhs[:, :, None])[:, :, 0]
+    r = np.concatenate([t[comp] + np.cross(w[comp], arm), w[comp]], axis=1)
+    return r.ravel(), np.concatenate([t, w], axis=1), comp
+
+
+def mode_name_3d(t, w, centre, arm) -> str:
+    """"rotation about the axis (a, b, c) through (x, y, z)" when the rotation moves the
+    component (of rms radius ``arm``) more than half as much as the translation, else
+    "translation along (a, b, c)" (4 significant digits)."""
+    t, w = np.asarray(t, float), np.asarray(w, float)
+    if np.linalg.norm(w) * arm > 0.5 * np.linalg.norm(t):
+        axis = np.round(w / np.linalg.norm(w), 12) + 0.0
+        p = centre + np.cross(w, t) / (w @ w)
+        p = np.where(np.abs(p) < 1e-3 * arm, 0.0, p) + 0.0     # round-off off the origin
+        return (f"rotation about the axis ({axis[0]:.4g}, {axis[1]:.4g}, {axis[2]:.4g}) "
+                f"through ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})")
+    d = np.round(t / np.linalg.norm(t), 12) + 0.0
+    return f"translation along ({d[0]:.4g}, {d[1]:.4g}, {d[2]:.4g})"
+
+
+def free_rigid_modes_3d(problem) -> list[str]:
+    """Descriptions of the free rigid modes of a 3D problem (empty when it is constrained):
+    "translation along (1, 0, 0)", "rotation about the axis (0, 0, 1) through (x, y, z)"."""
+    m = problem.model
+    N = m.n_particles
+    n_comp, comp, count, centre = _components(m)
     arm = m.x - centre[comp]
     h = m.cell_size
     p = np.arange(N)
@@ -68,9 +110,7 @@ def free_rigid_modes(problem) -> list[str]:
     np.add.at(blocks, (M.row // 6, M.row % 6, M.col % 6), M.data)
     gram = np.zeros((n_comp, 6, 6))
     gram[:, :3, :3] = count[:, None, None] * np.eye(3)
-    inertia = (np.bincount(comp, np.sum(arm**2, 1) + h**2, n_comp)[:, None, None] * np.eye(3)
-               - np.stack([np.stack([np.bincount(comp, arm[:, a] * arm[:, b], n_comp)
-                                     for b in range(3)], -1) for a in range(3)], -2))
+    inertia = _inertia(comp, n_comp, arm, h)
     gram[:, 3:, 3:] = inertia
     Lg = np.linalg.cholesky(gram)
     Li = np.linalg.inv(Lg)
@@ -94,12 +134,3 @@ def _describe(v, centre, scale):
     p = centre + np.cross(w, t) / (w @ w)
     return (f"rotation about the axis ({axis[0]:.3g}, {axis[1]:.3g}, {axis[2]:.3g}) through "
             f"({p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g})")
-
-
-def check_constrained(problem) -> None:
-    """Raise UnconstrainedModelError naming the free rigid modes, if any."""
-    modes = free_rigid_modes(problem)
-    if modes:
-        raise UnconstrainedModelError(
-            f"the boundary conditions leave {len(modes)} free rigid mode(s): "
-            + "; ".join(modes) + " (add walls, rollers, symmetry planes or Problem3D.fix)")

@@ -4,16 +4,22 @@
 data ``particle_id``, ``region``, ``displacement`` (3), ``rotation`` (3), ``stress`` (6,
 order sxx syy szz syz sxz sxy) and each component, ``volumetric_strain``, ``volume``; point
 data ``displacement``: the particle's rigid motion at its vertices (Warp By Vector draws the
-deformed particles). ``out.links.vtu`` (``links=True``): lines between seeds with
-``force`` (on i from j), ``normal_force`` (tension positive) and ``moment``.
+deformed particles). With a recovered field (``recovery=``, :mod:`dem_static.recovery`;
+scene runs pass it) also ``recovered_stress`` (6), ``recovered_sxx ...`` and
+``error_indicator`` (eta_i^2), and ``out.faces.vtu``: the free faces as polygons with
+``face_id``, ``cell``, ``tag``, ``normal``, ``surface_stress`` (6) and ``surface_sxx ...``
+(the recovered stress with sigma n = t imposed). ``out.links.vtu`` (``links=True``): lines
+between seeds with ``force`` (on i from j), ``normal_force`` (tension positive) and
+``moment``. The names are those of the 2D export (:mod:`dem_static.export`).
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from dem_static.export import atomic_write_many
 
 from .post import VOIGT, particle_stress, volumetric_strain
 
@@ -44,12 +50,13 @@ def polyhedron_cells(tess):
     return points, cells, np.repeat(owner, cnt)
 
 
-def particle_grid(problem, solution, tess=None):
+def particle_grid(problem, solution, tess=None, recovery=None):
+    """The particles as polyhedra with their fields (module doc)."""
     import pyvista as pv
 
-    tess = problem.tessellation if tess is None else tess
+    tess = problem.model.tessellation if tess is None else tess
     if tess is None or tess.n_cells != problem.model.n_particles:
-        raise ValueError("particle_grid needs the problem's Tessellation3D (tess=...)")
+        raise ValueError("particle_grid needs the model's Tessellation3D (tess=...)")
     m = problem.model
     points, cells, vowner = polyhedron_cells(tess)
     grid = pv.UnstructuredGrid(cells, np.full(tess.n_cells, pv.CellType.POLYHEDRON, np.uint8),
@@ -64,12 +71,48 @@ def particle_grid(problem, solution, tess=None):
         grid.cell_data[name] = sigma[:, k]
     grid.cell_data["volumetric_strain"] = volumetric_strain(problem, solution)
     grid.cell_data["volume"] = m.V
+    if recovery is not None:
+        grid.cell_data["recovered_stress"] = recovery.stress
+        for k, name in enumerate(VOIGT):
+            grid.cell_data[f"recovered_{name}"] = recovery.stress[:, k]
+        grid.cell_data["error_indicator"] = recovery.indicator
     grid.point_data["displacement"] = (solution.u[vowner]
                                        + np.cross(solution.theta[vowner], points - m.x[vowner]))
     return grid
 
 
+def face_grid(problem, recovery, tess=None):
+    """The free faces as polygons with the surface stress (module doc)."""
+    import pyvista as pv
+
+    from dem_static.recovery import surface_stress
+
+    m = problem.model
+    tess = m.tessellation if tess is None else tess
+    off = np.asarray(tess.poly_offsets)
+    poly = tess.n_links + np.arange(m.n_faces)
+    cnt = np.diff(off)[poly]
+    start = np.r_[0, np.cumsum(cnt)[:-1]]                 # of each polygon's vertex copies
+    local = np.arange(cnt.sum()) - np.repeat(start, cnt)
+    points = np.asarray(tess.poly_points)[np.repeat(off[poly], cnt) + local]
+    faces = np.empty(int(cnt.sum() + len(cnt)), np.int64)  # [n, ids...] per polygon
+    head = start + np.arange(len(cnt))
+    faces[head] = cnt
+    faces[np.repeat(head + 1, cnt) + local] = np.arange(cnt.sum())
+    grid = pv.PolyData(points, faces=faces)
+    s = surface_stress(problem, recovery)
+    grid.cell_data["face_id"] = np.arange(m.n_faces)
+    grid.cell_data["cell"] = m.face_cell
+    grid.cell_data["tag"] = m.face_tag
+    grid.cell_data["normal"] = m.face_n
+    grid.cell_data["surface_stress"] = s
+    for k, name in enumerate(VOIGT):
+        grid.cell_data[f"surface_{name}"] = s[:, k]
+    return pv.UnstructuredGrid(grid)
+
+
 def link_grid(problem, solution):
+    """The links as lines between the seeds with their forces (module doc)."""
     import pyvista as pv
 
     from .forces import contact_forces
@@ -85,27 +128,38 @@ def link_grid(problem, solution):
     return grid
 
 
-def write_vtk3d(path, problem, solution, tess=None, links=True):
-    """Write ``path`` (.vtu) and ``path.links.vtu``; all or nothing (temporary files, then
-    os.replace). Returns {"particles": path, "links": ...}."""
+def vtk_files3d(path, links=True, faces=False) -> dict:
+    """The files of :func:`write_vtk3d`: {"particles": path, "links": ..., "faces": ...}."""
     path = Path(path)
     if path.suffix != ".vtu":
         raise ValueError(f"3D VTK output must end in .vtu, got {str(path)!r}")
     files = {"particles": path}
-    grids = {"particles": particle_grid(problem, solution, tess)}
     if links:
         files["links"] = path.with_name(f"{path.stem}.links.vtu")
+    if faces:
+        files["faces"] = path.with_name(f"{path.stem}.faces.vtu")
+    return files
+
+
+def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None):
+    """The grids of :func:`write_vtk3d`, built but not written: (files, {path:
+    writer(tmp)}) for :func:`dem_static.export.atomic_write_many` (so that the ``.npz``
+    joins the same all-or-nothing write)."""
+    files = vtk_files3d(path, links, faces=recovery is not None)
+    grids = {"particles": particle_grid(problem, solution, tess, recovery)}
+    if links:
         grids["links"] = link_grid(problem, solution)
-    temps = {k: path.with_name(f".{files[k].stem}.tmp{os.getpid()}.vtu") for k in files}
-    try:
-        for k, g in grids.items():
-            g.save(str(temps[k]), binary=True)
-        for k in files:
-            os.replace(temps[k], files[k])
-    finally:
-        for t in temps.values():
-            if t.exists():
-                t.unlink()
+    if recovery is not None:
+        grids["faces"] = face_grid(problem, recovery, tess)
+    return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))
+                   for k, g in grids.items()}
+
+
+def write_vtk3d(path, problem, solution, tess=None, links=True, recovery=None):
+    """Write ``path`` (.vtu), ``path.links.vtu`` and with ``recovery`` ``path.faces.vtu``;
+    all or nothing (temporary files, then os.replace). Returns {"particles": path, ...}."""
+    files, writers = vtk_writers3d(path, problem, solution, tess, links, recovery)
+    atomic_write_many(writers)
     return files
 
 

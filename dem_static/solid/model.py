@@ -65,6 +65,11 @@ class Model3D:
     centroid: np.ndarray | None = None   # (N, 3) cell centroids
     volumetric: str = "consistent"       # "consistent" (S1-S6) or "seed" (eqs. 3D-8..13)
     cons: object = None                  # ConsistentGeometry3D of the consistent law
+    tessellation: object = None          # the Tessellation3D (its polyhedra, for VTK)
+
+    dim = 3                 # the 2D model (dem_static.model.Model) has 2
+    mode = "3d"
+    axisymmetric = False
 
     @property
     def n_particles(self) -> int:
@@ -85,6 +90,17 @@ class Model3D:
     @property
     def cell_size(self) -> np.ndarray:
         return np.cbrt(self.V)
+
+    @property
+    def weight_area(self) -> np.ndarray:
+        """The cell volumes V_i: what a body force b gives the particle, b V_i (the 2D
+        model's name, there the w-weighted area)."""
+        return self.V
+
+    @property
+    def weight_centroid(self) -> np.ndarray:
+        """The cell centroids (N, 3), where a body force acts (the seeds when unknown)."""
+        return self.x if self.centroid is None else self.centroid
 
 
 VOLUMETRIC = ("consistent", "seed")
@@ -141,7 +157,8 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0, volumetric="consistent
         face_n=np.asarray(tess.face_normal, float), face_S=face_S, face_h=face_h,
         face_volume=face_h * face_S / DIM, k_wall=K_s[face_cell] * face_S / face_h,
         centroid=(None if getattr(tess, "centroid", None) is None
-                  else np.asarray(tess.centroid, float)), volumetric=volumetric)
+                  else np.asarray(tess.centroid, float)), volumetric=volumetric,
+        tessellation=tess)
     if volumetric == "consistent":
         from dem_static.laws.solid_consistent import build_geometry
         m.cons = build_geometry(x, i, j, n, D, m.c, S)

@@ -16,6 +16,10 @@ matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
 ``solver="auto"`` (the default) picks one of them from the predicted cost
 (:func:`choose`, measured in docs/solvers.md). Adding a backend is adding a module and its
 name to :data:`BACKENDS`.
+
+2D and 3D models go through the same :func:`solve` and :class:`Solution`: the assembled
+backends receive a :class:`FreeSystem` with 3x3 or 6x6 blocks (``block_size``) and the
+model's rigid modes (:func:`near_nullspace`); ``relax`` is 2D only.
 """
 
 from __future__ import annotations
@@ -47,9 +51,16 @@ COST = dict(direct=dict(c=1.0e-6, v=8.0),
             amg=dict(o=0.8, c=5.2e-5, t=30.0, v=2.1))
 
 
+# 3D (python3 -m verification.bench_auto3d: cubic boxes and the Girkmann wedge): direct
+# c N w^3 (nested dissection of a cube of n^3 cells, w = n/2: N^2; a slab one cell thick: N),
+# amg c N.
+COST_3D = dict(direct=dict(c=1.3e-5), amg=dict(c=6.0e-4))
+
+
 @dataclass(eq=False)
 class Solution:
-    """Displacements u (N, 2) in m, rotations theta (N,) in rad, and solver info."""
+    """Displacements u (N, d) in m, rotations theta in rad ((N,) in 2D, (N, 3) in 3D), and
+    solver info."""
 
     u: np.ndarray
     theta: np.ndarray
@@ -57,7 +68,8 @@ class Solution:
 
     @property
     def vector(self) -> np.ndarray:
-        """The DOF vector (3N,): u_x, u_y, theta per particle."""
+        """The DOF vector (3N or 6N,): u_x, u_y, theta (2D) or u_x, u_y, u_z, theta_x,
+        theta_y, theta_z (3D) per particle."""
         return np.column_stack([self.u, self.theta]).ravel()
 
 
@@ -70,8 +82,12 @@ def backend(name: str):
 
 def width(model) -> float:
     """Particles across the model's narrowest dimension: 2 N / (free faces), at most
-    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N))."""
+    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N)).
+    3D: 3 N / (free faces), at most N^(1/3) (a cube of n^3 cells has 6 n^2 free faces: n/2;
+    a wedge one cell thick, both planes free faces: 1.5)."""
     N = model.n_particles
+    if model.dim == 3:
+        return float(min(np.cbrt(N), 3.0 * N / max(model.n_faces, 1)))
     return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
 
 
@@ -85,6 +101,10 @@ def predicted_costs(model) -> dict:
     True
     """
     N = float(model.n_particles)
+    if model.dim == 3:
+        d, a = COST_3D["direct"], COST_3D["amg"]
+        w = max(width(model), 1.0)
+        return dict(direct=d["c"] * N * w ** 3, pardiso=d["c"] * N * w ** 3, amg=a["c"] * N)
     w = max(width(model), 1.0)
     vol = bool(np.any(model.lam != 0))
     d, p, a = COST["direct"], COST["pardiso"], COST["amg"]
@@ -113,6 +133,7 @@ def choose(model) -> str:
 
 
 def _fits(model, solver) -> bool:
+    """True when ``solver`` passes the memory check on ``model``."""
     try:
         check_memory(model.n_particles, model.mode, solver)
     except MemoryError:
@@ -127,9 +148,10 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     Parameters
     ----------
     problem : Problem
+        Of a 2D or a 3D model (the same call: the backends get 3x3 or 6x6 blocks).
     solver : {"auto", "direct", "pardiso", "amg", "relax", "petsc"}
         "auto" (default): :func:`choose` (the cheapest predicted assembled backend);
-        ``info["solver"]`` says which ran.
+        ``info["solver"]`` says which ran. ``relax`` is 2D only.
     tol : float, optional
         Relative residual of the preconditioned CG (``amg``, default 1e-10) or of the dynamic
         relaxation (``relax``, default 1e-8: its residual floor from round-off is near 1e-10;
@@ -143,8 +165,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     **options
         Keywords of the backend: ``direct``: of ``scipy.sparse.linalg.splu`` (default
         :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``;
-        every other keyword goes to ``pyamg.smoothed_aggregation_solver``); ``relax``: see
-        :func:`.relax.run`.
+        every other keyword goes to ``pyamg.smoothed_aggregation_solver``; thin 3D shells:
+        ``**amg.SHELL``); ``relax``: see :func:`.relax.run`.
 
     Returns
     -------
@@ -159,6 +181,9 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     if solver == AUTO:
         solver = choose(model)
     module = backend(solver)
+    if model.dim == 3 and not module.ASSEMBLED:
+        raise ValueError(f"solver {solver!r} is 2D only; a 3D model takes auto, direct, "
+                         "pardiso, amg or petsc")
     tol = module.DEFAULT_TOL if tol is None else tol
     check_memory(model.n_particles, model.mode,
                  solver if solver in ("direct", "pardiso") else "amg")
@@ -176,6 +201,7 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         x = system.expand(x_free)
         info.update(system.residual_info(x), assemble_time=asm.time)
         check_near_mechanism(problem, asm.K, x, asm.f_loads, near_mechanism)
-    info["solver"] = solver
-    X = x.reshape(-1, 3)
-    return Solution(X[:, :2].copy(), X[:, 2].copy(), info)
+    info.update(solver=solver, n_dofs=int(x.size))
+    d = model.dim
+    X = x.reshape(-1, 3 if d == 2 else 6)
+    return Solution(X[:, :d].copy(), (X[:, 2] if d == 2 else X[:, 3:]).copy(), info)

@@ -23,6 +23,12 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
 direction: fewer iterations on thin shells at 4-8 times the operator complexity.
+
+3D models (6x6 blocks, the six rigid modes) start from :data:`DEFAULTS_3D`: strength theta
+0 for solid bodies (cubic box of 1e5 particles: 22 iterations; theta 0.1 gave 89 at 1.6e5)
+and a coarse solve of 600 block rows. Thin shells want the 2D settings (:data:`SHELL`:
+theta 0.1, coarse 300): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400
+iterations without converging, theta 0.1 converged in 25 (round-off stop).
 """
 
 from __future__ import annotations
@@ -44,13 +50,16 @@ DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
                 presmoother=("gauss_seidel", {"sweep": "symmetric"}),
                 postsmoother=("gauss_seidel", {"sweep": "symmetric"}),
                 max_coarse=300, coarse_solver="splu")
+SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
+DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600}
 
 
 def run(system, tol=1e-10, maxiter=None, **options):
     """Solve K_ff x_f = b_f by CG preconditioned with smoothed-aggregation AMG.
 
-    The hierarchy is built on the full 3x3-block matrix with the held DOFs replaced by
-    identity rows (so the blocks stay whole), equilibrated to a unit diagonal.
+    The hierarchy is built on the full block matrix (3x3 blocks in 2D, 6x6 in 3D:
+    ``system.block_size``) with the held DOFs replaced by identity rows (so the blocks stay
+    whole), equilibrated to a unit diagonal.
 
     Parameters
     ----------
@@ -64,7 +73,8 @@ def run(system, tol=1e-10, maxiter=None, **options):
     **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
         ("V", "W", "F"; default "V"); every other key goes to
-        ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS`.
+        ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS` (3D:
+        :data:`DEFAULTS_3D`; ``**SHELL`` for thin shells).
 
     Returns
     -------
@@ -83,7 +93,8 @@ def run(system, tol=1e-10, maxiter=None, **options):
 
     K, b, free = system.K, system.b, system.free
     tol = DEFAULT_TOL if tol is None else tol
-    opts = {**DEFAULTS, **options}
+    block = int(getattr(system, "block_size", 3))
+    opts = {**(DEFAULTS_3D if block == 6 else DEFAULTS), **options}
     nullspace = opts.pop("nullspace", "rigid")
     cycle = opts.pop("cycle", "V")
     if opts.pop("accel", "cg") != "cg":
@@ -91,7 +102,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
     maxiter = 1000 if maxiter is None else int(maxiter)
     free = np.asarray(free, bool)
     start = time.perf_counter()
-    A, d = _equilibrated(K, free)
+    A, d = _equilibrated(K, free, block)
     B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
          else np.asarray(nullspace, float))
     B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs carry none
@@ -109,14 +120,17 @@ def run(system, tol=1e-10, maxiter=None, **options):
     if not (status and np.all(np.isfinite(y))):
         raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
                           f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
-                          "solver='direct', a larger maxiter, or nullspace='quadratic'")
+                          "solver='direct', a larger maxiter, or "
+                          + ("nullspace='quadratic'" if block == 3 else
+                             "the thin-shell options **dem_static.solvers.amg.SHELL"))
     return (y / d)[free], info
 
 
-def _equilibrated(K, free):
+def _equilibrated(K, free, block=3):
     """A = D^-1/2 K~ D^-1/2 with K~ = K on the free DOFs and the identity on the fixed ones;
-    returns (A in BSR 3 x 3 when K's size allows, else CSR; d = diag(K~)^1/2). One copy of
-    K's values: the rows and columns of held DOFs are zeroed in it, not sliced out."""
+    returns (A in BSR ``block`` x ``block`` when K's size allows, else CSR; d =
+    diag(K~)^1/2). One copy of K's values: the rows and columns of held DOFs are zeroed in
+    it, not sliced out."""
     K = K.tocsr()
     n = K.shape[0]
     diag = K.diagonal()
@@ -135,8 +149,8 @@ def _equilibrated(K, free):
     del data
     if not K.has_sorted_indices:
         A.sort_indices()
-    if n % 3 == 0:
-        A = A.tobsr(blocksize=(3, 3))
+    if n % block == 0:
+        A = A.tobsr(blocksize=(block, block))
     return A, d
 
 

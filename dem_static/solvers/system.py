@@ -1,8 +1,9 @@
 """The linear system a solver backend receives: K u = f with the point constraints moved over.
 
 K_ff u_f = b_f, b = f - K x0, with x0 the prescribed DOF values (zero elsewhere) and ``free``
-the mask of unknown DOFs. Backends that want the block structure (3 DOFs per particle) get
-the full K and the mask; others take :attr:`FreeSystem.K_ff`, :attr:`FreeSystem.b_f`.
+the mask of unknown DOFs. Backends that want the block structure (3 DOFs per particle in 2D,
+6 in 3D: :attr:`FreeSystem.block_size`) get the full K and the mask; others take
+:attr:`FreeSystem.K_ff`, :attr:`FreeSystem.b_f`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+
+from ..laws.solid_operators import rigid_modes_3d
 
 NULLSPACES = ("rigid", "quadratic")
 
@@ -32,7 +35,7 @@ class FreeSystem:
     @classmethod
     def from_assembled(cls, asm, model) -> "FreeSystem":
         K, b, free, x0 = asm.free_system()
-        return cls(K, b, free, x0, model, asm.f)
+        return cls(K, b, free, x0, model, asm.f, block_size=3 if model.dim == 2 else 6)
 
     @cached_property
     def K_ff(self) -> sp.csr_matrix:
@@ -72,7 +75,8 @@ def frobenius_free(K, free) -> float:
 
 
 def near_nullspace(model, kind="rigid") -> np.ndarray:
-    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta).
+    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta); of a 3D model the
+    six rigid modes (6N x 6, ``rigid`` only: :func:`rigid_modes_3d`).
 
     ``rigid``: x-, y-translation and the in-plane rotation about the centroid (k = 3).
     ``quadratic``: also the three uniform strains and the six quadratic displacement fields
@@ -89,6 +93,11 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
     """
     if kind not in NULLSPACES:
         raise ValueError(f"unknown near-nullspace {kind!r}; choose one of {list(NULLSPACES)}")
+    if model.dim == 3:
+        if kind != "rigid":
+            raise ValueError(f"near-nullspace {kind!r} is 2D only; 3D models have 'rigid'")
+        length = float(np.ptp(model.x, axis=0).max()) or 1.0
+        return rigid_modes_3d(model.x, model.x.mean(axis=0), length)
     centre = model.x.mean(axis=0)
     length = float(np.ptp(model.x, axis=0).max()) or 1.0
     X, Y = ((model.x - centre) / length).T
@@ -101,3 +110,4 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
                    (Y * Y, zero, -Y / length), (zero, X * X, X / length),
                    (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
     return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+
