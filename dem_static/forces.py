@@ -134,8 +134,13 @@ def _consistent_forces(model, walls, u, delta, wall, gap) -> ContactForces:
 def internal_forces(problem_or_model, u) -> np.ndarray:
     """Internal force vector f_int(u) (N, 3): minus the forces and torques the links, walls
     and hoop terms exert on each particle. At equilibrium f_int(u) = external loads, and
-    f_int(u) = K u - f_walls with the assembled stiffness and wall load.
+    f_int(u) = K u - f_walls with the assembled stiffness and wall load. A 3D problem or
+    model: (N, 6) of :func:`dem_static.solid.forces.internal_forces`.
     """
+    model = getattr(problem_or_model, "model", problem_or_model)
+    if model.dim == 3:
+        from .solid.forces import internal_forces as solid_forces
+        return solid_forces(problem_or_model, u)
     model, _ = _model_and_walls(problem_or_model)
     N = model.n_particles
     cf = contact_forces(problem_or_model, u)

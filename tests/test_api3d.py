@@ -46,6 +46,9 @@ def test_the_2d_entry_points_take_a_3d_model_with_every_assembled_backend():
     assert np.array_equal(ref.vector.reshape(-1, 6)[:, 3:], ref.theta)
     assert ref.info["n_dofs"] == 6 * p.model.n_particles
     assert ref.info["relative_residual"] < 1e-10
+    from dem_static import internal_forces                     # the 2D entry point too
+    f_int = internal_forces(p, ref.vector)
+    assert np.abs(f_int.ravel() - p.loads).max() <= 1e-9 * np.abs(p.loads).max()
     for solver, options in (("amg", dict(tol=1e-12)), ("auto", {})):
         s = solve(p, solver, **options)
         assert s.info["solver"] in ("direct", "amg", "pardiso")
@@ -283,3 +286,19 @@ def test_girkmann_sector_bad_options_are_one_line_errors(extra, message, capsys)
     assert main(["girkmann", *COARSE, *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err
+
+
+def test_readme_3d_python_example(tmp_path, monkeypatch):
+    """The code block of README.md's "3D" section, run as it stands."""
+    from test_scene import readme_block
+    monkeypatch.chdir(tmp_path)
+    ns = {}
+    exec(compile(readme_block("\n## 3D\n"), "README.md", "exec"), ns)
+    for name in ("beam.vtu", "beam.links.vtu", "beam.faces.vtu"):
+        assert (tmp_path / name).exists()
+    sigma, s_mid = ns["sigma"], ns["s_mid"]
+    assert sigma.shape == (ns["problem"].model.n_particles, 6)
+    # the end shear 1e5 Pa x 0.01 m^2 = 1e3 N along +y bends the beam: at mid-span the moment
+    # is 500 N m and the face y = 0 is in tension, sigma_zz = M c / I = 500 * 0.05 /
+    # (0.1^4 / 12) = 3e6 Pa (measured 2.986e6)
+    assert s_mid[0, 2] == pytest.approx(3e6, rel=0.03)
