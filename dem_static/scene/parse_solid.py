@@ -329,8 +329,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from ..solid import build_model3d, contact_forces
     from ..solid.post import VOIGT, particle_stress, section_resultant
     from ..solvers import solve
-    from .results import SceneResult, write_outputs
-    from .run import recovered_arrays
+    from .results import SceneResult, recovered_arrays, write_outputs
 
     msg = reducible_warning(spec)
     if msg:

@@ -56,6 +56,13 @@ class SceneResult:
                   "face_cell", "face_centroid", "face_normal")
 
 
+def recovered_arrays(model, rec, surface) -> dict:
+    """The result arrays of the recovered field (also written to the ``.npz``)."""
+    return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
+                surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
+                face_normal=model.face_n)
+
+
 def write_outputs(result: SceneResult, spec) -> None:
     """Every output file of the scene, all or nothing (one :func:`atomic_write_many`)."""
     out = spec.outputs

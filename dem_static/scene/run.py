@@ -22,7 +22,7 @@ from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
 from ..solvers import solve
 from .parse import validate_scene
-from .results import SceneResult, write_outputs
+from .results import SceneResult, recovered_arrays, write_outputs
 from .spec import SceneSpec, load_scene
 
 
@@ -231,13 +231,6 @@ def recover_stresses(problem, sol, sigma, spec, sections):
     for name, e in est.items():
         sections[name]["estimate"] = e
     return rec, surface, readable
-
-
-def recovered_arrays(model, rec, surface) -> dict:
-    """The result arrays of the recovered field (also written to the ``.npz``)."""
-    return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
-                surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
-                face_normal=model.face_n)
 
 
 def select(problem, sel) -> np.ndarray:
