@@ -250,7 +250,7 @@ def test_a_3d_scene_that_is_really_2d_says_so_in_the_printed_summary():
                      {"tag": "back", "type": "symmetry"}, {"tag": "front", "type": "symmetry"}]}
     with pytest.warns(UserWarning):
         r = run_scene(scene, write=False)
-    assert 'note: <dict>: this 3D scene is a extrude' in format_summary(r.summary)
+    assert 'note: <dict>: this 3D scene is an extrusion' in format_summary(r.summary)
     assert 'mode = "plane_strain" on the 2D section' in format_summary(r.summary)
 
 
@@ -302,3 +302,14 @@ def test_readme_3d_python_example(tmp_path, monkeypatch):
     # is 500 N m and the face y = 0 is in tension, sigma_zz = M c / I = 500 * 0.05 /
     # (0.1^4 / 12) = 3e6 Pa (measured 2.986e6)
     assert s_mid[0, 2] == pytest.approx(3e6, rel=0.03)
+
+
+def test_auto_picks_superlu_for_a_thin_wedge_and_amg_for_a_compact_box():
+    """The 3D cost model (dem_static.solvers.COST_3D, measured by verification.bench_auto3d):
+    direct c N w^3 against amg c N, w = 3 N / (free faces)."""
+    from dem_static.gallery import girkmann as G
+    from dem_static.solvers import choose, width
+    wedge, _ = G.sector_problem(2.0, junction_size=0.02, size=0.1, layers=4)
+    assert width(wedge.model) < 2 and choose(wedge.model) == "direct"
+    cube = build_model3d(box((0, 0, 0), (1, 1, 1), Cubic(1 / 14)), Material(1.0, 0.3))
+    assert width(cube) == pytest.approx(7.0) and choose(cube) == "amg"

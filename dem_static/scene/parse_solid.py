@@ -311,7 +311,8 @@ def reducible_warning(spec: SolidSpec):
     if not all(any(bc["tag"] == c for bc in spec.bcs) for c in caps):
         return None
     mode = "plane_strain" if spec.kind == "extrude" else "axisymmetric"
-    return (f"{spec.source}: this 3D scene is a {spec.kind} with conditions that do not vary "
+    what = "an extrusion" if spec.kind == "extrude" else "a revolution"
+    return (f"{spec.source}: this 3D scene is {what} with conditions that do not vary "
             f"along the extra direction: mode = \"{mode}\" on the 2D section gives the same "
             "answer at a fraction of the cost")
 

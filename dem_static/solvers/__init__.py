@@ -51,10 +51,12 @@ COST = dict(direct=dict(c=1.0e-6, v=8.0),
             amg=dict(o=0.8, c=5.2e-5, t=30.0, v=2.1))
 
 
-# 3D (python3 -m verification.bench_auto3d: cubic boxes and the Girkmann wedge): direct
-# c N w^3 (nested dissection of a cube of n^3 cells, w = n/2: N^2; a slab one cell thick: N),
-# amg c N.
-COST_3D = dict(direct=dict(c=1.3e-5), amg=dict(c=6.0e-4))
+# 3D (python3 -m verification.bench_auto3d, medians of 3, docs/solid-scenes.md): direct
+# c N w^3 with w = 3 N / (free faces) (nested dissection of a cube of n^3 cells, w = n/2:
+# N^2; a slab one cell thick: N), amg c N. Cubic boxes 8^3 ... 14^3 (nu = 0.3): direct
+# 0.39, 1.17, 3.86, 11.8 s (c = 0.94e-5 ... 1.26e-5), amg 0.65, 0.38, 3.05, 5.85 s (c = 0.4e-3
+# ... 2.1e-3); the Girkmann wedge (1829 particles, w = 1.3): direct 0.28 s, amg 6.6 s.
+COST_3D = dict(direct=dict(c=1.1e-5), amg=dict(c=1.5e-3))
 
 
 @dataclass(eq=False)
