@@ -448,7 +448,8 @@ def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, vtk=None, progr
     """The 3D wedge end to end (:func:`sector_problem`, :func:`dem_static.solve`,
     :func:`sector_report`); with ``compare`` also the axisymmetric model on the same 2D
     section (matched resolution and volumetric law). ``solver``: any 3D backend ("auto",
-    "direct", "pardiso", "amg" with the thin-shell options :data:`amg.SHELL`, "petsc");
+    "direct", "pardiso", "amg" (the wedge is thin: the shell options
+    :data:`dem_static.solvers.amg.SHELL`), "petsc");
     ``vtk``: also write the polyhedra with the particle and recovered stresses, the links
     and the free faces with the surface stress (:func:`dem_static.solid.export.write_vtk3d`);
     ``progress``: receives a line per stage."""
@@ -456,7 +457,6 @@ def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, vtk=None, progr
 
     from .. import recovery
     from ..solvers import choose, solve
-    from ..solvers.amg import SHELL
 
     say = progress or (lambda message: None)
     t0 = time.perf_counter()
@@ -465,7 +465,7 @@ def run_sector(sector=SECTOR_DEG, solver="direct", compare=True, vtk=None, progr
     t_mesh = time.perf_counter() - t0
     chosen = choose(prob.model) if solver == "auto" else solver
     say(f"solve ({chosen}, {info['dofs']} DOFs) ...")
-    sol = solve(prob, chosen, **(SHELL if chosen == "amg" else {}))
+    sol = solve(prob, chosen)
     times = dict(mesh_and_model=t_mesh, assemble=sol.info["assemble_time"],
                  solve=sol.info.get("setup_time", 0.0) + sol.info.get("solve_time", 0.0))
     out = dict(sector_report(prob, sol, sector), **info, residual=sol.info["relative_residual"],

@@ -31,11 +31,11 @@ import numpy as np
 
 from ..constraints import check_constrained, check_near_mechanism
 from ..limits import check_memory
-from .system import FreeSystem, near_nullspace
+from .system import FreeSystem, near_nullspace, separator, width
 
 BACKENDS = ("direct", "pardiso", "amg", "relax", "petsc")
 __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
-           "predicted_costs", "BACKENDS", "AUTO"]
+           "predicted_costs", "width", "separator", "BACKENDS", "AUTO"]
 AUTO = "auto"
 
 # Cost model of choose(): CPU seconds, fitted on this project's matrices (plane-strain hex
@@ -52,11 +52,13 @@ COST = dict(direct=dict(c=1.0e-6, v=8.0),
 
 
 # 3D (python3 -m verification.bench_auto3d, medians of 3, docs/solid-scenes.md): direct
-# c N w^3 with w = 3 N / (free faces) (nested dissection of a cube of n^3 cells, w = n/2:
-# N^2; a slab one cell thick: N), amg c N. Cubic boxes 8^3 ... 14^3 (nu = 0.3): direct
-# 0.39, 1.17, 3.86, 11.8 s (c = 0.94e-5 ... 1.26e-5), amg 0.65, 0.38, 3.05, 5.85 s (c = 0.4e-3
-# ... 2.1e-3); the Girkmann wedge (1829 particles, w = 1.3): direct 0.28 s, amg 6.6 s.
-COST_3D = dict(direct=dict(c=1.1e-5), amg=dict(c=1.5e-3))
+# c N L^2 with L the largest breadth-first level of the link graph (:func:`separator`; the
+# profile of a banded factor, sum of L^2 over the rows), amg c N. Measured (N, L, direct s,
+# amg s): cubic boxes, nu = 0.3: (512, 48, 0.39, 0.65), (1000, 75, 1.17, 0.38), (1728, 108,
+# 3.86, 3.05), (2744, 147, 11.8, 5.85); the Girkmann wedge of 2 degrees (amg with the shell
+# options): (1829, 29, 0.28, 6.6), (14021, 143, 68.6, 27.9). c = 1.8e-7 ... 3.3e-7 (direct),
+# 0.4e-3 ... 3.6e-3 (amg).
+COST_3D = dict(direct=dict(c=2.1e-7), amg=dict(c=1.8e-3))
 
 
 @dataclass(eq=False)
@@ -82,17 +84,6 @@ def backend(name: str):
     return importlib.import_module(f"{__name__}.{name}")
 
 
-def width(model) -> float:
-    """Particles across the model's narrowest dimension: 2 N / (free faces), at most
-    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N)).
-    3D: 3 N / (free faces), at most N^(1/3) (a cube of n^3 cells has 6 n^2 free faces: n/2;
-    a wedge one cell thick, both planes free faces: 1.5)."""
-    N = model.n_particles
-    if model.dim == 3:
-        return float(min(np.cbrt(N), 3.0 * N / max(model.n_faces, 1)))
-    return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
-
-
 def predicted_costs(model) -> dict:
     """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`).
 
@@ -105,8 +96,8 @@ def predicted_costs(model) -> dict:
     N = float(model.n_particles)
     if model.dim == 3:
         d, a = COST_3D["direct"], COST_3D["amg"]
-        w = max(width(model), 1.0)
-        return dict(direct=d["c"] * N * w ** 3, pardiso=d["c"] * N * w ** 3, amg=a["c"] * N)
+        L = float(separator(model))
+        return dict(direct=d["c"] * N * L ** 2, pardiso=d["c"] * N * L ** 2, amg=a["c"] * N)
     w = max(width(model), 1.0)
     vol = bool(np.any(model.lam != 0))
     d, p, a = COST["direct"], COST["pardiso"], COST["amg"]

@@ -26,9 +26,11 @@ direction: fewer iterations on thin shells at 4-8 times the operator complexity.
 
 3D models (6x6 blocks, the six rigid modes) start from :data:`DEFAULTS_3D`: strength theta
 0 for solid bodies (cubic box of 1e5 particles: 22 iterations; theta 0.1 gave 89 at 1.6e5)
-and a coarse solve of 600 block rows. Thin shells want the 2D settings (:data:`SHELL`:
-theta 0.1, coarse 300): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400
-iterations without converging, theta 0.1 converged in 25 (round-off stop).
+and a coarse solve of 600 block rows. Thin ones want the 2D settings (:data:`SHELL`: theta
+0.1, coarse 300): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400 iterations
+without converging, theta 0.1 converged in 25 (round-off stop). A 3D model less than
+:data:`THIN` particles across (:func:`dem_static.solvers.width`: 3 N / free faces; a wedge
+one cell thick 1.3-1.4, a cube of n^3 cells n/2) gets them by default.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
-from .system import near_nullspace
+from .system import near_nullspace, width
 
 NAME = "amg"
 ASSEMBLED = True
@@ -52,6 +54,7 @@ DEFAULTS = dict(symmetry="symmetric", strength=("symmetric", {"theta": 0.1}),
                 max_coarse=300, coarse_solver="splu")
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600}
+THIN = 2.0                             # width below which a 3D model takes SHELL
 
 
 def run(system, tol=1e-10, maxiter=None, **options):
@@ -74,7 +77,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
         ("V", "W", "F"; default "V"); every other key goes to
         ``pyamg.smoothed_aggregation_solver`` over :data:`DEFAULTS` (3D:
-        :data:`DEFAULTS_3D`; ``**SHELL`` for thin shells).
+        :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is thin).
 
     Returns
     -------
@@ -94,7 +97,10 @@ def run(system, tol=1e-10, maxiter=None, **options):
     K, b, free = system.K, system.b, system.free
     tol = DEFAULT_TOL if tol is None else tol
     block = int(getattr(system, "block_size", 3))
-    opts = {**(DEFAULTS_3D if block == 6 else DEFAULTS), **options}
+    defaults = DEFAULTS
+    if block == 6:
+        defaults = {**DEFAULTS_3D, **(SHELL if width(system.model) < THIN else {})}
+    opts = {**defaults, **options}
     nullspace = opts.pop("nullspace", "rigid")
     cycle = opts.pop("cycle", "V")
     if opts.pop("accel", "cg") != "cg":

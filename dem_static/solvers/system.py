@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
 
 from ..laws.solid_operators import rigid_modes_3d
 
@@ -64,6 +65,32 @@ class FreeSystem:
         scale = frobenius_free(self.K, free) * np.linalg.norm(x[free]) + norm_b
         return dict(relative_residual=float(r / (norm_b if norm_b > 0 else 1.0)),
                     backward_error=float(r / scale) if scale > 0 else 0.0)
+
+
+def width(model) -> float:
+    """Particles across the model's narrowest dimension: 2 N / (free faces), at most
+    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N)).
+    3D: 3 N / (free faces), at most N^(1/3) (a cube of n^3 cells has 6 n^2 free faces: n/2;
+    a wedge one cell thick, both planes free faces: 1.5)."""
+    N = model.n_particles
+    if model.dim == 3:
+        return float(min(np.cbrt(N), 3.0 * N / max(model.n_faces, 1)))
+    return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
+
+
+def separator(model) -> int:
+    """The largest level of a breadth-first search of the link graph from a pseudo-peripheral
+    particle (two sweeps): the size of the fronts a direct factorisation carries (a cube of
+    n^3 cells: about 0.75 n^2; a square lattice of n^2: n; a wedge one cell thick: its 2D
+    section's). Cost: two breadth-first sweeps."""
+    N = model.n_particles
+    A = sp.csr_matrix((np.ones(model.n_links), (model.link_i, model.link_j)), shape=(N, N))
+    start = int(np.argmin(model.x.sum(axis=1)))
+    for _ in range(2):
+        d = dijkstra(A, directed=False, indices=start, unweighted=True)
+        reached = np.flatnonzero(np.isfinite(d))
+        start = int(reached[np.argmax(d[reached])])
+    return int(np.bincount(d[reached].astype(np.int64)).max())
 
 
 def frobenius_free(K, free) -> float:
