@@ -313,3 +313,11 @@ def test_auto_picks_superlu_for_a_thin_wedge_and_amg_for_a_compact_box():
     assert width(wedge.model) < 2 and choose(wedge.model) == "direct"
     cube = build_model3d(box((0, 0, 0), (1, 1, 1), Cubic(1 / 14)), Material(1.0, 0.3))
     assert width(cube) == pytest.approx(7.0) and choose(cube) == "amg"
+
+
+def test_3d_scene_constraints_conflicting_with_a_wall_are_named():
+    from dem_static.errors import ConflictError
+    scene = dict(BOX, constraints=[{"near": [0.5, 0.5, 0.0], "uz": 1e-3}])
+    with pytest.raises(ConflictError, match=r"constraints\[0\]: uz = 0.001 of particle \d+ "
+                                            r"conflicts with the prescribed wall on 'zmin'"):
+        run_scene(scene, write=False)

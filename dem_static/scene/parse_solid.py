@@ -413,11 +413,12 @@ def apply_solid(problem, spec: SolidSpec):
             if p == "balance":
                 p = problem.balancing_pressure(bc["tag"])
             problem.pressure(bc["tag"], p)
-    for c in spec.constraints:
+    for i, c in enumerate(spec.constraints):
         k = c["particle"]
         if k is None:
             k = int(np.argmin(np.linalg.norm(m.x - c["near"], axis=1)))
         elif k >= m.n_particles:
-            raise SceneError(f"constraints: particle {k} out of range [0, {m.n_particles})")
-        for dof, v in c["dofs"].items():
-            problem.fix(k, dof, v)
+            raise SceneError(f"constraints[{i}]: particle {k} out of range [0, "
+                             f"{m.n_particles})")
+        for dof, v in c["dofs"].items():      # conflicts named as in 2D (Problem.fix)
+            problem.fix(k, dof, v, source=f"constraints[{i}]")
