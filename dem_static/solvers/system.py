@@ -1,8 +1,9 @@
 """The linear system a solver backend receives: K u = f with the point constraints moved over.
 
 K_ff u_f = b_f, b = f - K x0, with x0 the prescribed DOF values (zero elsewhere) and ``free``
-the mask of unknown DOFs. Backends that want the block structure (3 DOFs per particle) get
-the full K and the mask; others take :attr:`FreeSystem.K_ff`, :attr:`FreeSystem.b_f`.
+the mask of unknown DOFs. Backends that want the block structure (3 DOFs per particle in 2D,
+6 in 3D: :attr:`FreeSystem.block_size`) get the full K and the mask; others take
+:attr:`FreeSystem.K_ff`, :attr:`FreeSystem.b_f`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,9 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from ..laws.solid_operators import rigid_modes_3d
 
 NULLSPACES = ("rigid", "quadratic")
 
@@ -32,7 +36,7 @@ class FreeSystem:
     @classmethod
     def from_assembled(cls, asm, model) -> "FreeSystem":
         K, b, free, x0 = asm.free_system()
-        return cls(K, b, free, x0, model, asm.f)
+        return cls(K, b, free, x0, model, asm.f, block_size=3 if model.dim == 2 else 6)
 
     @cached_property
     def K_ff(self) -> sp.csr_matrix:
@@ -63,6 +67,32 @@ class FreeSystem:
                     backward_error=float(r / scale) if scale > 0 else 0.0)
 
 
+def width(model) -> float:
+    """Particles across the model's narrowest dimension: 2 N / (free faces), at most
+    sqrt(N) (a strip of w layers has about 2 N / w free faces; a compact block 4 sqrt(N)).
+    3D: 3 N / (free faces), at most N^(1/3) (a cube of n^3 cells has 6 n^2 free faces: n/2;
+    a wedge one cell thick, both planes free faces: 1.5)."""
+    N = model.n_particles
+    if model.dim == 3:
+        return float(min(np.cbrt(N), 3.0 * N / max(model.n_faces, 1)))
+    return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
+
+
+def separator(model) -> int:
+    """The largest level of a breadth-first search of the link graph from a pseudo-peripheral
+    particle (two sweeps): the size of the fronts a direct factorisation carries (a cube of
+    n^3 cells: about 0.75 n^2; a square lattice of n^2: n; a wedge one cell thick: its 2D
+    section's). Cost: two breadth-first sweeps."""
+    N = model.n_particles
+    A = sp.csr_matrix((np.ones(model.n_links), (model.link_i, model.link_j)), shape=(N, N))
+    start = int(np.argmin(model.x.sum(axis=1)))
+    for _ in range(2):
+        d = dijkstra(A, directed=False, indices=start, unweighted=True)
+        reached = np.flatnonzero(np.isfinite(d))
+        start = int(reached[np.argmax(d[reached])])
+    return int(np.bincount(d[reached].astype(np.int64)).max())
+
+
 def frobenius_free(K, free) -> float:
     """||K_ff||_F of the CSR matrix K restricted to the rows and columns ``free``."""
     K = K.tocsr()
@@ -72,7 +102,8 @@ def frobenius_free(K, free) -> float:
 
 
 def near_nullspace(model, kind="rigid") -> np.ndarray:
-    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta).
+    """Candidate low-energy fields (3N x k) in the DOFs (u_x, u_y, theta); of a 3D model the
+    six rigid modes (6N x 6, ``rigid`` only: :func:`rigid_modes_3d`).
 
     ``rigid``: x-, y-translation and the in-plane rotation about the centroid (k = 3).
     ``quadratic``: also the three uniform strains and the six quadratic displacement fields
@@ -89,6 +120,11 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
     """
     if kind not in NULLSPACES:
         raise ValueError(f"unknown near-nullspace {kind!r}; choose one of {list(NULLSPACES)}")
+    if model.dim == 3:
+        if kind != "rigid":
+            raise ValueError(f"near-nullspace {kind!r} is 2D only; 3D models have 'rigid'")
+        length = float(np.ptp(model.x, axis=0).max()) or 1.0
+        return rigid_modes_3d(model.x, model.x.mean(axis=0), length)
     centre = model.x.mean(axis=0)
     length = float(np.ptp(model.x, axis=0).max()) or 1.0
     X, Y = ((model.x - centre) / length).T
@@ -101,3 +137,4 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
                    (Y * Y, zero, -Y / length), (zero, X * X, X / length),
                    (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
     return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+
