@@ -23,6 +23,14 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
 direction: fewer iterations on thin shells at 4-8 times the operator complexity.
+
+3D models (6x6 blocks, the six rigid modes) start from :data:`DEFAULTS_3D`: strength theta
+0 for solid bodies (cubic box of 1e5 particles: 22 iterations; theta 0.1 gave 89 at 1.6e5)
+and a coarse solve of 600 block rows. Thin ones want the 2D settings (:data:`SHELL`: theta
+0.1, coarse 300): on the coarse Girkmann wedge (1829 particles) theta 0 ran 400 iterations
+without converging, theta 0.1 converged in 25 (round-off stop). A 3D model less than
+:data:`THIN` particles across (:func:`dem_static.solvers.width`: 3 N / free faces; a wedge
+one cell thick 1.3-1.4, a cube of n^3 cells n/2) gets them by default.
 """
 
 from __future__ import annotations
@@ -33,26 +41,30 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
-from .system import near_nullspace
+from .system import near_nullspace, width
 
 NAME = "amg"
 ASSEMBLED = True
 DEFAULT_TOL = 1e-10
 ROUNDOFF = 2 * np.finfo(float).eps     # backward error at which the residual is round-off
-BLOCK = 3                              # DOFs per particle (u_x, u_y, theta)
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 presmoother=("gauss_seidel", {"sweep": "forward"}),
                 postsmoother=("gauss_seidel", {"sweep": "backward"}),
                 max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10)
+SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
+SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
+DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
+               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC}
+THIN = 2.0                             # width below which a 3D model takes SHELL
 
 
 def run(system, tol=1e-10, maxiter=None, **options):
     """Solve K_ff x_f = b_f by CG preconditioned with smoothed-aggregation AMG.
 
-    The hierarchy (:func:`hierarchy`) is built on the full matrix with the held DOFs replaced
-    by identity rows (so the particles' DOF triples stay whole), equilibrated to a unit
-    diagonal. It is kept in ``system.cache`` with the options it was built with: solving
-    the same system again, or a system made from it by
+    The hierarchy (:func:`hierarchy`) is built on the full matrix (3 DOFs per particle in
+    2D, 6 in 3D: ``system.block_size``) with the held DOFs replaced by identity rows (so the
+    particles' DOF blocks stay whole), equilibrated to a unit diagonal. It is kept in
+    ``system.cache`` with the options it was built with: solving the same system again, or a system made from it by
     :meth:`~dem_static.solvers.system.FreeSystem.with_loads` (another load case), reuses
     it (``info["setup_reused"]``).
 
@@ -67,8 +79,9 @@ def run(system, tol=1e-10, maxiter=None, **options):
         CG iteration limit (default 1000).
     **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
-        ("V", "W", "F"; default "V") and the keys of :data:`DEFAULTS` (see
-        :func:`hierarchy`); an unknown key is a ValueError.
+        ("V" or "W"; default "V") and the keys of :data:`DEFAULTS` (see :func:`hierarchy`;
+        3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is thin); an unknown key
+        is a ValueError.
 
     Returns
     -------
@@ -87,6 +100,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
     b, free = system.b, np.asarray(system.free, bool)
     tol = DEFAULT_TOL if tol is None else tol
     maxiter = 1000 if maxiter is None else int(maxiter)
+    block = int(getattr(system, "block_size", 3))
     start, cpu = time.perf_counter(), time.process_time()
     key = _options_key(options)
     cached = system.cache.get(NAME)
@@ -97,7 +111,10 @@ def run(system, tol=1e-10, maxiter=None, **options):
         if unknown:
             raise ValueError(f"amg: unknown option(s) {unknown}; choose from "
                              f"{sorted(set(DEFAULTS) | {'nullspace', 'cycle'})}")
-        opts = {**DEFAULTS, **options}
+        defaults = DEFAULTS
+        if block == 6:
+            defaults = {**DEFAULTS_3D, **(SHELL if width(system.model) < THIN else {})}
+        opts = {**defaults, **options}
         nullspace = opts.pop("nullspace", "rigid")
         cycle = opts.pop("cycle", "V")
         if opts.pop("accel", "cg") != "cg":
@@ -106,7 +123,7 @@ def run(system, tol=1e-10, maxiter=None, **options):
         B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
              else np.asarray(nullspace, float))
         B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs: none
-        ml = hierarchy(A, B, cycle=cycle, **opts)
+        ml = hierarchy(A, B, block=block, cycle=cycle, **opts)
         del B
         system.cache[NAME] = (key, A, d, ml)
     _, A, d, ml = system.cache[NAME]
@@ -124,7 +141,9 @@ def run(system, tol=1e-10, maxiter=None, **options):
     if not (status and np.all(np.isfinite(y))):
         raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
                           f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
-                          "solver='direct', a larger maxiter, or nullspace='quadratic'")
+                          "solver='direct', a larger maxiter, or "
+                          + ("nullspace='quadratic'" if block == 3 else
+                             "the thin-shell options **dem_static.solvers.amg.SHELL"))
     return (y / d)[free], info
 
 
@@ -202,16 +221,17 @@ def _smoother(spec):
 
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
-              max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V"):
+              max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
+              block=3):
     """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (unit
-    diagonal, DOFs in triples) with the near-nullspace ``B`` (n x k).
+    diagonal, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k).
 
-    Per level: the strength of the particle (triple) couplings, ``||A_IJ||_F >= theta
+    Per level: the strength of the particle (block) couplings, ``||A_IJ||_F >= theta
     sqrt(||A_II|| ||A_JJ||)`` (pyamg's symmetric strength on the block norms), pyamg's
     standard aggregation and tentative prolongator T (exact on B), one Jacobi step
     P = (I - omega / rho(A) A) T with rho from ``lanczos`` steps of Lanczos (every level has
     a unit diagonal, so D^-1 A = A), the Galerkin product P^T A P, rescaled to a unit
-    diagonal by a change of the coarse basis (P D^-1/2); its coarse DOFs come in triples of
+    diagonal by a change of the coarse basis (P D^-1/2); its coarse DOFs come in blocks of
     k. Every matrix is CSR and R is P's transpose view (no copy), so the fine level holds A
     and one copy of K's values. Smoothers: pyamg's Gauss-Seidel (default one forward sweep
     before, one backward after: a symmetric cycle at half the cost of symmetric sweeps on
@@ -226,7 +246,6 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         raise ValueError(f"amg: strength {kind!r} / smooth {smoother!r} are not supported "
                          "(symmetric strength, jacobi smoothing)")
     theta, omega = float(theta.get("theta", 0.1)), float(omega.get("omega", 4.0 / 3.0))
-    block = BLOCK
     matrices, prolongators = [A], []
     while A.shape[0] > max_coarse and len(matrices) < max_levels:
         C = pyamg.strength.symmetric_strength_of_connection(_block_norms(A, block), theta)
