@@ -260,8 +260,7 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         P = T - AT
         del T, AT
         P.sort_indices()
-        A = (P.T @ (A @ P)).tocsr()
-        A.sort_indices()
+        A = _galerkin(A, P)
         diag = A.diagonal()
         s = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
         A.data *= np.repeat(s, np.diff(A.indptr))
@@ -275,6 +274,21 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     if empty.any():
         matrices[-1] = sp.csr_matrix(matrices[-1] + sp.diags(empty.astype(float)))
     return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle)
+
+
+def _galerkin(A, P, rows_per_chunk=1 << 15):
+    """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P: the temporaries are a
+    chunk's (the full A P of the fine level is as large as A)."""
+    R = P.T.tocsr()
+    parts = []
+    for r0 in range(0, R.shape[0], rows_per_chunk):
+        part = (R[r0:r0 + rows_per_chunk] @ A) @ P
+        part.sort_indices()
+        parts.append(part)
+    del R
+    out = sp.vstack(parts, format="csr") if len(parts) > 1 else parts[0]
+    out.sort_indices()
+    return out
 
 
 def _block_norms(A, block, chunks=8):
