@@ -176,6 +176,8 @@ def main(argv=None):
     ap.add_argument("--solver", default="auto")
     ap.add_argument("--nu", type=float, default=0.3)
     ap.add_argument("--write", action="store_true", help="also write the .vtu and .npz")
+    ap.add_argument("--append", action="store_true",
+                    help="keep the rows of other sizes already in --out/stages.json")
     ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -183,8 +185,11 @@ def main(argv=None):
         n, nu, solver, repeat, outputs = json.loads(args.child)
         print(json.dumps(child(n, nu, solver, repeat, outputs)))
         return
-    rows = []
     out = Path(args.out)
+    rows = (json.loads((out / "stages.json").read_text())
+            if args.append and (out / "stages.json").exists() else [])
+    sizes = {int(float(size)) for size in args.sizes.split(",")}
+    rows = [r for r in rows if r["n"] not in sizes]
     for size in args.sizes.split(","):
         n = int(float(size))
         proc = subprocess.run([sys.executable, "-m", "verification.bench_stages", "--child",
@@ -195,6 +200,7 @@ def main(argv=None):
             continue
         row = json.loads(proc.stdout.strip().splitlines()[-1])
         rows.append(row)
+        rows.sort(key=lambda r: r["n"])
         t, m = row["times"], row["memory"]
         print(f"N {row['particles']:8d} solver {row['solver_used']:8s} "
               + " ".join(f"{k} {t[k]:.2f}" for k in STAGES + SUB if t.get(k))
@@ -204,6 +210,13 @@ def main(argv=None):
               "    cpu: " + " ".join(f"{k} {v:.2f}" for k, v in row["stage_cpu"].items()),
               flush=True)
         write(rows, out, args)
+
+
+def _size(n: int) -> str:
+    """1000 -> "1e3", 30000 -> "3e4"."""
+    e = int(math.floor(math.log10(n)))
+    m = n / 10 ** e
+    return f"{m:g}e{e}"
 
 
 CPU_COLUMNS = ("validate", "seeding", "tessellation", "model", "loads", "assemble", "setup",
@@ -219,7 +232,8 @@ def write(rows, out: Path, args, note=""):
     mcols = [k for k in MEMORY_COLUMNS if any(r["memory"].get(k) for r in rows)]
     flags = " --write" if getattr(args, "write", False) else ""
     lines = ["# Stages of a whole `dem-static run`, 10^3 ... 10^6 particles", "",
-             f"Produced by `python3 -m verification.bench_stages --sizes {args.sizes} "
+             "Produced by `python3 -m verification.bench_stages --sizes "
+             f"{','.join(_size(r['n']) for r in rows)} "
              f"--solver {args.solver} --nu {args.nu}{flags}` (plane strain 2 x 1 hexagonal "
              "block; see the module doc). CPU seconds per stage (medians; `seeding` and "
              "`tessellation` are the mesh stage's parts, `assemble`, `setup` and `iterate` the "

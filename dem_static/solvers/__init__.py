@@ -47,9 +47,12 @@ AUTO = "auto"
 #   direct (SuperLU)   c N w v           (nested dissection: N^1.5 on a block, N w on a strip)
 #   pardiso            (o + c N^1.2) v   (o: loading MKL and its threads)
 #   amg                (o + c N (1 + t / w)) v   (iterations grow on thin members: 22 vs 12)
+# amg's o and c were divided by about 2.1 and 2.7 when its own hierarchy replaced pyamg's
+# (hex blocks, nu = 0.3, same K, one run: 1e4 2.42 -> 1.16 s, 3e4 7.08 -> 2.69 s, 1e5
+# 17.2 -> 6.24 s CPU; docs/solvers.md).
 COST = dict(direct=dict(c=1.0e-6, v=8.0),
             pardiso=dict(o=0.5, c=3.1e-6, v=2.3),
-            amg=dict(o=0.8, c=5.2e-5, t=30.0, v=2.1))
+            amg=dict(o=0.4, c=1.9e-5, t=30.0, v=2.1))
 
 
 # 3D (python3 -m verification.bench_auto3d, medians of 3, docs/solid-scenes.md): direct
