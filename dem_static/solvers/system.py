@@ -129,9 +129,18 @@ def separator(model) -> int:
 def frobenius_free(K, free) -> float:
     """||K_ff||_F of the CSR matrix K restricted to the rows and columns ``free``."""
     K = K.tocsr()
-    rows = np.repeat(free, np.diff(K.indptr))
-    keep = rows & free[K.indices]
-    return float(np.sqrt(np.sum(K.data[keep] ** 2)))
+    free = np.asarray(free, bool)
+    total, n = 0.0, K.shape[0]
+    step = max(1, -(-n // 8))
+    for r0 in range(0, n, step):                 # by chunks of rows: small temporaries
+        a, b = K.indptr[r0], K.indptr[min(n, r0 + step)]
+        data = K.data[a:b]
+        if not free.all():
+            keep = np.repeat(free[r0:r0 + step], np.diff(K.indptr[r0:r0 + step + 1]))
+            keep &= free[K.indices[a:b]]
+            data = data[keep]
+        total += float(data @ data)
+    return float(np.sqrt(total))
 
 
 def near_nullspace(model, kind="rigid") -> np.ndarray:
