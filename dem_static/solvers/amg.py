@@ -20,6 +20,14 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
    0.1), and an exact coarse solve of up to 300 unknowns replaces the coarsest levels, where
    rigid aggregates much longer than the shell is thick represent bending badly.
 
+4. **A lean setup and cycle** (:func:`hierarchy`, :class:`Hierarchy`; docs/solvers.md has
+   the measurements): PyAMG's strength, aggregation and tentative prolongator, but the
+   prolongator smoothing with a 10-step Lanczos estimate on unit-diagonal levels (PyAMG's
+   Arnoldi estimate was 80 % of its setup), CSR levels (BSR stored 1.8x K's nonzeros),
+   forward / backward Gauss-Seidel and a cycle without residual norms: 2.8x less CPU than
+   ``pyamg.smoothed_aggregation_solver`` on 1e5 particles. The hierarchy is kept in
+   ``system.cache`` for further load cases.
+
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
 direction: fewer iterations on thin shells at 4-8 times the operator complexity.
