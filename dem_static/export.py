@@ -118,12 +118,12 @@ def _xyz(xy: np.ndarray) -> np.ndarray:
     return np.column_stack([xy, np.zeros(len(xy))])
 
 
-def _fields(problem, solution):
+def _fields(problem, solution, forces=None):
     from .forces import contact_forces
     from .post import particle_stress
 
     m = problem.model
-    forces = contact_forces(problem, solution.vector)
+    forces = contact_forces(problem, solution.vector) if forces is None else forces
     sigma = particle_stress(problem, solution, forces)
     eps_v = forces.eps_v
     N = m.n_particles
@@ -170,8 +170,9 @@ def face_grid(problem, recovery, polydata=False):
     return grid
 
 
-def particle_grid(problem, solution, polydata=False, recovery=None):
-    """The particles as a pyvista grid of polygons (see module doc for the fields)."""
+def particle_grid(problem, solution, polydata=False, recovery=None, forces=None):
+    """The particles as a pyvista grid of polygons (see module doc for the fields).
+    ``forces``: the solution's :func:`~dem_static.forces.contact_forces`, if known."""
     import pyvista as pv
 
     m = problem.model
@@ -183,7 +184,7 @@ def particle_grid(problem, solution, polydata=False, recovery=None):
         grid = pv.PolyData(points, faces=cells)
     else:
         grid = pv.UnstructuredGrid(cells, np.full(N, pv.CellType.POLYGON, np.uint8), points)
-    sigma, names, T, eps_v = _fields(problem, solution)
+    sigma, names, T, eps_v = _fields(problem, solution, forces)
     grid.cell_data["particle_id"] = np.arange(N)
     grid.cell_data["region"] = np.asarray(m.region)
     grid.cell_data["displacement"] = _xyz(solution.u)
@@ -207,8 +208,9 @@ def particle_grid(problem, solution, polydata=False, recovery=None):
     return grid
 
 
-def link_grid(problem, solution, polydata=False):
-    """The links as lines between seeds, with their forces (see module doc)."""
+def link_grid(problem, solution, polydata=False, forces=None):
+    """The links as lines between seeds, with their forces (see module doc); ``forces`` as
+    in :func:`particle_grid`."""
     import pyvista as pv
 
     from .post import link_forces
@@ -221,7 +223,7 @@ def link_grid(problem, solution, polydata=False):
         grid = pv.PolyData(points, lines=lines)
     else:
         grid = pv.UnstructuredGrid(lines, np.full(L, pv.CellType.LINE, np.uint8), points)
-    lf = link_forces(problem, solution)
+    lf = link_forces(problem, solution, forces)
     grid.cell_data["link_id"] = np.arange(L)
     grid.cell_data["i"] = m.link_i
     grid.cell_data["j"] = m.link_j
@@ -322,20 +324,26 @@ def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=N
 
 
 def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None,
-                recovery=None):
+                recovery=None, forces=None):
     """The grids of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
     for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
     write). With ``recovery`` (a :class:`dem_static.recovery.Recovery`) the particles carry
-    the recovered field and the free faces are written too."""
+    the recovered field and the free faces are written too. ``forces``: the solution's
+    :func:`~dem_static.forces.contact_forces` when the caller has them (computed once for
+    every grid otherwise)."""
+    if forces is None:
+        from .forces import contact_forces
+        forces = contact_forces(problem, solution.vector)
     files = vtk_files(path, links=links, revolve=revolve, faces=recovery is not None)
     if revolve and not problem.model.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
     poly = Path(path).suffix == ".vtp"
-    grids = {"particles": particle_grid(problem, solution, polydata=poly, recovery=recovery)}
+    grids = {"particles": particle_grid(problem, solution, polydata=poly, recovery=recovery,
+                                        forces=forces)}
     if recovery is not None:
         grids["faces"] = face_grid(problem, recovery, polydata=poly)
     if links:
-        grids["links"] = link_grid(problem, solution, polydata=poly)
+        grids["links"] = link_grid(problem, solution, polydata=poly, forces=forces)
     if revolve:
         grids["revolved"] = revolved_grid(problem, solution, revolve, revolve_steps)
     return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))

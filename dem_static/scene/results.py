@@ -49,6 +49,7 @@ class SceneResult:
     face_centroid: np.ndarray | None = None
     face_normal: np.ndarray | None = None
     recovery: Any = field(repr=False, default=None)
+    forces: Any = field(repr=False, default=None)   # contact forces of the solution (export)
 
     NPZ_FIELDS = ("seeds", "region", "region_names", "u", "theta", "stress",
                   "stress_components", "volume", "area", "eps_v", "cell_offsets",
@@ -75,7 +76,8 @@ def write_outputs(result: SceneResult, spec) -> None:
         writers.update(w)
     elif out.get("vtk"):
         files, w = vtk_writers(out["vtk"], result.problem, result.solution, links=out["links"],
-                               revolve=out["revolve"], recovery=result.recovery)
+                               revolve=out["revolve"], recovery=result.recovery,
+                               forces=result.forces)
         written["vtk"] = [str(p) for p in files.values()]
         writers.update(w)
     if out.get("npz"):

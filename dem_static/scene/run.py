@@ -189,8 +189,9 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     def post():
         forces = contact_forces(problem, sol.vector)
         sigma = particle_stress(problem, sol, forces)
-        return sigma, forces.eps_v, section_results(problem, sol, spec, forces)
-    sigma, eps_v, sections = stages.run("post", post)
+        return sigma, forces, section_results(problem, sol, spec, forces)
+    sigma, forces, sections = stages.run("post", post)
+    eps_v = forces.eps_v
     rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
                                         sections)
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
@@ -211,7 +212,7 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         u=sol.u, theta=sol.theta, stress=sigma, stress_components=comps, volume=model.V,
         area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
         cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
-        spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))
+        spec=spec, recovery=rec, forces=forces, **recovered_arrays(model, rec, surface))
     if write:
         stages.run("write", write_outputs, result, spec)
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
