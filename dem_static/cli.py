@@ -1,7 +1,7 @@
 """The ``dem-static`` command line.
 
     dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
-                   [--target-error PCT]
+                   [--target-error PCT [--target-on energy|sections]]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N]
                         [--solver auto|direct|pardiso|amg|petsc] [--collar N]
@@ -143,6 +143,12 @@ def _girkmann(args) -> int:
           f"{out['ring_particles']}), DOFs {out['dofs']}, junction links {out['junction_links']}")
     print(f"  Q = {out['Q']:10.3f} N/m   ({100 * out['Q_error']:+.3f} % vs {ref['Q']})")
     print(f"  M = {out['M']:10.3f} Nm/m  ({100 * out['M_error']:+.3f} % vs {ref['M']})")
+    e = out.get("estimate")
+    if e is not None:
+        print(f"  error estimate (extrapolation from "
+              f"{' and '.join(map(str, e['companion_particles']))} particles, "
+              f"docs/stresses.md): |eQ| = {e['Q']:.3g} N/m ({100 * e['Q_relative']:.2g} %), "
+              f"|eM| = {e['M']:.3g} Nm/m ({100 * e['M_relative']:.2g} %)")
     print(f"  ring side: Q = {out['Q_ring']:.3f} N/m, M = {out['M_ring']:.3f} Nm/m (opposite)")
     print(f"  largest shell moment {out['M_max']:.2f} Nm/m at phi = {out['phi_max_deg']:.3f} deg, "
           f"{out['M_max_distance']:.3f} m from the junction")
@@ -151,7 +157,8 @@ def _girkmann(args) -> int:
           f"(weight {out['weight_per_radian']:.1f} N/rad)")
     t = out["times"]
     print("  times (s): " + ", ".join(f"{k} {t[k]:.2f}" for k in
-                                      ("mesh", "assemble", "solve", "post", "total")))
+                                      ("mesh", "assemble", "solve", "post", "companion",
+                                       "total")))
     return 0
 
 
@@ -173,7 +180,7 @@ def _run(args) -> int:
         return 0
     result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
                        progress=_progress(args), target_error=args.target_error,
-                       on_step=on_step)
+                       on_step=on_step, target_on=args.target_on)
     if args.json:
         print(json.dumps(result.summary, default=float))
     else:
@@ -256,6 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--target-error", type=float, metavar="PCT", default=None,
                    help="refine and re-solve until the ZZ error estimate is at most PCT %% "
                         "(at most 6 solves)")
+    r.add_argument("--target-on", choices=("energy", "sections"), default="energy",
+                   help="with --target-error: the energy-norm estimate (default) or the "
+                        "largest relative error estimate of the scene's sections")
     r.set_defaults(func=_run)
 
     v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")

@@ -349,8 +349,13 @@ def report(result, parameters=None) -> dict:
     base = problem.faces("base")
     t = s["times"]
     parameters = dict(parameters or {}, volumetric=m.volumetric, hoop=m.hoop)  # as used
+    est = s["sections"]["junction"].get("estimate", {}).get("per_length")
+    estimate = None if est is None else dict(
+        Q=est["Q"], M=est["M"], Q_relative=est["Q"] / abs(Q), M_relative=est["M"] / abs(M),
+        companion_particles=s["sections"]["junction"]["estimate"]["companion_particles"])
     return dict(
         Q=Q, M=M, Q_ring=-ring_side["Q"], M_ring=ring_side["M"], N=shell_side["N"],
+        estimate=estimate,
         Q_error=(Q - REFERENCE["Q"]) / REFERENCE["Q"],
         M_error=(M - REFERENCE["M"]) / abs(REFERENCE["M"]),
         M_max=float(M_b[k]), phi_max_deg=math.degrees(phi_b[k]),
@@ -363,7 +368,8 @@ def report(result, parameters=None) -> dict:
         base_pressure=float(problem.traction_forces()[base, 1].sum() / m.face_S[base].sum()),
         solver=s["solver"], parameters=parameters,
         times=dict(mesh=t.get("mesh", 0.0), assemble=t.get("assemble", 0.0),
-                   solve=t.get("solve", 0.0), post=t.get("post", 0.0), total=t["total"]),
+                   solve=t.get("solve", 0.0), post=t.get("post", 0.0),
+                   companion=t.get("companion", 0.0), total=t["total"]),
         reference=dict(REFERENCE), _result=result, _moment_curve=(phi_b, M_b))
 
 

@@ -21,7 +21,13 @@ the seedings' size fields where the indicator is large, then re-meshes and re-so
      spacings (at most 2x per step).
 
 It stops when the estimate is at or below the target, or after ``max_steps`` solves (6) with
-a message saying so. Each section of the last step also gets ``change`` = {N, Q, M}: the
+a message saying so.
+
+(A5) ``on="sections"``: the measure is the largest relative section estimate instead
+     (:func:`section_percent`: the extrapolation estimates of dem_static/scene/extrapolate.py,
+     N and Q against max(|N|, |Q|), M against |M|); the refinement is (A1)-(A4) with the
+     energy target scaled by the ratio still needed, tau' = eta% * target / measure (at
+     least a factor 2 finer in the target per step). Each section of the last step also gets ``change`` = {N, Q, M}: the
 change of its resultant over the last refinement (a refinement estimate of its error, free
 here).
 """
@@ -148,8 +154,23 @@ def observed_order(steps):
     return float(np.clip(-2.0 * math.log(e2 / e1) / math.log(n2 / n1), 0.5, 2.0))
 
 
+def section_percent(sections) -> tuple:
+    """(largest relative section estimate in %, "name Q") over the sections' extrapolation
+    estimates (A5); (nan, "") when none has one."""
+    worst, where = -1.0, ""
+    for name, sec in sections.items():
+        e = sec.get("estimate")
+        if not e or "failed" in e:
+            continue
+        F = max(abs(sec["N"]), abs(sec["Q"]))
+        for q, ref in (("N", F), ("Q", F), ("M", abs(sec["M"]))):
+            if ref > 0 and 100.0 * e[q] / ref > worst:
+                worst, where = 100.0 * e[q] / ref, f"{name} {q}"
+    return (worst, where) if worst >= 0 else (math.nan, "")
+
+
 def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progress=None,
-                 on_step=None, max_steps=MAX_STEPS):
+                 on_step=None, max_steps=MAX_STEPS, on="energy"):
     """Solve, estimate, refine until the estimate is <= ``target_pct`` % (module doc).
 
     ``on_step(dict)`` receives every step: {"step", "particles", "percent", "order"}.
@@ -162,6 +183,11 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
     Stages = stages_class
     if not (np.isfinite(target_pct) and target_pct > 0):
         raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
+    if on not in ("energy", "sections"):
+        raise SceneError(f"--target-on = {on!r}: choose energy or sections")
+    if on == "sections" and (not spec.sections or spec.section_error == "none"):
+        raise SceneError("--target-on sections: the scene has no section with an error "
+                         "estimate (add [[sections]]; section_error must not be \"none\")")
     steps = []
     current = spec
     result = previous = None
@@ -169,29 +195,40 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         stages = Stages(progress)
         result = run_spec(current, stages, False, time.perf_counter())
         err = result.summary["error"]
+        measure, where = err["percent"], None
+        if on == "sections":
+            measure, where = section_percent(result.summary["sections"])
+            if not np.isfinite(measure):
+                raise SceneError("--target-on sections: no section estimate is available "
+                                 "(the companion mesh failed)")
         p = observed_order(steps + [dict(particles=result.summary["particles"],
-                                         percent=err["percent"])])
-        step = dict(step=k, particles=result.summary["particles"], percent=err["percent"],
-                    order=p, time=result.summary["times"]["total"])
+                                         percent=measure)])
+        step = dict(step=k, particles=result.summary["particles"], percent=measure,
+                    order=p, time=result.summary["times"]["total"], on=on)
+        if where:
+            step["worst"] = where
         steps.append(step)
         if on_step:
             on_step(step)
-        if err["percent"] <= target_pct:
+        if measure <= target_pct:
             break
         if k < max_steps:
             previous = result.summary["sections"]
-            current = refine_spec(current, result.problem, result.recovery, target_pct, p)
+            energy_target = target_pct if on == "energy" else \
+                err["percent"] * min(0.5, target_pct / measure)
+            current = refine_spec(current, result.problem, result.recovery, energy_target, p)
     if previous is not None:         # the change of every resultant over the last step
         for name, sec in result.summary["sections"].items():
             if name in previous:
                 sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
     converged = steps[-1]["percent"] <= target_pct
-    message = (f"estimate {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
+    what = "estimate" if on == "energy" else "section estimate"
+    message = (f"{what} {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
                f"{len(steps)} step(s)" if converged else
                f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
-               f"estimate {steps[-1]['percent']:.3g} %")
-    result.summary["adapt"] = dict(target=target_pct, steps=steps, converged=converged,
-                                   message=message)
+               f"{what} {steps[-1]['percent']:.3g} %")
+    result.summary["adapt"] = dict(target=target_pct, on=on, steps=steps,
+                                   converged=converged, message=message)
     if write:
         stages = Stages(progress)
         stages.run("write", write_outputs, result, current)
@@ -203,5 +240,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
 
 def format_step(step) -> str:
     """The line ``dem-static run --target-error`` prints for a step."""
-    return (f"adapt step {step['step']}: {step['particles']} particles, error estimate "
+    what = "error estimate" if step.get("on", "energy") == "energy" else \
+        f"section error estimate ({step.get('worst', '')})"
+    return (f"adapt step {step['step']}: {step['particles']} particles, {what} "
             f"{step['percent']:.4g} % (order {step['order']:.2f}, {step['time']:.2f} s)")

@@ -18,9 +18,10 @@ from .spec import SceneSpec
 from .validate import err, keys, number, string
 
 
+SECTION_ERRORS = ("extrapolation", "none")    # dem_static/scene/extrapolate.py
 TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
-            "sections", "outputs", "solver")
+            "sections", "section_error", "outputs", "solver")
 
 def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = True,
                    overrides: dict | None = None) -> SceneSpec:
@@ -46,6 +47,8 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
     hoop = string(data["hoop"], "hoop", ("seed", "cell")) if "hoop" in data else None
     volumetric = string(data.get("volumetric", DEFAULT_VOLUMETRIC), "volumetric",
                         VOLUMETRIC_LAWS)
+    section_error = string(data.get("section_error", "extrapolation"), "section_error",
+                           SECTION_ERRORS)
     chord_tol = data.get("chord_tol")
     if chord_tol is not None:
         chord_tol = number(chord_tol, "chord_tol", lo=0, lo_open=True)
@@ -72,7 +75,8 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
                      hoop=hoop, volumetric=volumetric,
                      materials=materials, region_material=region_material, scene=scene,
                      size=size, chord_tol=chord_tol, bcs=[], body_forces=[], constraints=[],
-                     point_forces=[], sections=[], outputs={}, solver={}, data=data)
+                     point_forces=[], sections=[], outputs={}, solver={}, data=data,
+                     section_error=section_error)
     if mode == "axisymmetric":     # arcs included: their chords at the check tolerance
         xmin = min(float(scene.region_polygon(k).xy[:, 0].min()) for k in range(len(regions)))
         if xmin < -scene.tol:

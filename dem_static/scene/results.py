@@ -108,12 +108,7 @@ def format_summary(summary: dict) -> str:
             p = r["per_length"]
             lines.append(f"    per unit length at r = {p['r']:g} m: N = {p['N']:.6g} N/m, "
                          f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
-        for key, what in (("estimate", "estimate (link resultant - recovered traction)"),
-                          ("change", "change over the last refinement")):
-            if key in r:
-                e = r[key]
-                lines.append(f"    {what}: |dN| = {e['N']:.3g} N, |dQ| = {e['Q']:.3g} N, "
-                             f"|dM| = {e['M']:.3g} N m")
+        lines += section_error_lines(r)
     lines += readable_lines(s)
     if "adapt" in s:
         lines.append("  adapt: " + s["adapt"]["message"])
@@ -122,6 +117,35 @@ def format_summary(summary: dict) -> str:
     for key, files in s.get("outputs", {}).items():
         lines.append(f"  wrote {key}: " + ", ".join(files))
     return "\n".join(lines)
+
+
+def section_error_lines(r: dict) -> list:
+    """The error lines of one section of the summary: the extrapolation estimate (with its
+    relative size), the recovered-traction difference, the change over the last refinement."""
+    lines = []
+    e = r.get("estimate")
+    if e is not None and "failed" in e:
+        lines.append(f"    error estimate: not available ({e['failed']})")
+    elif e is not None:
+        rel = []
+        for q in ("N", "Q", "M"):
+            ref = abs(r[q]) if q == "M" else max(abs(r["N"]), abs(r["Q"]))
+            rel.append(f"{100 * e[q] / ref:.2g} %" if ref > 0 else "-")
+        lines.append(f"    error estimate (extrapolation from "
+                     f"{' and '.join(map(str, e['companion_particles']))} "
+                     f"particles): |eN| = {e['N']:.3g} N ({rel[0]}), |eQ| = {e['Q']:.3g} N "
+                     f"({rel[1]}), |eM| = {e['M']:.3g} N m ({rel[2]})")
+        if "per_length" in e:
+            p = e["per_length"]
+            lines.append(f"      per unit length: |eN| = {p['N']:.3g} N/m, |eQ| = "
+                         f"{p['Q']:.3g} N/m, |eM| = {p['M']:.3g} N m/m")
+    for key, what in (("recovered_difference", "link resultant - recovered traction"),
+                      ("change", "change over the last refinement")):
+        if key in r:
+            d = r[key]
+            lines.append(f"    {what}: |dN| = {d['N']:.3g} N, |dQ| = {d['Q']:.3g} N, "
+                         f"|dM| = {d['M']:.3g} N m")
+    return lines
 
 
 def readable_lines(s: dict) -> list:

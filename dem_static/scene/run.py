@@ -13,7 +13,7 @@ import numpy as np
 
 from meshing import GeometryError, tessellate
 
-from ..errors import ResourceError, SceneError, own_errors
+from ..errors import DemStaticError, ResourceError, SceneError, own_errors
 from ..forces import contact_forces
 from ..limits import check_scene
 from ..model import build_model
@@ -21,6 +21,7 @@ from .. import recovery
 from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
 from ..solvers import solve
+from . import extrapolate
 from .parse import validate_scene
 from .results import SceneResult, write_outputs
 from .spec import SceneSpec, load_scene
@@ -102,7 +103,7 @@ def stderr_progress(prefix="dem-static"):
 
 @own_errors
 def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
-              tol=None, target_error=None, on_step=None) -> SceneResult:
+              tol=None, target_error=None, on_step=None, target_on="energy") -> SceneResult:
     """Validate, mesh, build, solve and post-process a scene; write its outputs.
 
     Parameters
@@ -120,6 +121,8 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
     target_error : float, optional
         Refine and re-solve until the ZZ error estimate is at most this percentage
         (:mod:`dem_static.scene.adapt`); ``on_step(dict)`` receives each step.
+        ``target_on="sections"``: until every section's extrapolation estimate is at most
+        this percentage instead (adapt.py, A5).
 
     Returns
     -------
@@ -147,7 +150,7 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
     if target_error is not None:
         from .adapt import run_adaptive
         return run_adaptive(spec, target_error, write, t_start, run_spec, Stages, progress,
-                            on_step)
+                            on_step, on=target_on)
     return run_spec(spec, stages, write, t_start)
 
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
@@ -175,8 +178,13 @@ def build_problem(scene, stages: Stages | None = None, overrides: dict | None = 
     return problem, spec
 
 
-def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> SceneResult:
-    """Mesh, build, solve and post-process a validated scene; write its outputs."""
+def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float,
+             companion: bool = True) -> SceneResult:
+    """Mesh, build, solve and post-process a validated scene; write its outputs.
+
+    With sections (and ``section_error = "extrapolation"``, the default) and ``companion``,
+    the scene is also solved on the twice coarser companion mesh for the sections' error
+    estimates (:mod:`dem_static.scene.extrapolate`; stage ``companion``)."""
     problem, _ = build_problem(spec, stages)
     model = problem.model
     sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
@@ -192,6 +200,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     sigma, eps_v, sections = stages.run("post", post)
     rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
                                         sections)
+    if companion and sections and spec.section_error == "extrapolation":
+        stages.run("companion", companion_estimates, spec, sections, model.n_particles)
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
     N = model.n_particles
@@ -215,7 +225,7 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         stages.run("write", write_outputs, result, spec)
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
                                                      "assemble", "solve", "post", "recover",
-                                                     "write")
+                                                     "companion", "write")
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
@@ -229,8 +239,39 @@ def recover_stresses(problem, sol, sigma, spec, sections):
     readable = recovery.summary_block(problem, rec, surface)
     est = recovery.section_estimates(problem, rec, spec.sections, sections)
     for name, e in est.items():
-        sections[name]["estimate"] = e
+        sections[name]["recovered_difference"] = e
     return rec, surface, readable
+
+
+def companion_estimates(spec, sections, particles):
+    """Solve the companion meshes (spacings x FACTOR and x FACTOR^2) and put the
+    extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``."""
+    import warnings
+
+    runs = []
+    for level in (1, 2):
+        try:
+            with warnings.catch_warnings():      # the companions' meshes are not the user's
+                warnings.simplefilter("ignore")
+                runs.append(run_spec(extrapolate.coarsened(spec, extrapolate.FACTOR ** level),
+                                     Stages(), False, 0.0, companion=False))
+        except DemStaticError as error:      # e.g. a section the coarse mesh cannot cut
+            if level == 1:
+                for sec in sections.values():
+                    sec["estimate"] = dict(method="extrapolation",
+                                           failed=f"companion mesh: {error}")
+                return
+    est = extrapolate.extrapolation_estimates(
+        sections, runs[0].summary["sections"],
+        runs[1].summary["sections"] if len(runs) > 1 else None)
+    for name, e in est.items():
+        e.update(method="extrapolation", order=extrapolate.ORDER,
+                 factor=extrapolate.FACTOR, particles=particles,
+                 companion_particles=[r.summary["particles"] for r in runs])
+        if "per_length" in sections[name]:
+            r = sections[name]["per_length"]["r"]
+            e["per_length"] = {q: e[q] / r for q in extrapolate.QUANTITIES}
+        sections[name]["estimate"] = e
 
 
 def recovered_arrays(model, rec, surface) -> dict:

@@ -38,6 +38,7 @@ class SceneSpec:
     outputs: dict
     solver: dict
     data: dict = field(repr=False, default_factory=dict)
+    section_error: str = "extrapolation"     # or "none" (dem_static/scene/extrapolate.py)
 
     @property
     def tags(self) -> list[str]:

@@ -1,0 +1,107 @@
+"""Error estimate of section resultants by extrapolation from coarser companion meshes.
+
+A section resultant R (N, Q or M of :func:`dem_static.post.section_resultants`) converges
+like R_h = R + C h^p. The scene is solved again on two companion meshes whose spacings are
+all ``r`` = 2 and 4 times coarser (:func:`coarsened`: every seeding's size field scaled, the
+layers of layered seedings divided, lattices coarsened), and the error of the fine value is
+
+(X1)  eta_R = max(|R_h - R_2h|, |R_2h - R_4h| / 2^p) / (2^p - 1),   p = 2 (:data:`ORDER`).
+
+The first term is Richardson's estimate from the pair (h, 2h); the second is the same
+estimate for the error at 2h, from the pair (2h, 4h), carried to h by the factor 2^-p.
+Taking the larger guards against a pair that agrees by chance: on random cells the resultant
+error is partly mesh noise, and two meshes whose errors happen to coincide would report
+nothing (measured: 19 % of the rows below effectivity 0.5 with the first term alone, 8 %
+with both). If the coarsest mesh cannot be solved (too few cells for the constraints, a
+section it does not cut), the first term alone is used; if the 2h mesh cannot be solved
+there is no estimate. The order 2 is what the regular meshes show (lattice Lamé scene:
+effectivity 1.0 and 0.9 with it, 3.0 and 2.8 with p = 1) and what the Girkmann moment
+shows on coarse meshes; effectivities over all cases (estimate / true error, Girkmann,
+Lamé, cantilever, 3 resolutions, 2 meshes each) are in verification/results/effectivity.md
+(``python3 -m verification.section_effectivity``).
+
+A statically determinate resultant (the loads on one side of the cut fix it) comes out exact
+on every mesh: all values agree and the estimate is round-off, as is the true error.
+
+Cost: two more meshes and solves at about 1/4 and 1/16 of the particles.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass
+
+from meshing import Conforming, Lattice, Layered, RandomSeeding, SizeField
+from meshing.sizefield import as_size_field
+
+from ..errors import SceneError
+
+FACTOR = 2.0          # companion spacing / spacing (the second companion: FACTOR^2)
+ORDER = 2.0           # p of (X1)
+QUANTITIES = ("N", "Q", "M")
+
+
+@dataclass(frozen=True, eq=False)
+class ScaledSize(SizeField):
+    """``factor`` times the spacing of ``base`` everywhere."""
+
+    base: SizeField | None = None
+    factor: float = 1.0
+
+    def __call__(self, x):
+        return self.factor * self.base(x)
+
+    @property
+    def h_min(self) -> float:
+        return self.factor * self.base.h_min
+
+
+def _scaled(field, factor):
+    base = as_size_field(field)
+    return ScaledSize(factor * base.h_far, (), base=base, factor=factor)
+
+
+def coarsened(spec, factor=FACTOR):
+    """A copy of the validated scene ``spec`` with every spacing ``factor`` times coarser:
+    size fields scaled, layered seedings with ``round(layers / factor)`` layers (at least 1),
+    lattices of ``factor`` times the spacing."""
+    scene = copy.copy(spec.scene)
+    regions = []
+    for region in spec.scene.regions:
+        s = region.seeding
+        old = s.size(spec.size)
+        if isinstance(s, Lattice):
+            new = dataclasses.replace(s, h=(s.h if s.h is not None else old.h_min) * factor)
+        elif isinstance(s, Layered):
+            new = dataclasses.replace(s, h=_scaled(old, factor),
+                                      layers=max(1, int(round(s.layers / factor))))
+        elif isinstance(s, (RandomSeeding, Conforming)):
+            new = dataclasses.replace(s, h=_scaled(old, factor))
+        else:
+            raise SceneError(f"section estimate: region {region.name!r}: seeding "
+                             f"{type(s).__name__} cannot be coarsened")
+        regions.append(dataclasses.replace(region, seeding=new))
+    scene.regions = regions
+    size = None if spec.size is None else _scaled(spec.size, factor)
+    return dataclasses.replace(spec, scene=scene, size=size)
+
+
+def extrapolation_estimates(fine: dict, coarse: dict, coarser: dict | None = None,
+                            factor=FACTOR, order=ORDER) -> dict:
+    """(X1) for every section of ``fine`` (the summary's ``sections``: {name: {N, Q, M}}),
+    from the companions' sections ``coarse`` (factor) and ``coarser`` (factor^2, or None):
+    {name: {"N", "Q", "M", "coarse": {N, Q, M}, "coarser": {N, Q, M} or None}}."""
+    g = factor ** order
+    out = {}
+    for name, sec in fine.items():
+        c = coarse.get(name)
+        if c is None:
+            continue
+        cc = (coarser or {}).get(name)
+        out[name] = {q: max(abs(sec[q] - c[q]),
+                            abs(c[q] - cc[q]) / g if cc is not None else 0.0) / (g - 1.0)
+                     for q in QUANTITIES}
+        out[name]["coarse"] = {q: c[q] for q in QUANTITIES}
+        out[name]["coarser"] = None if cc is None else {q: cc[q] for q in QUANTITIES}
+    return out

@@ -1,0 +1,95 @@
+"""The error estimate of section resultants by extrapolation from the coarser companion
+mesh (dem_static/scene/extrapolate.py): the companion, its summary and npz entries, the
+effectivity on a known answer, its decrease under refinement, the off switch."""
+
+import json
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from dem_static import run_scene
+from dem_static.errors import SceneError
+from dem_static.gallery import girkmann, scene_path
+from dem_static.scene import Stages, validate_scene
+from dem_static.scene.extrapolate import FACTOR, coarsened
+from dem_static.scene.results import format_summary
+from dem_static.scene.run import build_problem, run_spec
+from dem_static.scene.spec import load_scene
+
+
+def test_coarsened_doubles_every_spacing():
+    """Layered: half the layers and twice the column spacing; lattice: twice the spacing;
+    random: the size field scaled -- about a quarter of the particles each."""
+    for name in ("cantilever", "lame"):
+        spec = validate_scene(load_scene(scene_path(name)), name, check_outputs=False)
+        fine, _ = build_problem(spec)
+        coarse, _ = build_problem(coarsened(spec))
+        ratio = fine.model.n_particles / coarse.model.n_particles
+        assert ratio == pytest.approx(FACTOR ** 2, rel=0.05), name
+    spec = validate_scene(girkmann.scene(junction_size=0.012, size=0.096, shell_rate=0.02,
+                                         ring_size=0.024), "g", check_outputs=False)
+    c = coarsened(spec)
+    assert [r.seeding.layers for r in c.scene.regions[:1]] == [2]      # 5 layers -> 2
+    assert c.scene.regions[1].seeding.h == pytest.approx(0.048)
+
+
+@lru_cache(maxsize=None)
+def girkmann_run(junction):
+    spec = validate_scene(girkmann.scene(junction_size=junction, size=8 * junction,
+                                         shell_rate=0.02, ring_size=2 * junction),
+                          "girkmann", check_outputs=False)
+    return run_spec(spec, Stages(), False, 0.0).summary["sections"]["junction"]
+
+
+def test_girkmann_moment_estimate_brackets_the_true_error():
+    """Girkmann junction moment on two coarse meshes (428 and 1 739 particles): the estimate
+    is within 0.5-2 of the error against Devloo et al. (measured 1.6 and 1.5 with p = 2),
+    and falls with the refinement like the error (both by more than 3)."""
+    est, true = [], []
+    for j in (0.024, 0.012):
+        sec = girkmann_run(j)
+        e = sec["estimate"]["per_length"]["M"]
+        t = abs(sec["per_length"]["M"] - girkmann.M_REF)
+        assert 0.5 <= e / t <= 2.0, (j, e, t)
+        est.append(e)
+        true.append(t)
+    assert est[1] < est[0] / 3 and true[1] < true[0] / 3
+
+
+def test_determinate_section_estimate_is_round_off():
+    """The layered cantilever's midspan: Q = P and M = P (L - 5) are fixed by the tip load, so
+    both meshes give them exactly and the estimate is round-off (the recovered-traction
+    difference, kept as ``recovered_difference``, is 2 % of Q there)."""
+    r = run_scene(scene_path("cantilever"), write=False)
+    sec = r.summary["sections"]["midspan"]
+    e = sec["estimate"]
+    assert [n * FACTOR ** (2 * k) for k, n in enumerate(e["companion_particles"], 1)] == \
+        [r.summary["particles"]] * 2
+    assert e["Q"] < 1e-8 * abs(sec["Q"]) and e["M"] < 1e-8 * abs(sec["M"])
+    assert abs(sec["Q"] + 1e5) < 1e-6 * 1e5
+    assert sec["recovered_difference"]["Q"] > 1e-3 * abs(sec["Q"])
+
+
+def test_estimate_in_summary_npz_and_printout(tmp_path):
+    npz = tmp_path / "lame.npz"
+    r = run_scene(scene_path("lame"), npz=str(npz))
+    s = r.summary
+    est = s["sections"]["axial"]["estimate"]
+    assert est["method"] == "extrapolation" and set("NQM") <= set(est)
+    assert est["per_length"]["N"] == pytest.approx(est["N"] / 1.5)
+    assert s["times"]["companion"] > 0
+    saved = json.loads(str(np.load(npz)["summary"]))
+    assert saved["sections"]["axial"]["estimate"]["M"] == pytest.approx(est["M"])
+    text = format_summary(s)
+    n2, n4 = est["companion_particles"]
+    assert f"error estimate (extrapolation from {n2} and {n4} particles)" in text
+
+
+def test_section_error_none_skips_the_companion():
+    data = load_scene(scene_path("lame"))
+    r = run_scene(dict(data, section_error="none"), write=False)
+    assert "estimate" not in r.summary["sections"]["axial"]
+    assert "companion" not in r.summary["times"]
+    with pytest.raises(SceneError, match="section_error"):
+        run_scene(dict(data, section_error="richardson"), write=False)
