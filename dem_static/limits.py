@@ -152,7 +152,7 @@ def _integral_inv_h2(rp, size, budget=40_000, levels=14):
     nx, ny = max(1, int(np.ceil(w[0] / d))), max(1, int(np.ceil(w[1] / d)))
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
     c = lo + d * (np.stack([i.ravel(), j.ravel()], 1) + 0.5)
-    graded = bool(size.refinements)
+    graded = bool(size.refinements) or size.lipschitz > 0
     total = area = 0.0
     for level in range(levels):
         h = size(c)

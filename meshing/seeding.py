@@ -167,7 +167,7 @@ class RandomSeeding(Seeding):
                 break
         if total <= DENSE_CANDIDATES:
             return self._generate_dense(rp, f, rng)
-        lip = max([0.0] + [float(r.rate) for r in f.refinements])
+        lip = f.lipschitz
         if hasattr(rp.polygon, "prepare"):
             shapely.prepare(rp.polygon)
         key = int(rng.integers(0, 2 ** 63))

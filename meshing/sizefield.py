@@ -104,6 +104,13 @@ class SizeField:
     def h_min(self) -> float:
         return min([self.h_far] + [r.h for r in self.refinements])
 
+    @property
+    def lipschitz(self) -> float:
+        """A bound on the slope |grad h| (the largest refinement rate): what the random
+        seeding's quadtree pruning and the particle-count estimate rely on; a field that
+        grades otherwise (a subclass) must override it."""
+        return max([0.0] + [float(r.rate) for r in self.refinements])
+
 
 def as_size_field(h) -> SizeField:
     """A float becomes a uniform field; a SizeField passes through."""

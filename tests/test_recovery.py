@@ -250,3 +250,27 @@ def test_target_error_layered_seeding():
     assert [s["particles"] for s in steps] == [640, 1328]
     assert steps[0]["percent"] > 0.5 >= steps[1]["percent"]
     assert r.spec.scene.regions[0].seeding.layers == 16
+
+
+def test_adapted_size_field_is_followed_by_the_quadtree_seeding():
+    """An adapted size field (a k-d tree of targets, no refinements of its own) equal to a
+    point refinement: the random seeding's quadtree (taken above DENSE_CANDIDATES lattice
+    points) must give the same number of seeds for both, which needs the adapted field's
+    slope (``lipschitz``); with a zero slope it pruned most fine blocks (792 -> 159 particles
+    at the 4th step of the adaptive Lamé run)."""
+    from meshing import (RandomSeeding, Refinement, Region, Scene, SizeField, rectangle,
+                         tessellate)
+    from meshing.seeding import DENSE_CANDIDATES
+    from dem_static.scene.adapt import RATE, AdaptedSize
+
+    base = SizeField(0.5)
+    plain = SizeField(0.5, (Refinement((1.0, 1.0), 0.004, RATE),))
+    adapted = AdaptedSize(0.5, (), base=base, points=np.array([[1.0, 1.0]]),
+                          values=np.array([0.004]))
+    x = np.random.default_rng(0).random((500, 2)) * 2.0
+    assert np.allclose(plain(x), adapted(x)) and adapted.lipschitz == RATE
+    assert (2.0 / 0.004) ** 2 > DENSE_CANDIDATES          # the quadtree path
+    counts = [tessellate(Scene([Region("r", rectangle(0.0, 0.0, 2.0, 2.0),
+                                       seeding=RandomSeeding(h=f, lloyd=0))])).n_cells
+              for f in (plain, adapted)]
+    assert counts[1] == pytest.approx(counts[0], rel=0.02)

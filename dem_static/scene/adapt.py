@@ -79,6 +79,10 @@ class AdaptedSize(SizeField):
     def h_min(self) -> float:
         return float(min(self.base.h_min, self.values.min()))
 
+    @property
+    def lipschitz(self) -> float:
+        return float(max(self.base.lipschitz, self.rate))
+
 
 def targets(problem, rec, target_pct, p):
     """Per particle the factor h'/h (<= 1) of (A1)-(A2)."""
