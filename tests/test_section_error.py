@@ -32,6 +32,10 @@ def test_coarsened_doubles_every_spacing():
     c = coarsened(spec)
     assert [r.seeding.layers for r in c.scene.regions[:1]] == [2]      # 5 layers -> 2
     assert c.scene.regions[1].seeding.h == pytest.approx(0.048)
+    fine_h, coarse_h = (s.scene.regions[0].seeding.size(s.size) for s in (spec, c))
+    x = np.random.default_rng(1).normal([15.0, 17.9], 0.5, (400, 2))
+    assert np.allclose(coarse_h(x), FACTOR * fine_h(x), rtol=1e-12)
+    assert coarse_h.lipschitz == pytest.approx(FACTOR * fine_h.lipschitz)
 
 
 @lru_cache(maxsize=None)
@@ -93,3 +97,21 @@ def test_section_error_none_skips_the_companion():
     assert "companion" not in r.summary["times"]
     with pytest.raises(SceneError, match="section_error"):
         run_scene(dict(data, section_error="richardson"), write=False)
+
+
+def test_target_on_sections_refines_until_the_section_estimate_is_below():
+    """The lattice Lamé scene: the axial section's M estimate (0.078 % on 200 particles)
+    is brought below 0.03 %; every step's measure is the largest relative section estimate."""
+    steps = []
+    r = run_scene(scene_path("lame"), write=False, target_error=0.03, target_on="sections",
+                  on_step=steps.append)
+    a = r.summary["adapt"]
+    assert a["converged"] and a["on"] == "sections" and len(steps) >= 2
+    assert steps[0]["percent"] > 0.03 >= steps[-1]["percent"]
+    assert all(s["worst"] == "axial M" for s in steps)
+    sec = r.summary["sections"]["axial"]
+    assert 100 * sec["estimate"]["M"] / abs(sec["M"]) == pytest.approx(steps[-1]["percent"])
+    data = load_scene(scene_path("lame"))
+    data.pop("sections")
+    with pytest.raises(SceneError, match="no section"):
+        run_scene(data, write=False, target_error=0.03, target_on="sections")

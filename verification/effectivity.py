@@ -1,4 +1,5 @@
-"""Effectivity of the ZZ error estimate (dem_static/recovery.py) on cases with known answers.
+"""Effectivity of the ZZ error estimate (dem_static/recovery.py) on cases with known answers
+(and, by verification/section_effectivity.py, of the section resultants' estimate).
 
 Effectivity = estimate / true error, both in the energy norm of the particle stresses as
 cell averages: eta^2 = sum V_i |sigma_i - sigma*_i(c_i)|^2_{C^-1} (the estimate, E1) and
@@ -107,31 +108,7 @@ def lame_case(mode, h_near, seed=0):
     hoop = _hoop(m, inner)
     out["bore_raw"] = float(np.abs(hoop(out["_sigma"][own]) - hoop(ex)).max() / P)
     out["bore_recovered"] = float(np.abs(hoop(surf) - hoop(ex)).max() / P)
-    out.update(_section(m, prob, sol, out["_rec"], mode))
     return out
-
-
-def _section(m, prob, sol, rec, mode):
-    """The radial cut (axisymmetric: r = 1.5, N per radian = int sigma_rr r dz; plane strain:
-    the 45-degree line, N = the hoop resultant): the true error of the link resultant and
-    the section estimate (E2), both relative to p times the cut length (times r)."""
-    from dem_static import section_resultants
-    from dem_static.recovery import traction_resultant
-
-    k = P * A_IN ** 2 / (B_OUT ** 2 - A_IN ** 2)
-    if mode == "axisymmetric":
-        rc, H = 0.5 * (A_IN + B_OUT), 0.5
-        cut = np.array([[rc, -1.0], [rc, H + 1.0]])
-        exact_N = -(2 * k - lame_exact(rc, A_IN, B_OUT, P, E, NU)[1]) * rc * H
-        scale = P * rc * H
-    else:
-        cut = np.array([[0.0, 0.0], [2.0 * B_OUT, 2.0 * B_OUT]]) / math.sqrt(2.0)
-        exact_N = -(k * (B_OUT - A_IN) + k * B_OUT ** 2 * (1 / A_IN - 1 / B_OUT))
-        scale = P * (B_OUT - A_IN)
-    res = section_resultants(prob, sol, cut, point=cut[0])
-    F, _ = traction_resultant(prob, rec, polyline=cut, point=cut[0])
-    return dict(section_true=abs(abs(res.N) - abs(exact_N)) / scale,
-                section_estimate=abs(res.N - float(F @ res.normal)) / scale)
 
 
 def _hoop(m, faces):
@@ -224,15 +201,14 @@ CASES = {
 
 def main(quick=False):
     lines = ["| case | N | estimate % | effectivity | raw max err | recovered max err | "
-             "bore hoop raw | bore hoop recovered | section N: true | section N: estimate |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "bore hoop raw | bore hoop recovered |",
+             "|---|---|---|---|---|---|---|---|"]
     print(lines[0])
     for name, (run, hs) in CASES.items():
         for h in (hs[:2] if quick else hs):
             r = run(h)
-            bore = (f"{r['bore_raw']:.2e} | {r['bore_recovered']:.2e} | "
-                    f"{r['section_true']:.2e} | {r['section_estimate']:.2e}" if "bore_raw" in r
-                    else "- | - | - | -")
+            bore = (f"{r['bore_raw']:.2e} | {r['bore_recovered']:.2e}" if "bore_raw" in r
+                    else "- | -")
             line = (f"| {name} | {r['N']} | {r['percent']:.3g} | {r['effectivity']:.2f} | "
                     f"{r['raw_max']:.2e} | {r['recovered_max']:.2e} | {bore} |")
             print(line, flush=True)
@@ -245,18 +221,33 @@ def main(quick=False):
                 f"{row['true_percent']:.3g} | {row['effectivity']:.2f} |")
         print(line, flush=True)
         ad.append(line)
-    text = ("# Effectivity of the ZZ error estimate\n\n"
+    from verification import section_effectivity
+    _, sec_lines, sec_stats = section_effectivity.main(quick)
+    text = ("# Effectivity of the error estimates\n\n"
             "`python3 -m verification.effectivity` (nu = 0.3, consistent law, graded "
             "random Lloyd cells). Effectivity = estimate / true error in the energy norm of the "
             "cell-average stresses; errors relative to p (Lamé) or the largest bending stress "
             "(cantilever); bore hoop: the largest error of the surface hoop stress at r = a, "
-            "raw = the first cell's average, recovered = the recovered surface stress; section "
-            "N: the radial cut (axisymmetric r = 1.5; plane strain the 45-degree line), true "
-            "error of the link resultant and the section estimate (link resultant - recovered "
-            "traction), relative to p times the cut's length (times r).\n\n"
+            "raw = the first cell's average, recovered = the recovered surface stress.\n\n"
             + "\n".join(lines) + "\n\nAdaptive refinement to 0.3 % (dem_static/scene/adapt.py) "
             "on the plane-strain Lamé quarter annulus, random Lloyd seeding h = 0.25 to start; "
-            "true % = true error / ||sigma*||_E:\n\n" + "\n".join(ad) + "\n")
+            "true % = true error / ||sigma*||_E:\n\n" + "\n".join(ad) + "\n\n"
+            "## Section resultants\n\n"
+            "`python3 -m verification.section_effectivity` (also run by this study; rows in "
+            "verification/results/section_effectivity.json). True error: |R - R_exact| of the "
+            "link resultant, relative to the case's scale (Girkmann: |Q_ref|, |M_ref|; Lamé: p "
+            "times the cut's length (times its r, or times its length again for M); "
+            "cantilever: P, P L / 2). Estimate (X1, dem_static/scene/extrapolate.py): "
+            "max(|R_h - R_2h|, |R_2h - R_4h| / 4) / 3 from the companion meshes (their "
+            "particle counts under 'companions'); 'pair (h, 2h)': its first term alone; 'ZZ "
+            "difference': |link resultant - integral of the recovered traction| (the former "
+            "estimate, still reported as `recovered_difference`). Mesh 0 and 1: two random "
+            "seeds (Girkmann: the junction spacing times 1 and 1.1). (*): no effectivity, the "
+            "true error is round-off (a resultant the loads fix: Lamé N at x = 1.5, the "
+            "cantilever's N) or below what the reference resolves (Girkmann: Q below 3e-5, M "
+            "below 5e-4; Devloo's values are given to 5e-6 and 1.4e-4, and the DEM's limit of "
+            "M lies about 3e-4 from it).\n\n" + "\n".join(sec_lines) + "\n\nSpread of the "
+            "effectivity over the rows that have one:\n\n" + "\n".join(sec_stats) + "\n")
     if not quick:
         (RESULTS / "effectivity.md").write_text(text)
     return lines

@@ -255,11 +255,9 @@ def main(quick=False):
                      f"{100 * d['high']:.0f} % | {d['min']:.2f} | {d['median']:.2f} | "
                      f"{d['max']:.3g} |")
     print("\n".join(lines + [""] + stats))
-    if not quick:
+    if not quick:           # the tables go into effectivity.md (verification/effectivity.py)
         (RESULTS / "section_effectivity.json").write_text(json.dumps(rows, indent=1,
                                                                       default=float))
-        (RESULTS / "section_effectivity.md").write_text("\n".join(lines) + "\n\n"
-                                                         + "\n".join(stats) + "\n")
     return rows, lines, stats
 
 

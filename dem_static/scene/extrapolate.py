@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from dataclasses import dataclass
-
 from meshing import Conforming, Lattice, Layered, RandomSeeding, SizeField
 from meshing.sizefield import as_size_field
 
@@ -42,24 +40,24 @@ ORDER = 2.0           # p of (X1)
 QUANTITIES = ("N", "Q", "M")
 
 
-@dataclass(frozen=True, eq=False)
-class ScaledSize(SizeField):
-    """``factor`` times the spacing of ``base`` everywhere."""
+def scaled(field, factor):
+    """The size field ``factor`` times ``field`` everywhere, as the same kind of field:
+    h_far, every refinement's spacing and rate (the slope of h) scaled; an adapted field's
+    targets and slope too."""
+    from .adapt import AdaptedSize
 
-    base: SizeField | None = None
-    factor: float = 1.0
-
-    def __call__(self, x):
-        return self.factor * self.base(x)
-
-    @property
-    def h_min(self) -> float:
-        return self.factor * self.base.h_min
-
-
-def _scaled(field, factor):
-    base = as_size_field(field)
-    return ScaledSize(factor * base.h_far, (), base=base, factor=factor)
+    if isinstance(field, AdaptedSize):
+        return dataclasses.replace(field, h_far=factor * field.h_far,
+                                   base=scaled(field.base, factor),
+                                   values=factor * field.values, rate=factor * field.rate)
+    f = as_size_field(field)
+    if type(f) is not SizeField or not all(dataclasses.is_dataclass(r)
+                                           for r in f.refinements):
+        raise SceneError(f"section estimate: a size field of type {type(f).__name__} "
+                         f"cannot be coarsened")
+    return SizeField(factor * f.h_far, tuple(dataclasses.replace(r, h=factor * r.h,
+                                                                 rate=factor * r.rate)
+                                             for r in f.refinements))
 
 
 def coarsened(spec, factor=FACTOR):
@@ -74,16 +72,16 @@ def coarsened(spec, factor=FACTOR):
         if isinstance(s, Lattice):
             new = dataclasses.replace(s, h=(s.h if s.h is not None else old.h_min) * factor)
         elif isinstance(s, Layered):
-            new = dataclasses.replace(s, h=_scaled(old, factor),
+            new = dataclasses.replace(s, h=scaled(old, factor),
                                       layers=max(1, int(round(s.layers / factor))))
         elif isinstance(s, (RandomSeeding, Conforming)):
-            new = dataclasses.replace(s, h=_scaled(old, factor))
+            new = dataclasses.replace(s, h=scaled(old, factor))
         else:
             raise SceneError(f"section estimate: region {region.name!r}: seeding "
                              f"{type(s).__name__} cannot be coarsened")
         regions.append(dataclasses.replace(region, seeding=new))
     scene.regions = regions
-    size = None if spec.size is None else _scaled(spec.size, factor)
+    size = None if spec.size is None else scaled(spec.size, factor)
     return dataclasses.replace(spec, scene=scene, size=size)
 
 
