@@ -178,18 +178,15 @@ def build_problem(scene, stages: Stages | None = None, overrides: dict | None = 
     return problem, spec
 
 
-def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float,
-             companion: bool = True) -> SceneResult:
+def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> SceneResult:
     """Mesh, build, solve and post-process a validated scene; write its outputs.
 
-    With sections (and ``section_error = "extrapolation"``, the default) and ``companion``,
-    the scene is also solved on the twice coarser companion mesh for the sections' error
-    estimates (:mod:`dem_static.scene.extrapolate`; stage ``companion``)."""
+    With sections (and ``section_error = "extrapolation"``, the default) the scene is also
+    solved on the companion meshes 2 and 4 times coarser for the sections' error estimates
+    (:mod:`dem_static.scene.extrapolate`; stage ``companion``)."""
     problem, _ = build_problem(spec, stages)
     model = problem.model
-    sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
-                     tol=spec.solver["tol"], maxiter=spec.solver["maxiter"],
-                     near_mechanism=spec.solver.get("near_mechanism", "refuse"))
+    sol = stages.run("solve", solve_problem, problem, spec)
     stages.times["assemble"] = sol.info["assemble_time"]
     stages.times["solve"] -= sol.info["assemble_time"]
 
@@ -200,7 +197,7 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float,
     sigma, eps_v, sections = stages.run("post", post)
     rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
                                         sections)
-    if companion and sections and spec.section_error == "extrapolation":
+    if sections and spec.section_error == "extrapolation":
         stages.run("companion", companion_estimates, spec, sections, model.n_particles)
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
@@ -231,6 +228,13 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float,
     return result
 
 
+def solve_problem(problem, spec):
+    """The solve with the scene's solver settings."""
+    return solve(problem, solver=spec.solver["type"], tol=spec.solver["tol"],
+                 maxiter=spec.solver["maxiter"],
+                 near_mechanism=spec.solver.get("near_mechanism", "refuse"))
+
+
 def recover_stresses(problem, sol, sigma, spec, sections):
     """The recovered field, its surface values and the summary entries (recovered extremes,
     error estimate per region and per section) of :mod:`dem_static.recovery`."""
@@ -248,26 +252,29 @@ def companion_estimates(spec, sections, particles):
     extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``."""
     import warnings
 
-    runs = []
+    runs = []                  # (sections, particles) of each companion solved
     for level in (1, 2):
+        coarse = extrapolate.coarsened(spec, extrapolate.FACTOR ** level)
         try:
             with warnings.catch_warnings():      # the companions' meshes are not the user's
                 warnings.simplefilter("ignore")
-                runs.append(run_spec(extrapolate.coarsened(spec, extrapolate.FACTOR ** level),
-                                     Stages(), False, 0.0, companion=False))
+                problem, _ = build_problem(coarse)
+                sol = solve_problem(problem, coarse)
+                runs.append((section_results(problem, sol, coarse),
+                             problem.model.n_particles))
         except DemStaticError as error:      # e.g. a section the coarse mesh cannot cut
             if level == 1:
                 for sec in sections.values():
                     sec["estimate"] = dict(method="extrapolation",
                                            failed=f"companion mesh: {error}")
                 return
+            break
     est = extrapolate.extrapolation_estimates(
-        sections, runs[0].summary["sections"],
-        runs[1].summary["sections"] if len(runs) > 1 else None)
+        sections, runs[0][0], runs[1][0] if len(runs) > 1 else None)
     for name, e in est.items():
         e.update(method="extrapolation", order=extrapolate.ORDER,
                  factor=extrapolate.FACTOR, particles=particles,
-                 companion_particles=[r.summary["particles"] for r in runs])
+                 companion_particles=[n for _, n in runs])
         if "per_length" in sections[name]:
             r = sections[name]["per_length"]["r"]
             e["per_length"] = {q: e[q] / r for q in extrapolate.QUANTITIES}
