@@ -115,3 +115,18 @@ def test_target_on_sections_refines_until_the_section_estimate_is_below():
     data.pop("sections")
     with pytest.raises(SceneError, match="no section"):
         run_scene(data, write=False, target_error=0.03, target_on="sections")
+
+
+def test_cli_target_on_sections(capsys, tmp_path):
+    from dem_static.cli import main
+    assert main(["run", str(scene_path("lame")), "--target-error", "0.03", "--target-on",
+                 "sections", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "section error estimate (axial M)" in out and "adapt: section estimate" in out
+    bare = tmp_path / "bare.toml"
+    text = scene_path("lame").read_text()
+    bare.write_text(text[:text.index("[[sections]]")])
+    assert main(["run", str(bare), "--target-error", "0.03", "--target-on", "sections",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no section with an error estimate" in err[0]
