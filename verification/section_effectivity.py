@@ -233,8 +233,8 @@ def table(rows):
     return lines
 
 
-def spread(rows, key):
-    e = np.array([key(r) / r["true"] for r in rows if resolved(r)])
+def spread(rows, key, n_min=0):
+    e = np.array([key(r) / r["true"] for r in rows if resolved(r) and r["N"] >= n_min])
     return dict(n=len(e), band=float(np.mean((e >= 0.5) & (e <= 2))),
                 low=float(np.mean(e < 0.5)), high=float(np.mean(e > 2)),
                 min=float(e.min()), median=float(np.median(e)), max=float(e.max()))
@@ -248,6 +248,7 @@ def main(quick=False):
     summary = {name: spread(rows, key) for name, key in (
         ("ZZ difference", lambda r: r["zz"]), ("pair (h, 2h)", lambda r: r["x1"] / (g - 1)),
         ("pair (h, 2h), p = 1", lambda r: r["x1"]), ("estimate (X1)", lambda r: r["estimate"]))}
+    summary["estimate (X1), N >= 1000"] = spread(rows, lambda r: r["estimate"], 1000)
     stats = ["| estimate | rows | in 0.5-2 | below 0.5 | above 2 | min | median | max |",
              "|---|---|---|---|---|---|---|---|"]
     for name, d in summary.items():
