@@ -32,7 +32,9 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
      averages. eta^2 = sum eta_i^2; relative: eta / ||sigma*||_E, ||sigma*||_E^2 = sum V_i
      sigma*_i : C^-1 sigma*_i, globally and per region.
 (E2) Section resultants: the difference between the link-force resultant and the integral of
-     the recovered traction sigma* n over the section (:func:`section_estimate`).
+     the recovered traction sigma* n over the section (:func:`section_estimates`; a scene
+     run reports it as ``recovered_difference``, its ``estimate`` is the extrapolation of
+     dem_static/scene/extrapolate.py, which follows the true error far better).
 
     >>> from dem_static import Material, Problem, build_model, solve
     >>> from dem_static.gallery.lattices import square_lattice
@@ -489,13 +491,11 @@ def section_estimates(problem, rec: Recovery, sections, results) -> dict:
     link-force resultants ``results[name]`` (N, Q, M, normal) and the recovered traction
     integrated over the same cut (:func:`traction_resultant`), in the same units.
 
-    Why this and not a re-solve on a refined mesh: it costs one evaluation of the recovered
-    field, and it compares two independent routes to the same resultant -- the statics of
-    the link forces (exact equilibrium of the part) and the smoothed stress field (the
-    distribution across the section); their difference is of the order of the recovered
-    stress error integrated over the section, the part of a resultant that statics alone
-    does not fix. Where a section is statically determinate the link resultant is exact and
-    the difference measures the recovered field, i.e. it overestimates."""
+    It costs one evaluation of the recovered field and compares two routes to the same
+    resultant -- the statics of the link forces (exact equilibrium of the part) and the
+    smoothed stress field. Where the link resultant is exact or nearly so (statically fixed,
+    or the Girkmann junction) the difference measures the recovered field: it overestimates
+    24-1 300 times there (verification/results/effectivity.md)."""
     m = problem.model
     out = {}
     for s in sections:
