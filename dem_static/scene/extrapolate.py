@@ -14,11 +14,11 @@ error is partly mesh noise, and two meshes whose errors happen to coincide would
 nothing (measured: 19 % of the rows below effectivity 0.5 with the first term alone, 8 %
 with both). If the coarsest mesh cannot be solved (too few cells for the constraints, a
 section it does not cut), the first term alone is used; if the 2h mesh cannot be solved
-there is no estimate. The order 2 is what the regular meshes show (lattice Lamé scene:
-effectivity 1.0 and 0.9 with it, 3.0 and 2.8 with p = 1) and what the Girkmann moment
-shows on coarse meshes; effectivities over all cases (estimate / true error, Girkmann,
-Lamé, cantilever, 3 resolutions, 2 meshes each) are in verification/results/effectivity.md
-(``python3 -m verification.section_effectivity``).
+there is no estimate. The order 2 is what the regular meshes show (the lattice Lamé scene's
+axial M on 200, 800 and 3 200 particles: effectivity 1.09, 1.02, 1.00 with it, 3.0 with
+p = 1) and what the Girkmann moment shows on coarse meshes; effectivities over all cases
+(estimate / true error, Girkmann, Lamé, cantilever, 3-4 resolutions, 2 meshes each) are in
+verification/results/effectivity.md (``python3 -m verification.section_effectivity``).
 
 A statically determinate resultant (the loads on one side of the cut fix it) comes out exact
 on every mesh: all values agree and the estimate is round-off, as is the true error.
