@@ -23,7 +23,7 @@ from ..problem import Problem
 from ..solvers import solve
 from . import extrapolate
 from .parse import validate_scene
-from .results import SceneResult, write_outputs
+from .results import SceneResult, recovered_arrays, write_outputs
 from .spec import SceneSpec, load_scene
 
 
@@ -279,13 +279,6 @@ def companion_estimates(spec, sections, particles):
             r = sections[name]["per_length"]["r"]
             e["per_length"] = {q: e[q] / r for q in extrapolate.QUANTITIES}
         sections[name]["estimate"] = e
-
-
-def recovered_arrays(model, rec, surface) -> dict:
-    """The result arrays of the recovered field (also written to the ``.npz``)."""
-    return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
-                surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
-                face_normal=model.face_n)
 
 
 def select(problem, sel) -> np.ndarray:
