@@ -151,7 +151,10 @@ def _girkmann(args) -> int:
         atomic_write(args.write_scene, lambda tmp: open(tmp, "w").write(text))
         print(f"wrote {args.write_scene} (run it with: dem-static run {args.write_scene})")
         return 0
-    out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args), **params).items()
+    # a recipe's bound is measured over neighbouring meshes: no extrapolation estimate
+    estimate = "none" if chosen is not None else "extrapolation"
+    out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args),
+                                  section_error=estimate, **params).items()
            if not k.startswith("_")}
     if chosen is not None:
         out["target"] = dict(target_pct=args.target, bound_pct=chosen[0], recipe=chosen[2],
@@ -189,7 +192,7 @@ def _girkmann(args) -> int:
     t = out["times"]
     print("  times (s): " + ", ".join(f"{k} {t[k]:.2f}" for k in
                                       ("mesh", "assemble", "solve", "post", "companion",
-                                       "total")))
+                                       "total") if k != "companion" or t[k]))
     return 0
 
 

@@ -70,6 +70,8 @@ def test_target_command_meets_its_bound(capsys):
     assert bound <= 0.35
     assert 100 * abs(r["Q_error"]) <= bound and 100 * abs(r["M_error"]) <= bound
     assert r["parameters"]["collar"] == r["target"]["recipe"]["collar"]
+    # the recipe's bound is measured: no extrapolation companions are solved
+    assert r["estimate"] is None and r["times"]["companion"] == 0.0
 
 
 def test_target_errors_are_one_line(capsys):

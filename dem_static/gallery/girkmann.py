@@ -373,11 +373,14 @@ def report(result, parameters=None) -> dict:
         reference=dict(REFERENCE), _result=result, _moment_curve=(phi_b, M_b))
 
 
-def run(vtk=None, progress=None, **params) -> dict:
+def run(vtk=None, progress=None, section_error="extrapolation", **params) -> dict:
     """The whole benchmark: :func:`scene` run by :func:`dem_static.run_scene`, then
-    :func:`report` (``vtk``: also write the particles and links)."""
+    :func:`report` (``vtk``: also write the particles and links; ``section_error="none"``:
+    no extrapolated error estimate of Q and M, as for a :func:`recipe` whose bound is
+    measured)."""
     from ..scene import run_scene
-    result = run_scene(scene(**params), vtk=vtk, write=vtk is not None, progress=progress)
+    data = dict(scene(**params), section_error=section_error)
+    result = run_scene(data, vtk=vtk, write=vtk is not None, progress=progress)
     return report(result, _resolved(params))
 
 
