@@ -13,8 +13,9 @@ those of the run (validate, mesh, model, loads, solve, post, recover, write), th
 into ``seeding`` and ``tessellation`` (meshing's own timers) and the solve into ``assemble``,
 ``setup`` (the free-DOF system, the AMG hierarchy or the factorisation) and ``iterate`` (CG
 or the triangular solves, and the checks). Memory: a thread samples the resident set size
-every 20 ms; the memory of a stage is the peak reached during it. Sizes that take under
-20 s are repeated ``--repeat`` times in the child and the median of each stage kept.
+every 20 ms; the memory of a stage is the peak reached during it, in the first repeat.
+Sizes that take under 20 s are repeated ``--repeat`` times in the child and the median of
+each stage's time kept.
 ``qhull`` is ``scipy.spatial.Voronoi(seeds)`` on the run's seeds, after the run, in the same
 child; the ``ratio`` columns are run / qhull. Growth exponents are least-squares slopes of
 log(time) or log(peak memory above the interpreter) against log(N) over the sizes >= 10^4.
@@ -100,7 +101,8 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
         try:
             return original(self, name, func, *args, **kwargs)
         finally:
-            memory[name] = max(memory.get(name, 0), sampler.end())
+            if not cpus:                              # memory: of the first repeat only
+                memory[name] = max(memory.get(name, 0), sampler.end())
             stage_cpu[name] = stage_cpu.get(name, 0.0) + time.process_time() - c0
 
     run_module.Stages.run = run
@@ -111,7 +113,8 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
         try:
             return assemble(self)
         finally:
-            memory["assemble"] = max(memory.get("assemble", 0), sampler.end())
+            if not cpus:
+                memory["assemble"] = max(memory.get("assemble", 0), sampler.end())
             sampler.mark()
 
     problem_module.Problem.assemble = assemble_marked
@@ -152,8 +155,7 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
         if k == 0 and total[0] > 20:
             break
     tmp.cleanup()
-    memory["run"] = int(__import__("resource").getrusage(
-        __import__("resource").RUSAGE_SELF).ru_maxrss) * 1024
+    memory["run"] = max(v for k, v in memory.items() if k != "start")
     q, qc = [], []
     for _ in range(len(total)):
         t0, c0 = time.perf_counter(), time.process_time()
