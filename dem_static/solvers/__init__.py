@@ -177,9 +177,9 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         solution of another layout is refused (ValueError).
     **options
         Keywords of the backend: ``direct``: of ``scipy.sparse.linalg.splu`` (default
-        :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``;
-        every other keyword goes to ``pyamg.smoothed_aggregation_solver``; thin 3D shells:
-        ``**amg.SHELL``); ``relax``: see :func:`.relax.run`.
+        :data:`.direct.DEFAULTS`); ``amg``: see :func:`.amg.run` (``nullspace``, ``cycle``
+        and the keys of :data:`.amg.DEFAULTS`: strength, smooth, smoothers, max_coarse,
+        ...; thin 3D shells: ``**amg.SHELL``); ``relax``: see :func:`.relax.run`.
 
     Returns
     -------
