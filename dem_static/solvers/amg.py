@@ -177,13 +177,13 @@ class Hierarchy:
         if cycle not in ("V", "W"):
             raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
         self.gamma = 1 if cycle == "V" else 2
-        coarse = A[-1].toarray() if A[-1].shape[0] else np.zeros((0, 0))
+        coarse = A[-1]
         if coarse_solver == "splu":
             import scipy.sparse.linalg as spla
-            lu = spla.splu(sp.csc_matrix(coarse)) if coarse.size else None
+            lu = spla.splu(sp.csc_matrix(coarse)) if coarse.shape[0] else None
             self.coarse = (lambda b: lu.solve(b)) if lu else (lambda b: b.copy())
         elif coarse_solver == "pinv":
-            inverse = np.linalg.pinv(coarse)
+            inverse = np.linalg.pinv(coarse.toarray())
             self.coarse = lambda b: inverse @ b
         else:
             raise ValueError(f"amg: unknown coarse_solver {coarse_solver!r}; choose 'splu' "
