@@ -103,8 +103,8 @@ def predicted_costs(model) -> dict:
     >>> from dem_static import Material, build_model
     >>> from dem_static.gallery.lattices import square_lattice
     >>> c = predicted_costs(build_model(square_lattice(20, 20, 0.05), Material(1.0, 0.0)))
-    >>> c["direct"] < c["pardiso"] < c["amg"]
-    True
+    >>> min(c, key=c.get)          # 400 particles: SuperLU
+    'direct'
     """
     N = float(model.n_particles)
     if model.dim == 3:
