@@ -2,18 +2,19 @@
 
 W = sum over terms of 1/2 sum_k w_k (B u - b)_k^2 (:func:`dem_static.laws.energy_terms`),
 so K = B^T diag(w) B and the load of the prescribed part is f = B^T diag(w) b. Nothing here
-names a law. Two kinds of terms (:class:`dem_static.laws.Term`):
+names a law. The rows of every term are stacked into one CSR operator B (M x n): a grouped
+term (:class:`dem_static.laws.Term`: springs, flexion, walls, hoop; every group of rows on a
+fixed small set of particles) gives its dense rows directly, with a uniform row length and
+no sort; a sparse term (the volumetric strain of a cell: a ragged row) its CSR rows. The
+exact zeros (the y slots of an x row, rows of weight 0) are dropped, and then
 
-- **grouped** terms (springs, flexion, walls, hoop): every group of rows touches a fixed
-  small set of particles (a link: two), so its Hessian is a dense block R^T diag(w) R. The
-  blocks of the terms that share one particle array are summed, split into 3 x 3 particle
-  blocks, the diagonal ones accumulated by ``bincount`` and the others sorted once into a
-  block-sparse (BSR) matrix, converted to CSR once;
-- **sparse** terms (the volumetric strain of a cell: a ragged row): K = B^T (w B) by one
-  CSR x CSR product, with B^T built in CSR directly (no CSC conversions).
+    K = B^T (w B)
 
-The grouped blocks are processed in chunks of :data:`CHUNK` groups, so the dense temporaries
-stay small; every index array is int32 when the sizes allow.
+is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributions of all
+terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), followed by
+an in-place sort of each row's columns. Index arrays are int32 when the sizes allow.
+``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
+solver's own rows) at a cost proportional to them.
 """
 
 from __future__ import annotations
@@ -24,8 +25,6 @@ import scipy.sparse as sp
 from .laws import energy_terms
 from .walls import Walls
 
-CHUNK = 1 << 15          # groups per chunk of dense blocks
-
 
 def _index_dtype(n):
     return np.int32 if n < np.iinfo(np.int32).max else np.int64
@@ -35,153 +34,82 @@ def _as_vector(value, n):
     return np.broadcast_to(np.asarray(value, float), (n,))
 
 
-def grouped_hessian(terms, n_particles: int):
-    """K (3N x 3N CSR) and f (3N,) of grouped terms sharing the 3-DOF particle layout."""
-    N = n_particles
-    diag = np.zeros(9 * N)
-    f = np.zeros(3 * N)
-    pr, pc, pv = [], [], []
-    shared = {}
-    for t in terms:                                   # terms on one particle array: summed
-        shared.setdefault(id(t.particles), []).append(t)
-    nine, three = np.arange(9), np.arange(3)
-    for group in shared.values():
-        P = group[0].particles
-        G, p = P.shape
-        for s in range(0, G, CHUNK):
-            e = min(G, s + CHUNK)
-            Pc = P[s:e]
-            H = np.zeros((e - s, 3 * p, 3 * p))
-            fb = np.zeros((e - s, 3 * p))
-            for t in group:
-                R = t.rows[s:e]
-                r = R.shape[1]
-                w = _as_vector(t.w, G * r)[s * r:e * r].reshape(-1, r)
-                Rw = R * w[:, :, None]
-                H += np.matmul(R.transpose(0, 2, 1), Rw)
-                b = _as_vector(t.b, G * r)[s * r:e * r].reshape(-1, r)
-                fb += np.matmul(b[:, None, :], Rw)[:, 0]            # R^T (w b)
-            for a in range(p):
-                f += np.bincount((3 * Pc[:, a:a + 1] + three).ravel(),
-                                 fb[:, 3 * a:3 * a + 3].ravel(), 3 * N)
-                for c in range(p):
-                    blk = np.ascontiguousarray(H[:, 3 * a:3 * a + 3, 3 * c:3 * c + 3])
-                    blk = blk.reshape(-1, 9)
-                    cell = Pc[:, a]
-                    if a != c:
-                        same = cell == Pc[:, c]
-                        off = ~same
-                        pr.append(cell[off])
-                        pc.append(Pc[off, c])
-                        pv.append(blk[off])
-                        if not same.any():
-                            continue
-                        blk, cell = blk[same], cell[same]
-                    diag += np.bincount((9 * cell[:, None] + nine).ravel(), blk.ravel(), 9 * N)
-    n_blocks = N + sum(len(r) for r in pr)
-    idx = _index_dtype(9 * n_blocks)
-    key = np.concatenate([r.astype(np.int64) * N + c for r, c in zip(pr, pc)]
-                         + [np.arange(N, dtype=np.int64) * (N + 1)])
-    del pr, pc
-    order = np.argsort(key, kind="stable")
-    key = key[order]
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    data = np.concatenate(pv + [diag.reshape(N, 9)])[order]
-    del pv, diag, order
-    if len(start) < len(key):
-        data = np.add.reduceat(data, start, axis=0)
-        key = key[start]
-    indices = (key % N).astype(idx)
-    indptr = np.zeros(N + 1, idx)
-    np.cumsum(np.bincount(key // N, minlength=N), out=indptr[1:])
-    del key
-    K = sp.bsr_matrix((data.reshape(-1, 3, 3), indices, indptr), shape=(3 * N, 3 * N))
-    return K.tocsr(), f
+def _term_rows(t, n_dofs: int, idx):
+    """(data, indices, counts, w, b): the entries of B of one term where w B is nonzero, as
+    CSR pieces (``counts`` per row), with the term's weights and constants (M,)."""
+    m = t.n_rows
+    w, b = _as_vector(t.w, m), _as_vector(t.b, m)
+    if t.grouped:
+        G, r, k = t.rows.shape
+        p = t.particles.shape[1]
+        d = k // p                                        # DOFs per particle
+        keep = t.rows != 0
+        keep &= (w != 0).reshape(G, r, 1)
+        cols = (d * t.particles.astype(idx)[:, :, None] + np.arange(d, dtype=idx))
+        cols = np.broadcast_to(cols.reshape(G, 1, k), (G, r, k))
+        return t.rows[keep], cols[keep], np.count_nonzero(keep, axis=2).ravel(), w, b
+    B = t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr()     # tocsr sums the duplicates
+    keep = B.data != 0
+    keep &= np.repeat(w != 0, np.diff(B.indptr))
+    kept = np.zeros(B.nnz + 1, idx)
+    np.cumsum(keep, out=kept[1:])
+    return B.data[keep], B.indices[keep].astype(idx, copy=False), np.diff(kept[B.indptr]), w, b
 
 
-def sparse_hessian(terms, n_dofs: int):
-    """K = sum B^T (w B) (CSR) and f = sum B^T (w b) of terms given by a sparse B.
-    The list ``terms`` is emptied as its terms are used (their operators can be freed)."""
-    K, f = None, np.zeros(n_dofs)
-    while terms:
-        t = terms.pop(0)
-        B = t.B.tocoo()
-        t = dict(w=t.w, b=t.b)
-        m = B.shape[0]
-        w = _as_vector(t["w"], m)
-        WB = sp.csr_matrix((w[B.row] * B.data, (B.row, B.col)), shape=B.shape)
-        Bt = sp.csr_matrix((B.data, (B.col, B.row)), shape=(B.shape[1], m))
-        del B
-        Kt = Bt @ WB
-        del WB
-        Kt.sort_indices()                 # canonical: the sums below are linear merges
-        f += Bt @ (w * _as_vector(t["b"], m))
-        del Bt
-        if K is None:
-            K = Kt
-        else:
-            mats = [K, Kt]
-            del K, Kt
-            K = _sum_consumed(mats)
-    return K, f
-
-
-def assemble_terms(terms, n_dofs: int, consume: bool = False):
-    """K (n x n CSR, symmetric, sorted indices) and f (n,) of a list of
-    :class:`~dem_static.laws.Term`; ``consume``: empty the list as the terms are used, so
-    that their operators are freed during the assembly (the caller keeps no reference)."""
-    if not terms:
-        return sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
-    grouped = [t for t in terms if t.grouped and n_dofs % 3 == 0
-               and t.rows.shape[2] == 3 * t.particles.shape[1]]
-    others = [t for t in terms if not any(t is g for g in grouped)]
+def stacked_operator(terms, n_dofs: int, consume: bool = False):
+    """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w B
+    (the same pattern) and w b (M,). ``consume``: empty the list ``terms``."""
+    idx = _index_dtype(max(n_dofs, sum(t.rows.size if t.grouped else t.B.nnz for t in terms)))
+    parts = [_term_rows(t, n_dofs, idx) for t in terms]
     if consume:
         terms.clear()
-    K, f = None, np.zeros(n_dofs)
-    if others:                        # first: its temporaries are gone before the blocks
-        K, fs = sparse_hessian(others, n_dofs)
-        f += fs
-    if grouped:
-        mats = [] if K is None else [K]
-        K = None
-        Kg, fg = grouped_hessian(grouped, n_dofs // 3)
-        f += fg
-        mats.append(Kg)
-        del Kg
-        K = mats[0] if len(mats) == 1 else _sum_consumed(mats)
-        del mats
-    K = K.tocsr()
-    K.sort_indices()
-    nnz = K.nnz
-    K.eliminate_zeros()               # the structural zeros of the 3 x 3 blocks (lattices)
-    if K.nnz < nnz:                   # compact: eliminate_zeros keeps the longer arrays
-        K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
-        K.has_sorted_indices = True
+    data = np.concatenate([q[0] for q in parts])
+    indices = np.concatenate([q[1] for q in parts])
+    counts = np.concatenate([q[2] for q in parts])
+    w = np.concatenate([q[3] for q in parts])
+    wb = w * np.concatenate([q[4] for q in parts])
+    del parts
+    indptr = np.zeros(len(counts) + 1, idx)
+    np.cumsum(counts, out=indptr[1:])
+    shape = (len(w), n_dofs)
+    B = sp.csr_matrix((data, indices, indptr), shape=shape)
+    WB = sp.csr_matrix((data * np.repeat(w, counts), indices, indptr), shape=shape)
+    return B, WB, wb
+
+
+def assemble_terms(terms, n_dofs: int, consume: bool = False, particles=None):
+    """K (n x n CSR, symmetric, sorted indices) and f (n,) of a list of
+    :class:`~dem_static.laws.Term`; ``consume``: empty the list as the terms are used, so
+    that their operators are freed during the assembly (the caller keeps no reference).
+
+    ``particles`` (optional index array, DOF layout of d = n / N_particles per particle is
+    taken from the grouped terms, 3 in 2D): assemble only the rows of K and f of these
+    particles' DOFs, in the order given: K is (d len(particles)) x n, f (d len(particles),).
+    The product then costs in proportion to those rows (the other rows are never formed)."""
+    d = next((t.rows.shape[2] // t.particles.shape[1] for t in terms if t.grouped), 3)
+    if not terms:
+        K, f = sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
+    else:
+        B, WB, wb = stacked_operator(terms, n_dofs, consume)
+        Bt = B.T.tocsr()                  # B^T in CSR by one linear transposition
+        del B
+        if particles is not None:
+            p = np.asarray(particles, np.int64)
+            Bt = Bt[(d * p[:, None] + np.arange(d)).ravel()]
+        f = Bt @ wb
+        K = Bt @ WB
+        del Bt, WB
+        K.sort_indices()
+        nnz = K.nnz
+        K.eliminate_zeros()               # exact cancellations
+        if K.nnz < nnz:                   # compact: eliminate_zeros keeps the longer arrays
+            K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
+            K.has_sorted_indices = True
+        return K, f
+    if particles is not None:
+        rows = (d * np.asarray(particles, np.int64)[:, None] + np.arange(d)).ravel()
+        K, f = K[rows], f[rows]
     return K, f
-
-
-def _sum_consumed(mats, chunks=16):
-    """Sum of CSR matrices of one shape, by row chunks, emptying the list ``mats`` (so that
-    the inputs are freed before the chunks are joined: peak = inputs + output, not the
-    nnz(A) + nnz(B) arrays that scipy's sum allocates and keeps)."""
-    n = mats[0].shape[0]
-    step = max(1, -(-n // chunks))
-    data, indices, lengths = [], [], []
-    for r0 in range(0, n, step):
-        part = mats[0][r0:r0 + step]
-        for M in mats[1:]:
-            part = part + M[r0:r0 + step]
-        part.sort_indices()
-        data.append(part.data.copy())
-        indices.append(part.indices.copy())
-        lengths.append(np.diff(part.indptr))
-    shape = mats[0].shape
-    mats.clear()
-    idx = _index_dtype(sum(len(d) for d in data))
-    indptr = np.zeros(n + 1, idx)
-    np.cumsum(np.concatenate(lengths), out=indptr[1:])
-    indices = np.concatenate(indices).astype(idx, copy=False)
-    return sp.csr_matrix((np.concatenate(data), indices, indptr), shape=shape)
 
 
 def assemble_stiffness(model, walls: Walls | None = None):

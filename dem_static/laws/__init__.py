@@ -226,9 +226,12 @@ def spring_rows(model) -> np.ndarray:
         rn[:, 2] += js
         rn[:, 5] -= js
         return np.stack([rn, rt], axis=1)
-    ex, ey = np.tile([1.0, 0.0], (L, 1)), np.tile([0.0, 1.0], (L, 1))
-    return np.stack([_link_rows(arm_i, arm_j, ex), _link_rows(arm_i, arm_j, ey)],
-                    axis=1)
+    rows = np.zeros((L, 2, 6))          # _link_rows with e = e_x, e_y, written out
+    rows[:, 0, 0], rows[:, 0, 3] = -1.0, 1.0
+    rows[:, 0, 2], rows[:, 0, 5] = arm_i[:, 1], -arm_j[:, 1]
+    rows[:, 1, 1], rows[:, 1, 4] = -1.0, 1.0
+    rows[:, 1, 2], rows[:, 1, 5] = -arm_i[:, 0], arm_j[:, 0]
+    return rows
 
 
 def wall_term(model, walls) -> Term:

@@ -179,40 +179,42 @@ def build_geometry(x, i, j, n, D, c, ell, S, face_cell, face_c, face_n, face_ell
 
 # ------------------------------------------------------------------ operators (assembly)
 def strain_operator(model, wall_faces):
-    """B_e (N x 3N COO, int32 indices when the size allows): the linear part of e_A of (C1),
-    (C4). Stencil entries of zero weight (the (C3) slots of skipped links) are left out."""
+    """B_e (N x 3N CSR, int32 indices when the size allows, each particle once per row): the
+    linear part of e_A of (C1), (C4), as the product V^-1 D Phi of the signed incidence D
+    (+1 on the row of i, -1 on the row of j of every link; +1 for a free face of its owner)
+    and the flux rows Phi (link f: the (C4) stencil n_f.u_{p_k} with weights link_w; free
+    face: S n.rig_A(c_f) - J_f theta_A). The product sums each row's repeated particles
+    without a sort. Zero weights (the (C3) slots of skipped links, n_k = 0) are left out."""
     N, L, geo = model.n_particles, model.n_links, model.cons
     idx = np.int32 if 3 * N < np.iinfo(np.int32).max else np.int64
-    i, j, n = model.link_i, model.link_j, model.n
-    keep = geo.link_w.ravel() != 0
-    f = np.repeat(np.arange(L, dtype=idx), 4)[keep]
-    p = geo.link_p.ravel()[keep].astype(idx)
-    w = geo.link_w.ravel()[keep]
     free = np.ones(model.n_faces, bool)
     free[wall_faces] = False
     fc = np.flatnonzero(free)
     A = model.face_cell[fc].astype(idx)
-    m, F = len(f), len(fc)
-    total = 4 * m + 3 * F
-    rows, cols, vals = np.empty(total, idx), np.empty(total, idx), np.empty(total)
-    pos = 0
-    for owner, sign in ((i, 1.0), (j, -1.0)):
-        o = owner[f]
-        scale = sign * w / geo.V[o]
-        for k in range(2):
-            rows[pos:pos + m] = o
-            cols[pos:pos + m] = 3 * p + k
-            vals[pos:pos + m] = scale * n[f, k]
-            pos += m
+    F = len(fc)
+    # Phi: (L + F) x 3N, link rows of 8 slots (4 particles x 2 DOFs), face rows of 3
+    link_vals = (geo.link_w[:, :, None] * model.n[:, None, :]).reshape(L, 8)
+    link_cols = (3 * geo.link_p.astype(idx)[:, :, None] + np.arange(2, dtype=idx)).reshape(L, 8)
     fn, S = model.face_n[fc], model.face_S[fc]
     arm = model.face_c[fc] - model.x[A]
-    for k, v in ((0, S * fn[:, 0]), (1, S * fn[:, 1]),
-                 (2, S * cross(arm, fn) - geo.face_J[fc])):
-        rows[pos:pos + F] = A
-        cols[pos:pos + F] = 3 * A + k
-        vals[pos:pos + F] = v / geo.V[A]
-        pos += F
-    return sp.coo_matrix((vals, (rows, cols)), (N, 3 * N))
+    face_vals = np.stack([S * fn[:, 0], S * fn[:, 1], S * cross(arm, fn) - geo.face_J[fc]], 1)
+    face_cols = 3 * A[:, None] + np.arange(3, dtype=idx)
+    vals = np.concatenate([link_vals.ravel(), face_vals.ravel()])
+    cols = np.concatenate([link_cols.ravel(), face_cols.ravel()])
+    keep = vals != 0
+    count = np.concatenate([np.count_nonzero(link_vals != 0, 1),
+                            np.count_nonzero(face_vals != 0, 1)])
+    indptr = np.zeros(L + F + 1, idx)
+    np.cumsum(count, out=indptr[1:])
+    phi = sp.csr_matrix((vals[keep], cols[keep], indptr), (L + F, 3 * N))
+    # V^-1 D as its transpose (L + F) x N in CSR (rows of 2 and 1 entries), then transposed
+    i, j = model.link_i.astype(idx), model.link_j.astype(idx)
+    rows_of = np.concatenate([np.stack([i, j], 1).ravel(), A])
+    inv_v = 1.0 / geo.V
+    d_vals = np.concatenate([np.stack([inv_v[i], -inv_v[j]], 1).ravel(), inv_v[A]])
+    d_ptr = np.concatenate([np.arange(0, 2 * L + 1, 2, dtype=idx), 2 * L + 1 + np.arange(F, dtype=idx)])
+    DT = sp.csr_matrix((d_vals, rows_of, d_ptr), (L + F, N))
+    return DT.T.tocsr() @ phi
 
 
 def wall_strain(model, walls):
