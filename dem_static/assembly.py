@@ -34,33 +34,33 @@ def _as_vector(value, n):
     return np.broadcast_to(np.asarray(value, float), (n,))
 
 
-def _term_rows(t, n_dofs: int, idx):
-    """(data, indices, counts, w, b): the entries of B of one term where w B is nonzero, as
-    CSR pieces (``counts`` per row), with the term's weights and constants (M,)."""
+def _term_rows(t, idx):
+    """(data, indices, counts, w, b) of one term: its rows of B as CSR pieces (``counts``
+    entries per row; zeros included, and rows of weight 0 zeroed), its weights and
+    constants (M,)."""
     m = t.n_rows
     w, b = _as_vector(t.w, m), _as_vector(t.b, m)
     if t.grouped:
         G, r, k = t.rows.shape
         p = t.particles.shape[1]
         d = k // p                                        # DOFs per particle
-        keep = t.rows != 0
-        keep &= (w != 0).reshape(G, r, 1)
+        data = t.rows.reshape(-1)
         cols = (d * t.particles.astype(idx)[:, :, None] + np.arange(d, dtype=idx))
-        cols = np.broadcast_to(cols.reshape(G, 1, k), (G, r, k))
-        return t.rows[keep], cols[keep], np.count_nonzero(keep, axis=2).ravel(), w, b
-    B = t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr()     # tocsr sums the duplicates
-    keep = B.data != 0
-    keep &= np.repeat(w != 0, np.diff(B.indptr))
-    kept = np.zeros(B.nnz + 1, idx)
-    np.cumsum(keep, out=kept[1:])
-    return B.data[keep], B.indices[keep].astype(idx, copy=False), np.diff(kept[B.indptr]), w, b
+        cols = np.broadcast_to(cols.reshape(G, 1, k), (G, r, k)).reshape(-1)
+        counts = np.full(m, k, idx)
+    else:
+        B = t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr()     # tocsr sums the duplicates
+        data, cols, counts = B.data, B.indices.astype(idx, copy=False), np.diff(B.indptr)
+    if not np.all(w != 0):
+        data = data * np.repeat(w != 0, counts)
+    return data, cols, counts, w, b
 
 
 def stacked_operator(terms, n_dofs: int, consume: bool = False):
     """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w B
     (the same pattern) and w b (M,). ``consume``: empty the list ``terms``."""
     idx = _index_dtype(max(n_dofs, sum(t.rows.size if t.grouped else t.B.nnz for t in terms)))
-    parts = [_term_rows(t, n_dofs, idx) for t in terms]
+    parts = [_term_rows(t, idx) for t in terms]
     if consume:
         terms.clear()
     data = np.concatenate([q[0] for q in parts])
@@ -71,9 +71,12 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     del parts
     indptr = np.zeros(len(counts) + 1, idx)
     np.cumsum(counts, out=indptr[1:])
+    del counts
     shape = (len(w), n_dofs)
     B = sp.csr_matrix((data, indices, indptr), shape=shape)
-    WB = sp.csr_matrix((data * np.repeat(w, counts), indices, indptr), shape=shape)
+    B.eliminate_zeros()                   # in place: the y slots of x rows, zero weights
+    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
+                       shape=shape)
     return B, WB, wb
 
 

@@ -24,6 +24,24 @@ def coo_sum(*mats) -> sp.coo_matrix:
                np.concatenate([m.data for m in mats]), mats[0].shape)
 
 
+def combine_rows(phi, ptr, target, scale, n_rows) -> sp.csr_matrix:
+    """D phi (n_rows x n CSR, each column at most once per row, zeros of phi left out), with
+    D^T given in CSR by (ptr, target, scale): phi's row q is added, times scale[k], to the
+    rows target[k] for k in ptr[q]:ptr[q+1]. One sparse product sums the repeated columns
+    of a row (a particle met through each of its links) without a sort."""
+    phi = phi.tocsr()
+    phi.eliminate_zeros()
+    DT = sp.csr_matrix((scale, target, ptr), (phi.shape[0], n_rows))
+    return DT.T.tocsr() @ phi
+
+
+def uniform_rows(vals, cols, n_cols) -> sp.csr_matrix:
+    """CSR matrix of the rows vals[q], cols[q] (arrays (M, k): k entries in every row)."""
+    M, k = vals.shape
+    return sp.csr_matrix((vals.ravel(), cols.ravel(), np.arange(0, M * k + 1, k)),
+                         (M, n_cols))
+
+
 def point_displacement(n_particles, cell, arm) -> sp.coo_matrix:
     """Rigid-body displacement u_i + theta_i k x arm of the points x_i + arm, (2M x 3N).
 
@@ -63,25 +81,47 @@ def rotation_jump(model) -> sp.coo_matrix:
                (model.n_links, 3 * model.n_particles))
 
 
-def raw_volumetric_strain(model, wall_faces) -> sp.coo_matrix:
-    """B_e (N x 3N): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
+def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
+    """B_e (N x 3N CSR): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
 
     e_i = (1/V_i) [sum_links 1/2 S_f n_f.Delta_f  -  sum_walls S_f n_f.u_c]; the constant
     wall part S_f n_f.g is added by the assembly. ``n_f.Delta_f`` is the same seen from i or j.
+    ``hoop``: plus epsilon^theta_i (:func:`hoop_strain`), e_i + eps^theta_i.
     """
     N, i, j, n = model.n_particles, model.link_i, model.link_j, model.n
-    nj = normal_displacement(N, j, model.c - model.x[j], n)
-    ni = normal_displacement(N, i, model.c - model.x[i], n)
-    f = np.concatenate([nj.row, ni.row])                 # link of each entry of n_f.Delta_f
-    cols = np.concatenate([nj.col, ni.col])
-    vals = 0.5 * model.S[f] * np.concatenate([nj.data, -ni.data])
-    parts = [coo(owner[f], cols, vals / model.V[owner[f]], (N, 3 * N)) for owner in (i, j)]
+    L = len(i)
     cell = model.face_cell[wall_faces]
-    nw = normal_displacement(N, cell, model.face_c[wall_faces] - model.x[cell],
-                             model.face_n[wall_faces])
-    w = (model.face_S[wall_faces] / model.V[cell])[nw.row]
-    parts.append(coo(cell[nw.row], nw.col, -w * nw.data, (N, 3 * N)))
-    return coo_sum(*parts)
+    F = len(cell)
+    half = 0.5 * model.S[:, None]
+    link = np.concatenate([half * normal_row(model.c - model.x[j], n),
+                           -half * normal_row(model.c - model.x[i], n)], axis=1)
+    link_cols = np.concatenate([dof_cols(j), dof_cols(i)], axis=1)
+    wall = -model.face_S[wall_faces, None] * normal_row(model.face_c[wall_faces]
+                                                         - model.x[cell],
+                                                         model.face_n[wall_faces])
+    phis = [uniform_rows(link, link_cols, 3 * N), uniform_rows(wall, dof_cols(cell), 3 * N)]
+    inv_v = 1.0 / model.V
+    target = [np.stack([i, j], 1).ravel(), cell]
+    scale = [np.stack([inv_v[i], inv_v[j]], 1).ravel(), inv_v[cell]]
+    ptr = [np.arange(0, 2 * L + 1, 2), 2 * L + 1 + np.arange(F)]
+    if hoop:
+        p = np.arange(N)
+        phis.append(hoop_strain(model).tocsr())
+        target.append(p)
+        scale.append(np.ones(N))
+        ptr.append(2 * L + F + 1 + p)
+    return combine_rows(sp.vstack(phis, format="csr"), np.concatenate(ptr),
+                        np.concatenate(target), np.concatenate(scale), N)
+
+
+def normal_row(arm, normal) -> np.ndarray:
+    """(M, 3) coefficients of normal . (u_i + theta_i k x arm) on (u_x, u_y, theta)."""
+    return np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
+
+
+def dof_cols(cell) -> np.ndarray:
+    """(M, 3) DOF indices 3 cell + (0, 1, 2)."""
+    return 3 * np.asarray(cell)[:, None] + np.arange(3)
 
 
 def hoop_strain(model) -> sp.coo_matrix:

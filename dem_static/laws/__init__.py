@@ -300,9 +300,7 @@ def energy_terms(model, walls) -> list[Term]:
         contact = walls.contact_mask(model.n_faces)
         g = volume_fractions(model.V_c_links, model.face_cell, model.face_volume, contact,
                              model.c_free)[3]
-        B_e = op.raw_volumetric_strain(model, walls.faces)
-        if model.axisymmetric:
-            B_e = op.coo_sum(B_e, op.hoop_strain(model))    # e_i + eps^theta_i
+        B_e = op.raw_volumetric_strain(model, walls.faces, hoop=model.axisymmetric)
         e0 = raw_strain_constant(model, walls) + traction_strain_shift(
             model.face_cell, model.face_volume, contact, walls.sigma_n, model.mu, model.V)
         terms.append(Term("volumetric", B_e, volumetric_weight(model.lam, model.V, g), -e0))

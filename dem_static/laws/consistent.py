@@ -54,6 +54,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .. import operators as op
+
 SKIP_TAU = 1e-12          # |tau| / D below which the (C3) correction is skipped
 MIN_APEX = 1e-3           # |b| / D below which a third particle counts as collinear
 
@@ -199,22 +201,13 @@ def strain_operator(model, wall_faces):
     arm = model.face_c[fc] - model.x[A]
     face_vals = np.stack([S * fn[:, 0], S * fn[:, 1], S * cross(arm, fn) - geo.face_J[fc]], 1)
     face_cols = 3 * A[:, None] + np.arange(3, dtype=idx)
-    vals = np.concatenate([link_vals.ravel(), face_vals.ravel()])
-    cols = np.concatenate([link_cols.ravel(), face_cols.ravel()])
-    keep = vals != 0
-    count = np.concatenate([np.count_nonzero(link_vals != 0, 1),
-                            np.count_nonzero(face_vals != 0, 1)])
-    indptr = np.zeros(L + F + 1, idx)
-    np.cumsum(count, out=indptr[1:])
-    phi = sp.csr_matrix((vals[keep], cols[keep], indptr), (L + F, 3 * N))
-    # V^-1 D as its transpose (L + F) x N in CSR (rows of 2 and 1 entries), then transposed
-    i, j = model.link_i.astype(idx), model.link_j.astype(idx)
-    rows_of = np.concatenate([np.stack([i, j], 1).ravel(), A])
+    phi = sp.vstack([op.uniform_rows(link_vals, link_cols, 3 * N),
+                     op.uniform_rows(face_vals, face_cols, 3 * N)], format="csr")
+    i, j = model.link_i, model.link_j
     inv_v = 1.0 / geo.V
-    d_vals = np.concatenate([np.stack([inv_v[i], -inv_v[j]], 1).ravel(), inv_v[A]])
-    d_ptr = np.concatenate([np.arange(0, 2 * L + 1, 2, dtype=idx), 2 * L + 1 + np.arange(F, dtype=idx)])
-    DT = sp.csr_matrix((d_vals, rows_of, d_ptr), (L + F, N))
-    return DT.T.tocsr() @ phi
+    return op.combine_rows(phi, np.r_[np.arange(0, 2 * L + 1, 2), 2 * L + 1 + np.arange(F)],
+                           np.r_[np.stack([i, j], 1).ravel(), A],
+                           np.r_[np.stack([inv_v[i], -inv_v[j]], 1).ravel(), inv_v[A]], N)
 
 
 def wall_strain(model, walls):
