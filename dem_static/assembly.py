@@ -115,8 +115,9 @@ def assemble_terms(terms, n_dofs: int, consume: bool = False, particles=None):
     return K, f
 
 
-def assemble_stiffness(model, walls: Walls | None = None):
-    """K (3N x 3N CSR, symmetric) and the wall load vector f_walls (3N,) of a model.
+def assemble_stiffness(model, walls: Walls | None = None, particles=None):
+    """K (3N x 3N CSR, symmetric) and the wall load vector f_walls (3N,) of a model;
+    with ``particles`` only their rows (:func:`assemble_terms`).
 
     Examples
     --------
@@ -130,7 +131,8 @@ def assemble_stiffness(model, walls: Walls | None = None):
     True
     """
     walls = Walls.none() if walls is None else walls
-    return assemble_terms(energy_terms(model, walls), 3 * model.n_particles, consume=True)
+    return assemble_terms(energy_terms(model, walls), 3 * model.n_particles, consume=True,
+                          particles=particles)
 
 
 def row_bound(terms, n_dofs: int, weights=None) -> np.ndarray:
