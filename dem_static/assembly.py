@@ -80,35 +80,41 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     return B, WB, wb
 
 
+def product_hessian(B, WB, wb, particles=None, dofs: int = 3):
+    """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros) and f = B^T (W b) (n,) by
+    one sparse product, from the stacked operator B (M x n CSR), the weighted rows W B (M x n
+    CSR, any pattern: W may couple rows, e.g. 3D flexion blocks) and W b (M,). ``particles``:
+    only the rows of those particles' DOFs (``dofs`` per particle), in the order given."""
+    Bt = B.T.tocsr()                      # B^T in CSR by one linear transposition
+    del B
+    if particles is not None:
+        p = np.asarray(particles, np.int64)
+        Bt = Bt[(dofs * p[:, None] + np.arange(dofs)).ravel()]
+    f = Bt @ wb
+    K = Bt @ WB
+    del Bt, WB
+    K.sort_indices()
+    nnz = K.nnz
+    K.eliminate_zeros()                   # exact cancellations
+    if K.nnz < nnz:                       # compact: eliminate_zeros keeps the longer arrays
+        K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
+        K.has_sorted_indices = True
+    return K, f
+
+
 def assemble_terms(terms, n_dofs: int, consume: bool = False, particles=None):
     """K (n x n CSR, symmetric, sorted indices) and f (n,) of a list of
     :class:`~dem_static.laws.Term`; ``consume``: empty the list as the terms are used, so
     that their operators are freed during the assembly (the caller keeps no reference).
 
-    ``particles`` (optional index array, DOF layout of d = n / N_particles per particle is
-    taken from the grouped terms, 3 in 2D): assemble only the rows of K and f of these
-    particles' DOFs, in the order given: K is (d len(particles)) x n, f (d len(particles),).
-    The product then costs in proportion to those rows (the other rows are never formed)."""
+    ``particles`` (optional index array): assemble only the rows of K and f of these
+    particles' DOFs (d per particle, taken from the grouped terms; 3 in 2D), in the order
+    given: K is (d len(particles)) x n, f (d len(particles),). The product then costs in
+    proportion to those rows (the other rows are never formed)."""
     d = next((t.rows.shape[2] // t.particles.shape[1] for t in terms if t.grouped), 3)
-    if not terms:
-        K, f = sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
-    else:
-        B, WB, wb = stacked_operator(terms, n_dofs, consume)
-        Bt = B.T.tocsr()                  # B^T in CSR by one linear transposition
-        del B
-        if particles is not None:
-            p = np.asarray(particles, np.int64)
-            Bt = Bt[(d * p[:, None] + np.arange(d)).ravel()]
-        f = Bt @ wb
-        K = Bt @ WB
-        del Bt, WB
-        K.sort_indices()
-        nnz = K.nnz
-        K.eliminate_zeros()               # exact cancellations
-        if K.nnz < nnz:                   # compact: eliminate_zeros keeps the longer arrays
-            K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
-            K.has_sorted_indices = True
-        return K, f
+    if terms:
+        return product_hessian(*stacked_operator(terms, n_dofs, consume), particles, d)
+    K, f = sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
     if particles is not None:
         rows = (d * np.asarray(particles, np.int64)[:, None] + np.arange(d)).ravel()
         K, f = K[rows], f[rows]

@@ -1,77 +1,155 @@
-"""Model + assembly time and memory per particle, every law and mode, on a hex block.
+"""Model + assembly time and memory per particle, every law and nu, on hex blocks.
 
-    python3 -m verification.bench_assembly [--n 100000] [--repeat 3] [--modes ...] [--laws ...]
+    python3 -m verification.bench_assembly [--sizes 1e4,1e5,1e6] [--repeat 3]
+        [--modes plane_strain] [--laws consistent,seed] [--before REV] [--out FILE]
 
-The 2 x 1 hexagonal block of verification/scaling.py (tessellated once, shifted to x in
-[0.5, 2.5] so that the axisymmetric mode is defined), E = 1 GPa, bottom wall, top traction.
-For each volumetric law (seed, consistent), mode and nu (0.3, 0): the median CPU and wall
-seconds of ``build_model`` and of ``Problem.assemble``; then, in one more pass under
-tracemalloc, the memory held by model + K (bytes per particle) and the peak of the assembly
-above the model. The machine is shared: the CPU times are the ones to compare.
+The 2 x 1 hexagonal block of verification/scaling.py (tessellated once per size, shifted to
+x in [0.5, 2.5] so that the axisymmetric mode is defined), E = 1 GPa, bottom wall, top
+traction. For each size, volumetric law (seed, consistent), mode and nu (0.3, 0): the median
+CPU seconds of ``build_model`` and of ``Problem.assemble`` over ``--repeat`` runs, per 10^5
+particles; then, in one more pass under tracemalloc, the bytes per particle held by model + K
+and the peak of the assembly above the model.
+
+``--before REV`` measures the same rows with the package of the git revision REV too (its
+tree extracted by ``git archive`` to a temporary directory and imported first, in a child
+process running this file), one configuration after the other in the same run, and prints
+both with the ratio before / after. The machine is shared: compare the CPU times and the
+ratios of one run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=100_000)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--modes", default="plane_strain,plane_stress,axisymmetric")
-    ap.add_argument("--laws", default="consistent,seed")
-    args = ap.parse_args(argv)
+
+def measure(n, law, mode, nu, repeat, cache={}):
+    """One row: {N, model, assemble (CPU s per 1e5), nnz_row, held, peak (B per particle)}."""
     import numpy as np
     from dem_static import Material, Problem, build_model
     from meshing import tessellate
     from verification.scaling import block_scene
-    tess = tessellate(block_scene(args.n, "hex"))
-    tess.seeds = np.asarray(tess.seeds) + [0.5, 0.0]
-    for name in ("link_centroid", "face_centroid", "cell_vertices"):
-        setattr(tess, name, np.asarray(getattr(tess, name)) + [0.5, 0.0])
+    if n not in cache:
+        cache.clear()
+        tess = tessellate(block_scene(n, "hex"))
+        tess.seeds = np.asarray(tess.seeds) + [0.5, 0.0]
+        for name in ("link_centroid", "face_centroid", "cell_vertices"):
+            setattr(tess, name, np.asarray(getattr(tess, name)) + [0.5, 0.0])
+        cache[n] = tess
+    tess = cache[n]
     N = tess.n_cells
-    print(f"{N} particles; per 1e5 particles: CPU s (wall s)")
-    print(f"{'law':11s} {'mode':13s} {'nu':>4s} {'model':>14s} {'assemble':>14s} {'total':>14s}"
-          f" {'nnz/row':>8s} {'model+K B/p':>12s} {'asm peak B/p':>12s}")
-    for law in args.laws.split(","):
-        for mode in args.modes.split(","):
-            for nu in (0.3, 0.0):
-                tm, ta, wm, wa = [], [], [], []
-                for _ in range(args.repeat):
-                    c0, t0 = time.process_time(), time.perf_counter()
-                    model = build_model(tess, Material(1e9, nu), mode, volumetric=law)
-                    tm.append(time.process_time() - c0)
-                    wm.append(time.perf_counter() - t0)
-                    p = Problem(model)
-                    p.prescribe("bottom", (0.0, 0.0))
-                    p.traction("top", (0.0, -1e6))
-                    c0, t0 = time.process_time(), time.perf_counter()
-                    K = p.assemble().K
-                    ta.append(time.process_time() - c0)
-                    wa.append(time.perf_counter() - t0)
-                    del model, p, K
-                tracemalloc.start()
-                model = build_model(tess, Material(1e9, nu), mode, volumetric=law)
-                p = Problem(model)
-                p.prescribe("bottom", (0.0, 0.0))
-                p.traction("top", (0.0, -1e6))
-                held = tracemalloc.get_traced_memory()[0]
-                tracemalloc.reset_peak()
-                K = p.assemble().K
-                cur, peak = tracemalloc.get_traced_memory()
-                tracemalloc.stop()
-                s = 1e5 / N
-                m, a = statistics.median(tm) * s, statistics.median(ta) * s
-                print(f"{law:11s} {mode:13s} {nu:4.1f} {m:6.3f} ({statistics.median(wm) * s:5.2f}) "
-                      f"{a:6.3f} ({statistics.median(wa) * s:5.2f}) {m + a:6.3f} "
-                      f"({(statistics.median(wm) + statistics.median(wa)) * s:5.2f}) "
-                      f"{K.nnz / K.shape[0]:8.1f} {cur / N:12.0f} {(peak - held) / N:12.0f}",
-                      flush=True)
-                del model, p, K
+
+    def problem():
+        p = Problem(build_model(tess, Material(1e9, nu), mode, volumetric=law))
+        p.prescribe("bottom", (0.0, 0.0))
+        p.traction("top", (0.0, -1e6))
+        return p
+
+    tm, ta = [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        p = problem()
+        tm.append(time.process_time() - c0)
+        c0 = time.process_time()
+        K = p.assemble().K
+        ta.append(time.process_time() - c0)
+        del p, K
+    tracemalloc.start()
+    p = problem()
+    held = tracemalloc.get_traced_memory()[0]
+    tracemalloc.reset_peak()
+    K = p.assemble().K
+    cur, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return dict(N=N, model=statistics.median(tm) * 1e5 / N,
+                assemble=statistics.median(ta) * 1e5 / N, nnz_row=K.nnz / K.shape[0],
+                held=cur / N, peak=(peak - held) / N)
+
+
+def _worker(args):
+    rows = [measure(int(float(args.size)), args.law, args.mode, float(args.nu), args.repeat)]
+    print(json.dumps(rows[0]))
+
+
+def _child(tree, size, law, mode, nu, repeat):
+    """measure() in a child process importing the package of ``tree`` first."""
+    env = dict(os.environ, PYTHONPATH=tree)
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--worker", "--size",
+                          str(size), "--law", law, "--mode", mode, "--nu", str(nu),
+                          "--repeat", str(repeat)], env=env, cwd=tree, capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _extract(rev):
+    tree = tempfile.mkdtemp(prefix="bench-assembly-")
+    archive = subprocess.run(["git", "-C", ROOT, "archive", rev], capture_output=True,
+                             check=True).stdout
+    subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
+    return tree
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1e4,1e5")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--modes", default="plane_strain")
+    ap.add_argument("--laws", default="consistent,seed")
+    ap.add_argument("--before", help="git revision to measure too (before / after)")
+    ap.add_argument("--out", help="also write the table (markdown) to this file")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--size", help=argparse.SUPPRESS)
+    ap.add_argument("--law", help=argparse.SUPPRESS)
+    ap.add_argument("--mode", help=argparse.SUPPRESS)
+    ap.add_argument("--nu", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        return _worker(args)
+    old = _extract(args.before) if args.before else None
+    lines = []
+
+    def emit(s):
+        print(s, flush=True)
+        lines.append(s)
+
+    emit(f"`python3 -m verification.bench_assembly {' '.join(argv or sys.argv[1:])}`; CPU s per "
+         "10^5 particles (median of {}), bytes per particle (tracemalloc){}".format(
+             args.repeat, f"; before = {args.before}" if old else ""))
+    emit("")
+    head = "| N | law | mode | nu | model s | assemble s | nnz/row | model+K B/p | asm peak B/p |"
+    if old:
+        head = ("| N | law | mode | nu | assemble s before | after | ratio | model s | nnz/row "
+                "before / after | model+K B/p before / after | asm peak B/p before / after |")
+    emit(head)
+    emit("|" + "---|" * (head.count("|") - 1))
+    for size in args.sizes.split(","):
+        for law in args.laws.split(","):
+            for mode in args.modes.split(","):
+                for nu in (0.3, 0.0):
+                    a = measure(int(float(size)), law, mode, nu, args.repeat)
+                    if not old:
+                        emit(f"| {a['N']} | {law} | {mode} | {nu} | {a['model']:.3f} | "
+                             f"{a['assemble']:.3f} | {a['nnz_row']:.1f} | {a['held']:.0f} | "
+                             f"{a['peak']:.0f} |")
+                        continue
+                    b = _child(old, size, law, mode, nu, args.repeat)
+                    emit(f"| {a['N']} | {law} | {mode} | {nu} | {b['assemble']:.3f} | "
+                         f"**{a['assemble']:.3f}** | {b['assemble'] / a['assemble']:.1f} | "
+                         f"{a['model']:.3f} | {b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
+                         f"{b['held']:.0f} / {a['held']:.0f} | {b['peak']:.0f} / "
+                         f"{a['peak']:.0f} |")
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
