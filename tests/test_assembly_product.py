@@ -80,3 +80,37 @@ def test_consistent_strain_operator_is_the_matrix_free_trace(mode):
     e = cons.trace(m, walls, u)[0] - cons.wall_strain(m, walls)
     assert B.format == "csr" and B.nnz == len(set(zip(*B.nonzero())))
     assert np.abs(B @ u.ravel() - e).max() <= 1e-12 * np.abs(e).max()
+
+
+@pytest.mark.parametrize("volumetric", ["consistent", "seed"])
+def test_3d_one_product_equals_the_sum_of_the_terms_products(volumetric):
+    from dem_static.laws import solid_consistent
+    from dem_static.laws.solid import energy_terms as terms3d
+    from dem_static.solid import Problem3D, build_model3d
+    from dem_static.solid.assembly import assemble_stiffness as assemble3d
+    from meshing.solid import Random, box
+    m = build_model3d(box((0, 0, 0), (1, 1, 1), Random(0.2, lloyd=5)), Material(2.0, 0.3),
+                      volumetric=volumetric)
+    p = Problem3D(m)
+    p.prescribe("xmin", lambda c: 1e-3 * c[:, [1, 2, 0]])
+    p.roller("zmin", 2e-4)
+    p.traction("xmax", (0.1, -0.2, 0.3))
+    walls = p.walls()
+    K0, f0 = 0, 0
+    for B, W, b in terms3d(m, walls):          # B^T W B term by term, scipy's products
+        W = W if sp.issparse(W) else sp.diags(np.broadcast_to(W, B.shape[0]))
+        K0 = K0 + B.T @ W @ B
+        f0 = f0 + B.T @ (W @ np.broadcast_to(b, B.shape[0]))
+    K, f = assemble3d(m, walls)
+    assert sla.norm(K - K0) <= 1e-13 * sla.norm(K0)
+    assert np.linalg.norm(f - f0) <= 1e-13 * np.linalg.norm(f0)
+    assert K.has_sorted_indices and np.all(K.data != 0)
+    sub = np.arange(0, m.n_particles, 3)
+    Ks, fs = assemble3d(m, walls, particles=sub)
+    rows = (6 * sub[:, None] + np.arange(6)).ravel()
+    assert abs(Ks - K[rows]).max() == 0 and np.array_equal(fs, f[rows])
+    if volumetric == "consistent":
+        u = np.random.default_rng(3).standard_normal((m.n_particles, 6))
+        e = solid_consistent.trace(m, walls, u)[0] - solid_consistent.wall_strain(m, walls)
+        Be = solid_consistent.strain_operator(m, walls)
+        assert np.abs(Be @ u.ravel() - e).max() <= 1e-12 * np.abs(e).max()

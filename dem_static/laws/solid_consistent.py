@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .. import operators as op
 from .solid_operators import NDOF
 
 SKIP_TAU = 1e-12          # |tau| / D below which (S2) is skipped
@@ -131,26 +132,32 @@ def build_geometry(x, i, j, n, D, c, S) -> ConsistentGeometry3D:
 
 # ------------------------------------------------------------------ operators (assembly)
 def strain_operator(model, walls):
-    """B_e (N x 6N COO): the linear part of e_A of (S1)."""
-    N, geo = model.n_particles, model.cons
-    i, j, n = model.link_i, model.link_j, model.n
-    rows, cols, vals = [], [], []
-    for owner, sign in ((i, 1.0), (j, -1.0)):
-        o = owner[geo.link]
-        for k in range(3):
-            rows.append(o)
-            cols.append(NDOF * geo.p + k)
-            vals.append(sign * geo.w * n[geo.link, k] / model.V[o])
+    """B_e (N x 6N CSR, each particle once per row): the linear part of e_A of (S1), as
+    V^-1 D Phi (:func:`dem_static.operators.combine_rows`): Phi's rows are the link fluxes
+    sum_k w_k n_f.u_{p_k} and the free-face fluxes S n.rig_A(c_f); D adds a link's flux to
+    the rows of i (+) and j (-), a free face's to its owner."""
+    N, L, geo = model.n_particles, model.n_links, model.cons
+    n = model.n
+    order = np.argsort(geo.link, kind="stable")          # a few sorted runs: a linear merge
+    link, p, w = geo.link[order], geo.p[order], geo.w[order]
+    count = np.bincount(link, minlength=L)
+    vals = (w[:, None] * n[link]).ravel()                 # (S1): w_k n_f.u_{p_k}
+    cols = (NDOF * p[:, None] + np.arange(3)).ravel()
+    ptr = np.zeros(L + 1, np.int64)
+    np.cumsum(3 * count, out=ptr[1:])
     fc = free_faces(model, walls)
     A = model.face_cell[fc]
     Sn = model.face_S[fc, None] * model.face_n[fc]
     tor = np.cross(model.face_c[fc] - model.x[A], Sn)            # theta.(arm x S n)
-    for k in range(3):
-        rows += [A, A]
-        cols += [NDOF * A + k, NDOF * A + 3 + k]
-        vals += [Sn[:, k] / model.V[A], tor[:, k] / model.V[A]]
-    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         (N, NDOF * N))
+    phi = sp.vstack([sp.csr_matrix((vals, cols, ptr), (L, NDOF * N)),
+                     op.uniform_rows(np.concatenate([Sn, tor], 1),
+                                     NDOF * A[:, None] + np.arange(6), NDOF * N)],
+                    format="csr")
+    i, j, F = model.link_i, model.link_j, len(fc)
+    inv_v = 1.0 / model.V
+    return op.combine_rows(phi, np.r_[np.arange(0, 2 * L + 1, 2), 2 * L + 1 + np.arange(F)],
+                           np.r_[np.stack([i, j], 1).ravel(), A],
+                           np.r_[np.stack([inv_v[i], -inv_v[j]], 1).ravel(), inv_v[A]], N)
 
 
 def free_faces(model, walls):
