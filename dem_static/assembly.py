@@ -74,17 +74,34 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     del counts
     shape = (len(w), n_dofs)
     B = sp.csr_matrix((data, indices, indptr), shape=shape)
+    del data, indices, indptr
     B.eliminate_zeros()                   # in place: the y slots of x rows, zero weights
-    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
+    indices = B.indices if B.indices.base is None else B.indices.copy()   # compact
+    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), indices, B.indptr),
                        shape=shape)
     return B, WB, wb
 
 
-def product_hessian(B, WB, wb, particles=None, dofs: int = 3):
-    """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros) and f = B^T (W b) (n,) by
-    one sparse product, from the stacked operator B (M x n CSR), the weighted rows W B (M x n
-    CSR, any pattern: W may couple rows, e.g. 3D flexion blocks) and W b (M,). ``particles``:
-    only the rows of those particles' DOFs (``dofs`` per particle), in the order given."""
+def _trim(K):
+    """Shrink K's data and indices in place to nnz (scipy's product allocates the symbolic
+    count and leaves out the exact zeros of the sums, a view of the longer arrays remains)."""
+    for name in ("data", "indices"):
+        base = getattr(K, name).base
+        if (isinstance(base, np.ndarray) and base.flags.owndata and base.ndim == 1
+                and base.size > K.nnz and getattr(K, name).ctypes.data == base.ctypes.data):
+            setattr(K, name, base)        # the view dropped: K holds the base alone
+            base.resize(K.nnz, refcheck=False)
+
+
+def product_hessian(operators: list, particles=None, dofs: int = 3):
+    """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros: scipy's product leaves
+    them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W B,
+    W b]: the stacked operator B (M x n CSR), the weighted rows W B (M x n CSR, any pattern:
+    W may couple rows, e.g. the 3D flexion blocks) and W b (M,). The list is emptied, so that B is freed once transposed.
+    ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
+    order given."""
+    B, WB, wb = operators
+    operators.clear()
     Bt = B.T.tocsr()                      # B^T in CSR by one linear transposition
     del B
     if particles is not None:
@@ -94,11 +111,7 @@ def product_hessian(B, WB, wb, particles=None, dofs: int = 3):
     K = Bt @ WB
     del Bt, WB
     K.sort_indices()
-    nnz = K.nnz
-    K.eliminate_zeros()                   # exact cancellations
-    if K.nnz < nnz:                       # compact: eliminate_zeros keeps the longer arrays
-        K = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr), shape=K.shape)
-        K.has_sorted_indices = True
+    _trim(K)                              # the product left out its exact zeros: a tail
     return K, f
 
 
@@ -113,7 +126,7 @@ def assemble_terms(terms, n_dofs: int, consume: bool = False, particles=None):
     proportion to those rows (the other rows are never formed)."""
     d = next((t.rows.shape[2] // t.particles.shape[1] for t in terms if t.grouped), 3)
     if terms:
-        return product_hessian(*stacked_operator(terms, n_dofs, consume), particles, d)
+        return product_hessian(list(stacked_operator(terms, n_dofs, consume)), particles, d)
     K, f = sp.csr_matrix((n_dofs, n_dofs)), np.zeros(n_dofs)
     if particles is not None:
         rows = (d * np.asarray(particles, np.int64)[:, None] + np.arange(d)).ravel()

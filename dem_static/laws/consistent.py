@@ -119,7 +119,7 @@ def tangential_stencil(x, i, j, n, D, need):
 
     Returns P, C, fallback (links without a Delaunay apex on either side)."""
     N, L = len(x), len(i)
-    P = np.stack([i, j, i, i], axis=1).astype(np.int64)
+    P = np.stack([i, j, i, i], axis=1).astype(np.int32 if N < 2**31 else np.int64)
     C = np.zeros((L, 4))
     fallback = np.zeros(L, bool)
     sel = np.flatnonzero(need)

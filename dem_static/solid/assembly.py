@@ -27,5 +27,7 @@ def assemble_stiffness(model, walls: Walls3D | None = None, particles=None):
                                         B.indptr), shape=B.shape))
             wb.append(w * b)
         left.append(B)
-    return product_hessian(sp.vstack(left, format="csr"), sp.vstack(right, format="csr"),
-                           np.concatenate(wb), particles, NDOF)
+    operators = [sp.vstack(left, format="csr"), sp.vstack(right, format="csr"),
+                 np.concatenate(wb)]
+    del left, right
+    return product_hessian(operators, particles, NDOF)
