@@ -170,9 +170,9 @@ class Term:
     The operator B (M x 3N) is given either as a sparse matrix ``B`` (any ragged rows, e.g.
     the volumetric strain of a cell), or as dense **row groups**: ``particles`` (G, p) and
     ``rows`` (G, r, 3p), group g holding the rows g r ... g r + r - 1 of B on the 3p DOFs of
-    its p particles (a link: p = 2; a wall or a particle law: p = 1). A grouped term's
-    Hessian is assembled as G dense blocks R_g^T diag(w_g) R_g (no sparse product), and B is
-    built from the groups only when asked for (:attr:`B`).
+    its p particles (a link: p = 2; a wall or a particle law: p = 1). The assembly stacks a
+    grouped term's rows into its CSR operator directly (uniform rows, no sort), and the COO
+    matrix :attr:`B` is built from the groups only when asked for.
     """
 
     def __init__(self, name, B=None, w=None, b=0.0, particles=None, rows=None, n_dofs=None):
