@@ -107,10 +107,15 @@ def _frame(x, i, j, n, K, f):
 
 
 def _best(groups, score):
-    """Index of the largest score in every group (groups: non-negative ints)."""
-    order = np.lexsort((-score, groups))
-    _, first = np.unique(groups[order], return_index=True)
-    return order[first]
+    """Index of the largest score in every group (groups: non-negative ints; of equal
+    scores the first), by a stable sort of the groups (nearly sorted: a few merges)."""
+    order = np.argsort(groups, kind="stable")
+    g, s = groups[order], score[order]
+    start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+    top = np.repeat(np.maximum.reduceat(s, start), np.diff(np.r_[start, len(s)]))
+    pos = np.flatnonzero(s == top)
+    first = np.r_[True, g[pos[1:]] != g[pos[:-1]]]
+    return order[pos[first]]
 
 
 def tangential_stencil(x, i, j, n, D, need):
