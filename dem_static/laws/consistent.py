@@ -110,6 +110,8 @@ def _best(groups, score):
     """Index of the largest score in every group (groups: non-negative ints; of equal
     scores the first), by a stable sort of the groups (nearly sorted: a few merges)."""
     order = np.argsort(groups, kind="stable")
+    if order.size == 0:
+        return order
     g, s = groups[order], score[order]
     start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
     top = np.repeat(np.maximum.reduceat(s, start), np.diff(np.r_[start, len(s)]))
