@@ -34,50 +34,49 @@ def _as_vector(value, n):
     return np.broadcast_to(np.asarray(value, float), (n,))
 
 
-def _term_rows(t, idx):
-    """(data, indices, counts, w, b) of one term: its rows of B as CSR pieces (``counts``
-    entries per row; zeros included, and rows of weight 0 zeroed), its weights and
-    constants (M,)."""
-    m = t.n_rows
-    w, b = _as_vector(t.w, m), _as_vector(t.b, m)
-    if t.grouped:
-        G, r, k = t.rows.shape
-        p = t.particles.shape[1]
-        d = k // p                                        # DOFs per particle
-        data = t.rows.reshape(-1)
-        cols = (d * t.particles.astype(idx)[:, :, None] + np.arange(d, dtype=idx))
-        cols = np.broadcast_to(cols.reshape(G, 1, k), (G, r, k)).reshape(-1)
-        counts = np.full(m, k, idx)
-    else:
-        B = t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr()     # tocsr sums the duplicates
-        data, cols, counts = B.data, B.indices.astype(idx, copy=False), np.diff(B.indptr)
-    if not np.all(w != 0):
-        data = data * np.repeat(w != 0, counts)
-    return data, cols, counts, w, b
-
-
 def stacked_operator(terms, n_dofs: int, consume: bool = False):
     """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w B
-    (the same pattern) and w b (M,). ``consume``: empty the list ``terms``."""
-    idx = _index_dtype(max(n_dofs, sum(t.rows.size if t.grouped else t.B.nnz for t in terms)))
-    parts = [_term_rows(t, idx) for t in terms]
+    (the same pattern) and w b (M,). Every term's rows are written once, into the arrays of
+    B: a grouped term's dense rows with a uniform row length, a sparse term's CSR rows (COO
+    converted, its duplicates summed). ``consume``: empty the list ``terms``."""
+    ops = [None if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
+           for t in terms]
+    sizes = [t.rows.size if B is None else B.nnz for t, B in zip(terms, ops)]
+    idx = _index_dtype(max(n_dofs, sum(sizes)))
+    data, indices = np.empty(sum(sizes)), np.empty(sum(sizes), idx)
+    counts, ws, bs, pos = [], [], [], 0
+    for t, B, size in zip(terms, ops, sizes):
+        m = t.n_rows
+        out, cols = data[pos:pos + size], indices[pos:pos + size]
+        if B is None:
+            G, r, k = t.rows.shape
+            d = k // t.particles.shape[1]                 # DOFs per particle
+            out[:] = t.rows.reshape(-1)
+            cols.reshape(G, r, k)[:] = (d * t.particles.astype(idx)[:, :, None]
+                                        + np.arange(d, dtype=idx)).reshape(G, 1, k)
+            count = np.full(m, k, idx)
+        else:
+            out[:], cols[:], count = B.data, B.indices, np.diff(B.indptr)
+        w = _as_vector(t.w, m)
+        if not np.all(w != 0):
+            out *= np.repeat(w != 0, count)               # rows of weight 0: no entries
+        counts.append(count)
+        ws.append(w)
+        bs.append(_as_vector(t.b, m))
+        pos += size
+    del ops
     if consume:
         terms.clear()
-    data = np.concatenate([q[0] for q in parts])
-    indices = np.concatenate([q[1] for q in parts])
-    counts = np.concatenate([q[2] for q in parts])
-    w = np.concatenate([q[3] for q in parts])
-    wb = w * np.concatenate([q[4] for q in parts])
-    del parts
-    indptr = np.zeros(len(counts) + 1, idx)
-    np.cumsum(counts, out=indptr[1:])
-    del counts
+    w = np.concatenate(ws)
+    wb = w * np.concatenate(bs)
+    indptr = np.zeros(len(w) + 1, idx)
+    np.cumsum(np.concatenate(counts), out=indptr[1:])
+    del counts, ws, bs
     shape = (len(w), n_dofs)
     B = sp.csr_matrix((data, indices, indptr), shape=shape)
     del data, indices, indptr
     B.eliminate_zeros()                   # in place: the y slots of x rows, zero weights
-    indices = B.indices if B.indices.base is None else B.indices.copy()   # compact
-    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), indices, B.indptr),
+    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
                        shape=shape)
     return B, WB, wb
 
@@ -97,7 +96,8 @@ def product_hessian(operators: list, particles=None, dofs: int = 3):
     """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros: scipy's product leaves
     them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W B,
     W b]: the stacked operator B (M x n CSR), the weighted rows W B (M x n CSR, any pattern:
-    W may couple rows, e.g. the 3D flexion blocks) and W b (M,). The list is emptied, so that B is freed once transposed.
+    W may couple rows, e.g. the 3D flexion blocks) and W b (M,). The list is emptied, so
+    that B is freed once transposed.
     ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
     order given."""
     B, WB, wb = operators

@@ -6,9 +6,11 @@
 The 2 x 1 hexagonal block of verification/scaling.py (tessellated once per size, shifted to
 x in [0.5, 2.5] so that the axisymmetric mode is defined), E = 1 GPa, bottom wall, top
 traction. For each size, volumetric law (seed, consistent), mode and nu (0.3, 0): the median
-CPU seconds of ``build_model`` and of ``Problem.assemble`` over ``--repeat`` runs, per 10^5
-particles; then, in one more pass under tracemalloc, the bytes per particle held by model + K
-and the peak of the assembly above the model.
+CPU seconds of ``build_model`` and of ``Problem.assemble`` (user + system, and the user part
+alone: the system part is mostly page faults, which cost several times more on a loaded
+machine) over ``--repeat`` runs, per 10^5 particles; then, in one more pass under
+tracemalloc, the bytes per particle held by model + K and the peak of the assembly above
+the model.
 
 ``--before REV`` measures the same rows with the package of the git revision REV too (its
 tree extracted by ``git archive`` to a temporary directory and imported first, in a child
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -33,7 +36,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def measure(n, law, mode, nu, repeat, cache={}):
-    """One row: {N, model, assemble (CPU s per 1e5), nnz_row, held, peak (B per particle)}."""
+    """One row: {N, model, assemble (CPU s per 1e5: user + system), user (the user part:
+    the system part is mostly page faults, whose cost varies with the machine's load),
+    nnz_row, held, peak (B per particle)}."""
     import numpy as np
     from dem_static import Material, Problem, build_model
     from meshing import tessellate
@@ -54,14 +59,15 @@ def measure(n, law, mode, nu, repeat, cache={}):
         p.traction("top", (0.0, -1e6))
         return p
 
-    tm, ta = [], []
+    tm, ta, tu = [], [], []
     for _ in range(repeat):
         c0 = time.process_time()
         p = problem()
         tm.append(time.process_time() - c0)
-        c0 = time.process_time()
+        c0, u0 = time.process_time(), resource.getrusage(resource.RUSAGE_SELF).ru_utime
         K = p.assemble().K
         ta.append(time.process_time() - c0)
+        tu.append(resource.getrusage(resource.RUSAGE_SELF).ru_utime - u0)
         del p, K
     tracemalloc.start()
     p = problem()
@@ -71,7 +77,8 @@ def measure(n, law, mode, nu, repeat, cache={}):
     cur, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return dict(N=N, model=statistics.median(tm) * 1e5 / N,
-                assemble=statistics.median(ta) * 1e5 / N, nnz_row=K.nnz / K.shape[0],
+                assemble=statistics.median(ta) * 1e5 / N,
+                user=statistics.median(tu) * 1e5 / N, nnz_row=K.nnz / K.shape[0],
                 held=cur / N, peak=(peak - held) / N)
 
 
@@ -125,10 +132,12 @@ def main(argv=None):
          "10^5 particles (median of {}), bytes per particle (tracemalloc){}".format(
              args.repeat, f"; before = {args.before}" if old else ""))
     emit("")
-    head = "| N | law | mode | nu | model s | assemble s | nnz/row | model+K B/p | asm peak B/p |"
+    head = ("| N | law | mode | nu | model s | assemble s | user s | nnz/row | model+K B/p | "
+            "asm peak B/p |")
     if old:
-        head = ("| N | law | mode | nu | assemble s before | after | ratio | model s | nnz/row "
-                "before / after | model+K B/p before / after | asm peak B/p before / after |")
+        head = ("| N | law | mode | nu | assemble s before | after | ratio | user s before | "
+                "after | model s | nnz/row before / after | model+K B/p before / after | "
+                "asm peak B/p before / after |")
     emit(head)
     emit("|" + "---|" * (head.count("|") - 1))
     for size in args.sizes.split(","):
@@ -138,13 +147,14 @@ def main(argv=None):
                     a = measure(int(float(size)), law, mode, nu, args.repeat)
                     if not old:
                         emit(f"| {a['N']} | {law} | {mode} | {nu} | {a['model']:.3f} | "
-                             f"{a['assemble']:.3f} | {a['nnz_row']:.1f} | {a['held']:.0f} | "
-                             f"{a['peak']:.0f} |")
+                             f"{a['assemble']:.3f} | {a['user']:.3f} | {a['nnz_row']:.1f} | "
+                             f"{a['held']:.0f} | {a['peak']:.0f} |")
                         continue
                     b = _child(old, size, law, mode, nu, args.repeat)
                     emit(f"| {a['N']} | {law} | {mode} | {nu} | {b['assemble']:.3f} | "
                          f"**{a['assemble']:.3f}** | {b['assemble'] / a['assemble']:.1f} | "
-                         f"{a['model']:.3f} | {b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
+                         f"{b['user']:.3f} | **{a['user']:.3f}** | {a['model']:.3f} | "
+                         f"{b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
                          f"{b['held']:.0f} / {a['held']:.0f} | {b['peak']:.0f} / "
                          f"{a['peak']:.0f} |")
     if args.out:
