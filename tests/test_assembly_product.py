@@ -86,12 +86,13 @@ def test_consistent_strain_operator_is_the_matrix_free_trace(mode):
 def test_3d_one_product_equals_the_sum_of_the_terms_products(volumetric):
     from dem_static.laws import solid_consistent
     from dem_static.laws.solid import energy_terms as terms3d
-    from dem_static.solid import Problem3D, build_model3d
+    from dem_static import Problem
+    from dem_static.solid import build_model3d
     from dem_static.solid.assembly import assemble_stiffness as assemble3d
     from meshing.solid import Random, box
     m = build_model3d(box((0, 0, 0), (1, 1, 1), Random(0.2, lloyd=5)), Material(2.0, 0.3),
                       volumetric=volumetric)
-    p = Problem3D(m)
+    p = Problem(m)
     p.prescribe("xmin", lambda c: 1e-3 * c[:, [1, 2, 0]])
     p.roller("zmin", 2e-4)
     p.traction("xmax", (0.1, -0.2, 0.3))
