@@ -1,7 +1,8 @@
 """Model + assembly time and memory per particle, every law and nu, on hex blocks.
 
     python3 -m verification.bench_assembly [--sizes 1e4,1e5,1e6] [--repeat 3]
-        [--modes plane_strain] [--laws consistent,seed] [--before REV] [--out FILE]
+        [--modes plane_strain] [--laws consistent,seed] [--solid 1.5e4] [--before REV]
+        [--out FILE]
 
 The 2 x 1 hexagonal block of verification/scaling.py (tessellated once per size, shifted to
 x in [0.5, 2.5] so that the axisymmetric mode is defined), E = 1 GPa, bottom wall, top
@@ -10,7 +11,7 @@ CPU seconds of ``build_model`` and of ``Problem.assemble`` (user + system, and t
 alone: the system part is mostly page faults, which cost several times more on a loaded
 machine) over ``--repeat`` runs, per 10^5 particles; then, in one more pass under
 tracemalloc, the bytes per particle held by model + K and the peak of the assembly above
-the model.
+the model. ``--solid`` adds the 3D assembly (``dem_static.solid.assembly``) on Lloyd boxes.
 
 ``--before REV`` measures the same rows with the package of the git revision REV too (its
 tree extracted by ``git archive`` to a temporary directory and imported first, in a child
@@ -82,9 +83,43 @@ def measure(n, law, mode, nu, repeat, cache={}):
                 held=cur / N, peak=(peak - held) / N)
 
 
+def measure3d(n, law, repeat, cache={}):
+    """The 3D row: a Lloyd box of about n cells, nu = 0.3, a wall, a roller and a traction;
+    {N, assemble, user (CPU s per 1e5), nnz_row} of the 3D assemble_stiffness."""
+    from dem_static import Material
+    from dem_static.solid import build_model3d
+    from dem_static.solid.assembly import assemble_stiffness
+    from meshing.solid import Random, box
+    try:
+        from dem_static.solid import Problem3D as Problem      # before the one Problem
+    except ImportError:
+        from dem_static import Problem
+    if n not in cache:
+        cache.clear()
+        cache[n] = box((0, 0, 0), (1, 1, 1), Random(n ** (-1 / 3), lloyd=3))
+    m = build_model3d(cache[n], Material(2.0, 0.3), volumetric=law)
+    p = Problem(m)
+    p.prescribe("xmin", (0.0, 0.0, 0.0))
+    p.roller("zmin", 2e-4)
+    p.traction("xmax", (0.1, -0.2, 0.3))
+    walls = p.walls()
+    ta, tu = [], []
+    for _ in range(repeat):
+        c0, u0 = time.process_time(), resource.getrusage(resource.RUSAGE_SELF).ru_utime
+        K = assemble_stiffness(m, walls)[0]
+        ta.append(time.process_time() - c0)
+        tu.append(resource.getrusage(resource.RUSAGE_SELF).ru_utime - u0)
+    N = m.n_particles
+    return dict(N=N, assemble=statistics.median(ta) * 1e5 / N,
+                user=statistics.median(tu) * 1e5 / N, nnz_row=K.nnz / K.shape[0])
+
+
 def _worker(args):
-    rows = [measure(int(float(args.size)), args.law, args.mode, float(args.nu), args.repeat)]
-    print(json.dumps(rows[0]))
+    if args.mode == "3d":
+        print(json.dumps(measure3d(int(float(args.size)), args.law, args.repeat)))
+    else:
+        print(json.dumps(measure(int(float(args.size)), args.law, args.mode, float(args.nu),
+                                 args.repeat)))
 
 
 def _child(tree, size, law, mode, nu, repeat):
@@ -112,6 +147,7 @@ def main(argv=None):
     ap.add_argument("--modes", default="plane_strain")
     ap.add_argument("--laws", default="consistent,seed")
     ap.add_argument("--before", help="git revision to measure too (before / after)")
+    ap.add_argument("--solid", default="", help="3D sizes too (Lloyd boxes), e.g. 1.5e4")
     ap.add_argument("--out", help="also write the table (markdown) to this file")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--size", help=argparse.SUPPRESS)
@@ -140,7 +176,7 @@ def main(argv=None):
                 "asm peak B/p before / after |")
     emit(head)
     emit("|" + "---|" * (head.count("|") - 1))
-    for size in args.sizes.split(","):
+    for size in [x for x in args.sizes.split(",") if x]:       # --sizes "": 3D only
         for law in args.laws.split(","):
             for mode in args.modes.split(","):
                 for nu in (0.3, 0.0):
@@ -157,6 +193,23 @@ def main(argv=None):
                          f"{b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
                          f"{b['held']:.0f} / {a['held']:.0f} | {b['peak']:.0f} / "
                          f"{a['peak']:.0f} |")
+    if args.solid:
+        emit("")
+        emit("3D (`dem_static.solid.assembly`), Lloyd box, nu = 0.3: CPU s per 10^5 particles"
+             + (" before / after (user s before / after)" if old else " (user s)"))
+        emit("")
+        emit("| N | law | assemble s | user s | nnz/row |")
+        emit("|---|---|---|---|---|")
+        for size in args.solid.split(","):
+            for law in args.laws.split(","):
+                a = measure3d(int(float(size)), law, args.repeat)
+                if old:
+                    b = _child(old, size, law, "3d", 0.3, args.repeat)
+                    emit(f"| {a['N']} | {law} | {b['assemble']:.2f} / **{a['assemble']:.2f}** | "
+                         f"{b['user']:.2f} / **{a['user']:.2f}** | {a['nnz_row']:.1f} |")
+                else:
+                    emit(f"| {a['N']} | {law} | {a['assemble']:.2f} | {a['user']:.2f} | "
+                         f"{a['nnz_row']:.1f} |")
     if args.out:
         with open(args.out, "w") as fh:
             fh.write("\n".join(lines) + "\n")
