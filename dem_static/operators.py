@@ -1,4 +1,4 @@
-"""Sparse kinematic operators of the DEM (COO, vectorised over links, faces and particles).
+"""Sparse kinematic operators of the DEM (COO or CSR, vectorised over links, faces, particles).
 
 Each operator maps the 3N DOF vector u (DOF 3i+k: u_x, u_y, theta of particle i) to a
 kinematic quantity of FORMULATION.md. Only geometry goes in here; the laws (weights) are in
@@ -18,12 +18,6 @@ def coo(rows, cols, vals, shape) -> sp.coo_matrix:
     return sp.coo_matrix((np.ravel(vals), (np.ravel(rows), np.ravel(cols))), shape=shape)
 
 
-def coo_sum(*mats) -> sp.coo_matrix:
-    """Sum of COO matrices of one shape, as one COO matrix (entries concatenated)."""
-    return coo(np.concatenate([m.row for m in mats]), np.concatenate([m.col for m in mats]),
-               np.concatenate([m.data for m in mats]), mats[0].shape)
-
-
 def combine_rows(phi, ptr, target, scale, n_rows) -> sp.csr_matrix:
     """D phi (n_rows x n CSR, each column at most once per row, zeros of phi left out), with
     D^T given in CSR by (ptr, target, scale): phi's row q is added, times scale[k], to the
@@ -40,45 +34,6 @@ def uniform_rows(vals, cols, n_cols) -> sp.csr_matrix:
     M, k = vals.shape
     return sp.csr_matrix((vals.ravel(), cols.ravel(), np.arange(0, M * k + 1, k)),
                          (M, n_cols))
-
-
-def point_displacement(n_particles, cell, arm) -> sp.coo_matrix:
-    """Rigid-body displacement u_i + theta_i k x arm of the points x_i + arm, (2M x 3N).
-
-    Row 2m is the x component, row 2m+1 the y component (FORMULATION.md, "Relative
-    displacement": theta k x a = theta (-a_y, a_x)).
-    """
-    m = np.arange(len(cell))
-    one = np.ones(len(cell))
-    rows = np.stack([2 * m, 2 * m, 2 * m + 1, 2 * m + 1], axis=1)
-    cols = np.stack([3 * cell, 3 * cell + 2, 3 * cell + 1, 3 * cell + 2], axis=1)
-    vals = np.stack([one, -arm[:, 1], one, arm[:, 0]], axis=1)
-    return coo(rows, cols, vals, (2 * len(cell), 3 * n_particles))
-
-
-def normal_displacement(n_particles, cell, arm, normal) -> sp.coo_matrix:
-    """normal . (u_i + theta_i k x arm), (M x 3N)."""
-    m = np.arange(len(cell))
-    rows = np.repeat(m[:, None], 3, axis=1)
-    cols = np.stack([3 * cell, 3 * cell + 1, 3 * cell + 2], axis=1)
-    vals = np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
-    return coo(rows, cols, vals, (len(cell), 3 * n_particles))
-
-
-def relative_displacement(model) -> sp.coo_matrix:
-    """B_delta (2L x 3N): Delta_f = u_j + theta_j k x (c-x_j) - u_i - theta_i k x (c-x_i)."""
-    N, i, j = model.n_particles, model.link_i, model.link_j
-    bj = point_displacement(N, j, model.c - model.x[j])
-    bi = point_displacement(N, i, model.c - model.x[i])
-    return coo_sum(bj, coo(bi.row, bi.col, -bi.data, bi.shape))
-
-
-def rotation_jump(model) -> sp.coo_matrix:
-    """B_flex (L x 3N): theta_j - theta_i (FORMULATION.md 2, flexion)."""
-    f = np.arange(model.n_links)
-    return coo(np.stack([f, f], 1), np.stack([3 * model.link_j + 2, 3 * model.link_i + 2], 1),
-               np.stack([np.ones(len(f)), -np.ones(len(f))], 1),
-               (model.n_links, 3 * model.n_particles))
 
 
 def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
@@ -131,17 +86,3 @@ def hoop_strain(model) -> sp.coo_matrix:
     p = np.arange(N)
     return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2],
                np.r_[1.0 / model.r, -model.hoop_d / model.r], (N, 3 * N))
-
-
-def hoop_combination(model, ratio) -> sp.coo_matrix:
-    """(N x 3N): u_r,i - ratio_i theta_i, the first square of the hoop energy (laws.hoop_weights)."""
-    N = model.n_particles
-    p = np.arange(N)
-    return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2], np.r_[np.ones(N), -ratio], (N, 3 * N))
-
-
-def particle_rotation(model) -> sp.coo_matrix:
-    """(N x 3N): theta_i."""
-    N = model.n_particles
-    p = np.arange(N)
-    return coo(p, 3 * p + 2, np.ones(N), (N, 3 * N))
