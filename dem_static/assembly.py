@@ -14,7 +14,8 @@ is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributi
 terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), followed by
 an in-place sort of each row's columns. Index arrays are int32 when the sizes allow.
 ``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
-solver's own rows) at a cost proportional to them.
+solver's own rows): the product then costs in proportion to them (B itself is still
+built for the whole model).
 """
 
 from __future__ import annotations
@@ -123,7 +124,8 @@ def assemble_terms(terms, n_dofs: int, consume: bool = False, particles=None):
     ``particles`` (optional index array): assemble only the rows of K and f of these
     particles' DOFs (d per particle, taken from the grouped terms; 3 in 2D), in the order
     given: K is (d len(particles)) x n, f (d len(particles),). The product then costs in
-    proportion to those rows (the other rows are never formed)."""
+    proportion to those rows (the other rows are never formed; the terms and B are still
+    built for the whole model)."""
     d = next((t.rows.shape[2] // t.particles.shape[1] for t in terms if t.grouped), 3)
     if terms:
         return product_hessian(list(stacked_operator(terms, n_dofs, consume)), particles, d)
