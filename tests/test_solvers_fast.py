@@ -1,4 +1,4 @@
-"""The block assembly against the generic B^T diag(w) B, the optional PARDISO backend (its clean
+"""The assembly against the generic B^T diag(w) B, the optional PARDISO backend (its clean
 error when pypardiso is missing) and solver="auto". No timings (verification/bench_backends.py)."""
 
 import sys
@@ -30,7 +30,7 @@ def problem(mode="plane_strain", nu=0.3, volumetric="consistent", random=True):
 
 @pytest.mark.parametrize("mode", ["plane_strain", "plane_stress", "axisymmetric"])
 @pytest.mark.parametrize("volumetric", ["seed", "consistent"])
-def test_block_assembly_equals_the_generic_product(mode, volumetric):
+def test_assembly_equals_the_generic_product(mode, volumetric):
     p = problem(mode, 0.3, volumetric)
     terms = energy_terms(p.model, p.walls())
     B = sp.vstack([t.B for t in terms], format="csr")
