@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -158,6 +159,14 @@ def main(argv=None):
     if args.worker:
         return _worker(args)
     old = _extract(args.before) if args.before else None
+    try:
+        _table(args, argv, old)
+    finally:
+        if old:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _table(args, argv, old):
     lines = []
 
     def emit(s):
