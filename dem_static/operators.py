@@ -1,4 +1,4 @@
-"""Sparse kinematic operators of the DEM (COO, vectorised over links, faces and particles).
+"""Sparse kinematic operators of the DEM (COO or CSR, vectorised over links, faces, particles).
 
 Each operator maps the 3N DOF vector u (DOF 3i+k: u_x, u_y, theta of particle i) to a
 kinematic quantity of FORMULATION.md. Only geometry goes in here; the laws (weights) are in
@@ -18,70 +18,65 @@ def coo(rows, cols, vals, shape) -> sp.coo_matrix:
     return sp.coo_matrix((np.ravel(vals), (np.ravel(rows), np.ravel(cols))), shape=shape)
 
 
-def coo_sum(*mats) -> sp.coo_matrix:
-    """Sum of COO matrices of one shape, as one COO matrix (entries concatenated)."""
-    return coo(np.concatenate([m.row for m in mats]), np.concatenate([m.col for m in mats]),
-               np.concatenate([m.data for m in mats]), mats[0].shape)
+def combine_rows(phi, ptr, target, scale, n_rows) -> sp.csr_matrix:
+    """D phi (n_rows x n CSR, each column at most once per row, zeros of phi left out), with
+    D^T given in CSR by (ptr, target, scale): phi's row q is added, times scale[k], to the
+    rows target[k] for k in ptr[q]:ptr[q+1]. One sparse product sums the repeated columns
+    of a row (a particle met through each of its links) without a sort."""
+    phi = phi.tocsr()
+    phi.eliminate_zeros()
+    DT = sp.csr_matrix((scale, target, ptr), (phi.shape[0], n_rows))
+    return DT.T.tocsr() @ phi
 
 
-def point_displacement(n_particles, cell, arm) -> sp.coo_matrix:
-    """Rigid-body displacement u_i + theta_i k x arm of the points x_i + arm, (2M x 3N).
-
-    Row 2m is the x component, row 2m+1 the y component (FORMULATION.md, "Relative
-    displacement": theta k x a = theta (-a_y, a_x)).
-    """
-    m = np.arange(len(cell))
-    one = np.ones(len(cell))
-    rows = np.stack([2 * m, 2 * m, 2 * m + 1, 2 * m + 1], axis=1)
-    cols = np.stack([3 * cell, 3 * cell + 2, 3 * cell + 1, 3 * cell + 2], axis=1)
-    vals = np.stack([one, -arm[:, 1], one, arm[:, 0]], axis=1)
-    return coo(rows, cols, vals, (2 * len(cell), 3 * n_particles))
+def uniform_rows(vals, cols, n_cols) -> sp.csr_matrix:
+    """CSR matrix of the rows vals[q], cols[q] (arrays (M, k): k entries in every row)."""
+    M, k = vals.shape
+    return sp.csr_matrix((vals.ravel(), cols.ravel(), np.arange(0, M * k + 1, k)),
+                         (M, n_cols))
 
 
-def normal_displacement(n_particles, cell, arm, normal) -> sp.coo_matrix:
-    """normal . (u_i + theta_i k x arm), (M x 3N)."""
-    m = np.arange(len(cell))
-    rows = np.repeat(m[:, None], 3, axis=1)
-    cols = np.stack([3 * cell, 3 * cell + 1, 3 * cell + 2], axis=1)
-    vals = np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
-    return coo(rows, cols, vals, (len(cell), 3 * n_particles))
-
-
-def relative_displacement(model) -> sp.coo_matrix:
-    """B_delta (2L x 3N): Delta_f = u_j + theta_j k x (c-x_j) - u_i - theta_i k x (c-x_i)."""
-    N, i, j = model.n_particles, model.link_i, model.link_j
-    bj = point_displacement(N, j, model.c - model.x[j])
-    bi = point_displacement(N, i, model.c - model.x[i])
-    return coo_sum(bj, coo(bi.row, bi.col, -bi.data, bi.shape))
-
-
-def rotation_jump(model) -> sp.coo_matrix:
-    """B_flex (L x 3N): theta_j - theta_i (FORMULATION.md 2, flexion)."""
-    f = np.arange(model.n_links)
-    return coo(np.stack([f, f], 1), np.stack([3 * model.link_j + 2, 3 * model.link_i + 2], 1),
-               np.stack([np.ones(len(f)), -np.ones(len(f))], 1),
-               (model.n_links, 3 * model.n_particles))
-
-
-def raw_volumetric_strain(model, wall_faces) -> sp.coo_matrix:
-    """B_e (N x 3N): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
+def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
+    """B_e (N x 3N CSR): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
 
     e_i = (1/V_i) [sum_links 1/2 S_f n_f.Delta_f  -  sum_walls S_f n_f.u_c]; the constant
     wall part S_f n_f.g is added by the assembly. ``n_f.Delta_f`` is the same seen from i or j.
+    ``hoop``: plus epsilon^theta_i (:func:`hoop_strain`), e_i + eps^theta_i.
     """
     N, i, j, n = model.n_particles, model.link_i, model.link_j, model.n
-    nj = normal_displacement(N, j, model.c - model.x[j], n)
-    ni = normal_displacement(N, i, model.c - model.x[i], n)
-    f = np.concatenate([nj.row, ni.row])                 # link of each entry of n_f.Delta_f
-    cols = np.concatenate([nj.col, ni.col])
-    vals = 0.5 * model.S[f] * np.concatenate([nj.data, -ni.data])
-    parts = [coo(owner[f], cols, vals / model.V[owner[f]], (N, 3 * N)) for owner in (i, j)]
+    L = len(i)
     cell = model.face_cell[wall_faces]
-    nw = normal_displacement(N, cell, model.face_c[wall_faces] - model.x[cell],
-                             model.face_n[wall_faces])
-    w = (model.face_S[wall_faces] / model.V[cell])[nw.row]
-    parts.append(coo(cell[nw.row], nw.col, -w * nw.data, (N, 3 * N)))
-    return coo_sum(*parts)
+    F = len(cell)
+    half = 0.5 * model.S[:, None]
+    link = np.concatenate([half * normal_row(model.c - model.x[j], n),
+                           -half * normal_row(model.c - model.x[i], n)], axis=1)
+    link_cols = np.concatenate([dof_cols(j), dof_cols(i)], axis=1)
+    wall = -model.face_S[wall_faces, None] * normal_row(model.face_c[wall_faces]
+                                                         - model.x[cell],
+                                                         model.face_n[wall_faces])
+    phis = [uniform_rows(link, link_cols, 3 * N), uniform_rows(wall, dof_cols(cell), 3 * N)]
+    inv_v = 1.0 / model.V
+    target = [np.stack([i, j], 1).ravel(), cell]
+    scale = [np.stack([inv_v[i], inv_v[j]], 1).ravel(), inv_v[cell]]
+    ptr = [np.arange(0, 2 * L + 1, 2), 2 * L + 1 + np.arange(F)]
+    if hoop:
+        p = np.arange(N)
+        phis.append(hoop_strain(model).tocsr())
+        target.append(p)
+        scale.append(np.ones(N))
+        ptr.append(2 * L + F + 1 + p)
+    return combine_rows(sp.vstack(phis, format="csr"), np.concatenate(ptr),
+                        np.concatenate(target), np.concatenate(scale), N)
+
+
+def normal_row(arm, normal) -> np.ndarray:
+    """(M, 3) coefficients of normal . (u_i + theta_i k x arm) on (u_x, u_y, theta)."""
+    return np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
+
+
+def dof_cols(cell) -> np.ndarray:
+    """(M, 3) DOF indices 3 cell + (0, 1, 2)."""
+    return 3 * np.asarray(cell)[:, None] + np.arange(3)
 
 
 def hoop_strain(model) -> sp.coo_matrix:
@@ -91,17 +86,3 @@ def hoop_strain(model) -> sp.coo_matrix:
     p = np.arange(N)
     return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2],
                np.r_[1.0 / model.r, -model.hoop_d / model.r], (N, 3 * N))
-
-
-def hoop_combination(model, ratio) -> sp.coo_matrix:
-    """(N x 3N): u_r,i - ratio_i theta_i, the first square of the hoop energy (laws.hoop_weights)."""
-    N = model.n_particles
-    p = np.arange(N)
-    return coo(np.r_[p, p], np.r_[3 * p, 3 * p + 2], np.r_[np.ones(N), -ratio], (N, 3 * N))
-
-
-def particle_rotation(model) -> sp.coo_matrix:
-    """(N x 3N): theta_i."""
-    N = model.n_particles
-    p = np.arange(N)
-    return coo(p, 3 * p + 2, np.ones(N), (N, 3 * N))
