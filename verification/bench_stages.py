@@ -37,8 +37,8 @@ from pathlib import Path
 
 from verification.common import RESULTS, fit_exponent
 
-STAGES = ("validate", "mesh", "model", "loads", "assemble", "solve", "post", "recover",
-          "write")
+STAGES = ("validate", "estimate", "mesh", "model", "loads", "assemble", "solve", "post",
+          "recover", "companion", "write")
 SUB = ("seeding", "tessellation", "setup", "iterate")      # parts of mesh and solve
 
 
@@ -222,7 +222,9 @@ def _size(n: int) -> str:
 
 
 CPU_COLUMNS = ("validate", "seeding", "tessellation", "model", "loads", "assemble", "setup",
-               "iterate", "post", "recover", "write")
+               "iterate", "post", "recover", "companion", "write")
+WHOLE = ("validate", "estimate", "mesh", "model", "loads", "assemble", "solve", "post",
+         "recover", "companion", "write")          # the stages that make up the run
 MEMORY_COLUMNS = ("mesh", "model", "assemble", "solve", "post", "recover", "write")
 
 
@@ -240,17 +242,20 @@ def write(rows, out: Path, args, note=""):
              "block; see the module doc). CPU seconds per stage (medians; `seeding` and "
              "`tessellation` are the mesh stage's parts, `assemble`, `setup` and `iterate` the "
              "solve stage's: the stiffness, the AMG hierarchy or the factorisation, the CG "
-             "iterations or triangular solves with the checks), the whole run's CPU seconds, "
+             "iterations or triangular solves with the checks; `other`: the run's CPU outside "
+             "the stages listed, e.g. the companion solves of the sections' error estimates when "
+             "their column is absent), the whole run's CPU seconds, "
              "Qhull's bare Voronoi of the same seeds (CPU) and the ratio run / Qhull; then the "
              "same in wall seconds.", "", note, "",
-             "| particles | solver | " + " | ".join(cols) + " | run CPU | Qhull CPU | ratio CPU"
-             " | run wall | Qhull wall | ratio wall |",
-             "|" + "---|" * (len(cols) + 8)]
+             "| particles | solver | " + " | ".join(cols) + " | other | run CPU | Qhull CPU "
+             "| ratio CPU | run wall | Qhull wall | ratio wall |",
+             "|" + "---|" * (len(cols) + 9)]
     for r in rows:
         c = r["stage_cpu"]
         qc = r.get("qhull_cpu") or float("nan")
         lines.append(f"| {r['particles']} | {r['solver_used']} | "
                      + " | ".join(f"{c.get(k, 0):.3g}" for k in cols)
+                     + f" | {r['cpu'] - sum(c.get(k, 0) for k in WHOLE):.3g}"
                      + f" | {r['cpu']:.3g} | {qc:.3g} | {r['cpu'] / qc:.1f} | "
                      f"{r['wall']:.3g} | {r['qhull']:.3g} | {r['wall'] / r['qhull']:.1f} |")
     lines += ["", "Peak resident memory (MB) during each stage (`assemble`: the stiffness; "
