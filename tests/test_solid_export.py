@@ -44,3 +44,27 @@ def test_offscreen_picture(tmp_path, solved):
     except Exception as err:          # no OpenGL context on this machine
         pytest.skip(f"off-screen rendering unavailable: {err}")
     assert (tmp_path / "beam.png").stat().st_size > 1000
+
+
+def test_the_written_files_hold_the_arrays_of_the_pyvista_route(tmp_path):
+    """The vtkmodules writer against the previous pyvista route (verification.bench_export3d):
+    the same points, cells, polyhedron faces and data arrays, read back."""
+    from verification.bench_export3d import affine_case, pyvista_grids
+
+    p, s, rec = affine_case(60, seed=3)
+    files = write_vtk3d(tmp_path / "new.vtu", p, s, recovery=rec)
+    for key, ref in pyvista_grids(p, s, rec).items():
+        ref.save(str(tmp_path / f"ref.{key}.vtu"), binary=True)
+        a, b = pv.read(files[key]), pv.read(tmp_path / f"ref.{key}.vtu")
+        assert a.n_cells == b.n_cells > 0
+        assert np.array_equal(a.points, b.points)
+        assert np.array_equal(a.celltypes, b.celltypes)
+        assert np.array_equal(a.cell_connectivity, b.cell_connectivity)
+        assert np.array_equal(a.cell_offsets, b.cell_offsets)
+        if key == "particles":
+            assert np.array_equal(a.polyhedron_faces, b.polyhedron_faces)
+            assert np.array_equal(a.polyhedron_face_locations, b.polyhedron_face_locations)
+        for mine, theirs in ((a.cell_data, b.cell_data), (a.point_data, b.point_data)):
+            assert set(mine.keys()) == set(theirs.keys())
+            for name in theirs.keys():
+                assert np.array_equal(mine[name], theirs[name]), (key, name)

@@ -1,4 +1,5 @@
-"""VTK export of a solved 3D problem (pyvista, VTK_POLYHEDRON cells, written atomically).
+"""VTK export of a solved 3D problem (VTK_POLYHEDRON cells, built with vtkmodules and
+written atomically).
 
 ``out.vtu``: one polyhedron per particle (each cell owns copies of its face vertices), cell
 data ``particle_id``, ``region``, ``displacement`` (3), ``rotation`` (3), ``stress`` (6,
@@ -21,7 +22,7 @@ import numpy as np
 
 from dem_static.export import atomic_write_many
 
-from .post import VOIGT, particle_stress, volumetric_strain
+from .post import VOIGT, particle_stress
 
 
 def polyhedron_cells(tess):
@@ -50,41 +51,77 @@ def polyhedron_cells(tess):
     return points, cells, np.repeat(owner, cnt)
 
 
-def particle_grid(problem, solution, tess=None, recovery=None):
-    """The particles as polyhedra with their fields (module doc)."""
-    import pyvista as pv
+def _vtk_grid(points, cells, types, cell_data, point_data=None):
+    """A vtkUnstructuredGrid from the legacy cell stream ``cells`` (polyhedra included), the
+    cell ``types`` and {name: array} of cell and point data; vtkmodules only (importing
+    pyvista costs about a second, the whole write of a small model)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkUnstructuredGrid
+
+    grid = vtkUnstructuredGrid()
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(points, float), deep=True))
+    grid.SetPoints(pts)
+    ca = vtkCellArray()
+    ca.ImportLegacyFormat(numpy_to_vtkIdTypeArray(np.ascontiguousarray(cells, np.int64),
+                                                  deep=True))
+    grid.SetCells(numpy_to_vtk(np.ascontiguousarray(types, np.uint8), deep=True), ca)
+    for data, arrays in ((grid.GetCellData(), cell_data), (grid.GetPointData(), point_data or {})):
+        for name, a in arrays.items():
+            va = numpy_to_vtk(np.ascontiguousarray(a), deep=True)
+            va.SetName(name)
+            data.AddArray(va)
+        if arrays:
+            data.SetActiveScalars(next(iter(arrays)))    # as pyvista does: the first array
+    return grid
+
+
+def save_vtu(grid, path):
+    """Write ``grid`` as binary XML (.vtu, zlib-compressed: the pyvista defaults)."""
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+
+    w = vtkXMLUnstructuredGridWriter()
+    w.SetFileName(str(path))
+    w.SetInputData(grid)
+    w.SetDataModeToBinary()
+    w.SetCompressorTypeToZLib()
+    if not w.Write():
+        raise OSError(f"VTK could not write {path}")
+
+
+_POLYHEDRON, _LINE = 42, 3
+_POLYGON_TYPES = {3: 5, 4: 9}          # triangle, quad; else VTK_POLYGON 7
+
+
+def particle_grid(problem, solution, tess=None, recovery=None, forces=None):
+    """The particles as polyhedra with their fields (module doc); ``forces``: the solution's
+    :func:`contact_forces`, if already computed."""
+    from .forces import contact_forces
 
     tess = problem.model.tessellation if tess is None else tess
     if tess is None or tess.n_cells != problem.model.n_particles:
         raise ValueError("particle_grid needs the model's Tessellation3D (tess=...)")
     m = problem.model
+    cf = contact_forces(problem, solution.vector) if forces is None else forces
     points, cells, vowner = polyhedron_cells(tess)
-    grid = pv.UnstructuredGrid(cells, np.full(tess.n_cells, pv.CellType.POLYHEDRON, np.uint8),
-                               points)
-    sigma = particle_stress(problem, solution)
-    grid.cell_data["particle_id"] = np.arange(m.n_particles)
-    grid.cell_data["region"] = m.region
-    grid.cell_data["displacement"] = solution.u
-    grid.cell_data["rotation"] = solution.theta
-    grid.cell_data["stress"] = sigma
-    for k, name in enumerate(VOIGT):
-        grid.cell_data[name] = sigma[:, k]
-    grid.cell_data["volumetric_strain"] = volumetric_strain(problem, solution)
-    grid.cell_data["volume"] = m.V
+    sigma = particle_stress(problem, solution, forces=cf)
+    data = {"particle_id": np.arange(m.n_particles), "region": m.region,
+            "displacement": solution.u, "rotation": solution.theta, "stress": sigma}
+    data.update({name: sigma[:, k] for k, name in enumerate(VOIGT)})
+    data["volumetric_strain"] = cf.eps_v
+    data["volume"] = m.V
     if recovery is not None:
-        grid.cell_data["recovered_stress"] = recovery.stress
-        for k, name in enumerate(VOIGT):
-            grid.cell_data[f"recovered_{name}"] = recovery.stress[:, k]
-        grid.cell_data["error_indicator"] = recovery.indicator
-    grid.point_data["displacement"] = (solution.u[vowner]
-                                       + np.cross(solution.theta[vowner], points - m.x[vowner]))
-    return grid
+        data["recovered_stress"] = recovery.stress
+        data.update({f"recovered_{name}": recovery.stress[:, k] for k, name in enumerate(VOIGT)})
+        data["error_indicator"] = recovery.indicator
+    moved = solution.u[vowner] + np.cross(solution.theta[vowner], points - m.x[vowner])
+    return _vtk_grid(points, cells, np.full(tess.n_cells, _POLYHEDRON), data,
+                     {"displacement": moved})
 
 
 def face_grid(problem, recovery, tess=None):
     """The free faces as polygons with the surface stress (module doc)."""
-    import pyvista as pv
-
     from dem_static.recovery import surface_stress
 
     m = problem.model
@@ -99,33 +136,28 @@ def face_grid(problem, recovery, tess=None):
     head = start + np.arange(len(cnt))
     faces[head] = cnt
     faces[np.repeat(head + 1, cnt) + local] = np.arange(cnt.sum())
-    grid = pv.PolyData(points, faces=faces)
+    types = np.full(len(cnt), 7)
+    for n, t in _POLYGON_TYPES.items():
+        types[cnt == n] = t
     s = surface_stress(problem, recovery)
-    grid.cell_data["face_id"] = np.arange(m.n_faces)
-    grid.cell_data["cell"] = m.face_cell
-    grid.cell_data["tag"] = m.face_tag
-    grid.cell_data["normal"] = m.face_n
-    grid.cell_data["surface_stress"] = s
-    for k, name in enumerate(VOIGT):
-        grid.cell_data[f"surface_{name}"] = s[:, k]
-    return pv.UnstructuredGrid(grid)
+    data = {"face_id": np.arange(m.n_faces), "cell": m.face_cell, "tag": m.face_tag,
+            "normal": m.face_n, "surface_stress": s}
+    data.update({f"surface_{name}": s[:, k] for k, name in enumerate(VOIGT)})
+    return _vtk_grid(points, faces, types, data)
 
 
-def link_grid(problem, solution):
+def link_grid(problem, solution, forces=None):
     """The links as lines between the seeds with their forces (module doc)."""
-    import pyvista as pv
-
     from .forces import contact_forces
 
     m = problem.model
     L = m.n_links
     lines = np.column_stack([np.full(L, 2), m.link_i, m.link_j]).ravel()
-    grid = pv.UnstructuredGrid(lines, np.full(L, pv.CellType.LINE, np.uint8), m.x)
-    cf = contact_forces(problem, solution.vector)
-    grid.cell_data["force"] = cf.link_force
-    grid.cell_data["normal_force"] = np.einsum("ij,ij->i", cf.link_force, m.n)
-    grid.cell_data["moment"] = cf.link_moment
-    return grid
+    cf = contact_forces(problem, solution.vector) if forces is None else forces
+    data = {"force": cf.link_force,
+            "normal_force": np.einsum("ij,ij->i", cf.link_force, m.n),
+            "moment": cf.link_moment}
+    return _vtk_grid(m.x, lines, np.full(L, _LINE), data)
 
 
 def vtk_files3d(path, links=True, faces=False) -> dict:
@@ -145,14 +177,16 @@ def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None)
     """The grids of :func:`write_vtk3d`, built but not written: (files, {path:
     writer(tmp)}) for :func:`dem_static.export.atomic_write_many` (so that the ``.npz``
     joins the same all-or-nothing write)."""
+    from .forces import contact_forces
+
     files = vtk_files3d(path, links, faces=recovery is not None)
-    grids = {"particles": particle_grid(problem, solution, tess, recovery)}
+    cf = contact_forces(problem, solution.vector)
+    grids = {"particles": particle_grid(problem, solution, tess, recovery, forces=cf)}
     if links:
-        grids["links"] = link_grid(problem, solution)
+        grids["links"] = link_grid(problem, solution, forces=cf)
     if recovery is not None:
         grids["faces"] = face_grid(problem, recovery, tess)
-    return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))
-                   for k, g in grids.items()}
+    return files, {files[k]: (lambda tmp, g=g: save_vtu(g, tmp)) for k, g in grids.items()}
 
 
 def write_vtk3d(path, problem, solution, tess=None, links=True, recovery=None):
@@ -169,7 +203,7 @@ def picture(path, problem, solution, scalars="szz", warp=None, tess=None,
     displacement magnification (default: 10 % of the model size over the largest |u|)."""
     import pyvista as pv
 
-    grid = particle_grid(problem, solution, tess)
+    grid = pv.wrap(particle_grid(problem, solution, tess))
     x = problem.model.x
     if warp is None:
         umax = float(np.abs(solution.u).max()) or 1.0

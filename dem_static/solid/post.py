@@ -13,12 +13,13 @@ VOIGT = ("sxx", "syy", "szz", "syz", "sxz", "sxy")
 _PAIRS = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 
-def particle_stress(problem, solution):
+def particle_stress(problem, solution, forces=None):
     """sigma_i = (1/V_i) sum_f sym((c_f - x_i) (x) F_f) over links, walls and loaded free
-    faces (body forces excluded); (N, 6) in the order ``VOIGT``."""
+    faces (body forces excluded); (N, 6) in the order ``VOIGT``. ``forces``: the solution's
+    :func:`contact_forces`, if already computed."""
     m = problem.model
     N = m.n_particles
-    cf = contact_forces(problem, solution.vector)
+    cf = contact_forces(problem, solution.vector) if forces is None else forces
     wc = m.face_cell[cf.wall_faces]
     tr = problem.traction_forces()
     loaded = np.flatnonzero(np.any(tr != 0, axis=1))
