@@ -95,3 +95,75 @@ def test_cli_runs_a_3d_scene_file(tmp_path, capsys):
     assert main(["run", str(path), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "3d (box)" in out and (tmp_path / "box.vtu").exists()
+
+
+# ------------------------------------------------------------------ point forces
+def test_a_point_force_is_carried_by_the_section_below_it():
+    """The part in front of z = 1 carries only the point force and the torque: the section
+    gives F and (x_k - point) x F + T, x_k the seed nearest to near."""
+    F, T = [2e-4, -1e-4, 3e-4], [0.0, 5e-5, 1e-5]
+    scene = box_scene(bcs=[{"tag": "zmin", "type": "prescribe"}],
+                      point_forces=[{"near": [0.4, 0.6, 1.6], "F": F, "torque": T}])
+    r = run_scene(scene, write=False)
+    s = r.summary["sections"]["mid"]
+    x = r.seeds[np.argmin(np.linalg.norm(r.seeds - [0.4, 0.6, 1.6], axis=1))]
+    assert s["force"] == pytest.approx(F, rel=1e-9, abs=1e-15)
+    M = np.cross(x - [0.5, 0.5, 1.0], F) + T
+    assert s["moment"] == pytest.approx(M.tolist(), rel=1e-8, abs=1e-14)
+
+
+def test_a_point_force_in_a_region_goes_to_its_nearest_particle():
+    two = [dict(BLOCK[0], name="a"),
+           dict(BLOCK[0], name="b", boundary=[
+               {"type": "segment", "start": [2, 0], "end": [3, 0], "tag": "bottom"},
+               {"type": "segment", "start": [3, 0], "end": [3, 1], "tag": "right"},
+               {"type": "segment", "start": [3, 1], "end": [2, 1], "tag": "top"},
+               {"type": "segment", "start": [2, 1], "end": [2, 0]}])]
+    scene = {"mode": "plane_strain", "materials": MAT, "regions": two,
+             "extrude": {"length": 0.5, "layers": 2},
+             "bcs": [{"tag": "bottom", "type": "prescribe"}],
+             "point_forces": [{"near": [2.0, 0.5, 0.25], "region": "b", "F": [0, 0, 1e-4]}]}
+    r = run_scene(scene, write=False)       # no reducible warning: the force is at a point
+    p = r.problem
+    loaded = np.flatnonzero(np.any(p._loads != 0, axis=1))
+    assert len(loaded) == 1 and r.region_names[r.region[loaded[0]]] == "b"
+    assert np.allclose(p._loads[loaded[0]], [0, 0, 1e-4, 0, 0, 0])
+
+
+@pytest.mark.parametrize("force, message", [
+    ({"F": [1, 0, 0]}, r"point_forces\[0\].near: missing \(the force acts on the particle"),
+    ({"near": [0.5, 0.5, 2.5]}, r"point_forces\[0\].near = \[0.5, 0.5, 2.5\]: outside the "
+                                r"body \(nearest boundary point at distance 0.5\); a point "
+                                r"force must act inside the body"),
+    ({"near": [0.5, 0.5, 1], "F": [1, 0]}, r"point_forces\[0\].F.*3 finite numbers"),
+    ({"near": [0.5, 0.5, 1], "region": "rock"}, r"unknown region; known: steel"),
+    ({"near": [0.5, 0.5, 1], "force": [1, 0, 0]}, r"point_forces\[0\].*force"),
+])
+def test_point_force_errors_are_those_of_2d(force, message):
+    with pytest.raises(SceneError, match=message):
+        run_scene(box_scene(point_forces=[force]), write=False)
+
+
+@pytest.mark.parametrize("form, near, message", [
+    ("extrude", [1.5, 0.5, 0.8], "nearest boundary point at distance 0.3"),
+    ("extrude", [2.5, 1.5, 0.25], "nearest boundary point at distance 0.707107"),
+    ("revolve", [1.5, 0.5, 0.5], "at distance 0.4[0-9]* or more"),
+    ("revolve", [0.5, 0.0, 0.5], "at distance 0.5 or more"),
+])
+def test_point_forces_outside_an_extrusion_or_a_revolution_are_refused(form, near, message):
+    scene = {"mode": "plane_strain" if form == "extrude" else "axisymmetric",
+             "materials": MAT, "regions": BLOCK,
+             form: {"length": 0.5, "layers": 1} if form == "extrude" else {"angle": 5.0},
+             "bcs": [{"tag": "bottom", "type": "prescribe"}],
+             "point_forces": [{"near": near, "F": [0, 0, 1]}]}
+    with pytest.raises(SceneError, match=r"point_forces\[0\].near = .*outside the body \("
+                                         + message):
+        run_scene(scene, write=False)
+
+
+def test_a_point_force_inside_the_wedge_off_its_mid_plane_is_taken():
+    scene = {"mode": "axisymmetric", "materials": MAT, "regions": BLOCK,
+             "revolve": {"angle": 5.0}, "bcs": [{"tag": "bottom", "type": "prescribe"}],
+             "point_forces": [{"near": [1.5, 0.06, 0.5], "F": [0, 1e-4, 0]}]}
+    r = run_scene(scene, write=False)
+    assert r.solution.u[:, 1].max() > 0

@@ -13,6 +13,7 @@ Conditions use 3-vectors: ``bcs`` of type ``prescribe`` (u), ``roller`` (value),
 ``symmetry``, ``traction`` (t), ``pressure`` (p, a number or "balance"); ``body_forces``
 (region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool);
 ``constraints`` (particle = k or near = [x, y, z], and any of ux uy uz tx ty tz);
+``point_forces`` (near = [x, y, z] inside the body, region, F = [..] N, torque = [..] N m);
 ``sections`` (name, point, normal); ``[solver]`` type (auto, direct, pardiso, amg, petsc),
 tol, maxiter, near_mechanism; ``[outputs]`` vtk (.vtu), npz, links.
 Top-level ``beta``, ``volumetric`` ("consistent" or "seed"), ``title``, ``description``.
@@ -25,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
-from .parse_conditions import known_tag
+from .parse_conditions import known_region, known_tag
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
 
@@ -33,7 +34,7 @@ SOLID_KEYS = ("extrude", "revolve", "box")
 CONDITION_KEYS = ("bcs", "body_forces", "constraints", "sections", "point_forces", "outputs",
                   "solver")
 TOP_3D = ("mode", "title", "description", "beta", "volumetric", "materials", "box", "bcs",
-          "body_forces", "constraints", "sections", "solver", "outputs")
+          "body_forces", "constraints", "point_forces", "sections", "solver", "outputs")
 BC3 = {"prescribe": ("u",), "roller": ("value",), "symmetry": (), "traction": ("t",),
        "pressure": ("p",)}
 DOFS = ("ux", "uy", "uz", "tx", "ty", "tz")
@@ -59,6 +60,7 @@ class SolidSpec:
     bcs: list = field(default_factory=list)
     body_forces: list = field(default_factory=list)
     constraints: list = field(default_factory=list)
+    point_forces: list = field(default_factory=list)
     sections: list = field(default_factory=list)
     solver: dict = field(default_factory=dict)
     outputs: dict = field(default_factory=dict)
@@ -127,6 +129,7 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
     spec.bcs = _bcs(data.get("bcs", []), spec)
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
     spec.constraints = _constraints(data.get("constraints", []))
+    spec.point_forces = _point_forces(data.get("point_forces", []), spec)
     spec.sections = _sections(data.get("sections", []))
     from .parse_conditions import parse_solver
     spec.solver = parse_solver(data.get("solver", {}), overrides)
@@ -254,6 +257,58 @@ def _constraints(items):
     return out
 
 
+def _point_forces(items, spec):
+    """``point_forces``: the keys and messages of the 2D ones
+    (:func:`~dem_static.scene.parse_conditions.parse_point_forces`) with 3-vectors."""
+    out = []
+    for k, c in enumerate(tables(items, "point_forces")):
+        path = f"point_forces[{k}]"
+        keys(c, path, optional=("near", "region", "F", "torque"))
+        if "near" not in c:
+            raise SceneError(f"{path}.near: missing (the force acts on the particle nearest "
+                             f"to this point)")
+        item = dict(near=vector3(c["near"], f"{path}.near"),
+                    region=known_region(c["region"], f"{path}.region", spec)
+                    if "region" in c else None,
+                    F=vector3(c.get("F", [0.0, 0.0, 0.0]), f"{path}.F"),
+                    torque=vector3(c.get("torque", [0.0, 0.0, 0.0]), f"{path}.torque"))
+        _inside_solid(item["near"], item["region"], f"{path}.near", spec)
+        out.append(item)
+    return out
+
+
+def _inside_solid(point, region, path, spec) -> None:
+    """Refuse a point outside the body (or the region), naming its distance to it: the
+    load would silently go to the nearest particle. Box and extrusion: the exact distance;
+    revolution (the section (x, z) swept between the planes |y| = x tan(angle/2)): the
+    larger of the distances to the section's prism and to the wedge, a lower bound."""
+    x, y, z = map(float, point)
+    if spec.kind == "box":
+        lo, hi = spec.params["lo"], spec.params["hi"]
+        dist = float(np.linalg.norm(np.maximum(np.maximum(lo - point, point - hi), 0.0)))
+        size, exact = float(np.linalg.norm(hi - lo)), True
+    else:
+        import shapely
+        scene = spec.base.scene
+        names = spec.base.region_names
+        ks = [names.index(region)] if region is not None else range(len(names))
+        q = shapely.Point(x, y if spec.kind == "extrude" else z)
+        d2 = min(float(scene.region_polygon(k).polygon.distance(q)) for k in ks)
+        if spec.kind == "extrude":
+            dz = max(0.0, -z, z - spec.params["length"])
+            dist, exact = float(np.hypot(d2, dz)), True
+        else:
+            t = np.tan(np.radians(spec.params["angle"]) / 2.0)
+            dist, exact = max(d2, max(0.0, abs(y) - t * x) / np.hypot(1.0, t)), False
+        size = scene.size
+    if dist > 1e-6 * size:
+        where = f"region {region!r}" if region is not None else "the body"
+        near = f"nearest boundary point at distance {dist:.6g}" if exact else \
+            f"at distance {dist:.6g} or more"
+        raise SceneError(f"{path} = [{x:g}, {y:g}, {z:g}]: outside {where} ({near}); a point "
+                         f"force must act inside the body")
+
+
 def _sections(items):
     out = []
     for k, s in enumerate(tables(items, "sections")):
@@ -293,7 +348,7 @@ def reducible_warning(spec: SolidSpec):
     """The message pointing a 3D scene to the 2D mode it reduces to, or None: an extrusion
     or a revolution whose conditions and loads do not vary along the extra direction
     (constant 3-vectors with no component along it, symmetry or traction-free caps / wedge
-    planes, no point constraints off the mid-plane) is the plane-strain or the axisymmetric
+    planes, no point constraints or point forces) is the plane-strain or the axisymmetric
     model; those solve in a fraction of the time."""
     if spec.kind == "box":
         return None
@@ -306,7 +361,8 @@ def reducible_warning(spec: SolidSpec):
         vec = bc.get("u", bc.get("t"))
         if vec is not None and vec[axis] != 0.0:
             return None
-    if any(b["b"][axis] != 0.0 for b in spec.body_forces) or spec.constraints:
+    if any(b["b"][axis] != 0.0 for b in spec.body_forces) or spec.constraints \
+            or spec.point_forces:
         return None
     if not all(any(bc["tag"] == c for bc in spec.bcs) for c in caps):
         return None
@@ -422,3 +478,8 @@ def apply_solid(problem, spec: SolidSpec):
                              f"{m.n_particles})")
         for dof, v in c["dofs"].items():      # conflicts named as in 2D (Problem.fix)
             problem.fix(k, dof, v, source=f"constraints[{i}]")
+    for f in spec.point_forces:               # on the nearest particle (of the region)
+        cand = np.arange(m.n_particles) if f["region"] is None else \
+            np.flatnonzero(m.region == list(m.region_names).index(f["region"]))
+        k = cand[int(np.argmin(np.linalg.norm(m.x[cand] - f["near"], axis=1)))]
+        problem.point_force(int(k), f["F"], f["torque"])
