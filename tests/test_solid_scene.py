@@ -163,7 +163,8 @@ def test_point_forces_outside_an_extrusion_or_a_revolution_are_refused(form, nea
 
 def test_a_point_force_inside_the_wedge_off_its_mid_plane_is_taken():
     scene = {"mode": "axisymmetric", "materials": MAT, "regions": BLOCK,
-             "revolve": {"angle": 5.0}, "bcs": [{"tag": "bottom", "type": "prescribe"}],
+             "revolve": {"angle": 5.0},
+             "bcs": [{"tag": "bottom", "type": "prescribe"}, {"tag": "left", "type": "prescribe"}],
              "point_forces": [{"near": [1.5, 0.06, 0.5], "F": [0, 1e-4, 0]}]}
     r = run_scene(scene, write=False)
     assert r.solution.u[:, 1].max() > 0
