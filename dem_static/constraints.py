@@ -199,7 +199,48 @@ def near_mechanism(problem, K, x, f_loads) -> str | None:
     return (f"a near-mechanism: {100 * share:.1f} % of the displacement is a rigid {mode} "
             f"that the boundary conditions barely hold (load drive {drive:.2f} >= "
             f"{MECHANISM_DRIVE}): the answer would be that rigid motion; add a wall or point "
-            f"constraint that holds it")
+            f"constraint that holds it" + _symmetry_hint(problem, K, x, f_loads))
+
+
+def _symmetry_hint(problem, K, x, f_loads) -> str:
+    """The end of the near-mechanism message when rollers with value 0 on planes hold the
+    motion and the check passes with those planes read as symmetry planes (the revolved
+    wedge on rollers: its radial motion is the hoop stretch of the whole body); else ""."""
+    import copy
+
+    m = problem.model
+    kind, value = getattr(problem, "_wall_kind", None), getattr(problem, "_wall_value", None)
+    if kind is None or m.axisymmetric:
+        return ""
+    tags = []
+    for k, tag in enumerate(m.tags):
+        faces = np.flatnonzero(m.face_tag == k)
+        if (tag in problem.symmetry_tags or faces.size == 0 or np.any(kind[faces] != 2)
+                or np.any(value[faces] != 0)):
+            continue
+        n = m.face_n[faces]
+        if np.abs(n - n[0]).max() <= 1e-6:                     # a plane
+            tags.append(tag)
+    if not tags:
+        return ""
+    def held(extra):
+        mirrored = copy.copy(problem)
+        mirrored.symmetry_tags = list(problem.symmetry_tags) + extra
+        share, drive, _, _ = mechanism_measures(mirrored, K, x, f_loads)
+        return share < MECHANISM_SHARE or drive < MECHANISM_DRIVE
+
+    if not held(tags):
+        return ""
+    for tag in list(tags):                    # keep only the planes needed
+        if held([t for t in tags if t != tag]):
+            tags.remove(tag)
+    names = ", ".join(repr(t) for t in tags)
+    planes = "the planes of the rollers" if len(tags) > 1 else "the plane of the roller"
+    are = "are mirror planes" if len(tags) > 1 else "is a mirror plane"
+    return (f"; or, if {planes} with value 0 on {names} {are} of the body (a sector of a "
+            f"body of revolution, a symmetric half), make {'them' if len(tags) > 1 else 'it'} "
+            f"symmetry planes (type = \"symmetry\" in a scene, Problem.symmetry): the body "
+            f"then goes on beyond them and that motion is no rigid motion of it")
 
 
 def symmetry_rows(problem) -> np.ndarray | None:

@@ -128,6 +128,7 @@ def test_a_3d_disc_on_rollers_under_a_torque_is_refused_naming_the_rotation():
                                              r"\(0, 0, 1\) through \(0, 0, ") as e:
         solve(disc_problem("roller"), "direct")
     assert "add a wall or point constraint" in str(e.value) and "\n" not in str(e.value)
+    assert "symmetry" not in str(e.value)         # the rim is curved, no mirror plane
     with pytest.warns(RuntimeWarning, match="near-mechanism"):
         solve(disc_problem("roller"), "direct", near_mechanism="warn")
     assert solve(disc_problem("prescribe"), "direct").info["relative_residual"] < 1e-8
@@ -149,8 +150,13 @@ def test_a_wedge_between_symmetry_planes_is_no_mechanism_but_between_rollers_it_
         if wall == "symmetry":
             assert solve(p, "direct").u[:, 0].min() > 0
         else:
-            with pytest.raises(MechanismError, match=r"translation along \(1, 0, 0\)"):
+            with pytest.raises(MechanismError, match=r"translation along \(1, 0, 0\)") as e:
                 solve(p, "direct")
+            # the hint names the wedge planes only (the planar rollers bottom and top are
+            # not needed to hold the motion)
+            assert ("if the planes of the rollers with value 0 on 'wedge-', 'wedge+' are "
+                    "mirror planes of the body") in str(e.value)
+            assert 'type = "symmetry"' in str(e.value) and "'top'" not in str(e.value)
 
 
 # ------------------------------------------------------------------ recovered stresses

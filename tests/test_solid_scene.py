@@ -168,3 +168,25 @@ def test_a_point_force_inside_the_wedge_off_its_mid_plane_is_taken():
              "point_forces": [{"near": [1.5, 0.06, 0.5], "F": [0, 1e-4, 0]}]}
     r = run_scene(scene, write=False)
     assert r.solution.u[:, 1].max() > 0
+
+
+def test_a_revolved_wedge_on_zero_rollers_is_refused_suggesting_symmetry_planes():
+    """Rollers with value 0 on the wedge planes are walls (a body in a V-groove): the
+    radial motion under internal pressure is then a near-mechanism, and the refusal
+    suggests type = "symmetry"; with it the same scene runs."""
+    from dem_static.errors import MechanismError
+
+    ring = [dict(BLOCK[0], seeding={"type": "lattice", "kind": "square", "h": 0.1})]
+
+    def scene(kind):
+        return {"mode": "axisymmetric", "materials": {"steel": {"E": 1.0, "nu": 0.0}},
+                "regions": ring, "revolve": {"angle": 2.0},
+                "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "top", "type": "roller"},
+                        {"tag": "left", "type": "pressure", "p": 1e-3},
+                        {"tag": "wedge-", "type": kind}, {"tag": "wedge+", "type": kind}]}
+    with pytest.warns(UserWarning, match="axisymmetric"):
+        with pytest.raises(MechanismError, match=r"translation along \(1, 0, 0\).*"
+                                                 r"'wedge-', 'wedge\+' are mirror planes.*"
+                                                 r'type = "symmetry"'):
+            run_scene(scene("roller"), write=False)
+        assert run_scene(scene("symmetry"), write=False).solution.u[:, 0].min() > 0
