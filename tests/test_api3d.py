@@ -327,3 +327,40 @@ def test_3d_scene_constraints_conflicting_with_a_wall_are_named():
     with pytest.raises(ConflictError, match=r"constraints\[0\]: uz = 0.001 of particle \d+ "
                                             r"conflicts with the prescribed wall on 'zmin'"):
         run_scene(scene, write=False)
+
+
+# ------------------------------------------------------------------ section estimate (E2)
+@pytest.mark.parametrize("seeding", [Cubic(0.25), Random(0.25, lloyd=10)],
+                         ids=["cubic", "lloyd"])
+def test_the_recovered_traction_over_a_planar_cut_is_exact_for_a_uniform_stress(seeding):
+    """z = 0.5 is a face plane of the cubic cells (the cut runs along faces) and crosses the
+    Lloyd cells; the diagonal plane through the centre cuts a sqrt(2) x 1 rectangle whose
+    centroid is the centre."""
+    from dem_static.solid.post import traction_resultant
+    p = uniform_stress_problem(seeding)
+    s = solve(p, "direct")
+    rec = recover(p, s)
+    centre = np.array([0.5, 0.5, 0.5])
+    for n, area in (((0, 0, 1.0), 1.0), ((1.0, 1.0, 0), np.sqrt(2.0))):
+        n = np.array(n) / np.linalg.norm(n)
+        P = np.array([0.1, 0.9, 0.2])
+        F, M = traction_resultant(p, rec, centre, n)
+        assert np.allclose(F, SIGMA @ n * area, rtol=1e-9, atol=1e-15)
+        assert np.allclose(M, 0, atol=1e-12 * np.abs(F).max())     # about the centroid
+        Q = P + ((centre - P) @ n) * n                                 # the same plane
+        F2, M2 = traction_resultant(p, rec, Q, n)
+        assert np.allclose(F2, F, rtol=1e-9, atol=1e-15)
+        assert np.allclose(M2, np.cross(centre - Q, F), rtol=1e-9, atol=1e-15)
+
+
+def test_a_3d_scene_reports_the_section_estimate():
+    from dem_static.solid.post import section_estimate, section_resultant
+    r = run_scene(BOX, write=False)
+    s = r.summary["sections"]["mid"]
+    point, normal = [0.5, 0.5, 1.0], [0, 0, 1]
+    ref = section_estimate(r.problem, r.recovery, point, normal,
+                           section_resultant(r.problem, r.solution, point, normal))
+    assert s["estimate"] == pytest.approx(ref, rel=1e-12, abs=1e-18)
+    assert 0 < s["estimate"]["Q"] < s["Q"]
+    from dem_static.scene.results import format_summary
+    assert "estimate (link resultant - recovered traction)" in format_summary(r.summary)

@@ -384,7 +384,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from .. import recovery
     from ..problem import Problem
     from ..solid import build_model3d, contact_forces
-    from ..solid.post import VOIGT, particle_stress, section_resultant
+    from ..solid.post import VOIGT, particle_stress, section_estimate, section_resultant
     from ..solvers import solve
     from .results import SceneResult, recovered_arrays, write_outputs
 
@@ -402,12 +402,14 @@ def run_solid(spec: SolidSpec, stages, write=True):
     stages.times["assemble"] = sol.info["assemble_time"]
     stages.times["solve"] -= sol.info["assemble_time"]
 
+    resultants = {}
+
     def post():
         sigma = particle_stress(problem, sol)
         eps_v = contact_forces(problem, sol.vector).eps_v
         sections = {}
         for s in spec.sections:
-            r = section_resultant(problem, sol, s["point"], s["normal"])
+            r = resultants[s["name"]] = section_resultant(problem, sol, s["point"], s["normal"])
             nrm = s["normal"] / np.linalg.norm(s["normal"])
             N_ = float(r.force @ nrm)
             sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
@@ -420,6 +422,9 @@ def run_solid(spec: SolidSpec, stages, write=True):
     def recover():
         rec = recovery.recover(problem, sol, sigma)
         surface = recovery.surface_stress(problem, rec)
+        for s in spec.sections:             # link resultant - recovered traction (E2)
+            sections[s["name"]]["estimate"] = section_estimate(
+                problem, rec, s["point"], s["normal"], resultants[s["name"]])
         return rec, surface, recovery.summary_block(problem, rec, surface)
     rec, surface, readable = stages.run("recover", recover)
     N = model.n_particles

@@ -105,3 +105,71 @@ def _volumetric_on_part(m, pressure, part, point):
     moment = (np.cross(arm_k, n[f]) * (dp[f] * geo.w[k])[:, None]).sum(0)
     moment -= (np.cross(m.c - point, n) * (own * S)[:, None]).sum(0)
     return force, moment
+
+
+def traction_resultant(problem, rec, point, normal):
+    """Force (3,) and moment about ``point`` of the recovered traction sigma* n over the
+    planar cut through ``point`` with unit ``normal``, on the side behind it from the front
+    (the convention of :func:`section_resultant`): the 3D counterpart of
+    :func:`dem_static.recovery.traction_resultant`.
+
+    The plane is cut exactly through every polyhedron (the crossing points of the cells'
+    face edges, a point on the plane belonging to the cell behind it); each cell's polygon
+    is fanned from its vertex mean and integrated with the edge-midpoint rule, exact for
+    the recovered field (linear in each cell) and for the moment arm times it."""
+    m = problem.model
+    tess = m.tessellation
+    p = np.asarray(point, float)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    owner, poly = tess.cell_faces()
+    off = np.asarray(tess.poly_offsets)
+    P = np.asarray(tess.poly_points, float)
+    cnt = np.diff(off)[poly]
+    pair = np.repeat(np.arange(len(poly)), cnt)
+    rep = np.repeat(cnt, cnt)
+    local = np.arange(len(pair)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    a = np.repeat(off[poly], cnt) + local
+    b = a - local + (local + 1) % rep                 # the next vertex of the face
+    da, db = (P[a] - p) @ n, (P[b] - p) @ n
+    cut = (da < 0) != (db < 0)                        # on the plane: the front's
+    t = da[cut] / (da[cut] - db[cut])
+    x = P[a[cut]] + t[:, None] * (P[b[cut]] - P[a[cut]])
+    cell = owner[pair[cut]]
+    zero = np.zeros(3)
+    if len(cell) == 0:
+        return zero, zero.copy()
+    e1 = np.linalg.svd(n[None, :])[2][1]
+    e2 = np.cross(n, e1)
+    k = int(cell.max()) + 1
+    count = np.bincount(cell, minlength=k).astype(float)
+    mean = np.stack([np.bincount(cell, x[:, c], k) for c in range(3)], 1) / \
+        np.maximum(count, 1)[:, None]
+    r = x - mean[cell]
+    order = np.lexsort((np.arctan2(r @ e2, r @ e1), cell))
+    x, cell = x[order], cell[order]
+    first = np.r_[0, np.flatnonzero(np.diff(cell)) + 1]
+    nxt = np.arange(1, len(x) + 1)
+    nxt[np.r_[first[1:], len(x)] - 1] = first         # close each cell's loop
+    c0, c1, c2 = mean[cell], x, x[nxt]
+    area = 0.5 * np.abs(np.cross(c1 - c0, c2 - c0) @ n)
+    mids = np.concatenate([0.5 * (c0 + c1), 0.5 * (c1 + c2), 0.5 * (c2 + c0)])
+    s = rec.evaluate(np.tile(cell, 3), mids)          # VOIGT: sxx syy szz syz sxz sxy
+    tr = np.stack([s[:, 0] * n[0] + s[:, 5] * n[1] + s[:, 4] * n[2],
+                   s[:, 5] * n[0] + s[:, 1] * n[1] + s[:, 3] * n[2],
+                   s[:, 4] * n[0] + s[:, 3] * n[1] + s[:, 2] * n[2]], 1)
+    w = np.tile(area / 3.0, 3)[:, None]
+    F = tr * w
+    return F.sum(0), np.cross(mids - p, F).sum(0)
+
+
+def section_estimate(problem, rec, point, normal, resultant):
+    """The 3D section error estimate (E2 of :mod:`dem_static.recovery`): the link resultant
+    (:func:`section_resultant`) minus the recovered traction integrated over the same planar
+    cut (:func:`traction_resultant`); {"N", "Q", "M"}: the size of the difference of the
+    normal force, of the shear vector and of the moment vector."""
+    F, M = traction_resultant(problem, rec, point, normal)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    dF = resultant.force - F
+    dN = float(dF @ n)
+    return dict(N=abs(dN), Q=float(np.linalg.norm(dF - dN * n)),
+                M=float(np.linalg.norm(resultant.moment - M)))
