@@ -8,9 +8,10 @@ The polyhedron face stream was already built with numpy from the ragged face arr
 loop over cells or faces); the previous route lost its time elsewhere: importing pyvista
 (about 1 s, all of a small model's write), the contact forces computed three times, and
 ``pyvista.PolyData`` converted to an unstructured grid for the faces. The current route
-builds the vtkUnstructuredGrid with ``vtkmodules`` and computes the forces once. ``import``
-is measured in a fresh interpreter (median of the repeats); ``build`` makes the grids,
-``write`` runs VTK's XML writer (zlib, identical in both routes).
+builds the vtkUnstructuredGrid with ``vtkmodules``, computes the forces once and writes
+with zlib level 1 (pyvista: level 5; 1 % larger files). ``import`` is measured in a fresh
+interpreter (median of the repeats); ``build`` makes the grids, ``write`` runs VTK's XML
+writer.
 """
 
 from __future__ import annotations
