@@ -353,14 +353,14 @@ def test_the_recovered_traction_over_a_planar_cut_is_exact_for_a_uniform_stress(
         assert np.allclose(M2, np.cross(centre - Q, F), rtol=1e-9, atol=1e-15)
 
 
-def test_a_3d_scene_reports_the_section_estimate():
-    from dem_static.solid.post import section_estimate, section_resultant
+def test_a_3d_scene_reports_the_recovered_difference():
+    from dem_static.solid.post import recovered_difference, section_resultant
     r = run_scene(BOX, write=False)
     s = r.summary["sections"]["mid"]
     point, normal = [0.5, 0.5, 1.0], [0, 0, 1]
-    ref = section_estimate(r.problem, r.recovery, point, normal,
+    ref = recovered_difference(r.problem, r.recovery, point, normal,
                            section_resultant(r.problem, r.solution, point, normal))
-    assert s["estimate"] == pytest.approx(ref, rel=1e-12, abs=1e-18)
-    assert 0 < s["estimate"]["Q"] < s["Q"]
+    assert s["recovered_difference"] == pytest.approx(ref, rel=1e-12, abs=1e-18)
+    assert 0 < s["recovered_difference"]["Q"] < s["Q"]
     from dem_static.scene.results import format_summary
-    assert "estimate (link resultant - recovered traction)" in format_summary(r.summary)
+    assert "link resultant - recovered traction: |dN|" in format_summary(r.summary)

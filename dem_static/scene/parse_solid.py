@@ -384,7 +384,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from .. import recovery
     from ..problem import Problem
     from ..solid import build_model3d, contact_forces
-    from ..solid.post import VOIGT, particle_stress, section_estimate, section_resultant
+    from ..solid.post import VOIGT, particle_stress, recovered_difference, section_resultant
     from ..solvers import solve
     from .results import SceneResult, recovered_arrays, write_outputs
 
@@ -423,7 +423,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
         rec = recovery.recover(problem, sol, sigma)
         surface = recovery.surface_stress(problem, rec)
         for s in spec.sections:             # link resultant - recovered traction (E2)
-            sections[s["name"]]["estimate"] = section_estimate(
+            sections[s["name"]]["recovered_difference"] = recovered_difference(
                 problem, rec, s["point"], s["normal"], resultants[s["name"]])
         return rec, surface, recovery.summary_block(problem, rec, surface)
     rec, surface, readable = stages.run("recover", recover)

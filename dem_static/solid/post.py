@@ -162,11 +162,11 @@ def traction_resultant(problem, rec, point, normal):
     return F.sum(0), np.cross(mids - p, F).sum(0)
 
 
-def section_estimate(problem, rec, point, normal, resultant):
-    """The 3D section error estimate (E2 of :mod:`dem_static.recovery`): the link resultant
-    (:func:`section_resultant`) minus the recovered traction integrated over the same planar
-    cut (:func:`traction_resultant`); {"N", "Q", "M"}: the size of the difference of the
-    normal force, of the shear vector and of the moment vector."""
+def recovered_difference(problem, rec, point, normal, resultant):
+    """The 3D ``recovered_difference`` of a section (E2 of :mod:`dem_static.recovery`): the
+    link resultant (:func:`section_resultant`) minus the recovered traction integrated over
+    the same planar cut (:func:`traction_resultant`); {"N", "Q", "M"}: the size of the
+    difference of the normal force, of the shear vector and of the moment vector."""
     F, M = traction_resultant(problem, rec, point, normal)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     dF = resultant.force - F
