@@ -108,13 +108,17 @@ def _import_time(module, repeat):
                              for _ in range(repeat))
 
 
-def _timed(fn, repeat):
-    times = []
+def _timed(fns, repeat):
+    """Median seconds of each of ``fns`` and their last results, run interleaved (the
+    machine's load drifts: a ratio is only meaningful within one repeat)."""
+    times = [[] for _ in fns]
+    out = [None] * len(fns)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            out[k] = fn()
+            times[k].append(time.perf_counter() - t0)
+    return [statistics.median(t) for t in times], out
 
 
 def main(argv=None):
@@ -131,12 +135,13 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as d:
         for size in args.sizes:
             p, s, rec = affine_case(size)
-            old_build, old = _timed(lambda: pyvista_grids(p, s, rec), args.repeat)
-            new_build, new = _timed(
-                lambda: ex.vtk_writers3d(Path(d) / "n.vtu", p, s, recovery=rec), args.repeat)
-            old_write, _ = _timed(lambda: [g.save(str(Path(d) / f"o.{k}.vtu"), binary=True)
-                                           for k, g in old.items()], args.repeat)
-            new_write, _ = _timed(lambda: [w(f) for f, w in new[1].items()], args.repeat)
+            (old_build, new_build), (old, new) = _timed(
+                [lambda: pyvista_grids(p, s, rec),
+                 lambda: ex.vtk_writers3d(Path(d) / "n.vtu", p, s, recovery=rec)], args.repeat)
+            (old_write, new_write), _ = _timed(
+                [lambda: [g.save(str(Path(d) / f"o.{k}.vtu"), binary=True)
+                          for k, g in old.items()],
+                 lambda: [w(f) for f, w in new[1].items()]], args.repeat)
             mb = sum(f.stat().st_size for f in new[1]) / 2**20
             before = imp_pv + old_build + old_write
             now = imp_vtk + new_build + new_write
