@@ -92,16 +92,21 @@ def solve3d(problem, solver="direct", tol=None, maxiter=None, check=True, **opti
     ``direct``: the SuperLU backend (its backward-error check and ill-conditioning warning).
     ``amg``: smoothed aggregation on the 6x6-block matrix with the six rigid modes as the
     near-nullspace (:data:`AMG`), in the amg backend's equilibrated CG with its stop at the
-    round-off floor (``info["converged"]``: "tol" or "round-off"). Memory is checked first
+    round-off floor (``info["converged"]``: "tol" or "round-off"). ``petsc``: the PETSc
+    backend (:mod:`dem_static.solvers.petsc`, GAMG or ``method="mumps"``) on the energy terms
+    (:func:`term_system`): under ``mpiexec -n P`` each rank assembles its own rows; the
+    solution is on rank 0 (``None`` elsewhere). Memory is checked first
     (:func:`check_memory3d`), and the free rigid modes (``check``).
     """
     from dem_static.solvers import FreeSystem, backend
 
-    if solver not in ("direct", "amg"):
-        raise ValueError(f"unknown solver {solver!r}; choose 'direct' or 'amg'")
-    check_memory3d(problem.model.n_particles, solver)
+    if solver not in ("direct", "amg", "petsc"):
+        raise ValueError(f"unknown solver {solver!r}; choose 'direct', 'amg' or 'petsc'")
+    check_memory3d(problem.model.n_particles, "amg" if solver == "petsc" else solver)
     if check:
         check_constrained(problem)
+    if solver == "petsc":
+        return _petsc(problem, tol, maxiter, options)
     asm = problem.assemble()
     K, b, free, x0 = asm.free_system()
     system = FreeSystem(K, b, free, x0, problem.model, asm.f, block_size=NDOF)
@@ -143,3 +148,64 @@ def _amg(system, tol, maxiter, options):
     return (y / d)[free], dict(iterations=len(residuals) - 1, setup_time=setup,
                                solve_time=solve_time, levels=len(ml.levels), converged=status,
                                operator_complexity=float(ml.operator_complexity()))
+
+
+def term_system(problem):
+    """The 3D problem as a :class:`~dem_static.solvers.system.TermSystem` (6 DOFs per
+    particle) for the PETSc backend: the terms of :func:`dem_static.laws.solid.energy_terms`
+    as (B, w, b) with a weight per row; the flexion term's 3x3 blocks W_l = Q diag(l) Q^T
+    become the rows diag(sqrt l) Q^T B_l of unit weight (the same B^T W B)."""
+    import scipy.sparse as sp
+
+    from dem_static.laws import Term
+    from dem_static.laws.solid import energy_terms
+    from dem_static.solvers.system import TermSystem
+
+    m = problem.model
+    n = NDOF * m.n_particles
+    terms = []
+    for k, (B, W, b) in enumerate(energy_terms(m, problem.walls())):
+        if sp.issparse(W):                       # block diagonal (L, 3, 3): the flexion term
+            blocks = W.tocsr()
+            L = B.shape[0] // 3
+            Wb = np.zeros((L, 3, 3))
+            r = np.repeat(np.arange(3 * L), np.diff(blocks.indptr))
+            Wb[r // 3, r % 3, blocks.indices % 3] = blocks.data
+            lam, Q = np.linalg.eigh(Wb)
+            R = np.sqrt(np.maximum(lam, 0.0))[:, :, None] * np.swapaxes(Q, 1, 2)
+            base = 3 * np.arange(L)[:, None, None]
+            Rm = sp.csr_matrix((R.ravel(), ((base + np.arange(3)[:, None]).repeat(3, 2).ravel(),
+                                            (base + np.arange(3)).repeat(3, 1).ravel())),
+                               shape=(3 * L, 3 * L))
+            B, W = Rm @ B.tocsr(), 1.0
+            b = Rm @ np.broadcast_to(np.asarray(b, float), (3 * L,))
+        M = B.shape[0]
+        terms.append(Term(f"solid{k}", sp.csr_matrix(B),
+                          np.broadcast_to(np.asarray(W, float), (M,)).copy(),
+                          np.broadcast_to(np.asarray(b, float), (M,)).copy()))
+    free = np.ones(n, bool)
+    free[problem.fixed_dofs] = False
+    x0 = np.zeros(n)
+    x0[problem.fixed_dofs] = problem.fixed_values
+    modes = rigid_modes(m)
+    modes[:, 3:] /= float(np.ptp(m.x, axis=0).max()) or 1.0      # columns of order one
+    return TermSystem(terms, problem.loads, free, x0, np.stack([m.link_i, m.link_j], 1),
+                      modes, m.x, block_size=NDOF)
+
+
+def _petsc(problem, tol, maxiter, options):
+    """solve3d(..., solver="petsc"): the PETSc backend on :func:`term_system`."""
+    from dem_static.solvers import backend
+
+    t0 = time.perf_counter()
+    system = term_system(problem)
+    t_terms = time.perf_counter() - t0
+    x, info = backend("petsc").run(system, tol=tol, maxiter=maxiter, **options)
+    info.update(solver="petsc", assemble_time=t_terms + info["assemble_time"],
+                terms_time=t_terms, total_solve_time=time.perf_counter() - t0,
+                n_dofs=len(system.f_loads))
+    if x is None:                                # ranks > 0: the solution is on rank 0
+        return None
+    info.update(backend("petsc").residual_info(info, x, system.free))
+    X = x.reshape(-1, NDOF)
+    return Solution3D(X[:, :3].copy(), X[:, 3:].copy(), info)

@@ -120,6 +120,16 @@ def _fits(model, solver) -> bool:
     return True
 
 
+class _Stiffness:
+    """K as ``K @ r`` from a function (the matrix-free forces: f_int(r) - f_int(0))."""
+
+    def __init__(self, apply):
+        self.apply = apply
+
+    def __matmul__(self, r):
+        return self.apply(r)
+
+
 def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
           **options) -> Solution:
     """Solve the problem's K u = f.
@@ -163,7 +173,23 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     check_memory(model.n_particles, model.mode,
                  solver if solver in ("direct", "pardiso") else "amg")
     check_constrained(problem)
-    if not module.ASSEMBLED:
+    if getattr(module, "DISTRIBUTED", False):     # petsc: each rank assembles its own rows
+        import time
+
+        from ..forces import internal_forces
+        from .system import TermSystem
+        t0 = time.perf_counter()
+        system = TermSystem.from_problem(problem)
+        t_terms = time.perf_counter() - t0
+        x, info = module.run(system, tol=tol, maxiter=maxiter, **options)
+        info.update(module.residual_info(info, x, system.free), terms_time=t_terms,
+                    assemble_time=t_terms + info["assemble_time"])
+        del system
+        if near_mechanism != "ignore":       # K r from the forces: nothing assembled here
+            f0 = internal_forces(problem, np.zeros(len(x))).ravel()
+            stiffness = _Stiffness(lambda r: internal_forces(problem, r).ravel() - f0)
+            check_near_mechanism(problem, stiffness, x, problem.loads, near_mechanism)
+    elif not module.ASSEMBLED:
         x, info = module.run(problem, tol=tol, maxiter=maxiter, **options)
         info.setdefault("assemble_time", 0.0)
         if near_mechanism != "ignore":       # the same check, with K assembled for it alone

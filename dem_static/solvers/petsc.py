@@ -43,16 +43,20 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import DemStaticError, SolverError
+from .partition import PARTITIONS
 
 NAME = "petsc"
 ASSEMBLED = True
+DISTRIBUTED = True      # solve() hands over the energy terms (TermSystem): rows assembled per rank
 DEFAULT_TOL = 1e-10
 METHODS = ("gamg", "mumps")
 LAYOUTS = ("auto", "pad", "scalar")
 ROUNDOFF = 2 * np.finfo(float).eps     # backward error of a residual at round-off
 STAGNATION = 1e3 * ROUNDOFF            # ... and of one where CG's true residual stagnates
+DEFAULT_PARTITION = "bisection"            # see docs/petsc.md, "Partition"
 STALLS = 3                             # true-residual checks (5 iterations apart) without halving
 PETSC_DIR = "/usr/lib/petscdir/petsc3.18/x86_64-linux-gnu-real"
 INSTALL = ("apt-get install libpetsc-real3.18-dev && pip install numpy 'cython<3' wheel mpi4py "
@@ -65,6 +69,7 @@ GAMG_DEFAULTS = {"pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
                  "pc_gamg_threshold": 0.02, "mg_levels_ksp_type": "chebyshev",
                  "mg_levels_pc_type": "sor"}
 
+TAG_HEAD, TAG_PIECE = 1501, 1502      # MPI tags: a solve's options, a rank's piece
 _counter = [0]
 
 
@@ -119,15 +124,21 @@ def _is_number(tok):
 
 
 def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_options=None,
-        **options):
-    """Solve ``system.K x = system.b`` with PETSc.
+        partition=DEFAULT_PARTITION, **options):
+    """Solve ``system`` with PETSc; under ``mpiexec -n P`` every rank calls it (or
+    :func:`serve`), the system on rank 0 only, and rank 0's arguments are used everywhere.
 
     Parameters
     ----------
     system : object or None
-        ``K`` (scipy sparse, n x n, SPD), ``b`` (n,), ``nullspace`` (n x k, the rigid modes on
-        the free DOFs), ``block_size`` (3 in 2D, 6 in 3D); optional ``free`` (mask over all
-        DOFs, for ``layout="pad"``). Needed on rank 0 only (``None`` elsewhere).
+        Either the assembled system: ``K`` (scipy sparse, n x n, SPD), ``b`` (n,),
+        ``nullspace`` (n x k, the rigid modes on the free DOFs), ``block_size`` (3 in 2D, 6 in
+        3D), optional ``free`` (mask over all DOFs, for ``layout="pad"``), a
+        :class:`~dem_static.solvers.FreeSystem` too; rank 0 sends each rank its rows of K.
+        Or a :class:`~dem_static.solvers.system.TermSystem` (the energy terms): the particles
+        are partitioned (``partition``), each rank receives the term rows touching its
+        particles and assembles its own rows of K (always the padded layout). ``None`` on
+        the other ranks.
     tol : float, optional
         True relative residual ||b - K x|| / ||b|| to reach (default :data:`DEFAULT_TOL`).
         CG's recursive residual proposes a stop (and every 10 iterations) and the true
@@ -144,19 +155,26 @@ def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_opti
         See the module doc; ``auto`` is ``pad`` when ``system.free`` is given.
     petsc_options : str or dict, optional
         PETSc options (``-ksp_*``, ``-pc_*``, ``-mat_type baij``...), over the defaults.
+    partition : {"bisection", "graph", "tiles"}
+        How a TermSystem's particles are split (:func:`dem_static.solvers.partition.partition`).
     **options
         ``raise_on_failure`` (default True): raise RuntimeError when not converged.
 
     Returns
     -------
-    x : (n,) ndarray on every rank (gathered on rank 0, then broadcast)
-    info : dict
-        iterations, setup_time (distribution + matrix + preconditioner), solve_time,
-        distribute_time, residuals (relative residual per iteration, recursive),
-        relative_residual and backward_error (true, final), converged ("tol", "round-off",
-        "stagnated" or PETSc's reason name, e.g. DIVERGED_MAX_IT, CONVERGED_ITS for mumps),
-        reason (its code), method, layout, block_size, ranks, options (the PETSc options
-        used), operator_complexity (gamg).
+    x : ndarray on rank 0, None on the other ranks
+        The free DOFs (n_free,) of an assembled system; all DOFs (n,) of a TermSystem (the
+        prescribed values at the held DOFs).
+    info : dict (on every rank)
+        iterations, distribute_time (rank 0: partition, cut and send), assemble_time (the
+        slowest rank's assembly of its rows), setup_time (matrix + preconditioner),
+        solve_time, gather_time, peak_rss_mb (per rank), residuals (relative residual per
+        iteration, recursive), relative_residual and backward_error (true, final),
+        converged ("tol", "round-off", "stagnated" or PETSc's reason name, e.g.
+        DIVERGED_MAX_IT, CONVERGED_ITS for mumps), reason (its code), method, layout,
+        block_size, ranks, options (the PETSc options used), operator_complexity (gamg);
+        for a TermSystem also frobenius (||K_ff||_F), norm_b, partition, ghosts (off-rank
+        particles in each rank's rows).
 
     Raises
     ------
@@ -166,38 +184,122 @@ def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_opti
         No convergence within the iteration limit (one line, with the residual reached).
     """
     PETSc = petsc()
-    if system is not None and hasattr(system, "K_ff"):      # a solvers.FreeSystem
-        from types import SimpleNamespace
-        system = SimpleNamespace(K=system.K_ff, b=system.b_f, free=system.free,
-                                 nullspace=system.nullspace(), block_size=system.block_size)
-    if method not in METHODS:
-        raise ValueError(f"petsc: unknown method {method!r}; choose one of {list(METHODS)}")
-    if layout not in LAYOUTS:
-        raise ValueError(f"petsc: unknown layout {layout!r}; choose one of {list(LAYOUTS)}")
-    raise_on_failure = options.pop("raise_on_failure", True)
-    if options:
-        raise TypeError(f"petsc: unknown options {sorted(options)}")
-    tol = DEFAULT_TOL if tol is None else float(tol)
-    maxiter = 1000 if maxiter is None else int(maxiter)
+    mpi = PETSc.COMM_WORLD.tompi4py()
+    head = None
+    if mpi.Get_rank() == 0:
+        from .system import TermSystem
+        raise_on_failure = options.pop("raise_on_failure", True)
+        problem = None
+        if method not in METHODS:
+            problem = f"petsc: unknown method {method!r}; choose one of {list(METHODS)}"
+        elif layout not in LAYOUTS:
+            problem = f"petsc: unknown layout {layout!r}; choose one of {list(LAYOUTS)}"
+        elif partition not in PARTITIONS:
+            problem = f"petsc: unknown partition {partition!r}; choose one of {list(PARTITIONS)}"
+        elif options:
+            problem = f"petsc: unknown options {sorted(options)}"
+        head = dict(error=problem, terms=isinstance(system, TermSystem), method=method,
+                    layout=layout, partition=partition, petsc_options=petsc_options,
+                    raise_on_failure=raise_on_failure,
+                    tol=DEFAULT_TOL if tol is None else float(tol),
+                    maxiter=1000 if maxiter is None else int(maxiter))
+        for p in range(1, mpi.Get_size()):
+            mpi.send(head, dest=p, tag=TAG_HEAD)
+    else:
+        head = _wait(mpi, TAG_HEAD)
+    if head.get("stop"):
+        raise RuntimeError("petsc.run: the workers were released (petsc.release) already")
+    if head["error"]:
+        raise (TypeError if "options" in head["error"] else ValueError)(head["error"])
+    return _run(PETSc, head, system)
+
+
+def serve():
+    """On ranks > 0: take part in every solve that rank 0 starts (its :func:`run` calls)
+    until rank 0 calls :func:`release`; returns the number of solves. The scene runner's
+    other ranks do only this (rank 0 meshes, builds, post-processes and writes). Waiting
+    is by polling with short sleeps, so that an idle rank leaves its core to rank 0."""
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return 0
+    mpi = MPI.COMM_WORLD
+    count = 0
+    while True:
+        head = _wait(mpi, TAG_HEAD)
+        if head.get("stop"):
+            return count
+        if not head["error"]:
+            try:
+                _run(petsc(), head, None)
+            except SolverError:
+                pass                      # rank 0 raises it and reports
+        count += 1
+
+
+def release():
+    """On rank 0: let the ranks in :func:`serve` return (nothing to do on one rank or without
+    MPI)."""
+    if world_size() == 1:
+        return
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return
+    if MPI.COMM_WORLD.Get_rank() == 0:
+        for p in range(1, MPI.COMM_WORLD.Get_size()):
+            MPI.COMM_WORLD.send({"stop": True}, dest=p, tag=TAG_HEAD)
+
+
+def _wait(mpi, tag, pause=0.005):
+    """Receive rank 0's message ``tag``, sleeping while none is there (a blocking receive
+    spins at 100 % CPU in Open MPI)."""
+    while not mpi.Iprobe(source=0, tag=tag):
+        time.sleep(pause)
+    return mpi.recv(source=0, tag=tag)
+
+
+def world_size() -> int:
+    """MPI ranks of this run from the launcher's environment (1 without mpiexec), without
+    initialising MPI."""
+    import os
+    for key in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"):
+        if key in os.environ:
+            return int(os.environ[key])
+    return 1
+
+
+def _run(PETSc, head, system):
+    """The solve on every rank, with rank 0's options ``head``."""
     comm = PETSc.COMM_WORLD
     mpi = comm.tompi4py()
     rank, size = comm.getRank(), comm.getSize()
-
+    method, tol, maxiter = head["method"], head["tol"], head["maxiter"]
     t0 = time.perf_counter()
-    prep = _prepare(system, layout) if rank == 0 else None
-    head = mpi.bcast(None if prep is None else {k: prep[k] for k in ("N", "bs", "layout")})
-    N, bs, layout_used = head["N"], head["bs"], head["layout"]
-    probe = PETSc.Vec().createMPI((PETSc.DECIDE, N), bsize=bs, comm=comm)
-    ranges = np.asarray(probe.getOwnershipRanges())      # PETSc's split, whole blocks
-    probe.destroy()
-    local = _scatter_rows(mpi, rank, size, ranges, prep)
-    t_dist = time.perf_counter() - t0
-    n_loc = int(ranges[rank + 1] - ranges[rank])
+    extra = {}
+    if head["terms"]:
+        local, layout_used, N, bs, t_dist, t_asm, extra = _assemble_rows(PETSc, mpi, system,
+                                                                         head["partition"])
+        prep = extra.pop("prep")
+    else:
+        if system is not None and hasattr(system, "K_ff"):      # a solvers.FreeSystem
+            from types import SimpleNamespace
+            system = SimpleNamespace(K=system.K_ff, b=system.b_f, free=system.free,
+                                     nullspace=system.nullspace(), block_size=system.block_size)
+        prep = _prepare(system, head["layout"]) if rank == 0 else None
+        info0 = mpi.bcast(None if prep is None else {k: prep[k] for k in ("N", "bs", "layout")})
+        N, bs, layout_used = info0["N"], info0["bs"], info0["layout"]
+        probe = PETSc.Vec().createMPI((PETSc.DECIDE, N), bsize=bs, comm=comm)
+        ranges = np.asarray(probe.getOwnershipRanges())      # PETSc's split, whole blocks
+        probe.destroy()
+        local = _scatter_rows(mpi, rank, size, ranges, prep)
+        t_dist, t_asm = time.perf_counter() - t0, 0.0
+    t0 = time.perf_counter()
+    indptr, indices, data, b_loc, B_loc = local
+    n_loc = len(indptr) - 1
     A = PETSc.Mat().create(comm=comm)
     A.setSizes(((n_loc, N), (n_loc, N)), bsize=bs)
     A.setType(PETSc.Mat.Type.AIJ)
-
-    indptr, indices, data, b_loc, B_loc = local
     A.setPreallocationCSR((indptr, indices, data))
     A.assemble()
     A.setOption(PETSc.Mat.Option.SPD, True)
@@ -215,7 +317,7 @@ def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_opti
         opts.update(ksp_type="cg", pc_type="gamg")
         if layout_used == "scalar":      # SOR's 3x3 inode kernel meets a zero pivot there
             opts["mg_levels_pc_type"] = "jacobi"
-    opts.update(parse_options(petsc_options))
+    opts.update(parse_options(head["petsc_options"]))
     if opts.get("mat_type"):             # e.g. sbaij for mumps (GAMG in 3.18 needs AIJ)
         A = A.convert(opts["mat_type"])
     db = PETSc.Options()
@@ -239,6 +341,7 @@ def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_opti
     # |K| for the round-off scale || |K| |x| || (a second copy of the matrix's values)
     absA = PETSc.Mat().createAIJ(((n_loc, N), (n_loc, N)), bsize=bs, comm=comm,
                                  csr=(indptr, indices, np.abs(data)))
+    del local, indptr, indices, data
     residuals = []
     state = dict(status="", next_check=0, best=np.inf, stalls=0)
     xw, rw, work = A.createVecRight(), A.createVecLeft(), A.createVecLeft()
@@ -288,25 +391,123 @@ def run(system, tol=None, maxiter=None, method="gamg", layout="auto", petsc_opti
     names = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
     status = state["status"] or names.get(reason, str(reason))
     info = dict(iterations=int(ksp.getIterationNumber()), setup_time=t_setup,
-                solve_time=t_solve, distribute_time=t_dist, residuals=residuals,
-                relative_residual=float(res), backward_error=float(true / scale) if scale else 0.0,
-                converged=status, reason=reason,
+                solve_time=t_solve, distribute_time=t_dist, assemble_time=t_asm,
+                residuals=residuals, relative_residual=float(res),
+                backward_error=float(true / scale) if scale else 0.0,
+                converged=status, reason=reason, norm_b=float(norm_b),
                 method=method, layout=layout_used, block_size=bs, ranks=size,
-                options={"-" + k: v for k, v in opts.items()})
+                options={"-" + k: v for k, v in opts.items()}, **extra)
     if method == "gamg":
         info["operator_complexity"] = _complexity(ksp.getPC())
     if method == "mumps":
         info["iterations"] = 1
+    t2 = time.perf_counter()
     out = _gather(mpi, rank, x.getArray(), prep)
+    info["gather_time"] = time.perf_counter() - t2
     for obj in [ksp, A, absA, b, x, xw, rw, work] + vectors:
         obj.destroy()
     for key in opts:
         db.delValue(prefix + key)
-    if raise_on_failure and reason <= 0:
+    info["peak_rss_mb"] = mpi.allgather(peak_rss_mb())
+    if head["raise_on_failure"] and reason <= 0:
         raise SolverError(f"petsc {method}: no convergence ({status}) after "
-                           f"{info['iterations']} iterations (relative residual {res:.3g} > "
-                           f"tol {tol:.3g}); try method='mumps' or a larger maxiter")
+                          f"{info['iterations']} iterations (relative residual {res:.3g} > "
+                          f"tol {tol:.3g}); try method='mumps' or a larger maxiter")
     return out, info
+
+
+def residual_info(info, x, free) -> dict:
+    """relative_residual and backward_error ||r|| / (||K_ff||_F ||u_f|| + ||b_f||) (the
+    convention of :meth:`dem_static.solvers.FreeSystem.residual_info`) of a TermSystem's
+    solve, from its info (true residual, ||b_f||, ||K_ff||_F) and x (all DOFs)."""
+    norm_b = info["norm_b"]
+    r = info["relative_residual"] * (norm_b if norm_b > 0 else 1.0)
+    scale = info["frobenius"] * float(np.linalg.norm(x[free])) + norm_b
+    return dict(relative_residual=info["relative_residual"],
+                backward_error=float(r / scale) if scale > 0 else 0.0)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory (MB, Linux ru_maxrss)."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _assemble_rows(PETSc, mpi, system, how):
+    """A TermSystem: rank 0 partitions the particles and sends each rank the term rows
+    touching its particles (:func:`dem_static.solvers.partition.pieces`), its loads, the
+    held DOFs and values of its local particles and its rows of the orthonormal nullspace;
+    each rank assembles its own rows of K (exact: every term row that touches them) in the
+    padded layout (held DOFs as identity rows, their columns moved to the right-hand side).
+    Returns ((indptr, indices, data, b, B) of the owned rows, "pad", N, bs, distribute time,
+    the slowest rank's assembly time, extra info with "prep" for the gather)."""
+    from ..assembly import assemble_terms
+    from .partition import partition, pieces
+
+    rank, size = mpi.Get_rank(), mpi.Get_size()
+    t0 = time.perf_counter()
+    prep = None
+    if rank == 0:
+        ts = system
+        bs, n = ts.block_size, len(ts.f_loads)
+        lay = partition(ts.n_particles, ts.links, size, how, ts.x)
+        dofs = lay.dofs(bs)                               # new index of each original DOF
+        B = np.zeros((n, ts.nullspace.shape[1]))
+        B[dofs] = np.where(ts.free[:, None], ts.nullspace, 0.0)
+        if B.shape[1]:
+            B = np.linalg.qr(B)[0]
+        starts = bs * lay.starts
+        mine = None
+        for p, piece in enumerate(pieces(ts.terms, lay, bs)):
+            ldofs = (bs * piece.local[:, None] + np.arange(bs)).ravel()
+            no = bs * piece.n_owned
+            msg = dict(N=n, bs=bs, terms=piece.terms, l2g=lay.new[piece.local], n_owned=piece.n_owned,
+                       f=ts.f_loads[ldofs[:no]], free=ts.free[ldofs], x0=ts.x0[ldofs],
+                       B=B[starts[p]:starts[p + 1]])
+            if p == 0:
+                mine = msg
+            else:
+                mpi.send(msg, dest=p, tag=TAG_PIECE)
+            del msg, piece
+        del B
+        prep = dict(dofs=dofs, free=ts.free, x0=ts.x0, layout="terms")
+    else:
+        mine = _wait(mpi, TAG_PIECE)
+    N, bs = mine["N"], mine["bs"]
+    t_dist = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    n_local = bs * len(mine["l2g"])
+    no = bs * mine["n_owned"]
+    K, f_walls = assemble_terms(mine.pop("terms"), n_local, consume=True)
+    K = K[:no].tocoo()
+    free, x0, l2g = mine["free"], mine["x0"], mine["l2g"]
+    b_loc = mine["f"] + f_walls[:no] - K @ x0
+    keep = free[K.row] & free[K.col]
+    frob2 = float(np.sum(K.data[keep] ** 2))
+    held = np.flatnonzero(~free[:no])
+    rows = np.r_[K.row[keep], held]
+    cols = np.r_[K.col[keep], held]
+    vals = np.r_[K.data[keep], np.ones(len(held))]
+    del K, keep
+    gcols = bs * l2g[cols // bs] + cols % bs
+    A = sp.csr_matrix((vals, (rows, gcols)), shape=(no, N))
+    del rows, cols, vals, gcols
+    A.sort_indices()
+    b_loc[held] = 0.0
+    t_asm = mpi.allreduce(time.perf_counter() - t0, op=_max())
+    owned = np.unique(A.indices // bs)
+    lo = int(l2g[0]) if mine["n_owned"] else 0
+    ghost = int(np.count_nonzero((owned < lo) | (owned >= lo + mine["n_owned"])))
+    frob = float(np.sqrt(mpi.allreduce(frob2)))
+    extra = dict(prep=prep, frobenius=frob, partition=how, ghosts=mpi.allgather(ghost))
+    it = PETSc.IntType
+    local = (A.indptr.astype(it), A.indices.astype(it), A.data, b_loc, mine["B"])
+    return local, "pad", N, bs, t_dist, t_asm, extra
+
+
+def _max():
+    from mpi4py import MPI
+    return MPI.MAX
 
 
 def _true_residual(A, absA, b, x, r, work):
@@ -377,11 +578,14 @@ def _scatter_rows(mpi, rank, size, ranges, prep):
 
 
 def _gather(mpi, rank, x_local, prep):
-    """The solution on rank 0 (free DOFs only), None elsewhere."""
+    """The solution on rank 0 (the free DOFs of an assembled system, all DOFs of a
+    TermSystem in the original order), None elsewhere."""
     pieces = mpi.gather(np.array(x_local), root=0) if mpi.Get_size() > 1 else [x_local]
-    x = None
-    if rank == 0:
-        x = np.concatenate(pieces)
-        x = x[prep["free"]] if prep["layout"] == "pad" else x.copy()
-    # on every rank: the scene runner goes on identically there, and only rank 0 writes
-    return mpi.bcast(x, root=0) if mpi.Get_size() > 1 else x
+    if rank != 0:
+        return None
+    x = np.concatenate(pieces)
+    if prep["layout"] == "terms":
+        x = x[prep["dofs"]]
+        x[~prep["free"]] = prep["x0"][~prep["free"]]
+        return x
+    return x[prep["free"]] if prep["layout"] == "pad" else x.copy()

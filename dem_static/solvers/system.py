@@ -101,3 +101,42 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
                    (Y * Y, zero, -Y / length), (zero, X * X, X / length),
                    (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
     return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
+
+
+@dataclass(eq=False)
+class TermSystem:
+    """A problem as its energy terms, for a backend that assembles its own rows (``petsc``
+    under MPI: each rank assembles the rows of its particles, nothing is assembled here).
+
+    ``terms`` (:class:`~dem_static.laws.Term` over n = block_size N DOFs; the walls' load
+    f_walls = sum B^T W b comes out of them), ``f_loads`` (n,) the external loads, ``free``
+    (n,) the mask of unknown DOFs and ``x0`` (n,) the prescribed values, ``links`` (L, 2)
+    the particle graph and ``x`` (N, d) the seeds (for the partitioner), ``nullspace`` (n x k)
+    the rigid modes."""
+
+    terms: list
+    f_loads: np.ndarray
+    free: np.ndarray
+    x0: np.ndarray
+    links: np.ndarray
+    nullspace: np.ndarray
+    x: np.ndarray
+    block_size: int = 3
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.f_loads) // self.block_size
+
+    @classmethod
+    def from_problem(cls, problem, kind="rigid") -> "TermSystem":
+        """The terms of a 2D :class:`~dem_static.problem.Problem`."""
+        from ..laws import energy_terms
+
+        m = problem.model
+        n = 3 * m.n_particles
+        free = np.ones(n, bool)
+        free[problem.fixed_dofs] = False
+        x0 = np.zeros(n)
+        x0[problem.fixed_dofs] = problem.fixed_values
+        return cls(energy_terms(m, problem.walls()), problem.loads, free, x0,
+                   np.stack([m.link_i, m.link_j], axis=1), near_nullspace(m, kind), m.x)
