@@ -168,12 +168,17 @@ def _run(args) -> int:
 
         def on_step(step):
             print(format_step(step), flush=True)
-    if mpi_rank() > 0:             # mpiexec -n P: every rank runs, rank 0 prints and writes
-        run_scene(args.scene, solver=args.solver, write=False)
-        return 0
-    result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
-                       progress=_progress(args), target_error=args.target_error,
-                       on_step=on_step)
+    from dem_static.solvers import petsc
+    if petsc.world_size() > 1:     # mpiexec -n P: rank 0 runs the scene, the others solve
+        if mpi_rank() > 0:
+            petsc.serve()          # the PETSc solves rank 0 starts, each rank its own rows
+            return 0
+    try:
+        result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
+                           progress=_progress(args), target_error=args.target_error,
+                           on_step=on_step)
+    finally:
+        petsc.release()
     if args.json:
         print(json.dumps(result.summary, default=float))
     else:

@@ -20,10 +20,11 @@ from dem_static.solvers import petsc as sp_petsc
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def make_system(kind="random", h=0.05, mode="plane_strain", nu=0.3):
+def make_system(kind="random", h=0.05, mode="plane_strain", nu=0.3, volumetric="consistent"):
     """(system, problem) of a unit block, left face held, traction on the right face."""
     x0 = 1.0 if mode == "axisymmetric" else 0.0
-    model = build_model(block(kind, h=h, x0=x0), Material(1.0, nu), mode)
+    model = build_model(block(kind, h=h, x0=x0), Material(1.0, nu), mode,
+                        volumetric=volumetric)
     p = Problem(model)
     p.prescribe("left", (0.0, 0.0))
     p.traction("right", (1e-3, 2e-4))
@@ -112,12 +113,34 @@ def test_options_pass_through_and_failure(case):
     assert rel(x, ref) < 1e-8
 
 
-TWO_RANKS = """
+def mpirun(tmp_path, script, timeout=300):
+    """Run ``script`` (Python source) on two ranks; its stdout (fails on a non-zero exit)."""
+    pytest.importorskip("petsc4py")
+    pytest.importorskip("mpi4py")
+    mpiexec = shutil.which("mpiexec")
+    if mpiexec is None:
+        pytest.skip("mpiexec not found")
+    path = tmp_path / "two_ranks.py"
+    path.write_text(script)
+    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    out = subprocess.run([mpiexec, "--allow-run-as-root", "--oversubscribe", "-n", "2",
+                          sys.executable, str(path)], capture_output=True, text=True,
+                         timeout=timeout, env=env, cwd=ROOT)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out.stdout.split("\n")
+
+
+HEADER = """
 import sys, numpy as np
 sys.path.insert(0, {root!r}); sys.path.insert(0, {root!r} + "/tests")
 from mpi4py import MPI
 from dem_static.solvers import petsc as solvers_petsc
 rank = MPI.COMM_WORLD.rank
+def rel(x, ref):
+    return np.linalg.norm(x - ref) / np.linalg.norm(ref)
+"""
+
+TWO_RANKS = HEADER + """
 system = ref = None
 if rank == 0:
     from test_petsc import make_system
@@ -127,30 +150,77 @@ if rank == 0:
 for method in ("gamg", "mumps"):
     x, info = solvers_petsc.run(system, method=method)
     if rank == 0:
-        err = np.linalg.norm(x - ref) / np.linalg.norm(ref)
-        print(method, info["ranks"], info["iterations"], err, flush=True)
-        assert info["ranks"] == 2 and err < 1e-8, (method, err)
+        print(method, info["ranks"], info["iterations"], rel(x, ref), flush=True)
+        assert info["ranks"] == 2 and rel(x, ref) < 1e-8, (method, rel(x, ref))
     else:
-        assert x is not None             # every rank has the solution: the runner goes on
+        assert x is None                 # the solution is gathered on rank 0 only
 """
 
 
 def test_two_ranks_match_direct(tmp_path):
-    pytest.importorskip("petsc4py")
-    pytest.importorskip("mpi4py")
-    mpiexec = shutil.which("mpiexec")
-    if mpiexec is None:
-        pytest.skip("mpiexec not found")
-    script = tmp_path / "two_ranks.py"
-    script.write_text(TWO_RANKS.format(root=str(ROOT)))
-    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1"}
-    out = subprocess.run([mpiexec, "--allow-run-as-root", "--oversubscribe", "-n", "2",
-                          sys.executable, str(script)], capture_output=True, text=True,
-                         timeout=300, env=env, cwd=ROOT)
-    assert out.returncode == 0, out.stdout + out.stderr
-    lines = out.stdout.split("\n")
+    """An assembled system on rank 0, its rows sent to the ranks."""
+    lines = mpirun(tmp_path, TWO_RANKS.format(root=str(ROOT)))
     assert any(line.startswith("gamg 2") for line in lines)
     assert any(line.startswith("mumps 2") for line in lines)
+
+
+PER_RANK_2D = HEADER + """
+from dem_static import solve
+from test_petsc import make_system
+if rank == 0:
+    for volumetric in ("consistent", "seed"):
+        p = make_system(volumetric=volumetric)[1]
+        ref = solve(p, solver="direct").vector
+        for method, partition in (("gamg", "bisection"), ("gamg", "graph"), ("mumps", "tiles")):
+            s = solve(p, solver="petsc", method=method, partition=partition)
+            g = s.info["ghosts"]
+            print(volumetric, method, partition, s.info["ranks"], rel(s.vector, ref), g,
+                  flush=True)
+            assert s.info["ranks"] == 2 and rel(s.vector, ref) < 1e-8
+            assert s.info["backward_error"] < 1e-12
+            assert min(g) > 0 and sum(g) < 0.25 * p.model.n_particles  # a halo, not all
+    solvers_petsc.release()
+else:
+    assert solvers_petsc.serve() == 6
+"""
+
+
+def test_two_ranks_assemble_their_own_rows_2d(tmp_path):
+    """solve(solver="petsc") on two ranks: the particles partitioned, each rank assembles the
+    rows of its own particles from the term rows touching them (the volumetric rows of the
+    one-ring: the neighbour-of-neighbour coupling), equal to the direct solution to 1e-8."""
+    lines = mpirun(tmp_path, PER_RANK_2D.format(root=str(ROOT)))
+    done = [line for line in lines if line.split(" ")[0] in ("consistent", "seed")]
+    assert len(done) == 6, lines
+
+
+PER_RANK_3D = HEADER + """
+from meshing.solid import box, Random
+from dem_static.materials import Material
+from dem_static.solid import Problem3D, build_model3d, solve3d
+if rank == 0:
+    p = Problem3D(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.25, seed=3)),
+                                Material(1.0, 0.3)))
+    p.prescribe("zmin", (0, 0, 0))
+    p.traction("zmax", (1e-3, 0, 1e-3))
+    p.traction("xmax", (0, 2e-4, 0))
+    ref = solve3d(p, "direct").vector
+    for method in ("gamg", "mumps"):
+        s = solve3d(p, "petsc", method=method)
+        print("3d", method, s.info["ranks"], p.model.n_particles, rel(s.vector, ref),
+              s.info["ghosts"], flush=True)
+        assert s.info["ranks"] == 2 and rel(s.vector, ref) < 1e-8
+    solvers_petsc.release()
+else:
+    solvers_petsc.serve()
+"""
+
+
+def test_two_ranks_assemble_their_own_rows_3d(tmp_path):
+    """solve3d(solver="petsc") on two ranks (a random Voronoi box, the consistent law: its
+    Green-Gauss rows couple neighbours of neighbours) equals the direct solution to 1e-8."""
+    lines = mpirun(tmp_path, PER_RANK_3D.format(root=str(ROOT)))
+    assert sum(line.startswith("3d ") for line in lines) == 2, lines
 
 
 def test_two_ranks_run_a_scene_through_the_command_line(tmp_path):

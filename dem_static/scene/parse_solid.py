@@ -13,7 +13,7 @@ Conditions use 3-vectors: ``bcs`` of type ``prescribe`` (u), ``roller`` (value),
 ``symmetry``, ``traction`` (t), ``pressure`` (p, a number or "balance"); ``body_forces``
 (region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool);
 ``constraints`` (particle = k or near = [x, y, z], and any of ux uy uz tx ty tz);
-``sections`` (name, point, normal); ``[solver]`` type direct | amg, tol; ``[outputs]`` vtk.
+``sections`` (name, point, normal); ``[solver]`` type direct | amg | petsc, tol; ``[outputs]`` vtk.
 Top-level ``beta``, ``volumetric`` ("consistent" or "seed"), ``title``, ``description``.
 """
 
@@ -127,7 +127,7 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
     spec.sections = _sections(data.get("sections", []))
     sol = keys(data.get("solver", {}), "solver", optional=("type", "tol", "maxiter"))
     spec.solver = dict(type=string(overrides.get("solver") or sol.get("type", "direct"),
-                                   "solver.type", ("direct", "amg")),
+                                   "solver.type", ("direct", "amg", "petsc")),
                        tol=number(sol["tol"], "solver.tol", lo=0, lo_open=True)
                        if "tol" in sol else None,
                        maxiter=int(number(sol["maxiter"], "solver.maxiter", lo=1,

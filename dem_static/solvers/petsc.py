@@ -219,11 +219,8 @@ def serve():
     until rank 0 calls :func:`release`; returns the number of solves. The scene runner's
     other ranks do only this (rank 0 meshes, builds, post-processes and writes). Waiting
     is by polling with short sleeps, so that an idle rank leaves its core to rank 0."""
-    try:
-        from mpi4py import MPI
-    except ImportError:
-        return 0
-    mpi = MPI.COMM_WORLD
+    PETSc = petsc()         # PETSc's initialisation is collective: rank 0 imports it too
+    mpi = PETSc.COMM_WORLD.tompi4py()
     count = 0
     while True:
         head = _wait(mpi, TAG_HEAD)
@@ -231,21 +228,20 @@ def serve():
             return count
         if not head["error"]:
             try:
-                _run(petsc(), head, None)
+                _run(PETSc, head, None)
             except SolverError:
                 pass                      # rank 0 raises it and reports
         count += 1
 
 
 def release():
-    """On rank 0: let the ranks in :func:`serve` return (nothing to do on one rank or without
-    MPI)."""
+    """On rank 0: let the ranks in :func:`serve` return (nothing to do on one rank). Under
+    ``mpiexec -n P`` every rank must import PETSc (its initialisation is collective): this
+    does on rank 0 if no solve did."""
     if world_size() == 1:
         return
-    try:
-        from mpi4py import MPI
-    except ImportError:
-        return
+    from mpi4py import MPI
+    petsc()                 # the ranks in serve() initialised PETSc (collective)
     if MPI.COMM_WORLD.Get_rank() == 0:
         for p in range(1, MPI.COMM_WORLD.Get_size()):
             MPI.COMM_WORLD.send({"stop": True}, dest=p, tag=TAG_HEAD)

@@ -1,0 +1,104 @@
+"""Time per stage and peak memory per rank of a distributed PETSc run (per-rank assembly).
+
+    mpiexec --allow-run-as-root --oversubscribe -n P python3 -m verification.petsc_stages \\
+        --dim 2 --particles 1000000 [--method gamg] [--partition bisection]
+
+Rank 0 meshes (a 2D hex block, plane strain, nu = 0.3, left held, traction on the right; or
+a 3D box of Lloyd-free random seeds, consistent law, bottom held, traction on top), builds
+the model and the energy terms; the particles are partitioned, each rank assembles its own
+rows, PETSc solves (CG + GAMG with the rigid modes, to the relative residual 1e-8), and
+the solution is gathered on rank 0. Prints one JSON line on rank 0 (stage seconds, peak
+resident MB of every rank, iterations, ghost particles per rank); ``--store`` appends it to
+verification/results/petsc_stages.json. One BLAS thread per process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+STORE = Path(__file__).resolve().parent / "results" / "petsc_stages.json"
+
+
+def build(dim, particles):
+    """(problem, stage times) of the case with about ``particles`` particles (rank 0)."""
+    import numpy as np
+
+    from dem_static import Material
+    times = {}
+    t = time.perf_counter()
+    if dim == 2:
+        from dem_static import Problem, build_model
+        from dem_static.gallery.lattices import block
+        h = 0.004 * np.sqrt(72106 / particles)          # hex block: 72 106 at h = 0.004
+        tess = block("hex", h=h)
+        times["mesh"] = time.perf_counter() - t
+        t = time.perf_counter()
+        p = Problem(build_model(tess, Material(1.0, 0.3)))
+        p.prescribe("left", (0.0, 0.0))
+        p.traction("right", (1e-3, 2e-4))
+    else:
+        from meshing.solid import Random, box
+        from dem_static.solid import Problem3D, build_model3d
+        h = (2.0 / particles) ** (1.0 / 3.0)            # box 1 x 1 x 2
+        tess = box((0, 0, 0), (1, 1, 2), Random(h, seed=0))
+        times["mesh"] = time.perf_counter() - t
+        t = time.perf_counter()
+        p = Problem3D(build_model3d(tess, Material(1.0, 0.3)))
+        p.prescribe("zmin", (0, 0, 0))
+        p.traction("zmax", (1e-3, 0, 1e-3))
+    del tess
+    times["model"] = time.perf_counter() - t
+    return p, times
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--dim", type=int, choices=(2, 3), default=2)
+    ap.add_argument("--particles", type=int, default=100_000)
+    ap.add_argument("--method", default="gamg")
+    ap.add_argument("--partition", default="bisection")
+    ap.add_argument("--store", action="store_true")
+    args = ap.parse_args(argv)
+    from dem_static.solvers import petsc
+    PETSc = petsc.petsc()
+    rank, size = PETSc.COMM_WORLD.getRank(), PETSc.COMM_WORLD.getSize()
+    if rank > 0:
+        petsc.serve()
+        return
+    t0 = time.perf_counter()
+    p, times = build(args.dim, args.particles)
+    kw = dict(solver="petsc", tol=1e-8, method=args.method, partition=args.partition)
+    if args.dim == 2:
+        from dem_static import solve
+        sol = solve(p, near_mechanism="ignore", **kw)
+    else:
+        from dem_static.solid import solve3d
+        sol = solve3d(p, check=False, **{k: v for k, v in kw.items() if k != "solver"},
+                      solver="petsc")
+    petsc.release()
+    info = sol.info
+    times.update(terms=info["terms_time"], distribute=info["distribute_time"],
+                 assemble=info["assemble_time"] - info["terms_time"],
+                 setup=info["setup_time"], solve=info["solve_time"],
+                 gather=info["gather_time"], total=time.perf_counter() - t0)
+    row = dict(dim=args.dim, particles=int(p.model.n_particles), ranks=size,
+               method=args.method, partition=args.partition,
+               iterations=info["iterations"], relative_residual=info["relative_residual"],
+               ghosts=info["ghosts"], peak_rss_mb=[round(m) for m in info["peak_rss_mb"]],
+               times={k: round(v, 2) for k, v in times.items()})
+    print(json.dumps(row), flush=True)
+    if args.store:
+        rows = json.loads(STORE.read_text()) if STORE.exists() else []
+        rows.append(row)
+        STORE.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
