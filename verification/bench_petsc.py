@@ -48,6 +48,8 @@ CASES = {
              "traction on the right)",
     "girkmann": "Girkmann shell, axisymmetric, build() defaults (graded)",
     "girkmann005": "Girkmann shell, axisymmetric, build(size=0.005)",
+    "box3d": "3D box 1 x 1 x 2 of random seeds (h = 0.05, 3 Lloyd iterations), consistent law, nu = 0.3 (bottom "
+             "held, traction on top)",
 }
 
 
@@ -57,12 +59,24 @@ def build(case):
     from dem_static.solvers import near_nullspace
     from dem_static.gallery.lattices import block
 
+    if case == "box3d":
+        from meshing.solid import Random, box
+        from dem_static.solid import Problem3D, build_model3d, rigid_modes
+        problem = Problem3D(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.05, lloyd=3, seed=0)),
+                                          Material(1.0, 0.3)))
+        problem.prescribe("zmin", (0, 0, 0))
+        problem.traction("zmax", (1e-3, 0, 1e-3))
+        K, b, free, _ = problem.assemble().free_system()
+        modes = rigid_modes(problem.model)
+        modes[:, 3:] /= float(np.ptp(problem.model.x, axis=0).max())
+        return SimpleNamespace(K=K[free][:, free].tocsr(), b=b[free], nullspace=modes[free],
+                               block_size=6, free=free, full=(K, b)), problem
     if case == "block":
         problem = Problem(build_model(block("hex", h=0.0034), Material(1.0, 0.3)))
         problem.prescribe("left", (0.0, 0.0))
         problem.traction("right", (1e-3, 2e-4))
     else:
-        from verification.girkmann import build as girkmann
+        from dem_static.gallery.girkmann import build as girkmann
         problem = girkmann(**({} if case == "girkmann" else dict(size=0.005)))[0]
     K, b, free, _ = problem.assemble().free_system()
     system = SimpleNamespace(K=K[free][:, free].tocsr(), b=b[free],
@@ -92,18 +106,26 @@ def run_pyamg(system, problem):
 
 
 def run_dem_amg(system, problem):
-    from dem_static.amg import amg_solve
-    K, b, free, _ = problem.assemble().free_system()
+    if system.block_size == 6:                       # 3D: solve3d's AMG (6x6 blocks)
+        from dem_static.solid.solve import _amg
+        from dem_static.solvers import FreeSystem
+        K, b = system.full
+        fs = FreeSystem(K, b, system.free, np.zeros(len(b)), problem.model, b, block_size=6)
+        start = time.perf_counter()
+        x, info = _amg(fs, TOL, 1000, {})
+        return x, time.perf_counter() - start, info["iterations"], info
+    from dem_static.solvers import FreeSystem, backend
+    fs = FreeSystem.from_assembled(problem.assemble(), problem.model)
     start = time.perf_counter()
-    x, info = amg_solve(problem, K, b, free, tol=TOL)
+    x, info = backend("amg").run(fs, tol=TOL)
     return x, time.perf_counter() - start, info["iterations"], info
 
 
 def run_splu(system, problem):
     import scipy.sparse.linalg as spla
-    from dem_static.solvers import DIRECT_DEFAULTS
+    from dem_static.solvers.direct import DEFAULTS
     start = time.perf_counter()
-    lu = spla.splu(system.K.tocsc(), **DIRECT_DEFAULTS)
+    lu = spla.splu(system.K.tocsc(), **DEFAULTS)
     x = lu.solve(system.b)
     return x, time.perf_counter() - start, 1, {}
 

@@ -4,7 +4,7 @@
         --dim 2 --particles 1000000 [--method gamg] [--partition bisection]
 
 Rank 0 meshes (a 2D hex block, plane strain, nu = 0.3, left held, traction on the right; or
-a 3D box of Lloyd-free random seeds, consistent law, bottom held, traction on top), builds
+a 3D box 1 x 1 x 2 of random seeds with 3 Lloyd iterations, consistent law, bottom held, traction on top), builds
 the model and the energy terms; the particles are partitioned, each rank assembles its own
 rows, PETSc solves (CG + GAMG with the rigid modes, to the relative residual 1e-8), and
 the solution is gathered on rank 0. Prints one JSON line on rank 0 (stage seconds, peak
@@ -47,7 +47,7 @@ def build(dim, particles):
         from meshing.solid import Random, box
         from dem_static.solid import Problem3D, build_model3d
         h = (2.0 / particles) ** (1.0 / 3.0)            # box 1 x 1 x 2
-        tess = box((0, 0, 0), (1, 1, 2), Random(h, seed=0))
+        tess = box((0, 0, 0), (1, 1, 2), Random(h, lloyd=3, seed=0))
         times["mesh"] = time.perf_counter() - t
         t = time.perf_counter()
         p = Problem3D(build_model3d(tess, Material(1.0, 0.3)))

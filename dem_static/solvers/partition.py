@@ -81,8 +81,11 @@ def partition(n_particles, links, n_parts, method="bisection", x=None) -> Layout
         return Layout.from_part((np.arange(N) * n_parts) // max(N, 1), n_parts)
     if method == "bisection":
         return Layout.from_part(bisection(np.asarray(x, float), n_parts), n_parts)
-    from .petsc import petsc
-    PETSc = petsc()
+    try:
+        from petsc4py import PETSc
+    except ImportError:
+        raise ImportError("partition 'graph' needs petsc4py (docs/petsc.md); use "
+                          "'bisection'") from None
     links = np.asarray(links, np.int64)
     A = sp.coo_matrix((np.ones(2 * len(links)), (np.r_[links[:, 0], links[:, 1]],
                                                  np.r_[links[:, 1], links[:, 0]])),

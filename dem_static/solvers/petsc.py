@@ -25,11 +25,19 @@ whole particles; ``layout="scalar"`` hands over K_ff as it is with block size 1.
 
 Distribution
 ------------
-Under ``mpiexec -n P`` every rank calls :func:`run`; rank 0 holds the whole ``system`` (the
-others may pass ``None``). The rows are distributed in contiguous blocks by PETSc's own
-ownership ranges (whole blocks per rank), rank 0 sends each rank its rows (CSR) and its
-rows of the right-hand side and nullspace, and the solution is gathered on rank 0. The
-returned ``x`` is ``None`` on the other ranks; ``info`` is the same on every rank.
+Under ``mpiexec -n P`` rank 0 calls :func:`run` with the system and the other ranks call
+:func:`serve` (or :func:`run` with ``None``); rank 0's arguments are used everywhere. Two
+inputs:
+
+- a :class:`~dem_static.solvers.system.TermSystem` (what :func:`dem_static.solvers.solve`
+  and ``solve3d(..., "petsc")`` pass): the energy terms. Rank 0 partitions the particles
+  (:mod:`dem_static.solvers.partition`), sends each rank the term rows touching its
+  particles, and each rank assembles its own rows of K (:func:`_assemble_rows`): no rank
+  holds the whole matrix;
+- an assembled system (``K``, ``b``...): the rows are split in contiguous blocks by PETSc's
+  ownership ranges and rank 0 sends each rank its CSR rows.
+
+The solution is gathered on rank 0 only (``None`` elsewhere); ``info`` is on every rank.
 
 Expert options go to PETSc's options database (``petsc_options="-ksp_type cg
 -pc_gamg_threshold 0.02"`` or a dict), under a private prefix so that solves do not leak
@@ -334,9 +342,12 @@ def _run(PETSc, head, system):
     if ksp.getType() == PETSc.KSP.Type.CG and "ksp_norm_type" not in opts:
         ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)     # rnorm = ||b - K x||
     norm_b = b.norm()
-    # |K| for the round-off scale || |K| |x| || (a second copy of the matrix's values)
-    absA = PETSc.Mat().createAIJ(((n_loc, N), (n_loc, N)), bsize=bs, comm=comm,
-                                 csr=(indptr, indices, np.abs(data)))
+    # |K| for the round-off scale || |K| |x| || (a second copy of the matrix's values); a
+    # TermSystem's solve takes ||K_ff||_F ||x|| instead (no copy: 2 GB at 1e6 2D particles)
+    absA = None if head["terms"] else PETSc.Mat().createAIJ(
+        ((n_loc, N), (n_loc, N)), bsize=bs, comm=comm, csr=(indptr, indices, np.abs(data)))
+    if absA is None:
+        absA = extra["frobenius"]
     del local, indptr, indices, data
     residuals = []
     state = dict(status="", next_check=0, best=np.inf, stalls=0)
@@ -400,7 +411,7 @@ def _run(PETSc, head, system):
     t2 = time.perf_counter()
     out = _gather(mpi, rank, x.getArray(), prep)
     info["gather_time"] = time.perf_counter() - t2
-    for obj in [ksp, A, absA, b, x, xw, rw, work] + vectors:
+    for obj in [ksp, A, b, x, xw, rw, work] + vectors + ([] if head["terms"] else [absA]):
         obj.destroy()
     for key in opts:
         db.delValue(prefix + key)
@@ -475,29 +486,36 @@ def _assemble_rows(PETSc, mpi, system, how):
     n_local = bs * len(mine["l2g"])
     no = bs * mine["n_owned"]
     K, f_walls = assemble_terms(mine.pop("terms"), n_local, consume=True)
-    K = K[:no].tocoo()
+    K = K[:no]                                    # the owned rows (local columns)
     free, x0, l2g = mine["free"], mine["x0"], mine["l2g"]
     b_loc = mine["f"] + f_walls[:no] - K @ x0
-    keep = free[K.row] & free[K.col]
-    frob2 = float(np.sum(K.data[keep] ** 2))
-    held = np.flatnonzero(~free[:no])
-    rows = np.r_[K.row[keep], held]
-    cols = np.r_[K.col[keep], held]
-    vals = np.r_[K.data[keep], np.ones(len(held))]
-    del K, keep
-    gcols = bs * l2g[cols // bs] + cols % bs
-    A = sp.csr_matrix((vals, (rows, gcols)), shape=(no, N))
-    del rows, cols, vals, gcols
-    A.sort_indices()
+    del f_walls
+    row = np.repeat(np.arange(no, dtype=K.indices.dtype), np.diff(K.indptr))
+    keep = free[row] & free[K.indices]
+    K.data[~keep] = 0.0                           # held rows and columns out (in place)
+    frob2 = float(K.data @ K.data)
+    held = ~free[:no]
+    diag = np.flatnonzero((K.indices == row) & held[row])
+    K.data[diag] = 1.0                            # held DOFs: identity rows
+    del row, keep
+    missing = np.setdiff1d(np.flatnonzero(held), K.indices[diag])
+    if missing.size:                              # a held DOF without a diagonal entry
+        K = (K + sp.csr_matrix((np.ones(missing.size), (missing, missing)), K.shape)).tocsr()
+    K.eliminate_zeros()
+    it = PETSc.IntType
+    cols = K.indices
+    K = sp.csr_matrix(((K.data, (bs * l2g[cols // bs] + cols % bs).astype(it),
+                        K.indptr.astype(it))), shape=(no, N))
+    del cols
+    K.sort_indices()
     b_loc[held] = 0.0
     t_asm = mpi.allreduce(time.perf_counter() - t0, op=_max())
-    owned = np.unique(A.indices // bs)
+    owned = np.unique(K.indices // bs)
     lo = int(l2g[0]) if mine["n_owned"] else 0
     ghost = int(np.count_nonzero((owned < lo) | (owned >= lo + mine["n_owned"])))
     frob = float(np.sqrt(mpi.allreduce(frob2)))
     extra = dict(prep=prep, frobenius=frob, partition=how, ghosts=mpi.allgather(ghost))
-    it = PETSc.IntType
-    local = (A.indptr.astype(it), A.indices.astype(it), A.data, b_loc, mine["B"])
+    local = (K.indptr, K.indices, K.data, b_loc, mine["B"])
     return local, "pad", N, bs, t_dist, t_asm, extra
 
 
@@ -507,9 +525,12 @@ def _max():
 
 
 def _true_residual(A, absA, b, x, r, work):
-    """(||b - K x||, || |K| |x| || + ||b||); x is overwritten by |x|."""
+    """(||b - K x||, || |K| |x| || + ||b||), x overwritten by |x|; ``absA`` is |K| or a
+    number, ||K||_F (the scale ||K||_F ||x|| + ||b||, an upper bound of the first)."""
     A.mult(x, r)
     r.aypx(-1.0, b)
+    if not hasattr(absA, "mult"):
+        return r.norm(), absA * x.norm() + b.norm()
     x.abs()
     absA.mult(x, work)
     return r.norm(), work.norm() + b.norm()
