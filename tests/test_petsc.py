@@ -248,3 +248,32 @@ def test_two_ranks_run_a_scene_through_the_command_line(tmp_path):
         assert s["sections"]["midspan"][k] == pytest.approx(direct["sections"]["midspan"][k],
                                                            rel=1e-8)
     assert s["max_displacement"] == pytest.approx(direct["max_displacement"], rel=1e-8)
+
+
+def test_two_ranks_run_a_3d_scene_through_the_command_line(tmp_path):
+    """`mpiexec -n 2 ... run BOX.toml --solver petsc` on a 3D box scene: rank 0 alone meshes,
+    builds and writes; the section resultants equal the direct solver's."""
+    pytest.importorskip("petsc4py")
+    mpiexec = shutil.which("mpiexec")
+    if mpiexec is None:
+        pytest.skip("mpiexec not found")
+    import json
+
+    from dem_static import run_scene
+    from dem_static.scene.spec import dump_toml
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_solid_scene import box_scene
+    path = tmp_path / "box.toml"
+    path.write_text(dump_toml(box_scene(outputs={"vtk": str(tmp_path / "box.vtu")})))
+    direct = run_scene(box_scene(), write=False).summary
+    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    out = subprocess.run([mpiexec, "--allow-run-as-root", "--oversubscribe", "-n", "2",
+                          sys.executable, "-m", "dem_static", "run", str(path), "--solver",
+                          "petsc", "--json", "--quiet"], capture_output=True, text=True,
+                         timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    s = json.loads([line for line in out.stdout.splitlines() if line.startswith("{")][0])
+    assert s["solver"] == "petsc" and (tmp_path / "box.vtu").exists()
+    for k in ("Q", "M"):
+        assert s["sections"]["mid"][k] == pytest.approx(direct["sections"]["mid"][k], rel=1e-8)
+    assert s["max_displacement"] == pytest.approx(direct["max_displacement"], rel=1e-8)

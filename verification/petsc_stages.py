@@ -9,7 +9,8 @@ the model and the energy terms; the particles are partitioned, each rank assembl
 rows, PETSc solves (CG + GAMG with the rigid modes, to the relative residual 1e-8), and
 the solution is gathered on rank 0. Prints one JSON line on rank 0 (stage seconds, peak
 resident MB of every rank, iterations, ghost particles per rank); ``--store`` appends it to
-verification/results/petsc_stages.json. One BLAS thread per process.
+verification/results/petsc_stages.json (``--table`` prints the stored runs as markdown).
+One BLAS thread per process.
 """
 
 from __future__ import annotations
@@ -58,6 +59,22 @@ def build(dim, particles):
     return p, times
 
 
+STAGES = ("mesh", "model", "terms", "distribute", "assemble", "setup", "solve", "gather",
+          "total")
+
+
+def table(rows) -> str:
+    """The markdown table of stored rows (one line per run)."""
+    head = ("| case | particles | ranks | iterations | peak memory per rank (MB) | "
+            + " | ".join(STAGES) + " (s) |")
+    lines = [head, "|" + " --- |" * 5 + " ---: |" * len(STAGES)]
+    for r in rows:
+        lines.append(f"| {r['dim']}D | {r['particles']} | {r['ranks']} | {r['iterations']} | "
+                     + ", ".join(str(m) for m in r["peak_rss_mb"]) + " | "
+                     + " | ".join(f"{r['times'][k]:.1f}" for k in STAGES) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dim", type=int, choices=(2, 3), default=2)
@@ -65,7 +82,11 @@ def main(argv=None):
     ap.add_argument("--method", default="gamg")
     ap.add_argument("--partition", default="bisection")
     ap.add_argument("--store", action="store_true")
+    ap.add_argument("--table", action="store_true", help="print the stored runs' table")
     args = ap.parse_args(argv)
+    if args.table:
+        print(table(json.loads(STORE.read_text())))
+        return
     from dem_static.solvers import petsc
     PETSc = petsc.petsc()
     rank, size = PETSc.COMM_WORLD.getRank(), PETSc.COMM_WORLD.getSize()
