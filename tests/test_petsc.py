@@ -196,20 +196,21 @@ def test_two_ranks_assemble_their_own_rows_2d(tmp_path):
 
 PER_RANK_3D = HEADER + """
 from meshing.solid import box, Random
-from dem_static.materials import Material
-from dem_static.solid import Problem3D, build_model3d, solve3d
+from dem_static import Material, Problem, solve
+from dem_static.solid import build_model3d
 if rank == 0:
-    p = Problem3D(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.25, seed=3)),
-                                Material(1.0, 0.3)))
+    p = Problem(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.25, seed=3)),
+                              Material(1.0, 0.3)))
     p.prescribe("zmin", (0, 0, 0))
     p.traction("zmax", (1e-3, 0, 1e-3))
     p.traction("xmax", (0, 2e-4, 0))
-    ref = solve3d(p, "direct").vector
+    ref = solve(p, solver="direct").vector
     for method in ("gamg", "mumps"):
-        s = solve3d(p, "petsc", method=method)
+        s = solve(p, solver="petsc", method=method)
         print("3d", method, s.info["ranks"], p.model.n_particles, rel(s.vector, ref),
               s.info["ghosts"], flush=True)
         assert s.info["ranks"] == 2 and rel(s.vector, ref) < 1e-8
+        assert min(s.info["ghosts"]) > 0
     solvers_petsc.release()
 else:
     solvers_petsc.serve()
@@ -217,7 +218,7 @@ else:
 
 
 def test_two_ranks_assemble_their_own_rows_3d(tmp_path):
-    """solve3d(solver="petsc") on two ranks (a random Voronoi box, the consistent law: its
+    """solve(solver="petsc") of a 3D problem on two ranks (a random Voronoi box, the consistent law: its
     Green-Gauss rows couple neighbours of neighbours) equals the direct solution to 1e-8."""
     lines = mpirun(tmp_path, PER_RANK_3D.format(root=str(ROOT)))
     assert sum(line.startswith("3d ") for line in lines) == 2, lines

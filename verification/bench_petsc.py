@@ -61,8 +61,8 @@ def build(case):
 
     if case == "box3d":
         from meshing.solid import Random, box
-        from dem_static.solid import Problem3D, build_model3d, rigid_modes
-        problem = Problem3D(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.05, lloyd=3, seed=0)),
+        from dem_static.solid import build_model3d, rigid_modes
+        problem = Problem(build_model3d(box((0, 0, 0), (1, 1, 2), Random(0.05, lloyd=3, seed=0)),
                                           Material(1.0, 0.3)))
         problem.prescribe("zmin", (0, 0, 0))
         problem.traction("zmax", (1e-3, 0, 1e-3))
@@ -106,14 +106,6 @@ def run_pyamg(system, problem):
 
 
 def run_dem_amg(system, problem):
-    if system.block_size == 6:                       # 3D: solve3d's AMG (6x6 blocks)
-        from dem_static.solid.solve import _amg
-        from dem_static.solvers import FreeSystem
-        K, b = system.full
-        fs = FreeSystem(K, b, system.free, np.zeros(len(b)), problem.model, b, block_size=6)
-        start = time.perf_counter()
-        x, info = _amg(fs, TOL, 1000, {})
-        return x, time.perf_counter() - start, info["iterations"], info
     from dem_static.solvers import FreeSystem, backend
     fs = FreeSystem.from_assembled(problem.assemble(), problem.model)
     start = time.perf_counter()

@@ -46,12 +46,13 @@ def build(dim, particles):
         p.traction("right", (1e-3, 2e-4))
     else:
         from meshing.solid import Random, box
-        from dem_static.solid import Problem3D, build_model3d
+        from dem_static import Problem
+        from dem_static.solid import build_model3d
         h = (2.0 / particles) ** (1.0 / 3.0)            # box 1 x 1 x 2
         tess = box((0, 0, 0), (1, 1, 2), Random(h, lloyd=3, seed=0))
         times["mesh"] = time.perf_counter() - t
         t = time.perf_counter()
-        p = Problem3D(build_model3d(tess, Material(1.0, 0.3)))
+        p = Problem(build_model3d(tess, Material(1.0, 0.3)))
         p.prescribe("zmin", (0, 0, 0))
         p.traction("zmax", (1e-3, 0, 1e-3))
     del tess
@@ -96,13 +97,8 @@ def main(argv=None):
     t0 = time.perf_counter()
     p, times = build(args.dim, args.particles)
     kw = dict(solver="petsc", tol=1e-8, method=args.method, partition=args.partition)
-    if args.dim == 2:
-        from dem_static import solve
-        sol = solve(p, near_mechanism="ignore", **kw)
-    else:
-        from dem_static.solid import solve3d
-        sol = solve3d(p, check=False, **{k: v for k, v in kw.items() if k != "solver"},
-                      solver="petsc")
+    from dem_static import solve
+    sol = solve(p, near_mechanism="ignore", **kw)
     petsc.release()
     info = sol.info
     times.update(terms=info["terms_time"], distribute=info["distribute_time"],
