@@ -30,7 +30,7 @@ Under ``mpiexec -n P`` rank 0 calls :func:`run` with the system and the other ra
 inputs:
 
 - a :class:`~dem_static.solvers.system.TermSystem` (what :func:`dem_static.solvers.solve`
-  and ``solve3d(..., "petsc")`` pass): the energy terms. Rank 0 partitions the particles
+  passes, 2D and 3D): the energy terms. Rank 0 partitions the particles
   (:mod:`dem_static.solvers.partition`), sends each rank the term rows touching its
   particles, and each rank assembles its own rows of K (:func:`_assemble_rows`): no rank
   holds the whole matrix;
