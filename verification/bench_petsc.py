@@ -170,7 +170,8 @@ def ranks_only(repeat):
         x, info = solvers_petsc.run(system, tol=TOL)
         total = time.perf_counter() - start
         runs.append(dict(total=total, distribute=info["distribute_time"],
-                         setup=info["setup_time"], solve=info["solve_time"],
+                         setup=info["setup_time"] + info["distribute_time"],
+                         solve=info["solve_time"],
                          iterations=info["iterations"]))
     rss = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, root=0)
     cpu = comm.gather(time.process_time(), root=0)
