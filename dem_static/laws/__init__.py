@@ -170,9 +170,9 @@ class Term:
     The operator B (M x 3N) is given either as a sparse matrix ``B`` (any ragged rows, e.g.
     the volumetric strain of a cell), or as dense **row groups**: ``particles`` (G, p) and
     ``rows`` (G, r, 3p), group g holding the rows g r ... g r + r - 1 of B on the 3p DOFs of
-    its p particles (a link: p = 2; a wall or a particle law: p = 1). A grouped term's
-    Hessian is assembled as G dense blocks R_g^T diag(w_g) R_g (no sparse product), and B is
-    built from the groups only when asked for (:attr:`B`).
+    its p particles (a link: p = 2; a wall or a particle law: p = 1). The assembly stacks a
+    grouped term's rows into its CSR operator directly (uniform rows, no sort), and the COO
+    matrix :attr:`B` is built from the groups only when asked for.
     """
 
     def __init__(self, name, B=None, w=None, b=0.0, particles=None, rows=None, n_dofs=None):
@@ -226,9 +226,12 @@ def spring_rows(model) -> np.ndarray:
         rn[:, 2] += js
         rn[:, 5] -= js
         return np.stack([rn, rt], axis=1)
-    ex, ey = np.tile([1.0, 0.0], (L, 1)), np.tile([0.0, 1.0], (L, 1))
-    return np.stack([_link_rows(arm_i, arm_j, ex), _link_rows(arm_i, arm_j, ey)],
-                    axis=1)
+    rows = np.zeros((L, 2, 6))          # _link_rows with e = e_x, e_y, written out
+    rows[:, 0, 0], rows[:, 0, 3] = -1.0, 1.0
+    rows[:, 0, 2], rows[:, 0, 5] = arm_i[:, 1], -arm_j[:, 1]
+    rows[:, 1, 1], rows[:, 1, 4] = -1.0, 1.0
+    rows[:, 1, 2], rows[:, 1, 5] = -arm_i[:, 0], arm_j[:, 0]
+    return rows
 
 
 def wall_term(model, walls) -> Term:
@@ -297,9 +300,7 @@ def energy_terms(model, walls) -> list[Term]:
         contact = walls.contact_mask(model.n_faces)
         g = volume_fractions(model.V_c_links, model.face_cell, model.face_volume, contact,
                              model.c_free)[3]
-        B_e = op.raw_volumetric_strain(model, walls.faces)
-        if model.axisymmetric:
-            B_e = op.coo_sum(B_e, op.hoop_strain(model))    # e_i + eps^theta_i
+        B_e = op.raw_volumetric_strain(model, walls.faces, hoop=model.axisymmetric)
         e0 = raw_strain_constant(model, walls) + traction_strain_shift(
             model.face_cell, model.face_volume, contact, walls.sigma_n, model.mu, model.V)
         terms.append(Term("volumetric", B_e, volumetric_weight(model.lam, model.V, g), -e0))
