@@ -180,3 +180,77 @@ def near_nullspace(model, kind="rigid") -> np.ndarray:
                    (zero, X * Y, 0.5 * Y / length), (zero, Y * Y, zero)]
     return np.stack([np.stack(f, axis=1).ravel() for f in fields], axis=1)
 
+
+@dataclass(eq=False)
+class TermSystem:
+    """A problem as its energy terms, for a backend that assembles its own rows (``petsc``
+    under MPI: each rank assembles the rows of its particles, nothing is assembled here).
+
+    ``terms`` (:class:`~dem_static.laws.Term` over n = block_size N DOFs; the walls' load
+    f_walls = sum B^T W b comes out of them), ``f_loads`` (n,) the external loads, ``free``
+    (n,) the mask of unknown DOFs and ``x0`` (n,) the prescribed values, ``links`` (L, 2)
+    the particle graph and ``x`` (N, d) the seeds (for the partitioner), ``nullspace`` (n x k)
+    the rigid modes."""
+
+    terms: list
+    f_loads: np.ndarray
+    free: np.ndarray
+    x0: np.ndarray
+    links: np.ndarray
+    nullspace: np.ndarray
+    x: np.ndarray
+    block_size: int = 3
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.f_loads) // self.block_size
+
+    @classmethod
+    def from_problem(cls, problem) -> "TermSystem":
+        """The terms of a :class:`~dem_static.problem.Problem` (2D, or 3D: 6 DOFs per
+        particle, :func:`solid_terms`)."""
+        m = problem.model
+        bs = 6 if m.dim == 3 else 3
+        if m.dim == 3:
+            terms = solid_terms(m, problem.walls())
+        else:
+            from ..laws import energy_terms
+            terms = energy_terms(m, problem.walls())
+        n = bs * m.n_particles
+        free = np.ones(n, bool)
+        free[problem.fixed_dofs] = False
+        x0 = np.zeros(n)
+        x0[problem.fixed_dofs] = problem.fixed_values
+        return cls(terms, problem.loads, free, x0, np.stack([m.link_i, m.link_j], axis=1),
+                   near_nullspace(m), m.x, block_size=bs)
+
+
+def solid_terms(model, walls) -> list:
+    """The 3D energy terms (:func:`dem_static.laws.solid.energy_terms`, tuples (B, W, b)) as
+    :class:`~dem_static.laws.Term` with a weight per row: the flexion term's 3x3 blocks
+    W_l = Q diag(l) Q^T become the rows diag(sqrt l) Q^T B_l of unit weight (the same
+    B^T W B and B^T W b)."""
+    from ..laws import Term
+    from ..laws.solid import energy_terms
+
+    terms = []
+    for k, (B, W, b) in enumerate(energy_terms(model, walls)):
+        if sp.issparse(W):                       # block diagonal (L, 3, 3): the flexion term
+            blocks = W.tocsr()
+            L = B.shape[0] // 3
+            Wb = np.zeros((L, 3, 3))
+            r = np.repeat(np.arange(3 * L), np.diff(blocks.indptr))
+            Wb[r // 3, r % 3, blocks.indices % 3] = blocks.data
+            lam, Q = np.linalg.eigh(Wb)
+            R = np.sqrt(np.maximum(lam, 0.0))[:, :, None] * np.swapaxes(Q, 1, 2)
+            base = 3 * np.arange(L)[:, None, None]
+            Rm = sp.csr_matrix((R.ravel(), ((base + np.arange(3)[:, None]).repeat(3, 2).ravel(),
+                                            (base + np.arange(3)).repeat(3, 1).ravel())),
+                               shape=(3 * L, 3 * L))
+            B, W = Rm @ B.tocsr(), 1.0
+            b = Rm @ np.broadcast_to(np.asarray(b, float), (3 * L,))
+        M = B.shape[0]
+        terms.append(Term(f"solid{k}", sp.csr_matrix(B),
+                          np.broadcast_to(np.asarray(W, float), (M,)).copy(),
+                          np.broadcast_to(np.asarray(b, float), (M,)).copy()))
+    return terms
