@@ -15,6 +15,13 @@ the spirit of Zienkiewicz and Zhu (1992, SPR):
      particles at once: stacked normal equations (N, nb, nb) solved by a batched
      eigen-decomposition (a pseudo-inverse, so a patch without extent in one direction, e.g.
      a single row of cells, gives a zero slope there instead of a singular system).
+(R2') Boundary patches: the known stress components on the free and roller faces of the
+     patch members enter the fit as weighted least-squares rows at the face centroids
+     (:func:`traction_rows`: sigma_nn = t . n on free and loaded faces, sigma_nt = 0 on
+     rollers; weight TRACTION_WEIGHT = 10 against a particle's row). The components are
+     then fitted together (an (nb nc)-square system per particle). It corrects the
+     extrapolated normal stress at the boundary; the tangential stress (the hoop stress at
+     a loaded hole) stays a linear extrapolation (verification/results/recovery_boundary.md).
 (R3) Boundary particles (a free face, a wall face or an interface link) take ZZ's rule: their
      field is the mean of the fits of their interior neighbours (same region), evaluated at
      their own points; a boundary particle without interior neighbour keeps its own fit.
@@ -62,6 +69,7 @@ import scipy.sparse as sp
 from .errors import DemStaticError
 
 PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dropped
+TRACTION_WEIGHT = 10.0   # weight of a traction row against a particle's row (R2')
 VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
 _PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
@@ -163,12 +171,48 @@ def boundary_particles(m) -> np.ndarray:
     return b
 
 
-def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
+def traction_rows(problem) -> tuple:
+    """(R2') the known boundary stresses as linear conditions ``V_f . sigma = t_f``:
+    ``(faces (F,), V (F, nc), t (F,))``. A face that is not a wall (free or loaded) gives
+    sigma_nn = t . n (t the applied traction, 0 on a free face); a roller gives sigma_nt = 0;
+    prescribed walls give none. Plane (sxx, syy, sxy) and axisymmetric (srr, szz, srz, stt)
+    components; 3D: no rows.
+
+    Only the normal component is imposed on free faces: on a curved boundary the faces are
+    chords whose normals are off the true normal by up to half a chord angle, and the
+    tangential condition sigma_nt = t . tau then disagrees with the smooth field by about
+    (sigma_tt - sigma_nn) times that angle (2.7 % of p on the Lamé LAME_GRADING mesh, where
+    imposing it made the boundary error worse: 4.5e-3 against 3.7e-3 of p)."""
+    m = problem.model
+    nc = 4 if m.axisymmetric else 3
+    if m.dim == 3 or not m.n_faces:
+        return np.zeros(0, np.int64), np.zeros((0, nc)), np.zeros(0)
+    walls = problem.walls()
+    S = m.face_S
+    roller = np.zeros(m.n_faces, bool)
+    roller[np.asarray(walls.roller, np.int64)] = True
+    free = ~walls.contact_mask(m.n_faces) & (S > 0)
+    roller &= S > 0
+    n = m.face_n
+    tau = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    t = np.divide(problem.traction_forces(), S[:, None], out=np.zeros((m.n_faces, 2)),
+                  where=S[:, None] > 0)
+    a, b = np.where(roller[:, None], tau, n), n        # the row of a . sigma b
+    V = np.zeros((m.n_faces, nc))
+    V[:, 0], V[:, 1] = a[:, 0] * b[:, 0], a[:, 1] * b[:, 1]
+    V[:, 2] = a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]
+    rhs = np.where(roller, 0.0, np.sum(t * n, 1))
+    keep = np.flatnonzero(free | roller)
+    return keep, V[keep], rhs[keep]
+
+
+def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEIGHT) -> np.ndarray:
     """(R2): coefficients (N, nb, nc) of every particle's least-squares patch fit.
 
     ``points`` (N, d): where each particle's value is sampled (default the w-centroids).
     ``degree=2`` is used only where the patch has at least 9 particles (3D: 16; else
-    linear)."""
+    linear). ``rows``: the traction conditions of :func:`traction_rows`, added with
+    ``weight`` at the centroids of the boundary faces of every patch member (R2')."""
     N = m.n_particles
     x = m.x
     s = m.cell_size                     # sqrt(A_i) in 2D, V_i^(1/3) in 3D
@@ -177,8 +221,8 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     A = A1 if rings == 1 else (A1 @ A1).tocsr()
     A.sum_duplicates()
     A.data[:] = 1.0
-    A = A.tocoo()
-    own, k = A.row, A.col
+    Acoo = A.tocoo()
+    own, k = Acoo.row, Acoo.col
     nb, lin = n_basis(m.dim, degree), n_basis(m.dim, 1)
     phi = basis((c[k] - x[own]) / s[own, None], degree)          # (P, nb)
     nc = sigma.shape[1]
@@ -186,18 +230,47 @@ def fit(m, sigma, rings=1, degree=1, points=None) -> np.ndarray:
     M = np.asarray(G @ (phi[:, :, None] * phi[:, None, :]).reshape(len(own), -1))
     R = np.asarray(G @ (phi[:, :, None] * sigma[k][:, None, :]).reshape(len(own), -1))
     M, R = M.reshape(N, nb, nb), R.reshape(N, nb, nc)
+    small = None
     if degree == 2:                    # small patches: the quadratic terms are dropped
         small = np.bincount(own, minlength=N) < (9 if m.dim == 2 else 16)
         M[small, lin:, :] = 0.0
         M[small, :, lin:] = 0.0
         R[small, lin:, :] = 0.0
+    if rows is None or not len(rows[0]):
+        return _pinv_solve(M, R)
+    faces, V, t = rows
+    # (patch owner, face) pairs: the faces of the patch members
+    F = sp.csr_matrix((np.ones(len(faces)), (m.face_cell[faces], np.arange(len(faces)))),
+                      (N, len(faces)))
+    PF = (A @ F).tocoo()
+    po, pf = PF.row, PF.col
+    ph = basis((m.face_c[faces[pf]] - x[po]) / s[po, None], degree)   # (Q, nb)
+    if small is not None:
+        ph[small[po], lin:] = 0.0
+    VtV = V[pf][:, :, None] * V[pf][:, None, :]                     # (Q, nc, nc)
+    Vtt = V[pf] * t[pf][:, None]                                    # (Q, nc)
+    Gq = sp.csr_matrix((np.full(len(po), weight), (po, np.arange(len(po)))), (N, len(po)))
+    K = np.einsum("qb,qd,qac->qbadc", ph, ph, VtV).reshape(len(po), -1)
+    K = np.asarray(Gq @ K).reshape(N, nb, nc, nb, nc)
+    b = np.asarray(Gq @ (ph[:, :, None] * Vtt[:, None, :]).reshape(len(po), -1))
+    eye = np.eye(nc)
+    K += M[:, :, None, :, None] * eye[None, None, :, None, :]
+    b = b.reshape(N, nb, nc) + R
+    sol = _pinv_solve(K.reshape(N, nb * nc, nb * nc), b.reshape(N, nb * nc, 1))
+    return sol.reshape(N, nb, nc)
+
+
+def _pinv_solve(M, R) -> np.ndarray:
+    """Batched pseudo-inverse solve of symmetric (N, n, n) systems (eigenvalues below
+    PINV_TOL of the largest dropped)."""
     lam, vec = np.linalg.eigh(M)
     keep = lam > PINV_TOL * lam[:, -1:]
     inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     return ((vec * inv[:, None, :]) @ np.swapaxes(vec, 1, 2)) @ R
 
 
-def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) -> Recovery:
+def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True,
+            traction=True, weight=TRACTION_WEIGHT) -> Recovery:
     """The recovered stress field and the error indicators of a solution (module doc).
 
     Parameters
@@ -211,6 +284,9 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) 
         Fit degree (R2); 2 only where the patch has 9 or more particles.
     zz_boundary : bool
         Rule (R3) for boundary particles (False: every particle keeps its own fit).
+    traction, weight : bool, float
+        The boundary conditions of (R2') in every patch that holds a boundary face, each
+        with ``weight`` times the weight of a particle's value (False: the plain fit).
     """
     from .post import particle_stress
 
@@ -219,7 +295,8 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True) 
         sigma = particle_stress(problem, solution)
     sigma = np.asarray(sigma, float)
     N = m.n_particles
-    coef = fit(m, sigma, rings, degree)
+    rows = traction_rows(problem) if traction else None
+    coef = fit(m, sigma, rings, degree, rows=rows, weight=weight)
     bnd = boundary_particles(m)
     if zz_boundary:
         A = _adjacency(m).tocoo()

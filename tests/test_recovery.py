@@ -78,9 +78,10 @@ def test_patch_affine_displacement_recovered_exactly(mode):
 
 @pytest.mark.parametrize("mode", ["plane_strain", "axisymmetric"])
 def test_patch_linear_stress_field_recovered_exactly(mode):
-    """Cell averages of a linear stress field (its values at the w-centroids): the fit
-    reproduces the field exactly at the seeds, at boundary particles (ZZ rule), at the
-    face centroids and at any point."""
+    """Cell averages of a linear stress field (its values at the w-centroids): the plain fit
+    (no boundary rows: the field does not meet the problem's tractions) reproduces the
+    field exactly at the seeds, at boundary particles (ZZ rule), at the face centroids and
+    at any point."""
     m = model(mode)
     p, _ = affine_problem(m)
     nc = 4 if m.axisymmetric else 3
@@ -88,13 +89,39 @@ def test_patch_linear_stress_field_recovered_exactly(mode):
 
     def field(x):
         return coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
-    rec = recover(p, None, sigma=field(m.weight_centroid))
+    rec = recover(p, None, sigma=field(m.weight_centroid), traction=False)
     scale = np.abs(field(m.x)).max()
     assert np.abs(rec.stress - field(m.x)).max() / scale < 1e-10
     assert np.abs(rec.evaluate(m.face_cell, m.face_c) - field(m.face_c)).max() / scale < 1e-10
     pts = inside_points(m)
     assert np.abs(stress_at(p, rec, pts) - field(pts)).max() / scale < 1e-10
     assert rec.boundary.sum() > 0 and np.all(rec.indicator < 1e-20 * rec.energy.max())
+
+
+@pytest.mark.parametrize("mode", ["plane_strain", "axisymmetric"])
+def test_boundary_rows_keep_a_linear_field_exact(mode):
+    """(R2') with boundary rows that the linear field meets (V_f . sigma(c_f) = t_f on every
+    free and roller face): the fit, the boundary patches included, is still exact; rows the
+    field does not meet move the boundary fits (so the rows are used)."""
+    from dem_static.recovery import fit, traction_rows
+
+    m = model(mode)
+    p, _ = affine_problem(m)
+    nc = 4 if m.axisymmetric else 3
+    coef = np.arange(1.0, 1.0 + 3 * nc).reshape(3, nc)
+
+    def field(x):
+        return coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
+    faces, V, _ = traction_rows(p)
+    assert len(faces) > 0
+    t = np.sum(V * field(m.face_c[faces]), 1)
+    sigma = field(m.weight_centroid)
+    c = fit(m, sigma, rows=(faces, V, t), weight=10.0)
+    plain = fit(m, sigma)
+    assert np.abs(c - plain).max() < 1e-9 * np.abs(plain).max()
+    moved = fit(m, sigma, rows=(faces, V, t + 1.0), weight=10.0)
+    touched = np.unique(m.face_cell[faces])
+    assert np.abs(moved - plain)[touched].max() > 1e-3
 
 
 def test_stress_at_outside_is_a_clear_error():
@@ -243,13 +270,13 @@ def test_stress_at_scene_result():
 
 
 def test_target_error_layered_seeding():
-    """The layered cantilever (8 layers, 640 particles, estimate 0.87 %): its columns and
-    layers are refined (16 layers, 1328 particles, 0.46 %)."""
+    """The layered cantilever (8 layers, 640 particles, estimate 1.47 %): its columns and
+    layers are refined twice (16 layers, 1328 particles, 0.63 %; 32 layers, 2656, 0.44 %)."""
     r = run_scene(scene_path("cantilever"), write=False, target_error=0.5)
     steps = r.summary["adapt"]["steps"]
-    assert [s["particles"] for s in steps] == [640, 1328]
-    assert steps[0]["percent"] > 0.5 >= steps[1]["percent"]
-    assert r.spec.scene.regions[0].seeding.layers == 16
+    assert [s["particles"] for s in steps] == [640, 1328, 2656]
+    assert steps[0]["percent"] > steps[1]["percent"] > 0.5 >= steps[2]["percent"]
+    assert r.spec.scene.regions[0].seeding.layers == 32
 
 
 def test_adapted_size_field_is_followed_by_the_quadtree_seeding():
