@@ -84,7 +84,11 @@ def main():
         lines.append(f"| {name} | {min(n)} … {max(n)} | "
                      + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
-    lines += ["", f"Total time {time.time() - t0:.0f} s."]
+    lines += ["", "The rows correct the normal stress at the boundary (Lamé seed 0: the worst "
+              "boundary particle's sigma_rr error 1.1e-3 -> 1.4e-4 of p) but not the largest "
+              "boundary error, the tangential stress (the hoop stress next to the bore or the "
+              "hole, -0.4 % of p: the linear patch fits extrapolate a convex field), which no "
+              "traction condition fixes.", "", f"Total time {time.time() - t0:.0f} s."]
     (RESULTS / "recovery_boundary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
