@@ -33,6 +33,8 @@ class LinkForces:
     volumetric_fint: np.ndarray | None = None   # consistent law: (N, 3) f_int of W_vol
     pressure: np.ndarray | None = None          # consistent law: (N,) p_A = lambda tr_A
     wall_faces: np.ndarray | None = None        # the wall faces of the problem
+    wall_force: np.ndarray | None = None        # (W, 2) their spring reactions
+    hoop_force: np.ndarray | None = None        # (N,) radial hoop force (axisymmetric)
 
 
 def link_forces(problem, solution, forces=None) -> LinkForces:
@@ -46,7 +48,8 @@ def link_forces(problem, solution, forces=None) -> LinkForces:
         F = F + pairwise_volumetric_force(m, m.lam * cf.eps_v)
     t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
     return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment, spring,
-                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces)
+                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces, cf.wall_force,
+                      cf.hoop_force)
 
 
 def particle_stress(problem, solution, forces=None) -> np.ndarray:
@@ -102,6 +105,8 @@ class Resultants:
     links: np.ndarray
     side: np.ndarray
     exact: bool = True          # False: a cut that does not separate the body (see above)
+    edge: np.ndarray | None = None   # polyline cuts: the force of the split faces, cells (above)
+    edge_moment: float = 0.0         # and its moment
 
 
 def section_resultants(problem, solution, cut, point, side=None, normal=None,
@@ -127,6 +132,21 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     particle of the part, found by a flood fill of the links not cut), which balances the
     loads on that part exactly. ``exact`` is False where the cut does not separate the body
     (the pairwise link sum is then reported).
+
+    A polyline cut that ends on a loaded or supported edge: the link resultant is that of the
+    part made of whole cells, whose boundary faces end up to a cell size either side of the
+    line, so the loads on the boundary face the line splits would count wholly on one side
+    (a first-order error: the plane-strain Lamé cut x = 1.5 had Q off by 0.4-0.9 % of p times
+    its length, exactly the roller reaction beyond the line). The share of every boundary
+    face (applied traction, or wall reaction) that lies across the line from its cell's part
+    is moved to the other side (:func:`_split_faces`; the load taken as uniform along the
+    face, r-weighted in axisymmetric mode), and so is the share of the volume forces (hoop
+    forces, body and point loads) of every cell the line splits (:func:`_split_cells`, by
+    area): ``edge`` holds the force moved. Plane modes only: in axisymmetric mode the hoop
+    and volumetric forces of the split cells would be needed as well (on a lattice whose
+    rows end off the line, the pressure share on the bore and the hoop share of the strip
+    cancel; moving the face share alone made the exact Q = 0 of the Lamé section wrong), so
+    those cuts keep the whole-cell resultant (``edge`` None).
     """
     m = problem.model
     cut = np.asarray(cut)
@@ -159,10 +179,83 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
         pw = (lf.pressure[m.face_cell[w]] * m.face_S[w])[:, None] * m.face_n[w]
         force = force - pw.sum(axis=0)
         moment -= float(np.sum(cross(m.face_c[w] - point, pw)))
+    edge, edge_m = None, 0.0
+    if cut.ndim == 2 and len(links) and not m.axisymmetric:
+        chosen = part if part is not None else _part(m, links, side)
+        if chosen is not None:
+            dF, dM = _split_faces(problem, lf, cut.astype(float), chosen, point)
+            cF, cM = _split_cells(problem, cut.astype(float), chosen, point)
+            edge, edge_m = dF + cF, dM + cM
+            force, moment = force + edge, moment + edge_m
     tangent = np.array([-normal[1], normal[0]])
     exact = part is not None or lf.volumetric_fint is None or not len(links)
     return Resultants(force, moment, float(force @ normal), float(force @ tangent), normal,
-                      links, side, bool(exact))
+                      links, side, bool(exact), edge, float(edge_m))
+
+
+def boundary_loads(problem, lf) -> np.ndarray:
+    """(F, 2) the load on its cell through every boundary face: the applied traction, and on
+    walls the reaction (the spring part, plus with the consistent law the pressure p_A S n
+    the face passes on to the wall)."""
+    m = problem.model
+    load = np.array(problem.traction_forces(), float)
+    w = lf.wall_faces
+    if w is not None and len(w):
+        np.add.at(load, w, lf.wall_force)
+        if lf.pressure is not None and m.volumetric == "consistent":
+            np.add.at(load, w, (lf.pressure[m.face_cell[w]] * m.face_S[w])[:, None]
+                      * m.face_n[w])
+    return load
+
+
+def _split_faces(problem, lf, polyline, part, point):
+    """(force (2,), moment) to add to the part's resultant so that it is the resultant across
+    the straight polyline: for every boundary face that a polyline segment crosses, the
+    share of its load on the far side of the line from its cell (a cell of the part: the
+    right side; any other cell: the left) is added (part cell) or taken off (other cell),
+    applied at that share's centroid. Shares by length (plane) or by r-weighted length."""
+    m = problem.model
+    load = boundary_loads(problem, lf)
+    w = m.face_c[:, 0] if m.axisymmetric else np.full(m.n_faces, m.thickness)
+    L = np.divide(m.face_S, w, out=np.zeros(m.n_faces), where=w > 0)
+    tau = np.stack([-m.face_n[:, 1], m.face_n[:, 0]], axis=1)
+    fa = m.face_c - 0.5 * L[:, None] * tau
+    fb = m.face_c + 0.5 * L[:, None] * tau
+    in_part = np.zeros(m.n_particles, bool)
+    in_part[part] = True
+    mine = in_part[m.face_cell]
+    dF, dM = np.zeros(2), 0.0
+    done = np.zeros(m.n_faces, bool)
+    for a, b in zip(polyline[:-1], polyline[1:]):            # polyline segments: a few
+        d = b - a
+        oa = d[0] * (fa[:, 1] - a[1]) - d[1] * (fa[:, 0] - a[0])   # > 0: left of the segment
+        ob = d[0] * (fb[:, 1] - a[1]) - d[1] * (fb[:, 0] - a[0])
+        e = fb - fa
+        s1 = e[:, 0] * (a[1] - fa[:, 1]) - e[:, 1] * (a[0] - fa[:, 0])
+        s2 = e[:, 0] * (b[1] - fa[:, 1]) - e[:, 1] * (b[0] - fa[:, 0])
+        hit = ~done & (oa * ob < 0) & (s1 * s2 <= 0) & (L > 0) & np.any(load != 0, axis=1)
+        f = np.flatnonzero(hit)
+        if not len(f):
+            continue
+        done[f] = True
+        t = oa[f] / (oa[f] - ob[f])                          # the crossing along a -> b
+        x = fa[f] + t[:, None] * e[f]
+        # the far share: right of the line for a part cell, left for any other
+        left_is_a = oa[f] > 0
+        far_from_a = left_is_a != mine[f]                    # far share on [0, t] (at a)
+        p0 = np.where(far_from_a[:, None], fa[f], x)
+        p1 = np.where(far_from_a[:, None], x, fb[f])
+        r0 = (p0[:, 0] if m.axisymmetric else np.ones(len(f)))
+        r1 = (p1[:, 0] if m.axisymmetric else np.ones(len(f)))
+        ra, rb = (fa[f, 0], fb[f, 0]) if m.axisymmetric else (np.ones(len(f)),) * 2
+        seg = np.hypot(*(p1 - p0).T)
+        share = seg * (r0 + r1) / np.maximum(L[f] * (ra + rb), 1e-300)
+        sign = np.where(mine[f], 1.0, -1.0)
+        F = (sign * share)[:, None] * load[f]
+        mid = 0.5 * (p0 + p1)
+        dF += F.sum(axis=0)
+        dM += float(np.sum(cross(mid - point, F)))
+    return dF, dM
 
 
 def _part(m, links, side):
@@ -205,3 +298,69 @@ def _crossing_links(m, polyline):
     chord = polyline[-1] - polyline[0]
     normal = np.array([chord[1], -chord[0]]) / np.hypot(*chord)   # right-hand normal
     return links, side, normal
+
+
+def _split_cells(problem, polyline, part, point):
+    """(force (2,), moment): the volume loads (body and point forces: the particle loads less
+    the tractions) of the cells a polyline segment splits, in the share of each cell's area
+    on the far side of the line from its part (the right side for a part cell, the left for
+    any other), added for a part cell and taken off otherwise, at that share's centroid.
+    Plane modes; cells taken as convex (one exit, one entry)."""
+    m = problem.model
+    N = m.n_particles
+    traction = problem.traction_forces()
+    vol = problem.loads.reshape(N, -1)[:, :2].copy()
+    np.subtract.at(vol, m.face_cell, traction)
+    if not np.any(np.abs(vol) > 1e-12 * max(1.0, np.abs(traction).max(initial=0.0))):
+        return np.zeros(2), 0.0
+    in_part = np.zeros(N, bool)
+    in_part[part] = True
+    off, verts = m.cell_offsets, m.cell_vertices
+    cell = np.repeat(np.arange(N), np.diff(off))
+    nxt = np.arange(len(verts)) + 1
+    nxt[off[1:] - 1] = off[:-1]
+    q = verts[nxt]
+    dF, dM = np.zeros(2), 0.0
+    done = np.zeros(N, bool)
+    for a, b in zip(polyline[:-1], polyline[1:]):            # polyline segments: a few
+        d = b - a
+        Ls = float(np.hypot(*d))
+        dist = (d[0] * (verts[:, 1] - a[1]) - d[1] * (verts[:, 0] - a[0])) / Ls   # > 0: left
+        along = ((verts - a) @ d) / Ls
+        ext = [np.full(N, np.inf), np.full(N, -np.inf), np.full(N, np.inf), np.full(N, -np.inf)]
+        np.minimum.at(ext[0], cell, dist)
+        np.maximum.at(ext[1], cell, dist)
+        np.minimum.at(ext[2], cell, along)
+        np.maximum.at(ext[3], cell, along)
+        cut = ~done & (ext[0] < 0) & (ext[1] > 0) & (ext[3] > 0) & (ext[2] < Ls)
+        if not cut.any():
+            continue
+        done |= cut
+        far = np.where(in_part, 1.0, -1.0)[cell] * dist < 0      # right of a part cell's line
+        far_q = far[nxt]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = dist / (dist - dist[nxt])
+        x = verts + t[:, None] * (q - verts)                      # where an edge crosses
+        use = cut[cell]
+        keep = use & (far | far_q)             # the far piece: far edges, far halves, ...
+        sa = np.where(far[:, None], verts, x)[keep]
+        sb = np.where(far_q[:, None], q, x)[keep]
+        c_ = cell[keep]
+        exit_, entry = use & far & ~far_q, use & ~far & far_q
+        x_out, x_in = np.zeros((N, 2)), np.zeros((N, 2))
+        x_out[cell[exit_]] = x[exit_]
+        x_in[cell[entry]] = x[entry]
+        cc = np.flatnonzero(cut)               # ... and the chord from exit to entry
+        sa = np.concatenate([sa, x_out[cc]])
+        sb = np.concatenate([sb, x_in[cc]])
+        c_ = np.concatenate([c_, cc])
+        cr = cross(sa, sb)
+        area = np.bincount(c_, cr, N)[cc] / 2.0
+        cen = np.stack([np.bincount(c_, cr * (sa[:, k] + sb[:, k]), N)[cc] for k in (0, 1)],
+                       1) / 6.0
+        ok = np.abs(area) > 0
+        cc, area, cen = cc[ok], area[ok], cen[ok] / area[ok, None]
+        F = (np.where(in_part[cc], 1.0, -1.0) * np.abs(area) / m.A[cc])[:, None] * vol[cc]
+        dF += F.sum(0)
+        dM += float(np.sum(cross(cen - point, F)))
+    return dF, dM

@@ -67,8 +67,10 @@ def test_section_resultants_of_a_bar_in_tension():
 
 
 def test_section_resultants_balance_the_loads_beyond_the_cut():
-    """On any mesh, the force and moment on the chosen part from the other part balance the
-    loads applied to the chosen part (the links inside it cancel in pairs)."""
+    """On any mesh, the force and moment on the chosen part (whole cells) from the other part
+    balance the loads applied to the chosen part (the links inside it cancel in pairs); the
+    resultant across the straight line differs from it by the body-force share of the cells
+    the line splits (``edge``)."""
     m = build_model(block("random", 0.1), Material(1.0e7, 0.3), "plane_strain")
     p = Problem(m)
     p.prescribe("left", (0.0, 0.0))
@@ -86,5 +88,58 @@ def test_section_resultants_balance_the_loads_beyond_the_cut():
     F = loads[chosen, :2].sum(axis=0)
     arm = m.x[chosen] - point
     M = np.sum(arm[:, 0] * loads[chosen, 1] - arm[:, 1] * loads[chosen, 0] + loads[chosen, 2])
-    np.testing.assert_allclose(r.force, -F, rtol=1e-9)
-    assert r.moment == pytest.approx(-M, rel=1e-9)
+    np.testing.assert_allclose(r.force - r.edge, -F, rtol=1e-9)
+    assert r.moment - r.edge_moment == pytest.approx(-M, rel=1e-9)
+    bf = np.array([2e2, -5e2])          # the edge share: a net area of split cells times b
+    assert np.linalg.norm(r.edge) > 1e-3 * np.linalg.norm(bf)
+    assert abs(r.edge[0] * bf[1] - r.edge[1] * bf[0]) < 1e-9 * np.linalg.norm(r.edge) * 5e2
+
+
+def test_cut_ending_on_a_roller_takes_the_split_face_share():
+    """The plane-strain Lamé cut x = 1.5 on graded random cells ends on the roller y = 0,
+    whose face under the line belongs to one cell: the part's resultant counted that face's
+    whole reaction (Q off by 1.5 % of p times the cut's length on this mesh); with the share
+    beyond the line moved across (``edge``) Q matches the exact integral of sigma_xy."""
+    import warnings
+
+    from scipy.integrate import quad
+
+    from dem_static.gallery import curved as C
+    from dem_static.scene import run_scene
+    from dem_static.verify import lame_graded
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = run_scene(lame_graded(0.5, seed=1), write=False)
+    ymax = np.sqrt(C.B ** 2 - 1.5 ** 2)
+
+    def sxy(y):
+        rho = np.hypot(1.5, y)
+        srr, stt = C.lame_stress(np.array([[1.5, y]]))
+        return float((srr - stt)[0] * 1.5 * y / rho ** 2)
+    exact = -quad(sxy, 0.0, ymax)[0]          # on x > 1.5 from x < 1.5: -sigma_xy (n = -x)
+    res = section_resultants(r.problem, r.solution, np.array([[1.5, ymax + 0.01],
+                                                              [1.5, -0.01]]), (1.5, 0.0))
+    scale = C.P * ymax
+    assert abs(res.edge[1]) > 5e-3 * scale
+    assert abs(res.force[1] - exact) < 1e-3 * scale
+    assert abs(res.force[1] - res.edge[1] - exact) > 5e-3 * scale
+
+
+@pytest.mark.parametrize("y", [0.42, 0.47])
+def test_cut_through_cells_under_a_body_force_takes_their_split_share(y):
+    """A block under its own weight on a fixed base, cut at y (through a row of square
+    cells): the resultant on the part above is the weight above the line, b (1 - y) t, not
+    the weight of the whole cells above (b 0.6 t or 0.5 t), and no moment about the cut's
+    middle."""
+    b, t = 1e4, 0.5
+    m = build_model(block("square", 0.1), Material(1e7, 0.3), "plane_stress", thickness=t)
+    p = Problem(m)
+    p.prescribe("bottom", (0.0, 0.0))
+    p.body_force(m.region_names[0], (0.0, -b))
+    s = solve(p)
+    res = section_resultants(p, s, np.array([[-0.1, y], [1.1, y]]), (0.5, y))
+    whole = b * t * (0.6 if y < 0.45 else 0.5)
+    assert res.force[1] == pytest.approx(b * t * (1.0 - y), rel=1e-9)
+    assert abs(res.force[1] - res.edge[1] - whole) < 1e-9 * whole
+    assert abs(res.moment) < 1e-9 * b * t
