@@ -665,7 +665,7 @@ def section_estimates(problem, rec: Recovery, sections, results) -> dict:
     resultant -- the statics of the link forces (exact equilibrium of the part) and the
     smoothed stress field. Where the link resultant is exact or nearly so (statically fixed,
     or the Girkmann junction) the difference measures the recovered field: it overestimates
-    24-1 300 times there (verification/results/effectivity.md)."""
+    8.8-415 times there (verification/results/effectivity.md)."""
     m = problem.model
     out = {}
     for s in sections:
