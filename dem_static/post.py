@@ -34,7 +34,6 @@ class LinkForces:
     pressure: np.ndarray | None = None          # consistent law: (N,) p_A = lambda tr_A
     wall_faces: np.ndarray | None = None        # the wall faces of the problem
     wall_force: np.ndarray | None = None        # (W, 2) their spring reactions
-    hoop_force: np.ndarray | None = None        # (N,) radial hoop force (axisymmetric)
 
 
 def link_forces(problem, solution, forces=None) -> LinkForces:
@@ -48,8 +47,7 @@ def link_forces(problem, solution, forces=None) -> LinkForces:
         F = F + pairwise_volumetric_force(m, m.lam * cf.eps_v)
     t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
     return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment, spring,
-                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces, cf.wall_force,
-                      cf.hoop_force)
+                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces, cf.wall_force)
 
 
 def particle_stress(problem, solution, forces=None) -> np.ndarray:
@@ -136,12 +134,12 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     A polyline cut that ends on a loaded or supported edge: the link resultant is that of the
     part made of whole cells, whose boundary faces end up to a cell size either side of the
     line, so the loads on the boundary face the line splits would count wholly on one side
-    (a first-order error: the plane-strain Lamé cut x = 1.5 had Q off by 0.4-0.9 % of p times
+    (a first-order error: the plane-strain Lamé cut x = 1.5 had Q off by up to 1.9 % of p times
     its length, exactly the roller reaction beyond the line). The share of every boundary
     face (applied traction, or wall reaction) that lies across the line from its cell's part
     is moved to the other side (:func:`_split_faces`; the load taken as uniform along the
-    face, r-weighted in axisymmetric mode), and so is the share of the volume forces (hoop
-    forces, body and point loads) of every cell the line splits (:func:`_split_cells`, by
+    face), and so is the share of the volume loads (body
+    and point forces) of every cell the line splits (:func:`_split_cells`, by
     area): ``edge`` holds the force moved. Plane modes only: in axisymmetric mode the hoop
     and volumetric forces of the split cells would be needed as well (on a lattice whose
     rows end off the line, the pressure share on the bore and the hoop share of the strip
@@ -213,11 +211,10 @@ def _split_faces(problem, lf, polyline, part, point):
     the straight polyline: for every boundary face that a polyline segment crosses, the
     share of its load on the far side of the line from its cell (a cell of the part: the
     right side; any other cell: the left) is added (part cell) or taken off (other cell),
-    applied at that share's centroid. Shares by length (plane) or by r-weighted length."""
+    applied at that share's centroid, by length (plane modes)."""
     m = problem.model
     load = boundary_loads(problem, lf)
-    w = m.face_c[:, 0] if m.axisymmetric else np.full(m.n_faces, m.thickness)
-    L = np.divide(m.face_S, w, out=np.zeros(m.n_faces), where=w > 0)
+    L = m.face_S / m.thickness
     tau = np.stack([-m.face_n[:, 1], m.face_n[:, 0]], axis=1)
     fa = m.face_c - 0.5 * L[:, None] * tau
     fb = m.face_c + 0.5 * L[:, None] * tau
@@ -245,11 +242,7 @@ def _split_faces(problem, lf, polyline, part, point):
         far_from_a = left_is_a != mine[f]                    # far share on [0, t] (at a)
         p0 = np.where(far_from_a[:, None], fa[f], x)
         p1 = np.where(far_from_a[:, None], x, fb[f])
-        r0 = (p0[:, 0] if m.axisymmetric else np.ones(len(f)))
-        r1 = (p1[:, 0] if m.axisymmetric else np.ones(len(f)))
-        ra, rb = (fa[f, 0], fb[f, 0]) if m.axisymmetric else (np.ones(len(f)),) * 2
-        seg = np.hypot(*(p1 - p0).T)
-        share = seg * (r0 + r1) / np.maximum(L[f] * (ra + rb), 1e-300)
+        share = np.hypot(*(p1 - p0).T) / L[f]
         sign = np.where(mine[f], 1.0, -1.0)
         F = (sign * share)[:, None] * load[f]
         mid = 0.5 * (p0 + p1)
