@@ -214,8 +214,6 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
                  solver if solver in ("direct", "pardiso") else "amg")
     check_constrained(problem)
     if getattr(module, "DISTRIBUTED", False):     # petsc: each rank assembles its own rows
-        import time
-
         from ..forces import internal_forces
         from .system import TermSystem
         t0 = time.perf_counter()
@@ -257,8 +255,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     info.update(solver=solver, n_dofs=int(x.size))
     d = model.dim
     X = x.reshape(-1, 3 if d == 2 else 6)
-    return Solution(X[:, :d].copy(), (X[:, 2] if d == 2 else X[:, 3:]).copy(), info,
-                    system if module.ASSEMBLED else None)
+    kept = system if module.ASSEMBLED and not getattr(module, "DISTRIBUTED", False) else None
+    return Solution(X[:, :d].copy(), (X[:, 2] if d == 2 else X[:, 3:]).copy(), info, kept)
 
 
 def layout(problem) -> tuple:
