@@ -50,6 +50,22 @@ def test_pardiso_missing_is_one_clear_error(monkeypatch):
         solve(problem(random=False), "pardiso")
 
 
+def test_auto_never_picks_pardiso_when_mkl_does_not_load(monkeypatch):
+    """pypardiso installed but its MKL library missing (a venv over a system install):
+    solver="auto" falls back to SuperLU or AMG instead of failing."""
+    def broken():
+        raise SolverError("solver 'pardiso' needs the optional package pypardiso "
+                          "(Shared library mkl_rt not found)")
+    monkeypatch.setattr(pardiso, "_solver_class", broken)
+    monkeypatch.setattr(pardiso, "installed", lambda: True)
+    monkeypatch.setattr("dem_static.solvers.predicted_costs",
+                        lambda model: dict(direct=2.0, pardiso=0.1, amg=1.0))
+    p = problem(random=False)
+    assert not pardiso.available()
+    assert choose(p.model) == "amg"
+    assert solve(p).info["solver"] == "amg"
+
+
 @pytest.mark.skipif(not pardiso.available(), reason="pypardiso not installed")
 def test_pardiso_agrees_with_superlu():
     p = problem()

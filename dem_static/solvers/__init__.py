@@ -121,7 +121,7 @@ def predicted_costs(model) -> dict:
 
 def choose(model) -> str:
     """The backend ``solver="auto"`` runs: the cheapest predicted of ``direct`` (or
-    ``pardiso`` when it is installed, which then replaces SuperLU) and ``amg``, among those
+    ``pardiso`` when pypardiso and its MKL library load, which then replaces SuperLU) and ``amg``, among those
     that fit in memory.
 
     >>> from dem_static import Material, build_model
@@ -132,7 +132,7 @@ def choose(model) -> str:
     from . import pardiso
     cost = predicted_costs(model)
     options = [name for name in ("direct", "pardiso") if _fits(model, name)]
-    if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.installed():
+    if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.available():
         if "direct" not in options or cost["pardiso"] < cost["direct"]:
             return "pardiso"
     return "direct" if "direct" in options and cost["direct"] <= cost["amg"] else "amg"

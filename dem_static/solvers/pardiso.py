@@ -31,11 +31,17 @@ INSTALL = 'pip install "dem-static[fast]" (or: pip install pypardiso)'
 def installed() -> bool:
     """True when pypardiso is importable (without loading MKL: a cheap check)."""
     import importlib.util
-    return importlib.util.find_spec("pypardiso") is not None
+    try:
+        return importlib.util.find_spec("pypardiso") is not None
+    except ValueError:                      # a module set to None in sys.modules
+        return False
 
 
 def available() -> bool:
-    """True when pypardiso and its MKL library load."""
+    """True when pypardiso and its MKL library load (pypardiso can be installed while MKL's
+    mkl_rt is not found, e.g. in a virtual environment over a system installation)."""
+    if not installed():
+        return False
     try:
         _solver_class()
     except SolverError:
