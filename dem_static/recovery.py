@@ -243,21 +243,27 @@ def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEI
     F = sp.csr_matrix((np.ones(len(faces)), (m.face_cell[faces], np.arange(len(faces)))),
                       (N, len(faces)))
     PF = (A @ F).tocoo()
-    po, pf = PF.row, PF.col
-    ph = basis((m.face_c[faces[pf]] - x[po]) / s[po, None], degree)   # (Q, nb)
+    # only the patches that hold a boundary face couple their components: the others keep
+    # the plain (nb x nb) fit, solved for all at once
+    coef = _pinv_solve(M, R)
+    owners, po = np.unique(PF.row, return_inverse=True)
+    pf = PF.col
+    n = len(owners)
+    ph = basis((m.face_c[faces[pf]] - x[owners[po]]) / s[owners[po], None], degree)  # (Q, nb)
     if small is not None:
-        ph[small[po], lin:] = 0.0
+        ph[small[owners[po]], lin:] = 0.0
     VtV = V[pf][:, :, None] * V[pf][:, None, :]                     # (Q, nc, nc)
     Vtt = V[pf] * t[pf][:, None]                                    # (Q, nc)
-    Gq = sp.csr_matrix((np.full(len(po), weight), (po, np.arange(len(po)))), (N, len(po)))
+    Gq = sp.csr_matrix((np.full(len(po), weight), (po, np.arange(len(po)))), (n, len(po)))
     K = np.einsum("qb,qd,qac->qbadc", ph, ph, VtV).reshape(len(po), -1)
-    K = np.asarray(Gq @ K).reshape(N, nb, nc, nb, nc)
+    K = np.asarray(Gq @ K).reshape(n, nb, nc, nb, nc)
     b = np.asarray(Gq @ (ph[:, :, None] * Vtt[:, None, :]).reshape(len(po), -1))
     eye = np.eye(nc)
-    K += M[:, :, None, :, None] * eye[None, None, :, None, :]
-    b = b.reshape(N, nb, nc) + R
-    sol = _pinv_solve(K.reshape(N, nb * nc, nb * nc), b.reshape(N, nb * nc, 1))
-    return sol.reshape(N, nb, nc)
+    K += M[owners][:, :, None, :, None] * eye[None, None, :, None, :]
+    b = b.reshape(n, nb, nc) + R[owners]
+    sol = _pinv_solve(K.reshape(n, nb * nc, nb * nc), b.reshape(n, nb * nc, 1))
+    coef[owners] = sol.reshape(n, nb, nc)
+    return coef
 
 
 def _pinv_solve(M, R) -> np.ndarray:
