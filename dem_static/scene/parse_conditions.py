@@ -218,14 +218,20 @@ def edge_normal(spec, tag):
             return n[0] if np.allclose(n, n[0], atol=1e-9) else None
     return None
 
-def parse_point_forces(items, spec):
-    out = []
+def point_force_tables(items):
+    """(path, table) of every ``point_forces`` entry, its keys checked and ``near`` present
+    (shared by the 2D and the 3D scenes)."""
     for k, c in enumerate(tables(items, "point_forces")):
         path = f"point_forces[{k}]"
         keys(c, path, optional=("near", "region", "F", "torque"))
         if "near" not in c:
             raise SceneError(f"{path}.near: missing (the force acts on the particle nearest "
                              f"to this point)")
+        yield path, c
+
+def parse_point_forces(items, spec):
+    out = []
+    for path, c in point_force_tables(items):
         sel = parse_selector(c, path, spec)
         inside_body(sel, f"{path}.near", spec)
         F = vector(c.get("F", [0.0, 0.0]), f"{path}.F")

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
-from .parse_conditions import known_region, known_tag
+from .parse_conditions import known_region, known_tag, point_force_tables
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
 
@@ -261,12 +261,7 @@ def _point_forces(items, spec):
     """``point_forces``: the keys and messages of the 2D ones
     (:func:`~dem_static.scene.parse_conditions.parse_point_forces`) with 3-vectors."""
     out = []
-    for k, c in enumerate(tables(items, "point_forces")):
-        path = f"point_forces[{k}]"
-        keys(c, path, optional=("near", "region", "F", "torque"))
-        if "near" not in c:
-            raise SceneError(f"{path}.near: missing (the force acts on the particle nearest "
-                             f"to this point)")
+    for path, c in point_force_tables(items):
         item = dict(near=vector3(c["near"], f"{path}.near"),
                     region=known_region(c["region"], f"{path}.region", spec)
                     if "region" in c else None,

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem_static.export import atomic_write_many
+from dem_static.export import atomic_write_many, vtk_files
 
 from .post import VOIGT, particle_stress
 
@@ -168,12 +168,7 @@ def vtk_files3d(path, links=True, faces=False) -> dict:
     path = Path(path)
     if path.suffix != ".vtu":
         raise ValueError(f"3D VTK output must end in .vtu, got {str(path)!r}")
-    files = {"particles": path}
-    if links:
-        files["links"] = path.with_name(f"{path.stem}.links.vtu")
-    if faces:
-        files["faces"] = path.with_name(f"{path.stem}.faces.vtu")
-    return files
+    return vtk_files(path, links=links, faces=faces)
 
 
 def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None):
