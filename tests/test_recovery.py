@@ -76,6 +76,13 @@ def test_patch_affine_displacement_recovered_exactly(mode):
     assert rec.estimate / np.sqrt(rec.energy.sum()) < 1e-10
 
 
+def linear_field(m):
+    """A linear stress field sigma(x) with every component of the model's mode."""
+    nc = 4 if m.axisymmetric else 3
+    coef = np.arange(1.0, 1.0 + 3 * nc).reshape(3, nc)
+    return lambda x: coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
+
+
 @pytest.mark.parametrize("mode", ["plane_strain", "axisymmetric"])
 def test_patch_linear_stress_field_recovered_exactly(mode):
     """Cell averages of a linear stress field (its values at the w-centroids): the plain fit
@@ -84,11 +91,7 @@ def test_patch_linear_stress_field_recovered_exactly(mode):
     at any point."""
     m = model(mode)
     p, _ = affine_problem(m)
-    nc = 4 if m.axisymmetric else 3
-    coef = np.arange(1.0, 1.0 + 3 * nc).reshape(3, nc)
-
-    def field(x):
-        return coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
+    field = linear_field(m)
     rec = recover(p, None, sigma=field(m.weight_centroid), traction=False)
     scale = np.abs(field(m.x)).max()
     assert np.abs(rec.stress - field(m.x)).max() / scale < 1e-10
@@ -107,11 +110,7 @@ def test_boundary_rows_keep_a_linear_field_exact(mode):
 
     m = model(mode)
     p, _ = affine_problem(m)
-    nc = 4 if m.axisymmetric else 3
-    coef = np.arange(1.0, 1.0 + 3 * nc).reshape(3, nc)
-
-    def field(x):
-        return coef[0] + x[:, :1] * coef[1] + x[:, 1:] * coef[2]
+    field = linear_field(m)
     faces, V, _ = traction_rows(p)
     assert len(faces) > 0
     t = np.sum(V * field(m.face_c[faces]), 1)
