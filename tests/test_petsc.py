@@ -236,7 +236,7 @@ def test_two_ranks_run_a_scene_through_the_command_line(tmp_path):
     from dem_static import run_scene
     from dem_static.gallery import scene_path
     direct = run_scene(scene_path("cantilever"), write=False).summary
-    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1", "PYTHONPATH": str(ROOT)}
     out = subprocess.run([mpiexec, "--allow-run-as-root", "--oversubscribe", "-n", "2",
                           sys.executable, "-m", "dem_static", "run", str(scene_path("cantilever")),
                           "--solver", "petsc", "--json", "--quiet"], capture_output=True,
@@ -267,7 +267,7 @@ def test_two_ranks_run_a_3d_scene_through_the_command_line(tmp_path):
     path = tmp_path / "box.toml"
     path.write_text(dump_toml(box_scene(outputs={"vtk": str(tmp_path / "box.vtu")})))
     direct = run_scene(box_scene(), write=False).summary
-    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    env = {**os.environ, "OMPI_MCA_rmaps_base_oversubscribe": "1", "PYTHONPATH": str(ROOT)}
     out = subprocess.run([mpiexec, "--allow-run-as-root", "--oversubscribe", "-n", "2",
                           sys.executable, "-m", "dem_static", "run", str(path), "--solver",
                           "petsc", "--json", "--quiet"], capture_output=True, text=True,

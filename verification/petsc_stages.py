@@ -27,8 +27,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 STORE = Path(__file__).resolve().parent / "results" / "petsc_stages.json"
 
 
-def build(dim, particles):
-    """(problem, stage times) of the case with about ``particles`` particles (rank 0)."""
+def build(dim, particles, lloyd=3):
+    """(problem, stage times) of the case with about ``particles`` particles (rank 0); 3D:
+    ``lloyd`` Lloyd iterations of the random seeds."""
     import numpy as np
 
     from dem_static import Material
@@ -49,7 +50,7 @@ def build(dim, particles):
         from dem_static import Problem
         from dem_static.solid import build_model3d
         h = (2.0 / particles) ** (1.0 / 3.0)            # box 1 x 1 x 2
-        tess = box((0, 0, 0), (1, 1, 2), Random(h, lloyd=3, seed=0))
+        tess = box((0, 0, 0), (1, 1, 2), Random(h, lloyd=lloyd, seed=0))
         times["mesh"] = time.perf_counter() - t
         t = time.perf_counter()
         p = Problem(build_model3d(tess, Material(1.0, 0.3)))
@@ -82,6 +83,8 @@ def main(argv=None):
     ap.add_argument("--particles", type=int, default=100_000)
     ap.add_argument("--method", default="gamg")
     ap.add_argument("--partition", default="bisection")
+    ap.add_argument("--lloyd", type=int, default=3, help="3D: Lloyd iterations (default 3)")
+    ap.add_argument("--petsc-options", default=None, help="PETSc options over the defaults")
     ap.add_argument("--store", action="store_true")
     ap.add_argument("--table", action="store_true", help="print the stored runs' table")
     args = ap.parse_args(argv)
@@ -95,8 +98,9 @@ def main(argv=None):
         petsc.serve()
         return
     t0 = time.perf_counter()
-    p, times = build(args.dim, args.particles)
-    kw = dict(solver="petsc", tol=1e-8, method=args.method, partition=args.partition)
+    p, times = build(args.dim, args.particles, args.lloyd)
+    kw = dict(solver="petsc", tol=1e-8, method=args.method, partition=args.partition,
+              petsc_options=args.petsc_options)
     from dem_static import solve
     sol = solve(p, near_mechanism="ignore", **kw)
     petsc.release()

@@ -448,7 +448,7 @@ def _assemble_rows(PETSc, mpi, system, how):
     padded layout (held DOFs as identity rows, their columns moved to the right-hand side).
     Returns ((indptr, indices, data, b, B) of the owned rows, "pad", N, bs, distribute time,
     the slowest rank's assembly time, extra info with "prep" for the gather)."""
-    from ..assembly import assemble_terms
+    from ..assembly import product_hessian, stacked_operator
     from .partition import partition, pieces
 
     rank, size = mpi.Get_rank(), mpi.Get_size()
@@ -485,10 +485,14 @@ def _assemble_rows(PETSc, mpi, system, how):
     t0 = time.perf_counter()
     n_local = bs * len(mine["l2g"])
     no = bs * mine["n_owned"]
-    K, f_walls = assemble_terms(mine.pop("terms"), n_local, consume=True)
-    K = K[:no]                                    # the owned rows (local columns)
+    # only the owned rows (local columns): the halo rows are partial and never formed
+    terms = mine.pop("terms")
+    K, f_walls = (product_hessian(list(stacked_operator(terms, n_local, True)),
+                                  np.arange(mine["n_owned"]), bs) if terms else
+                  (sp.csr_matrix((no, n_local)), np.zeros(no)))
+    del terms
     free, x0, l2g = mine["free"], mine["x0"], mine["l2g"]
-    b_loc = mine["f"] + f_walls[:no] - K @ x0
+    b_loc = mine["f"] + f_walls - K @ x0
     del f_walls
     row = np.repeat(np.arange(no, dtype=K.indices.dtype), np.diff(K.indptr))
     keep = free[row] & free[K.indices]
