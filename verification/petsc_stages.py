@@ -1,11 +1,12 @@
 """Time per stage and peak memory per rank of a distributed PETSc run (per-rank assembly).
 
     mpiexec --allow-run-as-root --oversubscribe -n P python3 -m verification.petsc_stages \\
-        --dim 2 --particles 1000000 [--method gamg] [--partition bisection]
+        --dim 2 --particles 1000000 [--method gamg] [--partition bisection] [--lloyd 3]
+        [--petsc-options "-pc_gamg_threshold 0"]
 
 Rank 0 meshes (a 2D hex block, plane strain, nu = 0.3, left held, traction on the right; or
-a 3D box 1 x 1 x 2 of random seeds with 3 Lloyd iterations, consistent law, bottom held, traction on top), builds
-the model and the energy terms; the particles are partitioned, each rank assembles its own
+a 3D box 1 x 1 x 2 of random seeds with ``--lloyd`` Lloyd iterations, 3 by default, consistent
+law, bottom held, traction on top), builds the model and the energy terms; the particles are partitioned, each rank assembles its own
 rows, PETSc solves (CG + GAMG with the rigid modes, to the relative residual 1e-8), and
 the solution is gathered on rank 0. Prints one JSON line on rank 0 (stage seconds, peak
 resident MB of every rank, iterations, ghost particles per rank); ``--store`` appends it to
@@ -71,7 +72,13 @@ def table(rows) -> str:
             + " | ".join(STAGES) + " (s) |")
     lines = [head, "|" + " --- |" * 5 + " ---: |" * len(STAGES)]
     for r in rows:
-        lines.append(f"| {r['dim']}D | {r['particles']} | {r['ranks']} | {r['iterations']} | "
+        case = f"{r['dim']}D" + (f", Lloyd {r['lloyd']}" if r.get("lloyd", 3) != 3 else "")
+        th = r.get("gamg_threshold")                # None: a stored row before, 0.02
+        if th is not None and float(th) != 0.02:
+            case += f", threshold {float(th):g}"
+        if r.get("petsc_options"):
+            case += f", `{r['petsc_options']}`"
+        lines.append(f"| {case} | {r['particles']} | {r['ranks']} | {r['iterations']} | "
                      + ", ".join(str(m) for m in r["peak_rss_mb"]) + " | "
                      + " | ".join(f"{r['times'][k]:.1f}" for k in STAGES) + " |")
     return "\n".join(lines)
@@ -111,6 +118,10 @@ def main(argv=None):
                  gather=info["gather_time"], total=time.perf_counter() - t0)
     row = dict(dim=args.dim, particles=int(p.model.n_particles), ranks=size,
                method=args.method, partition=args.partition,
+               **({"lloyd": args.lloyd} if args.dim == 3 else {}),
+               **({"petsc_options": args.petsc_options} if args.petsc_options else {}),
+               gamg_threshold=(None if args.method != "gamg" else
+                               float(info["options"]["-pc_gamg_threshold"])),
                iterations=info["iterations"], relative_residual=info["relative_residual"],
                ghosts=info["ghosts"], peak_rss_mb=[round(m) for m in info["peak_rss_mb"]],
                times={k: round(v, 2) for k, v in times.items()})
