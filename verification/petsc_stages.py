@@ -8,8 +8,9 @@ Rank 0 meshes (a 2D hex block, plane strain, nu = 0.3, left held, traction on th
 a 3D box 1 x 1 x 2 of random seeds with ``--lloyd`` Lloyd iterations, 3 by default, consistent
 law, bottom held, traction on top), builds the model and the energy terms; the particles
 are partitioned, each rank assembles its own rows, PETSc solves (CG + GAMG with the rigid
-modes, to the relative residual 1e-8), and the solution is gathered on rank 0. Prints one JSON line on rank 0 (stage seconds, peak
-resident MB of every rank, iterations, ghost particles per rank); ``--store`` appends it to
+modes, to the relative residual 1e-8), and the solution is gathered on rank 0. Prints one
+JSON line on rank 0 (stage seconds, peak resident MB of every rank, iterations, ghost
+particles per rank, the Lloyd iterations and the GAMG threshold); ``--store`` appends it to
 verification/results/petsc_stages.json (``--table`` prints the stored runs as markdown).
 One BLAS thread per process.
 """
