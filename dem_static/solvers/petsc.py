@@ -41,8 +41,7 @@ The solution is gathered on rank 0 only (``None`` elsewhere); ``info`` is on eve
 
 Expert options go to PETSc's options database (``petsc_options="-ksp_type cg
 -pc_gamg_threshold 0.02"`` or a dict), under a private prefix so that solves do not leak
-options into each other; they override the defaults of :data:`GAMG_DEFAULTS` (and, for 6x6
-blocks, :data:`GAMG_DEFAULTS_3D`). The matrix is
+options into each other; they override the defaults of :data:`GAMG_DEFAULTS`. The matrix is
 AIJ with the block size (GAMG in PETSc 3.18 refuses BAIJ); ``-mat_type sbaij`` converts it
 for MUMPS.
 """
@@ -77,12 +76,9 @@ INSTALL = ("apt-get install libpetsc-real3.18-dev && pip install numpy 'cython<3
 GAMG_DEFAULTS = {"pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
                  "pc_gamg_threshold": 0.02, "mg_levels_ksp_type": "chebyshev",
                  "mg_levels_pc_type": "sor"}
-# 3D (6x6 blocks), measured on the random Voronoi box (consistent law, no Lloyd), one rank,
-# CPU s of setup + solve to 1e-8: threshold 0 against 0.02 takes 12.8 against 16.9 s at 10^4
-# polyhedra (36 / 22 iterations) and 78 against 130 s at 4·10^4 (44 / 31 iterations; GAMG
-# setup 48 against 197 s wall, operator complexity 1.01 against 1.30): the filtered graph of
-# the two-ring stencil (about 65 particles per row) gives small aggregates and a costly setup.
-GAMG_DEFAULTS_3D = {"pc_gamg_threshold": 0.0}
+# In 3D (6x6 blocks) threshold 0 (`-pc_gamg_threshold 0`) made the setup 4x cheaper on the
+# random Voronoi box (1.3-1.7x less CPU at 1e4-4e4 polyhedra) but its iterations grow fast
+# (36, 44, 70 at 1e4, 4e4, 1e5): not the default; docs/petsc.md, "3D".
 
 TAG_HEAD, TAG_PIECE = 1501, 1502      # MPI tags: a solve's options, a rank's piece
 _counter = [0]
@@ -326,8 +322,6 @@ def _run(PETSc, head, system):
         "ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps"}
     if method == "gamg":
         opts.update(ksp_type="cg", pc_type="gamg")
-        if bs == 6:
-            opts.update(GAMG_DEFAULTS_3D)
         if layout_used == "scalar":      # SOR's 3x3 inode kernel meets a zero pivot there
             opts["mg_levels_pc_type"] = "jacobi"
     opts.update(parse_options(head["petsc_options"]))
