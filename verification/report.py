@@ -1,13 +1,15 @@
 """One command for the scaling / speed-accuracy / extremes reports (CSV, PNG, markdown).
 
     python3 -m verification.report [--run extremes,scaling,speed] [--scaling-max 1e6]
-                                   [--out DIR]
+                                   [--previous REV] [--out DIR]
 
 Without ``--run`` the markdown and the plots are regenerated from the JSON results already
 in ``--out`` (verification/results); ``--run`` first re-runs the named studies (scaling runs
 as its own command in a subprocess, the others in this process). Writes
   scaling_report.md, scaling.png            (from scaling.json, speed_accuracy.json)
   extremes_report.md                        (from extremes.json)
+  previous_compare.md                       (with --previous REV: the three tables against
+                                             those committed at REV, regressions marked)
 """
 
 from __future__ import annotations
@@ -130,15 +132,20 @@ def scaling_md(data, sa, out):
     L += ["", "![scaling](scaling.png)", ""]
     if sa:
         L += ["## Speed against accuracy", "",
-              "Command: `python3 -m verification.speed_accuracy`. CPU seconds of the whole run "
-              "(mesh + assemble + solve + post). Errors: Lame `u` = max |u_r - exact| / u_r(a); "
+              f"Command: `python3 -m verification.speed_accuracy` ({sa.get('date', '?')}). CPU "
+              "seconds of the whole run (mesh + assemble + solve + post; Girkmann without the "
+              "extrapolated error estimate), medians of 3 runs for settings under 2 s, single "
+              "runs above. Errors: Lame `u` = max |u_r - exact| / u_r(a); "
               "Lame `stress` = mean hoop stress of the inner layer against exact; Girkmann = "
               "max(|dQ|/Q, |dM|/|M|) against Devloo's values.", "",
               "| problem | family | N | error | u err | stress err (mean / max) | CPU s | "
               "iterations | Pareto | note |", "|" + "---|" * 10]
         for r in sa["rows"]:
             knob = ", ".join(f"{k}={r[k]}" for k in ("h", "size", "junction_size", "layers",
-                                                     "beta", "tol") if r.get(k) is not None)
+                                                     "beta", "tol", "volumetric", "target")
+                             if r.get(k) is not None)
+            if r.get("bound") is not None:
+                knob += f"; bound {100 * r['bound']:.2f} %"
             L.append(f"| {r['problem']} | {r['family'].split('/', 1)[1]} ({knob}) | "
                      f"{r.get('particles', '')} | {_fmt(r.get('error'), '.2e')} | "
                      f"{_fmt(r.get('u_error'), '.2e')} | {_fmt(r.get('stress_error'), '.2e')}"
@@ -159,7 +166,7 @@ def scaling_md(data, sa, out):
 
 
 EXPLAIN = {
-    "poisson": "Poisson's ratio: condition number of the scaled K_ff of a 115-particle Lloyd "
+    "poisson": "Poisson's ratio, the default (consistent) volumetric law: condition number of the scaled K_ff of a 115-particle Lloyd "
                "block (dense eigenvalues), the patch-test error (square lattice: irregular "
                "band constrained, must be round-off; Lloyd cells h = 0.05: the measured "
                "consistency error), the Lame tube error (h = 0.02) and amg iterations "
@@ -182,7 +189,8 @@ EXPLAIN = {
 
 
 MISSING = [
-    ("dem_static/model.py, build_model", "any nu > 0.49 (1 - 2 nu < 0.02)",
+    ("dem_static/model.py, build_model (now the seed law only: the consistent law stays exact "
+     "on Lloyd cells up to nu = 0.4999)", "any nu > 0.49 (1 - 2 nu < 0.02)",
      "UserWarning: 'nu = {nu} is nearly incompressible (lambda/mu = {r:.0f}): on irregular "
      "(Lloyd) cells the volumetric error grows with lambda/mu (measured inner hoop stress error "
      "4.7 % at nu = 0.49, 7.8 % at 0.4999) and amg needs many iterations; use a lattice or "
@@ -248,12 +256,130 @@ def extremes_md(data, out):
     (out / "extremes_report.md").write_text("\n".join(L) + "\n")
 
 
+def _previous(rev, name):
+    """``verification/results/NAME`` as committed at ``rev`` (None if absent)."""
+    p = subprocess.run(["git", "show", f"{rev}:verification/results/{name}"],
+                       capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+    return json.loads(p.stdout) if p.returncode == 0 else None
+
+
+def _ratio(new, old):
+    ok = isinstance(new, (int, float)) and isinstance(old, (int, float)) and old
+    return new / old if ok else None
+
+
+SPEED_KNOBS = ("mesh", "h", "size", "junction_size", "layers", "beta", "tol", "volumetric",
+               "target")
+
+
+def compare_md(rev, out, sc, sa, ex):
+    """previous_compare.md: every row of the new scaling / speed-accuracy / extremes tables
+    beside the same row at ``rev``; CPU ratios above 1.25 and errors more than 10 % (and 1e-9)
+    larger are marked REGRESSION (the machine is shared: a CPU ratio within 1.25 is noise)."""
+    L = [f"# The regenerated studies against `{rev}`", "",
+         f"Generated by `python3 -m verification.report --previous {rev}`: the JSON results "
+         f"here against `git show {rev}:verification/results/*.json`. CPU seconds; "
+         "**REGRESSION** marks a CPU ratio new/old > 1.25 or an error more than 10 % larger. "
+         "The machine is shared (load 2-12 on 2 cores), so CPU ratios within about 1.25 are "
+         "noise.", ""]
+
+    def flag_cpu(r):
+        return " **REGRESSION**" if r is not None and r > 1.25 else ""
+
+    def flag_err(new, old):
+        bad = (isinstance(new, float) and isinstance(old, float)
+               and abs(new) > 1.1 * abs(old) + 1e-9)
+        return " **REGRESSION**" if bad else ""
+
+    old = _previous(rev, "speed_accuracy.json")
+    if sa and old:
+        def key(r, fam=None):
+            return (fam or r["family"],) + tuple(r.get(k) for k in SPEED_KNOBS)
+        prev = {key(r): r for r in old["rows"]}
+        L += ["## Speed against accuracy", "",
+              "Girkmann: the old rows are the seed paper's laws (then the default); the new "
+              "`graded` rows the consistent law, the new `graded-seed-law` rows the old law on "
+              "the same meshes (the like-for-like speed comparison).", "",
+              "| family (knob) | N old / new | error old → new | CPU s old → new | ratio |",
+              "|---|---|---|---|---|"]
+        for r in sa["rows"]:
+            fam = r["family"]
+            o = prev.get(key(r)) or prev.get(key(dict(r, volumetric=None),
+                                                   fam.replace("graded-seed-law", "graded")))
+            if o is None or r.get("error") is None:
+                continue
+            q = _ratio(r["cpu"], o["cpu"])
+            knob = ", ".join(f"{k}={r[k]}" for k in SPEED_KNOBS[1:] if r.get(k) is not None)
+            L.append(f"| {fam.split('/', 1)[1]} ({knob}) | {o.get('particles')} / "
+                     f"{r.get('particles')} | {_fmt(o.get('error'), '.2e')} → "
+                     f"{_fmt(r.get('error'), '.2e')}{flag_err(r.get('error'), o.get('error'))} | "
+                     f"{_fmt(o['cpu'], '.3g')} → {_fmt(r['cpu'], '.3g')} | "
+                     f"{_fmt(q, '.2f')}{flag_cpu(q)} |")
+        L.append("")
+    old = _previous(rev, "scaling.json")
+    if sc and old:
+        prev = {}
+        for r in old["rows"]:
+            if r.get("status") == "ok":   # the old direct_mmd is today's direct (its default)
+                solver = {"direct_mmd": "direct", "direct": "direct_colamd"}.get(r["solver"],
+                                                                                  r["solver"])
+                prev[(r["scene"], solver, r["n"])] = r
+        L += ["## Scaling", "",
+              "`direct` now orders with MMD_AT_PLUS_A by default: compared with the old "
+              "`direct_mmd` rows (the old `direct` rows used COLAMD).", "",
+              "| scene | solver | N old / new | CPU total old → new | ratio | peak MB old → new "
+              "| iterations old → new |", "|---|---|---|---|---|---|---|"]
+        for r in sc["rows"]:
+            o = prev.get((r["scene"], r["solver"], r["n"]))
+            if o is None or r.get("status") != "ok":
+                continue
+            t, to = r["times"], o["times"]
+            new, was = t.get("cpu_total", t["total"]), to.get("cpu_total", to["total"])
+            q = _ratio(new, was)
+            L.append(f"| {r['scene']} | {r['solver']} | {o.get('particles')} / "
+                     f"{r.get('particles')} | {_fmt(was, '.3g')} → {_fmt(new, '.3g')} | "
+                     f"{_fmt(q, '.2f')}{flag_cpu(q)} | {o['peak_bytes'] / 2**20:.0f} → "
+                     f"{r['peak_bytes'] / 2**20:.0f} | {_fmt(o.get('iterations'))} → "
+                     f"{_fmt(r.get('iterations'))} |")
+        L.append("")
+    old = _previous(rev, "extremes.json")
+    if ex and old:
+        prev = {(r["extreme"], r["case"]): r for r in old["rows"]}
+        L += ["## Extremes", "", "Every numeric column that changed by more than 10 % (and "
+              "1e-9), and every change of behaviour.", "",
+              "| extreme | case | quantity | old → new |", "|---|---|---|---|"]
+        for r in ex["rows"]:
+            o = prev.get((r["extreme"], r["case"]))
+            if o is None:
+                L.append(f"| {r['extreme']} | {r['case']} | (new row) | |")
+                continue
+            if o.get("behaviour") != r.get("behaviour"):
+                L.append(f"| {r['extreme']} | {r['case']} | behaviour | {o.get('behaviour')} "
+                         f"→ {r.get('behaviour')} |")
+            for k, v in r.items():
+                w = o.get(k)
+                if (k in ("cond", "lambda_min", "lambda_max", "K_min_eig_rel", "nu",
+                          "contrast", "h_over_R")
+                        or not isinstance(v, (int, float)) or not isinstance(w, (int, float))
+                        or isinstance(v, bool)):
+                    continue
+                if abs(v - w) > 0.1 * abs(w) + 1e-9:
+                    worse = abs(v) > abs(w)
+                    L.append(f"| {r['extreme']} | {r['case']} | {k} | {_fmt(w)} → {_fmt(v)}"
+                             f"{' (larger)' if worse else ' (smaller)'} |")
+        L.append("")
+    (out / "previous_compare.md").write_text("\n".join(L) + "\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", default="", help="comma list of extremes,scaling,speed to re-run")
     ap.add_argument("--scaling-max", default="1e6")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--previous", metavar="REV",
+                    help="also write previous_compare.md: the tables against those of git "
+                         "revision REV")
     args = ap.parse_args(argv)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -283,9 +409,12 @@ def main(argv=None) -> int:
         from verification.extremes import write as write_extremes
         write_extremes(ex["rows"], out)
         extremes_md(ex, out)
+    if args.previous:
+        compare_md(args.previous, out, sc, sa, ex)
     print(f"reports in {out}: " + ", ".join(n for n in ("scaling_report.md", "scaling.png",
                                                          "speed_accuracy.png",
-                                                         "extremes_report.md")
+                                                         "extremes_report.md",
+                                                         "previous_compare.md")
                                             if (out / n).exists()))
     return 0
 

@@ -8,16 +8,24 @@ Families (each a curve of error against CPU time):
     the knob; beta (flexion factor).
     Errors: ``u`` = max |u_r - exact| / u_r(a) over all particles, ``stress`` = the mean hoop
     stress of the inner layer against the exact one (the particle-level maximum is also kept).
-  Girkmann (``verification.girkmann.run``): graded (junction_size with the default far size),
-    uniform (size alone), layers, beta, amg with tolerances.
-    Error = max(|Q error|, |M error|) against Devloo's DG-FEM values.
+  Girkmann (``dem_static.gallery.girkmann.run``, default consistent law): graded
+    (junction_size with the default far size), the same graded meshes with the seed paper's
+    laws (``volumetric="seed"``), uniform (size alone), layers, beta, amg with tolerances, and
+    the ``--target`` recipes (``girkmann.recipe``: layered collar, bound measured over 27
+    neighbouring meshes).
+    Error = max(|Q error|, |M error|) against Devloo's DG-FEM values. Timed without the
+    extrapolated error estimate of Q and M (``section_error="none"``): the cost of the answer;
+    ``dem-static girkmann`` with explicit mesh options adds about 20 % for the estimate,
+    ``--target`` does not run it.
 
 Each run is timed with ``time.process_time`` (CPU seconds of this process: less sensitive
-than wall time to the other jobs on a shared machine) and wall time. A setting is on the
-Pareto front when no other run of the same problem is both faster and more accurate. The
-recommended setting for a target accuracy is the cheapest run whose error meets it *and*
-whose next finer run in the same family meets it too (a single lucky cancellation does not
-count).
+than wall time to the other jobs on a shared machine) and wall time; runs under
+``REPEAT_BELOW`` CPU seconds are repeated ``--repeat`` times and the medians kept. A setting
+is on the Pareto front when no other run of the same problem is both faster and more
+accurate. The recommended setting for a target accuracy is the cheapest run whose error
+meets it *and* whose next finer run in the same family meets it too (a single lucky
+cancellation does not count); a ``--target`` recipe counts when its measured bound (worst
+error over its 27 neighbouring meshes) meets the target.
 
 Outputs: speed_accuracy.csv, speed_accuracy.json, speed_accuracy_recommend.csv.
 """
@@ -28,22 +36,31 @@ import argparse
 import csv
 import json
 import math
+import statistics
 import sys
 import time
 from pathlib import Path
 
 from verification.common import RESULTS
 TARGETS = (0.01, 0.003, 0.001)
+REPEAT_BELOW = 2.0      # CPU s: runs cheaper than this are repeated (medians kept)
+REPEAT = 3
 
 
 def _timed(fn, **kw):
-    c0, t0 = time.process_time(), time.perf_counter()
-    try:
-        r = fn(**kw)
-        err = None
-    except Exception as exc:          # recorded, e.g. SolverError of amg on Girkmann
-        r, err = {}, f"{type(exc).__name__}: {exc}"
-    return r, err, time.process_time() - c0, time.perf_counter() - t0
+    """(result, error message, CPU s, wall s): medians of ``REPEAT`` runs when cheap."""
+    cpus, walls = [], []
+    while True:
+        c0, t0 = time.process_time(), time.perf_counter()
+        try:
+            r = fn(**kw)
+            err = None
+        except Exception as exc:          # recorded, e.g. SolverError of amg on Girkmann
+            r, err = {}, f"{type(exc).__name__}: {exc}"
+        cpus.append(time.process_time() - c0)
+        walls.append(time.perf_counter() - t0)
+        if err or len(cpus) >= REPEAT or cpus[0] >= REPEAT_BELOW:
+            return r, err, statistics.median(cpus), statistics.median(walls)
 
 
 def lame_cases(quick=False):
@@ -72,7 +89,12 @@ def girkmann_cases(quick=False):
     for beta in (0.25, 0.5, 2.0):
         yield dict(family="girkmann/beta(default mesh)", beta=beta, solver="direct")
     for tol in ((1e-6,) if quick else (1e-4, 1e-6, 1e-8)):
-        yield dict(family="girkmann/amg-tol(default mesh)", solver="amg", tol=tol, maxiter=400)
+        yield dict(family="girkmann/amg-tol(default mesh)", solver="amg", tol=tol)
+    for j in js:
+        yield dict(family="girkmann/graded-seed-law/direct", junction_size=j, solver="direct",
+                   volumetric="seed")
+    for target in ((0.3,) if quick else (1.0, 0.3, 0.15, 0.1)):
+        yield dict(family="girkmann/recipe(--target)/direct", target=target, solver="direct")
 
 
 def run_lame(case):
@@ -88,10 +110,15 @@ def run_lame(case):
 
 
 def run_girkmann(case):
-    from dem_static.gallery.girkmann import run
-    kw = {k: v for k, v in case.items() if k not in ("family",)}
-    r, err, cpu, wall = _timed(run, **kw)
-    row = dict(case, problem="girkmann", cpu=cpu, wall=wall, error_message=err)
+    from dem_static.gallery.girkmann import recipe, run
+    kw = {k: v for k, v in case.items() if k not in ("family", "target")}
+    extra = {}
+    if "target" in case:            # what `dem-static girkmann --target PCT` runs
+        bound, _, params = recipe(case["target"])
+        kw.update(params)
+        extra = dict(bound=bound / 100.0, recipe=json.dumps(params))
+    r, err, cpu, wall = _timed(run, section_error="none", **kw)
+    row = dict(case, problem="girkmann", cpu=cpu, wall=wall, error_message=err, **extra)
     if not err:
         row.update(particles=r["particles"], Q_error=r["Q_error"], M_error=r["M_error"],
                    error=max(abs(r["Q_error"]), abs(r["M_error"])),
@@ -127,6 +154,8 @@ def recommend(rows, problem, targets=TARGETS, key="error", per_family=False):
             rs = sorted(rs, key=lambda r: r["particles"])
             for k, r in enumerate(rs):
                 finer_ok = k + 1 >= len(rs) or rs[k + 1][key] <= target
+                if "bound" in r:        # a --target recipe: its measured bound decides
+                    finer_ok = r["bound"] <= target
                 if r[key] <= target and finer_ok:
                     if best is None or r["cpu"] < best["cpu"]:
                         best = r
@@ -143,7 +172,7 @@ def recommend(rows, problem, targets=TARGETS, key="error", per_family=False):
 def _setting(r):
     skip = {"family", "problem", "cpu", "wall", "error_message", "particles", "error",
             "u_error", "stress_error", "stress_max_error", "iterations", "residual", "Q", "M",
-            "Q_error", "M_error", "pareto"}
+            "Q_error", "M_error", "pareto", "bound", "recipe"}
     return r["family"].split("/")[1] + ": " + ", ".join(
         f"{k}={v}" for k, v in r.items() if k not in skip)
 
@@ -178,7 +207,8 @@ def plot(rows, out: Path):
 def write(rows, recs, out: Path):
     out.mkdir(parents=True, exist_ok=True)
     cols = ["problem", "family", "mesh", "h", "size", "junction_size", "layers", "beta", "solver",
-            "tol", "particles", "error", "u_error", "stress_error", "stress_max_error", "Q_error",
+            "tol", "volumetric", "target", "bound", "particles", "error", "u_error",
+            "stress_error", "stress_max_error", "Q_error",
             "M_error", "cpu", "wall", "iterations", "residual", "pareto", "error_message"]
     with open(out / "speed_accuracy.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, cols, extrasaction="ignore")
@@ -197,15 +227,19 @@ def write(rows, recs, out: Path):
 
 
 def main(argv=None) -> int:
+    global REPEAT
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer, coarser runs")
     ap.add_argument("--only", choices=("lame", "girkmann"))
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--repeat", type=int, default=REPEAT,
+                    help=f"runs of a setting under {REPEAT_BELOW} CPU s (median kept)")
     ap.add_argument("--replot", action="store_true",
                     help="no runs: recompute the Pareto front, recommendations and plot from "
                          "speed_accuracy.json")
     args = ap.parse_args(argv)
+    REPEAT = max(1, args.repeat)
     rows = []
     jobs = []
     if args.only in (None, "lame"):
