@@ -54,6 +54,10 @@ def scaling_plot(data, out):
                          key=lambda r: r["particles"])
             n = [r["particles"] for r in sel]
             key = "cpu_" if "cpu_mesh" in sel[0]["times"] else ""
+            if not key:         # Girkmann: stage times are wall times; draw the CPU total
+                ax.loglog(n, [r["times"]["cpu_total"] for r in sel], "-", marker="o", ms=3,
+                          label=f"{solver} total")
+                continue
             for stage, ls in (("mesh", ":"), ("assemble", "-."), ("solve", "-"), ("post", "--")):
                 if solver != widest and stage in ("mesh", "assemble", "post"):
                     continue
@@ -63,7 +67,7 @@ def scaling_plot(data, out):
         ax.loglog(nn, [1e-5 * x for x in nn], color="grey", lw=0.5, label="~N")
         ax.loglog(nn, [1e-5 * x ** 1.5 / 31.6 for x in nn], color="grey", lw=0.5, ls="--",
                   label="~N^1.5")
-        ax.set_title(f"{scene} ({'CPU' if scene != 'girkmann' else 'wall'} s per stage)",
+        ax.set_title(f"{scene} (CPU s {'per stage' if scene != 'girkmann' else 'of the run'})",
                      fontsize=10)
         ax.set_xlabel("particles")
         ax.grid(True, which="both", alpha=0.3)
@@ -92,8 +96,9 @@ def scaling_md(data, sa, out):
          f"`speed_accuracy.json`.", "",
          "The machine is shared with other jobs: wall times are inflated and noisy; the CPU "
          "times (`time.process_time` of the child) are the ones the fits use for the blocks. "
-         "Small sizes are medians of 3 runs; large sizes are single runs.", "",
-         "Command: `python3 -m verification.scaling` (default `--max 1e6 --timeout 150` CPU s per case).", "",
+         "Sizes under 2e5 are medians of `--repeat` runs; larger sizes are single runs.", "",
+         "Command: `" + (data.get("command") or "python3 -m verification.scaling") +
+         "` (default `--max 1e6 --timeout 150` CPU s per case, `--repeat 3`).", "",
          "## Stage times and peak memory", "",
          "| scene | solver | N | mesh | assemble | solve | post | total (CPU s) | wall s | "
          "peak MB | iterations | status |", "|" + "---|" * 12]
@@ -326,17 +331,22 @@ def compare_md(rev, out, sc, sa, ex):
                 prev[(r["scene"], solver, r["n"])] = r
         L += ["## Scaling", "",
               "`direct` now orders with MMD_AT_PLUS_A by default: compared with the old "
-              "`direct_mmd` rows (the old `direct` rows used COLAMD).", "",
+              "`direct_mmd` rows where they exist, else with the old `direct` rows (COLAMD, "
+              "then the default). The old rows are the seed law (then the default), the new "
+              "ones the consistent law.", "",
               "| scene | solver | N old / new | CPU total old → new | ratio | peak MB old → new "
               "| iterations old → new |", "|---|---|---|---|---|---|---|"]
         for r in sc["rows"]:
             o = prev.get((r["scene"], r["solver"], r["n"]))
+            note = ""
+            if o is None and r["solver"] == "direct":     # no old MMD row: the old default
+                o, note = prev.get((r["scene"], "direct_colamd", r["n"])), " (old: COLAMD)"
             if o is None or r.get("status") != "ok":
                 continue
             t, to = r["times"], o["times"]
             new, was = t.get("cpu_total", t["total"]), to.get("cpu_total", to["total"])
             q = _ratio(new, was)
-            L.append(f"| {r['scene']} | {r['solver']} | {o.get('particles')} / "
+            L.append(f"| {r['scene']} | {r['solver']}{note} | {o.get('particles')} / "
                      f"{r.get('particles')} | {_fmt(was, '.3g')} → {_fmt(new, '.3g')} | "
                      f"{_fmt(q, '.2f')}{flag_cpu(q)} | {o['peak_bytes'] / 2**20:.0f} → "
                      f"{r['peak_bytes'] / 2**20:.0f} | {_fmt(o.get('iterations'))} → "

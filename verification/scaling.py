@@ -122,7 +122,9 @@ def run_girkmann(n: int, solver: str, options: dict):
     mem = {"start": _maxrss_bytes()}
     js = girkmann_junction_size(n)
     c0 = time.process_time()
-    r = run(junction_size=js, ring_size=js, solver=solver, **options)
+    # the answer alone, as in the blocks: no extrapolated estimate of Q and M (its two
+    # companion solves on coarser meshes would add 20-90 % and their own solver failures)
+    r = run(junction_size=js, ring_size=js, solver=solver, section_error="none", **options)
     t = {k: r["times"][k] for k in STAGES}
     t["cpu_total"] = time.process_time() - c0
     mem["post"] = _maxrss_bytes()
@@ -247,16 +249,16 @@ def analyse(rows):
                                    f"than the direct solve {r['times'][key + 'solve']:.2f} s "
                                    f"at N = {n} ({'CPU' if key else 'wall'} time)")
         # crossover on matching targets (same mesh in both solvers)
-        tk = "cpu_total" if scene != "girkmann" else "total"
-        dd = {r["n"]: r["times"][tk] for r in ok if r["scene"] == scene
-              and r["solver"] == "direct"}
-        aa = {r["n"]: r["times"][tk] for r in ok if r["scene"] == scene
-              and r["solver"] == "amg"}
+        # CPU totals (every row has them; the Girkmann rows' stages are wall times)
+        dd = {r["n"]: r["times"].get("cpu_total", r["times"]["total"]) for r in ok
+              if r["scene"] == scene and r["solver"] == "direct"}
+        aa = {r["n"]: r["times"].get("cpu_total", r["times"]["total"]) for r in ok
+              if r["scene"] == scene and r["solver"] == "amg"}
         cross[scene] = crossover(dd, aa)
     return fits, defects, cross
 
 
-def write_outputs(rows, fits, defects, cross, out: Path):
+def write_outputs(rows, fits, defects, cross, out: Path, command=None):
     out.mkdir(parents=True, exist_ok=True)
     cols = ["scene", "solver", "n", "particles", "dofs", "status", "mesh", "assemble", "solve",
             "post", "total", "cpu_mesh", "cpu_assemble", "cpu_solve", "cpu_post", "cpu_total",
@@ -283,7 +285,7 @@ def write_outputs(rows, fits, defects, cross, out: Path):
                         "" if f["exponent"] is None else f"{f['exponent']:.3f}",
                         f["n_min"], f["n_max"]])
     with open(out / "scaling.json", "w") as fh:
-        json.dump(dict(rows=rows, fits=fits, defects=defects, crossover=cross,
+        json.dump(dict(rows=rows, fits=fits, defects=defects, crossover=cross, command=command,
                        date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                        cpus=os.cpu_count(), load=os.getloadavg()), fh, indent=1, default=str)
 
@@ -304,7 +306,15 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--append", action="store_true",
                     help="merge into the existing scaling.json (same scene/solver/N replaced)")
+    ap.add_argument("--reanalyse", action="store_true",
+                    help="no runs: recompute the fits, defects and crossovers of scaling.json")
     args = ap.parse_args(argv)
+    if args.reanalyse:
+        data = json.loads((args.out / "scaling.json").read_text())
+        fits, defects, cross = analyse(data["rows"])
+        write_outputs(data["rows"], fits, defects, cross, args.out, data.get("command"))
+        print("amg overtakes direct:", json.dumps(cross))
+        return 0
     if args.child:
         print(json.dumps(child(json.loads(args.child)), default=float))
         return 0
@@ -354,7 +364,12 @@ def main(argv=None) -> int:
         new_keys = {(r["scene"], r["solver"], r["n"]) for r in rows}
         rows = [r for r in old if (r["scene"], r["solver"], r["n"]) not in new_keys] + rows
     fits, defects, cross = analyse(rows)
-    write_outputs(rows, fits, defects, cross, args.out)
+    command = "python3 -m verification.scaling " + " ".join(argv if argv is not None
+                                                           else sys.argv[1:])
+    if args.append and (args.out / "scaling.json").exists():
+        before = json.loads((args.out / "scaling.json").read_text()).get("command")
+        command = f"{before}; then {command}" if before else command
+    write_outputs(rows, fits, defects, cross, args.out, command.strip())
     print("\ngrowth exponents (fit over N >= 1e4):")
     for f in fits:
         if f["exponent"] is not None:

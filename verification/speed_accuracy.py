@@ -42,7 +42,7 @@ import time
 from pathlib import Path
 
 from verification.common import RESULTS
-TARGETS = (0.01, 0.003, 0.001)
+TARGETS = (0.01, 0.003, 0.001, 0.0003)
 REPEAT_BELOW = 2.0      # CPU s: runs cheaper than this are repeated (medians kept)
 REPEAT = 3
 
@@ -63,10 +63,12 @@ def _timed(fn, **kw):
             return r, err, statistics.median(cpus), statistics.median(walls)
 
 
-def lame_cases(quick=False):
+def lame_cases(quick=False, hmin=0.0025):
     hs = (0.08, 0.04, 0.02, 0.01) if quick else (0.08, 0.04, 0.02, 0.01, 0.005)
     for mesh in ("lattice", "random", "graded"):
         for h in hs + ((0.0025,) if mesh == "lattice" and not quick else ()):
+            if h < hmin:
+                continue
             yield dict(family=f"lame/{mesh}/direct", mesh=mesh, h=h, solver="direct")
     for mesh in ("lattice", "random"):
         for tol in (1e-3, 1e-4, 1e-6, 1e-8, 1e-10):
@@ -127,6 +129,15 @@ def run_girkmann(case):
     return row
 
 
+def _isolated(fn, case):
+    """``fn(case)`` in a forked child process: repeated pipelines in one process keep memory
+    (about 5 kB per particle and Girkmann run), so each setting starts from a clean process
+    and its CPU time is its own."""
+    import multiprocessing
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        return pool.apply(fn, (case,))
+
+
 def pareto(rows):
     ok = [r for r in rows if r.get("error") is not None]
     for r in ok:
@@ -177,11 +188,22 @@ def _setting(r):
         f"{k}={v}" for k, v in r.items() if k not in skip)
 
 
+def _front(rows, key):
+    """The runs no other run beats in both CPU time and ``key``, by increasing CPU time."""
+    best, out = math.inf, []
+    for r in sorted(rows, key=lambda r: (r["cpu"], r[key])):
+        if r[key] < best:
+            best = r[key]
+            out.append(r)
+    return out
+
+
 def plot(rows, out: Path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 3, figsize=(17, 5.2))
+    from matplotlib.ticker import NullFormatter
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5.6))
     panels = (("lame", "error", "Lame: max |u_r error| / u_r(a)"),
               ("lame", "stress_error", "Lame: inner hoop stress error (layer mean)"),
               ("girkmann", "error", "Girkmann: max(|dQ|/Q, |dM|/|M|)"))
@@ -191,11 +213,19 @@ def plot(rows, out: Path):
             rs = sorted((r for r in rows if r["family"] == f and r.get(key) is not None),
                         key=lambda r: r["cpu"])
             if rs:
-                ax.loglog([r["cpu"] for r in rs], [max(r[key], 1e-7) for r in rs], "o-",
-                          label=f.split("/", 1)[1], ms=4)
+                style = "s" if "recipe" in f else "o-"    # recipes: separate meshes
+                ax.loglog([r["cpu"] for r in rs], [max(r[key], 1e-7) for r in rs], style,
+                          label=f.split("/", 1)[1], ms=5 if "recipe" in f else 4)
+        front = _front([r for r in rows if r["problem"] == problem and r.get(key) is not None],
+                       key)
+        if front:
+            ax.step([r["cpu"] for r in front], [max(r[key], 1e-7) for r in front], "-",
+                    where="post", color="black", lw=2.2, alpha=0.35, label="Pareto front",
+                    zorder=0)
         for t in TARGETS:
             ax.axhline(t, color="grey", lw=0.6, ls=":")
         ax.set_xlabel("CPU time (s)")
+        ax.xaxis.set_minor_formatter(NullFormatter())     # no crowded minor tick labels
         ax.set_title(title, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
@@ -233,6 +263,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer, coarser runs")
     ap.add_argument("--only", choices=("lame", "girkmann"))
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--lame-hmin", type=float, default=0.0025,
+                    help="finest Lame spacing (default 0.0025: the 32 000-particle lattice)")
     ap.add_argument("--repeat", type=int, default=REPEAT,
                     help=f"runs of a setting under {REPEAT_BELOW} CPU s (median kept)")
     ap.add_argument("--replot", action="store_true",
@@ -243,14 +275,17 @@ def main(argv=None) -> int:
     rows = []
     jobs = []
     if args.only in (None, "lame"):
-        jobs += [(run_lame, c) for c in lame_cases(args.quick)]
+        jobs += [(run_lame, c) for c in lame_cases(args.quick, args.lame_hmin)]
     if args.only in (None, "girkmann"):
         jobs += [(run_girkmann, c) for c in girkmann_cases(args.quick)]
+    import dem_static.gallery.girkmann  # noqa: F401  (imported once, before the forks:
+    import dem_static.solvers  # noqa: F401   a child's CPU time is then the run alone)
+    import verification.lame  # noqa: F401
     if args.replot:
         rows = json.loads((args.out / "speed_accuracy.json").read_text())["rows"]
         jobs = []
     for fn, case in jobs:
-        row = fn(case)
+        row = _isolated(fn, case)
         rows.append(row)
         msg = row["error_message"] or ""
         print(f"{row['family']:<34}{row.get('particles', ''):>8} err {row.get('error', float('nan')):.2e} "
