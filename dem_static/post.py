@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshing.ragged import cross
+from meshing.ragged import centroids, cross
 
 from .forces import contact_forces
 
@@ -34,6 +34,9 @@ class LinkForces:
     pressure: np.ndarray | None = None          # consistent law: (N,) p_A = lambda tr_A
     wall_faces: np.ndarray | None = None        # the wall faces of the problem
     wall_force: np.ndarray | None = None        # (W, 2) their spring reactions
+    hoop: np.ndarray | None = None              # axisymmetric: (N,) radial hoop force of
+                                                # every cell, -sigma_tt A (eq. 20; with the
+                                                # consistent law the 2 mu part + -p_A A)
 
 
 def link_forces(problem, solution, forces=None) -> LinkForces:
@@ -46,8 +49,11 @@ def link_forces(problem, solution, forces=None) -> LinkForces:
         from .laws.consistent import pairwise_volumetric_force
         F = F + pairwise_volumetric_force(m, m.lam * cf.eps_v)
     t = np.stack([-m.n[:, 1], m.n[:, 0]], axis=1)
+    hoop = None
+    if m.axisymmetric:          # the consistent law's volumetric hoop force is in W_vol
+        hoop = cf.hoop_force - (m.lam * cf.eps_v * m.A if m.volumetric == "consistent" else 0.0)
     return LinkForces(F, np.sum(F * m.n, 1), np.sum(F * t, 1), cf.link_moment, spring,
-                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces, cf.wall_force)
+                      cf.volumetric_fint, m.lam * cf.eps_v, cf.wall_faces, cf.wall_force, hoop)
 
 
 def particle_stress(problem, solution, forces=None) -> np.ndarray:
@@ -124,11 +130,13 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     forces : LinkForces, optional
         :func:`link_forces` of this solution, when the caller has it already.
 
-    With the consistent volumetric law in plane modes the volumetric forces are not pairwise:
-    the resultant is then the force of the rest on the whole chosen part (the springs and
-    flexion of the cut links, plus minus the sum of the volumetric internal forces of every
-    particle of the part, found by a flood fill of the links not cut), which balances the
-    loads on that part exactly. ``exact`` is False where the cut does not separate the body
+    With the consistent volumetric law the volumetric forces are not pairwise: the resultant
+    is then the force of the rest on the whole chosen part (the springs and flexion of the cut
+    links, plus minus the sum of the volumetric internal forces of every particle of the
+    part, found by a flood fill of the links not cut), which balances the loads on that part
+    exactly. In axisymmetric mode that sum holds the volumetric hoop force -p_A A_A e_r of
+    every cell of the part (at its centroid), a body force of the part like the 2 mu hoop
+    term, which is added back. ``exact`` is False where the cut does not separate the body
     (the pairwise link sum is then reported).
 
     A polyline cut that ends on a loaded or supported edge: the link resultant is that of the
@@ -137,14 +145,15 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     (a first-order error: the plane-strain Lamé cut x = 1.5 had Q off by up to 1.9 % of p times
     its length, exactly the roller reaction beyond the line). The share of every boundary
     face (applied traction, or wall reaction) that lies across the line from its cell's part
-    is moved to the other side (:func:`_split_faces`; the load taken as uniform along the
-    face), and so is the share of the volume loads (body
-    and point forces) of every cell the line splits (:func:`_split_cells`, by
-    area): ``edge`` holds the force moved. Plane modes only: in axisymmetric mode the hoop
-    and volumetric forces of the split cells would be needed as well (on a lattice whose
-    rows end off the line, the pressure share on the bore and the hoop share of the strip
-    cancel; moving the face share alone made the exact Q = 0 of the Lamé section wrong), so
-    those cuts keep the whole-cell resultant (``edge`` None).
+    is moved to the other side (:func:`_split_faces`; the load taken as uniform per unit of
+    S: by length, in axisymmetric mode by int r ds), and so is the share of the volume forces
+    of every cell the line splits (:func:`_split_cells`): the body and point forces (by area,
+    axisymmetric: by int r dA) and, in axisymmetric mode, the hoop force -sigma_tt A e_r (by
+    area), which makes the equilibrium of the part r-weighted (div(r sigma) - sigma_tt e_r +
+    r b = 0): without it a cut r = const misses the hoop share of its strip of split cells,
+    and a cut z = const ending on a pressured bore keeps the bore's share while the strip's
+    hoop share, which balances it, is missed. ``edge`` holds the force moved (None where the
+    cut does not separate the body), ``edge_moment`` its moment about ``point``.
     """
     m = problem.model
     cut = np.asarray(cut)
@@ -161,7 +170,7 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
     point = np.asarray(point, float)
     sign = np.where(side, 1.0, -1.0)
     part = None
-    if lf.volumetric_fint is not None and not m.axisymmetric:
+    if lf.volumetric_fint is not None:
         part = _part(m, links, side)
     F = (lf.force if part is None else lf.spring)[links] * sign[:, None]
     arm = m.c[links] - point
@@ -177,12 +186,17 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
         pw = (lf.pressure[m.face_cell[w]] * m.face_S[w])[:, None] * m.face_n[w]
         force = force - pw.sum(axis=0)
         moment -= float(np.sum(cross(m.face_c[w] - point, pw)))
+        if m.axisymmetric:      # W_vol holds the volumetric hoop force -p_A A_A e_r of every
+            pa = (lf.pressure * m.A)[part]          # cell (at its centroid): a body force of
+            force[0] += pa.sum()                    # the part, not a force across the cut
+            zc = centroids(m.cell_offsets, m.cell_vertices)[part, 1]
+            moment -= float(np.sum((zc - point[1]) * pa))
     edge, edge_m = None, 0.0
-    if cut.ndim == 2 and len(links) and not m.axisymmetric:
+    if cut.ndim == 2 and len(links):
         chosen = part if part is not None else _part(m, links, side)
         if chosen is not None:
             dF, dM = _split_faces(problem, lf, cut.astype(float), chosen, point)
-            cF, cM = _split_cells(problem, cut.astype(float), chosen, point)
+            cF, cM = _split_cells(problem, lf, cut.astype(float), chosen, point)
             edge, edge_m = dF + cF, dM + cM
             force, moment = force + edge, moment + edge_m
     tangent = np.array([-normal[1], normal[0]])
@@ -211,10 +225,12 @@ def _split_faces(problem, lf, polyline, part, point):
     the straight polyline: for every boundary face that a polyline segment crosses, the
     share of its load on the far side of the line from its cell (a cell of the part: the
     right side; any other cell: the left) is added (part cell) or taken off (other cell),
-    applied at that share's centroid, by length (plane modes)."""
+    applied at that share's centroid. The load is taken as uniform per unit of S: by length
+    in plane modes, by int r ds (centroid r-weighted) in axisymmetric mode."""
     m = problem.model
     load = boundary_loads(problem, lf)
-    L = m.face_S / m.thickness
+    w = m.face_c[:, 0] if m.axisymmetric else np.full(m.n_faces, m.thickness)
+    L = np.divide(m.face_S, w, out=np.zeros(m.n_faces), where=w > 0)
     tau = np.stack([-m.face_n[:, 1], m.face_n[:, 0]], axis=1)
     fa = m.face_c - 0.5 * L[:, None] * tau
     fb = m.face_c + 0.5 * L[:, None] * tau
@@ -242,13 +258,26 @@ def _split_faces(problem, lf, polyline, part, point):
         far_from_a = left_is_a != mine[f]                    # far share on [0, t] (at a)
         p0 = np.where(far_from_a[:, None], fa[f], x)
         p1 = np.where(far_from_a[:, None], x, fb[f])
-        share = np.hypot(*(p1 - p0).T) / L[f]
+        share, mid = _segment_share(p0, p1, fa[f], fb[f], m.axisymmetric)
         sign = np.where(mine[f], 1.0, -1.0)
         F = (sign * share)[:, None] * load[f]
-        mid = 0.5 * (p0 + p1)
         dF += F.sum(axis=0)
         dM += float(np.sum(cross(mid - point, F)))
     return dF, dM
+
+
+def _segment_share(p0, p1, fa, fb, axisymmetric):
+    """Share of the face fa -> fb that the piece p0 -> p1 of it holds (by length, or by
+    int r ds in axisymmetric mode), and the piece's centroid (r-weighted there)."""
+    length = np.hypot(*(p1 - p0).T)
+    if not axisymmetric:
+        return length / np.hypot(*(fb - fa).T), 0.5 * (p0 + p1)
+    r0, r1 = p0[:, 0], p1[:, 0]
+    wr = length * (r0 + r1)                          # 2 int r ds over p0 -> p1
+    share = wr / (np.hypot(*(fb - fa).T) * (fa[:, 0] + fb[:, 0]))
+    den = np.where(r0 + r1 > 0, 3.0 * (r0 + r1), 1.0)
+    mid = (p0 * (2 * r0 + r1)[:, None] + p1 * (r0 + 2 * r1)[:, None]) / den[:, None]
+    return share, np.where((r0 + r1 > 0)[:, None], mid, 0.5 * (p0 + p1))
 
 
 def _part(m, links, side):
@@ -271,7 +300,9 @@ def _part(m, links, side):
 
 
 def _crossing_links(m, polyline):
-    """Links whose centre segment crosses the polyline; side: i on the polyline's left."""
+    """Links whose centre segment crosses the polyline; side: i on the polyline's left. A
+    seed on the line counts as on its right (a lattice row on the line: its links to both
+    sides would otherwise cross nothing and join the two parts)."""
     xi, xj = m.x[m.link_i], m.x[m.link_j]
     a, b = polyline[:-1], polyline[1:]                        # (P-1, 2) segments
 
@@ -284,7 +315,7 @@ def _crossing_links(m, polyline):
     sj = orient(A, Bp, xj[:, None])
     s1 = orient(xi[:, None], xj[:, None], A)
     s2 = orient(xi[:, None], xj[:, None], Bp)
-    hit = (si * sj < 0) & (s1 * s2 <= 0)
+    hit = ((si > 0) != (sj > 0)) & (s1 * s2 <= 0)   # a seed on the line: the right side
     links, seg = np.nonzero(hit)
     links, first = np.unique(links, return_index=True)        # a link counts once
     side = si[links, seg[first]] > 0
@@ -293,19 +324,50 @@ def _crossing_links(m, polyline):
     return links, side, normal
 
 
-def _split_cells(problem, polyline, part, point):
-    """(force (2,), moment): the volume loads (body and point forces: the particle loads less
-    the tractions) of the cells a polyline segment splits, in the share of each cell's area
-    on the far side of the line from its part (the right side for a part cell, the left for
-    any other), added for a part cell and taken off otherwise, at that share's centroid.
-    Plane modes; cells taken as convex (one exit, one entry)."""
+def _split_cells(problem, lf, polyline, part, point):
+    """(force (2,), moment): the volume forces of the cells a polyline segment splits, in the
+    share of each cell on the far side of the line from its part (the right side for a part
+    cell, the left for any other), added for a part cell and taken off otherwise, at that
+    share's centroid. Volume forces: the body and point forces (the particle loads less the
+    tractions; share by area, in axisymmetric mode by int r dA with the r-weighted
+    centroid) and, in axisymmetric mode, the hoop force -sigma_tt A e_r of the cell (by
+    area, at the area centroid). Cells taken as convex (one exit, one entry)."""
     m = problem.model
     N = m.n_particles
     traction = problem.traction_forces()
     vol = problem.loads.reshape(N, -1)[:, :2].copy()
     np.subtract.at(vol, m.face_cell, traction)
-    if not np.any(np.abs(vol) > 1e-12 * max(1.0, np.abs(traction).max(initial=0.0))):
+    scale = max(1.0, np.abs(traction).max(initial=0.0))
+    if not np.any(np.abs(vol) > 1e-12 * scale):
+        vol = None
+    hoop = lf.hoop if m.axisymmetric and lf.hoop is not None and np.any(lf.hoop) else None
+    if vol is None and hoop is None:
         return np.zeros(2), 0.0
+    dF, dM = np.zeros(2), 0.0
+    for cc, sign, piece in _far_pieces(m, polyline, part):
+        area, first, second = piece          # int dA, int x dA, int (r^2, r z) dA
+        if vol is not None:
+            if m.axisymmetric:
+                w, cen = first[:, 0] / m.weight_area[cc], second / first[:, :1]
+            else:
+                w, cen = area / m.A[cc], first / area[:, None]
+            F = (sign * w)[:, None] * vol[cc]
+            dF += F.sum(0)
+            dM += float(np.sum(cross(cen - point, F)))
+        if hoop is not None:
+            F = np.column_stack([sign * area / m.A[cc] * hoop[cc], np.zeros(len(cc))])
+            dF += F.sum(0)
+            dM += float(np.sum(cross(first / area[:, None] - point, F)))
+    return dF, dM
+
+
+def _far_pieces(m, polyline, part):
+    """For every polyline segment: the cells it splits (not split by an earlier segment),
+    +1 for a part cell and -1 for another, and the area moments of the piece of each on the
+    far side of the line from its part (the right side for a part cell, the left for any
+    other): (area (k,), int x dA (k, 2), [int x^2 dA, int x y dA] (k, 2)). Cells taken as
+    convex (one exit, one entry)."""
+    N = m.n_particles
     in_part = np.zeros(N, bool)
     in_part[part] = True
     off, verts = m.cell_offsets, m.cell_vertices
@@ -313,7 +375,6 @@ def _split_cells(problem, polyline, part, point):
     nxt = np.arange(len(verts)) + 1
     nxt[off[1:] - 1] = off[:-1]
     q = verts[nxt]
-    dF, dM = np.zeros(2), 0.0
     done = np.zeros(N, bool)
     for a, b in zip(polyline[:-1], polyline[1:]):            # polyline segments: a few
         d = b - a
@@ -331,9 +392,9 @@ def _split_cells(problem, polyline, part, point):
         done |= cut
         far = np.where(in_part, 1.0, -1.0)[cell] * dist < 0      # right of a part cell's line
         far_q = far[nxt]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):   # used where the edge crosses
             t = dist / (dist - dist[nxt])
-        x = verts + t[:, None] * (q - verts)                      # where an edge crosses
+            x = verts + t[:, None] * (q - verts)
         use = cut[cell]
         keep = use & (far | far_q)             # the far piece: far edges, far halves, ...
         sa = np.where(far[:, None], verts, x)[keep]
@@ -349,11 +410,13 @@ def _split_cells(problem, polyline, part, point):
         c_ = np.concatenate([c_, cc])
         cr = cross(sa, sb)
         area = np.bincount(c_, cr, N)[cc] / 2.0
-        cen = np.stack([np.bincount(c_, cr * (sa[:, k] + sb[:, k]), N)[cc] for k in (0, 1)],
-                       1) / 6.0
+        first = np.stack([np.bincount(c_, cr * (sa[:, k] + sb[:, k]), N)[cc]
+                          for k in (0, 1)], 1) / 6.0
+        xa, ya, xb, yb = sa[:, 0], sa[:, 1], sb[:, 0], sb[:, 1]
+        second = np.stack([np.bincount(c_, cr * (xa * xa + xa * xb + xb * xb), N)[cc] / 12.0,
+                           np.bincount(c_, cr * (2 * xa * ya + xa * yb + xb * ya + 2 * xb * yb),
+                                       N)[cc] / 24.0], 1)
         ok = np.abs(area) > 0
-        cc, area, cen = cc[ok], area[ok], cen[ok] / area[ok, None]
-        F = (np.where(in_part[cc], 1.0, -1.0) * np.abs(area) / m.A[cc])[:, None] * vol[cc]
-        dF += F.sum(0)
-        dM += float(np.sum(cross(cen - point, F)))
-    return dF, dM
+        sgn = np.sign(area[ok])                # CCW pieces: +1 (a guard)
+        yield (cc[ok], np.where(in_part[cc[ok]], 1.0, -1.0),
+               (area[ok] * sgn, first[ok] * sgn[:, None], second[ok] * sgn[:, None]))

@@ -143,3 +143,14 @@ def test_cut_through_cells_under_a_body_force_takes_their_split_share(y):
     assert res.force[1] == pytest.approx(b * t * (1.0 - y), rel=1e-9)
     assert abs(res.force[1] - res.edge[1] - whole) < 1e-9 * whole
     assert abs(res.moment) < 1e-9 * b * t
+
+
+def test_cut_through_a_column_of_seeds_counts_them_on_its_right():
+    """A cut along a lattice column (seeds on the line) counts those seeds on its right, so
+    the links from them to the left cross it; before, links with an end on the line crossed
+    nothing and the sum missed them."""
+    p, s, sigma = tension_bar()
+    x0 = float(np.median(p.model.x[:, 0][np.abs(p.model.x[:, 0] - 0.55) < 0.01]))
+    r = section_resultants(p, s, np.array([[x0, -0.1], [x0, 1.1]]), point=(x0, 0.5))
+    assert len(r.links) == 10
+    assert r.N == pytest.approx(sigma * 1.0 * 0.5, rel=1e-12)

@@ -329,11 +329,12 @@ def apply_conditions(problem, spec: SceneSpec) -> None:
 
 def section_results(problem, sol, spec, forces=None) -> dict:
     """The resultants of every section of the scene (per radian and per unit length in
-    axisymmetric mode). A polyline section in a plane mode reports ``split_share``, the
-    load share of the boundary faces and cells its line splits, included in N, Q, M
-    (:func:`~dem_static.post.section_resultants`); in axisymmetric mode ``whole_cells``:
-    the resultant is that of the part made of whole cells, first-order off the straight
-    line where it ends on a loaded or supported edge."""
+    axisymmetric mode). A polyline section reports ``split_share``, the share of the loads
+    (and, in axisymmetric mode, of the hoop forces) of the boundary faces and cells its line
+    splits, included in N, Q, M (:func:`~dem_static.post.section_resultants`); where the
+    cut does not separate the body (no part to move the share to) it reports
+    ``whole_cells`` instead: the link sum, first-order off the straight line where it ends
+    on a loaded or supported edge."""
     out = {}
     m = problem.model
     lf = link_forces(problem, sol, forces)
@@ -356,8 +357,8 @@ def section_results(problem, sol, spec, forces=None) -> dict:
                     normal=res.normal.tolist(), links=int(len(res.links)))
         if "polyline" in s and res.edge is not None:   # the split faces' and cells' share
             item["split_share"] = dict(force=res.edge.tolist(), moment=res.edge_moment)
-        elif "polyline" in s and spec.mode == "axisymmetric":
-            item["whole_cells"] = True    # not on the straight line near a loaded edge
+        elif "polyline" in s:
+            item["whole_cells"] = True    # the cut does not separate the body: no share
         if spec.mode == "axisymmetric":           # per radian -> per unit length at r(point)
             r = float(s["point"][0])
             if r > 0:
