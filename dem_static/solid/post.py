@@ -53,6 +53,8 @@ class Resultant3D:
     force: np.ndarray
     moment: np.ndarray
     links: np.ndarray
+    edge: np.ndarray | None = None      # the split boundary faces' load share (included)
+    edge_moment: np.ndarray | None = None
 
 
 def section_resultant(problem, solution, point, normal):
@@ -65,23 +67,104 @@ def section_resultant(problem, solution, point, normal):
     part, minus the volumetric pressure p_A S n of the part's wall faces. It balances the loads
     on the part exactly (statically exact), as in 2D (:func:`dem_static.post.section_resultants`).
     The sum is computed locally (:func:`_volumetric_on_part`), so its round-off does not grow
-    with the size of the part.
+    with the size of the part. A seed on the plane belongs to the front.
+
+    The part is made of whole cells, whose boundary faces end up to a cell size either side
+    of the plane: the share of the load (applied traction, or wall reaction) of every
+    boundary face the plane splits that lies across the plane from its cell is moved to the
+    other side, at that share's centroid (:func:`_split_faces`, the load taken as uniform
+    over the face; ``edge`` and ``edge_moment``). Not done: the body and point forces of the
+    cells the plane splits (the 2D resultants move them; here they count with whole cells).
     """
     m = problem.model
     p = np.asarray(point, float)
     nrm = np.asarray(normal, float) / np.linalg.norm(normal)
     si = (m.x[m.link_i] - p) @ nrm
     sj = (m.x[m.link_j] - p) @ nrm
-    cross = np.flatnonzero(si * sj < 0)
+    cross = np.flatnonzero((si < 0) != (sj < 0))
     sign = np.where(si[cross] < 0, 1.0, -1.0)       # force on the back side from the front
     cf = contact_forces(problem, solution.vector)
     F = cf.link_force[cross] * sign[:, None]
     M = np.cross(m.c[cross] - p, F).sum(0) + (cf.link_moment[cross] * sign[:, None]).sum(0)
     F = F.sum(0)
+    back = (m.x - p) @ nrm < 0
     if cf.volumetric_fint is not None:
-        vf, vm = _volumetric_on_part(m, cf.pressure, (m.x - p) @ nrm < 0, p)
+        vf, vm = _volumetric_on_part(m, cf.pressure, back, p)
         F, M = F - vf, M - vm
-    return Resultant3D(F, M, cross)
+    eF, eM = _split_faces(problem, cf, p, nrm, back)
+    return Resultant3D(F + eF, M + eM, cross, eF, eM)
+
+
+def boundary_loads(problem, cf) -> np.ndarray:
+    """(F, 3) the load on its cell through every boundary face: the applied traction, and on
+    walls the reaction (with the consistent law plus the pressure p_A S n it passes on)."""
+    m = problem.model
+    load = np.array(problem.traction_forces(), float)
+    w = cf.wall_faces
+    if len(w):
+        np.add.at(load, w, cf.wall_force)
+        if cf.pressure is not None:
+            np.add.at(load, w, (cf.pressure[m.face_cell[w]] * m.face_S[w])[:, None]
+                      * m.face_n[w])
+    return load
+
+
+def _split_faces(problem, cf, point, normal, back):
+    """(force (3,), moment (3,)) to add to the back part's resultant so that it is the
+    resultant across the plane: for every loaded boundary face the plane splits, the share
+    (by area) of its load on the far side of the plane from its cell (the front for a back
+    cell, the back for a front cell), added for a back cell and taken off for a front cell,
+    at that share's centroid. Faces taken as convex polygons."""
+    m = problem.model
+    tess = m.tessellation
+    load = boundary_loads(problem, cf)
+    zero = np.zeros(3)
+    faces = np.flatnonzero(np.any(load != 0, axis=1))
+    if tess is None or not len(faces):
+        return zero, zero.copy()
+    off = np.asarray(tess.poly_offsets)
+    P = np.asarray(tess.poly_points, float)
+    poly = m.n_links + faces
+    cnt = off[poly + 1] - off[poly]
+    face = np.repeat(np.arange(len(faces)), cnt)              # local face of every vertex
+    local = np.arange(len(face)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    a = np.repeat(off[poly], cnt) + local
+    b = a - local + (local + 1) % np.repeat(cnt, cnt)          # the next vertex of the face
+    s = np.where(back[m.face_cell[faces]], 1.0, -1.0)          # far: s d > 0
+    da, db = (P[a] - point) @ normal, (P[b] - point) @ normal
+    fa, fb = s[face] * da > 0, s[face] * db > 0
+    split = np.zeros(len(faces), bool)
+    np.logical_or.at(split, face, fa != fb)
+    keep_f = np.flatnonzero(split)
+    if not len(keep_f):
+        return zero, zero.copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = da / (da - db)
+        x = P[a] + t[:, None] * (P[b] - P[a])                 # where an edge crosses
+    use = split[face]
+    keep = use & (fa | fb)                     # the far piece: far edges, far halves, ...
+    sa = np.where(fa[:, None], P[a], x)[keep]
+    sb = np.where(fb[:, None], P[b], x)[keep]
+    f_ = face[keep]
+    exit_, entry = use & fa & ~fb, use & ~fa & fb
+    x_out, x_in = np.zeros((len(faces), 3)), np.zeros((len(faces), 3))
+    x_out[face[exit_]] = x[exit_]
+    x_in[face[entry]] = x[entry]
+    sa = np.concatenate([sa, x_out[keep_f]])   # ... and the chord from exit to entry
+    sb = np.concatenate([sb, x_in[keep_f]])
+    f_ = np.concatenate([f_, keep_f])
+    o = m.face_c[faces][f_]                    # fan from the face centroid (in its plane)
+    tri = 0.5 * np.cross(sa - o, sb - o)
+    ar = np.sum(tri * m.face_n[faces][f_], axis=1)            # signed areas along n_f
+    k = len(faces)
+    area = np.bincount(f_, ar, k)[keep_f]
+    cen = np.stack([np.bincount(f_, ar * (o + sa + sb)[:, c] / 3.0, k)[keep_f]
+                    for c in range(3)], 1)
+    ok = np.abs(area) > 0
+    keep_f, area, cen = keep_f[ok], area[ok], cen[ok] / area[ok, None]
+    share = np.abs(area) / m.face_S[faces[keep_f]]
+    F = (s[keep_f] * share)[:, None] * load[faces[keep_f]]
+    return F.sum(0), np.cross(cen - point, F).sum(0)
 
 
 def _volumetric_on_part(m, pressure, part, point):
