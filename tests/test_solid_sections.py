@@ -51,3 +51,27 @@ def test_plane_through_a_layer_of_seeds_counts_them_in_front():
     res = section_resultant(r.problem, r.solution, [0.5, 0.5, z], [0, 0, 1])
     assert len(res.links) == 16
     assert res.force[2] == pytest.approx(TAU * (2 - z), rel=1e-9)
+
+
+@pytest.mark.parametrize("kind,z", [("random", 1.1), ("bcc", 1.0), ("cubic", 1.1)])
+def test_plane_through_cells_under_a_body_force_takes_their_split_share(kind, z):
+    """A column under a body force b (work-equivalent, moment = true), fixed at its base: the
+    cut z on the part below from the part above carries the load above the plane, b (2 - z),
+    and its moment, to round-off. With whole cells: 1.7 % (random), 3.6 % (bcc), 11 %
+    (cubic) off."""
+    b = np.array([300.0, 0.0, -1000.0])
+    sd = {"type": kind, "h": 0.25} | ({"lloyd": 5} if kind == "random" else {})
+    scene = {"mode": "3d", "materials": {"steel": {"E": 1e9, "nu": 0.3}},
+             "box": {"lo": [0, 0, 0], "hi": [1, 1, 2], "region": "steel", "seeding": sd},
+             "bcs": [{"tag": "zmin", "type": "prescribe"}],
+             "body_forces": [{"region": "steel", "b": b.tolist(), "moment": True}]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = run_scene(scene, write=False)
+    res = section_resultant(r.problem, r.solution, [0.5, 0.5, z], [0, 0, 1])
+    F = b * (2 - z)
+    M = np.array([0.0, 0.5 * (2 - z) * F[0], 0.0])
+    scale = np.abs(F).max()
+    assert np.abs(res.force - F).max() < 1e-10 * scale
+    assert np.abs(res.moment - M).max() < 1e-10 * scale
+    assert np.abs(res.force - res.edge - F).max() > 1e-2 * scale

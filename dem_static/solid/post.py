@@ -73,8 +73,9 @@ def section_resultant(problem, solution, point, normal):
     of the plane: the share of the load (applied traction, or wall reaction) of every
     boundary face the plane splits that lies across the plane from its cell is moved to the
     other side, at that share's centroid (:func:`_split_faces`, the load taken as uniform
-    over the face; ``edge`` and ``edge_moment``). Not done: the body and point forces of the
-    cells the plane splits (the 2D resultants move them; here they count with whole cells).
+    over the face), and so is the share of the volume loads (body and point forces: the
+    particle loads less the tractions) of every cell the plane splits, by volume
+    (:func:`_split_cells`); ``edge`` and ``edge_moment`` hold what was moved.
     """
     m = problem.model
     p = np.asarray(point, float)
@@ -92,7 +93,8 @@ def section_resultant(problem, solution, point, normal):
         vf, vm = _volumetric_on_part(m, cf.pressure, back, p)
         F, M = F - vf, M - vm
     eF, eM = _split_faces(problem, cf, p, nrm, back)
-    return Resultant3D(F + eF, M + eM, cross, eF, eM)
+    cF, cM = _split_cells(problem, p, nrm, back)
+    return Resultant3D(F + eF + cF, M + eM + cM, cross, eF + cF, eM + cM)
 
 
 def boundary_loads(problem, cf) -> np.ndarray:
@@ -188,6 +190,78 @@ def _volumetric_on_part(m, pressure, part, point):
     moment = (np.cross(arm_k, n[f]) * (dp[f] * geo.w[k])[:, None]).sum(0)
     moment -= (np.cross(m.c - point, n) * (own * S)[:, None]).sum(0)
     return force, moment
+
+
+def _split_cells(problem, point, normal, back):
+    """(force (3,), moment (3,)): the volume loads (the particle loads less the tractions) of
+    the cells the plane splits, in the share (by volume) of each cell on the far side of the
+    plane from its part (the front for a back cell, the back for a front cell), added for a
+    back cell and taken off for a front cell, at that share's centroid.
+
+    The far piece of a cell is bounded by the far pieces of its faces and by its section in
+    the plane; its volume and first moment are the sums of the tetrahedra from a point q of
+    the plane (the seed's foot) over the face pieces, the section adding nothing (its
+    tetrahedra are flat). Cells and faces taken as convex."""
+    m = problem.model
+    tess = m.tessellation
+    N, zero = m.n_particles, np.zeros(3)
+    traction = problem.traction_forces()
+    vol = problem.loads.reshape(N, -1)[:, :3].copy()
+    np.subtract.at(vol, m.face_cell, traction)
+    if tess is None or not np.any(np.abs(vol) > 1e-12 * max(1.0, np.abs(traction).max(
+            initial=0.0))):
+        return zero, zero.copy()
+    owner, poly = tess.cell_faces()
+    off = np.asarray(tess.poly_offsets)
+    P = np.asarray(tess.poly_points, float)
+    d = (P - point) @ normal
+    crosses = ((np.minimum.reduceat(d, off[:-1]) < 0)          # polygons the plane cuts
+               & (np.maximum.reduceat(d, off[:-1]) > 0))
+    split = np.zeros(N, bool)
+    split[owner[crosses[poly]]] = True
+    split &= np.any(vol != 0, axis=1)
+    if not split.any():
+        return zero, zero.copy()
+    owner, poly = owner[split[owner]], poly[split[owner]]    # the faces of the split cells
+    cnt = off[poly + 1] - off[poly]
+    pair = np.repeat(np.arange(len(poly)), cnt)
+    local = np.arange(len(pair)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    a = np.repeat(off[poly], cnt) + local
+    cell = owner[pair]
+    b = a - local + (local + 1) % cnt[pair]                 # the next vertex of the face
+    s = np.where(back, 1.0, -1.0)                           # far: s d > 0
+    fa, fb = s[cell] * d[a] > 0, s[cell] * d[b] > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = d[a] / (d[a] - d[b])
+        x = P[a] + t[:, None] * (P[b] - P[a])               # where an edge crosses
+    keep = fa | fb                             # the far piece of every face: far edges, ...
+    sa = np.where(fa[:, None], P[a], x)[keep]
+    sb = np.where(fb[:, None], P[b], x)[keep]
+    pr = pair[keep]
+    exit_, entry = fa & ~fb, ~fa & fb
+    x_out, x_in = np.zeros((len(poly), 3)), np.zeros((len(poly), 3))
+    x_out[pair[exit_]] = x[exit_]
+    x_in[pair[entry]] = x[entry]
+    chord = np.unique(pair[exit_])             # ... and the chord from exit to entry
+    sa = np.concatenate([sa, x_out[chord]])
+    sb = np.concatenate([sb, x_in[chord]])
+    pr = np.concatenate([pr, chord])
+    L = m.n_links
+    ow = owner[pr]
+    is_link = poly[pr] < L
+    f = np.where(is_link, poly[pr], 0)
+    nout = np.where(is_link[:, None], m.n[f] * np.where(m.link_i[f] == ow, 1.0, -1.0)[:, None],
+                    m.face_n[np.where(is_link, 0, poly[pr] - L)])   # outward for the cell
+    o = P[off[poly[pr]]]                       # a vertex of the face: in its plane
+    q = m.x[ow] - ((m.x[ow] - point) @ normal)[:, None] * normal[None, :]
+    area = 0.5 * np.sum(np.cross(sa - o, sb - o) * nout, axis=1)
+    orient = np.sign(np.bincount(pr, area, len(poly)))[pr]  # the loop's turn about nout
+    v = np.sum((o - q) * nout, axis=1) * area * orient / 3.0
+    V = np.bincount(ow, v, N)
+    C = np.stack([np.bincount(ow, v * (q + o + sa + sb)[:, k] / 4.0, N) for k in range(3)], 1)
+    cc = np.flatnonzero(split & (V > 0))
+    F = (s[cc] * V[cc] / m.V[cc])[:, None] * vol[cc]
+    return F.sum(0), np.cross(C[cc] / V[cc, None] - point, F).sum(0)
 
 
 def traction_resultant(problem, rec, point, normal):
