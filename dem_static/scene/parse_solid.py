@@ -410,7 +410,9 @@ def run_solid(spec: SolidSpec, stages, write=True):
             sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
                                        M=float(np.linalg.norm(r.moment)),
                                        force=r.force.tolist(), moment=r.moment.tolist(),
-                                       normal=nrm.tolist(), links=int(len(r.links)))
+                                       normal=nrm.tolist(), links=int(len(r.links)),
+                                       split_share=dict(force=r.edge.tolist(),
+                                                        moment=r.edge_moment.tolist()))
         return sigma, eps_v, sections
     sigma, eps_v, sections = stages.run("post", post)
 
