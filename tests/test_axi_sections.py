@@ -144,3 +144,20 @@ def test_lame_cut_on_a_square_lattice_is_unchanged_where_it_splits_nothing():
     N = srr(rc) * rc * H
     assert abs(res.N - N) < 5e-4 * scale
     assert abs(res.N - res.edge[0] - N) > 1e-2 * scale
+
+
+def test_free_ended_cylinder_cut_has_no_axial_force_nor_shear():
+    """Free ends (one particle held axially): the Lamé field with sigma_zz = 0 is exact, so
+    the cut z = 0.2 has N = 0 (nothing loads the part axially: to round-off), Q = 0 and M = 0
+    (indeterminate; measured 1.3e-5 and 3.3e-6 of p r H (H), whole cells Q 1.9e-2)."""
+    data = lame("random", 0.02)
+    data["bcs"] = [b for b in data["bcs"] if b["type"] != "roller"]
+    data["constraints"] = [{"near": [1.5, 0.25], "uy": 0.0}]
+    problem, sol = solve_scene(data)
+    scale = P * 1.5 * H
+    res = section_resultants(problem, sol, np.array([[B + 0.1, 0.2], [A - 0.1, 0.2]]),
+                             (1.5, 0.2), normal=(0.0, 1.0))
+    assert abs(res.N) < 1e-12 * scale
+    assert abs(res.Q) < 1e-4 * scale
+    assert abs(res.moment) < 3e-5 * scale * H
+    assert abs(res.Q + res.edge[0]) > 5e-3 * scale

@@ -12,7 +12,8 @@ resultant) against the exact answers:
   bore (graded random Lloyd cells of verification/section_effectivity.py, and lattices):
   cuts z = 0.2, 0.2237 (ending on the bore and the free outer face; Q = 0, N = nu p a^2) and
   r = 1.5, 1.5237 (ending on the rollers; N = sigma_rr r H, Q = 0, M = -sigma_rr r H^2 / 2
-  about (r, 0)); errors relative to p r H (M: p r H^2).
+  about (r, 0)); errors relative to p r H (M: p r H^2). The same slice with free ends:
+  sigma_zz = 0, so the z cuts have N = 0 (fixed by the loads), Q = 0 and M = 0.
 - A clamped circular plate (a = 1, t = 0.1) under pressure p on its top face, cuts r = 0.2
   ... 0.7: Q = p r^2 / 2 per radian (fixed by the load), and the largest deviation of
   M_r = M / r from C - (3 + nu) p r^2 / 16 (C fitted), relative to p a^2 / 4.
@@ -52,6 +53,28 @@ def lame_lattice(kind, h, volumetric="consistent"):
     d["regions"][0]["seeding"] = {"type": "lattice", "kind": kind, "h": h}
     d["volumetric"] = volumetric
     return d
+
+
+def free_ends(data):
+    """The same slice with free ends (one particle held axially): sigma_zz = 0."""
+    data["bcs"] = [b for b in data["bcs"] if b["type"] != "roller"]
+    data["constraints"] = [{"near": [1.5, 0.25], "uy": 0.0}]
+    return data
+
+
+def free_end_rows(name, data):
+    """z cuts of the free-ended slice: N = 0 (fixed by the loads), Q = 0, M = 0."""
+    problem, sol = solve(free_ends(data))
+    S = P * 1.5 * H_AXI
+    out = []
+    for z in (0.2, 0.2237):
+        r = section_resultants(problem, sol, np.array([[B_OUT + 0.1, z], [A_IN - 0.1, z]]),
+                               (1.5, z), normal=(0.0, 1.0))
+        out += [(f"z = {z}", "N", (r.N - r.edge[1]) / S, r.N / S),
+                (f"z = {z}", "Q", -(r.force[0] - r.edge[0]) / S, r.Q / S),
+                (f"z = {z}", "M", (r.moment - r.edge_moment) / (S * H_AXI),
+                 r.moment / (S * H_AXI))]
+    return [(name, problem.model.n_particles) + row for row in out]
 
 
 def lame_rows(name, data):
@@ -141,6 +164,8 @@ def main():
             rows += lame_rows(f"Lamé, random h = {h} seed {seed}", lame_axi_scene(h, seed))
     for kind, h in (("hex", 0.05), ("hex", 0.0237), ("square", 0.05), ("square", 0.0237)):
         rows += lame_rows(f"Lamé, {kind} h = {h}", lame_lattice(kind, h))
+    for h in (0.02, 0.01):
+        rows += free_end_rows(f"Lamé free ends, random h = {h}", lame_axi_scene(h, 0))
     rows += lame_rows("Lamé, random h = 0.01 seed 0, seed law",
                       dict(lame_axi_scene(0.01, 0), volumetric="seed"))
     for kind, h in (("square", 0.0173), ("hex", 0.02), ("random", 0.01), ("random", 0.005)):
