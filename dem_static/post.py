@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshing.ragged import centroids, cross
+from meshing.ragged import cross
 
 from .forces import contact_forces
 
@@ -189,7 +189,8 @@ def section_resultants(problem, solution, cut, point, side=None, normal=None,
         if m.axisymmetric:      # W_vol holds the volumetric hoop force -p_A A_A e_r of every
             pa = (lf.pressure * m.A)[part]          # cell (at its centroid): a body force of
             force[0] += pa.sum()                    # the part, not a force across the cut
-            zc = centroids(m.cell_offsets, m.cell_vertices)[part, 1]
+            zc = (m.x[:, 1] + m.hoop_d)[part]      # the centroid (the consistent law
+                                                   # has the cell hoop law: hoop_d)
             moment -= float(np.sum((zc - point[1]) * pa))
     edge, edge_m = None, 0.0
     if cut.ndim == 2 and len(links):
@@ -381,29 +382,30 @@ def _far_pieces(m, polyline, part):
         Ls = float(np.hypot(*d))
         dist = (d[0] * (verts[:, 1] - a[1]) - d[1] * (verts[:, 0] - a[0])) / Ls   # > 0: left
         along = ((verts - a) @ d) / Ls
-        ext = [np.full(N, np.inf), np.full(N, -np.inf), np.full(N, np.inf), np.full(N, -np.inf)]
-        np.minimum.at(ext[0], cell, dist)
-        np.maximum.at(ext[1], cell, dist)
-        np.minimum.at(ext[2], cell, along)
-        np.maximum.at(ext[3], cell, along)
+        start = off[:-1]                       # every cell's vertices are contiguous
+        ext = [np.minimum.reduceat(dist, start), np.maximum.reduceat(dist, start),
+               np.minimum.reduceat(along, start), np.maximum.reduceat(along, start)]
         cut = ~done & (ext[0] < 0) & (ext[1] > 0) & (ext[3] > 0) & (ext[2] < Ls)
         if not cut.any():
             continue
         done |= cut
-        far = np.where(in_part, 1.0, -1.0)[cell] * dist < 0      # right of a part cell's line
-        far_q = far[nxt]
+        v = np.flatnonzero(cut[cell])          # the vertices of the split cells
+        pos = np.zeros(len(verts), np.int64)
+        pos[v] = np.arange(len(v))
+        dv, cv, pv, qv = dist[v], cell[v], verts[v], q[v]
+        far = np.where(in_part, 1.0, -1.0)[cv] * dv < 0         # right of a part cell's line
+        far_q = far[pos[nxt[v]]]
         with np.errstate(divide="ignore", invalid="ignore"):   # used where the edge crosses
-            t = dist / (dist - dist[nxt])
-            x = verts + t[:, None] * (q - verts)
-        use = cut[cell]
-        keep = use & (far | far_q)             # the far piece: far edges, far halves, ...
-        sa = np.where(far[:, None], verts, x)[keep]
-        sb = np.where(far_q[:, None], q, x)[keep]
-        c_ = cell[keep]
-        exit_, entry = use & far & ~far_q, use & ~far & far_q
+            t = dv / (dv - dist[nxt[v]])
+            x = pv + t[:, None] * (qv - pv)
+        keep = far | far_q                     # the far piece: far edges, far halves, ...
+        sa = np.where(far[:, None], pv, x)[keep]
+        sb = np.where(far_q[:, None], qv, x)[keep]
+        c_ = cv[keep]
+        exit_, entry = far & ~far_q, ~far & far_q
         x_out, x_in = np.zeros((N, 2)), np.zeros((N, 2))
-        x_out[cell[exit_]] = x[exit_]
-        x_in[cell[entry]] = x[entry]
+        x_out[cv[exit_]] = x[exit_]
+        x_in[cv[entry]] = x[entry]
         cc = np.flatnonzero(cut)               # ... and the chord from exit to entry
         sa = np.concatenate([sa, x_out[cc]])
         sb = np.concatenate([sb, x_in[cc]])
