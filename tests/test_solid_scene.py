@@ -190,3 +190,13 @@ def test_a_revolved_wedge_on_zero_rollers_is_refused_suggesting_symmetry_planes(
                                                  r'type = "symmetry"'):
             run_scene(scene("roller"), write=False)
         assert run_scene(scene("symmetry"), write=False).solution.u[:, 0].min() > 0
+
+
+def test_body_forces_carry_their_moment_by_default_as_in_2d():
+    """moment = true is the default of 3D scenes too: the weight of the upper half of the box,
+    applied at the cells' centroids, gives the section its exact moment about the plane point."""
+    scene = box_scene(bcs=[{"tag": "zmin", "type": "prescribe"}],
+                      body_forces=[{"region": "steel", "b": [0.0, 1e-4, 0.0]}])
+    s = run_scene(scene, write=False).summary["sections"]["mid"]
+    assert s["force"] == pytest.approx([0.0, 1e-4, 0.0], abs=1e-13)
+    assert s["moment"][0] == pytest.approx(-0.5e-4, rel=1e-9)

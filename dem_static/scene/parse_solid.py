@@ -11,7 +11,7 @@ Three forms, recognised by one top-level key:
 
 Conditions use 3-vectors: ``bcs`` of type ``prescribe`` (u), ``roller`` (value),
 ``symmetry``, ``traction`` (t), ``pressure`` (p, a number or "balance"); ``body_forces``
-(region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool);
+(region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool, default true as in 2D);
 ``constraints`` (particle = k or near = [x, y, z], and any of ux uy uz tx ty tz);
 ``point_forces`` (near = [x, y, z] inside the body, region, F = [..] N, torque = [..] N m);
 ``sections`` (name, point, normal); ``[solver]`` type (auto, direct, pardiso, amg, petsc),
@@ -236,7 +236,7 @@ def _body_forces(items, spec):
                                                            "material density")
             vec = rho * vector3(b["gravity"], f"{path}.gravity")
         out.append(dict(region=region, b=vec,
-                        moment=boolean(b.get("moment", False), f"{path}.moment")))
+                        moment=boolean(b.get("moment", True), f"{path}.moment")))
     return out
 
 
