@@ -99,6 +99,7 @@ def scaling_md(data, sa, out):
          "Sizes under 2e5 are medians of `--repeat` runs; larger sizes are single runs.", "",
          "Command: `" + (data.get("command") or "python3 -m verification.scaling") +
          "` (default `--max 1e6 --timeout 150` CPU s per case, `--repeat 3`).", "",
+         *([f"Note: {data['note']}", ""] if data.get("note") else []),
          "## Stage times and peak memory", "",
          "| scene | solver | N | mesh | assemble | solve | post | total (CPU s) | wall s | "
          "peak MB | iterations | status |", "|" + "---|" * 12]
@@ -143,6 +144,8 @@ def scaling_md(data, sa, out):
               "runs above. Errors: Lame `u` = max |u_r - exact| / u_r(a); "
               "Lame `stress` = mean hoop stress of the inner layer against exact; Girkmann = "
               "max(|dQ|/Q, |dM|/|M|) against Devloo's values.", "",
+              *([f"Command as run: `{sa['command']}`.", ""] if sa.get("command") else []),
+              *([f"Note: {sa['note']}", ""] if sa.get("note") else []),
               "| problem | family | N | error | u err | stress err (mean / max) | CPU s | "
               "iterations | Pareto | note |", "|" + "---|" * 10]
         for r in sa["rows"]:
