@@ -1,4 +1,4 @@
-"""VTK export of a solved problem, for ParaView (written with pyvista, atomically).
+"""VTK export of a solved problem, for ParaView (VTK XML written from the arrays, atomically).
 
 :func:`write_vtk` writes up to three files next to each other (``out.vtu`` here):
 
@@ -26,7 +26,9 @@
   Cartesian components; for viewing only.
 
 Files ending in ``.vtp`` are written as PolyData instead (the revolved file is always
-``.vtu``). Every file is first written to a temporary file in the same directory and moved
+``.vtu``). The files are VTK XML with the arrays raw in one appended block, uncompressed
+(:mod:`dem_static.vtkxml`); the ``*_mesh`` functions give the meshes with their data, the
+``*_grid`` functions the same as pyvista grids. Every file is first written to a temporary file in the same directory and moved
 into place with ``os.replace`` only when all of them are complete: a failed export leaves no
 partial file and does not touch existing ones.
 
@@ -42,7 +44,10 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["write_vtk", "vtk_writers", "vtk_files", "atomic_write", "atomic_write_many", "particle_grid",
+from .vtkxml import LINE, POLYGON, WEDGE, Mesh
+
+__all__ = ["write_vtk", "vtk_writers", "vtk_files", "atomic_write", "atomic_write_many",
+           "particle_mesh", "link_mesh", "face_mesh", "revolved_mesh", "particle_grid",
            "link_grid", "revolved_grid", "face_grid"]
 
 
@@ -103,28 +108,36 @@ def vtk_files(path, links=True, revolve=None, faces=False) -> dict:
 def _cell_array(offsets: np.ndarray) -> np.ndarray:
     """VTK legacy connectivity [n0, v..., n1, v..., ...] of ragged polygons (vertices in
     order, each cell owning its own vertices)."""
-    counts = np.diff(offsets)
-    n, m = len(counts), int(offsets[-1])
-    out = np.empty(n + m, np.int64)
-    head = offsets[:-1] + np.arange(n)
-    out[head] = counts
-    mask = np.ones(n + m, bool)
-    mask[head] = False
-    out[mask] = np.arange(m)
-    return out
+    return Mesh(np.empty((0, 3)), np.arange(offsets[-1]), offsets[1:], np.empty(0)).legacy_cells()
+
+
+def _polygons(verts: np.ndarray, offsets: np.ndarray) -> Mesh:
+    """The cells as polygons, each owning its vertices (in order): no data yet."""
+    return Mesh(points=_xyz(verts), connectivity=np.arange(len(verts)),
+                offsets=np.asarray(offsets[1:], np.int64),
+                types=np.full(len(offsets) - 1, POLYGON, np.uint8))
+
+
+def _segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> Mesh:
+    """Lines from point a[k] to point b[k]: no data yet."""
+    n = len(a)
+    return Mesh(points=_xyz(points), connectivity=np.column_stack([a, b]).ravel(),
+                offsets=2 * np.arange(1, n + 1), types=np.full(n, LINE, np.uint8))
 
 
 def _xyz(xy: np.ndarray) -> np.ndarray:
-    return np.column_stack([xy, np.zeros(len(xy))])
+    out = np.zeros((len(xy), 3))
+    out[:, :2] = xy
+    return out
 
 
-def _fields(problem, solution, forces=None):
+def _fields(problem, solution, forces=None, stress=None):
     from .forces import contact_forces
     from .post import particle_stress
 
     m = problem.model
     forces = contact_forces(problem, solution.vector) if forces is None else forces
-    sigma = particle_stress(problem, solution, forces)
+    sigma = particle_stress(problem, solution, forces) if stress is None else stress
     eps_v = forces.eps_v
     N = m.n_particles
     T = np.zeros((N, 3, 3))
@@ -142,10 +155,8 @@ def _tensor(s):
     return full_tensor(None, s).reshape(len(s), 9)
 
 
-def face_grid(problem, recovery, polydata=False):
+def face_mesh(problem, recovery) -> Mesh:
     """The free faces as lines with the surface stress (see module doc)."""
-    import pyvista as pv
-
     from .recovery import surface_stress
 
     m = problem.model
@@ -154,88 +165,74 @@ def face_grid(problem, recovery, polydata=False):
     ell = np.divide(m.face_S, w, out=np.zeros(F), where=np.broadcast_to(w, (F,)) > 0)
     tau = np.column_stack([-m.face_n[:, 1], m.face_n[:, 0]])
     ends = np.concatenate([m.face_c - 0.5 * ell[:, None] * tau, m.face_c + 0.5 * ell[:, None] * tau])
-    lines = np.column_stack([np.full(F, 2), np.arange(F), F + np.arange(F)]).ravel()
-    if polydata:
-        grid = pv.PolyData(_xyz(ends), lines=lines)
-    else:
-        grid = pv.UnstructuredGrid(lines, np.full(F, pv.CellType.LINE, np.uint8), _xyz(ends))
+    mesh = _segments(ends, np.arange(F), F + np.arange(F))
     s = surface_stress(problem, recovery)
-    grid.cell_data["face_id"] = np.arange(F)
-    grid.cell_data["cell"] = m.face_cell
-    grid.cell_data["tag"] = m.face_tag
-    grid.cell_data["normal"] = _xyz(m.face_n)
-    grid.cell_data["surface_stress"] = _tensor(s)
+    d = mesh.cell_data
+    d["face_id"] = np.arange(F)
+    d["cell"] = m.face_cell
+    d["tag"] = m.face_tag
+    d["normal"] = _xyz(m.face_n)
+    d["surface_stress"] = _tensor(s)
     for k, name in enumerate(recovery.components):
-        grid.cell_data[f"surface_{name}"] = s[:, k]
-    return grid
+        d[f"surface_{name}"] = s[:, k]
+    return mesh
 
 
-def particle_grid(problem, solution, polydata=False, recovery=None, forces=None):
-    """The particles as a pyvista grid of polygons (see module doc for the fields).
-    ``forces``: the solution's :func:`~dem_static.forces.contact_forces`, if known."""
-    import pyvista as pv
-
+def particle_mesh(problem, solution, recovery=None, forces=None, stress=None) -> Mesh:
+    """The particles as polygons with their fields (see module doc). ``forces``: the
+    solution's :func:`~dem_static.forces.contact_forces`, ``stress``: its
+    :func:`~dem_static.post.particle_stress`, if known (computed here otherwise)."""
     m = problem.model
     N = m.n_particles
     offsets, verts = m.cell_offsets, m.cell_vertices
-    cells = _cell_array(offsets)
-    points = _xyz(verts)
-    if polydata:
-        grid = pv.PolyData(points, faces=cells)
-    else:
-        grid = pv.UnstructuredGrid(cells, np.full(N, pv.CellType.POLYGON, np.uint8), points)
-    sigma, names, T, eps_v = _fields(problem, solution, forces)
-    grid.cell_data["particle_id"] = np.arange(N)
-    grid.cell_data["region"] = np.asarray(m.region)
-    grid.cell_data["displacement"] = _xyz(solution.u)
-    grid.cell_data["rotation"] = solution.theta
-    grid.cell_data["stress"] = T.reshape(N, 9)
+    mesh = _polygons(verts, offsets)
+    sigma, names, T, eps_v = _fields(problem, solution, forces, stress)
+    d = mesh.cell_data
+    d["particle_id"] = np.arange(N)
+    d["region"] = np.asarray(m.region)
+    d["displacement"] = _xyz(solution.u)
+    d["rotation"] = solution.theta
+    d["stress"] = T.reshape(N, 9)
     for k, name in enumerate(names):
-        grid.cell_data[name] = sigma[:, k]
-    grid.cell_data["volumetric_strain"] = eps_v
-    grid.cell_data["volume"] = m.V
+        d[name] = sigma[:, k]
+    d["volumetric_strain"] = eps_v
+    d["volume"] = m.V
     if recovery is not None:
-        grid.cell_data["recovered_stress"] = _tensor(recovery.stress)
+        d["recovered_stress"] = _tensor(recovery.stress)
         for k, name in enumerate(names):
-            grid.cell_data[f"recovered_{name}"] = recovery.stress[:, k]
-        grid.cell_data["error_indicator"] = recovery.indicator
+            d[f"recovered_{name}"] = recovery.stress[:, k]
+        d["error_indicator"] = recovery.indicator
     # rigid motion of every vertex: u_i + theta_i k x (v - x_i)
     owner = np.repeat(np.arange(N), np.diff(offsets))
     arm = verts - m.x[owner]
     th = solution.theta[owner]
-    grid.point_data["displacement"] = _xyz(solution.u[owner]
+    mesh.point_data["displacement"] = _xyz(solution.u[owner]
                                            + th[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]]))
-    return grid
+    return mesh
 
 
-def link_grid(problem, solution, polydata=False, forces=None):
+def link_mesh(problem, solution, forces=None) -> Mesh:
     """The links as lines between seeds, with their forces (see module doc); ``forces`` as
-    in :func:`particle_grid`."""
-    import pyvista as pv
-
+    in :func:`particle_mesh`."""
     from .post import link_forces
 
     m = problem.model
     L = m.n_links
-    lines = np.column_stack([np.full(L, 2), m.link_i, m.link_j]).ravel()
-    points = _xyz(m.x)
-    if polydata:
-        grid = pv.PolyData(points, lines=lines)
-    else:
-        grid = pv.UnstructuredGrid(lines, np.full(L, pv.CellType.LINE, np.uint8), points)
+    mesh = _segments(m.x, m.link_i, m.link_j)
     lf = link_forces(problem, solution, forces)
-    grid.cell_data["link_id"] = np.arange(L)
-    grid.cell_data["i"] = m.link_i
-    grid.cell_data["j"] = m.link_j
-    grid.cell_data["force"] = _xyz(lf.force)
-    grid.cell_data["normal_force"] = lf.normal
-    grid.cell_data["tangential_force"] = lf.tangential
-    grid.cell_data["moment"] = lf.moment
-    grid.cell_data["interface"] = np.asarray(m.link_tag)
-    return grid
+    d = mesh.cell_data
+    d["link_id"] = np.arange(L)
+    d["i"] = m.link_i
+    d["j"] = m.link_j
+    d["force"] = _xyz(lf.force)
+    d["normal_force"] = lf.normal
+    d["tangential_force"] = lf.tangential
+    d["moment"] = lf.moment
+    d["interface"] = np.asarray(m.link_tag)
+    return mesh
 
 
-def revolved_grid(problem, solution, angle=90.0, steps=None):
+def revolved_mesh(problem, solution, angle=90.0, steps=None) -> Mesh:
     """The axisymmetric section swept by ``angle`` degrees about the z axis into wedges.
 
     Each cell is fan-triangulated; each triangle and angular step is one wedge whose cell
@@ -243,8 +240,6 @@ def revolved_grid(problem, solution, angle=90.0, steps=None):
     (u_r cos phi, u_r sin phi, u_z) and the stress tensor in Cartesian axes at the wedge's
     mid-angle. ``steps`` defaults to one per 5 degrees (at least 4).
     """
-    import pyvista as pv
-
     m = problem.model
     if not m.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
@@ -268,17 +263,18 @@ def revolved_grid(problem, solution, angle=90.0, steps=None):
     bottom = tri[None, :, :] + (s * M)[:, None, None]            # (steps, T, 3)
     conn = np.concatenate([bottom, bottom + M], axis=2).reshape(-1, 6)
     n_w = len(conn)
-    cells = np.column_stack([np.full(n_w, 6), conn]).ravel()
-    grid = pv.UnstructuredGrid(cells, np.full(n_w, pv.CellType.WEDGE, np.uint8), points)
+    mesh = Mesh(points=points, connectivity=conn.ravel(), offsets=6 * np.arange(1, n_w + 1),
+                types=np.full(n_w, WEDGE, np.uint8))
     p = np.tile(tri_cell, steps)                                 # particle of each wedge
     mid = np.repeat(0.5 * (phi[:-1] + phi[1:]), len(tri))
     c, sn = np.cos(mid), np.sin(mid)
     sigma, names, _, eps_v = _fields(problem, solution)
     u = solution.u[p]
-    grid.cell_data["particle_id"] = p
-    grid.cell_data["region"] = np.asarray(m.region)[p]
-    grid.cell_data["displacement"] = np.column_stack([u[:, 0] * c, u[:, 0] * sn, u[:, 1]])
-    grid.cell_data["rotation"] = solution.theta[p]
+    d = mesh.cell_data
+    d["particle_id"] = p
+    d["region"] = np.asarray(m.region)[p]
+    d["displacement"] = np.column_stack([u[:, 0] * c, u[:, 0] * sn, u[:, 1]])
+    d["rotation"] = solution.theta[p]
     srr, szz, srz, stt = (sigma[p, q] for q in range(4))
     e_r = np.column_stack([c, sn, np.zeros_like(c)])
     e_t = np.column_stack([-sn, c, np.zeros_like(c)])
@@ -289,11 +285,31 @@ def revolved_grid(problem, solution, angle=90.0, steps=None):
     T = (srr[:, None, None] * outer(e_r, e_r) + stt[:, None, None] * outer(e_t, e_t)
          + szz[:, None, None] * outer(e_z, e_z)
          + srz[:, None, None] * (outer(e_r, e_z) + outer(e_z, e_r)))
-    grid.cell_data["stress"] = T.reshape(-1, 9)
+    d["stress"] = T.reshape(-1, 9)
     for q, name in enumerate(names):
-        grid.cell_data[name] = sigma[p, q]
-    grid.cell_data["volumetric_strain"] = eps_v[p]
-    return grid
+        d[name] = sigma[p, q]
+    d["volumetric_strain"] = eps_v[p]
+    return mesh
+
+
+def particle_grid(problem, solution, polydata=False, recovery=None, forces=None):
+    """:func:`particle_mesh` as a pyvista grid (PolyData with ``polydata``)."""
+    return particle_mesh(problem, solution, recovery, forces).to_pyvista(polydata)
+
+
+def link_grid(problem, solution, polydata=False, forces=None):
+    """:func:`link_mesh` as a pyvista grid (PolyData with ``polydata``)."""
+    return link_mesh(problem, solution, forces).to_pyvista(polydata)
+
+
+def face_grid(problem, recovery, polydata=False):
+    """:func:`face_mesh` as a pyvista grid (PolyData with ``polydata``)."""
+    return face_mesh(problem, recovery).to_pyvista(polydata)
+
+
+def revolved_grid(problem, solution, angle=90.0, steps=None):
+    """:func:`revolved_mesh` as a pyvista UnstructuredGrid."""
+    return revolved_mesh(problem, solution, angle, steps).to_pyvista()
 
 
 # ---------------------------------------------------------------- the writer
@@ -324,27 +340,26 @@ def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=N
 
 
 def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None,
-                recovery=None, forces=None):
-    """The grids of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
+                recovery=None, forces=None, stress=None):
+    """The meshes of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
     for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
     write). With ``recovery`` (a :class:`dem_static.recovery.Recovery`) the particles carry
-    the recovered field and the free faces are written too. ``forces``: the solution's
-    :func:`~dem_static.forces.contact_forces` when the caller has them (computed once for
-    every grid otherwise)."""
+    the recovered field and the free faces are written too. ``forces``, ``stress``: the
+    solution's :func:`~dem_static.forces.contact_forces` and
+    :func:`~dem_static.post.particle_stress` when the caller has them (computed once for
+    every mesh otherwise)."""
     if forces is None:
         from .forces import contact_forces
         forces = contact_forces(problem, solution.vector)
     files = vtk_files(path, links=links, revolve=revolve, faces=recovery is not None)
     if revolve and not problem.model.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
-    poly = Path(path).suffix == ".vtp"
-    grids = {"particles": particle_grid(problem, solution, polydata=poly, recovery=recovery,
-                                        forces=forces)}
+    meshes = {"particles": particle_mesh(problem, solution, recovery=recovery, forces=forces,
+                                         stress=stress)}
     if recovery is not None:
-        grids["faces"] = face_grid(problem, recovery, polydata=poly)
+        meshes["faces"] = face_mesh(problem, recovery)
     if links:
-        grids["links"] = link_grid(problem, solution, polydata=poly, forces=forces)
+        meshes["links"] = link_mesh(problem, solution, forces=forces)
     if revolve:
-        grids["revolved"] = revolved_grid(problem, solution, revolve, revolve_steps)
-    return files, {files[k]: (lambda tmp, g=g: g.save(str(tmp), binary=True))
-                   for k, g in grids.items()}
+        meshes["revolved"] = revolved_mesh(problem, solution, revolve, revolve_steps)
+    return files, {files[k]: mesh.save for k, mesh in meshes.items()}

@@ -28,7 +28,7 @@ LAYERS = [
                  "dem_static.solid"]),
     ("solver backends", ["dem_static.solvers"]),
     ("post-processing", ["dem_static.post", "dem_static.recovery", "dem_static.solid.post"]),
-    ("export", ["dem_static.export", "dem_static.solid.export"]),
+    ("export", ["dem_static.vtkxml", "dem_static.export", "dem_static.solid.export"]),
     ("scene runner", ["dem_static.scene"]),
     ("gallery, verify, plots", ["dem_static.gallery", "dem_static.verify", "dem_static.plots"]),
     ("command line and facade", ["dem_static.cli", "dem_static.__main__", "dem_static"]),

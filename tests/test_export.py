@@ -1,4 +1,5 @@
-"""VTK export: a pyvista round trip keeps cell order, count and fields; writes are atomic."""
+"""VTK export: a pyvista round trip keeps cell order, count and fields; the files read back
+as VTK's own writer's do, and meshio reads them; writes are atomic."""
 
 import copy
 from pathlib import Path
@@ -8,7 +9,8 @@ import pytest
 import pyvista as pv
 
 from dem_static import link_forces, run_scene
-from dem_static.export import _cell_array, atomic_write_many, vtk_files, write_vtk
+from dem_static.export import (_cell_array, atomic_write_many, face_mesh, link_mesh,
+                                particle_mesh, revolved_mesh, vtk_files, write_vtk)
 
 SCENES = Path(__file__).resolve().parent.parent / "dem_static" / "gallery" / "scenes"
 
@@ -60,6 +62,48 @@ def test_vtk_round_trip_keeps_order_count_and_fields(plate, tmp_path, suffix):
     assert np.array_equal(links.cell_data["i"], plate.problem.model.link_i)
 
 
+def _same_read_back(a, b):
+    """Two pyvista datasets read from files hold the same points, cells and arrays (names,
+    order, dtypes and values, exactly)."""
+    assert type(a) is type(b)
+    assert np.array_equal(a.points, b.points)
+    if isinstance(a, pv.UnstructuredGrid):
+        assert np.array_equal(a.cells, b.cells) and np.array_equal(a.celltypes, b.celltypes)
+    else:
+        assert np.array_equal(a.faces, b.faces) and np.array_equal(a.lines, b.lines)
+    for data in ("cell_data", "point_data"):
+        A, B = getattr(a, data), getattr(b, data)
+        assert list(A.keys()) == list(B.keys())
+        for k in A.keys():
+            assert A[k].dtype == B[k].dtype and np.array_equal(A[k], B[k]), k
+
+
+@pytest.mark.parametrize("suffix", [".vtu", ".vtp"])
+def test_raw_xml_files_read_back_as_vtks_own_writer(plate, tmp_path, suffix):
+    """Every mesh written raw (dem_static.vtkxml) reads back, with pyvista, exactly as the
+    same mesh written by VTK's writer (through pyvista); meshio reads the .vtu files to the
+    same arrays."""
+    import meshio
+
+    meshes = {"particles": particle_mesh(plate.problem, plate.solution, plate.recovery),
+              "links": link_mesh(plate.problem, plate.solution),
+              "faces": face_mesh(plate.problem, plate.recovery)}
+    for name, mesh in meshes.items():
+        mine, ref = tmp_path / f"{name}{suffix}", tmp_path / f"{name}.ref{suffix}"
+        mesh.save(mine)
+        mesh.to_pyvista(polydata=suffix == ".vtp").save(str(ref))
+        _same_read_back(pv.read(mine), pv.read(ref))
+        if suffix == ".vtu":
+            m = meshio.read(mine)
+            assert np.array_equal(m.points, mesh.points)
+            assert np.array_equal(np.concatenate([c.data.ravel() for c in m.cells]),
+                                  mesh.connectivity)
+            for k, v in mesh.cell_data.items():
+                assert np.array_equal(np.concatenate(m.cell_data[k]).reshape(v.shape), v), k
+            for k, v in mesh.point_data.items():
+                assert np.array_equal(m.point_data[k], v), k
+
+
 def test_point_displacement_is_the_rigid_motion_of_each_cell(plate, tmp_path):
     path = tmp_path / "plate.vtu"
     write_vtk(path, plate.problem, plate.solution, links=False)
@@ -75,6 +119,9 @@ def test_axisymmetric_revolve(tmp_path):
     files = write_vtk(tmp_path / "lame.vtu", d.problem, d.solution, revolve=90,
                       revolve_steps=6)
     rev = pv.read(files["revolved"])
+    ref = tmp_path / "ref.vtu"
+    revolved_mesh(d.problem, d.solution, 90, 6).to_pyvista().save(str(ref))
+    _same_read_back(rev, pv.read(ref))
     n_tri = int(np.sum(np.diff(d.cell_offsets) - 2))
     assert rev.n_cells == 6 * n_tri
     assert set(np.unique(rev.cell_data["particle_id"])) == set(range(len(d.seeds)))
@@ -107,7 +154,7 @@ def test_write_vtk_failure_in_the_links_file_leaves_nothing(plate, tmp_path, mon
 
     def broken(*args, **kwargs):
         raise RuntimeError("link grid failed")
-    monkeypatch.setattr(export, "link_grid", broken)
+    monkeypatch.setattr(export, "link_mesh", broken)
     with pytest.raises(RuntimeError):
         write_vtk(tmp_path / "p.vtu", plate.problem, plate.solution)
     assert list(tmp_path.iterdir()) == []

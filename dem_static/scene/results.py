@@ -77,7 +77,7 @@ def write_outputs(result: SceneResult, spec) -> None:
     elif out.get("vtk"):
         files, w = vtk_writers(out["vtk"], result.problem, result.solution, links=out["links"],
                                revolve=out["revolve"], recovery=result.recovery,
-                               forces=result.forces)
+                               forces=result.forces, stress=result.stress)
         written["vtk"] = [str(p) for p in files.values()]
         writers.update(w)
     if out.get("npz"):
@@ -96,11 +96,11 @@ def npz_writer(result: SceneResult):
 
     def write(tmp):
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, summary=np.array(summary), **arrays)
+            np.savez(fh, summary=np.array(summary), **arrays)
     return write
 
 def write_npz(path, result: SceneResult) -> None:
-    """The result's arrays and summary in a compressed ``.npz``, written atomically (a
+    """The result's arrays and summary in an (uncompressed) ``.npz``, written atomically (a
     temporary file in the same directory, then ``os.replace``)."""
     atomic_write(path, npz_writer(result))
 
