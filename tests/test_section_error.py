@@ -130,3 +130,42 @@ def test_cli_target_on_sections(capsys, tmp_path):
                  "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no section with an error estimate" in err[0]
+
+
+def test_companions_start_from_the_fine_solution():
+    """The fine solution carried to a companion (extrapolate.transferred) is AMG's initial
+    guess: fewer CG iterations, the same residual test, the same estimate (to the solver's
+    tolerance)."""
+    from dem_static.scene.extrapolate import transferred
+    from dem_static.scene.run import companion_estimates, section_results, solve_problem
+    from dem_static.solvers import solve
+
+    h = (2.0 * 2.0 / (3.0 ** 0.5 * 8000)) ** 0.5
+    spec = validate_scene(dict(
+        mode="plane_strain", materials=dict(m=dict(E=1e9, nu=0.3)),
+        regions=[dict(name="b", material="m", rectangle=[0.0, 0.0, 2.0, 1.0],
+                      tags=["bottom", "right", "top", "left"],
+                      seeding=dict(type="lattice", kind="hex", h=h))],
+        bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
+             dict(tag="top", type="traction", t=[3e5, -1e6])],
+        sections=[dict(name="mid", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
+        solver=dict(type="amg")), "block", check_outputs=False)
+    fine, _ = build_problem(spec)
+    sol = solve_problem(fine, spec)
+    coarse, _ = build_problem(coarsened(spec))
+    guess = transferred(fine.model, sol, coarse.model)
+    cold = solve(coarse, "amg")
+    warm = solve(coarse, "amg", x0=guess)
+    assert 0 < warm.info["initial_residual"] < 1
+    assert warm.info["iterations"] < cold.info["iterations"]
+    assert warm.info["relative_residual"] <= 1e-10
+    assert warm.info["residuals"][-1] == pytest.approx(warm.info["relative_residual"], rel=1e-6)
+    scale = np.abs(cold.u).max()
+    assert np.abs(warm.u - cold.u).max() < 1e-8 * scale
+    sections = section_results(fine, sol, spec)
+    both = [{k: dict(v) for k, v in sections.items()} for _ in range(2)]
+    companion_estimates(spec, both[0], fine.model.n_particles)
+    companion_estimates(spec, both[1], fine.model.n_particles, (fine.model, sol))
+    for q in ("N", "M"):
+        a, b = both[0]["mid"]["estimate"][q], both[1]["mid"]["estimate"][q]
+        assert a > 0 and abs(a - b) < 1e-6 * a

@@ -23,13 +23,17 @@ verification/results/effectivity.md (``python3 -m verification.section_effectivi
 A statically determinate resultant (the loads on one side of the cut fix it) comes out exact
 on every mesh: all values agree and the estimate is round-off, as is the true error.
 
-Cost: two more meshes and solves at about 1/4 and 1/16 of the particles.
+Cost: two more meshes and solves at about 1/4 and 1/16 of the particles. The fine solution,
+carried to each companion's seeds (:func:`transferred`), is the companions' initial guess
+(``x0`` of :func:`dem_static.solvers.solve`): with AMG, CG starts from it and stops at the
+same residual as from zero, in fewer iterations (verification/bench_companions.py).
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import numpy as np
 from meshing import Conforming, Lattice, Layered, RandomSeeding, SizeField
 from meshing.sizefield import as_size_field
 
@@ -83,6 +87,19 @@ def coarsened(spec, factor=FACTOR):
     scene.regions = regions
     size = None if spec.size is None else scaled(spec.size, factor)
     return dataclasses.replace(spec, scene=scene, size=size)
+
+
+def transferred(model, solution, to) -> np.ndarray:
+    """The DOF vector (3M,) on the model ``to`` of the solution of ``model`` (2D): at each of
+    ``to``'s seeds the rigid motion u_i + theta_i k x (x - x_i) of the nearest seed i of
+    ``model`` and its rotation theta_i."""
+    from scipy.spatial import cKDTree
+
+    _, near = cKDTree(model.x).query(to.x)
+    arm = to.x - model.x[near]
+    theta = solution.theta[near]
+    u = solution.u[near] + theta[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
+    return np.column_stack([u, theta]).ravel()
 
 
 def extrapolation_estimates(fine: dict, coarse: dict, coarser: dict | None = None,

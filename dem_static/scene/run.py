@@ -200,7 +200,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
                                         sections)
     if sections and spec.section_error == "extrapolation":
-        stages.run("companion", companion_estimates, spec, sections, model.n_particles)
+        stages.run("companion", companion_estimates, spec, sections, model.n_particles,
+                   (model, sol))
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
     N = model.n_particles
@@ -230,11 +231,11 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     return result
 
 
-def solve_problem(problem, spec):
-    """The solve with the scene's solver settings."""
+def solve_problem(problem, spec, x0=None):
+    """The solve with the scene's solver settings (``x0``: an initial guess, for AMG)."""
     return solve(problem, solver=spec.solver["type"], tol=spec.solver["tol"],
                  maxiter=spec.solver["maxiter"],
-                 near_mechanism=spec.solver.get("near_mechanism", "refuse"))
+                 near_mechanism=spec.solver.get("near_mechanism", "refuse"), x0=x0)
 
 
 def recover_stresses(problem, sol, sigma, spec, sections):
@@ -249,9 +250,11 @@ def recover_stresses(problem, sol, sigma, spec, sections):
     return rec, surface, readable
 
 
-def companion_estimates(spec, sections, particles):
+def companion_estimates(spec, sections, particles, fine=None):
     """Solve the companion meshes (spacings x FACTOR and x FACTOR^2) and put the
-    extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``."""
+    extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``.
+    ``fine``: (model, solution) of the scene, whose solution carried to each companion
+    (:func:`~dem_static.scene.extrapolate.transferred`) is its solver's initial guess."""
     import warnings
 
     runs = []                  # (sections, particles) of each companion solved
@@ -261,7 +264,9 @@ def companion_estimates(spec, sections, particles):
             with warnings.catch_warnings():      # the companions' meshes are not the user's
                 warnings.simplefilter("ignore")
                 problem, _ = build_problem(coarse)
-                sol = solve_problem(problem, coarse)
+                guess = (None if fine is None or fine[0].dim != 2 else
+                         extrapolate.transferred(*fine, problem.model))
+                sol = solve_problem(problem, coarse, guess)
                 runs.append((section_results(problem, sol, coarse),
                              problem.model.n_particles))
         except DemStaticError as error:      # e.g. a section the coarse mesh cannot cut

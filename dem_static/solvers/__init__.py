@@ -158,7 +158,7 @@ class _Stiffness:
 
 
 def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
-          reuse=None, **options) -> Solution:
+          reuse=None, x0=None, **options) -> Solution:
     """Solve the problem's K u = f.
 
     Parameters
@@ -247,7 +247,10 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
             f_loads = asm.f_loads
             del asm
         assemble_time, assemble_cpu = time.perf_counter() - start, time.process_time() - cpu
-        x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
+        if x0 is not None and solver == "amg":
+            x_free, info = _from_guess(module, system, x0, tol, maxiter, options)
+        else:
+            x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
         x = system.expand(x_free)
         info.update(system.residual_info(x), assemble_time=assemble_time,
                     assemble_cpu=assemble_cpu)
@@ -257,6 +260,25 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
     X = x.reshape(-1, 3 if d == 2 else 6)
     kept = system if module.ASSEMBLED and not getattr(module, "DISTRIBUTED", False) else None
     return Solution(X[:, :d].copy(), (X[:, 2] if d == 2 else X[:, 3:]).copy(), info, kept)
+
+
+def _from_guess(module, system, x0, tol, maxiter, options):
+    """``module.run`` on the correction of the guess ``x0`` (see :func:`solve`): the same
+    stopping residual tol ||b_f||, relative to the correction's right-hand side."""
+    free = system.free
+    guess = np.where(free, np.asarray(x0, float).ravel(), 0.0)
+    b = system.b - system.K @ guess
+    norm_b, norm_r = np.linalg.norm(system.b[free]), np.linalg.norm(b[free])
+    if not 0 < norm_r < norm_b:                  # exact already, or no better than zero
+        x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
+        return x_free, info
+    correction = FreeSystem(system.K, b, free, system.x0, system.model, system.f,
+                            system.block_size, cache=system.cache)
+    d_free, info = module.run(correction, tol=tol * norm_b / norm_r, maxiter=maxiter, **options)
+    scale = norm_r / norm_b                      # residuals relative to b_f, as without x0
+    info.update(initial_residual=float(scale),
+                residuals=[float(r * scale) for r in info.get("residuals", [])])
+    return guess[free] + d_free, info
 
 
 def layout(problem) -> tuple:
