@@ -341,10 +341,11 @@ def write_vtk(path, problem, solution, links=True, revolve=None, revolve_steps=N
 
 def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps=None,
                 recovery=None, forces=None, stress=None):
-    """The meshes of :func:`write_vtk`, built but not written: (files, {path: writer(tmp)})
-    for :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
-    write). With ``recovery`` (a :class:`dem_static.recovery.Recovery`) the particles carry
-    the recovered field and the free faces are written too. ``forces``, ``stress``: the
+    """The files of :func:`write_vtk` and their writers: (files, {path: writer(tmp)}) for
+    :func:`atomic_write_many` (so that other outputs can join the same all-or-nothing
+    write); each writer builds its mesh when called, so one mesh at a time is in memory.
+    With ``recovery`` (a :class:`dem_static.recovery.Recovery`) the particles carry the
+    recovered field and the free faces are written too. ``forces``, ``stress``: the
     solution's :func:`~dem_static.forces.contact_forces` and
     :func:`~dem_static.post.particle_stress` when the caller has them (computed once for
     every mesh otherwise)."""
@@ -354,12 +355,10 @@ def vtk_writers(path, problem, solution, links=True, revolve=None, revolve_steps
     files = vtk_files(path, links=links, revolve=revolve, faces=recovery is not None)
     if revolve and not problem.model.axisymmetric:
         raise ValueError("revolve is only for axisymmetric models")
-    meshes = {"particles": particle_mesh(problem, solution, recovery=recovery, forces=forces,
-                                         stress=stress)}
-    if recovery is not None:
-        meshes["faces"] = face_mesh(problem, recovery)
-    if links:
-        meshes["links"] = link_mesh(problem, solution, forces=forces)
-    if revolve:
-        meshes["revolved"] = revolved_mesh(problem, solution, revolve, revolve_steps)
-    return files, {files[k]: mesh.save for k, mesh in meshes.items()}
+    meshes = {"particles": lambda: particle_mesh(problem, solution, recovery=recovery,
+                                                 forces=forces, stress=stress),
+              "faces": lambda: face_mesh(problem, recovery),
+              "links": lambda: link_mesh(problem, solution, forces=forces),
+              "revolved": lambda: revolved_mesh(problem, solution, revolve, revolve_steps)}
+    return files, {path: (lambda tmp, build=meshes[k]: build().save(tmp))
+                   for k, path in files.items()}

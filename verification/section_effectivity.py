@@ -21,7 +21,12 @@ Cases (known answers):
   particle held): N, Q, M through x = 2 (fixed by the end loads: the true error is the
   quadrature of the parabolic end traction).
 
-    python3 -m verification.section_effectivity [--quick]
+    python3 -m verification.section_effectivity [--quick] [--factor F]
+
+``--factor F`` (default 2, :data:`dem_static.scene.extrapolate.FACTOR`) measures the same
+estimate with companions F and F^2 times coarser instead (a cheaper variant: F = 4 costs
+about 1/16 + 1/256 of the particles instead of 1/4 + 1/16); the results are then only
+printed.
 """
 
 from __future__ import annotations
@@ -216,8 +221,14 @@ def resolved(r):
     return True
 
 
+def _factor() -> float:
+    """The companions' coarsening factor in force (``--factor``)."""
+    from dem_static.scene import extrapolate
+    return extrapolate.FACTOR
+
+
 def table(rows):
-    g = 2.0 ** ORDER
+    g = _factor() ** ORDER
     lines = ["| case | section | q | mesh | N | companions | true err | ZZ difference: eff | "
              "pair (h, 2h): eff | estimate (X1) | effectivity |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -244,7 +255,7 @@ def main(quick=False):
     import json
     rows = measure(quick)
     lines = table(rows)
-    g = 2.0 ** ORDER
+    g = _factor() ** ORDER
     summary = {name: spread(rows, key) for name, key in (
         ("ZZ difference", lambda r: r["zz"]), ("pair (h, 2h)", lambda r: r["x1"] / (g - 1)),
         ("pair (h, 2h), p = 1", lambda r: r["x1"]), ("estimate (X1)", lambda r: r["estimate"]))}
@@ -256,11 +267,14 @@ def main(quick=False):
                      f"{100 * d['high']:.0f} % | {d['min']:.2f} | {d['median']:.2f} | "
                      f"{d['max']:.3g} |")
     print("\n".join(lines + [""] + stats))
-    if not quick:           # the tables go into effectivity.md (verification/effectivity.py)
+    if not quick and _factor() == 2.0:     # the tables go into effectivity.md
         (RESULTS / "section_effectivity.json").write_text(json.dumps(rows, indent=1,
                                                                       default=float))
     return rows, lines, stats
 
 
 if __name__ == "__main__":
+    if "--factor" in sys.argv:
+        from dem_static.scene import extrapolate
+        extrapolate.FACTOR = float(sys.argv[sys.argv.index("--factor") + 1])
     main("--quick" in sys.argv)

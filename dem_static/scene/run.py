@@ -277,7 +277,8 @@ def companion_estimates(spec, sections, particles, fine=None):
                 return
             break
     est = extrapolate.extrapolation_estimates(
-        sections, runs[0][0], runs[1][0] if len(runs) > 1 else None)
+        sections, runs[0][0], runs[1][0] if len(runs) > 1 else None,
+        factor=extrapolate.FACTOR)
     for name, e in est.items():
         e.update(method="extrapolation", order=extrapolate.ORDER,
                  factor=extrapolate.FACTOR, particles=particles,
