@@ -188,3 +188,18 @@ def test_scene_outputs_are_all_or_nothing(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="no space"):
         run_scene(d)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_raw_xml_refuses_what_it_cannot_write(tmp_path):
+    """A .vtp holds lines or polygons only; data arrays must have a row per cell/point."""
+    from dem_static.vtkxml import WEDGE, Mesh
+
+    pts = np.zeros((6, 3))
+    wedge = Mesh(pts, np.arange(6), np.array([6]), np.array([WEDGE]))
+    with pytest.raises(ValueError, match="lines or polygons"):
+        wedge.save(tmp_path / "w.vtp")
+    wedge.cell_data["bad"] = np.arange(2)
+    with pytest.raises(ValueError, match="'bad' has 2 rows, expected 1"):
+        wedge.save(tmp_path / "w.vtu")
+    with pytest.raises(ValueError, match="must end in .vtu or .vtp"):
+        wedge.save(tmp_path / "w.vtk")
