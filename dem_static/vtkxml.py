@@ -5,10 +5,10 @@ and end ``offsets``, the VTK cell ``types``, and {name: array} of cell and point
 and :meth:`Mesh.save` writes it as an XML UnstructuredGrid (``.vtu``) or PolyData
 (``.vtp``) file with every array in one appended block, uncompressed (``encoding="raw"``,
 64-bit block headers, the machine's byte order): the bytes of each numpy array go to the
-file as they are, with no VTK object, no copy into Python bytes and no zlib. At 10^6
-particles this writes the particles and links files in about a second where VTK's zlib
-writer took about twenty; the files are about twice as large (verification/results/
-write.md). ParaView, VTK (``pyvista.read``) and meshio read them.
+file as they are, with no VTK object, no copy into Python bytes and no zlib. A scene run's
+whole write stage at 10^5 particles (``python3 -m verification.bench_write``): 0.155 s CPU
+against 2.17 s through pyvista and VTK's zlib writer, for files about twice as large.
+ParaView, VTK (``pyvista.read``) and meshio read them.
 
 :meth:`Mesh.to_pyvista` gives the same mesh as a pyvista grid, for rendering or filters.
 
