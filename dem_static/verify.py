@@ -320,6 +320,12 @@ def kirsch_line_error(r) -> float:
     return float(np.abs(r.stress[line] - C.kirsch_stress(r.seeds[line])).max() / C.S0)
 
 
+def kirsch_error(r) -> float:
+    """Largest particle stress error of a Kirsch run, every particle and component, over
+    sigma_0."""
+    return float(np.abs(r.stress - C.kirsch_stress(r.seeds)).max() / C.S0)
+
+
 def check_lame_curved():
     """Stresses of the Lamé cylinder with curved boundaries and irregular cells.
 
@@ -379,27 +385,29 @@ def lame_graded(k=1.0, seed=0) -> dict:
     """The plane-strain Lamé quarter on graded random cells (40 Lloyd iterations) with the
     gradient-following size field LAME_GRADING made k times finer."""
     h_far, h_near, rate = C.scaled(C.LAME_GRADING, k)
-    return C.lame_quarter(h_far, h_near, "random", lloyd=40, rate=rate, seed=seed)
+    return C.lame_quarter(h_far, h_near, "random", lloyd=C.GRADED_LLOYD, rate=rate, seed=seed)
 
 
 def kirsch_graded(k=1.0, seed=0) -> dict:
-    """The Kirsch plate on graded random cells with the gradient-following size field
-    KIRSCH_GRADING made k times finer."""
+    """The Kirsch plate on graded random cells (40 Lloyd iterations) with the
+    gradient-following size field KIRSCH_GRADING made k times finer."""
     h_far, h_near, rate = C.scaled(C.KIRSCH_GRADING, k)
-    return C.kirsch(h_far, h_near, "random", rate=rate, seed=seed)
+    return C.kirsch(h_far, h_near, "random", rate=rate, lloyd=C.GRADED_LLOYD, seed=seed)
 
 
 def check_kirsch(seed=0):
     """Plate with a hole (Kirsch), exact infinite-plate tractions on the outer edges given as
-    expressions, graded random cells with the size field that follows the stress gradient
-    (gallery.curved.KIRSCH_GRADING: h = 0.0007 m at the hole growing at 0.05 to 0.02 m): the
-    issue's 1 % on sigma_xx at the particle nearest the hole's top against the exact field at
-    its seed, on the recovered surface stress there (:func:`dem_static.recovery.surface_stress`)
-    against the exact 3 sigma_0-field at the face, and on the largest particle stress error of
-    the cells along the symmetry line x = 0 (every cell with a face on it, over sigma_0).
-    Measured (~8 900 particles, random seeds 0-3): hole particle 0.06 % ... 0.09 %, line
-    0.39 % ... 0.72 % (verification/graded_study.py; the former field, h = 0.0025 m at the hole
-    growing at 0.15, gave 1.1 % ... 2.6 % on the line at ~3 200 particles)."""
+    expressions, graded random cells (40 Lloyd iterations) with the size field that follows
+    the stress gradient (gallery.curved.KIRSCH_GRADING: h = 0.0006 m at the hole growing at
+    0.06 to 0.05 m): the issue's 1 % on sigma_xx at the particle nearest the hole's top
+    against the exact field at its seed, on the recovered surface stress there
+    (:func:`dem_static.recovery.surface_stress`) against the exact 3 sigma_0-field at the
+    face, on the largest particle stress error of the cells along the symmetry line x = 0
+    (every cell with a face on it) and on the largest error of every particle (both over
+    sigma_0). Measured (~6 700 particles, random seeds 0-11): every particle 0.56 % ...
+    0.83 %, line 0.29 % ... 0.49 %, hole particle 0.01 % ... 0.09 %
+    (verification/graded_study.py; the former field, h = 0.0007 m growing at 0.05 to 0.02 m
+    with 10 Lloyd iterations, gave 0.81 % ... 1.13 % for every particle at ~8 900)."""
     from .recovery import recover, surface_stress
     r = _quiet_run(kirsch_graded(1.0, seed))
     x = r.seeds
@@ -416,6 +424,8 @@ def check_kirsch(seed=0):
             _row("kirsch", "surface sigma_xx at hole / 3 s0", surf / (3 * C.S0),
                  C.kirsch_stress(c[[k]])[0, 0] / (3 * C.S0), 1.0, 0.01, particles=n),
             _row("kirsch", "max error on x = 0 / s0", kirsch_line_error(r), 0.0, 1.0, 0.01,
+                 particles=n),
+            _row("kirsch", "max error anywhere / s0", kirsch_error(r), 0.0, 1.0, 0.01,
                  particles=n)]
 
 

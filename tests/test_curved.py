@@ -185,12 +185,15 @@ def test_gradient_following_size_field_beats_the_fast_grading_with_fewer_cells()
     assert lame_stress_error(slow) < 0.85 * lame_stress_error(fast)
 
 
-def test_kirsch_symmetry_line_within_one_percent_on_the_worst_seed():
-    """Issue 11 goal (b) on random seed 2 (the largest line error of seeds 0-3, 0.72 %):
-    every cell on x = 0 within 1 % of sigma_0, the hole particle within 1 %."""
-    from dem_static.verify import kirsch_graded, kirsch_line_error
-    r = run_scene(kirsch_graded(1.0, seed=2), write=False)
-    assert kirsch_line_error(r) < 0.01
+def test_kirsch_every_particle_within_one_percent_on_the_worst_seed():
+    """Issue 11 goal (b) on random seed 0 (the largest error of every particle of seeds 0-3,
+    0.65 % at ~6 700 particles): every particle within 1 % of sigma_0 (the symmetry line
+    x = 0 with it), and the hole particle's sigma_xx within 1 %."""
+    from dem_static.verify import kirsch_error, kirsch_graded, kirsch_line_error
+    r = run_scene(kirsch_graded(1.0, seed=0), write=False)
+    assert r.summary["particles"] < 7500
+    assert kirsch_error(r) < 0.01
+    assert kirsch_line_error(r) <= kirsch_error(r)
     x = r.seeds
     i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
     assert abs(r.stress[i, 0] / C.kirsch_stress(x[[i]])[0, 0] - 1) < 0.01
@@ -200,5 +203,5 @@ def test_kirsch_symmetry_line_within_one_percent_on_the_worst_seed():
 def test_curved_verify_rows_pass():
     from dem_static.verify import run_checks
     rows = run_checks(only=["patch_lloyd", "kirsch", "lame_curved"])
-    assert len(rows) == 25 and all(r["passed"] for r in rows), \
+    assert len(rows) == 26 and all(r["passed"] for r in rows), \
         [r for r in rows if not r["passed"]]

@@ -1,5 +1,6 @@
-"""Where the largest particle stress errors of graded random (Lloyd) cells sit, and the size
-field that removes them (consistent law, nu = 0.3, issue 11 goals (a) and (b)).
+"""Where the largest particle stress errors of graded random (Lloyd) cells sit, how they
+converge, and the size fields that keep them within 1 % (consistent law, nu = 0.3, issue 11
+goals (a) and (b)).
 
 Particle stress = the raw cell average of :func:`dem_static.post.particle_stress` (Love-Weber
 of the spring forces plus the cell pressure p_A I, consistent.py C9), compared with the exact
@@ -7,19 +8,25 @@ field at the seed. Parts:
 
 1. where: on one mesh of the old grading, the largest error of interior / boundary cells, by
    number of neighbours, normalised by the local size and stress gradient;
-2. Lamé quarter annulus (plane strain): old grading (h_near = h/3 at r = a, rate 0.25) against
-   the gradient-following one (gallery.curved.LAME_GRADING, scaled), seeds 0-3: largest
-   particle stress error / p (raw and recovered at the seeds), displacement error, orders;
-3. Kirsch plate: old grading (h_near = h/8 at the hole, rate 0.15) against KIRSCH_GRADING,
-   seeds 0-3: largest error on the symmetry line x = 0 (every cell with a face on it) and
-   anywhere, over sigma_0, and sigma_xx at the hole particle;
+2. Lamé quarter annulus (plane strain): the old grading (h_near = h/3 at r = a, rate 0.25)
+   and the gradient-following one (gallery.curved.LAME_GRADING, 40 Lloyd iterations) made
+   k = 2^(j/2) times finer (the whole size field scaled), seeds 0-7: largest particle stress
+   error / p (raw and recovered at the seeds), displacement error, the worst particle
+   (boundary or not, radius), the coefficient c = e / (h |grad sigma|) of the worst cell,
+   the observed orders step by step (seed by seed), of the largest error over the seeds,
+   and fitted over all levels (seed by seed);
+3. Kirsch plate: the former field (0.02, 0.0007, 0.05) with 10 Lloyd iterations against
+   KIRSCH_GRADING with 40, seeds 0-7, the same columns for every particle, the symmetry line
+   x = 0 (every cell with a face on it) and sigma_xx at the hole particle;
 4. other stress definitions on the LAME_GRADING meshes, interior and boundary particles
-   apart: the raw cell averages, the recovered field at the seeds (dem_static.recovery, SPR)
-   and a study-only candidate, C : sym grad of a quadratic least-squares fit of the
-   displacements over the particle's 2-ring, at its seed;
-5. the goal sizes on further random seeds (Lamé 4-11, Kirsch 4-9).
+   apart: the raw cell averages, the recovered field at the seeds (dem_static.recovery, SPR),
+   a study-only candidate, C : sym grad of a quadratic least-squares fit of the
+   displacements over the particle's 2-ring, at its seed, and the raw particle stress of the
+   exact displacements (the stress operator's own error, no solve);
+5. the goal sizes on further random seeds 8-15.
 
-Run: python3 -m verification.graded_study [--quick]   (writes results/graded_study.md)
+Run: python3 -m verification.graded_study [--quick]   (writes results/graded_study.md;
+about 30 min on a loaded 2-core machine)
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ from dem_static.gallery import curved as C
 from dem_static.recovery import boundary_particles
 from dem_static.scene import run_scene
 from dem_static.verify import kirsch_line_error, lame_stress_error, lame_u_error
-from verification.common import RESULTS
+from verification.common import RESULTS, fit_exponent
 
 SEEDS = (0, 1, 2, 3)
 
@@ -87,42 +94,81 @@ def where(lines):
         f"{'boundary' if bnd[k] else 'interior'}, {e[k]:.2e}" for k in worst), ""]
 
 
-def table(lines, title, cases, measure, head):
-    """One row per level of every case: ranges over the seeds of each measured key, then the
-    observed orders (seed by seed, ranges) of the keys in ``make["orders"]``."""
+def table(lines, title, cases, measure, seeds, head, keys, order_key):
+    """One row per level of every case: ranges over ``seeds`` of each of ``keys``, where the
+    worst particle sits, then the observed orders of ``order_key`` from the level before:
+    seed by seed (range) and of its largest value over the seeds; a last row per case
+    gives the order fitted over all levels, seed by seed (range)."""
     lines += [title, "", head, "|" + "---|" * (head.count("|") - 1)]
     for label, make in cases:
-        rows = []
-        for k in make["levels"]:
-            rows.append([measure(run(make["scene"](k, s))) for s in SEEDS])
+        rows = [[measure(run(make["scene"](k, s))) for s in seeds] for k in make["levels"]]
         for li, vals in enumerate(rows):
             n = [v["N"] for v in vals]
             cells = [f"{min(v[key] for v in vals):.2e} … {max(v[key] for v in vals):.2e}"
-                     for key in make["keys"]]
-            for key in make["orders"]:
-                if li:
-                    o = [order(a[key], b[key], a["N"], b["N"])
-                         for a, b in zip(rows[li - 1], vals)]
-                    cells.append(f"{min(o):.2f} … {max(o):.2f}")
-                else:
-                    cells.append("-")
+                     for key in keys]
+            nb = sum(v["worst_bnd"] for v in vals)
+            rw = [v["worst_r"] for v in vals]
+            cells.append(f"{nb} / {len(vals)} boundary, r {min(rw):.3f} … {max(rw):.3f}, "
+                         f"c {min(v['c'] for v in vals):.2f} … {max(v['c'] for v in vals):.2f}")
+            if li:
+                o = [order(p[order_key], q[order_key], p["N"], q["N"])
+                     for p, q in zip(rows[li - 1], vals)]
+                top = order(max(v[order_key] for v in rows[li - 1]),
+                            max(v[order_key] for v in vals),
+                            np.mean([v["N"] for v in rows[li - 1]]), np.mean(n))
+                cells += [f"{min(o):.2f} … {max(o):.2f}", f"{top:.2f}"]
+            else:
+                cells += ["-", "-"]
             lines.append(f"| {label} | {min(n)} … {max(n)} | " + " | ".join(cells) + " |")
+        if len(rows) < 2:
+            print(f"{label} done", flush=True)
+            continue
+        fits = [-2 * fit_exponent([rows[li][si]["N"] for li in range(len(rows))],
+                                  [rows[li][si][order_key] for li in range(len(rows))])
+                for si in range(len(seeds))]
+        lines.append(f"| {label}: order fitted over all levels | | " + " | " * len(keys)
+                     + f" | {min(fits):.2f} … {max(fits):.2f} | |")
         print(f"{label} done", flush=True)
     lines.append("")
 
 
+def worst(r, e, grad):
+    """Where the largest error ``e`` (per particle) sits and its c = e / (sqrt(A) |grad|)."""
+    m = r.problem.model
+    i = int(np.argmax(e))
+    return dict(worst_bnd=bool(boundary_particles(m)[i]),
+                worst_r=float(np.hypot(*m.x[i])), c=float(e[i] / (np.sqrt(m.A[i]) * grad[i])))
+
+
+def lame_grad(x):
+    """|d sigma_tt / dr| / p of the Lamé field at the points x."""
+    rho = np.hypot(*x.T)
+    return 2 * C.A**2 / (C.B**2 - C.A**2) * C.B**2 / rho**3
+
+
+def kirsch_grad(x, eps=1e-7):
+    """max over the components of |grad sigma| / s0 of the Kirsch field (central
+    differences)."""
+    g = [(C.kirsch_stress(x + d) - C.kirsch_stress(x - d)) / (2 * eps)
+         for d in (np.array([eps, 0.0]), np.array([0.0, eps]))]
+    return np.hypot(*g).max(1) / C.S0
+
+
 def lame_measure(r):
-    return dict(N=r.summary["particles"], raw=lame_stress_error(r),
-                rec=lame_stress_error(r, r.recovered_stress), u=lame_u_error(r))
+    e = np.abs(r.stress - lame_exact_stress(r.seeds)).max(1) / C.P
+    return dict(N=r.summary["particles"], raw=float(e.max()),
+                rec=lame_stress_error(r, r.recovered_stress), u=lame_u_error(r),
+                **worst(r, e, lame_grad(r.seeds)))
 
 
 def kirsch_measure(r):
     x = r.seeds
     ex = C.kirsch_stress(x)
+    e = np.abs(r.stress - ex).max(1) / C.S0
     i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
-    return dict(N=r.summary["particles"], line=kirsch_line_error(r),
-                all=float(np.abs(r.stress - ex).max() / C.S0),
-                hole=abs(r.stress[i, 0] / ex[i, 0] - 1))
+    return dict(N=r.summary["particles"], all=float(e.max()), line=kirsch_line_error(r),
+                rec=float(np.abs(r.recovered_stress - ex).max() / C.S0),
+                hole=abs(r.stress[i, 0] / ex[i, 0] - 1), **worst(r, e, kirsch_grad(x)))
 
 
 def displacement_fit_stress(m, u):
@@ -149,21 +195,36 @@ def displacement_fit_stress(m, u):
                  2 * mu * e[:, 0, 1]]
 
 
+def exact_u_stress(r):
+    """Study-only: the raw particle stress of the exact Lamé displacements (zero rotations,
+    the field is irrotational), the stress operator's own error without the solve."""
+    from types import SimpleNamespace
+    from dem_static.post import particle_stress
+    from dem_static.verify import lame_exact
+    x = r.seeds
+    rho = np.hypot(*x.T)
+    ur = lame_exact(rho, C.E, C.NU, C.P, C.A, C.B)
+    v = np.c_[ur[:, None] * x / rho[:, None], 0 * rho].ravel()
+    return particle_stress(r.problem, SimpleNamespace(vector=v))
+
+
 def definitions(lines):
+    from dem_static.verify import lame_graded
     lines += ["## 4. Stress definitions on the LAME_GRADING meshes (~3 430 particles)", "",
               "Largest error / p over the seeds 0-3 (range), interior and boundary particles "
-              "apart. The displacement fit is a study-only candidate (not in the library).", "",
+              "apart. The displacement fit and the exact-displacement row are study-only "
+              "(not in the library).", "",
               "| stress | interior | boundary |", "|---|---|---|"]
     out = {"raw cell average (particle stress)": [], "recovered at the seeds (SPR)": [],
-           "quadratic displacement fit, 2-ring": []}
+           "quadratic displacement fit, 2-ring": [],
+           "raw cell average of the exact displacements (no solve)": []}
     for seed in SEEDS:
-        r = run(C.lame_quarter(*C.LAME_GRADING[:2], "random", lloyd=40,
-                               rate=C.LAME_GRADING[2], seed=seed))
+        r = run(lame_graded(1.0, seed=seed))
         m = r.problem.model
         bnd = boundary_particles(m)
         ex = lame_exact_stress(m.x)
         for key, sig in zip(out, (r.stress, r.recovered_stress,
-                                  displacement_fit_stress(m, r.u))):
+                                  displacement_fit_stress(m, r.u), exact_u_stress(r))):
             e = np.abs(sig - ex).max(1) / C.P
             out[key].append((e[~bnd].max(), e[bnd].max()))
     for key, v in out.items():
@@ -173,62 +234,63 @@ def definitions(lines):
     lines.append("")
 
 
-def more_seeds(lines):
+def more_seeds(lines, seeds):
     from dem_static.verify import kirsch_graded, lame_graded
-    lam = [run(lame_graded(1.0, seed=s)) for s in range(4, 12)]
-    kir = [run(kirsch_graded(1.0, seed=s)) for s in range(4, 10)]
+    lam = [run(lame_graded(1.0, seed=s)) for s in seeds]
+    kir = [kirsch_measure(run(kirsch_graded(1.0, seed=s))) for s in seeds]
     le = [lame_stress_error(r) for r in lam]
-    ke = [kirsch_line_error(r) for r in kir]
-    hole = [kirsch_measure(r)["hole"] for r in kir]
-    lines += ["## 5. The goal sizes on further random seeds", "",
-              f"- Lamé, LAME_GRADING, seeds 4-11 ({min(r.summary['particles'] for r in lam)} … "
-              f"{max(r.summary['particles'] for r in lam)} particles): max particle stress "
+    n = [r.summary["particles"] for r in lam]
+    lines += [f"## 5. The goal sizes on further random seeds {seeds[0]}-{seeds[-1]}", "",
+              f"- Lamé, LAME_GRADING ({min(n)} … {max(n)} particles): max particle stress "
               f"error / p {min(le):.2e} … {max(le):.2e}",
-              f"- Kirsch, KIRSCH_GRADING, seeds 4-9 ({min(r.summary['particles'] for r in kir)}"
-              f" … {max(r.summary['particles'] for r in kir)} particles): symmetry line "
-              f"{min(ke):.2e} … {max(ke):.2e} of s0, hole particle sigma_xx {min(hole):.1e} … "
-              f"{max(hole):.1e}", ""]
+              f"- Kirsch, KIRSCH_GRADING ({min(v['N'] for v in kir)} … "
+              f"{max(v['N'] for v in kir)} particles): every particle "
+              f"{min(v['all'] for v in kir):.2e} … {max(v['all'] for v in kir):.2e}, symmetry "
+              f"line {min(v['line'] for v in kir):.2e} … {max(v['line'] for v in kir):.2e} of "
+              f"s0, hole particle sigma_xx {min(v['hole'] for v in kir):.1e} … "
+              f"{max(v['hole'] for v in kir):.1e}", ""]
 
 
 def main(quick=False):
+    from dem_static.verify import kirsch_graded, lame_graded
     t0 = time.time()
-    lines = ["# Graded random cells: where the stress errors sit, and the size field", "",
+    lines = ["# Graded random cells: where the stress errors sit, how they converge, the size "
+             "field", "",
              "Generated by `python3 -m verification.graded_study` (consistent law, nu = 0.3, "
              "random Lloyd seeding, raw particle stresses against the exact field at the "
-             "seeds; ranges over the random seeds 0-3; orders per h ~ N^-1/2 of the first "
-             "column, seed by seed).", ""]
+             "seeds; ranges over the random seeds; orders per h ~ N^-1/2; refinement: the "
+             "whole size field divided by k, the Lloyd count kept).", ""]
     where(lines)
     print(f"where done at {time.time() - t0:.0f} s", flush=True)
+    ks = (0.5, 1.0) if quick else tuple(2 ** (j / 2) for j in range(-2, 4))
+    seeds = SEEDS if quick else tuple(range(8))
+    worst_col = "worst particle: boundary?, radius, c = e / (sqrt(A) abs(grad sigma))"
     head = ("| grading | particles | max stress error / p (raw) | recovered at seeds | "
-            "max u error / u max | order (raw stress) | order (u) |")
-    keys = ["raw", "rec", "u"]
-    old = dict(levels=(1, 2, 4, 8) if not quick else (2, 4),
-               scene=lambda k, s: C.lame_quarter(0.1 / k, 0.1 / k / 3, "random", lloyd=40,
-                                                 seed=s), keys=keys, orders=("raw", "u"))
-    new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
-               scene=lambda k, s: C.lame_quarter(*C.scaled(C.LAME_GRADING, k)[:2], "random",
-                                                 lloyd=40, rate=C.scaled(C.LAME_GRADING, k)[2],
-                                                 seed=s), keys=keys, orders=("raw", "u"))
-    table(lines, "## 2. Lamé quarter annulus, plane strain, lloyd 40", [
-        ("old: h_near = h/3, rate 0.25", old),
-        (f"new: LAME_GRADING {C.LAME_GRADING} / k, k = 0.5, 1, 2", new)], lame_measure, head)
-    print(f"lame done at {time.time() - t0:.0f} s", flush=True)
-    head = ("| grading | particles | max error on x = 0 / s0 | max error anywhere / s0 | "
-            "sigma_xx at hole particle / exact - 1 | order (line) | order (anywhere) |")
-    keys = ["line", "all", "hole"]
+            f"max u error / u max | {worst_col} | order (raw) seed by seed | "
+            "order of the max over the seeds |")
     old = dict(levels=(1, 2, 4) if not quick else (1, 2),
-               scene=lambda k, s: C.kirsch(0.04 / k, 0.005 / k, "random", rate=0.15, seed=s),
-               keys=keys, orders=("line", "all"))
-    new = dict(levels=(0.5, 1, 2) if not quick else (0.5, 1),
-               scene=lambda k, s: C.kirsch(*C.scaled(C.KIRSCH_GRADING, k)[:2], "random",
-                                           rate=C.scaled(C.KIRSCH_GRADING, k)[2], seed=s),
-               keys=keys, orders=("line", "all"))
-    table(lines, "## 3. Kirsch plate, lloyd 10", [
-        ("old: h_far/h_near = 0.04/0.005 / k, rate 0.15", old),
-        (f"new: KIRSCH_GRADING {C.KIRSCH_GRADING} / k, k = 0.5, 1, 2", new)],
-        kirsch_measure, head)
+               scene=lambda k, s: C.lame_quarter(0.1 / k, 0.1 / k / 3, "random", lloyd=40,
+                                                 seed=s))
+    new = dict(levels=ks, scene=lambda k, s: lame_graded(k, seed=s))
+    table(lines, "## 2. Lamé quarter annulus, plane strain, 40 Lloyd iterations", [
+        ("old: h_near = h/3, rate 0.25, h = 0.1 / k, k = 1, 2, 4", old),
+        (f"LAME_GRADING {C.LAME_GRADING} / k, k = " + ", ".join(f"{k:.3g}" for k in ks), new)],
+        lame_measure, seeds, head, ["raw", "rec", "u"], "raw")
+    print(f"lame done at {time.time() - t0:.0f} s", flush=True)
+    head = ("| grading | particles | max error anywhere / s0 | on x = 0 | recovered at seeds "
+            f"(anywhere) | sigma_xx at hole particle / exact - 1 | {worst_col} | "
+            "order (anywhere) seed by seed | order of the max over the seeds |")
+    former = dict(levels=(1.0,), scene=lambda k, s: C.kirsch(0.02, 0.0007, "random",
+                                                             rate=0.05, lloyd=10, seed=s))
+    new = dict(levels=ks, scene=lambda k, s: kirsch_graded(k, seed=s))
+    table(lines, "## 3. Kirsch plate", [
+        ("former: (0.02, 0.0007, 0.05), 10 Lloyd iterations", former),
+        (f"KIRSCH_GRADING {C.KIRSCH_GRADING} / k, {C.GRADED_LLOYD} Lloyd iterations, k = "
+         + ", ".join(f"{k:.3g}" for k in ks), new)],
+        kirsch_measure, seeds, head, ["all", "line", "rec", "hole"], "all")
+    print(f"kirsch done at {time.time() - t0:.0f} s", flush=True)
     definitions(lines)
-    more_seeds(lines)
+    more_seeds(lines, (8, 9) if quick else tuple(range(8, 16)))
     lines.append(f"Total time {time.time() - t0:.0f} s.")
     (RESULTS / "graded_study.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
