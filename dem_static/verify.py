@@ -340,7 +340,11 @@ def check_lame_curved():
       at r = a growing at 0.05 to 0.06 m), on each of the random seeds 0-3: the issue's goal,
       the largest particle stress error below 1 % of p at ~3 400 particles (measured 0.72 %
       ... 0.81 %); the same field twice coarser (~850 particles, measured 1.3e-2 ... 1.7e-2)
-      and the observed order on seed 0 (0.85; verification/graded_study.py);
+      and the observed order on seed 0 (0.85). Not the issue's "at least first order": the
+      worst cell's c = e / (h |grad sigma|) is the extreme of a per-cell spread (median
+      0.045, 99.9 % 0.23) and grows with the number of cells, so over 835 ... 28 000
+      particles (seeds 0-7) the per-step orders are 0.11 ... 2.02 and the fitted ones
+      0.75 ... 0.91 (verification/graded_study.py); the row checks >= 0.6;
     - the quarter annulus on conforming graded cells (measured 2.3e-2 at 1232 particles).
     """
     rows, errs = [], []
