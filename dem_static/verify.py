@@ -408,7 +408,7 @@ def check_kirsch(seed=0):
     (:func:`dem_static.recovery.surface_stress`) against the exact 3 sigma_0-field at the
     face, on the largest particle stress error of the cells along the symmetry line x = 0
     (every cell with a face on it) and on the largest error of every particle (both over
-    sigma_0). Measured (~6 700 particles, random seeds 0-11): every particle 0.56 % ...
+    sigma_0). Measured (~6 700 particles, random seeds 0-15): every particle 0.56 % ...
     0.83 %, line 0.29 % ... 0.49 %, hole particle 0.01 % ... 0.09 %
     (verification/graded_study.py; the former field, h = 0.0007 m growing at 0.05 to 0.02 m
     with 10 Lloyd iterations, gave 0.81 % ... 1.13 % for every particle at ~8 900)."""

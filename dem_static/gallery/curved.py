@@ -23,7 +23,7 @@ E, NU = 200e9, 0.3
 # largest particle stress error of a cell is ~0.3 h |grad sigma| on Lloyd cells,
 # verification/graded_study.py). Both are meant for GRADED_LLOYD Lloyd iterations (10
 # leave the Kirsch cells irregular enough to double the largest error). KIRSCH_GRADING keeps
-# h |grad sigma| <= ~0.054 s0 at the hole and lets the far field, where the gradient has
+# h |grad sigma| below ~0.055 s0 (per m) and lets the far field, where the gradient has
 # fallen a hundredfold, coarsen to 0.05 m. ``scaled(g, k)`` is the same field k times finer.
 LAME_GRADING = (0.06, 0.0105, 0.05)       # ~3 400 particles
 KIRSCH_GRADING = (0.05, 0.0006, 0.06)     # ~6 700 particles
