@@ -258,7 +258,7 @@ def analyse(rows):
     return fits, defects, cross
 
 
-def write_outputs(rows, fits, defects, cross, out: Path, command=None):
+def write_outputs(rows, fits, defects, cross, out: Path, command=None, note=None):
     out.mkdir(parents=True, exist_ok=True)
     cols = ["scene", "solver", "n", "particles", "dofs", "status", "mesh", "assemble", "solve",
             "post", "total", "cpu_mesh", "cpu_assemble", "cpu_solve", "cpu_post", "cpu_total",
@@ -286,6 +286,7 @@ def write_outputs(rows, fits, defects, cross, out: Path, command=None):
                         f["n_min"], f["n_max"]])
     with open(out / "scaling.json", "w") as fh:
         json.dump(dict(rows=rows, fits=fits, defects=defects, crossover=cross, command=command,
+                       **({"note": note} if note else {}),
                        date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                        cpus=os.cpu_count(), load=os.getloadavg()), fh, indent=1, default=str)
 
@@ -312,7 +313,8 @@ def main(argv=None) -> int:
     if args.reanalyse:
         data = json.loads((args.out / "scaling.json").read_text())
         fits, defects, cross = analyse(data["rows"])
-        write_outputs(data["rows"], fits, defects, cross, args.out, data.get("command"))
+        write_outputs(data["rows"], fits, defects, cross, args.out, data.get("command"),
+                      data.get("note"))
         print("amg overtakes direct:", json.dumps(cross))
         return 0
     if args.child:

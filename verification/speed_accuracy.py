@@ -234,7 +234,7 @@ def plot(rows, out: Path):
     plt.close(fig)
 
 
-def write(rows, recs, out: Path):
+def write(rows, recs, out: Path, extra=None):
     out.mkdir(parents=True, exist_ok=True)
     cols = ["problem", "family", "mesh", "h", "size", "junction_size", "layers", "beta", "solver",
             "tol", "volumetric", "target", "bound", "particles", "error", "u_error",
@@ -251,7 +251,7 @@ def write(rows, recs, out: Path):
         w.writeheader()
         w.writerows(recs)
     with open(out / "speed_accuracy.json", "w") as fh:
-        json.dump(dict(rows=rows, recommend=recs,
+        json.dump(dict(rows=rows, recommend=recs, **(extra or {}),
                        date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())), fh,
                   indent=1, default=str)
 
@@ -281,9 +281,11 @@ def main(argv=None) -> int:
     import dem_static.gallery.girkmann  # noqa: F401  (imported once, before the forks:
     import dem_static.solvers  # noqa: F401   a child's CPU time is then the run alone)
     import verification.lame  # noqa: F401
-    if args.replot:
-        rows = json.loads((args.out / "speed_accuracy.json").read_text())["rows"]
-        jobs = []
+    extra = {}
+    if args.replot:                     # keep the rows and the notes on how they were run
+        data = json.loads((args.out / "speed_accuracy.json").read_text())
+        rows, jobs = data["rows"], []
+        extra = {k: data[k] for k in ("command", "note") if k in data}
     for fn, case in jobs:
         row = _isolated(fn, case)
         rows.append(row)
@@ -299,7 +301,7 @@ def main(argv=None) -> int:
     if any(r["problem"] == "girkmann" for r in rows):
         recs += [dict(r, family="any") for r in recommend(rows, "girkmann")]
         recs += recommend(rows, "girkmann", per_family=True)
-    write(rows, recs, args.out)
+    write(rows, recs, args.out, extra)
     plot(rows, args.out)
     for r in recs:
         print(f"{r['problem']:<9}{r['family']:<26}{r['metric']:<13}{r['target']:<7} -> {r['setting']} "
