@@ -205,7 +205,7 @@ if rank == 0:
     p.traction("zmax", (1e-3, 0, 1e-3))
     p.traction("xmax", (0, 2e-4, 0))
     ref = solve(p, solver="direct").vector
-    runs = (("gamg", None, 0.02), ("gamg", "-pc_gamg_threshold 0", "0"),
+    runs = (("gamg", None, 0.0), ("gamg", "-pc_gamg_threshold 0.02", "0.02"),
             ("mumps", None, None))
     for method, opts, threshold in runs:
         s = solve(p, solver="petsc", method=method, petsc_options=opts)
@@ -213,7 +213,7 @@ if rank == 0:
               s.info["ghosts"], flush=True)
         assert s.info["ranks"] == 2 and rel(s.vector, ref) < 1e-8
         assert min(s.info["ghosts"]) > 0
-        assert s.info["options"].get("-pc_gamg_threshold") == threshold   # default, override
+        assert s.info["options"].get("-pc_gamg_threshold") == threshold   # 3D default, override
     solvers_petsc.release()
 else:
     solvers_petsc.serve()
@@ -223,7 +223,7 @@ else:
 def test_two_ranks_assemble_their_own_rows_3d(tmp_path):
     """solve(solver="petsc") of a 3D problem on two ranks (a random Voronoi box, the consistent law: its
     Green-Gauss rows couple neighbours of neighbours) equals the direct solution to 1e-8: GAMG
-    (default threshold 0.02, and threshold 0 passed as an option) and MUMPS."""
+    (the 3D default threshold 0, and the 2D default 0.02 passed as an option) and MUMPS."""
     lines = mpirun(tmp_path, PER_RANK_3D.format(root=str(ROOT)))
     assert sum(line.startswith("3d ") for line in lines) == 3, lines
 

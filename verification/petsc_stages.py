@@ -75,7 +75,7 @@ def table(rows) -> str:
     for r in rows:
         case = f"{r['dim']}D" + (f", Lloyd {r['lloyd']}" if r.get("lloyd", 3) != 3 else "")
         th = r.get("gamg_threshold")                # None: a stored row before, 0.02
-        if th is not None and float(th) != 0.02:
+        if th is not None and (r["dim"] == 3 or float(th) != 0.02):
             case += f", threshold {float(th):g}"
         if r.get("petsc_options"):
             case += f", `{r['petsc_options']}`"

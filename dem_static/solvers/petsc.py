@@ -41,7 +41,8 @@ The solution is gathered on rank 0 only (``None`` elsewhere); ``info`` is on eve
 
 Expert options go to PETSc's options database (``petsc_options="-ksp_type cg
 -pc_gamg_threshold 0.02"`` or a dict), under a private prefix so that solves do not leak
-options into each other; they override the defaults of :data:`GAMG_DEFAULTS`. The matrix is
+options into each other; they override the defaults of :data:`GAMG_DEFAULTS` (for 6x6
+blocks with :data:`GAMG_DEFAULTS_3D`). The matrix is
 AIJ with the block size (GAMG in PETSc 3.18 refuses BAIJ); ``-mat_type sbaij`` converts it
 for MUMPS.
 """
@@ -76,9 +77,11 @@ INSTALL = ("apt-get install libpetsc-real3.18-dev && pip install numpy 'cython<3
 GAMG_DEFAULTS = {"pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
                  "pc_gamg_threshold": 0.02, "mg_levels_ksp_type": "chebyshev",
                  "mg_levels_pc_type": "sor"}
-# In 3D (6x6 blocks) threshold 0 (`-pc_gamg_threshold 0`) made the setup 4x cheaper on the
-# random Voronoi box (1.3-1.7x less CPU at 1e4-4e4 polyhedra) but its iterations grow fast
-# (36, 44, 70 at 1e4, 4e4, 1e5): not the default; docs/petsc.md, "3D".
+# 3D (6x6 blocks): threshold 0. On the random Voronoi box (consistent law, no Lloyd, one
+# rank, setup + solve to 1e-8) it took 12.8 against 16.9 CPU s at 1e4 polyhedra and 78
+# against 130 at 4e4 (one run each, same load; 1.4x the iterations, a 4x cheaper setup),
+# at 1e5 about a third of the default's wall time scaled by the load (docs/petsc.md, "3D").
+GAMG_DEFAULTS_3D = {"pc_gamg_threshold": 0.0}
 
 TAG_HEAD, TAG_PIECE = 1501, 1502      # MPI tags: a solve's options, a rank's piece
 _counter = [0]
@@ -322,6 +325,8 @@ def _run(PETSc, head, system):
         "ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps"}
     if method == "gamg":
         opts.update(ksp_type="cg", pc_type="gamg")
+        if bs == 6:
+            opts.update(GAMG_DEFAULTS_3D)
         if layout_used == "scalar":      # SOR's 3x3 inode kernel meets a zero pivot there
             opts["mg_levels_pc_type"] = "jacobi"
     opts.update(parse_options(head["petsc_options"]))
