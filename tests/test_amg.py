@@ -107,3 +107,50 @@ def test_options_pass_through_to_pyamg():
                                                      "cycle": "W"})
     assert info["levels"] >= 2
     assert relative_error(x, direct(K, b, free)) < 1e-8
+
+
+GAUSS_SEIDEL = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
+                    postsmoother=("gauss_seidel", {"sweep": "backward"}))
+
+
+@pytest.mark.parametrize("smoothers", [{}, GAUSS_SEIDEL], ids=["chebyshev", "gauss_seidel"])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_smoothers_and_threads_agree_with_direct(smoothers, threads, monkeypatch):
+    from dem_static.solvers import threads as threads_module
+    monkeypatch.setattr(threads_module, "MIN_NNZ", 0)      # thread even this small matrix
+    p = lattice_problem(n=16, nu=0.3)
+    K, b, free = system(p)
+    x, info = amg_solve(p, K, b, free, 1e-12, 200, {"threads": threads, **smoothers})
+    assert relative_error(x, direct(K, b, free)) < 1e-8
+    assert info["converged"] in ("tol", "round-off")
+
+
+def test_the_fine_level_is_the_stiffness_itself_when_every_dof_is_free():
+    p = lattice_problem(n=8)
+    K, b, free = system(p)
+    free = np.ones_like(free)                   # no held DOF: no copy of K's values
+    s = FreeSystem(K, b, free, np.zeros(len(b)), p.model, b)
+    amg_run(s, 1e-10, 200)
+    assert s.cache["amg"][1].A[0] is K
+
+
+def test_blocked_products_equal_the_plain_ones(monkeypatch):
+    import scipy.sparse as sp
+    from dem_static.solvers import threads as threads_module
+    monkeypatch.setattr(threads_module, "MIN_NNZ", 0)
+    A = sp.random(500, 70, density=0.05, format="csr", random_state=1)
+    B = threads_module.Blocked(A, 3)
+    assert len(B.blocks) == 3
+    x, y = np.arange(70.0), np.arange(500.0)
+    assert np.array_equal(B @ x, A @ x)
+    assert np.allclose(B.rmatvec(y), A.T @ y, rtol=1e-14, atol=0)
+    parts = [threads_module.row_view(A, r0, r1) for r0, r1 in threads_module.row_splits(A, 4)]
+    stacked = threads_module.stack(parts)
+    assert parts == [] and (stacked != A).nnz == 0 and stacked.shape == A.shape
+
+
+def test_unknown_smoother_is_a_clear_error():
+    p = lattice_problem(n=4)
+    K, b, free = system(p)
+    with pytest.raises(ValueError, match="amg: unknown smoother 'jacobi'"):
+        amg_solve(p, K, b, free, 1e-10, 10, {"presmoother": ("jacobi", {})})

@@ -50,15 +50,17 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from .system import near_nullspace, width
+from .threads import Blocked, cores, map_blocks, row_splits, row_view, stack
 
 NAME = "amg"
 ASSEMBLED = True
 DEFAULT_TOL = 1e-10
 ROUNDOFF = 2 * np.finfo(float).eps     # backward error at which the residual is round-off
+CHEBYSHEV = ("chebyshev", {"degree": 2, "lower": 0.3, "upper": 1.1})
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
-                presmoother=("gauss_seidel", {"sweep": "forward"}),
-                postsmoother=("gauss_seidel", {"sweep": "backward"}),
-                max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10)
+                presmoother=CHEBYSHEV, postsmoother=CHEBYSHEV,
+                max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10,
+                threads=None)
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
@@ -71,8 +73,10 @@ def run(system, tol=1e-10, maxiter=None, **options):
 
     The hierarchy (:func:`hierarchy`) is built on the full matrix (3 DOFs per particle in
     2D, 6 in 3D: ``system.block_size``) with the held DOFs replaced by identity rows (so the
-    particles' DOF blocks stay whole), equilibrated to a unit diagonal. It is kept in
-    ``system.cache`` with the options it was built with: solving the same system again, or a system made from it by
+    particles' DOF blocks stay whole; when every DOF is free, K itself: no copy), for the
+    unknowns scaled to a unit diagonal (y = D^1/2 x, a scaling the fine level applies on the
+    fly). It is kept in ``system.cache`` with the options it was built with: solving the
+    same system again, or a system made from it by
     :meth:`~dem_static.solvers.system.FreeSystem.with_loads` (another load case), reuses
     it (``info["setup_reused"]``).
 
@@ -87,9 +91,10 @@ def run(system, tol=1e-10, maxiter=None, **options):
         CG iteration limit (default 1000).
     **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
-        ("V" or "W"; default "V") and the keys of :data:`DEFAULTS` (see :func:`hierarchy`;
-        3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is thin); an unknown key
-        is a ValueError.
+        ("V" or "W"; default "V"), ``threads`` (the threads of the sparse products; default
+        None: the cores this process may use) and the keys of :data:`DEFAULTS` (see
+        :func:`hierarchy`; 3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is
+        thin); an unknown key is a ValueError.
 
     Returns
     -------
@@ -127,32 +132,30 @@ def run(system, tol=1e-10, maxiter=None, **options):
         cycle = opts.pop("cycle", "V")
         if opts.pop("accel", "cg") != "cg":
             raise ValueError("amg: only accel='cg' is supported (our CG, see the module doc)")
-        A, d = _equilibrated(system.K, free)
+        A, s = _fine_level(system.K, free)
         B = (near_nullspace(system.model, nullspace) if isinstance(nullspace, str)
              else np.asarray(nullspace, float))
-        B = np.where(free[:, None], d[:, None] * B, 0.0)     # y = D^1/2 x; held DOFs: none
-        ml = hierarchy(A, B, block=block, cycle=cycle, **opts)
-        del B
-        system.cache[NAME] = (key, A, d, ml)
-    _, A, d, ml = system.cache[NAME]
-    M = ml
+        B = np.where(free[:, None], B / s[:, None], 0.0)     # y = D^1/2 x; held DOFs: none
+        ml = hierarchy(A, B, block=block, cycle=cycle, scale=s, **opts)
+        del A, B
+        system.cache[NAME] = (key, ml)
+    ml = system.cache[NAME][1]
     setup, setup_cpu = time.perf_counter() - start, time.process_time() - cpu
 
     start, cpu = time.perf_counter(), time.process_time()
-    rhs = np.where(free, b / d, 0.0)
-    y, residuals, status = _pcg(A, rhs, M, d, tol, maxiter)
+    x, residuals, status = _pcg(ml, np.where(free, b, 0.0), tol, maxiter)
     solve_time = time.perf_counter() - start
     info = dict(iterations=len(residuals) - 1, setup_time=setup, solve_time=solve_time,
                 setup_cpu=setup_cpu, solve_cpu=time.process_time() - cpu,
                 operator_complexity=float(ml.operator_complexity()), levels=len(ml),
                 residuals=residuals, converged=status, setup_reused=reused)
-    if not (status and np.all(np.isfinite(y))):
+    if not (status and np.all(np.isfinite(x))):
         raise SolverError(f"amg: no convergence after {len(residuals) - 1} iterations "
                           f"(relative residual {residuals[-1]:.3g} > tol {tol:.3g}); try "
                           "solver='direct', a larger maxiter, or "
                           + ("nullspace='quadratic'" if block == 3 else
                              "the thin-shell options **dem_static.solvers.amg.SHELL"))
-    return (y / d)[free], info
+    return x[free], info
 
 
 def _options_key(options) -> str:
@@ -167,13 +170,23 @@ class Hierarchy:
     cycle from a zero guess (the preconditioner of :func:`_pcg`: symmetric positive definite
     when the post-smoother is the transpose of the pre-smoother, e.g. forward then
     backward). Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
-    computes two residual norms per call (two extra fine-level products per CG iteration)."""
+    computes two residual norms per call (two extra fine-level products per CG iteration).
+    The products with A_k, P_k and P_k^T run on ``threads`` threads (:class:`Blocked`);
+    Gauss-Seidel (pyamg's, which holds the GIL) on one."""
 
-    def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V"):
+    def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V",
+                 threads=1, rho=None, scale=None):
         from pyamg.relaxation.relaxation import gauss_seidel
         self.A, self.P = A, P
+        self.ops = [Blocked(a, threads) for a in A]
+        self.P_ops = [Blocked(p, threads) for p in P]
+        self.threads = threads
         self.gauss_seidel = gauss_seidel
         self.pre, self.post = (_smoother(presmoother), _smoother(postsmoother))
+        self.rho = list(rho) if rho is not None else [None] * len(P)
+        self.dinv = [None] * len(A)            # the inverse diagonal (the fine level's)
+        if scale is not None:
+            self.dinv[0] = np.asarray(scale) ** 2
         if cycle not in ("V", "W"):
             raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
         self.gamma = 1 if cycle == "V" else 2
@@ -199,51 +212,91 @@ class Hierarchy:
     def __matmul__(self, b):
         return self._cycle(0, np.asarray(b, float))
 
-    def _smooth(self, k, x, b, sweeps):
-        for sweep, count in sweeps:
-            self.gauss_seidel(self.A[k], x, b, iterations=count, sweep=sweep)
+    def _relax(self, k, spec, x, b, zero):
+        """Smooth A_k x = b in place of x (zero: x is 0); returns (x, r = b - A_k x or None
+        when the smoother does not have it)."""
+        name, opts = spec
+        if name == "gauss_seidel":
+            for sweep, count in opts:
+                self.gauss_seidel(self.A[k], x, b, iterations=count, sweep=sweep)
+            return x, None
+        return self._chebyshev(k, x, b, zero, *opts)
+
+    def _chebyshev(self, k, x, b, zero, degree, lower, upper):
+        """Chebyshev polynomial of ``degree`` in D^-1 A_k on [lower, upper] rho(D^-1 A_k)
+        (rho: the Lanczos estimate of the setup): ``degree`` products with A_k, on all
+        threads; the residual after a smoothing from zero comes with it."""
+        A, dinv = self.ops[k], self.dinv[k]
+        hi = upper * self.rho[k]
+        lo = lower * hi
+        theta, delta = (hi + lo) / 2, (hi - lo) / 2
+        sigma = theta / delta
+        rho_old = 1.0 / sigma
+        r = b.copy() if zero else b - A @ x
+        d = (r if dinv is None else dinv * r) / theta
+        for i in range(degree):
+            x += d
+            if i == degree - 1 and not zero:
+                return x, None
+            r -= A @ d
+            if i == degree - 1:
+                return x, r
+            rho_new = 1.0 / (2 * sigma - rho_old)
+            d *= rho_new * rho_old
+            d += (2 * rho_new / delta) * (r if dinv is None else dinv * r)
+            rho_old = rho_new
+        return x, None
 
     def _cycle(self, k, b):
         if k == len(self.A) - 1:
             return self.coarse(b)
-        A, P = self.A[k], self.P[k]
-        x = np.zeros_like(b)
-        self._smooth(k, x, b, self.pre)
-        for _ in range(self.gamma):
-            x += P @ self._cycle(k + 1, P.T @ (b - A @ x))
-        self._smooth(k, x, b, self.post)
-        return x
+        A, P = self.ops[k], self.P_ops[k]
+        x, r = self._relax(k, self.pre, np.zeros_like(b), b, True)
+        for g in range(self.gamma):
+            if r is None or g:
+                r = b - A @ x
+            x += P @ self._cycle(k + 1, P.rmatvec(r))
+        return self._relax(k, self.post, x, b, False)[0]
 
 
 def _smoother(spec):
-    """((sweep, iterations), ...) of a pyamg-style ("gauss_seidel", {"sweep", "iterations"})
-    or None (no smoothing)."""
+    """("gauss_seidel", ((sweep, iterations), ...)) of a pyamg-style ("gauss_seidel",
+    {"sweep", "iterations"}), ("chebyshev", (degree, lower, upper)) of ("chebyshev",
+    {"degree", "lower", "upper"}) (defaults 2, 1/30, 1.1), or ("gauss_seidel", ()) for None
+    (no smoothing)."""
     if spec is None:
-        return ()
-    name, opts = spec if isinstance(spec, tuple) else (spec, {})
+        return ("gauss_seidel", ())
+    name, opts = spec if isinstance(spec, (tuple, list)) else (spec, {})
+    if name == "chebyshev":
+        return (name, (int(opts.get("degree", 2)), float(opts.get("lower", 1.0 / 30.0)),
+                       float(opts.get("upper", 1.1))))
     if name != "gauss_seidel":
-        raise ValueError(f"amg: unknown smoother {name!r}; only 'gauss_seidel' (sweep "
-                         "'forward', 'backward' or 'symmetric')")
-    return ((opts.get("sweep", "forward"), int(opts.get("iterations", 1))),)
+        raise ValueError(f"amg: unknown smoother {name!r}; 'gauss_seidel' (sweep "
+                         "'forward', 'backward' or 'symmetric') or 'chebyshev'")
+    return (name, ((opts.get("sweep", "forward"), int(opts.get("iterations", 1))),))
 
 
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
               max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
-              block=3):
-    """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (unit
-    diagonal, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k).
+              block=3, scale=None, threads=None):
+    """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (sorted
+    indices, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k)
+    of the unit-diagonal matrix S A S, S = diag(``scale``) (default: A has a unit diagonal).
 
-    Per level: the strength of the particle (block) couplings, ``||A_IJ||_F >= theta
-    sqrt(||A_II|| ||A_JJ||)`` (pyamg's symmetric strength on the block norms), pyamg's
-    standard aggregation and tentative prolongator T (exact on B), one Jacobi step
-    P = (I - omega / rho(A) A) T with rho from ``lanczos`` steps of Lanczos (every level has
-    a unit diagonal, so D^-1 A = A), the Galerkin product P^T A P, rescaled to a unit
-    diagonal by a change of the coarse basis (P D^-1/2); its coarse DOFs come in blocks of
-    k. Every matrix is CSR and R is P's transpose view (no copy), so the fine level holds A
-    and one copy of K's values. Smoothers: pyamg's Gauss-Seidel (default one forward sweep
-    before, one backward after: a symmetric cycle at half the cost of symmetric sweeps on
-    both sides; measured in docs/solvers.md).
+    Per level, on the unit-diagonal matrix A~ = S A S: the strength of the particle
+    (block) couplings, ``||A~_IJ||_F >= theta sqrt(||A~_II|| ||A~_JJ||)`` (pyamg's
+    symmetric strength on the block norms), pyamg's standard aggregation and tentative
+    prolongator T (exact on B), one Jacobi step (I - omega / rho(A~) A~) T with rho from
+    ``lanczos`` steps of Lanczos, and for A itself the prolongator P = S (I - omega / rho A~) T,
+    so that the Galerkin product P^T A P is that of A~; it is rescaled to a unit diagonal
+    by a change of the coarse basis (P D^-1/2), so S is the identity from level 1 on; the
+    coarse DOFs come in blocks of k. The fine level is A itself (the scaling is applied on
+    the fly: Gauss-Seidel does not see it), every matrix is CSR and R is P's transpose view,
+    so the fine level holds no copy of A. Smoothers: pyamg's Gauss-Seidel (default one
+    forward sweep before, one backward after: a symmetric cycle at half the cost of
+    symmetric sweeps on both sides; measured in docs/solvers.md). The products of the setup
+    and of the cycle run by row blocks on ``threads`` threads (default: the cores).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
@@ -254,83 +307,110 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         raise ValueError(f"amg: strength {kind!r} / smooth {smoother!r} are not supported "
                          "(symmetric strength, jacobi smoothing)")
     theta, omega = float(theta.get("theta", 0.1)), float(omega.get("omega", 4.0 / 3.0))
-    matrices, prolongators = [A], []
+    threads = cores() if threads is None else max(1, int(threads))
+    s = None if scale is None else np.asarray(scale, float)
+    matrices, prolongators, rhos = [A], [], []
     while A.shape[0] > max_coarse and len(matrices) < max_levels:
-        C = pyamg.strength.symmetric_strength_of_connection(_block_norms(A, block), theta)
+        C = pyamg.strength.symmetric_strength_of_connection(
+            _block_norms(A, block, s, threads), theta)
         aggregates, _ = standard_aggregation(C)
         del C
         if aggregates.shape[1] == 0 or aggregates.shape[1] * B.shape[1] >= A.shape[0]:
             break                                   # no coarsening left
         T, B = fit_candidates(aggregates, B)
-        T = T.tocsr()
-        AT = A @ T
-        AT *= omega / _spectral_radius(A, lanczos)
-        P = T - AT
-        del T, AT
-        P.sort_indices()
-        A = _galerkin(A, P)
+        rho = _spectral_radius(Blocked(A, threads), lanczos, scale=s)
+        rhos.append(rho)
+        P = _smoothed(A, T.tocsr(), omega / rho, s, threads)
+        del T
+        A = _galerkin(A, P, threads)
         diag = A.diagonal()
-        s = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
-        A.data *= np.repeat(s, np.diff(A.indptr))
-        A.data *= s[A.indices]
-        P.data *= s[P.indices]
-        B = B / s[:, None]
+        d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+        A.data *= np.repeat(d, np.diff(A.indptr))
+        A.data *= d[A.indices]
+        P.data *= d[P.indices]
+        B = B / d[:, None]
         matrices.append(A)
         prolongators.append(P)
-        block = B.shape[1]
+        block, s = B.shape[1], None
     empty = matrices[-1].diagonal() == 0            # coarse DOFs of held DOFs only
     if empty.any():
         matrices[-1] = sp.csr_matrix(matrices[-1] + sp.diags(empty.astype(float)))
-    return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle)
+    return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle,
+                     threads, rhos, scale)
 
 
-def _galerkin(A, P, rows_per_chunk=1 << 15):
-    """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P: the temporaries are a
-    chunk's (the full A P of the fine level is as large as A)."""
+def _smoothed(A, T, factor, s, threads, parts=8):
+    """P = S T - factor S^2 A S T (S = diag(s), the identity when s is None): the Jacobi-
+    smoothed prolongator of S A S, for A; CSR, sorted. By row blocks on ``threads``
+    threads; the temporaries are a block's. T (CSR) is scaled in place."""
+    if s is not None:
+        T.data *= np.repeat(s, np.diff(T.indptr))
+    w = factor if s is None else factor * s * s
+
+    def part(bounds):
+        r0, r1 = bounds
+        AT = row_view(A, r0, r1) @ T
+        AT.data *= np.repeat(w[r0:r1], np.diff(AT.indptr)) if s is not None else w
+        out = row_view(T, r0, r1) - AT
+        out.sort_indices()
+        return out
+    P = stack(map_blocks(part, row_splits(A, max(parts, threads)), threads))
+    P.has_sorted_indices = True
+    return P
+
+
+def _galerkin(A, P, threads=1, rows_per_chunk=1 << 15):
+    """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P, on ``threads`` threads: the
+    temporaries are the chunks' (the full A P of the fine level is as large as A)."""
     R = P.T.tocsr()
-    parts = []
-    for r0 in range(0, R.shape[0], rows_per_chunk):
-        part = (R[r0:r0 + rows_per_chunk] @ A) @ P
-        part.sort_indices()
-        parts.append(part)
+    n = R.shape[0]
+
+    def part(r0):
+        out = (row_view(R, r0, min(n, r0 + rows_per_chunk)) @ A) @ P
+        out.sort_indices()
+        return out
+    parts = map_blocks(part, range(0, n, rows_per_chunk), threads)
     del R
-    out = sp.vstack(parts, format="csr") if len(parts) > 1 else parts[0]
-    out.sort_indices()
-    return out
+    return stack(parts)
 
 
-def _block_norms(A, block, chunks=8):
-    """The matrix of Frobenius norms of A's block x block blocks (CSR, sorted indices), by
-    chunks of rows."""
+def _block_norms(A, block, s=None, threads=1, chunks=8):
+    """The matrix of Frobenius norms of the block x block blocks of S A S (S = diag(s), the
+    identity when s is None), CSR with sorted indices: G (S A S)^2 G^T, with ^2 the
+    entrywise square and G the sum over the rows of a block, by chunks of block rows on
+    ``threads`` threads."""
     n = A.shape[0] // block
-    parts = []
-    step = max(1, -(-n // chunks)) * block
-    for r0 in range(0, A.shape[0], step):
+    columns = np.arange(A.shape[1])
+    GT = sp.csr_matrix((np.ones(A.shape[1]), (columns, columns // block)),
+                       shape=(A.shape[1], n))
+    step = max(1, -(-n // max(chunks, threads))) * block
+
+    def part(r0):
         r1 = min(A.shape[0], r0 + step)
-        a, b = A.indptr[r0], A.indptr[r1]
-        counts = np.diff(A.indptr[r0:r1 + 1])
-        rows = np.repeat(np.arange(r0, r1, dtype=A.indices.dtype) // block, counts)
-        cols = A.indices[a:b] // block
-        key = rows.astype(np.int64) * n + cols
-        new = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        sq = np.add.reduceat(A.data[a:b] ** 2, new) if len(new) else np.zeros(0)
-        parts.append(sp.csr_matrix((sq, (rows[new], cols[new])), shape=(n, n)))
-    S = parts[0]
-    for part in parts[1:]:
-        S = S + part
-    S.sum_duplicates()
+        view = row_view(A, r0, r1)
+        sq = view.data * view.data
+        if s is not None:
+            sq *= np.repeat(s[r0:r1] ** 2, np.diff(view.indptr))
+            sq *= s[view.indices] ** 2
+        rows = np.arange(r1 - r0)
+        G = sp.csr_matrix((np.ones(len(rows)), (rows // block, rows)),
+                          shape=(-(-len(rows) // block), len(rows)))
+        return G @ (sp.csr_matrix((sq, view.indices, view.indptr), shape=view.shape) @ GT)
+    S = stack(map_blocks(part, range(0, A.shape[0], step), threads))
+    S.sort_indices()
     S.data = np.sqrt(S.data)
     return S
 
 
-def _spectral_radius(A, steps=10, seed=0):
-    """The largest eigenvalue of the symmetric A from ``steps`` of Lanczos (seeded start)."""
+def _spectral_radius(A, steps=10, seed=0, scale=None):
+    """The largest eigenvalue of the symmetric S A S (S = diag(``scale``), the identity when
+    None) from ``steps`` of Lanczos (seeded start)."""
     v = np.random.default_rng(seed).standard_normal(A.shape[0])
     v /= np.linalg.norm(v)
     v_old, beta_old = np.zeros_like(v), 0.0
     alpha, beta = [], []
     for _ in range(min(steps, A.shape[0])):
-        w = A @ v
+        w = A @ v if scale is None else scale * (A @ (scale * v))
         a = float(w @ v)
         w -= a * v + beta_old * v_old
         alpha.append(a)
@@ -345,11 +425,11 @@ def _spectral_radius(A, steps=10, seed=0):
     return float(np.linalg.eigvalsh(T)[-1])
 
 
-def _equilibrated(K, free, chunks=8):
-    """A = D^-1/2 K~ D^-1/2 with K~ = K on the free DOFs and the identity on the fixed ones;
-    returns (A CSR sharing K's index arrays, d = diag(K~)^1/2). One copy of K's values:
-    the rows and columns of held DOFs are zeroed in it, not sliced out; built by chunks of
-    rows, so the only temporaries are a chunk's."""
+def _fine_level(K, free, chunks=8):
+    """The fine matrix K~ (K on the free DOFs, the identity on the held ones: K itself when
+    every DOF is free, else one copy of K's values sharing its index arrays, the rows and
+    columns of held DOFs zeroed in it, not sliced out, built by chunks of rows) and
+    s = diag(K~)^-1/2, the scaling to a unit diagonal (CSR, sorted indices)."""
     K = K.tocsr()
     if not K.has_sorted_indices:
         K = K.copy()
@@ -359,61 +439,62 @@ def _equilibrated(K, free, chunks=8):
     if np.any(diag[free] <= 0):
         raise SolverError("amg: the stiffness matrix has a non-positive diagonal entry on a "
                           "free DOF (a particle with no link?)")
-    d = np.sqrt(np.where(free, diag, 1.0))
-    inv = 1.0 / d
-    data = np.empty_like(K.data)
+    s = 1.0 / np.sqrt(np.where(free, diag, 1.0))
+    if free.all():
+        return K, s
+    data = K.data.copy()
     step = max(1, -(-n // chunks))
     for r0 in range(0, n, step):
         r1 = min(n, r0 + step)
         a, b = K.indptr[r0], K.indptr[r1]
         rows = np.repeat(np.arange(r0, r1, dtype=K.indices.dtype), np.diff(K.indptr[r0:r1 + 1]))
         cols = K.indices[a:b]
-        part = data[a:b]
-        np.multiply(K.data[a:b], inv[rows], out=part)
-        part *= inv[cols]
         held = ~(free[rows] & free[cols])
-        part[held] = rows[held] == cols[held]
+        data[a:b][held] = rows[held] == cols[held]
     A = sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
     A.has_sorted_indices = True
-    return A, d
+    return A, s
 
 
-def _abs_matvec(A, v, chunks=8):
-    """|A| @ v for a CSR or BSR matrix, by chunks of rows (no full copy of |A|)."""
-    R = A.blocksize[0] if A.format == "bsr" else 1
-    nb = len(A.indptr) - 1
+def _abs_matvec(A, v, threads=1, chunks=8):
+    """|A| @ v for a CSR matrix, by chunks of rows on ``threads`` threads (no full copy of
+    |A|)."""
     out = np.empty(A.shape[0])
-    step = max(1, -(-nb // chunks))
-    for r0 in range(0, nb, step):
-        r1 = min(nb, r0 + step)
-        a, b = A.indptr[r0], A.indptr[r1]
-        ip = A.indptr[r0:r1 + 1] - a
-        part = A.__class__((np.abs(A.data[a:b]), A.indices[a:b], ip),
-                           shape=((r1 - r0) * R, A.shape[1]))
-        out[r0 * R:r1 * R] = part @ v
+
+    def part(bounds):
+        r0, r1 = bounds
+        view = row_view(A, r0, r1)
+        out[r0:r1] = sp.csr_matrix((np.abs(view.data), view.indices, view.indptr),
+                                   shape=view.shape) @ v
+    map_blocks(part, row_splits(A, max(chunks, threads)), threads)
     return out
 
 
-def _pcg(A, rhs, M, d, tol, maxiter):
-    """Preconditioned CG on A y = rhs, tested on the unscaled residual r = D^1/2 (rhs - A y).
+def _pcg(M, b, tol, maxiter):
+    """CG on A x = b (A = M.A[0], the fine level) preconditioned by the cycle ``M``.
 
     Converged ("tol") when ||r|| <= tol ||b||; converged at the round-off floor ("round-off")
-    when the normwise backward error ||r|| / (|| |K| |x| || + ||b||) is below ROUNDOFF: the
-    residual is then at the round-off level of the product K x itself. (On Girkmann, 0.02 m to
+    when the normwise backward error ||r|| / (|| |A| |x| || + ||b||) is below ROUNDOFF: the
+    residual is then at the round-off level of the product A x itself. (On Girkmann, 0.02 m to
     0.005 m and graded, CG settles at 0.54-0.69 eps and stays there.) Every stop is decided on
     the true residual, which then replaces the recursive one.
-    Returns (y, relative residuals, "tol" | "round-off" | "" for neither).
+    Returns (x, relative residuals, "tol" | "round-off" | "" for neither).
     """
-    norm_b = np.linalg.norm(d * rhs)
+    A, K, threads = M.ops[0], M.A[0], M.threads
+    norm_b = np.linalg.norm(b)
     if norm_b == 0:
-        return np.zeros_like(rhs), [0.0], "tol"
-    y = np.zeros_like(rhs)
-    r = rhs.copy()
+        return np.zeros_like(b), [0.0], "tol"
+
+    def floor(x):                 # || |K| |x| || + ||b||
+        return np.linalg.norm(_abs_matvec(K, np.abs(x), threads)) + norm_b
+
+    x = np.zeros_like(b)
+    r = b.copy()
     residuals = [1.0]
     z = M @ r
     p = z.copy()
     rz = r @ z
-    scale = norm_b                # || |K| |x| || + ||b||, refreshed every 10 iterations
+    scale = norm_b                # refreshed every 10 iterations
     status = ""
     for k in range(maxiter):
         q = A @ p
@@ -421,26 +502,25 @@ def _pcg(A, rhs, M, d, tol, maxiter):
         if not pq > 0:            # breakdown: nothing left to gain in this precision
             break
         alpha = rz / pq
-        y += alpha * p
+        x += alpha * p
         r -= alpha * q
-        res = np.linalg.norm(d * r)
+        res = np.linalg.norm(r)
         if k % 10 == 9:
-            scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
+            scale = floor(x)
         if res <= tol * norm_b or res <= ROUNDOFF * scale:
-            r = rhs - A @ y
-            res = np.linalg.norm(d * r)
-            scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
+            r = b - A @ x
+            res = np.linalg.norm(r)
+            scale = floor(x)
             status = ("tol" if res <= tol * norm_b else
                       "round-off" if res <= ROUNDOFF * scale else "")
         residuals.append(float(res / norm_b))
         if status:
-            return y, residuals, status
+            return x, residuals, status
         z = M @ r
         rz, rz_old = r @ z, rz
         p = z + (rz / rz_old) * p
-    r = rhs - A @ y
-    res = np.linalg.norm(d * r)
-    scale = np.linalg.norm(d * (_abs_matvec(A, np.abs(y)))) + norm_b
+    res = np.linalg.norm(b - A @ x)
     residuals[-1] = float(res / norm_b)
-    status = "tol" if res <= tol * norm_b else "round-off" if res <= ROUNDOFF * scale else ""
-    return y, residuals, status
+    status = ("tol" if res <= tol * norm_b else
+              "round-off" if res <= ROUNDOFF * floor(x) else "")
+    return x, residuals, status
