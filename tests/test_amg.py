@@ -120,7 +120,8 @@ def test_smoothers_and_threads_agree_with_direct(smoothers, threads, monkeypatch
     monkeypatch.setattr(threads_module, "MIN_NNZ", 0)      # thread even this small matrix
     p = lattice_problem(n=16, nu=0.3)
     K, b, free = system(p)
-    x, info = amg_solve(p, K, b, free, 1e-12, 200, {"threads": threads, **smoothers})
+    x, info = amg_solve(p, K, b, free, 1e-12, 200, {"threads": threads, "setup_threads": threads,
+                                                     **smoothers})
     assert relative_error(x, direct(K, b, free)) < 1e-8
     assert info["converged"] in ("tol", "round-off")
 

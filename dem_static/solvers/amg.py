@@ -11,10 +11,12 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
    after 1000). Our CG stops at tol *or* when the normwise backward error
    ||r|| / (|| |K| |x| || + ||b||) is below :data:`ROUNDOFF`, and says which
    (``info["converged"]``). A recursive residual that passes is checked against the true one.
-2. **Equilibration.** The unknowns are scaled to a unit diagonal (y = D^1/2 x); in
-   axisymmetric mode the diagonal spans about four decades (it grows with r, and the hoop term
-   grows towards the axis). AMG (strength, smoothers, the span of the near-nullspace) does not
-   see this scaling; round-off does.
+2. **Equilibration.** The hierarchy is built for the unknowns scaled to a unit diagonal
+   (y = D^1/2 x); in axisymmetric mode the diagonal spans about four decades (it grows with
+   r, and the hoop term grows towards the axis). AMG (strength, smoothers, the span of the
+   near-nullspace) does not see this scaling. The fine level applies it on the fly (its
+   prolongator is D^-1/2 P, the smoothers are Jacobi-scaled or scaling-invariant), so K is
+   not copied, and CG runs on K x = b itself.
 3. **A hierarchy that follows the shell.** Strength ``("symmetric", {"theta": 0.1})`` drops the
    weak along-shell couplings of flat cells (a graded shell: 161 iterations at theta 0, 21 at
    0.1), and an exact coarse solve of up to 300 unknowns replaces the coarsest levels, where
@@ -23,10 +25,18 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
 4. **A lean setup and cycle** (:func:`hierarchy`, :class:`Hierarchy`; docs/solvers.md has
    the measurements): PyAMG's strength, aggregation and tentative prolongator, but the
    prolongator smoothing with a 10-step Lanczos estimate on unit-diagonal levels (PyAMG's
-   Arnoldi estimate was 80 % of its setup), CSR levels (BSR stored 1.8x K's nonzeros),
-   forward / backward Gauss-Seidel and a cycle without residual norms: 2.8x less CPU than
-   ``pyamg.smoothed_aggregation_solver`` on 1e5 particles. The hierarchy is kept in
-   ``system.cache`` for further load cases.
+   Arnoldi estimate was 80 % of its setup), CSR levels (BSR stored 1.8x K's nonzeros) and a
+   cycle without residual norms: 2.8x less CPU than ``pyamg.smoothed_aggregation_solver``
+   on 1e5 particles. The hierarchy is kept in ``system.cache`` for further load cases.
+5. **Both cores in the cycle.** scipy's sparse products release the GIL, so those of the
+   cycle and of CG run by row blocks on the cores (:mod:`.threads`; ``threads=1`` turns it
+   off; the setup's products likewise with ``setup_threads``, default 1: on a loaded machine
+   two threads raised its CPU time and peak memory). pyamg's Gauss-Seidel holds the GIL, so
+   the 2D default smoother is a Chebyshev polynomial of degree 2 in D^-1 A on [0.3, 1.1] rho
+   (:data:`CHEBYSHEV`, products only): 13 iterations against 15 with forward / backward
+   Gauss-Seidel on the 1e5 block, 36-38 against 37-39 on Girkmann; ``presmoother=
+   ("gauss_seidel", {"sweep": "forward"})``, ``postsmoother=("gauss_seidel", {"sweep":
+   "backward"})`` is the former cycle.
 
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
@@ -60,7 +70,7 @@ CHEBYSHEV = ("chebyshev", {"degree": 2, "lower": 0.3, "upper": 1.1})
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 presmoother=CHEBYSHEV, postsmoother=CHEBYSHEV,
                 max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10,
-                threads=None)
+                threads=None, setup_threads=1)
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
@@ -91,8 +101,9 @@ def run(system, tol=1e-10, maxiter=None, **options):
         CG iteration limit (default 1000).
     **options
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
-        ("V" or "W"; default "V"), ``threads`` (the threads of the sparse products; default
-        None: the cores this process may use) and the keys of :data:`DEFAULTS` (see
+        ("V" or "W"; default "V"), ``threads`` (the threads of the cycle's and CG's sparse
+        products; default None: the cores this process may use), ``setup_threads`` (those of
+        the setup's; default 1) and the keys of :data:`DEFAULTS` (see
         :func:`hierarchy`; 3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is
         thin); an unknown key is a ValueError.
 
@@ -233,17 +244,21 @@ class Hierarchy:
         sigma = theta / delta
         rho_old = 1.0 / sigma
         r = b.copy() if zero else b - A @ x
-        d = (r if dinv is None else dinv * r) / theta
+        d = r / theta if dinv is None else np.multiply(r, dinv) / theta
         for i in range(degree):
             x += d
             if i == degree - 1 and not zero:
                 return x, None
-            r -= A @ d
+            q = A @ d
+            r -= q
             if i == degree - 1:
                 return x, r
             rho_new = 1.0 / (2 * sigma - rho_old)
             d *= rho_new * rho_old
-            d += (2 * rho_new / delta) * (r if dinv is None else dinv * r)
+            np.multiply(r, 2 * rho_new / delta, out=q)      # q: the work array from here
+            if dinv is not None:
+                q *= dinv
+            d += q
             rho_old = rho_new
         return x, None
 
@@ -279,7 +294,7 @@ def _smoother(spec):
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
               max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
-              block=3, scale=None, threads=None):
+              block=3, scale=None, threads=None, setup_threads=1):
     """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (sorted
     indices, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k)
     of the unit-diagonal matrix S A S, S = diag(``scale``) (default: A has a unit diagonal).
@@ -295,8 +310,10 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     the fly: Gauss-Seidel does not see it), every matrix is CSR and R is P's transpose view,
     so the fine level holds no copy of A. Smoothers: pyamg's Gauss-Seidel (default one
     forward sweep before, one backward after: a symmetric cycle at half the cost of
-    symmetric sweeps on both sides; measured in docs/solvers.md). The products of the setup
-    and of the cycle run by row blocks on ``threads`` threads (default: the cores).
+    symmetric sweeps on both sides; measured in docs/solvers.md). The products of the cycle
+    run by row blocks on ``threads`` threads (default: the cores), those of the setup on
+    ``setup_threads`` (default 1: two threads raised the peak memory of a 3e5 setup by
+    15-30 % and, on a loaded machine, its CPU time; docs/solvers.md).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
@@ -308,21 +325,22 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
                          "(symmetric strength, jacobi smoothing)")
     theta, omega = float(theta.get("theta", 0.1)), float(omega.get("omega", 4.0 / 3.0))
     threads = cores() if threads is None else max(1, int(threads))
+    work = cores() if setup_threads is None else max(1, int(setup_threads))
     s = None if scale is None else np.asarray(scale, float)
     matrices, prolongators, rhos = [A], [], []
     while A.shape[0] > max_coarse and len(matrices) < max_levels:
         C = pyamg.strength.symmetric_strength_of_connection(
-            _block_norms(A, block, s, threads), theta)
+            _block_norms(A, block, s, work), theta)
         aggregates, _ = standard_aggregation(C)
         del C
         if aggregates.shape[1] == 0 or aggregates.shape[1] * B.shape[1] >= A.shape[0]:
             break                                   # no coarsening left
         T, B = fit_candidates(aggregates, B)
-        rho = _spectral_radius(Blocked(A, threads), lanczos, scale=s)
+        rho = _spectral_radius(Blocked(A, work), lanczos, scale=s)
         rhos.append(rho)
-        P = _smoothed(A, T.tocsr(), omega / rho, s, threads)
+        P = _smoothed(A, T.tocsr(), omega / rho, s, work)
         del T
-        A = _galerkin(A, P, threads)
+        A = _galerkin(A, P, work)
         diag = A.diagonal()
         d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
         A.data *= np.repeat(d, np.diff(A.indptr))

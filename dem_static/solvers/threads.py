@@ -29,10 +29,12 @@ def cores() -> int:
 
 
 def pool(threads: int) -> ThreadPoolExecutor:
-    """A pool of ``threads`` workers, created once per count and shared."""
-    if threads not in _POOLS:
-        _POOLS[threads] = ThreadPoolExecutor(max_workers=threads)
-    return _POOLS[threads]
+    """A pool of ``threads`` workers, created once per count and process (a forked child
+    has none of its parent's threads) and shared."""
+    key = (os.getpid(), threads)
+    if key not in _POOLS:
+        _POOLS[key] = ThreadPoolExecutor(max_workers=threads)
+    return _POOLS[key]
 
 
 def map_blocks(func, items, threads: int) -> list:
