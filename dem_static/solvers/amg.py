@@ -60,7 +60,7 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from .system import near_nullspace, width
-from .threads import Blocked, cores, map_blocks, row_splits, row_view, stack
+from .threads import Blocked, compressed, cores, map_blocks, row_splits, row_view, stack
 
 NAME = "amg"
 ASSEMBLED = True
@@ -413,7 +413,7 @@ def _block_norms(A, block, s=None, threads=1, chunks=8):
         rows = np.arange(r1 - r0)
         G = sp.csr_matrix((np.ones(len(rows)), (rows // block, rows)),
                           shape=(-(-len(rows) // block), len(rows)))
-        return G @ (sp.csr_matrix((sq, view.indices, view.indptr), shape=view.shape) @ GT)
+        return G @ (compressed("csr", sq, view.indices, view.indptr, view.shape) @ GT)
     S = stack(map_blocks(part, range(0, A.shape[0], step), threads))
     S.sort_indices()
     S.data = np.sqrt(S.data)
@@ -482,8 +482,8 @@ def _abs_matvec(A, v, threads=1, chunks=8):
     def part(bounds):
         r0, r1 = bounds
         view = row_view(A, r0, r1)
-        out[r0:r1] = sp.csr_matrix((np.abs(view.data), view.indices, view.indptr),
-                                   shape=view.shape) @ v
+        out[r0:r1] = compressed("csr", np.abs(view.data), view.indices, view.indptr,
+                                view.shape) @ v
     map_blocks(part, row_splits(A, max(chunks, threads)), threads)
     return out
 

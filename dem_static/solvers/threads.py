@@ -45,11 +45,19 @@ def map_blocks(func, items, threads: int) -> list:
     return list(pool(threads).map(func, items))
 
 
+def compressed(kind, data, indices, indptr, shape):
+    """A CSR (``kind`` "csr") or CSC matrix on these very arrays. scipy's constructor copies
+    arrays that are views of larger ones (its ``prune``): a row block of K would be a copy."""
+    M = (sp.csr_matrix if kind == "csr" else sp.csc_matrix)(shape, dtype=data.dtype)
+    M.data, M.indices, M.indptr = data, indices, indptr
+    return M
+
+
 def row_view(A, r0: int, r1: int) -> sp.csr_matrix:
     """Rows r0:r1 of the CSR matrix A sharing its data and indices (only indptr is new)."""
     a, b = A.indptr[r0], A.indptr[r1]
-    view = sp.csr_matrix((A.data[a:b], A.indices[a:b], A.indptr[r0:r1 + 1] - a),
-                         shape=(r1 - r0, A.shape[1]), copy=False)
+    view = compressed("csr", A.data[a:b], A.indices[a:b], A.indptr[r0:r1 + 1] - a,
+                      (r1 - r0, A.shape[1]))
     view.has_sorted_indices = A.has_sorted_indices
     return view
 
@@ -118,6 +126,8 @@ class Blocked:
         self.threads = threads if A.nnz >= MIN_NNZ else 1
         self.blocks = ([(r0, r1, row_view(A, r0, r1)) for r0, r1 in row_splits(A, self.threads)]
                        if self.threads > 1 else [])
+        self.transposed = [compressed("csc", v.data, v.indices, v.indptr, v.shape[::-1])
+                           for _, _, v in self.blocks]           # their transposes, no copy
 
     def __matmul__(self, x):
         if not self.blocks:
@@ -133,8 +143,8 @@ class Blocked:
     def rmatvec(self, x):
         if not self.blocks:
             return self.A.T @ x
-        parts = map_blocks(lambda block: block[2].T @ x[block[0]:block[1]], self.blocks,
-                           self.threads)
+        parts = map_blocks(lambda k: self.transposed[k] @ x[self.blocks[k][0]:self.blocks[k][1]],
+                           range(len(self.blocks)), self.threads)
         out = parts[0]
         for p in parts[1:]:
             out += p
