@@ -311,9 +311,10 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     so the fine level holds no copy of A. Smoothers: pyamg's Gauss-Seidel (default one
     forward sweep before, one backward after: a symmetric cycle at half the cost of
     symmetric sweeps on both sides; measured in docs/solvers.md). The products of the cycle
-    run by row blocks on ``threads`` threads (default: the cores), those of the setup on
-    ``setup_threads`` (default 1: two threads raised the peak memory of a 3e5 setup by
-    15-30 % and, on a loaded machine, its CPU time; docs/solvers.md).
+    (and of the Lanczos estimate) run by row blocks on ``threads`` threads (default: the
+    cores), the other products of the setup on ``setup_threads`` (default 1: two threads
+    raised the peak memory of a 3e5 setup by 11 % and, on a loaded machine, its CPU time;
+    docs/solvers.md).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
@@ -336,7 +337,7 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         if aggregates.shape[1] == 0 or aggregates.shape[1] * B.shape[1] >= A.shape[0]:
             break                                   # no coarsening left
         T, B = fit_candidates(aggregates, B)
-        rho = _spectral_radius(Blocked(A, work), lanczos, scale=s)
+        rho = _spectral_radius(Blocked(A, threads), lanczos, scale=s)   # no temporaries
         rhos.append(rho)
         P = _smoothed(A, T.tocsr(), omega / rho, s, work)
         del T

@@ -16,6 +16,11 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.sparse as sp
 
+try:                                   # scipy's kernel, y += A x into a given y
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:                    # pragma: no cover (another scipy layout)
+    _csr_matvec = None
+
 MIN_NNZ = 200_000          # below this a product is cheaper than handing it to threads
 _POOLS: dict = {}
 
@@ -132,11 +137,16 @@ class Blocked:
     def __matmul__(self, x):
         if not self.blocks:
             return self.A @ x
-        out = np.empty(self.shape[0])
+        x = np.ascontiguousarray(x, dtype=np.result_type(self.A.dtype, x.dtype))
+        out = np.zeros(self.shape[0], x.dtype)
 
         def part(block):
             r0, r1, view = block
-            out[r0:r1] = view @ x
+            if _csr_matvec is None or x.ndim != 1 or view.dtype != x.dtype:
+                out[r0:r1] = view @ x
+            else:                                   # accumulates into the slice: no temporary
+                _csr_matvec(r1 - r0, self.shape[1], view.indptr, view.indices, view.data, x,
+                            out[r0:r1])
         map_blocks(part, self.blocks, self.threads)
         return out
 
