@@ -177,10 +177,12 @@ def _options_key(options) -> str:
 
 class Hierarchy:
     """Matrices A_0 (fine) ... A_L and prolongators P_0 ... P_L-1 of a smoothed-aggregation
-    hierarchy, with Gauss-Seidel smoothing and an exact coarsest solve; ``M @ r`` applies one
-    cycle from a zero guess (the preconditioner of :func:`_pcg`: symmetric positive definite
-    when the post-smoother is the transpose of the pre-smoother, e.g. forward then
-    backward). Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
+    hierarchy, with Chebyshev or Gauss-Seidel smoothing and an exact coarsest solve; ``M @ r``
+    applies one cycle from a zero guess (the preconditioner of :func:`_pcg`: symmetric
+    positive definite when the post-smoother is the transpose of the pre-smoother: the same
+    Chebyshev polynomial, or forward then backward Gauss-Seidel). ``rho`` holds the Lanczos
+    estimate of each level but the coarsest (for Chebyshev), ``scale`` the fine level's
+    D^-1/2. Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
     computes two residual norms per call (two extra fine-level products per CG iteration).
     The products with A_k, P_k and P_k^T run on ``threads`` threads (:class:`Blocked`);
     Gauss-Seidel (pyamg's, which holds the GIL) on one."""
