@@ -285,18 +285,33 @@ def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, lin
                          centre, r, links)
 
 
+# flat corner index 3 t + c -> the next (c + 1) / previous (c + 2) corner of triangle t
+_NEXT = np.array([1, 1, -2])
+_PREV = np.array([2, -1, -1])
+
+
 def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core, centre, r,
               links) -> Round:
     s = len(core)
+    tiled = bool(np.all(np.isfinite(r)))
+    whole = s == m                   # every seed of the triangulation wanted: core == idx
+    ident = whole and (m == 0 or idx[-1] == m - 1)      # ... and idx == arange(m)
     # corner -> local core rank (-1: not a wanted seed); incidences of wanted seeds
-    rank = np.full(len(pts), -1, np.int64)
-    loc_core = np.searchsorted(idx, core)
-    rank[loc_core] = np.arange(s)
     tri_flat = tri.ravel()
-    r_flat = rank[tri_flat]
-    flat = np.flatnonzero(r_flat >= 0)
-    r_inc = r_flat[flat]
-    del r_flat
+    if whole:
+        loc_core = np.arange(s)
+        flat = np.flatnonzero(tri_flat < m)
+        r_inc = tri_flat[flat].astype(np.int64)
+        p_inc = r_inc
+    else:
+        loc_core = np.searchsorted(idx, core)
+        rank = np.full(len(pts), -1, np.int64)
+        rank[loc_core] = np.arange(s)
+        r_flat = rank[tri_flat]
+        flat = np.flatnonzero(r_flat >= 0)
+        r_inc = r_flat[flat]
+        del r_flat
+        p_inc = tri_flat[flat]
     inc_t = flat // 3
     if len(idx) > 2 * s:
         used = np.zeros(len(tri), bool)
@@ -309,14 +324,30 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
         circ = tri_circumcentres(pts, tri)
     # by seed, then by angle: one sort of the key rank + angle / 2 pi in [rank, rank + 1)
     # (resolution 2 pi * s / 2^52 rad: 1.5e-9 rad at 10^6 seeds)
-    d = circ[inc_t] - pts[tri_flat[flat]]
+    d = circ[inc_t]
+    d -= pts[p_inc]
+    del p_inc
     key = np.arctan2(d[:, 1], d[:, 0])
-    del d
     key *= 1.0 / (2.0 * np.pi * (1 + 1e-12))
     key += 0.5
     key += r_inc
     o = np.argsort(key)
     del key
+    if tiled:
+        # certified star: the disk around every vertex through the seed (radius |d|) lies
+        # inside the tile box; the gap to the box is a property of the triangle
+        gap = np.abs(circ - centre)
+        np.subtract(r, gap, out=gap)
+        gap = np.fmin(gap[:, 0], gap[:, 1])
+        np.multiply(d, d, out=d)
+        rho = np.sqrt(d[:, 0] + d[:, 1])
+        rho *= 1 + MARGIN
+        exact = np.ones(s, bool)
+        exact[r_inc[gap[inc_t] <= rho]] = False
+        del gap, rho
+    else:
+        exact = np.ones(s, bool)
+    del d
     cnt = np.bincount(r_inc, minlength=s)
     del r_inc
     flat = flat[o]
@@ -330,27 +361,19 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
         tri_in = np.zeros(len(tri), bool)
         tri_in[used] = shapely.contains_xy(polygon, circ[used, 0], circ[used, 1])
     vert = circ[inc_t]
-    if np.all(np.isfinite(r)):
-        ps = np.repeat(pts[loc_core], cnt, axis=0)
-        rho = np.hypot(*(vert - ps).T) * (1 + MARGIN)
-        gap = r - np.abs(vert - centre)
-        bad = (gap[:, 0] <= rho) | (gap[:, 1] <= rho)
-        exact = np.bincount(grp, bad, minlength=s) == 0
-    else:
-        exact = np.ones(s, bool)
-    boundary = (np.bincount(grp, ~tri_in[inc_t], minlength=s) > 0) | at_vertex[core]
-    # the seed after the owner counter-clockwise in each triangle
-    nxt_corner = flat - flat % 3 + (flat + 1) % 3
+    boundary = at_vertex[core].copy()
+    boundary[grp[~tri_in[inc_t]]] = True
     # boundary cells: distance to the farthest real Delaunay neighbour, at most 4x the
     # nearest one (cells reaching across an empty concave bay have far neighbours but a
     # small clipped part); it sizes the clipping box
     far = np.zeros(s)
     bnd = np.flatnonzero(boundary)
     if len(bnd):
-        sel = R.take(start, bnd)
-        b = tri_flat[nxt_corner[sel]]
+        fs = flat[R.take(start, bnd)]
+        b = tri_flat[fs + _NEXT[fs % 3]]          # the seed after the owner in its triangle
         real = b < m
-        dist = np.hypot(*(pts[loc_core[grp[sel]]] - pts[np.minimum(b, m - 1)]).T)
+        dist = np.hypot(*(pts[loc_core[np.repeat(bnd, cnt[bnd])]]
+                          - pts[np.minimum(b, m - 1)]).T)
         b_start = np.r_[0, np.cumsum(cnt[bnd])][:-1]
         f = np.maximum.reduceat(np.where(real, dist, 0.0), b_start)
         near = np.minimum.reduceat(np.where(real, dist, np.inf), b_start)
@@ -360,16 +383,18 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
         # Delaunay edges (owner, b) of exact interior stars, once: from the lower seed
         inner = exact & ~boundary
         e = np.flatnonzero(inner[grp])
-        g_b = tri_flat[nxt_corner[e]]
-        g_a = loc_core[grp[e]]
+        fe = flat[e]
+        c_e = fe % 3
+        g_b = tri_flat[fe + _NEXT[c_e]].astype(np.int64)
+        g_a = grp[e] if whole else loc_core[grp[e]]
         keep = (g_b > g_a) & (g_b < m)
-        if s == m and not np.all(np.isfinite(r)):
+        if whole and not tiled:
             # one global triangulation, every seed wanted: its boundary flags are final, so
             # the links to clipped cells are dropped here
             keep &= ~boundary[np.minimum(g_b, m - 1)]
-        e, g_a, g_b = e[keep], g_a[keep], g_b[keep]
-        t2 = neighbors[inc_t[e], (flat[e] + 2) % 3]
-        lk = (idx[g_a], idx[g_b], vert[e], circ[t2])
+        e, g_a, g_b, fe, c_e = e[keep], g_a[keep], g_b[keep], fe[keep], c_e[keep]
+        t2 = neighbors.ravel()[fe + _PREV[c_e]]       # across the edge (owner, b)
+        lk = (g_a, g_b, vert[e], circ[t2]) if ident else (idx[g_a], idx[g_b], vert[e], circ[t2])
     off, verts = R.drop_duplicate_vertices(start, vert, eps)
     return Round(core, off, verts, exact, boundary, far,
                  np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,

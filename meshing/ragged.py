@@ -135,19 +135,29 @@ def weighted_moments(offsets: np.ndarray, vertices: np.ndarray, weight=None):
 
 def drop_duplicate_vertices(offsets: np.ndarray, verts: np.ndarray, eps: float):
     """Remove vertices within ``eps`` of the next one around their polygon (keeps >= 3)."""
-    dv = next_values(offsets, verts)
-    dv -= verts
+    offsets = np.asarray(offsets)
+    if len(verts) == 0:
+        return offsets, verts
+    # |next - this| per vertex: a shifted difference, the wrap-around of each polygon apart
+    dv = np.empty_like(verts)
+    np.subtract(verts[1:], verts[:-1], out=dv[:-1])
+    first, end = offsets[:-1], offsets[1:]
+    ne = end > first
+    dv[end[ne] - 1] = verts[first[ne]] - verts[end[ne] - 1]
     np.abs(dv, out=dv)
     cand = np.flatnonzero((dv[:, 0] <= eps) & (dv[:, 1] <= eps))
     if len(cand) == 0:
         return offsets, verts
-    dup = np.zeros(len(verts), bool)
-    dup[cand] = np.hypot(dv[cand, 0], dv[cand, 1]) <= eps
-    if not dup.any():
+    cand = cand[np.hypot(dv[cand, 0], dv[cand, 1]) <= eps]
+    if len(cand) == 0:
         return offsets, verts
-    cell = owner(offsets)
-    n = len(offsets) - 1
-    left = np.diff(offsets) - np.bincount(cell, dup, minlength=n)
-    dup &= (left >= 3)[cell]
-    keep = ~dup
-    return np.r_[0, np.cumsum(np.bincount(cell[keep], minlength=n))], verts[keep]
+    # only the polygons holding a duplicate: each keeps its duplicates if fewer than 3
+    # vertices would be left
+    cell = np.searchsorted(offsets, cand, side="right") - 1
+    poly, inv, n_dup = np.unique(cell, return_inverse=True, return_counts=True)
+    cand = cand[(offsets[poly + 1] - offsets[poly] - n_dup >= 3)[inv]]
+    if len(cand) == 0:
+        return offsets, verts
+    keep = np.ones(len(verts), bool)
+    keep[cand] = False
+    return offsets - np.searchsorted(cand, offsets), verts[keep]

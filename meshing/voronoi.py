@@ -150,17 +150,18 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
 def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, stats):
     """Links (interior Delaunay edges, then the edges of clipped cells) and free faces."""
     n = len(seeds)
-    # interior links: Delaunay edges between two unclipped cells
+    # interior links: Delaunay edges between two unclipped cells (a face shorter than
+    # face_tol times the distance of the seeds is dropped; the distance is only compared)
     la, lb, e0, e1 = (np.concatenate([p[k] for p in l_parts]) for k in range(4))
-    sel = ~boundary[lb]
-    if not sel.all():
-        la, lb, e0, e1 = la[sel], lb[sel], e0[sel], e1[sel]
-    link_cells = np.stack([la, lb], 1)
-    link_ends = np.stack([e0, e1], 1)
     dx = e1 - e0
     link_len = np.hypot(dx[:, 0], dx[:, 1])
-    link_cen = 0.5 * (e0 + e1)
-    del la, lb, e0, e1, dx
+    del dx
+    ok_i = link_len > face_tol * _distance(seeds, la, lb)
+    n_drop = int(np.count_nonzero(~ok_i & (link_len > 1e-12 * scale)))
+    sel = ~boundary[lb]
+    if not sel.all():
+        ok_i &= sel
+        n_drop = int(np.count_nonzero(~ok_i & sel & (link_len > 1e-12 * scale)))
 
     # edges of clipped cells: free faces on the polygon, the rest are link faces
     b_idx = np.flatnonzero(boundary)
@@ -170,12 +171,7 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     e_cell = np.repeat(b_idx, np.diff(c_off))
     e_ends = np.stack([c_xy, R.next_values(c_off, c_xy)], 1)
     mid = e_ends.mean(1)
-    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
-    on_tree = shapely.STRtree(pieces)
-    q_e, q_p = on_tree.query(shapely.points(mid), predicate="dwithin", distance=1e-9 * scale)
-    q_e, first = np.unique(q_e, return_index=True)
-    on_piece = np.full(len(mid), -1)
-    on_piece[q_e] = q_p[first]
+    on_piece = _on_piece(rp, c_off, c_xy, mid, 1e-9 * scale)
     is_free = on_piece >= 0
 
     lk = ~is_free
@@ -189,26 +185,87 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     # each boundary-touching pair once: from the lower index, or from the clipped side
     take = ~boundary[nb] | (lk_cell < nb)
     bl_cells, bl_ends, bl_len, bl_cen = _group_pieces(lk_cell[take], nb[take], lk_ends[take])
+    ok_b = bl_len > face_tol * _distance(seeds, bl_cells[:, 0], bl_cells[:, 1])
+    n_drop += int(np.count_nonzero(~ok_b & (bl_len > 1e-12 * scale)))
 
-    link_cells = np.concatenate([link_cells, bl_cells])
-    link_ends = np.concatenate([link_ends, bl_ends])
-    L = np.concatenate([link_len, bl_len])
-    link_cen = np.concatenate([link_cen, bl_cen])
-    D = np.hypot(*(seeds[link_cells[:, 1]] - seeds[link_cells[:, 0]]).T)
-    ok = L > face_tol * D
-    numerical_zero = L <= 1e-12 * scale
-    all_ok = bool(ok.all())
+    # the kept links, interior ones first, in one pass per array
+    if ok_i.all():
+        ok_i = slice(None)
+    n_i = len(link_len[ok_i])
+    if not ok_b.all():
+        bl_cells, bl_ends, bl_len, bl_cen = bl_cells[ok_b], bl_ends[ok_b], bl_len[ok_b], \
+            bl_cen[ok_b]
+    link_cells = np.empty((n_i + len(bl_len), 2), np.int64)
+    link_cells[:n_i, 0] = la[ok_i]
+    link_cells[:n_i, 1] = lb[ok_i]
+    link_cells[n_i:] = bl_cells
+    del la, lb
+    link_ends = np.empty((len(link_cells), 2, 2))
+    link_ends[:n_i, 0] = e0[ok_i]
+    link_ends[:n_i, 1] = e1[ok_i]
+    link_ends[n_i:] = bl_ends
+    L = np.concatenate([link_len[ok_i], bl_len])
+    link_cen = np.empty((len(link_cells), 2))
+    np.add(e0[ok_i], e1[ok_i], out=link_cen[:n_i])
+    link_cen[:n_i] *= 0.5
+    link_cen[n_i:] = bl_cen
     f_ends = e_ends[is_free]
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
     c_area = R.areas(c_off, c_xy)
     f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
                                                               np.diff(c_off))[is_free]]))
-    if not all_ok:
-        link_cells, link_ends, L, link_cen = link_cells[ok], link_ends[ok], L[ok], link_cen[ok]
     return RegionCells(offsets, verts, link_cells, link_ends, L, link_cen,
                        e_cell[is_free][f_ok], on_piece[is_free][f_ok], f_ends[f_ok],
-                       int(np.count_nonzero(~ok & ~numerical_zero)),
-                       int(np.count_nonzero(~f_ok)), stats)
+                       n_drop, int(np.count_nonzero(~f_ok)), stats)
+
+
+def _distance(seeds, a, b):
+    """|seeds[b] - seeds[a]| (for comparisons only: sqrt of the sum of squares)."""
+    d = seeds[b] - seeds[a]
+    d *= d
+    return np.sqrt(d[:, 0] + d[:, 1])
+
+
+def _piece_pairs(rp, off, xy, tol):
+    """(polygon, piece) pairs of the ragged polygons (``off``, ``xy``) and the straight
+    pieces of ``rp`` whose bounding boxes meet, the polygons' grown by ``tol``; sorted by
+    polygon. The pieces' STRtree is built once per region polygon."""
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1)))
+        rp._piece_tree = tree
+    lo = np.minimum.reduceat(xy, off[:-1], axis=0)
+    hi = np.maximum.reduceat(xy, off[:-1], axis=0)
+    q_cell, q_piece = tree.query(shapely.box(lo[:, 0] - tol, lo[:, 1] - tol,
+                                             hi[:, 0] + tol, hi[:, 1] + tol))
+    o = np.argsort(q_cell, kind="stable")
+    return q_cell[o], q_piece[o]
+
+
+def _on_piece(rp, off, xy, mid, tol):
+    """For every edge of the ragged polygons (``off``, ``xy``; edge k from vertex k to the
+    next, midpoint ``mid[k]``): the nearest straight piece of ``rp`` within ``tol`` of the
+    midpoint, or -1 (a point-segment distance over the pieces near each polygon)."""
+    on = np.full(len(mid), -1)
+    if len(mid) == 0:
+        return on
+    q_cell, q_piece = _piece_pairs(rp, off, xy, tol)
+    edge = R.take(off, q_cell)
+    piece = np.repeat(q_piece, np.diff(off)[q_cell])
+    a = rp.piece_start[piece]
+    d = rp.piece_end[piece] - a
+    w = mid[edge] - a
+    t = np.einsum("ij,ij->i", w, d) / np.einsum("ij,ij->i", d, d)
+    np.clip(t, 0.0, 1.0, out=t)
+    w -= t[:, None] * d
+    hit = np.flatnonzero(np.einsum("ij,ij->i", w, w) <= tol * tol)
+    if len(hit):
+        dist = np.einsum("ij,ij->i", w[hit], w[hit])
+        o = np.lexsort((dist, edge[hit]))
+        e = edge[hit][o]
+        first = np.r_[True, e[1:] != e[:-1]]
+        on[e[first]] = piece[hit][o][first]
+    return on
 
 
 # ---------------------------------------------------------------- clipping
@@ -223,14 +280,17 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
     if len(b_idx) == 0:
         return np.zeros(1, int), np.zeros((0, 2)), np.zeros(0, bool)
     seeds = b_seeds
+    nb = len(b_idx)
     # box half-size: a few times the distance to the farthest real Delaunay neighbour
     half = 3.0 * np.where(far > 0, far, scale)
     counts = np.diff(offsets)[b_idx]
     sel = R.take(offsets, b_idx)
     c_xy = verts[sel]
     c_off = np.r_[0, np.cumsum(counts)]
-    result = np.empty(len(b_idx), dtype=object)
-    todo = np.arange(len(b_idx))
+    result = np.empty(nb, dtype=object)      # GEOS results (the cells not clipped in numpy)
+    fast_cells = np.zeros(0, np.int64)        # cells clipped in numpy: (fast_off, fast_xy)
+    fast_off, fast_xy = np.zeros(1, np.int64), np.zeros((0, 2))
+    todo = np.arange(nb)
     for attempt in range(4):
         s = seeds[todo]
         h = half[todo]
@@ -243,19 +303,21 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
                 p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
         if attempt == 0:
             # cells crossed by one straight piece only: cell ∩ its inner half-plane, in numpy
+            # (kept as arrays when inside the box below and counter-clockwise, as GEOS
+            # would orient them; the others go to GEOS)
             fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp, scale)
             if len(fast):
-                out = shapely.polygons(shapely.linearrings(
-                    f_xy, indices=np.repeat(np.arange(len(fast)), np.diff(f_off))))
-                result[todo[fast]] = out
-                slow = np.ones(len(todo), bool)
-                slow[fast] = False
-                # the box check below, for the fast cells
-                bnd = shapely.bounds(out)
                 lo = s[fast] - h[fast, None] * (1 - 1e-9)
                 hi = s[fast] + h[fast, None] * (1 - 1e-9)
-                bad = ~(np.all(bnd[:, :2] > lo, 1) & np.all(bnd[:, 2:] < hi, 1))
-                slow[fast[bad]] = True
+                good = (np.all(np.minimum.reduceat(f_xy, f_off[:-1], axis=0) > lo, 1)
+                        & np.all(np.maximum.reduceat(f_xy, f_off[:-1], axis=0) < hi, 1)
+                        & (R.areas(f_off, f_xy) > 0))
+                g = np.flatnonzero(good)
+                fast_cells = todo[fast[g]]
+                fast_xy = f_xy[R.take(f_off, g)]
+                fast_off = np.r_[0, np.cumsum(np.diff(f_off)[g])]
+                slow = np.ones(len(todo), bool)
+                slow[fast[g]] = False
                 keep = np.flatnonzero(slow)
                 sub_off = np.r_[0, np.cumsum(np.diff(p_off)[keep])]
                 p_xy = p_xy[R.take(p_off, keep)]
@@ -279,17 +341,22 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         half[todo] *= 4.0
         if len(todo) == 0:
             break
-    result = shapely.orient_polygons(np.asarray(result), exterior_cw=False)
-    kinds = shapely.get_type_id(result)
+    is_slow = np.ones(nb, bool)
+    is_slow[fast_cells] = False
+    sl = np.flatnonzero(is_slow)
+    res = shapely.orient_polygons(np.asarray(result[sl]), exterior_cw=False)
+    kinds = np.full(nb, int(shapely.GeometryType.POLYGON))
+    kinds[sl] = shapely.get_type_id(res)
     split = kinds != shapely.GeometryType.POLYGON
     if exact is not None and split.any():
         # a cell from an uncertified star may be too large and reach another part of the
         # region: not an error, the caller redoes it with a larger halo
         retry = split & ~exact
-        result[retry] = shapely.box(*(seeds[retry] - 1.0).T, *(seeds[retry] + 1.0).T)
+        r_s = retry[sl]
+        res[r_s] = shapely.box(*(seeds[sl[r_s]] - 1.0).T, *(seeds[sl[r_s]] + 1.0).T)
         split &= exact
     ok = exact | (kinds == shapely.GeometryType.POLYGON) if exact is not None \
-        else np.ones(len(b_idx), bool)
+        else np.ones(nb, bool)
     bad = np.flatnonzero(split)
     if len(bad):
         i = int(bad[0])
@@ -298,12 +365,18 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
             f"at {tuple(np.round(seeds[i], 6))} "
             f"is split or emptied by the boundary "
             f"({shapely.GeometryType(kinds[bad[0]]).name}); refine the seeding there")
-    coords, idx = shapely.get_coordinates(shapely.get_exterior_ring(result), return_index=True)
+    s_xy, s_idx = shapely.get_coordinates(shapely.get_exterior_ring(res), return_index=True)
     # drop the closing vertex of every ring
-    last = np.r_[idx[1:] != idx[:-1], True]
-    coords, idx = coords[~last], idx[~last]
-    cnt = np.bincount(idx, minlength=len(b_idx))
+    last = np.r_[s_idx[1:] != s_idx[:-1], True] if len(s_idx) else np.zeros(0, bool)
+    s_xy, s_idx = s_xy[~last], s_idx[~last]
+    cnt = np.zeros(nb, np.int64)
+    cnt[sl] = np.bincount(s_idx, minlength=len(sl))
+    cnt[fast_cells] = np.diff(fast_off)
     c_off = np.r_[0, np.cumsum(cnt)]
+    coords = np.empty((int(c_off[-1]), 2))
+    coords[R.ranges(c_off[sl], cnt[sl])] = s_xy
+    coords[R.ranges(c_off[fast_cells], cnt[fast_cells])] = fast_xy
+    idx = np.repeat(np.arange(nb), cnt)
     # canonical start, as for the unclipped cells: the vertex of least angle around the seed
     # (GEOS starts its rings anywhere; the seeding's fan quadrature depends on the start)
     d = coords - seeds[idx]
@@ -355,17 +428,8 @@ def _clip_single_piece(off, xy, rp, scale):
     if n == 0:
         return empty
     tol = 1e-9 * scale
-    lo = np.minimum.reduceat(xy, off[:-1], axis=0)
-    hi = np.maximum.reduceat(xy, off[:-1], axis=0)
     a, b = rp.piece_start, rp.piece_end
-    tree = getattr(rp, "_piece_tree", None)
-    if tree is None:
-        tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], 1)))
-        rp._piece_tree = tree
-    q_cell, q_piece = tree.query(shapely.box(lo[:, 0] - tol, lo[:, 1] - tol,
-                                             hi[:, 0] + tol, hi[:, 1] + tol))
-    o = np.argsort(q_cell, kind="stable")
-    q_cell, q_piece = q_cell[o], q_piece[o]
+    q_cell, q_piece = _piece_pairs(rp, off, xy, tol)
     # Cyrus-Beck: the parameter interval [t_in, t_out] of each piece inside each polygon
     cnt = np.diff(off)
     k_cnt = cnt[q_cell]
