@@ -179,7 +179,7 @@ def make_tiles(seeds: np.ndarray, tree, target: int = TILE_SEEDS, bits: int = 30
             break
     start = np.sort(np.concatenate(firsts))
     start = np.r_[start, n]
-    xs = seeds[order]
+    xs = R.rows(seeds, order)
     t_lo = np.minimum.reduceat(xs, start[:-1], axis=0)
     t_hi = np.maximum.reduceat(xs, start[:-1], axis=0)
     # local spacing: a high quantile of nearest-neighbour distances of a sample of each tile
@@ -249,12 +249,13 @@ def stars(seeds, frame, polygon, at_vertex, eps, tiles: Tiles | None, want: np.n
             core = np.sort(want[srt[t_start[k]:t_start[k + 1]]])
             # the box of the wanted seeds (a whole tile in the first round, a few seeds in
             # a retry), grown by the halo
-            lo, hi = seeds[core].min(0), seeds[core].max(0)
+            sc = R.rows(seeds, core)
+            lo, hi = sc.min(0), sc.max(0)
             c = 0.5 * (lo + hi)
             r = 0.5 * (hi - lo) + halo * tiles.h[t]
             idx = np.asarray(tree.query_ball_point(c, float(r.max()), p=np.inf,
                                                    return_sorted=False), np.int64)
-            idx = np.sort(idx[np.all(np.abs(seeds[idx] - c) <= r, axis=1)])
+            idx = np.sort(idx[np.all(np.abs(R.rows(seeds, idx) - c) <= r, axis=1)])
             parts.append(_tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, c, r,
                                      links))
     if len(parts) == 1:
@@ -274,11 +275,12 @@ def _tile_stars(seeds, frame, polygon, at_vertex, eps, idx, core, centre, r, lin
     """Cells of the seeds ``core`` from the Delaunay triangulation of ``seeds[idx]`` + frame
     (``idx`` and ``core`` ascending, ``core`` a subset of ``idx``)."""
     m = len(idx)
-    pts = np.concatenate([seeds[idx], frame])
+    own = R.rows(seeds, idx)
+    pts = np.concatenate([own, frame])
     # the engines decide on coordinates relative to the tile (Qhull's precision thresholds
     # scale with the coordinates' magnitude: ~1e-13 of 15 m would misjudge near-cocircular
     # quads of 1 mm seeds); the circumcentres below use the seeds' own coordinates
-    tri, neighbors = delaunay(pts - 0.5 * (seeds[idx].min(0) + seeds[idx].max(0)))
+    tri, neighbors = delaunay(pts - 0.5 * (own.min(0) + own.max(0)))
     s = len(core)
     with _timer.stage("stars"):
         return _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
@@ -318,14 +320,14 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
         used[inc_t] = True
         used = np.flatnonzero(used)
         circ = np.empty((len(tri), 2))
-        circ[used] = tri_circumcentres(pts, tri[used])
+        R.set_rows(circ, used, tri_circumcentres(pts, R.rows(tri, used)))
     else:
         used = None
         circ = tri_circumcentres(pts, tri)
     # by seed, then by angle: one sort of the key rank + angle / 2 pi in [rank, rank + 1)
     # (resolution 2 pi * s / 2^52 rad: 1.5e-9 rad at 10^6 seeds)
-    d = circ[inc_t]
-    d -= pts[p_inc]
+    d = R.rows(circ, inc_t)
+    d -= R.rows(pts, p_inc)
     del p_inc
     key = np.arctan2(d[:, 1], d[:, 0])
     key *= 1.0 / (2.0 * np.pi * (1 + 1e-12))
@@ -360,7 +362,7 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
     else:
         tri_in = np.zeros(len(tri), bool)
         tri_in[used] = shapely.contains_xy(polygon, circ[used, 0], circ[used, 1])
-    vert = circ[inc_t]
+    vert = R.rows(circ, inc_t)
     boundary = at_vertex[core].copy()
     boundary[grp[~tri_in[inc_t]]] = True
     # boundary cells: distance to the farthest real Delaunay neighbour, at most 4x the
@@ -394,7 +396,8 @@ def _stars_of(seeds, pts, m, tri, neighbors, polygon, at_vertex, eps, idx, core,
             keep &= ~boundary[np.minimum(g_b, m - 1)]
         e, g_a, g_b, fe, c_e = e[keep], g_a[keep], g_b[keep], fe[keep], c_e[keep]
         t2 = neighbors.ravel()[fe + _PREV[c_e]]       # across the edge (owner, b)
-        lk = (g_a, g_b, vert[e], circ[t2]) if ident else (idx[g_a], idx[g_b], vert[e], circ[t2])
+        ends = R.rows(vert, e), R.rows(circ, t2)
+        lk = (g_a, g_b, *ends) if ident else (idx[g_a], idx[g_b], *ends)
     off, verts = R.drop_duplicate_vertices(start, vert, eps)
     return Round(core, off, verts, exact, boundary, far,
                  np.broadcast_to(centre, (s, 2)).copy(), np.broadcast_to(r, (s, 2)).copy(), lk,

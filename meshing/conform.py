@@ -23,7 +23,7 @@ from . import _timer
 from .geometry import Arc, GeometryError, Scene, size_breakpoints
 from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
-from .ragged import areas_and_moments
+from .ragged import areas_and_moments, rows
 from .tessellation import Tessellation
 from .voronoi import RegionCells, clipped_voronoi
 
@@ -310,7 +310,9 @@ def _match_interface(curve, ca, ea, cb, eb, seeds, face_tol):
 
 def perpendicularity(tess: Tessellation) -> np.ndarray:
     """|n . t| of every link: n the unit line of centres, t the unit face direction."""
-    n = tess.seeds[tess.link_cells[:, 1]] - tess.seeds[tess.link_cells[:, 0]]
+    n = rows(tess.seeds, tess.link_cells[:, 1]) - rows(tess.seeds, tess.link_cells[:, 0])
     t = tess.link_ends[:, 1] - tess.link_ends[:, 0]
     dot = np.abs(n[:, 0] * t[:, 0] + n[:, 1] * t[:, 1])
-    return dot / (np.hypot(n[:, 0], n[:, 1]) * np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-300))
+    n *= n
+    t *= t
+    return dot / (np.sqrt(n[:, 0] + n[:, 1]) * np.maximum(np.sqrt(t[:, 0] + t[:, 1]), 1e-300))

@@ -28,16 +28,40 @@ def next_vertex(offsets: np.ndarray) -> np.ndarray:
     return nxt
 
 
+def rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` along the first axis, for an index array or a boolean mask: the same
+    values by ``np.take`` / ``np.compress``, which on arrays of two or more dimensions are
+    several times faster than fancy indexing."""
+    idx = np.asarray(idx)
+    if idx.dtype == bool:
+        return np.compress(idx, a, axis=0)
+    return np.take(a, idx, axis=0)
+
+
+def set_rows(out: np.ndarray, idx: np.ndarray, values: np.ndarray) -> None:
+    """``out[idx] = values`` along the first axis (index array), column by column (1-D
+    fancy assignment; ``out`` C-contiguous)."""
+    if out.ndim == 1:
+        out[idx] = values
+        return
+    if len(idx) == 0:
+        return
+    o2 = out.reshape(len(out), -1)
+    v2 = np.asarray(values).reshape(len(values), -1)
+    for k in range(o2.shape[1]):
+        o2[idx, k] = v2[:, k]
+
+
 def next_values(offsets: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``values[next_vertex(offsets)]`` by a shifted copy (no gather)."""
     offsets = np.asarray(offsets)
-    out = np.empty_like(values)
+    out = np.empty_like(values, order="C")
     if len(values) == 0:
         return out
     out[:-1] = values[1:]
     first, end = offsets[:-1], offsets[1:]
     ne = end > first                      # empty polygons have no vertex to wrap
-    out[end[ne] - 1] = values[first[ne]]
+    set_rows(out, end[ne] - 1, rows(values, first[ne]))
     return out
 
 
@@ -112,7 +136,7 @@ def fan_triangles(offsets: np.ndarray, vertices: np.ndarray):
     local = np.arange(len(vertices)) - offsets[cell]
     k = np.flatnonzero((local >= 1) & (local <= counts[cell] - 2))
     c = cell[k]
-    v0, v1, v2 = vertices[offsets[c]], vertices[k], vertices[k + 1]
+    v0, v1, v2 = rows(vertices, offsets[c]), rows(vertices, k), rows(vertices, k + 1)
     return c, v0, v1, v2, 0.5 * cross(v1 - v0, v2 - v0)
 
 
@@ -143,7 +167,7 @@ def drop_duplicate_vertices(offsets: np.ndarray, verts: np.ndarray, eps: float):
     np.subtract(verts[1:], verts[:-1], out=dv[:-1])
     first, end = offsets[:-1], offsets[1:]
     ne = end > first
-    dv[end[ne] - 1] = verts[first[ne]] - verts[end[ne] - 1]
+    set_rows(dv, end[ne] - 1, rows(verts, first[ne]) - rows(verts, end[ne] - 1))
     np.abs(dv, out=dv)
     cand = np.flatnonzero((dv[:, 0] <= eps) & (dv[:, 1] <= eps))
     if len(cand) == 0:
@@ -153,11 +177,13 @@ def drop_duplicate_vertices(offsets: np.ndarray, verts: np.ndarray, eps: float):
         return offsets, verts
     # only the polygons holding a duplicate: each keeps its duplicates if fewer than 3
     # vertices would be left
-    cell = np.searchsorted(offsets, cand, side="right") - 1
-    poly, inv, n_dup = np.unique(cell, return_inverse=True, return_counts=True)
-    cand = cand[(offsets[poly + 1] - offsets[poly] - n_dup >= 3)[inv]]
+    cell = np.searchsorted(offsets, cand, side="right") - 1       # ascending
+    run = np.r_[0, np.flatnonzero(cell[1:] != cell[:-1]) + 1]
+    n_dup = np.diff(np.r_[run, len(cell)])
+    poly = cell[run]
+    cand = cand[np.repeat(offsets[poly + 1] - offsets[poly] - n_dup >= 3, n_dup)]
     if len(cand) == 0:
         return offsets, verts
     keep = np.ones(len(verts), bool)
     keep[cand] = False
-    return offsets - np.searchsorted(cand, offsets), verts[keep]
+    return offsets - np.searchsorted(cand, offsets), rows(verts, keep)

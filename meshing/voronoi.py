@@ -98,13 +98,14 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
         clip_timer.__enter__()
         if len(b_loc):
             exact = st.exact[b_loc]
-            c_off, c_xy, valid = _clip_cells(seeds[st.seed[b_loc]], st.offsets, st.verts,
+            c_off, c_xy, valid = _clip_cells(R.rows(seeds, st.seed[b_loc]), st.offsets, st.verts,
                                              b_loc, st.far[b_loc], rp, scale, st.seed[b_loc],
                                              exact)
             c_off, c_xy = R.drop_duplicate_vertices(c_off, c_xy, eps)
             own = np.repeat(b_loc, np.diff(c_off))
             if not exact.all():
-                v_ok = _T.disk_inside(seeds[st.seed[own]], c_xy, st.box_c[own], st.box_r[own])
+                v_ok = _T.disk_inside(R.rows(seeds, st.seed[own]), c_xy, R.rows(st.box_c, own),
+                                      R.rows(st.box_r, own))
                 exact = exact | (valid & (np.bincount(np.repeat(np.arange(len(b_loc)),
                                                                np.diff(c_off)), ~v_ok,
                                                      minlength=len(b_loc)) == 0))
@@ -113,12 +114,12 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
             keep = np.flatnonzero(exact)
             resolved[b_loc[keep]] = True
             c_parts.append((st.seed[b_loc[keep]], np.r_[0, np.cumsum(np.diff(c_off)[keep])],
-                            c_xy[R.take(c_off, keep)]))
+                            R.rows(c_xy, R.take(c_off, keep))))
             boundary[st.seed[b_loc[keep]]] = True
         clip_timer.__exit__(None, None, None)
         i_loc = np.flatnonzero(inner)
         c_parts.append((st.seed[i_loc], np.r_[0, np.cumsum(np.diff(st.offsets)[i_loc])],
-                        st.verts[R.take(st.offsets, i_loc)]))
+                        R.rows(st.verts, R.take(st.offsets, i_loc))))
         if faces:
             l_parts.append(st.links)
         stats["rounds"].append((len(todo), int(inner.sum()), int(resolved.sum() - inner.sum())))
@@ -137,7 +138,7 @@ def clipped_voronoi(seeds: np.ndarray, rp: RegionPolygon, face_tol: float = 1e-6
                              zip(c_parts, np.r_[0, np.cumsum([p[1][-1] for p in c_parts])])])
     o = np.argsort(ids)
     offsets = np.r_[0, np.cumsum(cnts[o])]
-    verts = xy[R.ranges(firsts[o], cnts[o])]
+    verts = R.rows(xy, R.ranges(firsts[o], cnts[o]))
     order_timer.__exit__(None, None, None)
     if not faces:
         return RegionCells(offsets, verts, *([None] * 7), 0, 0, stats)
@@ -167,7 +168,7 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     b_idx = np.flatnonzero(boundary)
     sel = R.take(offsets, b_idx)
     c_off = np.r_[0, np.cumsum(np.diff(offsets)[b_idx])]
-    c_xy = verts[sel]
+    c_xy = R.rows(verts, sel)
     e_cell = np.repeat(b_idx, np.diff(c_off))
     e_ends = np.stack([c_xy, R.next_values(c_off, c_xy)], 1)
     mid = e_ends.mean(1)
@@ -175,53 +176,56 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     is_free = on_piece >= 0
 
     lk = ~is_free
-    lk_cell, lk_ends, lk_mid = e_cell[lk], e_ends[lk], mid[lk]
+    lk_cell, lk_ends, lk_mid = e_cell[lk], R.rows(e_ends, lk), R.rows(mid, lk)
     dist, cand = tree.query(lk_mid, k=min(3, n))
     cand = np.atleast_2d(cand.T).T if cand.ndim == 1 else cand
     dist = np.atleast_2d(dist.T).T if dist.ndim == 1 else dist
-    d_own = np.hypot(*(lk_mid - seeds[lk_cell]).T)
+    d_own = np.hypot(*(lk_mid - R.rows(seeds, lk_cell)).T)
     score = np.abs(dist - d_own[:, None]) + np.where(cand == lk_cell[:, None], np.inf, 0.0)
     nb = cand[np.arange(len(cand)), np.argmin(score, 1)]
     # each boundary-touching pair once: from the lower index, or from the clipped side
     take = ~boundary[nb] | (lk_cell < nb)
-    bl_cells, bl_ends, bl_len, bl_cen = _group_pieces(lk_cell[take], nb[take], lk_ends[take])
+    bl_cells, bl_ends, bl_len, bl_cen = _group_pieces(lk_cell[take], nb[take], R.rows(lk_ends, take))
     ok_b = bl_len > face_tol * _distance(seeds, bl_cells[:, 0], bl_cells[:, 1])
     n_drop += int(np.count_nonzero(~ok_b & (bl_len > 1e-12 * scale)))
 
     # the kept links, interior ones first, in one pass per array
+    def kept(x):
+        return x if ok_i is None else R.rows(x, ok_i)
     if ok_i.all():
-        ok_i = slice(None)
-    n_i = len(link_len[ok_i])
+        ok_i = None
+    n_i = len(kept(link_len))
     if not ok_b.all():
-        bl_cells, bl_ends, bl_len, bl_cen = bl_cells[ok_b], bl_ends[ok_b], bl_len[ok_b], \
-            bl_cen[ok_b]
+        bl_cells, bl_ends, bl_len, bl_cen = (R.rows(x, ok_b) for x in
+                                             (bl_cells, bl_ends, bl_len, bl_cen))
     link_cells = np.empty((n_i + len(bl_len), 2), np.int64)
-    link_cells[:n_i, 0] = la[ok_i]
-    link_cells[:n_i, 1] = lb[ok_i]
+    link_cells[:n_i, 0] = kept(la)
+    link_cells[:n_i, 1] = kept(lb)
     link_cells[n_i:] = bl_cells
     del la, lb
     link_ends = np.empty((len(link_cells), 2, 2))
-    link_ends[:n_i, 0] = e0[ok_i]
-    link_ends[:n_i, 1] = e1[ok_i]
+    e0, e1 = kept(e0), kept(e1)
+    link_ends[:n_i, 0] = e0
+    link_ends[:n_i, 1] = e1
     link_ends[n_i:] = bl_ends
-    L = np.concatenate([link_len[ok_i], bl_len])
+    L = np.concatenate([kept(link_len), bl_len])
     link_cen = np.empty((len(link_cells), 2))
-    np.add(e0[ok_i], e1[ok_i], out=link_cen[:n_i])
+    np.add(e0, e1, out=link_cen[:n_i])
     link_cen[:n_i] *= 0.5
     link_cen[n_i:] = bl_cen
-    f_ends = e_ends[is_free]
+    f_ends = R.rows(e_ends, is_free)
     f_len = np.hypot(*(f_ends[:, 1] - f_ends[:, 0]).T)
     c_area = R.areas(c_off, c_xy)
     f_ok = f_len > face_tol * np.sqrt(np.abs(c_area[np.repeat(np.arange(len(b_idx)),
                                                               np.diff(c_off))[is_free]]))
     return RegionCells(offsets, verts, link_cells, link_ends, L, link_cen,
-                       e_cell[is_free][f_ok], on_piece[is_free][f_ok], f_ends[f_ok],
+                       e_cell[is_free][f_ok], on_piece[is_free][f_ok], R.rows(f_ends, f_ok),
                        n_drop, int(np.count_nonzero(~f_ok)), stats)
 
 
 def _distance(seeds, a, b):
     """|seeds[b] - seeds[a]| (for comparisons only: sqrt of the sum of squares)."""
-    d = seeds[b] - seeds[a]
+    d = R.rows(seeds, b) - R.rows(seeds, a)
     d *= d
     return np.sqrt(d[:, 0] + d[:, 1])
 
@@ -252,15 +256,16 @@ def _on_piece(rp, off, xy, mid, tol):
     q_cell, q_piece = _piece_pairs(rp, off, xy, tol)
     edge = R.take(off, q_cell)
     piece = np.repeat(q_piece, np.diff(off)[q_cell])
-    a = rp.piece_start[piece]
-    d = rp.piece_end[piece] - a
-    w = mid[edge] - a
+    a = R.rows(rp.piece_start, piece)
+    d = R.rows(rp.piece_end, piece) - a
+    w = R.rows(mid, edge) - a
     t = np.einsum("ij,ij->i", w, d) / np.einsum("ij,ij->i", d, d)
     np.clip(t, 0.0, 1.0, out=t)
     w -= t[:, None] * d
     hit = np.flatnonzero(np.einsum("ij,ij->i", w, w) <= tol * tol)
     if len(hit):
-        dist = np.einsum("ij,ij->i", w[hit], w[hit])
+        wh = R.rows(w, hit)
+        dist = np.einsum("ij,ij->i", wh, wh)
         o = np.lexsort((dist, edge[hit]))
         e = edge[hit][o]
         first = np.r_[True, e[1:] != e[:-1]]
@@ -285,19 +290,19 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
     half = 3.0 * np.where(far > 0, far, scale)
     counts = np.diff(offsets)[b_idx]
     sel = R.take(offsets, b_idx)
-    c_xy = verts[sel]
+    c_xy = R.rows(verts, sel)
     c_off = np.r_[0, np.cumsum(counts)]
     result = np.empty(nb, dtype=object)      # GEOS results (the cells not clipped in numpy)
     fast_cells = np.zeros(0, np.int64)        # cells clipped in numpy: (fast_off, fast_xy)
     fast_off, fast_xy = np.zeros(1, np.int64), np.zeros((0, 2))
     todo = np.arange(nb)
     for attempt in range(4):
-        s = seeds[todo]
+        s = R.rows(seeds, todo)
         h = half[todo]
         # cell ∩ box around the seed (vectorised Sutherland-Hodgman: the cells are convex)
         sub = R.take(c_off, todo)
         p_off = np.r_[0, np.cumsum(counts[todo])]
-        p_xy = c_xy[sub]
+        p_xy = R.rows(c_xy, sub)
         for axis in (0, 1):
             for sign in (1.0, -1.0):
                 p_off, p_xy = _clip_halfplane(p_off, p_xy, axis, sign, s[:, axis] + sign * h)
@@ -307,22 +312,22 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
             # would orient them; the others go to GEOS)
             fast, f_off, f_xy = _clip_single_piece(p_off, p_xy, rp, scale)
             if len(fast):
-                lo = s[fast] - h[fast, None] * (1 - 1e-9)
-                hi = s[fast] + h[fast, None] * (1 - 1e-9)
+                lo = R.rows(s, fast) - h[fast, None] * (1 - 1e-9)
+                hi = R.rows(s, fast) + h[fast, None] * (1 - 1e-9)
                 good = (np.all(np.minimum.reduceat(f_xy, f_off[:-1], axis=0) > lo, 1)
                         & np.all(np.maximum.reduceat(f_xy, f_off[:-1], axis=0) < hi, 1)
                         & (R.areas(f_off, f_xy) > 0))
                 g = np.flatnonzero(good)
                 fast_cells = todo[fast[g]]
-                fast_xy = f_xy[R.take(f_off, g)]
+                fast_xy = R.rows(f_xy, R.take(f_off, g))
                 fast_off = np.r_[0, np.cumsum(np.diff(f_off)[g])]
                 slow = np.ones(len(todo), bool)
                 slow[fast[g]] = False
                 keep = np.flatnonzero(slow)
                 sub_off = np.r_[0, np.cumsum(np.diff(p_off)[keep])]
-                p_xy = p_xy[R.take(p_off, keep)]
+                p_xy = R.rows(p_xy, R.take(p_off, keep))
                 p_off = sub_off
-                todo, s, h = todo[keep], s[keep], h[keep]
+                todo, s, h = todo[keep], R.rows(s, keep), h[keep]
                 if len(todo) == 0:
                     break
         pre = shapely.polygons(shapely.linearrings(
@@ -374,16 +379,16 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
     cnt[fast_cells] = np.diff(fast_off)
     c_off = np.r_[0, np.cumsum(cnt)]
     coords = np.empty((int(c_off[-1]), 2))
-    coords[R.ranges(c_off[sl], cnt[sl])] = s_xy
-    coords[R.ranges(c_off[fast_cells], cnt[fast_cells])] = fast_xy
+    R.set_rows(coords, R.ranges(c_off[sl], cnt[sl]), s_xy)
+    R.set_rows(coords, R.ranges(c_off[fast_cells], cnt[fast_cells]), fast_xy)
     idx = np.repeat(np.arange(nb), cnt)
     # canonical start, as for the unclipped cells: the vertex of least angle around the seed
     # (GEOS starts its rings anywhere; the seeding's fan quadrature depends on the start)
-    d = coords - seeds[idx]
+    d = coords - R.rows(seeds, idx)
     first = np.lexsort((np.arctan2(d[:, 1], d[:, 0]), idx))[c_off[:-1]]
     loc = np.arange(len(coords)) - c_off[idx]
     src = c_off[idx] + (loc + (first - c_off[:-1])[idx]) % cnt[idx]
-    return c_off, coords[src], ok
+    return c_off, R.rows(coords, src), ok
 
 
 def _clip_signed(off, xy, f, snap):
@@ -400,12 +405,13 @@ def _clip_signed(off, xy, f, snap):
     emit = inside.astype(np.int64) + cross
     pos = np.cumsum(emit) - emit
     out = np.empty((int(emit.sum()), 2))
-    out[pos[inside]] = xy[inside]
+    R.set_rows(out, pos[inside], R.rows(xy, inside))
     k = np.flatnonzero(cross)
     t = f[k] / (f[k] - f_n[k])
-    p = xy[k] + t[:, None] * (xy[nxt[k]] - xy[k])
+    xk = R.rows(xy, k)
+    p = xk + t[:, None] * (R.rows(xy, nxt[k]) - xk)
     snap(p, cell[k])
-    out[pos[k] + inside[k]] = p
+    R.set_rows(out, pos[k] + inside[k], p)
     new_cnt = np.bincount(cell, emit, minlength=n).astype(np.int64)
     return np.r_[0, np.cumsum(new_cnt)], out
 
@@ -436,12 +442,13 @@ def _clip_single_piece(off, xy, rp, scale):
     pair = np.repeat(np.arange(len(q_cell)), k_cnt)
     v = R.take(off, q_cell)
     nxt = R.next_vertex(off)[v]
-    e = xy[nxt] - xy[v]
+    xv = R.rows(xy, v)
+    e = R.rows(xy, nxt) - xv
     nrm = np.stack([-e[:, 1], e[:, 0]], 1)                   # inward (left) normals
-    p0 = a[q_piece]
-    d = b[q_piece] - p0
-    num = np.einsum("ij,ij->i", nrm, p0[pair] - xy[v])
-    den = np.einsum("ij,ij->i", nrm, d[pair])
+    p0 = R.rows(a, q_piece)
+    d = R.rows(b, q_piece) - p0
+    num = np.einsum("ij,ij->i", nrm, R.rows(p0, pair) - xv)
+    den = np.einsum("ij,ij->i", nrm, R.rows(d, pair))
     with np.errstate(divide="ignore", invalid="ignore"):
         t = -num / den
     enter = np.where(den > 0, t, np.where((den == 0) & (num < 0), np.inf, -np.inf))
@@ -463,14 +470,15 @@ def _clip_single_piece(off, xy, rp, scale):
     if len(cells_cut) + len(whole) == 0:
         return empty
     sub_off = np.r_[0, np.cumsum(cnt[cells_cut])]
-    c_off, c_xy = _clip_line(sub_off, xy[R.take(off, cells_cut)], p0[cut], d[cut])
+    c_off, c_xy = _clip_line(sub_off, R.rows(xy, R.take(off, cells_cut)), R.rows(p0, cut),
+                             R.rows(d, cut))
     w_off = np.r_[0, np.cumsum(cnt[whole])]
     cell = np.concatenate([cells_cut, whole])
-    c_xy = np.concatenate([c_xy, xy[R.take(off, whole)]])
+    c_xy = np.concatenate([c_xy, R.rows(xy, R.take(off, whole))])
     c_off = np.r_[c_off, c_off[-1] + w_off[1:]]
     good = np.diff(c_off) >= 3
     if not good.all():
-        c_xy = c_xy[R.take(c_off, np.flatnonzero(good))]
+        c_xy = R.rows(c_xy, R.take(c_off, np.flatnonzero(good)))
         c_off = np.r_[0, np.cumsum(np.diff(c_off)[good])]
         cell = cell[good]
     return cell, c_off, c_xy
@@ -479,7 +487,7 @@ def _clip_single_piece(off, xy, rp, scale):
 def _clip_line(off, xy, p0, d):
     """Clip ragged convex polygons to the left of the lines p0 + t d (one line each)."""
     cell = R.owner(off)
-    rel = xy - p0[cell]
+    rel = xy - R.rows(p0, cell)
 
     def snap(p, poly):          # points on an axis-parallel piece lie exactly on it (as GEOS)
         for ax in (0, 1):
