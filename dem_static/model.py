@@ -14,6 +14,9 @@ import warnings
 
 import numpy as np
 
+from meshing.ragged import rows as take_rows
+from meshing.ragged import weighted_moments
+
 from . import laws
 from .laws import DIM
 from .materials import MODES, Material
@@ -171,7 +174,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
 
     x = np.asarray(tess.seeds, float)
     i, j = (np.asarray(tess.link_cells[:, k], np.int64) for k in (0, 1))
-    d = x[j] - x[i]
+    d = take_rows(x, j) - take_rows(x, i)
     D = np.hypot(d[:, 0], d[:, 1])                                   # eq. 2
     n = d / D[:, None]                                               # eq. 1
     c = np.asarray(tess.link_centroid, float)
@@ -197,7 +200,6 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
     V = A * x[:, 0] if axi else A * thickness
     offsets = np.asarray(tess.cell_offsets, np.int64)
     vertices = np.asarray(tess.cell_vertices, float)
-    from meshing.ragged import weighted_moments
     w_area, w_x = weighted_moments(offsets, vertices, (lambda q: q[:, 0]) if axi else None)
     model = Model(
         mode=mode, thickness=float(thickness), beta=float(beta), tags=tuple(tess.tags),

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from meshing.ragged import cross
+from meshing.ragged import rows as take_rows
 
 
 def coo(rows, cols, vals, shape) -> sp.coo_matrix:
@@ -48,12 +49,12 @@ def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
     cell = model.face_cell[wall_faces]
     F = len(cell)
     half = 0.5 * model.S[:, None]
-    link = np.concatenate([half * normal_row(model.c - model.x[j], n),
-                           -half * normal_row(model.c - model.x[i], n)], axis=1)
+    link = np.concatenate([half * normal_row(model.c - take_rows(model.x, j), n),
+                           -half * normal_row(model.c - take_rows(model.x, i), n)], axis=1)
     link_cols = np.concatenate([dof_cols(j), dof_cols(i)], axis=1)
-    wall = -model.face_S[wall_faces, None] * normal_row(model.face_c[wall_faces]
-                                                         - model.x[cell],
-                                                         model.face_n[wall_faces])
+    wall = -model.face_S[wall_faces, None] * normal_row(take_rows(model.face_c, wall_faces)
+                                                         - take_rows(model.x, cell),
+                                                         take_rows(model.face_n, wall_faces))
     phis = [uniform_rows(link, link_cols, 3 * N), uniform_rows(wall, dof_cols(cell), 3 * N)]
     inv_v = 1.0 / model.V
     target = [np.stack([i, j], 1).ravel(), cell]

@@ -151,7 +151,7 @@ def weighted_moments(offsets: np.ndarray, vertices: np.ndarray, weight=None):
     for a, b, d in ((v0, v1, v2), (v1, v2, v0), (v2, v0, v1)):
         q = (4.0 * a + b + d) / 6.0
         w = area / 3.0 * (1.0 if weight is None else weight(q))
-        w_sum += np.bincount(c, w * np.ones(len(c)), n)
+        w_sum += np.bincount(c, w, n)
         wx[:, 0] += np.bincount(c, w * q[:, 0], n)
         wx[:, 1] += np.bincount(c, w * q[:, 1], n)
     return w_sum, wx

@@ -185,7 +185,8 @@ def _faces(seeds, rp, tree, scale, face_tol, offsets, verts, boundary, l_parts, 
     nb = cand[np.arange(len(cand)), np.argmin(score, 1)]
     # each boundary-touching pair once: from the lower index, or from the clipped side
     take = ~boundary[nb] | (lk_cell < nb)
-    bl_cells, bl_ends, bl_len, bl_cen = _group_pieces(lk_cell[take], nb[take], R.rows(lk_ends, take))
+    bl_cells, bl_ends, bl_len, bl_cen = _group_pieces(lk_cell[take], nb[take],
+                                                      R.rows(lk_ends, take))
     ok_b = bl_len > face_tol * _distance(seeds, bl_cells[:, 0], bl_cells[:, 1])
     n_drop += int(np.count_nonzero(~ok_b & (bl_len > 1e-12 * scale)))
 

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from meshing.ragged import rows as take_rows
+
 from .. import operators as op
 
 DIM = 2  # d in eqs. 4 and 12 (2D, axisymmetric included)
@@ -217,7 +219,8 @@ def spring_rows(model) -> np.ndarray:
     displacement"), or with the consistent law in axisymmetric mode its (n, t) components
     with the r-weighted mean normal opening n.Delta_c - (J/S)(theta_j - theta_i) (C7)."""
     L = model.n_links
-    arm_i, arm_j = model.c - model.x[model.link_i], model.c - model.x[model.link_j]
+    arm_i = model.c - take_rows(model.x, model.link_i)
+    arm_j = model.c - take_rows(model.x, model.link_j)
     if model.volumetric == "consistent" and model.axisymmetric:
         n = model.n
         t = np.stack([-n[:, 1], n[:, 0]], axis=1)
@@ -239,7 +242,7 @@ def wall_term(model, walls) -> Term:
     grouped term of two rows per wall face (a roller's second row has weight 0)."""
     N = model.n_particles
     cell, rcell = model.face_cell[walls.full], model.face_cell[walls.roller]
-    arm = model.face_c[walls.full] - model.x[cell]
+    arm = take_rows(model.face_c, walls.full) - take_rows(model.x, cell)
     one, zero = np.ones(len(cell)), np.zeros(len(cell))
     full = np.stack([np.stack([one, zero, -arm[:, 1]], 1), np.stack([zero, one, arm[:, 0]], 1)],
                     axis=1)                                               # (W, 2, 3)
