@@ -1,6 +1,7 @@
 """Meshing speed: tessellation of 1e4-1e6 cells and graded random meshing, by Delaunay engine.
 
     python3 -m verification.bench_meshing [--max 1000000] [--repeat 3] [--baseline REV]
+        [--no-graded] [--out FILE]
 
 Every case runs in a fresh subprocess per engine (``DEM_DELAUNAY=qhull`` or ``triangle``) and
 prints the median wall and CPU seconds of ``--repeat`` runs of ``tessellate``, the seconds per
@@ -9,7 +10,7 @@ seconds of the median run by stage: seeding, Lloyd relaxation, Delaunay, stars, 
 ordering, faces and links, assembly). ``--baseline REV`` also runs the cases with the
 ``meshing`` package of git revision REV (the code before this benchmark existed: Qhull,
 whole-lattice seeding) and prints the ratio against it. Writes
-``verification/results/meshing_bench.md``. A benchmark, not a test: the machine is shared,
+``verification/results/meshing_bench.md`` (or ``--out``). A benchmark, not a test: the machine is shared,
 so compare ratios within one run.
 
 Cases:
@@ -134,6 +135,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--baseline", default=None, help="git revision of the old meshing")
     ap.add_argument("--no-graded", action="store_true")
+    ap.add_argument("--out", default=str(RESULTS), help="the markdown table written")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -162,7 +164,8 @@ def main(argv=None) -> None:
     head += " qhull/triangle cpu |" if len(engines) == 2 else ""
     head += " baseline cpu s | baseline/new cpu |" if base else ""
     say(f"python3 -m verification.bench_meshing --max {args.max:g} --repeat {args.repeat}"
-        + (f" --baseline {args.baseline}" if base else ""))
+        + (f" --baseline {args.baseline}" if base else "")
+        + (" --no-graded" if args.no_graded else ""))
     say()
     say(head)
     say("|" + "---|" * (head.count("|") - 1))
@@ -195,9 +198,10 @@ def main(argv=None) -> None:
         st = r["stages"]
         say(f"| {case} | {int(n) if n else '-'} | {e} | "
             + " | ".join(f"{st.get(k, 0.0):.3f}" for k in STAGE_ORDER) + f" | {r['cpu']:.3f} |")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text("# Meshing benchmark\n\n" + "\n".join(lines) + "\n")
-    print(f"wrote {RESULTS}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("# Meshing benchmark\n\n" + "\n".join(lines) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":
