@@ -10,8 +10,8 @@ seconds of the median run by stage: seeding, Lloyd relaxation, Delaunay, stars, 
 ordering, faces and links, assembly). ``--baseline REV`` also runs the cases with the
 ``meshing`` package of git revision REV (the code before this benchmark existed: Qhull,
 whole-lattice seeding) and prints the ratio against it. Writes
-``verification/results/meshing_bench.md`` (or ``--out``). A benchmark, not a test: the machine is shared,
-so compare ratios within one run.
+``verification/results/meshing_bench.md`` (or ``--out``). A benchmark, not a test: the
+machine is shared, so compare ratios within one run.
 
 Cases:
 
