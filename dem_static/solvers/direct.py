@@ -10,8 +10,16 @@ SuperLU orderings, factor time (2-core machine, best of 2-3 runs) and nnz(L+U):
     1.75 s 16.4 M (also 2.8-5x faster on Lloyd cells, verification/results/scaling_report.md).
   Girkmann default mesh (66 569 DOFs, nu = 0): COLAMD + sym 1.19 s 14.5 M; MMD_AT_PLUS_A +
     sym 1.14 s 12.3 M.
-MMD_AT_PLUS_A without pivoting in symmetric mode is the default. No pivoting is safe:
-K_ff is symmetric positive definite once the rigid modes are held.
+No pivoting in symmetric mode is the default. No pivoting is safe: K_ff is symmetric
+positive definite once the rigid modes are held.
+
+The default ordering (``ordering="particles"``) is SuperLU's MMD_AT_PLUS_A run on the particle
+graph (N x N, one node per particle, the pattern of K_ff's blocks) and expanded to the DOFs,
+the matrix then factored in that order (NATURAL). MMD on the DOF graph itself can take far
+longer than the factorisation: on the consistent law's hex block of 10^4 particles (29 982
+DOFs, 31 nonzeros per row) 15.6 s against 1.6 s for COLAMD; on the particle graph the ordering
+takes 0.07 s and the factorisation 0.71 s (fill 13.3 M against MMD's 11.6 M, COLAMD's 18.1 M).
+Pass ``ordering="dofs"`` (and SuperLU's ``permc_spec``) for SuperLU's own orderings.
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import time
 import warnings
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
@@ -27,37 +36,75 @@ from ..errors import SolverError
 NAME = "direct"
 ASSEMBLED = True
 DEFAULT_TOL = None
-DEFAULTS = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+DEFAULTS = dict(ordering="particles", permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                 options=dict(SymmetricMode=True))
+ORDERINGS = ("particles", "dofs")
 
 
 def run(system, tol=None, maxiter=None, **options):
-    """Solve K_ff x = b_f by SuperLU (``options``: keywords of ``splu`` over
-    :data:`DEFAULTS`); ``tol`` and ``maxiter`` are ignored. Returns (x_f, info). The
+    """Solve K_ff x = b_f by SuperLU (``options``: ``ordering`` and the keywords of ``splu``
+    over :data:`DEFAULTS`); ``tol`` and ``maxiter`` are ignored. Returns (x_f, info). The
     factorisation is kept in ``system.cache``: another load case of the same system
     (:meth:`~dem_static.solvers.system.FreeSystem.with_loads`) only solves."""
     A, b = system.K_ff, system.b_f
     opts = {**DEFAULTS, **options}
+    ordering = opts.pop("ordering")
+    if ordering not in ORDERINGS:
+        raise ValueError(f"direct: unknown ordering {ordering!r}; choose one of {ORDERINGS}")
     start, cpu = time.perf_counter(), time.process_time()
-    key = repr(sorted(opts.items()))
+    key = repr((ordering, sorted(opts.items())))
     cached = system.cache.get(NAME)
     reused = cached is not None and cached[0] == key
     if not reused:
         system.cache.pop(NAME, None)
         try:
-            system.cache[NAME] = (key, spla.splu(A.tocsc(), **opts))
+            if ordering == "particles":
+                perm = particle_ordering(A, system.free, system.block_size, opts)
+                lu = spla.splu(A[perm][:, perm].tocsc(),
+                               **{**opts, "permc_spec": "NATURAL"})
+            else:
+                perm, lu = None, spla.splu(A.tocsc(), **opts)
         except RuntimeError as err:
             raise SolverError(f"direct solver: the stiffness matrix is singular ({err})") \
                 from None
-    lu = system.cache[NAME][1]
+        system.cache[NAME] = (key, (perm, lu))
+    perm, lu = system.cache[NAME][1]
     setup, setup_cpu = time.perf_counter() - start, time.process_time() - cpu
     start, cpu = time.perf_counter(), time.process_time()
-    x = lu.solve(b)
-    x += lu.solve(b - A @ x)      # one refinement step: recovers the digits partial pivoting
+    x = permuted_solve(lu, perm, b)
+    x += permuted_solve(lu, perm, b - A @ x)   # one refinement step
     solve_time, solve_cpu = time.perf_counter() - start, time.process_time() - cpu
     check_solution(A, b, x, NAME)
     return x, dict(iterations=1, setup_time=setup, solve_time=solve_time,
                    setup_cpu=setup_cpu, solve_cpu=solve_cpu, setup_reused=reused)
+
+
+def particle_ordering(A, free, block, opts) -> np.ndarray:
+    """Fill-reducing order of the free DOFs (an index array into K_ff's rows): SuperLU's
+    ``permc_spec`` ordering of the particle graph (the block pattern of A, made diagonally
+    dominant so that its factorisation needs no pivoting), each particle's free DOFs kept
+    together in their order."""
+    dof = np.flatnonzero(free)
+    particle = dof // block
+    used, node = np.unique(particle, return_inverse=True)    # particles with a free DOF
+    rows = np.repeat(node, np.diff(A.indptr))
+    G = sp.csr_matrix((np.ones(len(rows)), (rows, node[A.indices])), (len(used),) * 2)
+    G.data[:] = 1.0
+    G = G + sp.diags(np.asarray(G.sum(axis=1)).ravel() + 1.0)
+    lu = spla.splu(G.tocsc(), permc_spec=opts.get("permc_spec", "MMD_AT_PLUS_A"),
+                   diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    rank = np.empty(len(used), np.int64)
+    rank[np.argsort(lu.perm_c)] = np.arange(len(used))
+    return np.argsort(rank[node] * block + dof % block, kind="stable")
+
+
+def permuted_solve(lu, perm, b):
+    """x with A x = b from the factors of A[perm][:, perm] (perm None: of A itself)."""
+    if perm is None:
+        return lu.solve(b)
+    x = np.empty_like(b)
+    x[perm] = lu.solve(b[perm])
+    return x
 
 
 def check_solution(A, b, x, name):
