@@ -36,7 +36,7 @@ def test_both_orderings_give_the_same_answer(problem):
 
 def test_the_particle_order_is_a_permutation_keeping_particles_together(problem):
     system = FreeSystem.from_assembled(problem.assemble(), problem.model)
-    perm = particle_ordering(system.K_ff, system.free, 3, {})
+    perm = particle_ordering(system.K_ff, system.free, 3)
     n = int(system.free.sum())
     assert np.array_equal(np.sort(perm), np.arange(n))
     particle = (np.flatnonzero(system.free) // 3)[perm]

@@ -59,7 +59,7 @@ def run(system, tol=None, maxiter=None, **options):
         system.cache.pop(NAME, None)
         try:
             if ordering == "particles":
-                perm = particle_ordering(A, system.free, system.block_size, opts)
+                perm = particle_ordering(A, system.free, system.block_size, opts["permc_spec"])
                 lu = spla.splu(A[perm][:, perm].tocsc(),
                                **{**opts, "permc_spec": "NATURAL"})
             else:
@@ -79,7 +79,7 @@ def run(system, tol=None, maxiter=None, **options):
                    setup_cpu=setup_cpu, solve_cpu=solve_cpu, setup_reused=reused)
 
 
-def particle_ordering(A, free, block, opts) -> np.ndarray:
+def particle_ordering(A, free, block, permc_spec="MMD_AT_PLUS_A") -> np.ndarray:
     """Fill-reducing order of the free DOFs (an index array into K_ff's rows): SuperLU's
     ``permc_spec`` ordering of the particle graph (the block pattern of A, made diagonally
     dominant so that its factorisation needs no pivoting), each particle's free DOFs kept
@@ -91,10 +91,9 @@ def particle_ordering(A, free, block, opts) -> np.ndarray:
     G = sp.csr_matrix((np.ones(len(rows)), (rows, node[A.indices])), (len(used),) * 2)
     G.data[:] = 1.0
     G = G + sp.diags(np.asarray(G.sum(axis=1)).ravel() + 1.0)
-    lu = spla.splu(G.tocsc(), permc_spec=opts.get("permc_spec", "MMD_AT_PLUS_A"),
-                   diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-    rank = np.empty(len(used), np.int64)
-    rank[np.argsort(lu.perm_c)] = np.arange(len(used))
+    lu = spla.splu(G.tocsc(), permc_spec=permc_spec, diag_pivot_thresh=0.0,
+                   options=dict(SymmetricMode=True))
+    rank = lu.perm_c.astype(np.int64)      # particle k is eliminated rank[k]-th
     return np.argsort(rank[node] * block + dof % block, kind="stable")
 
 
