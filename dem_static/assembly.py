@@ -11,11 +11,16 @@ exact zeros (the y slots of an x row, rows of weight 0) are dropped, and then
     K = B^T (w B)
 
 is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributions of all
-terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), followed by
-an in-place sort of each row's columns. Index arrays are int32 when the sizes allow.
+terms as it goes: no COO triplets, no sort of the entries, no sum of matrices). The product
+is formed as X = (w B)^T B, whose transpose is K with every entry's bits those of
+B^T (w B) (the same products, summed over the rows of B in the same order), and K = X^T is
+taken by one linear transposition, which leaves each row's columns sorted (a sort of the
+rows of K costs several times more); w B^T is B^T scaled in place, so w B is never stored.
+Index arrays are int32 when the sizes allow.
 ``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
-solver's own rows): the product then costs in proportion to them (B itself is still
-built for the whole model).
+solver's own rows): B^T's rows times w B, then sorted; the product costs in proportion to
+them (B itself is still built for the whole model), and the rows are bit for bit those of
+the whole K.
 """
 
 from __future__ import annotations
@@ -35,29 +40,44 @@ def _as_vector(value, n):
     return np.broadcast_to(np.asarray(value, float), (n,))
 
 
+def _slots(t):
+    """(G, s) values and (s,) DOF slots of a grouped term's rows, leaving out the slots
+    that are zero in every group (the y slots of an x row, the translations of a flexion
+    row): they are never written. Returns values, slots (in the flattened (r, k) row
+    layout) and the entries per row (r,)."""
+    G, r, k = t.rows.shape
+    used = np.any(t.rows.reshape(G, r * k) != 0, axis=0)
+    if used.all():
+        return t.rows.reshape(G, r * k), np.arange(r * k), np.full(r, k)
+    slots = np.flatnonzero(used)
+    return t.rows.reshape(G, r * k)[:, slots], slots, used.reshape(r, k).sum(1)
+
+
 def stacked_operator(terms, n_dofs: int, consume: bool = False):
-    """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w B
-    (the same pattern) and w b (M,). Every term's rows are written once, into the arrays of
-    B: a grouped term's dense rows with a uniform row length, a sparse term's CSR rows (COO
-    converted, its duplicates summed). ``consume``: empty the list ``terms``."""
-    ops = [None if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
+    """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w (M,)
+    and w b (M,). Every term's rows are written once, into the arrays of B: a grouped term's
+    dense rows (without the slots that are zero in every group), a sparse term's CSR rows
+    (COO converted, its duplicates summed). ``consume``: empty the list ``terms``."""
+    ops = [_slots(t) if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
            for t in terms]
-    sizes = [t.rows.size if B is None else B.nnz for t, B in zip(terms, ops)]
+    sizes = [op[0].size if isinstance(op, tuple) else op.nnz for op in ops]
     idx = _index_dtype(max(n_dofs, sum(sizes)))
     data, indices = np.empty(sum(sizes)), np.empty(sum(sizes), idx)
     counts, ws, bs, pos = [], [], [], 0
-    for t, B, size in zip(terms, ops, sizes):
+    for t, op, size in zip(terms, ops, sizes):
         m = t.n_rows
         out, cols = data[pos:pos + size], indices[pos:pos + size]
-        if B is None:
+        if isinstance(op, tuple):
+            vals, slots, per_row = op
             G, r, k = t.rows.shape
             d = k // t.particles.shape[1]                 # DOFs per particle
-            out[:] = t.rows.reshape(-1)
-            cols.reshape(G, r, k)[:] = (d * t.particles.astype(idx)[:, :, None]
-                                        + np.arange(d, dtype=idx)).reshape(G, 1, k)
-            count = np.full(m, k, idx)
+            out[:] = vals.reshape(-1)
+            slot = slots % k                              # DOF slot within the group
+            cols.reshape(G, len(slots))[:] = (d * t.particles.astype(idx)[:, slot // d]
+                                              + (slot % d).astype(idx))
+            count = np.tile(per_row.astype(idx), G)
         else:
-            out[:], cols[:], count = B.data, B.indices, np.diff(B.indptr)
+            out[:], cols[:], count = op.data, op.indices, np.diff(op.indptr)
         w = _as_vector(t.w, m)
         if not np.all(w != 0):
             out *= np.repeat(w != 0, count)               # rows of weight 0: no entries
@@ -73,13 +93,16 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     indptr = np.zeros(len(w) + 1, idx)
     np.cumsum(np.concatenate(counts), out=indptr[1:])
     del counts, ws, bs
-    shape = (len(w), n_dofs)
-    B = sp.csr_matrix((data, indices, indptr), shape=shape)
+    B = sp.csr_matrix((data, indices, indptr), shape=(len(w), n_dofs))
     del data, indices, indptr
-    B.eliminate_zeros()                   # in place: the y slots of x rows, zero weights
-    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
-                       shape=shape)
-    return B, WB, wb
+    B.eliminate_zeros()                   # in place: zeros of single groups, zero weights
+    return B, w, wb
+
+
+def weighted_rows(B, w):
+    """w B (the pattern of B, its data scaled row by row: w_k B_kl)."""
+    return sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
+                         shape=B.shape)
 
 
 def _trim(K):
@@ -95,24 +118,41 @@ def _trim(K):
 
 def product_hessian(operators: list, particles=None, dofs: int = 3):
     """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros: scipy's product leaves
-    them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W B,
-    W b]: the stacked operator B (M x n CSR), the weighted rows W B (M x n CSR, any pattern:
-    W may couple rows, e.g. the 3D flexion blocks) and W b (M,). The list is emptied, so
-    that B is freed once transposed.
+    them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W, W b]:
+    the stacked operator B (M x n CSR), the weights W, either a vector w (M,) (W = diag(w))
+    or the weighted rows W B (M x n CSR, any pattern: W may couple rows, e.g. the 3D flexion
+    blocks), and W b (M,). The list is emptied, so that each operator is freed once used.
+
+    The whole K is the transpose of X = (W B)^T B (module doc: the same bits as
+    B^T (W B)); with a vector w, (W B)^T is B^T scaled in place.
     ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
-    order given."""
-    B, WB, wb = operators
+    order given: B^T's rows times W B, sorted."""
+    B, W, wb = operators
     operators.clear()
-    Bt = B.T.tocsr()                      # B^T in CSR by one linear transposition
-    del B
+    diagonal = not sp.issparse(W)
     if particles is not None:
         p = np.asarray(particles, np.int64)
-        Bt = Bt[(dofs * p[:, None] + np.arange(dofs)).ravel()]
-    f = Bt @ wb
-    K = Bt @ WB
-    del Bt, WB
-    K.sort_indices()
-    _trim(K)                              # the product left out its exact zeros: a tail
+        Bt = B.T.tocsr()[(dofs * p[:, None] + np.arange(dofs)).ravel()]
+        WB = weighted_rows(B, W) if diagonal else W
+        del B, W
+        f = Bt @ wb
+        K = Bt @ WB
+        del Bt, WB
+        K.sort_indices()
+        _trim(K)                          # the product left out its exact zeros: a tail
+        return K, f
+    f = B.T @ wb                          # B^T in CSC: a view, summed in the same order
+    if diagonal:
+        WBt = B.T.tocsr()                 # B^T in CSR by one linear transposition
+        WBt.data *= W[WBt.indices]        # ... scaled in place: (w B)^T
+    else:
+        WBt = W.T.tocsr()
+    del W
+    X = WBt @ B                           # X = K^T, each row's columns unsorted
+    del WBt, B
+    K = X.T.tocsr()                       # one linear transposition: K, rows sorted
+    del X
+    K.has_sorted_indices = True
     return K, f
 
 

@@ -13,6 +13,8 @@ import scipy.sparse as sp
 from meshing.ragged import cross
 from meshing.ragged import rows as take_rows
 
+SKIP_TAU = 1e-12          # |tau| / D below which a face's tangential offset is round-off
+
 
 def coo(rows, cols, vals, shape) -> sp.coo_matrix:
     """A COO matrix from ragged triplet arrays (duplicates are summed on conversion)."""
@@ -41,16 +43,26 @@ def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
     """B_e (N x 3N CSR): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
 
     e_i = (1/V_i) [sum_links 1/2 S_f n_f.Delta_f  -  sum_walls S_f n_f.u_c]; the constant
-    wall part S_f n_f.g is added by the assembly. ``n_f.Delta_f`` is the same seen from i or j.
+    wall part S_f n_f.g is added by the assembly. ``n_f.Delta_f`` is the same seen from i or j:
+    n.(u_j - u_i) - tau_f (theta_j - theta_i), tau_f = (c_f - m_f).t the tangential offset of
+    the face centroid from the mid-point of the seeds (t = k x n; the arms c_f - x_i and
+    c_f - x_j differ from c_f - m_f by multiples of n). An offset below
+    :data:`SKIP_TAU` D_f is round-off (a lattice's face centred on its link) and taken as 0,
+    so that e_i has no rotation entries there and K keeps the lattice's sparsity (the
+    consistent law skips the same offsets).
     ``hoop``: plus epsilon^theta_i (:func:`hoop_strain`), e_i + eps^theta_i.
     """
     N, i, j, n = model.n_particles, model.link_i, model.link_j, model.n
     L = len(i)
     cell = model.face_cell[wall_faces]
     F = len(cell)
-    half = 0.5 * model.S[:, None]
-    link = np.concatenate([half * normal_row(model.c - take_rows(model.x, j), n),
-                           -half * normal_row(model.c - take_rows(model.x, i), n)], axis=1)
+    half = 0.5 * model.S
+    xi, xj = take_rows(model.x, i), take_rows(model.x, j)
+    tau = cross(n, model.c - 0.5 * (xi + xj))                    # (c - m).t, t = k x n
+    tau[np.abs(tau) < SKIP_TAU * model.D] = 0.0
+    link = np.empty((L, 6))
+    link[:, 0], link[:, 1], link[:, 2] = half * n[:, 0], half * n[:, 1], -half * tau
+    link[:, 3:] = -link[:, :3]
     link_cols = np.concatenate([dof_cols(j), dof_cols(i)], axis=1)
     wall = -model.face_S[wall_faces, None] * normal_row(take_rows(model.face_c, wall_faces)
                                                          - take_rows(model.x, cell),

@@ -1,11 +1,12 @@
 """Model + assembly time and memory per particle, every law and nu, on hex blocks.
 
     python3 -m verification.bench_assembly [--sizes 1e4,1e5,1e6] [--repeat 3]
-        [--modes plane_strain] [--laws consistent,seed] [--solid 1.5e4] [--before REV]
-        [--out FILE]
+        [--modes plane_strain] [--laws consistent,seed] [--cells hex,random]
+        [--solid 1.5e4] [--before REV] [--out FILE]
 
-The 2 x 1 hexagonal block of verification/scaling.py (tessellated once per size, shifted to
-x in [0.5, 2.5] so that the axisymmetric mode is defined), E = 1 GPa, bottom wall, top
+The 2 x 1 block of verification/scaling.py, hexagonal cells or random ones (two Lloyd
+iterations; ``--cells``), tessellated once per size and kind, shifted to x in [0.5, 2.5] so
+that the axisymmetric mode is defined, E = 1 GPa, bottom wall, top
 traction. For each size, volumetric law (seed, consistent), mode and nu (0.3, 0): the median
 CPU seconds of ``build_model`` and of ``Problem.assemble`` (user + system, and the user part
 alone: the system part is mostly page faults, which cost several times more on a loaded
@@ -37,7 +38,7 @@ import tracemalloc
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def measure(n, law, mode, nu, repeat, cache={}):
+def measure(n, law, mode, nu, repeat, cells="hex", cache={}):
     """One row: {N, model, assemble (CPU s per 1e5: user + system), user (the user part:
     the system part is mostly page faults, whose cost varies with the machine's load),
     nnz_row, held, peak (B per particle)}."""
@@ -45,14 +46,14 @@ def measure(n, law, mode, nu, repeat, cache={}):
     from dem_static import Material, Problem, build_model
     from meshing import tessellate
     from verification.scaling import block_scene
-    if n not in cache:
+    if (n, cells) not in cache:
         cache.clear()
-        tess = tessellate(block_scene(n, "hex"))
+        tess = tessellate(block_scene(n, cells))
         tess.seeds = np.asarray(tess.seeds) + [0.5, 0.0]
         for name in ("link_centroid", "face_centroid", "cell_vertices"):
             setattr(tess, name, np.asarray(getattr(tess, name)) + [0.5, 0.0])
-        cache[n] = tess
-    tess = cache[n]
+        cache[n, cells] = tess
+    tess = cache[n, cells]
     N = tess.n_cells
 
     def problem():
@@ -120,15 +121,15 @@ def _worker(args):
         print(json.dumps(measure3d(int(float(args.size)), args.law, args.repeat)))
     else:
         print(json.dumps(measure(int(float(args.size)), args.law, args.mode, float(args.nu),
-                                 args.repeat)))
+                                 args.repeat, args.cells)))
 
 
-def _child(tree, size, law, mode, nu, repeat):
+def _child(tree, size, law, mode, nu, repeat, cells="hex"):
     """measure() in a child process importing the package of ``tree`` first."""
     env = dict(os.environ, PYTHONPATH=tree)
     out = subprocess.run([sys.executable, os.path.abspath(__file__), "--worker", "--size",
                           str(size), "--law", law, "--mode", mode, "--nu", str(nu),
-                          "--repeat", str(repeat)], env=env, cwd=tree, capture_output=True,
+                          "--repeat", str(repeat), "--cells", cells], env=env, cwd=tree, capture_output=True,
                          text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -147,6 +148,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--modes", default="plane_strain")
     ap.add_argument("--laws", default="consistent,seed")
+    ap.add_argument("--cells", default="hex", help="hex, random or both (hex,random)")
     ap.add_argument("--before", help="git revision to measure too (before / after)")
     ap.add_argument("--solid", default="", help="3D sizes too (Lloyd boxes), e.g. 1.5e4")
     ap.add_argument("--out", help="also write the table (markdown) to this file")
@@ -177,31 +179,31 @@ def _table(args, argv, old):
          "10^5 particles (median of {}), bytes per particle (tracemalloc){}".format(
              args.repeat, f"; before = {args.before}" if old else ""))
     emit("")
-    head = ("| N | law | mode | nu | model s | assemble s | user s | nnz/row | model+K B/p | "
-            "asm peak B/p |")
+    head = ("| N | cells | law | mode | nu | model s | assemble s | user s | nnz/row | "
+            "model+K B/p | asm peak B/p |")
     if old:
-        head = ("| N | law | mode | nu | assemble s before | after | ratio | user s before | "
+        head = ("| N | cells | law | mode | nu | assemble s before | after | ratio | user s before | "
                 "after | model s | nnz/row before / after | model+K B/p before / after | "
                 "asm peak B/p before / after |")
     emit(head)
     emit("|" + "---|" * (head.count("|") - 1))
-    for size in [x for x in args.sizes.split(",") if x]:       # --sizes "": 3D only
-        for law in args.laws.split(","):
-            for mode in args.modes.split(","):
-                for nu in (0.3, 0.0):
-                    a = measure(int(float(size)), law, mode, nu, args.repeat)
-                    if not old:
-                        emit(f"| {a['N']} | {law} | {mode} | {nu} | {a['model']:.3f} | "
-                             f"{a['assemble']:.3f} | {a['user']:.3f} | {a['nnz_row']:.1f} | "
-                             f"{a['held']:.0f} | {a['peak']:.0f} |")
-                        continue
-                    b = _child(old, size, law, mode, nu, args.repeat)
-                    emit(f"| {a['N']} | {law} | {mode} | {nu} | {b['assemble']:.3f} | "
-                         f"**{a['assemble']:.3f}** | {b['assemble'] / a['assemble']:.1f} | "
-                         f"{b['user']:.3f} | **{a['user']:.3f}** | {a['model']:.3f} | "
-                         f"{b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
-                         f"{b['held']:.0f} / {a['held']:.0f} | {b['peak']:.0f} / "
-                         f"{a['peak']:.0f} |")
+    rows = [(size, cells, law, mode, nu) for size in args.sizes.split(",") if size
+            for cells in args.cells.split(",") for law in args.laws.split(",")
+            for mode in args.modes.split(",") for nu in (0.3, 0.0)]   # --sizes "": 3D only
+    for size, cells, law, mode, nu in rows:
+        a = measure(int(float(size)), law, mode, nu, args.repeat, cells)
+        if not old:
+            emit(f"| {a['N']} | {cells} | {law} | {mode} | {nu} | {a['model']:.3f} | "
+                 f"{a['assemble']:.3f} | {a['user']:.3f} | {a['nnz_row']:.1f} | "
+                 f"{a['held']:.0f} | {a['peak']:.0f} |")
+            continue
+        b = _child(old, size, law, mode, nu, args.repeat, cells)
+        emit(f"| {a['N']} | {cells} | {law} | {mode} | {nu} | {b['assemble']:.3f} | "
+             f"**{a['assemble']:.3f}** | {b['assemble'] / a['assemble']:.1f} | "
+             f"{b['user']:.3f} | **{a['user']:.3f}** | {a['model']:.3f} | "
+             f"{b['nnz_row']:.1f} / {a['nnz_row']:.1f} | "
+             f"{b['held']:.0f} / {a['held']:.0f} | {b['peak']:.0f} / "
+             f"{a['peak']:.0f} |")
     if args.solid:
         emit("")
         emit("3D (`dem_static.solid.assembly`), Lloyd box, nu = 0.3: CPU s per 10^5 particles"
