@@ -11,16 +11,12 @@ exact zeros (the y slots of an x row, rows of weight 0) are dropped, and then
     K = B^T (w B)
 
 is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributions of all
-terms as it goes: no COO triplets, no sort of the entries, no sum of matrices). The product
-is formed as X = (w B)^T B, whose transpose is K with every entry's bits those of
-B^T (w B) (the same products, summed over the rows of B in the same order), and K = X^T is
-taken by one linear transposition, which leaves each row's columns sorted (a sort of the
-rows of K costs several times more); w B^T is B^T scaled in place, so w B is never stored.
-Index arrays are int32 when the sizes allow.
+terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), formed as
+(w B)^T B with (w B)^T = B^T scaled in place (w B is never stored), followed by an in-place
+sort of each row's columns. Index arrays are int32 when the sizes allow.
 ``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
-solver's own rows): B^T's rows times w B, then sorted; the product costs in proportion to
-them (B itself is still built for the whole model), and the rows are bit for bit those of
-the whole K.
+solver's own rows): the product then costs in proportion to them (B itself is still
+built for the whole model), and the rows are bit for bit those of the whole K.
 """
 
 from __future__ import annotations
@@ -99,12 +95,6 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     return B, w, wb
 
 
-def weighted_rows(B, w):
-    """w B (the pattern of B, its data scaled row by row: w_k B_kl)."""
-    return sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
-                         shape=B.shape)
-
-
 def _trim(K):
     """Shrink K's data and indices in place to nnz (scipy's product allocates the symbolic
     count and leaves out the exact zeros of the sums, a view of the longer arrays remains)."""
@@ -123,36 +113,25 @@ def product_hessian(operators: list, particles=None, dofs: int = 3):
     or the weighted rows W B (M x n CSR, any pattern: W may couple rows, e.g. the 3D flexion
     blocks), and W b (M,). The list is emptied, so that each operator is freed once used.
 
-    The whole K is the transpose of X = (W B)^T B (module doc: the same bits as
-    B^T (W B)); with a vector w, (W B)^T is B^T scaled in place.
-    ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
-    order given: B^T's rows times W B, sorted."""
+    K is formed as (W B)^T B (the same as B^T (W B) for a symmetric W; with a vector w,
+    (W B)^T is B^T scaled in place). ``particles``: only the rows of those particles' DOFs
+    (``dofs`` per particle), in the order given: the same rows of (W B)^T times B."""
     B, W, wb = operators
     operators.clear()
-    diagonal = not sp.issparse(W)
-    if particles is not None:
-        p = np.asarray(particles, np.int64)
-        Bt = B.T.tocsr()[(dofs * p[:, None] + np.arange(dofs)).ravel()]
-        WB = weighted_rows(B, W) if diagonal else W
-        del B, W
-        f = Bt @ wb
-        K = Bt @ WB
-        del Bt, WB
-        K.sort_indices()
-        _trim(K)                          # the product left out its exact zeros: a tail
-        return K, f
-    f = B.T @ wb                          # B^T in CSC: a view, summed in the same order
-    if diagonal:
+    f = B.T @ wb                          # B^T in CSC: a view
+    if sp.issparse(W):
+        WBt = W.T.tocsr()
+    else:
         WBt = B.T.tocsr()                 # B^T in CSR by one linear transposition
         WBt.data *= W[WBt.indices]        # ... scaled in place: (w B)^T
-    else:
-        WBt = W.T.tocsr()
     del W
-    X = WBt @ B                           # X = K^T, each row's columns unsorted
+    if particles is not None:
+        rows = (dofs * np.asarray(particles, np.int64)[:, None] + np.arange(dofs)).ravel()
+        WBt, f = WBt[rows], f[rows]
+    K = WBt @ B
     del WBt, B
-    K = X.T.tocsr()                       # one linear transposition: K, rows sorted
-    del X
-    K.has_sorted_indices = True
+    K.sort_indices()
+    _trim(K)                              # the product left out its exact zeros: a tail
     return K, f
 
 
