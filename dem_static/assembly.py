@@ -11,12 +11,12 @@ exact zeros (the y slots of an x row, rows of weight 0) are dropped, and then
     K = B^T (w B)
 
 is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributions of all
-terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), formed as
-(w B)^T B with (w B)^T = B^T scaled in place (w B is never stored), followed by an in-place
-sort of each row's columns. Index arrays are int32 when the sizes allow.
+terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), followed by
+an in-place sort of each row's columns; w B is B scaled in place once B^T is formed (no copy).
+Index arrays are int32 when the sizes allow.
 ``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
 solver's own rows): the product then costs in proportion to them (B itself is still
-built for the whole model), and the rows are bit for bit those of the whole K.
+built for the whole model).
 """
 
 from __future__ import annotations
@@ -109,27 +109,28 @@ def _trim(K):
 def product_hessian(operators: list, particles=None, dofs: int = 3):
     """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros: scipy's product leaves
     them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W, W b]:
-    the stacked operator B (M x n CSR), the weights W, either a vector w (M,) (W = diag(w))
-    or the weighted rows W B (M x n CSR, any pattern: W may couple rows, e.g. the 3D flexion
-    blocks), and W b (M,). The list is emptied, so that each operator is freed once used.
-
-    K is formed as (W B)^T B (the same as B^T (W B) for a symmetric W; with a vector w,
-    (W B)^T is B^T scaled in place). ``particles``: only the rows of those particles' DOFs
-    (``dofs`` per particle), in the order given: the same rows of (W B)^T times B."""
+    the stacked operator B (M x n CSR), the weights W, either a vector w (M,) (W = diag(w):
+    B is then scaled in place into w B once transposed) or the weighted rows W B (M x n CSR,
+    any pattern: W may couple rows, e.g. the 3D flexion blocks), and W b (M,). The list is
+    emptied, so that each operator is freed once used.
+    ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
+    order given."""
     B, W, wb = operators
     operators.clear()
-    f = B.T @ wb                          # B^T in CSC: a view
+    Bt = B.T.tocsr()                      # B^T in CSR by one linear transposition
     if sp.issparse(W):
-        WBt = W.T.tocsr()
+        WB = W
+        del B, W
     else:
-        WBt = B.T.tocsr()                 # B^T in CSR by one linear transposition
-        WBt.data *= W[WBt.indices]        # ... scaled in place: (w B)^T
-    del W
+        B.data *= np.repeat(W, np.diff(B.indptr))     # in place: w B
+        WB = B
+        del B, W
     if particles is not None:
-        rows = (dofs * np.asarray(particles, np.int64)[:, None] + np.arange(dofs)).ravel()
-        WBt, f = WBt[rows], f[rows]
-    K = WBt @ B
-    del WBt, B
+        p = np.asarray(particles, np.int64)
+        Bt = Bt[(dofs * p[:, None] + np.arange(dofs)).ravel()]
+    f = Bt @ wb
+    K = Bt @ WB
+    del Bt, WB
     K.sort_indices()
     _trim(K)                              # the product left out its exact zeros: a tail
     return K, f
