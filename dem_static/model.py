@@ -15,6 +15,7 @@ import warnings
 import numpy as np
 
 from meshing.ragged import rows as take_rows
+from meshing.ragged import areas_and_moments
 from meshing.ragged import weighted_moments
 
 from . import laws
@@ -200,7 +201,12 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
     V = A * x[:, 0] if axi else A * thickness
     offsets = np.asarray(tess.cell_offsets, np.int64)
     vertices = np.asarray(tess.cell_vertices, float)
-    w_area, w_x = weighted_moments(offsets, vertices, (lambda q: q[:, 0]) if axi else None)
+    if axi:                     # w = r: the fan rule, exact for w linear in x
+        w_area, w_x = weighted_moments(offsets, vertices, lambda q: q[:, 0])
+        weight_centroid = w_x / w_area[:, None]
+    else:                       # w constant: the area centroid (shoelace)
+        area, moment = areas_and_moments(offsets, vertices)
+        weight_centroid = moment / area[:, None]
     model = Model(
         mode=mode, thickness=float(thickness), beta=float(beta), tags=tuple(tess.tags),
         region_names=tuple(tess.region_names), x=x, region=np.asarray(tess.region, np.int64),
@@ -214,7 +220,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         face_cell=face_cell, face_tag=np.asarray(tess.face_tag, np.int64), face_c=face_c,
         face_n=np.asarray(tess.face_normal, float), face_S=face_S, face_h=face_h,
         face_volume=face_volume, k_wall=laws.wall_stiffness(K_s[face_cell], face_S, face_h),
-        cell_offsets=offsets, cell_vertices=vertices, weight_centroid=w_x / w_area[:, None])
+        cell_offsets=offsets, cell_vertices=vertices, weight_centroid=weight_centroid)
     model.V_c, model.V_F, model.phi, model.g = laws.volume_fractions(
         V_c_links, face_cell, face_volume, np.zeros(model.n_faces, bool), model.c_free)
     if volumetric == "consistent":

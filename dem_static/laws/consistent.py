@@ -101,9 +101,9 @@ def adjacency(n_particles, i, j) -> sp.csr_matrix:
 
 def _frame(x, i, j, n, K, f):
     """(a, b) of (C3): third particle K in the face frame of link f."""
-    m = 0.5 * (x[i[f]] + x[j[f]])
-    d = x[K] - m
-    return np.sum(d * n[f], 1), np.sum(d * perp(n[f]), 1)
+    d = np.take(x, K, axis=0) - 0.5 * (np.take(x, i[f], axis=0) + np.take(x, j[f], axis=0))
+    nf = np.take(n, f, axis=0)            # row gathers by np.take: several times faster
+    return d[:, 0] * nf[:, 0] + d[:, 1] * nf[:, 1], d[:, 0] * -nf[:, 1] + d[:, 1] * nf[:, 0]
 
 
 def _best(groups, score):
@@ -132,7 +132,10 @@ def tangential_stencil(x, i, j, n, D, need):
     sel = np.flatnonzero(need)
     if sel.size == 0:
         return P, C, fallback
-    A = adjacency(N, i, j)
+    touch = np.zeros(N, bool)
+    touch[i[sel]] = touch[j[sel]] = True
+    near = touch[i] | touch[j]            # the links of the particles of the links needed:
+    A = adjacency(N, i[near], j[near])    # their rows of the link graph are complete
     common = A[i[sel]].multiply(A[j[sel]]).tocoo()           # Delaunay apices
     f, K = sel[common.row], common.col
     a, b = _frame(x, i, j, n, K, f)
@@ -162,8 +165,9 @@ def tangential_stencil(x, i, j, n, D, need):
         count = np.bincount(f, minlength=L)
     wt = 1.0 / count[f]                                       # average of the two sides
     col = 2 + side
-    np.add.at(C, (f, 0), wt * (-0.5 + a / D[f]) / b)
-    np.add.at(C, (f, 1), wt * (-0.5 - a / D[f]) / b)
+    aD = a / D[f]
+    C[:, 0] = np.bincount(f, wt * (-0.5 + aD) / b, L)        # the sides' sum, in order
+    C[:, 1] = np.bincount(f, wt * (-0.5 - aD) / b, L)
     C[f, col] += wt / b
     P[f, col] = K
     return P, C, fallback
