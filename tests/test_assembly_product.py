@@ -115,3 +115,37 @@ def test_3d_one_product_equals_the_sum_of_the_terms_products(volumetric):
         e = solid_consistent.trace(m, walls, u)[0] - solid_consistent.wall_strain(m, walls)
         Be = solid_consistent.strain_operator(m, walls)
         assert np.abs(Be @ u.ravel() - e).max() <= 1e-12 * np.abs(e).max()
+
+
+@pytest.mark.parametrize("kind", ["hex", "random"])
+def test_seed_strain_operator_is_the_matrix_free_strain(kind):
+    """The seed law's e_i rows (n.(u_j - u_i) - tau (theta_j - theta_i) per link) against
+    e_i from the displacements at the face centroids; on a lattice the interior rows have no
+    rotation entries (the faces are centred on their links: tau is round-off, taken as 0)."""
+    from dem_static import operators as op
+    p = problem(kind, "plane_strain", "seed", 0.3, 0.0)
+    m, walls = p.model, p.walls()
+    u = np.random.default_rng(4).standard_normal((m.n_particles, 3))
+
+    def at(q, point):
+        arm = point - m.x[q]
+        return u[q, :2] + u[q, 2:3] * np.stack([-arm[:, 1], arm[:, 0]], 1)
+
+    opening = np.sum(m.n * (at(m.link_j, m.c) - at(m.link_i, m.c)), 1)
+    cell = m.face_cell[walls.faces]
+    wall = m.face_S[walls.faces] * np.sum(m.face_n[walls.faces] * at(cell, m.face_c[walls.faces]), 1)
+    N = m.n_particles
+    e = (np.bincount(m.link_i, 0.5 * m.S * opening, N) + np.bincount(m.link_j, 0.5 * m.S * opening, N)
+         - np.bincount(cell, wall, N)) / m.V
+    B = op.raw_volumetric_strain(m, walls.faces)
+    assert np.abs(B @ u.ravel() - e).max() <= 1e-12 * np.abs(e).max()
+    edge = np.zeros(N, bool)                      # a boundary cell or one of its neighbours
+    edge[m.face_cell] = True
+    near = edge[m.link_i] | edge[m.link_j]
+    edge[m.link_i[near]] = edge[m.link_j[near]] = True
+    interior = np.flatnonzero(~edge)
+    rot = B[interior].tocoo().col % 3 == 2
+    if kind == "hex":
+        assert len(interior) > N // 4 and not rot.any()
+    else:
+        assert rot.mean() > 0.2
