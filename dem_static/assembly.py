@@ -37,16 +37,12 @@ def _as_vector(value, n):
 
 
 def _slots(t):
-    """(G, s) values and (s,) DOF slots of a grouped term's rows, leaving out the slots
-    that are zero in every group (the y slots of an x row, the translations of a flexion
-    row): they are never written. Returns values, slots (in the flattened (r, k) row
-    layout) and the entries per row (r,)."""
+    """The DOF slots of a grouped term's rows that are nonzero in some group, in the
+    flattened (r, k) row layout, and the entries per row (r,): the slots zero in every
+    group (the y slots of an x row, the translations of a flexion row) are never written."""
     G, r, k = t.rows.shape
-    used = np.any(t.rows.reshape(G, r * k) != 0, axis=0)
-    if used.all():
-        return t.rows.reshape(G, r * k), np.arange(r * k), np.full(r, k)
-    slots = np.flatnonzero(used)
-    return t.rows.reshape(G, r * k)[:, slots], slots, used.reshape(r, k).sum(1)
+    used = t.rows.reshape(G, r * k).any(axis=0)
+    return np.flatnonzero(used), used.reshape(r, k).sum(1)
 
 
 def stacked_operator(terms, n_dofs: int, consume: bool = False):
@@ -56,7 +52,8 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     (COO converted, its duplicates summed). ``consume``: empty the list ``terms``."""
     ops = [_slots(t) if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
            for t in terms]
-    sizes = [op[0].size if isinstance(op, tuple) else op.nnz for op in ops]
+    sizes = [t.rows.shape[0] * op[0].size if isinstance(op, tuple) else op.nnz
+             for t, op in zip(terms, ops)]
     idx = _index_dtype(max(n_dofs, sum(sizes)))
     data, indices = np.empty(sum(sizes)), np.empty(sum(sizes), idx)
     counts, ws, bs, pos = [], [], [], 0
@@ -64,10 +61,10 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
         m = t.n_rows
         out, cols = data[pos:pos + size], indices[pos:pos + size]
         if isinstance(op, tuple):
-            vals, slots, per_row = op
+            slots, per_row = op
             G, r, k = t.rows.shape
             d = k // t.particles.shape[1]                 # DOFs per particle
-            out[:] = vals.reshape(-1)
+            np.take(t.rows.reshape(G, r * k), slots, axis=1, out=out.reshape(G, len(slots)))
             slot = slots % k                              # DOF slot within the group
             cols.reshape(G, len(slots))[:] = (d * t.particles.astype(idx)[:, slot // d]
                                               + (slot % d).astype(idx))
