@@ -70,6 +70,8 @@ from .errors import DemStaticError
 
 PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dropped
 TRACTION_WEIGHT = 10.0   # weight of a traction row against a particle's row (R2')
+PARTICLE_RINGS = 2       # patch of the reported particle stress (P1, seed_stress)
+PARTICLE_STRESSES = ("love_weber", "recovered")   # scene key particle_stress, default first
 VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
 _PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
@@ -329,6 +331,32 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True,
     return rec
 
 
+def seed_stress(problem, solution=None, sigma=None, rings=PARTICLE_RINGS) -> np.ndarray:
+    """(P1) The particle stress a scene reports with ``particle_stress = "recovered"``: the
+    field of :func:`recover` with 2-ring patches (R1-R3, traction rows R2'), evaluated at
+    every particle's seed, from the Love-Weber cell averages ``sigma`` (default
+    :func:`~dem_static.post.particle_stress` of ``solution``). (N, nc).
+
+    Why a patch fit and not a cell quantity: on random cells the Love-Weber average of the
+    discrete solution has an O(h) error of random sign from cell to cell, and half of it is
+    the solution's own: its displacement error is O(h^2) but rough at the cell scale, so even
+    a cell operator made exact for every quadratic displacement field (a defect correction
+    of the link-force, face-quadrature and cell-pressure terms) leaves an O(h) error
+    (docs/stresses.md, "Particle stress on random cells"; verification/graded_study.py). The
+    linear least-squares fit over the ~19 cells of a 2-ring averages that rough part: on the
+    Lamé LAME_GRADING meshes its largest error converges at fitted orders 1.30-1.47
+    (Love-Weber 0.75-0.91), 0.35-0.47 % of p at ~3 400 particles (Love-Weber 0.72-0.91 %).
+    It is exact for a linear stress field whose cell averages are exact (the fit reproduces
+    linear data and the traction rows are then consistent), e.g. every affine patch test.
+    Not the default: where the Love-Weber average is already second order (layered cells
+    along the arcs) the fit's own bias, about R^2 |grad^2 sigma| over a patch of radius
+    R ~ 2.5 h, dominates: 2.0e-2 against 7.9e-4 of p on the layered Lamé quarter, h = 0.05."""
+    if sigma is None:
+        from .post import particle_stress
+        sigma = particle_stress(problem, solution)
+    return recover(problem, solution, sigma, rings=rings).stress
+
+
 def compliance_product(m, a, b, particles=None) -> np.ndarray:
     """a : C^-1 b per row, with the compliance of the particle's material in the model's mode
     (plane strain: the in-plane compliance with sigma_zz = nu (sxx + syy) condensed; plane
@@ -519,7 +547,9 @@ def recovery_of(result_or_problem, solution=None) -> tuple:
     if hasattr(result_or_problem, "problem") and hasattr(result_or_problem, "summary"):
         res = result_or_problem
         if getattr(res, "recovery", None) is None:
-            res.recovery = recover(res.problem, res.solution, res.stress)
+            raw = getattr(res, "love_weber_stress", None)
+            res.recovery = recover(res.problem, res.solution,
+                                   res.stress if raw is None else raw)
         return res.problem, res.recovery
     if solution is None:
         raise TypeError("stress_at needs a SceneResult, or a problem and its solution")

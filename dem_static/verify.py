@@ -385,11 +385,15 @@ def check_lame_curved():
     return rows
 
 
-def lame_graded(k=1.0, seed=0) -> dict:
+def lame_graded(k=1.0, seed=0, particle_stress="recovered") -> dict:
     """The plane-strain Lamé quarter on graded random cells (40 Lloyd iterations) with the
-    gradient-following size field LAME_GRADING made k times finer."""
+    gradient-following size field LAME_GRADING made k times finer, reporting the
+    ``particle_stress`` (default the 2-ring recovered field at the seeds,
+    :func:`dem_static.recovery.seed_stress`; "love_weber": the cell averages)."""
     h_far, h_near, rate = C.scaled(C.LAME_GRADING, k)
-    return C.lame_quarter(h_far, h_near, "random", lloyd=C.GRADED_LLOYD, rate=rate, seed=seed)
+    d = C.lame_quarter(h_far, h_near, "random", lloyd=C.GRADED_LLOYD, rate=rate, seed=seed)
+    d["particle_stress"] = particle_stress
+    return d
 
 
 def kirsch_graded(k=1.0, seed=0) -> dict:
@@ -421,7 +425,7 @@ def check_kirsch(seed=0):
     hole = p.faces("hole")
     c = p.model.face_c[hole]
     k = int(np.argmin(np.hypot(c[:, 0], c[:, 1] - C.HOLE)))
-    surf = surface_stress(p, recover(p, r.solution, r.stress), hole[[k]])[0, 0]
+    surf = surface_stress(p, recover(p, r.solution, r.love_weber_stress), hole[[k]])[0, 0]
     n = r.summary["particles"]
     return [_row("kirsch", "particle sigma_xx at hole / 3 s0", r.stress[i, 0] / (3 * C.S0),
                  exact[i, 0] / (3 * C.S0), 1.0, 0.01, particles=n),

@@ -40,7 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from dem_static.gallery import curved as C
-from dem_static.recovery import boundary_particles
+from dem_static.recovery import boundary_particles, seed_stress
 from dem_static.scene import run_scene
 from dem_static.verify import kirsch_line_error, lame_stress_error, lame_u_error
 from verification.common import RESULTS, fit_exponent
@@ -70,7 +70,7 @@ def where(lines):
     r = run(C.lame_quarter(0.025, 0.025 / 3, "random", lloyd=40))
     m = r.problem.model
     x = m.x
-    e = np.abs(r.stress - lame_exact_stress(x)).max(1) / C.P
+    e = np.abs(r.love_weber_stress - lame_exact_stress(x)).max(1) / C.P
     bnd = boundary_particles(m)
     nn = np.bincount(np.r_[m.link_i, m.link_j], minlength=m.n_particles)
     rho = np.hypot(*x.T)
@@ -94,11 +94,11 @@ def where(lines):
         f"{'boundary' if bnd[k] else 'interior'}, {e[k]:.2e}" for k in worst), ""]
 
 
-def table(lines, title, cases, measure, seeds, head, keys, order_key):
+def table(lines, title, cases, measure, seeds, head, keys, order_keys):
     """One row per level of every case: ranges over ``seeds`` of each of ``keys``, where the
-    worst particle sits, then the observed orders of ``order_key`` from the level before:
-    seed by seed (range) and of its largest value over the seeds; a last row per case
-    gives the order fitted over all levels, seed by seed (range)."""
+    worst particle sits, then for each of ``order_keys`` the observed orders from the level
+    before: seed by seed (range) and of its largest value over the seeds; a last row per
+    case gives the orders fitted over all levels, seed by seed (range)."""
     lines += [title, "", head, "|" + "---|" * (head.count("|") - 1)]
     for label, make in cases:
         rows = [[measure(run(make["scene"](k, s))) for s in seeds] for k in make["levels"]]
@@ -110,24 +110,28 @@ def table(lines, title, cases, measure, seeds, head, keys, order_key):
             rw = [v["worst_r"] for v in vals]
             cells.append(f"{nb} / {len(vals)} boundary, r {min(rw):.3f} … {max(rw):.3f}, "
                          f"c {min(v['c'] for v in vals):.2f} … {max(v['c'] for v in vals):.2f}")
-            if li:
-                o = [order(p[order_key], q[order_key], p["N"], q["N"])
-                     for p, q in zip(rows[li - 1], vals)]
-                top = order(max(v[order_key] for v in rows[li - 1]),
-                            max(v[order_key] for v in vals),
-                            np.mean([v["N"] for v in rows[li - 1]]), np.mean(n))
-                cells += [f"{min(o):.2f} … {max(o):.2f}", f"{top:.2f}"]
-            else:
-                cells += ["-", "-"]
+            for order_key in order_keys:
+                if li:
+                    o = [order(p[order_key], q[order_key], p["N"], q["N"])
+                         for p, q in zip(rows[li - 1], vals)]
+                    top = order(max(v[order_key] for v in rows[li - 1]),
+                                max(v[order_key] for v in vals),
+                                np.mean([v["N"] for v in rows[li - 1]]), np.mean(n))
+                    cells += [f"{min(o):.2f} … {max(o):.2f}", f"{top:.2f}"]
+                else:
+                    cells += ["-", "-"]
             lines.append(f"| {label} | {min(n)} … {max(n)} | " + " | ".join(cells) + " |")
         if len(rows) < 2:
             print(f"{label} done", flush=True)
             continue
-        fits = [-2 * fit_exponent([rows[li][si]["N"] for li in range(len(rows))],
-                                  [rows[li][si][order_key] for li in range(len(rows))])
-                for si in range(len(seeds))]
+        cells = []
+        for order_key in order_keys:
+            fits = [-2 * fit_exponent([rows[li][si]["N"] for li in range(len(rows))],
+                                      [rows[li][si][order_key] for li in range(len(rows))])
+                    for si in range(len(seeds))]
+            cells += [f"{min(fits):.2f} … {max(fits):.2f}", ""]
         lines.append(f"| {label}: order fitted over all levels | | " + " | " * len(keys)
-                     + f" | {min(fits):.2f} … {max(fits):.2f} | |")
+                     + " | " + " | ".join(cells) + " |")
         print(f"{label} done", flush=True)
     lines.append("")
 
@@ -155,8 +159,8 @@ def kirsch_grad(x, eps=1e-7):
 
 
 def lame_measure(r):
-    e = np.abs(r.stress - lame_exact_stress(r.seeds)).max(1) / C.P
-    return dict(N=r.summary["particles"], raw=float(e.max()),
+    e = np.abs(r.love_weber_stress - lame_exact_stress(r.seeds)).max(1) / C.P
+    return dict(N=r.summary["particles"], raw=float(e.max()), rep=lame_stress_error(r),
                 rec=lame_stress_error(r, r.recovered_stress), u=lame_u_error(r),
                 **worst(r, e, lame_grad(r.seeds)))
 
@@ -166,7 +170,9 @@ def kirsch_measure(r):
     ex = C.kirsch_stress(x)
     e = np.abs(r.stress - ex).max(1) / C.S0
     i = int(np.argmin(np.hypot(x[:, 0], x[:, 1] - C.HOLE)))
+    rep2 = seed_stress(r.problem, r.solution, r.love_weber_stress)
     return dict(N=r.summary["particles"], all=float(e.max()), line=kirsch_line_error(r),
+                rep2=float(np.abs(rep2 - ex).max() / C.S0),
                 rec=float(np.abs(r.recovered_stress - ex).max() / C.S0),
                 hole=abs(r.stress[i, 0] / ex[i, 0] - 1), **worst(r, e, kirsch_grad(x)))
 
@@ -215,7 +221,9 @@ def definitions(lines):
               "apart. The displacement fit and the exact-displacement row are study-only "
               "(not in the library).", "",
               "| stress | interior | boundary |", "|---|---|---|"]
-    out = {"raw cell average (particle stress)": [], "recovered at the seeds (SPR)": [],
+    out = {"raw cell average (Love-Weber)": [],
+           "reported particle stress (2-ring recovered at the seeds)": [],
+           "recovered at the seeds (SPR, 1-ring)": [],
            "quadratic displacement fit, 2-ring": [],
            "raw cell average of the exact displacements (no solve)": []}
     for seed in SEEDS:
@@ -223,7 +231,7 @@ def definitions(lines):
         m = r.problem.model
         bnd = boundary_particles(m)
         ex = lame_exact_stress(m.x)
-        for key, sig in zip(out, (r.stress, r.recovered_stress,
+        for key, sig in zip(out, (r.love_weber_stress, r.stress, r.recovered_stress,
                                   displacement_fit_stress(m, r.u), exact_u_stress(r))):
             e = np.abs(sig - ex).max(1) / C.P
             out[key].append((e[~bnd].max(), e[bnd].max()))
@@ -239,10 +247,12 @@ def more_seeds(lines, seeds):
     lam = [run(lame_graded(1.0, seed=s)) for s in seeds]
     kir = [kirsch_measure(run(kirsch_graded(1.0, seed=s))) for s in seeds]
     le = [lame_stress_error(r) for r in lam]
+    lw = [lame_stress_error(r, r.love_weber_stress) for r in lam]
     n = [r.summary["particles"] for r in lam]
     lines += [f"## 5. The goal sizes on further random seeds {seeds[0]}-{seeds[-1]}", "",
               f"- Lamé, LAME_GRADING ({min(n)} … {max(n)} particles): max particle stress "
-              f"error / p {min(le):.2e} … {max(le):.2e}",
+              f"error / p {min(le):.2e} … {max(le):.2e} (reported, 2-ring recovered at the "
+              f"seeds; Love-Weber {min(lw):.2e} … {max(lw):.2e})",
               f"- Kirsch, KIRSCH_GRADING ({min(v['N'] for v in kir)} … "
               f"{max(v['N'] for v in kir)} particles): every particle "
               f"{min(v['all'] for v in kir):.2e} … {max(v['all'] for v in kir):.2e}, symmetry "
@@ -265,19 +275,23 @@ def main(quick=False):
     ks = (0.5, 1.0) if quick else tuple(2 ** (j / 2) for j in range(-2, 4))
     seeds = SEEDS if quick else tuple(range(8))
     worst_col = "worst particle: boundary?, radius, c = e / (sqrt(A) abs(grad sigma))"
-    head = ("| grading | particles | max stress error / p (raw) | recovered at seeds | "
-            f"max u error / u max | {worst_col} | order (raw) seed by seed | "
-            "order of the max over the seeds |")
+    head = ("| grading | particles | max stress error / p (raw, Love-Weber) | reported "
+            "particle stress (2-ring recovered at the seeds) | recovered at seeds (1-ring) | "
+            f"max u error / u max | {worst_col} (raw) | order (raw) seed by seed | "
+            "order of the max over the seeds (raw) | order (reported) seed by seed | "
+            "order of the max over the seeds (reported) |")
     old = dict(levels=(1, 2, 4) if not quick else (1, 2),
-               scene=lambda k, s: C.lame_quarter(0.1 / k, 0.1 / k / 3, "random", lloyd=40,
-                                                 seed=s))
+               scene=lambda k, s: dict(C.lame_quarter(0.1 / k, 0.1 / k / 3, "random",
+                                                      lloyd=40, seed=s),
+                                       particle_stress="recovered"))
     new = dict(levels=ks, scene=lambda k, s: lame_graded(k, seed=s))
     table(lines, "## 2. Lamé quarter annulus, plane strain, 40 Lloyd iterations", [
         ("old: h_near = h/3, rate 0.25, h = 0.1 / k, k = 1, 2, 4", old),
         (f"LAME_GRADING {C.LAME_GRADING} / k, k = " + ", ".join(f"{k:.3g}" for k in ks), new)],
-        lame_measure, seeds, head, ["raw", "rec", "u"], "raw")
+        lame_measure, seeds, head, ["raw", "rep", "rec", "u"], ("raw", "rep"))
     print(f"lame done at {time.time() - t0:.0f} s", flush=True)
-    head = ("| grading | particles | max error anywhere / s0 | on x = 0 | recovered at seeds "
+    head = ("| grading | particles | max error anywhere / s0 | 2-ring recovered at the seeds "
+            "(particle_stress = recovered), anywhere | on x = 0 | recovered at seeds "
             f"(anywhere) | sigma_xx at hole particle / exact - 1 | {worst_col} | "
             "order (anywhere) seed by seed | order of the max over the seeds |")
     former = dict(levels=(1.0,), scene=lambda k, s: C.kirsch(0.02, 0.0007, "random",
@@ -287,7 +301,7 @@ def main(quick=False):
         ("former: (0.02, 0.0007, 0.05), 10 Lloyd iterations", former),
         (f"KIRSCH_GRADING {C.KIRSCH_GRADING} / k, {C.GRADED_LLOYD} Lloyd iterations, k = "
          + ", ".join(f"{k:.3g}" for k in ks), new)],
-        kirsch_measure, seeds, head, ["all", "line", "rec", "hole"], "all")
+        kirsch_measure, seeds, head, ["all", "rep2", "line", "rec", "hole"], ("all",))
     print(f"kirsch done at {time.time() - t0:.0f} s", flush=True)
     definitions(lines)
     more_seeds(lines, (8, 9) if quick else tuple(range(8, 16)))

@@ -10,6 +10,7 @@ from ..errors import SceneError
 from ..limits import CAPS
 from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
+from ..recovery import PARTICLE_STRESSES     # scene key particle_stress, default first
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
                                parse_sections, parse_solver, check_writable, output_files)
 from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
@@ -21,7 +22,7 @@ from .validate import err, keys, number, string
 SECTION_ERRORS = ("extrapolation", "none")    # dem_static/scene/extrapolate.py
 TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
-            "sections", "section_error", "outputs", "solver")
+            "sections", "section_error", "particle_stress", "outputs", "solver")
 
 def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = True,
                    overrides: dict | None = None) -> SceneSpec:
@@ -49,6 +50,8 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
                         VOLUMETRIC_LAWS)
     section_error = string(data.get("section_error", "extrapolation"), "section_error",
                            SECTION_ERRORS)
+    particle_stress = string(data.get("particle_stress", PARTICLE_STRESSES[0]),
+                             "particle_stress", PARTICLE_STRESSES)
     chord_tol = data.get("chord_tol")
     if chord_tol is not None:
         chord_tol = number(chord_tol, "chord_tol", lo=0, lo_open=True)
@@ -76,7 +79,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
                      materials=materials, region_material=region_material, scene=scene,
                      size=size, chord_tol=chord_tol, bcs=[], body_forces=[], constraints=[],
                      point_forces=[], sections=[], outputs={}, solver={}, data=data,
-                     section_error=section_error)
+                     section_error=section_error, particle_stress=particle_stress)
     if mode == "axisymmetric":     # arcs included: their chords at the check tolerance
         xmin = min(float(scene.region_polygon(k).xy[:, 0].min()) for k in range(len(regions)))
         if xmin < -scene.tol:

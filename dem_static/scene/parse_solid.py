@@ -105,6 +105,9 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
             raise err("mode", data.get("mode"), f"{kind} needs mode = \"{need}\" for the "
                                                 f"2D section")
         base_data = {k: v for k, v in data.items() if k not in SOLID_KEYS + CONDITION_KEYS}
+        if base_data.get("particle_stress", "love_weber") != "love_weber":
+            raise err("particle_stress", data["particle_stress"], "3D scenes report the "
+                                                                  "Love-Weber stress only")
         if kind == "extrude" and "thickness" in base_data:
             raise err("thickness", data["thickness"], "not used with extrude (the length is "
                                                       "extrude.length); remove it")
@@ -426,6 +429,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     rec, surface, readable = stages.run("recover", recover)
     N = model.n_particles
     summary = dict(scene=spec.title, source=spec.source, mode=f"3d ({spec.kind})",
+                   particle_stress="love_weber",
                    particles=N, links=model.n_links, free_faces=model.n_faces,
                    dofs=model.n_dofs,
                    regions={name: int(np.sum(model.region == k))
@@ -439,7 +443,8 @@ def run_solid(spec: SolidSpec, stages, write=True):
         summary["note"] = msg
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names), u=sol.u,
-        theta=sol.theta, stress=sigma, stress_components=VOIGT, volume=model.V, area=None,
+        theta=sol.theta, stress=sigma, love_weber_stress=sigma, stress_components=VOIGT,
+        volume=model.V, area=None,
         eps_v=eps_v, cell_offsets=None, cell_vertices=None, summary=summary, problem=problem,
         solution=sol, spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))
     if write:

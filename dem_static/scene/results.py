@@ -28,7 +28,7 @@ class SceneResult:
     region_names: tuple
     u: np.ndarray
     theta: np.ndarray
-    stress: np.ndarray
+    stress: np.ndarray          # the reported particle stress (summary "particle_stress")
     stress_components: tuple
     volume: np.ndarray
     area: np.ndarray
@@ -50,11 +50,14 @@ class SceneResult:
     face_normal: np.ndarray | None = None
     recovery: Any = field(repr=False, default=None)
     forces: Any = field(repr=False, default=None)   # contact forces of the solution (export)
+    # the Love-Weber cell averages (dem_static.post.particle_stress) the recovery starts from;
+    # ``stress`` itself with particle_stress = "love_weber" (and in 3D)
+    love_weber_stress: np.ndarray | None = None
 
     NPZ_FIELDS = ("seeds", "region", "region_names", "u", "theta", "stress",
                   "stress_components", "volume", "area", "eps_v", "cell_offsets",
                   "cell_vertices", "recovered_stress", "error_indicator", "surface_stress",
-                  "face_cell", "face_centroid", "face_normal")
+                  "face_cell", "face_centroid", "face_normal", "love_weber_stress")
 
 
 def recovered_arrays(model, rec, surface) -> dict:
@@ -115,6 +118,8 @@ def format_summary(summary: dict) -> str:
              f"  solver {s['solver']}: relative residual {s['residual']:.2e}, iterations "
              f"{s['iterations']}",
              f"  max |u| {s['max_displacement']:.6e} m, max |theta| {s['max_rotation']:.6e} rad"]
+    if "particle_stress" in s:
+        lines.append(f"  particle stress: {s['particle_stress']}")
     unit = " per radian" if axi else ""
     for name, r in s["sections"].items():
         solid = isinstance(r.get("moment"), list)         # 3D: also the vectors

@@ -197,8 +197,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         return sigma, forces, section_results(problem, sol, spec, forces)
     sigma, forces, sections = stages.run("post", post)
     eps_v = forces.eps_v
-    rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
-                                        sections)
+    rec, surface, readable, stress = stages.run("recover", recover_stresses, problem, sol,
+                                                sigma, spec, sections)
     if sections and spec.section_error == "extrapolation":
         stages.run("companion", companion_estimates, spec, sections, model.n_particles,
                    (model, sol))
@@ -210,6 +210,7 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         links=model.n_links, free_faces=model.n_faces, dofs=3 * N,
         regions={name: int(np.sum(model.region == k))
                  for k, name in enumerate(model.region_names)},
+        particle_stress=spec.particle_stress,
         solver=spec.solver["type"], residual=sol.info.get("relative_residual"),
         iterations=sol.info.get("iterations"),
         max_displacement=float(np.hypot(*sol.u.T).max()),
@@ -217,7 +218,8 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         sections=sections, outputs={}, times={}, **readable)
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names),
-        u=sol.u, theta=sol.theta, stress=sigma, stress_components=comps, volume=model.V,
+        u=sol.u, theta=sol.theta, stress=stress, love_weber_stress=sigma,
+        stress_components=comps, volume=model.V,
         area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
         cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
         spec=spec, recovery=rec, forces=forces, **recovered_arrays(model, rec, surface))
@@ -239,15 +241,19 @@ def solve_problem(problem, spec, x0=None):
 
 
 def recover_stresses(problem, sol, sigma, spec, sections):
-    """The recovered field, its surface values and the summary entries (recovered extremes,
-    error estimate per region and per section) of :mod:`dem_static.recovery`."""
+    """The recovered field, its surface values, the summary entries (recovered extremes,
+    error estimate per region and per section) of :mod:`dem_static.recovery`, and the
+    reported particle stress (``spec.particle_stress``: the 2-ring recovered field at the
+    seeds, :func:`~dem_static.recovery.seed_stress`, or the Love-Weber ``sigma`` itself)."""
     rec = recovery.recover(problem, sol, sigma)
     surface = recovery.surface_stress(problem, rec)
     readable = recovery.summary_block(problem, rec, surface)
     est = recovery.section_estimates(problem, rec, spec.sections, sections)
     for name, e in est.items():
         sections[name]["recovered_difference"] = e
-    return rec, surface, readable
+    stress = (recovery.seed_stress(problem, sol, sigma) if spec.particle_stress == "recovered"
+              else sigma)
+    return rec, surface, readable, stress
 
 
 def companion_estimates(spec, sections, particles, fine=None):

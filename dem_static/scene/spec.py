@@ -39,6 +39,7 @@ class SceneSpec:
     solver: dict
     data: dict = field(repr=False, default_factory=dict)
     section_error: str = "extrapolation"     # or "none" (dem_static/scene/extrapolate.py)
+    particle_stress: str = "love_weber"      # or "recovered" (dem_static.recovery.seed_stress)
 
     @property
     def tags(self) -> list[str]:
