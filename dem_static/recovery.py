@@ -31,6 +31,11 @@ the spirit of Zienkiewicz and Zhu (1992, SPR):
      sigma n = t imposed on every face that is not a wall (t = 0 on a free face), and
      sigma_nt = 0 on rollers (their tangential motion is free).
 
+(P1) A scene's particle stress with ``particle_stress = "recovered"`` (:func:`seed_stress`):
+     the field of (R1)-(R3) with 2-ring patches at the seeds, from the Love-Weber cell
+     averages: first order or better on random cells, where the cell average is not
+     (docs/stresses.md, "The reported particle stress").
+
 Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material and mode:
 
 (E1) eta_i^2 = V_i (sigma_i - sigma*_i(c_i)) : C^-1 (sigma_i - sigma*_i(c_i)): the energy of

@@ -337,14 +337,16 @@ def check_lame_curved():
       order 0.9);
     - the plane-strain quarter annulus on graded random cells with 40 Lloyd iterations and the
       size field that follows the stress gradient (gallery.curved.LAME_GRADING: h = 0.0105 m
-      at r = a growing at 0.05 to 0.06 m), on each of the random seeds 0-3: the issue's goal,
-      the largest particle stress error below 1 % of p at ~3 400 particles (measured 0.72 %
-      ... 0.81 %); the same field twice coarser (~850 particles, measured 1.3e-2 ... 1.7e-2)
-      and the observed order on seed 0 (0.85). Not the issue's "at least first order": the
-      worst cell's c = e / (h |grad sigma|) is the extreme of a per-cell spread (median
-      0.045, 99.9 % 0.23) and grows with the number of cells, so over 835 ... 28 000
-      particles (seeds 0-7) the per-step orders are 0.11 ... 2.02 and the fitted ones
-      0.75 ... 0.91 (verification/graded_study.py); the row checks >= 0.6;
+      at r = a growing at 0.05 to 0.06 m), reporting ``particle_stress = "recovered"`` (the
+      2-ring recovered field at the seeds, :func:`dem_static.recovery.seed_stress`), on each
+      of the random seeds 0-3: the issue's goal, the largest particle stress error below 1 %
+      of p at ~3 400 particles (measured 0.36 % ... 0.47 %; the Love-Weber cell averages
+      0.72 % ... 0.81 %); the same field twice coarser (~850 particles, measured 1.2e-2) and
+      the observed order on seed 0 (1.77; the row checks >= 1). Over 835 ... 28 000
+      particles (seeds 0-7) the orders fitted over all levels are 1.30 ... 1.47 (Love-Weber
+      0.75 ... 0.91: the worst cell's c = e / (h |grad sigma|) is the extreme of a per-cell
+      spread that grows with the number of cells; verification/graded_study.py,
+      verification/particle_stress_study.py);
     - the quarter annulus on conforming graded cells (measured 2.3e-2 at 1232 particles).
     """
     rows, errs = [], []
@@ -377,8 +379,8 @@ def check_lame_curved():
                          1.0, 0.01, particles=n))
         if seed == 0:
             order = math.log(e0 / e) / math.log(math.sqrt(n / n0))
-            rows.append(_row("lame graded plane", "observed order >= 0.6", min(order, 1.0),
-                             1.0, 1.0, 0.4))
+            rows.append(_row("lame graded plane", "observed order >= 1", min(order, 1.0),
+                             1.0, 1.0, 0.0))
     r = _quiet_run(C.lame_quarter(0.05, 0.05 / 3, "conforming"))
     rows.append(_row("lame quarter conforming", "max |sigma - exact| / p",
                      lame_stress_error(r), 0.0, 1.0, 0.03, particles=r.summary["particles"]))

@@ -144,6 +144,7 @@ ROWS = [
     ("--target-on sections, no sections", ["run", "{scene}", "--target-error", "1",
                                            "--target-on", "sections"], scene()),
     ("unknown section_error", ["run", "{scene}"], scene(("section_error",), "richardson")),
+    ("unknown particle_stress", ["run", "{scene}"], scene(("particle_stress",), "smooth")),
     ("girkmann --size 0", ["girkmann", "--size", "0"], None),
     ("girkmann --size nan", ["girkmann", "--size", "nan"], None),
     ("girkmann --size -1", ["girkmann", "--size", "-1"], None),

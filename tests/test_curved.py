@@ -180,7 +180,7 @@ def test_gradient_following_size_field_beats_the_fast_grading_with_fewer_cells()
     is more accurate with fewer particles than the fast one (h/3 at r = a, rate 0.25)."""
     from dem_static.verify import lame_graded, lame_stress_error
     fast = run_scene(C.lame_quarter(0.05, 0.05 / 3, "random", lloyd=40, seed=1), write=False)
-    slow = run_scene(lame_graded(0.5, seed=1), write=False)
+    slow = run_scene(lame_graded(0.5, seed=1, particle_stress="love_weber"), write=False)
     assert slow.summary["particles"] < fast.summary["particles"]
     assert lame_stress_error(slow) < 0.85 * lame_stress_error(fast)
 

@@ -300,3 +300,67 @@ def test_adapted_size_field_is_followed_by_the_quadtree_seeding():
                                        seeding=RandomSeeding(h=f, lloyd=0))])).n_cells
               for f in (plain, adapted)]
     assert counts[1] == pytest.approx(counts[0], rel=0.02)
+
+
+# ------------------------------------------------------- reported particle stress (P1)
+@lru_cache(maxsize=None)
+def lame_random(k, particle_stress):
+    from dem_static.verify import lame_graded
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_scene(lame_graded(k, seed=0, particle_stress=particle_stress), write=False)
+
+
+def test_particle_stress_option_reports_the_two_ring_field_and_keeps_love_weber():
+    """particle_stress = "recovered": the reported stress is seed_stress of the Love-Weber
+    cell averages, which the result keeps (and the recovery and the error estimate still
+    start from); the default reports the cell averages themselves."""
+    from dem_static.recovery import seed_stress
+    rec = lame_random(0.5, "recovered")
+    raw = lame_random(0.5, "love_weber")
+    assert rec.summary["particle_stress"] == "recovered"
+    assert raw.summary["particle_stress"] == "love_weber" and raw.stress is raw.love_weber_stress
+    assert np.array_equal(rec.love_weber_stress, raw.stress)
+    assert np.allclose(rec.stress, seed_stress(rec.problem, rec.solution), rtol=0, atol=1e-9)
+    assert np.array_equal(rec.recovered_stress, raw.recovered_stress)
+    assert np.array_equal(rec.error_indicator, raw.error_indicator)
+    assert np.abs(rec.stress - raw.stress).max() > 1e-3 * np.abs(raw.stress).max()
+
+
+def test_recovered_particle_stress_converges_where_love_weber_does_not():
+    """Graded random cells (Lamé, LAME_GRADING, seed 0; ~860 and ~3 400 particles): the
+    Love-Weber average converges below first order (measured 0.86; its rough O(h) part is
+    half the solution's own), the 2-ring recovered field at the seeds above it (1.77),
+    within half the Love-Weber error at ~3 400 particles (3.6e-3 against 8.1e-3 of p)."""
+    from dem_static.verify import lame_stress_error
+    e = {ps: [lame_stress_error(lame_random(k, ps)) for k in (0.5, 1.0)]
+         for ps in ("love_weber", "recovered")}
+    n = [lame_random(k, "love_weber").summary["particles"] for k in (0.5, 1.0)]
+    order = {ps: np.log(v[0] / v[1]) / np.log(np.sqrt(n[1] / n[0])) for ps, v in e.items()}
+    assert order["love_weber"] < 1.0 < order["recovered"]
+    assert e["recovered"][1] < 0.5 * e["love_weber"][1] and e["recovered"][1] < 0.01
+
+
+def test_love_weber_stays_the_default_where_it_is_second_order():
+    """Layered cells along the arcs (Lamé, h = 0.05): the Love-Weber average is second order
+    (7.9e-4 of p) and the 2-ring fit's own bias is far larger (measured 2.0e-2): the reason
+    it is an option, not the default."""
+    from dem_static.gallery import curved as C
+    from dem_static.recovery import seed_stress
+    from dem_static.verify import lame_stress_error
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = run_scene(C.lame_quarter(0.05, None, "layered"), write=False)
+    assert r.summary["particle_stress"] == "love_weber"
+    assert lame_stress_error(r) < 1.2e-3
+    assert lame_stress_error(r, seed_stress(r.problem, r.solution)) > 10 * lame_stress_error(r)
+
+
+def test_particle_stress_recovered_in_3d_is_refused():
+    from dem_static.errors import SceneError
+    data = {"mode": "plane_strain", "materials": {"m": {"E": 1.0, "nu": 0.25}},
+            "regions": [{"name": "r", "material": "m", "rectangle": [0, 0, 1, 1],
+                         "seeding": {"type": "lattice", "h": 0.5}}],
+            "extrude": {"length": 1.0, "layers": 2}, "particle_stress": "recovered"}
+    with pytest.raises(SceneError, match="particle_stress"):
+        validate_scene(data)

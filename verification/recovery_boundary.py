@@ -38,7 +38,8 @@ def lame_axisymmetric_exact(x):
     return np.c_[srr, C.NU * (srr + stt), 0 * srr, stt]
 
 
-SCENES = (("Lamé plane strain, LAME_GRADING", lambda s: lame_graded(1.0, seed=s),
+SCENES = (("Lamé plane strain, LAME_GRADING",
+           lambda s: lame_graded(1.0, seed=s, particle_stress="love_weber"),
            lame_exact_stress, C.P),
           ("Lamé axisymmetric, LAME_GRADING", lame_axisymmetric_graded,
            lame_axisymmetric_exact, C.P),
