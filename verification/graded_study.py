@@ -2,9 +2,12 @@
 converge, and the size fields that keep them within 1 % (consistent law, nu = 0.3, issue 11
 goals (a) and (b)).
 
-Particle stress = the raw cell average of :func:`dem_static.post.particle_stress` (Love-Weber
+Raw particle stress = the cell average of :func:`dem_static.post.particle_stress` (Love-Weber
 of the spring forces plus the cell pressure p_A I, consistent.py C9), compared with the exact
-field at the seed. Parts:
+field at the seed; the Lamé tables also give the stress the scenes report with
+``particle_stress = "recovered"`` (the 2-ring recovered field at the seeds,
+:func:`dem_static.recovery.seed_stress`; dem_static.verify.lame_graded sets it) and its
+orders, the Kirsch table that field's largest error. Parts:
 
 1. where: on one mesh of the old grading, the largest error of interior / boundary cells, by
    number of neighbours, normalised by the local size and stress gradient;
