@@ -60,36 +60,38 @@ def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
     xi, xj = take_rows(model.x, i), take_rows(model.x, j)
     tau = cross(n, model.c - 0.5 * (xi + xj))                    # (c - m).t, t = k x n
     tau[np.abs(tau) < SKIP_TAU * model.D] = 0.0
-    link = np.empty((L, 6))
+    idx = np.int32 if 3 * N < np.iinfo(np.int32).max else np.int64
+    # phi: the link rows (6 slots: j's DOFs, then i's) and the wall rows (3), in one array
+    data, cols = np.empty(6 * L + 3 * F), np.empty(6 * L + 3 * F, idx)
+    link, link_cols = data[:6 * L].reshape(L, 6), cols[:6 * L].reshape(L, 6)
     link[:, 0], link[:, 1], link[:, 2] = half * n[:, 0], half * n[:, 1], -half * tau
-    link[:, 3:] = -link[:, :3]
-    link_cols = np.concatenate([dof_cols(j), dof_cols(i)], axis=1)
-    wall = -model.face_S[wall_faces, None] * normal_row(take_rows(model.face_c, wall_faces)
-                                                         - take_rows(model.x, cell),
-                                                         take_rows(model.face_n, wall_faces))
-    phis = [uniform_rows(link, link_cols, 3 * N), uniform_rows(wall, dof_cols(cell), 3 * N)]
+    np.negative(link[:, :3], out=link[:, 3:])
+    link_cols[:, :3] = 3 * j.astype(idx)[:, None] + np.arange(3, dtype=idx)
+    link_cols[:, 3:] = 3 * i.astype(idx)[:, None] + np.arange(3, dtype=idx)
+    data[6 * L:].reshape(F, 3)[:] = -model.face_S[wall_faces, None] * normal_row(
+        take_rows(model.face_c, wall_faces) - take_rows(model.x, cell),
+        take_rows(model.face_n, wall_faces))
+    cols[6 * L:].reshape(F, 3)[:] = 3 * cell.astype(idx)[:, None] + np.arange(3, dtype=idx)
+    phi = sp.csr_matrix((data, cols, np.r_[np.arange(0, 6 * L, 6, dtype=idx),
+                                           np.arange(6 * L, 6 * L + 3 * F + 1, 3, dtype=idx)]),
+                        shape=(L + F, 3 * N))
     inv_v = 1.0 / model.V
     target = [np.stack([i, j], 1).ravel(), cell]
     scale = [np.stack([inv_v[i], inv_v[j]], 1).ravel(), inv_v[cell]]
     ptr = [np.arange(0, 2 * L + 1, 2), 2 * L + 1 + np.arange(F)]
     if hoop:
         p = np.arange(N)
-        phis.append(hoop_strain(model).tocsr())
+        phi = sp.vstack([phi, hoop_strain(model).tocsr()], format="csr")
         target.append(p)
         scale.append(np.ones(N))
         ptr.append(2 * L + F + 1 + p)
-    return combine_rows(sp.vstack(phis, format="csr"), np.concatenate(ptr),
-                        np.concatenate(target), np.concatenate(scale), N)
+    return combine_rows(phi, np.concatenate(ptr), np.concatenate(target),
+                        np.concatenate(scale), N)
 
 
 def normal_row(arm, normal) -> np.ndarray:
     """(M, 3) coefficients of normal . (u_i + theta_i k x arm) on (u_x, u_y, theta)."""
     return np.stack([normal[:, 0], normal[:, 1], cross(arm, normal)], axis=1)
-
-
-def dof_cols(cell) -> np.ndarray:
-    """(M, 3) DOF indices 3 cell + (0, 1, 2)."""
-    return 3 * np.asarray(cell)[:, None] + np.arange(3)
 
 
 def hoop_strain(model) -> sp.coo_matrix:
