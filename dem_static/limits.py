@@ -131,9 +131,7 @@ LLOYD_SECONDS = 2.1e-6             # one Lloyd iteration, per particle (random 1
 CANDIDATE_SECONDS = 5e-8           # one candidate seed of the random seeding
 CANDIDATE_BYTES = 120.0            # per candidate seed (coordinates, jitter, h, masks)
 ASSEMBLY_SECONDS = 2.0e-5          # per particle
-AMG_SECONDS = 1.8e-4               # per particle (CG with ~40 iterations)
-DIRECT_SECONDS = 2.5e-7            # times N ** DIRECT_TIME_EXPONENT (SuperLU, MMD_AT_PLUS_A)
-DIRECT_TIME_EXPONENT = 1.68
+# the solve: dem_static.costs.predict (the cost model of solver="auto") on the scene's features
 MAX_SECONDS = 3600.0               # refuse a run estimated to take longer (env override)
 MAX_PARTICLES = 5e7                # beyond one machine's reach in any case
 MIN_PARTICLES = 2                  # per region: fewer is a spacing larger than the region
@@ -202,7 +200,9 @@ def _boundary_inv_h(rp, size) -> float:
 
 
 def _region_estimate(spec, ri, path):
-    """(particles, candidate seeds, Lloyd particle-iterations) of region ``ri``."""
+    """(particles, candidate seeds, Lloyd particle-iterations, finest spacing, boundary
+    faces) of region ``ri``; the faces are the integral of 1/h along the region's boundary
+    (interfaces included)."""
     import math
 
     import numpy as np
@@ -226,7 +226,9 @@ def _region_estimate(spec, ri, path):
             nx, ny = max(1.0, round(w[0] / hx)), max(1.0, round(w[1] / hy))
             hx, hy = w[0] / nx, w[1] / ny
         with np.errstate(divide="ignore", over="ignore"):
-            return float(np.float64(rp.polygon.area) / (np.float64(hx) * hy)), 0.0, 0.0, h
+            faces = float(np.float64(rp.polygon.length) / np.float64(h))
+            return float(np.float64(rp.polygon.area) / (np.float64(hx) * hy)), 0.0, 0.0, h, \
+                faces
     if isinstance(seeding, Layered):
         try:
             _, ea, eb, polar = seeding._frame(scene, ri)
@@ -237,9 +239,9 @@ def _region_estimate(spec, ri, path):
         mid = Layered._mid(ea, eb, polar, s)
         seg = np.hypot(*np.diff(mid, axis=0).T)
         columns = max(1.0, round(float(np.sum(seg / f(0.5 * (mid[1:] + mid[:-1]))))))
-        return columns * seeding.layers, 0.0, 0.0, f.h_min
+        return columns * seeding.layers, 0.0, 0.0, f.h_min, 2.0 * (columns + seeding.layers)
     if not isinstance(seeding, RandomSeeding):    # a seeding this estimate does not know:
-        return float("nan"), 0.0, 0.0, size.h_min  # unknown count, nothing refused for it
+        return float("nan"), 0.0, 0.0, size.h_min, 0.0  # unknown count: nothing refused
     inv_h2, _ = _integral_inv_h2(rp, size)
     density = 1.0 / SQRT3_2
     n = density * (inv_h2 - seeding.margin * _boundary_inv_h(rp, size))
@@ -250,10 +252,11 @@ def _region_estimate(spec, ri, path):
         if level and hk > 2.0 * size.h_far:
             break
         candidates += (w[0] / hk + 3) * (w[1] / (hk * SQRT3_2) + 3)
-    return max(n, 0.0), candidates, max(n, 0.0) * seeding.lloyd, h_min
+    return max(n, 0.0), candidates, max(n, 0.0) * seeding.lloyd, h_min, \
+        _boundary_inv_h(rp, size)
 
 
-def estimate_scene(spec) -> dict:
+def estimate_scene(spec, available: float | None = None) -> dict:
     """The particle count, peak memory and stage times of a validated scene, before meshing.
 
     Counts: a lattice fills the region's area at its (fitted) spacing, area / h^2 (square)
@@ -263,41 +266,62 @@ def estimate_scene(spec) -> dict:
     polygon; a layered seeding has columns = integral of ds / h along its mid-curve, times
     its layers. Memory: :func:`estimate_memory` of the total, or the random seeding's
     candidate seeds over the bounding box at the finest spacing, if more. Times: the
-    per-particle costs above (meshing with Lloyd iterations, assembly, the solver).
+    per-particle costs above (meshing with Lloyd iterations, assembly) and the solver's
+    predicted cost (:func:`dem_static.costs.predict`, the model of ``solver="auto"``) on the
+    scene's features: N, the width w = min(sqrt(N), 2 N / boundary faces) (the faces along
+    the regions' boundaries, interfaces counted too: w is at most underestimated, the
+    direct cost with it) and the volumetric law (none when nu = 0 in every region).
+    ``solver = "auto"`` is estimated as the backend it would run: SuperLU when its predicted
+    cost is the lower and its memory fits ``0.9 * available`` (default
+    :func:`available_memory`), else AMG; relax and petsc as AMG.
 
     Parameters
     ----------
     spec : dem_static.scene.SceneSpec
         A validated scene (geometry objects built, nothing meshed).
+    available : float, optional
+        Bytes available (for the memory fit of the ``auto`` pick).
 
     Returns
     -------
     dict
         ``particles`` (float), ``regions`` {name: particles}, ``spacing`` {name: h_min},
-        ``memory`` (bytes), ``mesh_memory`` (bytes), ``seconds`` {stage: s}, ``total_seconds``.
+        ``memory`` (bytes), ``mesh_memory`` (bytes), ``solver`` (the scene's),
+        ``backend`` (the one estimated), ``features`` (of the cost model), ``seconds``
+        {stage: s}, ``total_seconds``.
     """
+    import math
+
+    from .costs import predict
     regions, spacing = {}, {}
-    candidates = lloyd_work = 0.0
+    candidates = lloyd_work = faces = 0.0
     for ri, region in enumerate(spec.scene.regions):
-        n, cand, work, h = _region_estimate(spec, ri, f"regions[{ri}]")
+        n, cand, work, h, f = _region_estimate(spec, ri, f"regions[{ri}]")
         regions[region.name], spacing[region.name] = n, h
         candidates += cand
         lloyd_work += work
+        faces += f
     N = float(sum(n for n in regions.values() if n == n))     # known counts (nan: unknown)
-    solver = spec.solver.get("type", "direct") if spec.solver else "direct"
+    solver = spec.solver.get("type", "auto") if spec.solver else "auto"
     mode = spec.mode
     n_int = int(min(N, 1e18))
-    mem = estimate_memory(n_int, mode, "direct" if solver == "direct" else "amg") \
-        if N < 1e18 else float("inf")
+    nu_zero = all(m.nu == 0 for m in spec.region_material.values())
+    features = dict(dim=2, N=N, law="none" if nu_zero else spec.volumetric,
+                    w=min(math.sqrt(N), 2.0 * N / faces) if faces > 0 else math.sqrt(N))
+    cost = predict(features)
+    backend = solver if solver in ("direct", "pardiso") else "amg"
+    if solver == "auto" and cost["direct"] <= cost["amg"] and N < 1e18:
+        have = available_memory() if available is None else float(available)
+        if not have > 0 or estimate_memory(n_int, mode, "direct") <= 0.9 * have:
+            backend = "direct"
+    mem = estimate_memory(n_int, mode, backend) if N < 1e18 else float("inf")
     mesh_mem = BASE_BYTES + CANDIDATE_BYTES * candidates + MESH_ASSEMBLY_BYTES * N
     seconds = dict(mesh=MESH_SECONDS * N + LLOYD_SECONDS * lloyd_work
                    + CANDIDATE_SECONDS * candidates,
-                   assemble=ASSEMBLY_SECONDS * N,
-                   solve=(DIRECT_SECONDS * N ** DIRECT_TIME_EXPONENT if solver == "direct"
-                          else AMG_SECONDS * N))
+                   assemble=ASSEMBLY_SECONDS * N, solve=cost[backend])
     return dict(particles=N, regions=regions, spacing=spacing, memory=max(mem, mesh_mem),
-                mesh_memory=mesh_mem, solver=solver, mode=mode, seconds=seconds,
-                total_seconds=float(sum(seconds.values())))
+                mesh_memory=mesh_mem, solver=solver, backend=backend, features=features,
+                mode=mode, seconds=seconds, total_seconds=float(sum(seconds.values())))
 
 
 def _fmt_bytes(b: float) -> str:
@@ -323,7 +347,7 @@ def check_scene(spec, available: float | None = None, max_seconds: float | None 
     (default :data:`MAX_SECONDS`, or ``DEM_STATIC_MAX_SECONDS``), with more than
     :data:`MAX_PARTICLES` particles, or with a region of fewer than :data:`MIN_PARTICLES`
     particles (a spacing larger than the region). Returns the estimate."""
-    est = estimate_scene(spec)
+    est = estimate_scene(spec, available)
     N = est["particles"]
     for k, (name, n) in enumerate(est["regions"].items()):
         if n < MIN_PARTICLES - 0.5:

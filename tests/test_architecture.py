@@ -25,6 +25,7 @@ LAYERS = [
     ("assembly and matrix-free forces", ["dem_static.assembly", "dem_static.forces",
                                          "dem_static.solid.assembly", "dem_static.solid.forces"]),
     ("problem", ["dem_static.problem", "dem_static.constraints", "dem_static.limits",
+                 "dem_static.costs",
                  "dem_static.solid"]),
     ("solver backends", ["dem_static.solvers"]),
     ("post-processing", ["dem_static.post", "dem_static.recovery", "dem_static.solid.post"]),

@@ -14,7 +14,8 @@ matrix-free one receives the problem and returns ``(x, info)`` for all DOFs:
   (:mod:`.petsc`; optional, docs/petsc.md).
 
 ``solver="auto"`` (the default) picks one of them from the predicted cost
-(:func:`choose`, measured in docs/solvers.md). Adding a backend is adding a module and its
+(:func:`choose`; the cost model and its constants: :mod:`dem_static.costs`, measured by
+``python3 -m verification.bench_auto``, docs/solvers.md). Adding a backend is adding a module and its
 name to :data:`BACKENDS`.
 
 2D and 3D models go through the same :func:`solve` and :class:`Solution`: the assembled
@@ -31,38 +32,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constraints import check_constrained, check_near_mechanism
+from ..costs import predict
 from ..limits import check_memory
 from .system import FreeSystem, near_nullspace, separator, width
 
 BACKENDS = ("direct", "pardiso", "amg", "relax", "petsc")
 __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
-           "predicted_costs", "width", "separator", "BACKENDS", "AUTO"]
+           "predicted_costs", "cost_features", "width", "separator", "BACKENDS", "AUTO"]
 AUTO = "auto"
 
-# Cost model of choose(): CPU seconds, fitted on this project's matrices (plane-strain hex
-# blocks of 1e4 ... 1e5 particles, nu = 0 and 0.3, and the Girkmann default mesh; the table is
-# in docs/solvers.md, produced by verification/bench_backends.py). N particles, w particles
-# across the narrowest dimension (:func:`width`), v = 1 with nu = 0 everywhere, else the
-# volumetric factor (the 2-ring coupling of the volumetric term):
-#   direct (SuperLU)   c N w v           (nested dissection: N^1.5 on a block, N w on a strip)
-#   pardiso            (o + c N^1.2) v   (o: loading MKL and its threads)
-#   amg                (o + c N (1 + t / w)) v   (iterations grow on thin members: 22 vs 12)
-# amg's o and c were divided by about 2.1 and 2.7 when its own hierarchy replaced pyamg's
-# (hex blocks, nu = 0.3, same K, one run: 1e4 2.42 -> 1.16 s, 3e4 7.08 -> 2.69 s, 1e5
-# 17.2 -> 6.24 s CPU; docs/solvers.md).
-COST = dict(direct=dict(c=1.0e-6, v=8.0),
-            pardiso=dict(o=0.5, c=3.1e-6, v=2.3),
-            amg=dict(o=0.4, c=1.9e-5, t=30.0, v=2.1))
-
-
-# 3D (python3 -m verification.bench_auto3d, medians of 3, docs/solid-scenes.md): direct
-# c N L^2 with L the largest breadth-first level of the link graph (:func:`separator`; the
-# profile of a banded factor, sum of L^2 over the rows), amg c N. Measured (N, L, direct s,
-# amg s): cubic boxes, nu = 0.3: (512, 48, 0.39, 0.65), (1000, 75, 1.17, 0.38), (1728, 108,
-# 3.86, 3.05), (2744, 147, 11.8, 5.85); the Girkmann wedge of 2 degrees (amg with the shell
-# options): (1829, 29, 0.28, 6.6), (14021, 143, 68.6, 27.9). c = 1.8e-7 ... 3.3e-7 (direct),
-# 0.4e-3 ... 3.6e-3 (amg).
-COST_3D = dict(direct=dict(c=2.1e-7), amg=dict(c=1.8e-3))
+# The cost model of choose() (forms and fitted constants): dem_static/costs.py.
 
 
 @dataclass(eq=False)
@@ -97,8 +76,21 @@ def backend(name: str):
     return importlib.import_module(f"{__name__}.{name}")
 
 
+def cost_features(model) -> dict:
+    """The features of :func:`dem_static.costs.predict`: dim, N, the width w
+    (:func:`width`), in 3D the breadth-first front L (:func:`separator`), and the volumetric
+    law (``"none"`` when nu = 0 everywhere)."""
+    out = dict(dim=int(model.dim), N=int(model.n_particles), w=float(width(model)))
+    if model.dim == 3:
+        out["L"] = int(separator(model))
+    vol = bool(np.any(model.lam != 0))
+    out["law"] = getattr(model, "volumetric", "seed") if vol else "none"
+    return out
+
+
 def predicted_costs(model) -> dict:
-    """Predicted CPU seconds of each assembled backend on ``model`` (see :data:`COST`).
+    """Predicted CPU seconds of each assembled backend on ``model``
+    (:func:`dem_static.costs.predict` of :func:`cost_features`).
 
     >>> from dem_static import Material, build_model
     >>> from dem_static.gallery.lattices import square_lattice
@@ -106,17 +98,7 @@ def predicted_costs(model) -> dict:
     >>> min(c, key=c.get)          # 400 particles: SuperLU
     'direct'
     """
-    N = float(model.n_particles)
-    if model.dim == 3:
-        d, a = COST_3D["direct"], COST_3D["amg"]
-        L = float(separator(model))
-        return dict(direct=d["c"] * N * L ** 2, pardiso=d["c"] * N * L ** 2, amg=a["c"] * N)
-    w = max(width(model), 1.0)
-    vol = bool(np.any(model.lam != 0))
-    d, p, a = COST["direct"], COST["pardiso"], COST["amg"]
-    return dict(direct=d["c"] * N * w * (d["v"] if vol else 1.0),
-                pardiso=(p["o"] + p["c"] * N ** 1.2) * (p["v"] if vol else 1.0),
-                amg=(a["o"] + a["c"] * N * (1.0 + a["t"] / w)) * (a["v"] if vol else 1.0))
+    return predict(cost_features(model))
 
 
 def choose(model) -> str:
