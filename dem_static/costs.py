@@ -7,8 +7,8 @@ the up-front scene estimate, its constants in one place (:data:`COSTS`).
 - ``dim`` 2 or 3, ``N`` particles;
 - ``w``: particles across the narrowest dimension (2D: 2 N / free faces, at most sqrt(N); a
   block ~sqrt(N)/2, a shell of m layers ~m);
-- ``L`` (3D): the largest breadth-first level of the link graph (the front a banded factor
-  carries);
+- ``mode``: the model's (``"axisymmetric"`` multiplies amg's cost by ``v_axisymmetric``:
+  37-46 CG iterations on the Girkmann meshes against 12-15 on the blocks);
 - ``law``: ``"none"`` when nu = 0 everywhere (no volumetric term), else the volumetric law,
   ``"seed"`` (its 2-ring coupling: about 50 nonzeros per row) or ``"consistent"`` (about 31).
 
@@ -16,11 +16,11 @@ The forms (CPU seconds, all threads):
 
     2D direct  (SuperLU)  c N^a w^b v_law            (nested dissection: N^1.5 on a block)
     2D pardiso            (o + c N^1.2) v            (o: loading MKL; v for nu != 0)
-    2D amg                (o + c N^a (1 + t / w)) v_law (more iterations on thin members)
-    3D direct / pardiso   c N L^2                    (the profile of the factor)
-    3D amg                c N (1 + t / w)              (a wedge one cell thick: w ~ 1.5)
+    2D amg                (o + c N^a (1 + t / w)) v_law v_mode (more iterations on thin members)
+    3D direct / pardiso   c N^a w^b                  (w = 3 N / free faces, at most N^(1/3))
+    3D amg                c N^a (1 + t / w)          (a wedge one cell thick: w ~ 1.3)
 
-``v_none`` = 1. The constants between the FITTED markers are written by
+``v_none`` = 1, ``v_mode`` = ``v_axisymmetric`` in axisymmetric mode, else 1. The constants between the FITTED markers are written by
 ``python3 -m verification.bench_auto --write-constants`` (direct against amg, medians of 3 on
 the 2-core machine, table in verification/results/auto_bench.md); pardiso's are the former fit
 of verification/bench_backends.py (docs/solvers.md), not refitted there.
@@ -32,11 +32,11 @@ from __future__ import annotations
 COSTS = {
     '2d': {
         'direct': {'a': 1.0, 'b': 1.0, 'c': 1e-06, 'v_consistent': 8.0, 'v_seed': 8.0},
-        'amg': {'a': 1.0, 'c': 1.9e-05, 'o': 0.4, 't': 30.0, 'v_consistent': 2.1, 'v_seed': 2.1},
+        'amg': {'a': 1.0, 'c': 1.9e-05, 'o': 0.4, 't': 30.0, 'v_axisymmetric': 1.0, 'v_consistent': 2.1, 'v_seed': 2.1},
     },
     '3d': {
-        'direct': {'c': 2.1e-07},
-        'amg': {'c': 0.0018, 't': 1.0},
+        'direct': {'a': 1.4, 'b': 2.4, 'c': 1e-06},
+        'amg': {'a': 1.0, 'c': 0.0018, 't': 1.0},
     },
 }
 # FITTED END
@@ -48,7 +48,7 @@ def predict(features: dict, constants: dict | None = None) -> dict:
     """{backend: predicted CPU seconds} for ``direct``, ``pardiso`` and ``amg`` (see the
     module docstring; ``constants`` default :data:`COSTS`).
 
-    >>> c = predict(dict(dim=2, N=400, w=10.0, law="none"))
+    >>> c = predict(dict(dim=2, N=400, w=10.0, law="none", mode="plane_strain"))
     >>> min(c, key=c.get)
     'direct'
     """
@@ -56,10 +56,9 @@ def predict(features: dict, constants: dict | None = None) -> dict:
     N = float(features["N"])
     if features["dim"] == 3:
         d, a = k["3d"]["direct"], k["3d"]["amg"]
-        L = float(features["L"])
         w = max(float(features["w"]), 1.0)
-        return dict(direct=d["c"] * N * L ** 2, pardiso=d["c"] * N * L ** 2,
-                    amg=a["c"] * N * (1.0 + a["t"] / w))
+        direct = d["c"] * N ** d["a"] * w ** d["b"]
+        return dict(direct=direct, pardiso=direct, amg=a["c"] * N ** a["a"] * (1.0 + a["t"] / w))
     law = features["law"]
     if law not in LAWS:
         raise ValueError(f"unknown law {law!r}; choose one of {LAWS}")
@@ -67,6 +66,8 @@ def predict(features: dict, constants: dict | None = None) -> dict:
     d, a = k["2d"]["direct"], k["2d"]["amg"]
     vd = 1.0 if law == "none" else d[f"v_{law}"]
     va = 1.0 if law == "none" else a[f"v_{law}"]
+    if features.get("mode") == "axisymmetric":
+        va *= a["v_axisymmetric"]
     return dict(direct=d["c"] * N ** d["a"] * w ** d["b"] * vd,
                 pardiso=(PARDISO["o"] + PARDISO["c"] * N ** 1.2)
                 * (1.0 if law == "none" else PARDISO["v"]),

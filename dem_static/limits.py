@@ -14,15 +14,19 @@ Lloyd-relaxed cells, nu = 0.3; see verification/results/scaling_report.md):
   particle at 1e6, 7.17 GB; verification/results/stages.md);
 - ``pardiso``: ``PARDISO_BYTES`` per particle on top (measured whole-run peak 13.9 and 14.6 kB
   per particle at 3e4 and 1e5 particles, nearly linear: nested dissection);
-- ``direct``: the SuperLU factors (fitted with the former default ordering COLAMD; the
-  present MMD_AT_PLUS_A fills less, so this is an upper bound), whose fill grows faster than N:
-  ``DIRECT_FILL_BYTES * N ** DIRECT_FILL_EXPONENT`` (fitted on the hexagonal block, 1e4 and
-  3e4 particles: 28 and 43 kB per particle; the Lloyd block fits N^1.27, the Girkmann scene
-  (nu = 0, layered shell) N^1.18 with 17 kB per particle at 1.1e5. Beyond 3e4 it is an
-  extrapolation: about 7 GB at 1e5 and 170 GB at 1e6 particles).
+- ``direct``: the SuperLU factors (the particle-graph MMD ordering of
+  :mod:`dem_static.solvers.direct`), the permuted copy of K and SuperLU's workspace, whose
+  fill grows faster than N: ``DIRECT_FILL_BYTES * DIRECT_FILL_LAW[law] * N **
+  DIRECT_FILL_EXPONENT`` (``python3 -m verification.bench_auto``, "Direct memory" in
+  verification/results/auto_bench.md: the peak resident memory of the direct run above the
+  assembled model, plane-strain hex and Lloyd blocks and the Girkmann meshes from 5e3 to 2e5
+  particles; one exponent, and per law the largest measured / N^e, so the estimate bounds
+  every measured case: with nu = 0 (law ``"none"``, no volumetric term) 0.32 of the seed
+  law's, the consistent law 0.86. The former fit, 786 N^1.39 with the COLAMD ordering, was
+  3.8x high at 2e5 with nu = 0 and 20 % low at 3e4 with nu = 0.3).
 
 Axisymmetric mode adds the hoop operator (about 5 %); nu = 0 everywhere removes the
-volumetric term (its 2-ring coupling), which roughly halves the assembly and the factors: the
+volumetric term (its 2-ring coupling), which roughly halves the assembly: the assembly
 estimate does not take that into account (it is an upper bound there).
 
 3D models (mode ``"3d"``; ``python3 -m verification.bench_solid``, cubic box, nu = 0.3, ~183
@@ -53,6 +57,7 @@ AMG_BYTES = 2.1e3                  # per particle
 PARDISO_BYTES = 10.0e3             # per particle (fill + MKL), on top of the assembly
 DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
 DIRECT_FILL_EXPONENT = 1.39
+DIRECT_FILL_LAW = {"seed": 1.0, "consistent": 0.86, "none": 0.32}   # times DIRECT_FILL_BYTES
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
 SOLVERS = ("direct", "pardiso", "amg", "relax", "petsc")
 MESH_ASSEMBLY_3D = 12e3            # per particle, 3D
@@ -60,8 +65,12 @@ AMG_3D = 24e3                      # per particle, 3D
 DIRECT_FILL_3D, DIRECT_EXPONENT_3D = 760.0, 1.65
 
 
-def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct") -> int:
-    """Estimated peak memory (bytes) of mesh + assembly + solve for ``n_particles``."""
+def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct",
+                    law: str = "seed") -> int:
+    """Estimated peak memory (bytes) of mesh + assembly + solve for ``n_particles``; ``law``
+    (the volumetric law, ``"none"`` when nu = 0 everywhere, as in
+    :func:`dem_static.costs.predict`) scales the 2D SuperLU factors (default ``"seed"``, the
+    largest)."""
     n = int(n_particles)
     if n < 0:
         raise ValueError(f"n_particles must be >= 0, got {n_particles!r}")
@@ -75,7 +84,9 @@ def estimate_memory(n_particles: int, mode: str = "plane_strain", solver: str = 
         return int(BASE_BYTES + MESH_ASSEMBLY_3D * n + extra)
     per = MESH_ASSEMBLY_BYTES * n
     if solver == "direct":
-        per += DIRECT_FILL_BYTES * float(n) ** DIRECT_FILL_EXPONENT
+        if law not in DIRECT_FILL_LAW:
+            raise ValueError(f"unknown law {law!r}; choose one of {list(DIRECT_FILL_LAW)}")
+        per += DIRECT_FILL_BYTES * DIRECT_FILL_LAW[law] * float(n) ** DIRECT_FILL_EXPONENT
     elif solver == "pardiso":
         per += PARDISO_BYTES * n
     elif solver == "amg":
@@ -100,13 +111,13 @@ def available_memory() -> int:
 
 
 def check_memory(n_particles: int, mode: str = "plane_strain", solver: str = "direct",
-                 available: float | None = None, fraction: float = 0.9) -> int:
+                 available: float | None = None, fraction: float = 0.9, law: str = "seed") -> int:
     """Raise :class:`~dem_static.errors.ResourceError` (a ``MemoryError``) if the estimate exceeds ``fraction`` of the available memory.
 
     Returns the estimate (bytes) when it fits. ``available`` (bytes) defaults to
     :func:`available_memory`; 0 or an unknown amount skips the check.
     """
-    need = estimate_memory(n_particles, mode, solver)
+    need = estimate_memory(n_particles, mode, solver, law)
     have = available_memory() if available is None else float(available)
     if have > 0 and need > fraction * have:
         alt = ""
@@ -268,7 +279,7 @@ def estimate_scene(spec, available: float | None = None) -> dict:
     candidate seeds over the bounding box at the finest spacing, if more. Times: the
     per-particle costs above (meshing with Lloyd iterations, assembly) and the solver's
     predicted cost (:func:`dem_static.costs.predict`, the model of ``solver="auto"``) on the
-    scene's features: N, the width w = min(sqrt(N), 2 N / boundary faces) (the faces along
+    scene's features: N, the mode, the width w = min(sqrt(N), 2 N / boundary faces) (the faces along
     the regions' boundaries, interfaces counted too: w is at most underestimated, the
     direct cost with it) and the volumetric law (none when nu = 0 in every region).
     ``solver = "auto"`` is estimated as the backend it would run: SuperLU when its predicted
@@ -306,15 +317,15 @@ def estimate_scene(spec, available: float | None = None) -> dict:
     mode = spec.mode
     n_int = int(min(N, 1e18))
     nu_zero = all(m.nu == 0 for m in spec.region_material.values())
-    features = dict(dim=2, N=N, law="none" if nu_zero else spec.volumetric,
+    features = dict(dim=2, N=N, mode=mode, law="none" if nu_zero else spec.volumetric,
                     w=min(math.sqrt(N), 2.0 * N / faces) if faces > 0 else math.sqrt(N))
     cost = predict(features)
     backend = solver if solver in ("direct", "pardiso") else "amg"
     if solver == "auto" and cost["direct"] <= cost["amg"] and N < 1e18:
         have = available_memory() if available is None else float(available)
-        if not have > 0 or estimate_memory(n_int, mode, "direct") <= 0.9 * have:
+        if not have > 0 or estimate_memory(n_int, mode, "direct", features["law"]) <= 0.9 * have:
             backend = "direct"
-    mem = estimate_memory(n_int, mode, backend) if N < 1e18 else float("inf")
+    mem = estimate_memory(n_int, mode, backend, features["law"]) if N < 1e18 else float("inf")
     mesh_mem = BASE_BYTES + CANDIDATE_BYTES * candidates + MESH_ASSEMBLY_BYTES * N
     seconds = dict(mesh=MESH_SECONDS * N + LLOYD_SECONDS * lloyd_work
                    + CANDIDATE_SECONDS * candidates,

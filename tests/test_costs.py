@@ -38,8 +38,10 @@ def test_the_forms_grow_with_the_size_and_the_direct_one_with_the_width():
     assert predict({**base, "w": 5.0})["amg"] > c["amg"]          # thin members: more iterations
     none = predict({**base, "law": "none"})
     assert none["direct"] == pytest.approx(c["direct"] / COSTS["2d"]["direct"]["v_consistent"])
-    box = dict(dim=3, N=2744, w=7.0, L=147)
-    assert predict(box)["direct"] == pytest.approx(COSTS["3d"]["direct"]["c"] * 2744 * 147 ** 2)
+    box = dict(dim=3, N=2744, w=7.0)
+    d = COSTS["3d"]["direct"]
+    assert predict(box)["direct"] == pytest.approx(d["c"] * 2744 ** d["a"] * 7.0 ** d["b"])
+    assert predict({**box, "w": 1.3})["amg"] > predict(box)["amg"]     # a wedge: more cycles
     with pytest.raises(ValueError, match="unknown law 'mixed'"):
         predict({**base, "law": "mixed"})
 
@@ -68,12 +70,27 @@ def test_scene_features_of_the_girkmann_shell():
 def test_scene_estimate_of_auto_is_the_backend_auto_would_run():
     spec = validate_scene(scene(regions=region(dict(type="lattice", h=0.02))),
                           check_outputs=False)
-    cost = predict(estimate_scene(spec)["features"])
+    features = estimate_scene(spec)["features"]
+    cost = predict(features)
     expected = "direct" if cost["direct"] <= cost["amg"] else "amg"
     assert estimate_scene(spec, available=1e12)["backend"] == expected
     n = int(estimate_scene(spec)["particles"])
-    tight = estimate_memory(n, "plane_stress", "direct") / 0.9 - 1    # the factor does not fit
+    tight = estimate_memory(n, "plane_stress", "direct", features["law"]) / 0.9 - 1  # no room
     est = estimate_scene(spec, available=tight)
     assert est["backend"] == "amg" and est["seconds"]["solve"] == pytest.approx(cost["amg"])
     spec.solver["type"] = "direct"
     assert estimate_scene(spec, available=tight)["backend"] == "direct"
+
+
+def test_direct_memory_estimate_follows_the_volumetric_law():
+    """The SuperLU factors of nu = 0 (no volumetric term) fill the least, the seed law's
+    2-ring coupling the most (verification/results/auto_bench.md, "Direct memory")."""
+    n = 10**5
+    est = {law: estimate_memory(n, "plane_strain", "direct", law)
+           for law in ("none", "consistent", "seed")}
+    assert est["none"] < est["consistent"] <= est["seed"]
+    assert estimate_memory(n, "plane_strain", "direct") == est["seed"]     # the upper bound
+    assert estimate_memory(n, "plane_strain", "amg", "none") == \
+        estimate_memory(n, "plane_strain", "amg", "seed")
+    with pytest.raises(ValueError, match="unknown law 'mixed'"):
+        estimate_memory(n, "plane_strain", "direct", "mixed")

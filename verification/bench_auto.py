@@ -9,8 +9,14 @@ direct, amg, ...; each run on a fresh :class:`~dem_static.solvers.FreeSystem`: n
 former run's setup is reused), ``--repeat`` times each; a solver whose run took longer than
 ``--long`` seconds is not repeated. Times are CPU seconds (``time.process_time``, all threads)
 and wall seconds of the backend's ``run`` (factorisation or AMG setup + solve) with the
-backends' default options, as ``solve`` runs them; the median is kept. A case of 10^5
-particles and more (or ``--lock-above``) runs under ``flock /tmp/dem-bigrun.lock``.
+backends' default options, as ``solve`` runs them; the median is kept. A case whose peak,
+extrapolated from the largest smaller measured case of its family (the SuperLU fill grown
+like N^1.3), exceeds ``--lock-gb`` (3.5 GB), or without such a case from ``--lock-above``
+(10^5) particles, runs under ``flock /tmp/dem-bigrun.lock``; one whose direct run would peak
+above ``--direct-max`` (10 GB) runs amg alone (the direct column says so: auto's memory check
+refuses the factor there). With nu = 0 both laws give the same K: the blocks are measured
+with both up to 3e4 particles (the spread of two measurements of one matrix), with the
+consistent law above.
 
 Cases (``--cases``, comma separated):
 
@@ -48,8 +54,11 @@ from verification.common import RESULTS
 
 LOCK = "/tmp/dem-bigrun.lock"
 SIZES = ("1e3", "3e3", "1e4", "3e4", "1e5", "2e5")
+# with nu = 0 both laws give the same K (no volumetric term): measured twice up to 3e4 (the
+# spread of two measurements of one matrix), once above
 BLOCKS = tuple(f"{kind}{n}_{nu}_{law}" for kind in ("hex", "rnd") for nu in ("0", "0.3")
-               for law in ("c", "s") for n in SIZES)
+               for law in ("c", "s") for n in SIZES
+               if not (nu == "0" and law == "s" and float(n) >= 1e5))
 SHELLS = tuple(f"gk{n}" for n in ("5e3", "2e4", "5e4", "1e5", "2e5"))
 SOLIDS = ("box8", "box10", "box12", "box14", "wedge4", "wedge10")
 DEFAULT_CASES = BLOCKS + SHELLS + SOLIDS
@@ -64,7 +73,9 @@ def build(case):
         from dem_static.gallery.girkmann import build as girkmann
         from verification.scaling import girkmann_junction_size
         js = girkmann_junction_size(int(float(case[2:])))
-        return girkmann(junction_size=js, ring_size=js)[0]
+        # the scene's solver only matters to its up-front memory check (direct and amg are
+        # run here by hand): amg's passes at every size
+        return girkmann(junction_size=js, ring_size=js, solver="amg")[0]
     if case.startswith("box"):
         from dem_static.solid import build_model3d
         from meshing.solid import Cubic, box
@@ -108,7 +119,7 @@ def _run(module, asm, model):
     return dict(cpu=cpu, wall=wall, residual=float(res), **extra)
 
 
-def child(case, repeat, long):
+def child(case, repeat, long, skip_direct=None):
     import resource
 
     from dem_static.limits import available_memory, estimate_memory
@@ -121,7 +132,7 @@ def child(case, repeat, long):
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     runs = dict(direct=[], amg=[])
     for k in range(repeat):
-        for name in ("direct", "amg"):
+        for name in ("direct", "amg") if skip_direct is None else ("amg",):
             if k and runs[name][-1]["wall"] > long:
                 continue
             runs[name].append(_run(backend(name), asm, model))
@@ -133,7 +144,12 @@ def child(case, repeat, long):
                pick=choose(model), predicted=predicted_costs(model),
                rss_assembled=rss0,
                rss_peak=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+    if skip_direct is not None:
+        out["direct_skipped"] = skip_direct
     for name, rs in runs.items():
+        if not rs:
+            out[name] = None
+            continue
         out[name] = dict(cpu=statistics.median(r["cpu"] for r in rs),
                          wall=statistics.median(r["wall"] for r in rs), runs=rs)
     return out
@@ -149,16 +165,52 @@ def case_particles(case) -> float:
     return float(m.group(2) or m.group(3) or 1.4e4)
 
 
-def measure(cases, repeat, long, lock_above, timeout, out_json):
+def family(case):
+    """(kind, nu, law) of a block case, ("gk",) of a Girkmann one, else None."""
+    m = re.match(r"(hex|rnd)[0-9.e]+_(.*)|(gk)", case)
+    return None if m is None else (m.group(1), m.group(2)) if m.group(1) else ("gk",)
+
+
+def direct_memory(case, rows):
+    """Bytes the direct run of ``case`` is expected to peak at: the largest smaller stored
+    case of its family, its SuperLU fill grown like N^1.3 (measured 1.28 on the blocks, 3e3
+    to 3e4) at its peak per fill entry, plus its assembled model grown like N; None without
+    such a case."""
+    n = case_particles(case)
+    same = [r for r in rows if "error" not in r and r.get("direct") and family(r["case"])
+            and family(r["case"]) == family(case) and r["particles"] < 0.8 * n
+            and "rss_assembled" in r]
+    if not same:
+        return None
+    r = max(same, key=lambda r: r["particles"])
+    grow = n / r["particles"]
+    fill = r["direct"]["runs"][0]["fill"]
+    per_entry = (r["rss_peak"] - r["rss_assembled"]) / fill
+    return per_entry * fill * grow ** 1.3 + r["rss_assembled"] * grow
+
+
+def amg_memory(case):
+    """Bytes of an amg-only run: the estimate of dem_static.limits (an upper bound)."""
+    from dem_static.limits import estimate_memory
+    return estimate_memory(int(case_particles(case)), "plane_strain", "amg")
+
+
+def measure(cases, repeat, long, lock_above, timeout, out_json, direct_max=10e9, lock_gb=3.5):
     rows = json.loads(out_json.read_text()) if out_json.exists() else []
-    done = {r["case"] for r in rows}
+    done = {r["case"] for r in rows if "error" not in r}     # failed cases are retried
     for case in cases:
         if case in done:
             print(f"{case:16s} stored", flush=True)
             continue
         cmd = [sys.executable, "-m", "verification.bench_auto", "--child", case,
                "--repeat", str(repeat), "--long", str(long)]
-        if case_particles(case) >= lock_above:
+        need = direct_memory(case, rows)
+        if need is not None and need > direct_max:
+            cmd += ["--skip-direct", f"about {need / 1e9:.1f} GB expected (over "
+                    f"{direct_max / 1e9:.0f} GB)"]
+            need = amg_memory(case)
+        if (need if need is not None else 0.0) > lock_gb * 1e9 or \
+                (need is None and case_particles(case) >= lock_above):
             cmd = ["flock", LOCK] + cmd
         try:
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -171,7 +223,7 @@ def measure(cases, repeat, long, lock_above, timeout, out_json):
         if "error" in row:
             print(f"{case:16s} ERROR {row['error']}", flush=True)
         else:
-            d, a = row["direct"], row["amg"]
+            d, a = row["direct"] or dict(cpu=float("nan"), runs=[]), row["amg"]
             print(f"{case:16s} N {row['particles']:7d} direct {d['cpu']:8.2f} s "
                   f"({len(d['runs'])}) amg {a['cpu']:7.2f} s ({len(a['runs'])}, "
                   f"{a['runs'][0]['iterations']} its) pick {row['pick']:6s} "
@@ -193,13 +245,19 @@ def table(rows, constants, title):
              "| pick | regret |", "|---|---|---|---|---|---|---|---|---|"]
     regrets = []
     for r in rows:
-        d, a = r["direct"]["cpu"], r["amg"]["cpu"]
+        a = r["amg"]["cpu"]
         c = predict(r["features"], constants)
         pick = _pick(c, _fits(r))
+        its = r["amg"]["runs"][0]["iterations"]
+        if r["direct"] is None:           # not run: its memory; auto's check must refuse it
+            lines.append(f"| {r['case']} | {r['particles']} | {r['features']['w']:.1f} | not "
+                         f"run ({r['direct_skipped']}) | {a:.3g} ({its}) | {c['direct']:.3g} "
+                         f"| {c['amg']:.3g} | {pick} | {'-' if pick == 'amg' else 'NO FIT'} |")
+            continue
+        d = r["direct"]["cpu"]
         best = min(d, a)
         regret = (d if pick == "direct" else a) / best
         regrets.append((regret, r["case"]))
-        its = r["amg"]["runs"][0]["iterations"]
         lines.append(f"| {r['case']} | {r['particles']} | {r['features']['w']:.1f} | {d:.3g} "
                      f"| {a:.3g} ({its}) | {c['direct']:.3g} | {c['amg']:.3g} | {pick} "
                      f"| {regret:.2f} |")
@@ -221,7 +279,9 @@ def _fits(row):
 # of 5 parameters follows into a degenerate corner (amg: N^1.7 with t = 4e10).
 BOUNDS = {("2d", "direct", "a"): (1.0, 2.0), ("2d", "direct", "b"): (0.0, 2.0),
           ("2d", "amg", "a"): (1.0, 1.2), ("2d", "amg", "t"): (1.0, 300.0),
-          ("2d", "amg", "o"): (1e-3, 1.0), ("3d", "amg", "t"): (1e-3, 300.0)}
+          ("2d", "amg", "o"): (1e-3, 1.0), ("3d", "amg", "t"): (1e-3, 300.0),
+          ("3d", "direct", "a"): (1.0, 2.0), ("3d", "direct", "b"): (0.0, 3.0),
+          ("3d", "amg", "a"): (1.0, 1.2), ("2d", "amg", "v_axisymmetric"): (0.1, 10.0)}
 
 
 def refit(rows):
@@ -232,10 +292,11 @@ def refit(rows):
     from dem_static.costs import COSTS, predict
     new = json.loads(json.dumps(COSTS))
     for dim in ("2d", "3d"):
-        sel = [r for r in rows if r["features"]["dim"] == (2 if dim == "2d" else 3)]
-        if not sel:
-            continue
         for solver in ("direct", "amg"):
+            sel = [r for r in rows if r["features"]["dim"] == (2 if dim == "2d" else 3)
+                   and r[solver] is not None]
+            if not sel:
+                continue
             keys = sorted(new[dim][solver])
             x0 = np.log([new[dim][solver][k] for k in keys])
             t = np.log([r[solver]["cpu"] for r in sel])
@@ -257,7 +318,8 @@ def ratio_lines(rows, constants):
     from dem_static.costs import predict
     out = []
     for solver in ("direct", "amg"):
-        q = [r[solver]["cpu"] / predict(r["features"], constants)[solver] for r in rows]
+        q = [r[solver]["cpu"] / predict(r["features"], constants)[solver] for r in rows
+             if r[solver] is not None]
         if q:
             out.append(f"- {solver}: measured / predicted {min(q):.2f} ... {max(q):.2f} "
                        f"(median {statistics.median(q):.2f})")
@@ -286,9 +348,43 @@ def _pretty(constants):
     return "\n".join(lines)
 
 
+def memory_fit(rows):
+    """The direct run's peak above the assembled model (ru_maxrss: SuperLU's factors, the
+    permuted copy of K and its workspace) as B_law N^e: e common, B per law the largest
+    measured / N^e (an upper bound over the measured 2D cases from 5e3 particles), next to
+    :data:`dem_static.limits.DIRECT_FILL_BYTES` and its factors. Markdown lines."""
+    from dem_static import limits
+    sel = [r for r in rows if r["features"]["dim"] == 2 and r.get("direct")
+           and "rss_assembled" in r and r["particles"] >= 5e3]
+    if len(sel) < 3:
+        return []
+    N = np.array([r["particles"] for r in sel], float)
+    inc = np.array([r["rss_peak"] - r["rss_assembled"] for r in sel], float)
+    laws = [r["features"]["law"] for r in sel]
+    names = sorted(set(laws))
+    X = np.column_stack([np.log(N)] + [[law == n for law in laws] for n in names])
+    coef = np.linalg.lstsq(X.astype(float), np.log(inc), rcond=None)[0]
+    e = float(coef[0])
+    bound = {n: max(i / m ** e for i, m, law in zip(inc, N, laws) if law == n) for n in names}
+    out = ["### Direct memory (peak above the assembled model)", "",
+           f"Fitted exponent e = {e:.3f}; the upper bound B_law = max(measured / N^e): "
+           + ", ".join(f"{n} {bound[n]:.3g}" for n in names) + ".", "",
+           "| case | N | law | measured MB | B_law N^e MB | dem_static.limits MB |",
+           "|---|---|---|---|---|---|"]
+    for r, m, i, law in zip(sel, N, inc, laws):
+        now = limits.estimate_memory(int(m), "plane_strain", "direct", law=law) - \
+            limits.estimate_memory(int(m), "plane_strain", "relax")
+        out.append(f"| {r['case']} | {int(m)} | {law} | {i / 1e6:.0f} | "
+                   f"{bound[law] * m ** e / 1e6:.0f} | {now / 1e6:.0f} |")
+    return out + [""]
+
+
 def report(rows, out_md, cmd):
     from dem_static.costs import COSTS
     good = [r for r in rows if "error" not in r]
+    for r in good:            # rows stored before the features had the mode
+        r["features"].setdefault("mode", "axisymmetric" if r["case"].startswith("gk") else
+                                 "3d" if r["features"]["dim"] == 3 else "plane_strain")
     bad = [r for r in rows if "error" in r]
     lines = ["# `solver = \"auto\"`: direct against amg, measured", "",
              f"Measured by `{cmd}` (any case order; the stored cases are kept, ``--fresh`` "
@@ -306,6 +402,7 @@ def report(rows, out_md, cmd):
               "", "```", "COSTS = " + _pretty(new), "```", ""]
     part, _ = table(good, new, "With the refitted constants")
     lines += part + ratio_lines(good, new) + [""]
+    lines += memory_fit(good)
     if bad:
         lines += ["Failed cases:", ""] + [f"- {r['case']}: {r['error']}" for r in bad]
     out_md.write_text("\n".join(lines) + "\n")
@@ -319,17 +416,24 @@ def main(argv=None):
     ap.add_argument("--long", type=float, default=60.0,
                     help="wall seconds above which a solver's run is not repeated")
     ap.add_argument("--lock-above", type=float, default=1e5,
-                    help="particles from which a case runs under the big-run lock")
+                    help="particles from which a case without a smaller measured one of its "
+                         "family runs under the big-run lock")
+    ap.add_argument("--lock-gb", type=float, default=3.5,
+                    help="expected peak (GB, from the family's smaller case) above which a "
+                         "case runs under the big-run lock")
     ap.add_argument("--timeout", type=float, default=3600.0)
     ap.add_argument("--out", default=str(RESULTS / "auto_bench"))
     ap.add_argument("--fresh", action="store_true", help="remeasure the stored cases too")
     ap.add_argument("--refit", action="store_true", help="only reanalyse the stored JSON")
     ap.add_argument("--write-constants", action="store_true",
                     help="write the refitted constants into dem_static/costs.py")
+    ap.add_argument("--direct-max", type=float, default=10.0,
+                    help="GB: a direct run expected to peak above this is not run")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--skip-direct", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child, args.repeat, args.long)))
+        print(json.dumps(child(args.child, args.repeat, args.long, args.skip_direct)))
         return
     out_json, out_md = Path(args.out + ".json"), Path(args.out + ".md")
     if args.fresh and out_json.exists() and not args.refit:
@@ -338,7 +442,8 @@ def main(argv=None):
     if args.refit:
         rows = json.loads(out_json.read_text())
     else:
-        rows = measure(cases, args.repeat, args.long, args.lock_above, args.timeout, out_json)
+        rows = measure(cases, args.repeat, args.long, args.lock_above, args.timeout, out_json,
+                       args.direct_max * 1e9, args.lock_gb)
     order = {c: k for k, c in enumerate(DEFAULT_CASES)}
     rows.sort(key=lambda r: (order.get(r["case"], len(order)), r["case"]))
     cmd = "python3 -m verification.bench_auto"

@@ -34,11 +34,11 @@ import numpy as np
 from ..constraints import check_constrained, check_near_mechanism
 from ..costs import predict
 from ..limits import check_memory
-from .system import FreeSystem, near_nullspace, separator, width
+from .system import FreeSystem, near_nullspace, width
 
 BACKENDS = ("direct", "pardiso", "amg", "relax", "petsc")
 __all__ = ["solve", "Solution", "FreeSystem", "near_nullspace", "backend", "choose",
-           "predicted_costs", "cost_features", "width", "separator", "BACKENDS", "AUTO"]
+           "predicted_costs", "cost_features", "width", "BACKENDS", "AUTO"]
 AUTO = "auto"
 
 # The cost model of choose() (forms and fitted constants): dem_static/costs.py.
@@ -78,11 +78,9 @@ def backend(name: str):
 
 def cost_features(model) -> dict:
     """The features of :func:`dem_static.costs.predict`: dim, N, the width w
-    (:func:`width`), in 3D the breadth-first front L (:func:`separator`), and the volumetric
-    law (``"none"`` when nu = 0 everywhere)."""
-    out = dict(dim=int(model.dim), N=int(model.n_particles), w=float(width(model)))
-    if model.dim == 3:
-        out["L"] = int(separator(model))
+    (:func:`width`), the mode and the volumetric law (``"none"`` when nu = 0 everywhere)."""
+    out = dict(dim=int(model.dim), N=int(model.n_particles), w=float(width(model)),
+               mode=str(model.mode))
     vol = bool(np.any(model.lam != 0))
     out["law"] = getattr(model, "volumetric", "seed") if vol else "none"
     return out
@@ -123,7 +121,7 @@ def choose(model) -> str:
 def _fits(model, solver) -> bool:
     """True when ``solver`` passes the memory check on ``model``."""
     try:
-        check_memory(model.n_particles, model.mode, solver)
+        check_memory(model.n_particles, model.mode, solver, law=cost_features(model)["law"])
     except MemoryError:
         return False
     return True
@@ -193,7 +191,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
                          "pardiso, amg or petsc")
     tol = module.DEFAULT_TOL if tol is None else tol
     check_memory(model.n_particles, model.mode,
-                 solver if solver in ("direct", "pardiso") else "amg")
+                 solver if solver in ("direct", "pardiso") else "amg",
+                 law=cost_features(model)["law"])
     check_constrained(problem)
     if getattr(module, "DISTRIBUTED", False):     # petsc: each rank assembles its own rows
         from ..forces import internal_forces

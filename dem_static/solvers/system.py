@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
 
 from ..laws.solid_operators import rigid_modes_3d
 
@@ -109,21 +108,6 @@ def width(model) -> float:
     if model.dim == 3:
         return float(min(np.cbrt(N), 3.0 * N / max(model.n_faces, 1)))
     return float(min(np.sqrt(N), 2.0 * N / max(model.n_faces, 1)))
-
-
-def separator(model) -> int:
-    """The largest level of a breadth-first search of the link graph from a pseudo-peripheral
-    particle (two sweeps): the size of the fronts a direct factorisation carries (a cube of
-    n^3 cells: about 0.75 n^2; a square lattice of n^2: n; a wedge one cell thick: its 2D
-    section's). Cost: two breadth-first sweeps."""
-    N = model.n_particles
-    A = sp.csr_matrix((np.ones(model.n_links), (model.link_i, model.link_j)), shape=(N, N))
-    start = int(np.argmin(model.x.sum(axis=1)))
-    for _ in range(2):
-        d = dijkstra(A, directed=False, indices=start, unweighted=True)
-        reached = np.flatnonzero(np.isfinite(d))
-        start = int(reached[np.argmax(d[reached])])
-    return int(np.bincount(d[reached].astype(np.int64)).max())
 
 
 def frobenius_free(K, free) -> float:
