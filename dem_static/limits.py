@@ -23,7 +23,7 @@ Lloyd-relaxed cells, nu = 0.3; see verification/results/scaling_report.md):
   particles; one exponent, and per law the largest measured / N^e, so the estimate bounds
   every measured case: with nu = 0 (law ``"none"``, no volumetric term) 0.32 of the seed
   law's, the consistent law 0.86. The former fit, 786 N^1.39 with the COLAMD ordering, was
-  3.8x high at 2e5 with nu = 0 and 20 % low at 3e4 with nu = 0.3).
+  3.8x high at 2e5 with nu = 0 and 23 % low at 3e4 with nu = 0.3, seed law, Lloyd cells).
 
 Axisymmetric mode adds the hoop operator (about 5 %); nu = 0 everywhere removes the
 volumetric term (its 2-ring coupling), which roughly halves the assembly: the assembly

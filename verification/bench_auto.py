@@ -270,15 +270,19 @@ def table(rows, constants, title):
 
 
 def _fits(row):
-    """Whether the direct factor passed auto's memory check when the case ran."""
-    return row["memory_estimate"]["direct"] <= 0.9 * row["available"]
+    """Whether the direct factor passes auto's memory check (the present estimate of
+    dem_static.limits, the memory available when the case ran)."""
+    from dem_static.limits import estimate_memory
+    f = row["features"]
+    mode = f.get("mode", "3d" if f["dim"] == 3 else "plane_strain")
+    return estimate_memory(f["N"], mode, "direct", f["law"]) <= 0.9 * row["available"]
 
 
 # The exponents and amg's thin-member term kept physical: the timings of a shared machine
 # vary by up to 2x between runs of the same matrix (amg more than direct), which a free fit
 # of 5 parameters follows into a degenerate corner (amg: N^1.7 with t = 4e10).
 BOUNDS = {("2d", "direct", "a"): (1.0, 2.0), ("2d", "direct", "b"): (0.0, 2.0),
-          ("2d", "amg", "a"): (1.0, 1.2), ("2d", "amg", "t"): (1.0, 300.0),
+          ("2d", "amg", "a"): (0.85, 1.2), ("2d", "amg", "t"): (1.0, 300.0),
           ("2d", "amg", "o"): (1e-3, 1.0), ("3d", "amg", "t"): (1e-3, 300.0),
           ("3d", "direct", "a"): (1.0, 2.0), ("3d", "direct", "b"): (0.0, 3.0),
           ("3d", "amg", "a"): (1.0, 1.2), ("2d", "amg", "v_axisymmetric"): (0.1, 10.0)}
@@ -379,6 +383,27 @@ def memory_fit(rows):
     return out + [""]
 
 
+def crossover(rows):
+    """Markdown: direct / amg CPU by family and size (> 1: amg is the faster)."""
+    fams = {}
+    for r in rows:
+        if r["features"]["dim"] == 3:
+            key, size = "3D " + re.sub(r"\d+$", "", r["case"]), r["case"]
+        else:
+            key = r["case"][:3] + " " + "_".join(r["case"].split("_")[1:]) \
+                if not r["case"].startswith("gk") else "girkmann"
+            size = f"{r['particles']:.0e}"
+        d = r["direct"]["cpu"] / r["amg"]["cpu"] if r["direct"] else None
+        fams.setdefault(key, []).append((r["particles"], size, d))
+    out = ["### Direct / amg CPU time by family (> 1: amg is the faster)", "",
+           "| family | N: direct / amg |", "|---|---|"]
+    for key, vals in fams.items():
+        cells = ", ".join(f"{n}: {d:.2f}" if d is not None else f"{n}: (direct not run)"
+                          for n, _, d in sorted(vals))
+        out.append(f"| {key} | {cells} |")
+    return out + [""]
+
+
 def report(rows, out_md, cmd):
     from dem_static.costs import COSTS
     good = [r for r in rows if "error" not in r]
@@ -395,6 +420,7 @@ def report(rows, out_md, cmd):
              "auto's rule (the cheaper prediction among those that fit in memory, the memory "
              "check as it was when the case ran); regret = the picked one's time / the "
              "faster one's.", ""]
+    lines += crossover(good)
     part, _ = table(good, COSTS, "With the constants of dem_static/costs.py")
     lines += part + ratio_lines(good, COSTS) + [""]
     new = refit(good)
