@@ -31,12 +31,12 @@ from __future__ import annotations
 # FITTED BEGIN (python3 -m verification.bench_auto --write-constants)
 COSTS = {
     '2d': {
-        'direct': {'a': 1.0, 'b': 1.0, 'c': 1e-06, 'v_consistent': 8.0, 'v_seed': 8.0},
-        'amg': {'a': 1.0, 'c': 1.9e-05, 'o': 0.4, 't': 30.0, 'v_axisymmetric': 1.0, 'v_consistent': 2.1, 'v_seed': 2.1},
+        'direct': {'a': 1.15, 'b': 0.523, 'c': 1.49e-06, 'v_consistent': 3.06, 'v_seed': 3.43},
+        'amg': {'a': 0.997, 'c': 3.48e-05, 'o': 0.001, 't': 1.0, 'v_axisymmetric': 2.79, 'v_consistent': 1.59, 'v_seed': 1.97},
     },
     '3d': {
-        'direct': {'a': 1.4, 'b': 2.4, 'c': 1e-06},
-        'amg': {'a': 1.0, 'c': 0.0018, 't': 1.0},
+        'direct': {'a': 1.43, 'b': 2.16, 'c': 1.12e-06},
+        'amg': {'a': 1.2, 'c': 4.16e-05, 't': 0.653},
     },
 }
 # FITTED END

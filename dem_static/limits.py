@@ -55,8 +55,8 @@ BASE_BYTES = 80e6
 MESH_ASSEMBLY_BYTES = 5.0e3        # per particle
 AMG_BYTES = 2.1e3                  # per particle
 PARDISO_BYTES = 10.0e3             # per particle (fill + MKL), on top of the assembly
-DIRECT_FILL_BYTES = 786.0          # times N ** DIRECT_FILL_EXPONENT
-DIRECT_FILL_EXPONENT = 1.39
+DIRECT_FILL_BYTES = 4.96e3          # times N ** DIRECT_FILL_EXPONENT (seed law, nu != 0)
+DIRECT_FILL_EXPONENT = 1.237
 DIRECT_FILL_LAW = {"seed": 1.0, "consistent": 0.86, "none": 0.32}   # times DIRECT_FILL_BYTES
 MODE_FACTOR = {"plane_strain": 1.0, "plane_stress": 1.0, "axisymmetric": 1.05}
 SOLVERS = ("direct", "pardiso", "amg", "relax", "petsc")

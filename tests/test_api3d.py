@@ -312,7 +312,7 @@ def test_readme_3d_python_example(tmp_path, monkeypatch):
 
 def test_auto_picks_superlu_for_a_thin_wedge_and_amg_for_a_compact_box():
     """The 3D cost model (dem_static/costs.py, measured by verification.bench_auto):
-    direct c N L^2 against amg c N (1 + t / w), w = 3 N / (free faces)."""
+    direct c N^a w^b against amg c N^a (1 + t / w), w = 3 N / (free faces)."""
     from dem_static.gallery import girkmann as G
     from dem_static.solvers import choose, width
     wedge, _ = G.sector_problem(2.0, junction_size=0.02, size=0.1, layers=4)
