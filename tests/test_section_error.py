@@ -169,3 +169,72 @@ def test_companions_start_from_the_fine_solution():
     for q in ("N", "M"):
         a, b = both[0]["mid"]["estimate"][q], both[1]["mid"]["estimate"][q]
         assert a > 0 and abs(a - b) < 1e-6 * a
+
+
+def _block(n, solver="amg"):
+    h = (2.0 * 2.0 / (3.0 ** 0.5 * n)) ** 0.5
+    return dict(
+        mode="plane_strain", materials=dict(m=dict(E=1e9, nu=0.3)),
+        regions=[dict(name="b", material="m", rectangle=[0.0, 0.0, 2.0, 1.0],
+                      tags=["bottom", "right", "top", "left"],
+                      seeding=dict(type="lattice", kind="hex", h=h))],
+        bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
+             dict(tag="top", type="traction", t=[3e5, -1e6])],
+        sections=[dict(name="mid", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
+        solver=dict(type=solver))
+
+
+def test_concurrent_companions_give_the_same_estimates(monkeypatch, tmp_path):
+    """Companions in forked children while the run post-processes and writes its VTK files
+    (above CONCURRENT_MIN particles) and in the run's own process: the very same estimates
+    and resultants, in the summary and in the .npz written after them."""
+    from dem_static.scene import background
+    from dem_static.scene import run as run_module
+
+    if not background.available():
+        pytest.skip("needs os.fork and two cores")
+    out = {}
+    for key, minimum in (("forked", 0), ("in process", 10 ** 9)):
+        monkeypatch.setattr(run_module, "CONCURRENT_MIN", minimum)
+        for write in (False, True):
+            data = dict(_block(4000), outputs=dict(vtk=str(tmp_path / f"{key}.vtu"),
+                                                   npz=str(tmp_path / f"{key}.npz")))
+            r = run_scene(data, write=write)
+            info = r.summary["companions"]
+            assert info["concurrent"] == (key == "forked")
+            assert info["cpu"] > 0 and info["wall"] > 0 and r.summary["times"]["companion"] >= 0
+            out[key, write] = r.summary["sections"]["mid"]
+        saved = json.loads(str(np.load(tmp_path / f"{key}.npz")["summary"]))
+        assert saved["sections"]["mid"]["estimate"] == out[key, True]["estimate"]
+        assert saved["companions"]["concurrent"] == (key == "forked")
+    assert out["forked", False] == out["in process", False] == out["forked", True]
+    assert out["forked", False]["estimate"]["companion_particles"][0] > 500
+
+
+@pytest.mark.filterwarnings("ignore:.*boundary cells are poor")
+def test_companion_that_cannot_cut_the_section_forked_and_in_process(monkeypatch):
+    """A short section inside one cell of the 2h mesh: no estimate (``failed``); one the 4h
+    mesh alone cannot cut: the (h, 2h) term alone (``coarser`` None) -- the same in a forked
+    child as in the run's process."""
+    from dem_static.scene import background
+    from dem_static.scene import run as run_module
+
+    h = (2.0 * 2.0 / (3.0 ** 0.5 * 4000)) ** 0.5
+    ways = (("forked", 0), ("in process", 10 ** 9)) if background.available() else \
+        (("in process", 10 ** 9),)
+    for key, minimum in ways:
+        monkeypatch.setattr(run_module, "CONCURRENT_MIN", minimum)
+        data = _block(4000)
+        data["sections"] = [
+            dict(name="short", polyline=[[1.0, 0.5 - 0.6 * h], [1.0, 0.5 + 0.6 * h]],
+                 point=[1.0, 0.5]),
+            dict(name="long", polyline=[[1.0 + h / 4, 0.5 - 0.6 * h],
+                                        [1.0 + h / 4, 0.5 + 0.6 * h]], point=[1.0, 0.5])]
+        r = run_scene(data, write=False)
+        assert r.summary["companions"]["concurrent"] == (key == "forked")
+        for sec in r.summary["sections"].values():
+            assert sec["estimate"] == dict(method="extrapolation", failed="companion mesh: "
+                                           "sections: 'short' crosses no link"), key
+        data["sections"] = data["sections"][1:]
+        e = run_scene(data, write=False).summary["sections"]["long"]["estimate"]
+        assert e["coarser"] is None and len(e["companion_particles"]) == 1 and e["M"] > 0, key

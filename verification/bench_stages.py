@@ -13,7 +13,12 @@ those of the run (validate, mesh, model, loads, solve, post, recover, write), th
 into ``seeding`` and ``tessellation`` (meshing's own timers) and the solve into ``assemble``,
 ``setup`` (the free-DOF system, the AMG hierarchy or the factorisation) and ``iterate`` (CG
 or the triangular solves, and the checks). Memory: a thread samples the resident set size
-every 20 ms; the memory of a stage is the peak reached during it, in the first repeat.
+every 20 ms (plus the private memory of a forked child every 0.2 s: the companion solves
+of the section estimate run in one from 5e4 particles, dem_static/scene/run.py
+``Companions``); the memory of a stage is the peak reached during it, in the first repeat.
+CPU: the run's process and its child; the ``companion`` CPU is the child's (it runs while
+the parent post-processes and recovers), its wall time what the parent waits for it after
+the recovery (``companion_wall``: the child's own wall time, from the fork).
 Sizes that take under 20 s are repeated ``--repeat`` times in the child and the median of
 each stage's time kept.
 ``qhull`` is ``scipy.spatial.Voronoi(seeds)`` on the run's seeds, after the run, in the same
@@ -62,26 +67,57 @@ def _rss() -> int:
         return int(fh.read().split()[1]) * 4096
 
 
+def _children_private() -> int:
+    """Bytes of memory private to this process's children (Private_Clean + Private_Dirty of
+    /proc/PID/smaps_rollup: a forked child's pages still shared with the parent are counted
+    once, in the parent's resident size)."""
+    import glob
+    total = 0
+    for path in glob.glob("/proc/self/task/*/children"):
+        try:
+            with open(path) as fh:
+                pids = fh.read().split()
+            for pid in pids:
+                with open(f"/proc/{pid}/smaps_rollup") as fh:
+                    total += sum(int(line.split()[1]) * 1024 for line in fh
+                                 if line.startswith(("Private_Clean", "Private_Dirty")))
+        except OSError:                       # a child that just ended
+            continue
+    return total
+
+
 class PeakSampler:
-    """A daemon thread sampling the resident set size every ``dt`` s; :meth:`mark` starts a
+    """A daemon thread sampling the resident set size every ``dt`` s, plus the private memory
+    of the children (the forked companion solves) every ``10 dt``; :meth:`mark` starts a
     stage (the peak restarts at the current size), :attr:`peak` is the stage's peak."""
 
     def __init__(self, dt=0.02):
         import threading
-        self.peak, self.dt = _rss(), dt
+        self.peak, self.dt, self.children = _rss(), dt, 0
         threading.Thread(target=self._loop, daemon=True).start()
 
     def _loop(self):
+        k = 0
         while True:
-            self.peak = max(self.peak, _rss())
+            if k % 10 == 0:
+                self.children = _children_private()
+            k += 1
+            self.peak = max(self.peak, _rss() + self.children)
             time.sleep(self.dt)
 
     def mark(self):
-        self.peak = _rss()
+        self.peak = _rss() + self.children
 
     def end(self) -> int:
-        self.peak = max(self.peak, _rss())
+        self.peak = max(self.peak, _rss() + self.children)
         return self.peak
+
+
+def _children_cpu() -> float:
+    """CPU seconds of this process's reaped children."""
+    import os
+    t = os.times()
+    return t.children_user + t.children_system
 
 
 def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> dict:
@@ -124,12 +160,12 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
     outputs = dict(vtk=f"{tmp.name}/block.vtu", npz=f"{tmp.name}/block.npz") if write else {}
     for k in range(repeat):
         _timer.reset()
-        c0, t0 = time.process_time(), time.perf_counter()
+        c0, k0, t0 = time.process_time(), _children_cpu(), time.perf_counter()
         result = run_module.run_scene(scene_dict(n, nu, solver, outputs), write=write)
-        cpu.append(time.process_time() - c0)
+        cpu.append(time.process_time() - c0 + _children_cpu() - k0)    # with the forked child
         total.append(time.perf_counter() - t0)
-        t = dict(result.summary["times"])
         s, sol = result.summary, result.solution.info
+        t = dict(s["times"])
         mesh = _timer.STAGES
         t["seeding"] = mesh.get("generate", 0.0) + mesh.get("relax", 0.0)
         t["tessellation"] = mesh.get("voronoi", 0.0) + mesh.get("assemble", 0.0)
@@ -138,6 +174,12 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
         times.append(t)
         c = {k: v for k, v in stage_cpu.items()}
         stage_cpu.clear()
+        if "write" in c:                      # the companion stage runs inside the write
+            c["write"] -= c.get("companion", 0.0)
+        forked = s.get("companions", {})
+        if forked.get("concurrent"):          # the companions' own CPU, in their child
+            c["companion"] = c.get("companion", 0.0) + forked["cpu"]
+            t["companion_wall"] = forked["wall"]
         c["seeding"] = _timer.CPU.get("generate", 0.0) + _timer.CPU.get("relax", 0.0)
         c["tessellation"] = _timer.CPU.get("voronoi", 0.0) + _timer.CPU.get("assemble", 0.0)
         c["assemble"] = sol.get("assemble_cpu", 0.0)
@@ -163,7 +205,8 @@ def child(n: int, nu: float, solver: str, repeat: int, write: bool = False) -> d
         q.append(time.perf_counter() - t0)
         qc.append(time.process_time() - c0)
     memory["qhull"] = _rss()
-    med = {k: statistics.median(t.get(k, 0.0) for t in times) for k in STAGES + SUB + ("total",)}
+    med = {k: statistics.median(t.get(k, 0.0) for t in times)
+           for k in STAGES + SUB + ("total", "companion_wall")}
     med_cpu = {k: statistics.median(c.get(k, 0.0) for c in cpus) for k in STAGES + SUB}
     return dict(n=n, nu=nu, times=med, wall=statistics.median(total),
                 cpu=statistics.median(cpu), qhull=statistics.median(q),
@@ -205,7 +248,8 @@ def main(argv=None):
         rows.sort(key=lambda r: r["n"])
         t, m = row["times"], row["memory"]
         print(f"N {row['particles']:8d} solver {row['solver_used']:8s} "
-              + " ".join(f"{k} {t[k]:.2f}" for k in STAGES + SUB if t.get(k))
+              + " ".join(f"{k} {t[k]:.2f}" for k in STAGES + SUB + ("companion_wall",)
+                         if t.get(k))
               + f" | total {t['total']:.2f} (cpu {row['cpu']:.2f}) qhull {row['qhull']:.2f} "
               f"(cpu {row['qhull_cpu']:.2f}) ratio {t['total'] / row['qhull']:.2f} "
               f"(cpu {row['cpu'] / row['qhull_cpu']:.2f}) | peak {m['run'] / 1e6:.0f} MB\n"
@@ -244,7 +288,10 @@ def write(rows, out: Path, args, note=""):
              "solve stage's: the stiffness, the AMG hierarchy or the factorisation, the CG "
              "iterations or triangular solves with the checks; `other`: the run's CPU outside "
              "the stages listed, e.g. the companion solves of the sections' error estimates when "
-             "their column is absent), the whole run's CPU seconds, "
+             "their column is absent; from 5e4 particles the companions run in a forked "
+             "child while the run post-processes and recovers: their column is the child's "
+             "CPU, their wall time only what the run waits for them), the whole run's CPU "
+             "seconds (with the child's), "
              "Qhull's bare Voronoi of the same seeds (CPU) and the ratio run / Qhull; then the "
              "same in wall seconds.", "", note, "",
              "| particles | solver | " + " | ".join(cols) + " | other | run CPU | Qhull CPU "

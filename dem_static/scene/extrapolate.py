@@ -89,13 +89,19 @@ def coarsened(spec, factor=FACTOR):
     return dataclasses.replace(spec, scene=scene, size=size)
 
 
-def transferred(model, solution, to) -> np.ndarray:
+def seed_tree(model):
+    """The KD-tree of the model's seeds (for :func:`transferred`; built once for both
+    companions)."""
+    from scipy.spatial import cKDTree
+    return cKDTree(model.x)
+
+
+def transferred(model, solution, to, tree=None) -> np.ndarray:
     """The DOF vector (3M,) on the model ``to`` of the solution of ``model`` (2D): at each of
     ``to``'s seeds the rigid motion u_i + theta_i k x (x - x_i) of the nearest seed i of
-    ``model`` and its rotation theta_i."""
-    from scipy.spatial import cKDTree
-
-    _, near = cKDTree(model.x).query(to.x)
+    ``model`` and its rotation theta_i. ``tree``: :func:`seed_tree` of ``model``, if at
+    hand."""
+    _, near = (seed_tree(model) if tree is None else tree).query(to.x)
     arm = to.x - model.x[near]
     theta = solution.theta[near]
     u = solution.u[near] + theta[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]])

@@ -64,8 +64,12 @@ def recovered_arrays(model, rec, surface) -> dict:
                 face_normal=model.face_n)
 
 
-def write_outputs(result: SceneResult, spec) -> None:
-    """Every output file of the scene, all or nothing (one :func:`atomic_write_many`)."""
+def write_outputs(result: SceneResult, spec, before_summary=None) -> None:
+    """Every output file of the scene, all or nothing (one :func:`atomic_write_many`).
+
+    ``before_summary``: called once the VTK files are written and before the summary is
+    read (the ``.npz`` holds it), e.g. to wait for the companion solves that complete it;
+    called in any case, without an ``.npz`` after the writing."""
     out = spec.outputs
     written, writers = {}, {}
     if out.get("vtk") and result.problem.model.dim == 3:
@@ -80,11 +84,25 @@ def write_outputs(result: SceneResult, spec) -> None:
                                forces=result.forces, stress=result.stress)
         written["vtk"] = [str(p) for p in files.values()]
         writers.update(w)
+    pending = [before_summary] if before_summary is not None else []
+
+    def complete():
+        while pending:
+            pending.pop()()
     if out.get("npz"):
         written["npz"] = [out["npz"]]
-        writers[Path(out["npz"])] = npz_writer(result)
+        writers[Path(out["npz"])] = _after(complete, npz_writer, result)   # the last one
     atomic_write_many(writers)
+    complete()
     result.summary["outputs"] = written
+
+
+def _after(first, make, result):
+    """writer(tmp) calling ``first()``, then the writer ``make(result)`` (made only then)."""
+    def write(tmp):
+        first()
+        make(result)(tmp)
+    return write
 
 def npz_writer(result: SceneResult):
     """writer(tmp) of the result's arrays and its summary (a JSON string) as a ``.npz``."""

@@ -190,6 +190,20 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     stages.times["assemble"] = sol.info["assemble_time"]
     stages.times["solve"] -= sol.info["assemble_time"]
     sol.release()           # K and the solver setup: not needed by the post-processing
+    companions = (Companions(spec, model, sol)
+                  if spec.sections and spec.section_error == "extrapolation" else None)
+    try:
+        result = _finish_run(spec, stages, write, t_start, problem, sol, companions)
+    finally:
+        if companions is not None:
+            companions.cancel()
+    return result
+
+
+def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> SceneResult:
+    """The stages after the solve of :func:`run_spec` (``companions``: the
+    :class:`Companions` of the run, or None)."""
+    model = problem.model
 
     def post():
         forces = contact_forces(problem, sol.vector)
@@ -199,9 +213,6 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
     eps_v = forces.eps_v
     rec, surface, readable = stages.run("recover", recover_stresses, problem, sol, sigma, spec,
                                         sections)
-    if sections and spec.section_error == "extrapolation":
-        stages.run("companion", companion_estimates, spec, sections, model.n_particles,
-                   (model, sol))
     comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
              else ("sxx", "syy", "sxy"))
     N = model.n_particles
@@ -221,8 +232,15 @@ def run_spec(spec: SceneSpec, stages: Stages, write: bool, t_start: float) -> Sc
         area=model.A, eps_v=eps_v, cell_offsets=model.cell_offsets,
         cell_vertices=model.cell_vertices, summary=summary, problem=problem, solution=sol,
         spec=spec, recovery=rec, forces=forces, **recovered_arrays(model, rec, surface))
-    if write:
-        stages.run("write", write_outputs, result, spec)
+    finish = None
+    if companions is not None and sections:
+        def finish():          # the estimates into sections (the summary's), then the rest
+            summary["companions"] = stages.run("companion", companions.finish, sections)
+    if write:                  # the VTK files while the companions run, then the .npz
+        stages.run("write", write_outputs, result, spec, before_summary=finish)
+        stages.times["write"] -= stages.times.get("companion", 0.0)
+    elif finish is not None:
+        finish()
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
                                                      "assemble", "solve", "post", "recover",
                                                      "companion", "write")
@@ -250,32 +268,61 @@ def recover_stresses(problem, sol, sigma, spec, sections):
     return rec, surface, readable
 
 
-def companion_estimates(spec, sections, particles, fine=None):
-    """Solve the companion meshes (spacings x FACTOR and x FACTOR^2) and put the
-    extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``.
-    ``fine``: (model, solution) of the scene, whose solution carried to each companion
-    (:func:`~dem_static.scene.extrapolate.transferred`) is its solver's initial guess."""
+# From this many fine particles the companions are solved in a forked child process while
+# the fine run does its post-processing and recovery (:class:`Companions`): below it the
+# fork costs more than it saves.
+CONCURRENT_MIN = 50_000
+
+
+def solve_companion(spec, level: int, fine=None, tree=None) -> tuple:
+    """The companion mesh ``level`` (spacings x FACTOR^level) of the scene ``spec`` solved:
+    ``(True, section results, particles)``, or ``(False, message, None)`` where it cannot be
+    (e.g. a section the coarse mesh does not cut). ``fine``: (model, solution) of the scene,
+    whose solution carried to the companion (:func:`~dem_static.scene.extrapolate.
+    transferred`, with ``tree`` the KD-tree of the fine seeds when at hand) is its solver's
+    initial guess."""
     import warnings
 
-    runs = []                  # (sections, particles) of each companion solved
-    for level in (1, 2):
-        coarse = extrapolate.coarsened(spec, extrapolate.FACTOR ** level)
-        try:
-            with warnings.catch_warnings():      # the companions' meshes are not the user's
-                warnings.simplefilter("ignore")
-                problem, _ = build_problem(coarse)
-                guess = (None if fine is None or fine[0].dim != 2 else
-                         extrapolate.transferred(*fine, problem.model))
-                sol = solve_problem(problem, coarse, guess)
-                runs.append((section_results(problem, sol, coarse),
-                             problem.model.n_particles))
-        except DemStaticError as error:      # e.g. a section the coarse mesh cannot cut
-            if level == 1:
-                for sec in sections.values():
-                    sec["estimate"] = dict(method="extrapolation",
-                                           failed=f"companion mesh: {error}")
-                return
-            break
+    coarse = extrapolate.coarsened(spec, extrapolate.FACTOR ** level)
+    try:
+        with warnings.catch_warnings():      # the companions' meshes are not the user's
+            warnings.simplefilter("ignore")
+            problem, _ = build_problem(coarse)
+            guess = (None if fine is None or fine[0].dim != 2 else
+                     extrapolate.transferred(*fine, problem.model, tree=tree))
+            sol = solve_problem(problem, coarse, guess)
+            return True, section_results(problem, sol, coarse), problem.model.n_particles
+    except DemStaticError as error:
+        return False, f"companion mesh: {error}", None
+
+
+def solve_companions(spec, fine=None) -> tuple[list, str | None]:
+    """Both companions (:func:`solve_companion`, levels 1 and 2, one after the other):
+    ``(runs, failure)``, ``runs`` the (section results, particles) of each companion solved,
+    ``failure`` the message of a 2h companion that could not be solved (else None; a 4h one
+    that cannot is left out)."""
+    tree = None if fine is None else extrapolate.seed_tree(fine[0])
+    return combine_companions([solve_companion(spec, level, fine, tree) for level in (1, 2)])
+
+
+def combine_companions(levels) -> tuple[list, str | None]:
+    """``(runs, failure)`` of :func:`solve_companions` from the results of the levels."""
+    (ok, value, particles), second = levels
+    if not ok:
+        return [], value
+    runs = [(value, particles)]
+    if second[0]:
+        runs.append(second[1:])
+    return runs, None
+
+
+def put_estimates(sections, runs, failure, particles) -> None:
+    """The extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``
+    from the companions' ``runs`` (:func:`solve_companions`)."""
+    if failure is not None:
+        for sec in sections.values():
+            sec["estimate"] = dict(method="extrapolation", failed=failure)
+        return
     est = extrapolate.extrapolation_estimates(
         sections, runs[0][0], runs[1][0] if len(runs) > 1 else None,
         factor=extrapolate.FACTOR)
@@ -287,6 +334,57 @@ def companion_estimates(spec, sections, particles, fine=None):
             r = sections[name]["per_length"]["r"]
             e["per_length"] = {q: e[q] / r for q in extrapolate.QUANTITIES}
         sections[name]["estimate"] = e
+
+
+def companion_estimates(spec, sections, particles, fine=None):
+    """Solve the companion meshes and put the extrapolation estimate (X1) of every section
+    into ``sections[name]["estimate"]`` (:func:`solve_companions`, :func:`put_estimates`);
+    ``particles``: those of the fine run (reported with the estimate)."""
+    put_estimates(sections, *solve_companions(spec, fine), particles)
+
+
+class Companions:
+    """The companion solves of a run, started right after its fine solve: each companion in
+    a forked child process (:class:`~dem_static.scene.background.Forked`), the two working
+    on the cores while the run post-processes, recovers and writes its VTK files, when the
+    fine run is large enough (:data:`CONCURRENT_MIN` particles), its solver is ``amg`` or
+    ``direct`` and the machine has two cores; else in the run's own process, one after the
+    other, when :meth:`finish` is called. Either way the same computations, the same
+    estimates (the forks and pipes cost about 0.05 s)."""
+
+    def __init__(self, spec, model, sol):
+        from . import background
+        self.spec, self.fine, self.particles = spec, (model, sol), model.n_particles
+        self.forked = []
+        if (model.n_particles >= CONCURRENT_MIN and background.available()
+                and sol.info.get("solver") in ("amg", "direct")):
+            tree = extrapolate.seed_tree(model)
+            for level in (1, 2):
+                self.forked.append(background.Forked(solve_companion, spec, level,
+                                                     self.fine, tree))
+
+    def finish(self, sections) -> dict:
+        """Wait for (or compute) the companions and put the estimates into ``sections``;
+        returns the summary's ``companions``: ``concurrent`` (forked), and the companions'
+        ``wall`` and ``cpu`` seconds (from the forks to the last result and the children's
+        CPU, when forked)."""
+        if self.forked:
+            levels = [job.result() for job in self.forked]
+            info = dict(concurrent=True, wall=max(job.wall for job in self.forked),
+                        cpu=sum(job.cpu for job in self.forked))
+            runs, failure = combine_companions(levels)
+        else:
+            t0, c0 = time.perf_counter(), time.process_time()
+            runs, failure = solve_companions(self.spec, self.fine)
+            info = dict(concurrent=False, wall=time.perf_counter() - t0,
+                        cpu=time.process_time() - c0)
+        put_estimates(sections, runs, failure, self.particles)
+        return info
+
+    def cancel(self) -> None:
+        """Stop the children still running (the run failed or was interrupted)."""
+        for job in self.forked:
+            job.cancel()
 
 
 def select(problem, sel) -> np.ndarray:
