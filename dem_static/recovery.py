@@ -206,30 +206,31 @@ def traction_rows(problem) -> tuple:
     return keep, V[keep], rhs[keep]
 
 
-def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEIGHT) -> np.ndarray:
+def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEIGHT,
+        adjacency=None) -> np.ndarray:
     """(R2): coefficients (N, nb, nc) of every particle's least-squares patch fit.
 
     ``points`` (N, d): where each particle's value is sampled (default the w-centroids).
     ``degree=2`` is used only where the patch has at least 9 particles (3D: 16; else
     linear). ``rows``: the traction conditions of :func:`traction_rows`, added with
-    ``weight`` at the centroids of the boundary faces of every patch member (R2')."""
+    ``weight`` at the centroids of the boundary faces of every patch member (R2').
+    ``adjacency``: :func:`_adjacency` of ``m``, if at hand."""
     N = m.n_particles
     x = m.x
     s = m.cell_size                     # sqrt(A_i) in 2D, V_i^(1/3) in 3D
     c = m.weight_centroid if points is None else points
-    A1 = _adjacency(m)
+    A1 = _adjacency(m) if adjacency is None else adjacency
     A = A1 if rings == 1 else (A1 @ A1).tocsr()
     A.sum_duplicates()
     A.data[:] = 1.0
-    Acoo = A.tocoo()
-    own, k = Acoo.row, Acoo.col
+    A.sort_indices()
+    # the patch of particle i: row i of A (own = i, k its members), rows one after another
+    own = np.repeat(np.arange(N), np.diff(A.indptr))
+    k = A.indices
     nb, lin = n_basis(m.dim, degree), n_basis(m.dim, 1)
     phi = basis((c[k] - x[own]) / s[own, None], degree)          # (P, nb)
     nc = sigma.shape[1]
-    G = sp.csr_matrix((np.ones(len(own)), (own, np.arange(len(own)))), (N, len(own)))
-    M = np.asarray(G @ (phi[:, :, None] * phi[:, None, :]).reshape(len(own), -1))
-    R = np.asarray(G @ (phi[:, :, None] * sigma[k][:, None, :]).reshape(len(own), -1))
-    M, R = M.reshape(N, nb, nb), R.reshape(N, nb, nc)
+    M, R = _patch_sums(own, phi, sigma[k], N)
     small = None
     if degree == 2:                    # small patches: the quadratic terms are dropped
         small = np.bincount(own, minlength=N) < (9 if m.dim == 2 else 16)
@@ -266,9 +267,57 @@ def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEI
     return coef
 
 
+def _patch_sums(own, phi, values, N) -> tuple:
+    """The normal matrices M (N, nb, nb) = sum phi phi^T and right-hand sides R (N, nb, nc)
+    = sum phi values^T over the rows of ``phi`` (P, nb) and ``values`` (P, nc) of each patch
+    owner (``own`` (P,)): one column pair at a time (no (P, nb, nb) products), the
+    symmetric half of M once."""
+    nb, nc = phi.shape[1], values.shape[1]
+    phi, values = np.ascontiguousarray(phi.T), np.ascontiguousarray(values.T)
+    M = np.empty((N, nb, nb))
+    R = np.empty((N, nb, nc))
+    for a in range(nb):
+        for b in range(a, nb):
+            M[:, a, b] = M[:, b, a] = np.bincount(own, phi[a] * phi[b], N)
+        for j in range(nc):
+            R[:, a, j] = np.bincount(own, phi[a] * values[j], N)
+    return M, R
+
+
 def _pinv_solve(M, R) -> np.ndarray:
-    """Batched pseudo-inverse solve of symmetric (N, n, n) systems (eigenvalues below
-    PINV_TOL of the largest dropped)."""
+    """Batched pseudo-inverse solve of symmetric positive semi-definite (N, n, n) systems
+    (eigenvalues below PINV_TOL of the largest dropped). For n = 3 the systems whose
+    eigenvalues are all kept (with a margin of 1e3: lambda_min / lambda_max >= 4 det / tr^3
+    > 1e3 PINV_TOL) are solved by the adjugate, the others by the eigen-decomposition."""
+    if M.shape[1] != 3 or not len(M):
+        return _eig_solve(M, R)
+    a, b, c = M[:, 0, 0], M[:, 1, 1], M[:, 2, 2]
+    d, e, f = M[:, 0, 1], M[:, 0, 2], M[:, 1, 2]
+    adj = np.empty_like(M)
+    adj[:, 0, 0] = b * c - f * f
+    adj[:, 1, 1] = a * c - e * e
+    adj[:, 2, 2] = a * b - d * d
+    adj[:, 0, 1] = adj[:, 1, 0] = e * f - d * c
+    adj[:, 0, 2] = adj[:, 2, 0] = d * f - e * b
+    adj[:, 1, 2] = adj[:, 2, 1] = d * e - a * f
+    det = a * adj[:, 0, 0] + d * adj[:, 0, 1] + e * adj[:, 0, 2]
+    tr = a + b + c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        good = 4.0 * det > 1e3 * PINV_TOL * tr ** 3
+    out = np.empty((len(M), 3, R.shape[2]))
+    inv = adj[good] / det[good, None, None]
+    Rg = R[good]
+    for i in range(3):                   # (3 x 3) (3 x nc) products, column by column
+        out[good, i] = (inv[:, i, 0, None] * Rg[:, 0] + inv[:, i, 1, None] * Rg[:, 1]
+                        + inv[:, i, 2, None] * Rg[:, 2])
+    bad = ~good
+    if bad.any():
+        out[bad] = _eig_solve(M[bad], R[bad])
+    return out
+
+
+def _eig_solve(M, R) -> np.ndarray:
+    """:func:`_pinv_solve` by the eigen-decomposition (any n)."""
     lam, vec = np.linalg.eigh(M)
     keep = lam > PINV_TOL * lam[:, -1:]
     inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
@@ -302,10 +351,11 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True,
     sigma = np.asarray(sigma, float)
     N = m.n_particles
     rows = traction_rows(problem) if traction else None
-    coef = fit(m, sigma, rings, degree, rows=rows, weight=weight)
+    adjacency = _adjacency(m)
+    coef = fit(m, sigma, rings, degree, rows=rows, weight=weight, adjacency=adjacency)
     bnd = boundary_particles(m)
     if zz_boundary:
-        A = _adjacency(m).tocoo()
+        A = adjacency.tocoo()
         take = bnd[A.row] & ~bnd[A.col]
         rows, cols = A.row[take], A.col[take]
         has = np.bincount(rows, minlength=N) > 0

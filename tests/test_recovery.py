@@ -300,3 +300,20 @@ def test_adapted_size_field_is_followed_by_the_quadtree_seeding():
                                        seeding=RandomSeeding(h=f, lloyd=0))])).n_cells
               for f in (plain, adapted)]
     assert counts[1] == pytest.approx(counts[0], rel=0.02)
+
+
+def test_pinv_solve_by_adjugate_matches_the_eigen_decomposition():
+    """The 3 x 3 fits solved by the adjugate (well-conditioned) and by the eigen-decomposition
+    (rank-deficient: a patch of collinear centroids) give the pseudo-inverse solve of the
+    eigen route to round-off."""
+    from dem_static.recovery import _eig_solve, _pinv_solve
+
+    rng = np.random.default_rng(3)
+    P = rng.normal(size=(500, 7, 3))
+    P[:, :, 0] = 1.0
+    P[:50, :, 2] = 2.0 * P[:50, :, 1]             # rank 2: the adjugate would divide by ~0
+    M = np.einsum("npa,npb->nab", P, P)
+    R = rng.normal(size=(500, 3, 4))
+    got, want = _pinv_solve(M, R), _eig_solve(M, R)
+    assert np.allclose(got, want, rtol=1e-10, atol=1e-12 * np.abs(want).max())
+    assert np.abs(got[:50]).max() < 1e3                 # the dropped direction stays out

@@ -93,7 +93,7 @@ def seed_tree(model):
     """The KD-tree of the model's seeds (for :func:`transferred`; built once for both
     companions)."""
     from scipy.spatial import cKDTree
-    return cKDTree(model.x)
+    return cKDTree(model.x, balanced_tree=False)       # 3 times faster to build
 
 
 def transferred(model, solution, to, tree=None) -> np.ndarray:
