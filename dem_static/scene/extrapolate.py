@@ -26,7 +26,11 @@ on every mesh: all values agree and the estimate is round-off, as is the true er
 Cost: two more meshes and solves at about 1/4 and 1/16 of the particles. The fine solution,
 carried to each companion's seeds (:func:`transferred`), is the companions' initial guess
 (``x0`` of :func:`dem_static.solvers.solve`): with AMG, CG starts from it and stops at the
-same residual as from zero, in fewer iterations (verification/bench_companions.py).
+same residual as from zero, in fewer iterations (verification/bench_companions.py). From
+5e4 fine particles each companion is solved in a forked child process while the run
+post-processes, recovers and writes its VTK files (``Companions`` in
+:mod:`dem_static.scene.run`, :mod:`dem_static.scene.background`). A looser CG tolerance
+for the companions was measured and not adopted (verification/companion_tolerance.py).
 """
 
 from __future__ import annotations
