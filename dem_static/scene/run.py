@@ -268,9 +268,9 @@ def recover_stresses(problem, sol, sigma, spec, sections):
     return rec, surface, readable
 
 
-# From this many fine particles the companions are solved in a forked child process while
-# the fine run does its post-processing and recovery (:class:`Companions`): below it the
-# fork costs more than it saves.
+# From this many fine particles each companion is solved in a forked child process while
+# the fine run post-processes, recovers and writes its VTK files (:class:`Companions`):
+# below it the companions take a second or less and the run has little to overlap them with.
 CONCURRENT_MIN = 50_000
 
 
@@ -302,7 +302,10 @@ def solve_companions(spec, fine=None) -> tuple[list, str | None]:
     ``failure`` the message of a 2h companion that could not be solved (else None; a 4h one
     that cannot is left out)."""
     tree = None if fine is None else extrapolate.seed_tree(fine[0])
-    return combine_companions([solve_companion(spec, level, fine, tree) for level in (1, 2)])
+    first = solve_companion(spec, 1, fine, tree)
+    if not first[0]:                        # no estimate: the 4h mesh is not needed
+        return [], first[1]
+    return combine_companions([first, solve_companion(spec, 2, fine, tree)])
 
 
 def combine_companions(levels) -> tuple[list, str | None]:
