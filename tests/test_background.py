@@ -41,3 +41,15 @@ def test_cancel_kills_the_child():
     with pytest.raises(ChildProcessError):      # reaped: no such child any more
         os.waitpid(pid, os.WNOHANG)
     job.cancel()                                # twice: nothing left to do
+
+
+def test_a_killed_child_is_a_resource_error():
+    """A child that dies without a result (SIGKILL, as from the out-of-memory killer): one
+    clear ResourceError naming the signal."""
+    import signal
+    from dem_static.errors import ResourceError
+
+    job = background.Forked(time.sleep, 60)
+    os.kill(job.pid, signal.SIGKILL)
+    with pytest.raises(ResourceError, match="killed by signal 9"):
+        job.result()

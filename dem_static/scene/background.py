@@ -25,6 +25,8 @@ import signal
 import time
 import warnings
 
+from ..errors import ResourceError
+
 
 def available() -> bool:
     """True where a child can be forked and there is a second core to run it on."""
@@ -61,8 +63,12 @@ class Forked:
             self._close()
         _, status = os.waitpid(self.pid, 0)
         self.pid = None
+        if not chunks and os.WIFSIGNALED(status):      # e.g. the kernel's out-of-memory killer
+            raise ResourceError(f"background process killed by signal {os.WTERMSIG(status)} "
+                                f"(out of memory?)")
         if not chunks:
-            raise RuntimeError(f"the background computation died (wait status {status})")
+            raise RuntimeError(f"background process ended without a result (wait status "
+                               f"{status})")
         ok, value, self.cpu, self.wall = pickle.loads(b"".join(chunks))
         if not ok:
             raise value
