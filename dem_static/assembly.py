@@ -12,7 +12,8 @@ exact zeros (the y slots of an x row, rows of weight 0) are dropped, and then
 
 is **one** sparse product (scipy's two-pass CSR x CSR, which sums the contributions of all
 terms as it goes: no COO triplets, no sort of the entries, no sum of matrices), followed by
-an in-place sort of each row's columns. Index arrays are int32 when the sizes allow.
+an in-place sort of each row's columns; w B is B scaled in place once B^T is formed (no copy).
+Index arrays are int32 when the sizes allow.
 ``particles`` restricts the product to the rows of K of some particles' DOFs (a distributed
 solver's own rows): the product then costs in proportion to them (B itself is still
 built for the whole model).
@@ -35,29 +36,41 @@ def _as_vector(value, n):
     return np.broadcast_to(np.asarray(value, float), (n,))
 
 
+def _slots(t):
+    """The DOF slots of a grouped term's rows that are nonzero in some group, in the
+    flattened (r, k) row layout, and the entries per row (r,): the slots zero in every
+    group (the y slots of an x row, the translations of a flexion row) are never written."""
+    G, r, k = t.rows.shape
+    used = t.rows.reshape(G, r * k).any(axis=0)
+    return np.flatnonzero(used), used.reshape(r, k).sum(1)
+
+
 def stacked_operator(terms, n_dofs: int, consume: bool = False):
-    """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w B
-    (the same pattern) and w b (M,). Every term's rows are written once, into the arrays of
-    B: a grouped term's dense rows with a uniform row length, a sparse term's CSR rows (COO
-    converted, its duplicates summed). ``consume``: empty the list ``terms``."""
-    ops = [None if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
+    """B (M x n CSR: the rows of all terms, only the entries where w B is nonzero), w (M,)
+    and w b (M,). Every term's rows are written once, into the arrays of B: a grouped term's
+    dense rows (without the slots that are zero in every group), a sparse term's CSR rows
+    (COO converted, its duplicates summed). ``consume``: empty the list ``terms``."""
+    ops = [_slots(t) if t.grouped else (t.B if sp.isspmatrix_csr(t.B) else t.B.tocsr())
            for t in terms]
-    sizes = [t.rows.size if B is None else B.nnz for t, B in zip(terms, ops)]
+    sizes = [t.rows.shape[0] * op[0].size if isinstance(op, tuple) else op.nnz
+             for t, op in zip(terms, ops)]
     idx = _index_dtype(max(n_dofs, sum(sizes)))
     data, indices = np.empty(sum(sizes)), np.empty(sum(sizes), idx)
     counts, ws, bs, pos = [], [], [], 0
-    for t, B, size in zip(terms, ops, sizes):
+    for t, op, size in zip(terms, ops, sizes):
         m = t.n_rows
         out, cols = data[pos:pos + size], indices[pos:pos + size]
-        if B is None:
+        if isinstance(op, tuple):
+            slots, per_row = op
             G, r, k = t.rows.shape
             d = k // t.particles.shape[1]                 # DOFs per particle
-            out[:] = t.rows.reshape(-1)
-            cols.reshape(G, r, k)[:] = (d * t.particles.astype(idx)[:, :, None]
-                                        + np.arange(d, dtype=idx)).reshape(G, 1, k)
-            count = np.full(m, k, idx)
+            np.take(t.rows.reshape(G, r * k), slots, axis=1, out=out.reshape(G, len(slots)))
+            slot = slots % k                              # DOF slot within the group
+            cols.reshape(G, len(slots))[:] = (d * t.particles.astype(idx)[:, slot // d]
+                                              + (slot % d).astype(idx))
+            count = np.tile(per_row.astype(idx), G)
         else:
-            out[:], cols[:], count = B.data, B.indices, np.diff(B.indptr)
+            out[:], cols[:], count = op.data, op.indices, np.diff(op.indptr)
         w = _as_vector(t.w, m)
         if not np.all(w != 0):
             out *= np.repeat(w != 0, count)               # rows of weight 0: no entries
@@ -73,13 +86,10 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
     indptr = np.zeros(len(w) + 1, idx)
     np.cumsum(np.concatenate(counts), out=indptr[1:])
     del counts, ws, bs
-    shape = (len(w), n_dofs)
-    B = sp.csr_matrix((data, indices, indptr), shape=shape)
+    B = sp.csr_matrix((data, indices, indptr), shape=(len(w), n_dofs))
     del data, indices, indptr
-    B.eliminate_zeros()                   # in place: the y slots of x rows, zero weights
-    WB = sp.csr_matrix((B.data * np.repeat(w, np.diff(B.indptr)), B.indices, B.indptr),
-                       shape=shape)
-    return B, WB, wb
+    B.eliminate_zeros()                   # in place: zeros of single groups, zero weights
+    return B, w, wb
 
 
 def _trim(K):
@@ -95,16 +105,23 @@ def _trim(K):
 
 def product_hessian(operators: list, particles=None, dofs: int = 3):
     """K = B^T (W B) (n x n CSR, sorted indices, no stored zeros: scipy's product leaves
-    them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W B,
-    W b]: the stacked operator B (M x n CSR), the weighted rows W B (M x n CSR, any pattern:
-    W may couple rows, e.g. the 3D flexion blocks) and W b (M,). The list is emptied, so
-    that B is freed once transposed.
+    them out) and f = B^T (W b) (n,) by one sparse product, from ``operators`` = [B, W, W b]:
+    the stacked operator B (M x n CSR), the weights W, either a vector w (M,) (W = diag(w):
+    B is then scaled in place into w B once transposed) or the weighted rows W B (M x n CSR,
+    any pattern: W may couple rows, e.g. the 3D flexion blocks), and W b (M,). The list is
+    emptied, so that each operator is freed once used.
     ``particles``: only the rows of those particles' DOFs (``dofs`` per particle), in the
     order given."""
-    B, WB, wb = operators
+    B, W, wb = operators
     operators.clear()
     Bt = B.T.tocsr()                      # B^T in CSR by one linear transposition
-    del B
+    if sp.issparse(W):
+        WB = W
+        del B, W
+    else:
+        B.data *= np.repeat(W, np.diff(B.indptr))     # in place: w B
+        WB = B
+        del B, W
     if particles is not None:
         p = np.asarray(particles, np.int64)
         Bt = Bt[(dofs * p[:, None] + np.arange(dofs)).ravel()]
