@@ -26,7 +26,11 @@ on every mesh: all values agree and the estimate is round-off, as is the true er
 Cost: two more meshes and solves at about 1/4 and 1/16 of the particles. The fine solution,
 carried to each companion's seeds (:func:`transferred`), is the companions' initial guess
 (``x0`` of :func:`dem_static.solvers.solve`): with AMG, CG starts from it and stops at the
-same residual as from zero, in fewer iterations (verification/bench_companions.py).
+same residual as from zero, in fewer iterations (verification/bench_companions.py). From
+5e4 fine particles each companion is solved in a forked child process while the run
+post-processes, recovers and writes its VTK files (``Companions`` in
+:mod:`dem_static.scene.run`, :mod:`dem_static.scene.background`). A looser CG tolerance
+for the companions was measured and not adopted (verification/companion_tolerance.py).
 """
 
 from __future__ import annotations
@@ -89,13 +93,19 @@ def coarsened(spec, factor=FACTOR):
     return dataclasses.replace(spec, scene=scene, size=size)
 
 
-def transferred(model, solution, to) -> np.ndarray:
+def seed_tree(model):
+    """The KD-tree of the model's seeds (for :func:`transferred`; built once for both
+    companions)."""
+    from scipy.spatial import cKDTree
+    return cKDTree(model.x, balanced_tree=False)       # 3 times faster to build
+
+
+def transferred(model, solution, to, tree=None) -> np.ndarray:
     """The DOF vector (3M,) on the model ``to`` of the solution of ``model`` (2D): at each of
     ``to``'s seeds the rigid motion u_i + theta_i k x (x - x_i) of the nearest seed i of
-    ``model`` and its rotation theta_i."""
-    from scipy.spatial import cKDTree
-
-    _, near = cKDTree(model.x).query(to.x)
+    ``model`` and its rotation theta_i. ``tree``: :func:`seed_tree` of ``model``, if at
+    hand."""
+    _, near = (seed_tree(model) if tree is None else tree).query(to.x)
     arm = to.x - model.x[near]
     theta = solution.theta[near]
     u = solution.u[near] + theta[:, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
