@@ -53,6 +53,7 @@ one cell thick 1.3-1.4, a cube of n^3 cells n/2) gets them by default.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -60,7 +61,8 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from .system import near_nullspace, width
-from .threads import Blocked, compressed, cores, map_blocks, row_splits, row_view, stack
+from .threads import (Blocked, compressed, cores, dot, map_blocks, norm, row_splits, row_view,
+                      stack)
 
 NAME = "amg"
 ASSEMBLED = True
@@ -70,11 +72,12 @@ CHEBYSHEV = ("chebyshev", {"degree": 2, "lower": 0.3, "upper": 1.1})
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 presmoother=CHEBYSHEV, postsmoother=CHEBYSHEV,
                 max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10,
-                threads=None, setup_threads=1)
+                threads=None, setup_threads=1, precision="single")
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
-               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC}
+               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC, "precision": "double"}
+PRECISIONS = {"single": np.float32, "double": np.float64}
 THIN = 2.0                             # width below which a 3D model takes SHELL
 
 
@@ -188,29 +191,34 @@ class Hierarchy:
     Gauss-Seidel (pyamg's, which holds the GIL) on one."""
 
     def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V",
-                 threads=1, rho=None, scale=None):
+                 threads=1, rho=None, scale=None, dtype=np.float64):
         from pyamg.relaxation.relaxation import gauss_seidel
+        self.dtype = np.dtype(dtype)
         self.A, self.P = A, P
-        self.ops = [Blocked(a, threads) for a in A]
-        self.P_ops = [Blocked(p, threads) for p in P]
+        self.fine = Blocked(A[0], threads)       # CG's products: always in double precision
+        self.ops = [self.fine if A[0].dtype == self.dtype else
+                    Blocked(_cast(A[0], self.dtype), threads)]
+        self.ops += [Blocked(_cast(a, self.dtype), threads) for a in A[1:]]
+        self.P_ops = [Blocked(_cast(p, self.dtype), threads) for p in P]
         self.threads = threads
         self.gauss_seidel = gauss_seidel
         self.pre, self.post = (_smoother(presmoother), _smoother(postsmoother))
         self.rho = list(rho) if rho is not None else [None] * len(P)
         self.dinv = [None] * len(A)            # the inverse diagonal (the fine level's)
         if scale is not None:
-            self.dinv[0] = np.asarray(scale) ** 2
+            self.dinv[0] = (np.asarray(scale) ** 2).astype(self.dtype)
         if cycle not in ("V", "W"):
             raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
         self.gamma = 1 if cycle == "V" else 2
         coarse = A[-1]
         if coarse_solver == "splu":
             import scipy.sparse.linalg as spla
-            lu = spla.splu(sp.csc_matrix(coarse)) if coarse.shape[0] else None
-            self.coarse = (lambda b: lu.solve(b)) if lu else (lambda b: b.copy())
+            lu = spla.splu(sp.csc_matrix(coarse, dtype=float)) if coarse.shape[0] else None
+            self.coarse = ((lambda b: lu.solve(b.astype(float)).astype(self.dtype)) if lu
+                           else (lambda b: b.copy()))
         elif coarse_solver == "pinv":
-            inverse = np.linalg.pinv(coarse.toarray())
-            self.coarse = lambda b: inverse @ b
+            inverse = np.linalg.pinv(coarse.toarray().astype(float))
+            self.coarse = lambda b: (inverse @ b).astype(self.dtype)
         else:
             raise ValueError(f"amg: unknown coarse_solver {coarse_solver!r}; choose 'splu' "
                              "or 'pinv'")
@@ -223,7 +231,15 @@ class Hierarchy:
         return sum(a.nnz for a in self.A) / max(self.A[0].nnz, 1)
 
     def __matmul__(self, b):
-        return self._cycle(0, np.asarray(b, float))
+        b = np.asarray(b, float)
+        if self.dtype == np.float64:
+            return self._cycle(0, b)
+        top = float(np.max(np.abs(b))) if b.size else 0.0
+        if top == 0 or not np.isfinite(top):
+            return self._cycle(0, b.astype(self.dtype)).astype(float)
+        scale = math.ldexp(1.0, math.frexp(top)[1])     # the cycle is linear: r / 2^e, exact,
+        z = self._cycle(0, (b / scale).astype(self.dtype))  # in [0.5, 1): no underflow in single
+        return np.multiply(z, scale, dtype=float)
 
     def _relax(self, k, spec, x, b, zero):
         """Smooth A_k x = b in place of x (zero: x is 0); returns (x, r = b - A_k x or None
@@ -231,7 +247,7 @@ class Hierarchy:
         name, opts = spec
         if name == "gauss_seidel":
             for sweep, count in opts:
-                self.gauss_seidel(self.A[k], x, b, iterations=count, sweep=sweep)
+                self.gauss_seidel(self.ops[k].A, x, b, iterations=count, sweep=sweep)
             return x, None
         return self._chebyshev(k, x, b, zero, *opts)
 
@@ -276,6 +292,16 @@ class Hierarchy:
         return self._relax(k, self.post, x, b, False)[0]
 
 
+def _cast(A, dtype):
+    """The CSR matrix ``A`` with its values in ``dtype`` (itself when they are; else new
+    values on A's index arrays, no copy of them)."""
+    if A.dtype == dtype:
+        return A
+    out = compressed("csr", A.data.astype(dtype), A.indices, A.indptr, A.shape)
+    out.has_sorted_indices = A.has_sorted_indices
+    return out
+
+
 def _smoother(spec):
     """("gauss_seidel", ((sweep, iterations), ...)) of a pyamg-style ("gauss_seidel",
     {"sweep", "iterations"}), ("chebyshev", (degree, lower, upper)) of ("chebyshev",
@@ -296,7 +322,7 @@ def _smoother(spec):
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
               max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
-              block=3, scale=None, threads=None, setup_threads=1):
+              block=3, scale=None, threads=None, setup_threads=1, precision="double"):
     """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (sorted
     indices, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k)
     of the unit-diagonal matrix S A S, S = diag(``scale``) (default: A has a unit diagonal).
@@ -330,6 +356,9 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     threads = cores() if threads is None else max(1, int(threads))
     work = cores() if setup_threads is None else max(1, int(setup_threads))
     s = None if scale is None else np.asarray(scale, float)
+    if precision not in PRECISIONS:
+        raise ValueError(f"amg: unknown precision {precision!r}; choose from {sorted(PRECISIONS)}")
+    dtype = PRECISIONS[precision]
     matrices, prolongators, rhos = [A], [], []
     while A.shape[0] > max_coarse and len(matrices) < max_levels:
         C = pyamg.strength.symmetric_strength_of_connection(
@@ -350,20 +379,24 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         A.data *= d[A.indices]
         P.data *= d[P.indices]
         B = B / d[:, None]
+        if len(matrices) > 1:                       # done with in double precision
+            matrices[-1] = _cast(matrices[-1], dtype)
         matrices.append(A)
-        prolongators.append(P)
+        prolongators.append(_cast(P, dtype))
+        del P
         block, s = B.shape[1], None
     empty = matrices[-1].diagonal() == 0            # coarse DOFs of held DOFs only
     if empty.any():
         matrices[-1] = sp.csr_matrix(matrices[-1] + sp.diags(empty.astype(float)))
     return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle,
-                     threads, rhos, scale)
+                     threads, rhos, scale, dtype)
 
 
 def _smoothed(A, T, factor, s, threads, parts=8):
     """P = S T - factor S^2 A S T (S = diag(s), the identity when s is None): the Jacobi-
-    smoothed prolongator of S A S, for A; CSR, sorted. By row blocks on ``threads``
-    threads; the temporaries are a block's. T (CSR) is scaled in place."""
+    smoothed prolongator of S A S, for A; CSR, sorted. By ``parts`` row blocks per thread on
+    ``threads`` threads (the temporaries in flight are those of ``parts`` blocks whatever the
+    threads). T (CSR) is scaled in place."""
     if s is not None:
         T.data *= np.repeat(s, np.diff(T.indptr))
     w = factor if s is None else factor * s * s
@@ -375,16 +408,18 @@ def _smoothed(A, T, factor, s, threads, parts=8):
         out = row_view(T, r0, r1) - AT
         out.sort_indices()
         return out
-    P = stack(map_blocks(part, row_splits(A, max(parts, threads)), threads))
+    P = stack(map_blocks(part, row_splits(A, parts * threads), threads))
     P.has_sorted_indices = True
     return P
 
 
 def _galerkin(A, P, threads=1, rows_per_chunk=1 << 15):
     """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P, on ``threads`` threads: the
-    temporaries are the chunks' (the full A P of the fine level is as large as A)."""
+    temporaries are the chunks' (the full A P of the fine level is as large as A), chunks of
+    ``rows_per_chunk`` / ``threads`` rows (those in flight hold as much as one would)."""
     R = P.T.tocsr()
     n = R.shape[0]
+    rows_per_chunk = max(1, rows_per_chunk // threads)
 
     def part(r0):
         out = (row_view(R, r0, min(n, r0 + rows_per_chunk)) @ A) @ P
@@ -399,12 +434,12 @@ def _block_norms(A, block, s=None, threads=1, chunks=8):
     """The matrix of Frobenius norms of the block x block blocks of S A S (S = diag(s), the
     identity when s is None), CSR with sorted indices: G (S A S)^2 G^T, with ^2 the
     entrywise square and G the sum over the rows of a block, by chunks of block rows on
-    ``threads`` threads."""
+    ``threads`` threads (``chunks`` per thread)."""
     n = A.shape[0] // block
     columns = np.arange(A.shape[1])
     GT = sp.csr_matrix((np.ones(A.shape[1]), (columns, columns // block)),
                        shape=(A.shape[1], n))
-    step = max(1, -(-n // max(chunks, threads))) * block
+    step = max(1, -(-n // (chunks * threads))) * block
 
     def part(r0):
         r1 = min(A.shape[0], r0 + step)
@@ -427,15 +462,15 @@ def _spectral_radius(A, steps=10, seed=0, scale=None):
     """The largest eigenvalue of the symmetric S A S (S = diag(``scale``), the identity when
     None) from ``steps`` of Lanczos (seeded start)."""
     v = np.random.default_rng(seed).standard_normal(A.shape[0])
-    v /= np.linalg.norm(v)
+    v /= norm(v)
     v_old, beta_old = np.zeros_like(v), 0.0
     alpha, beta = [], []
     for _ in range(min(steps, A.shape[0])):
         w = A @ v if scale is None else scale * (A @ (scale * v))
-        a = float(w @ v)
+        a = dot(w, v)
         w -= a * v + beta_old * v_old
         alpha.append(a)
-        beta_old = float(np.linalg.norm(w))
+        beta_old = norm(w)
         if beta_old <= 1e-12 * abs(a):
             break
         beta.append(beta_old)
@@ -498,49 +533,55 @@ def _pcg(M, b, tol, maxiter):
     when the normwise backward error ||r|| / (|| |A| |x| || + ||b||) is below ROUNDOFF: the
     residual is then at the round-off level of the product A x itself. (On Girkmann, 0.02 m to
     0.005 m and graded, CG settles at 0.54-0.69 eps and stays there.) Every stop is decided on
-    the true residual, which then replaces the recursive one.
+    the true residual, which then replaces the recursive one. With a single-precision cycle
+    (``M.dtype``) the preconditioner is symmetric only to its round-off, and the search
+    directions are those of flexible CG (Polak-Ribiere: beta = z_k+1 . (r_k+1 - r_k) / z_k . r_k,
+    with r_k+1 - r_k = -alpha q_k: one more dot product).
     Returns (x, relative residuals, "tol" | "round-off" | "" for neither).
     """
-    A, K, threads = M.ops[0], M.A[0], M.threads
-    norm_b = np.linalg.norm(b)
+    A, K, threads = M.fine, M.A[0], M.threads
+    flexible = getattr(M, "dtype", np.float64) != np.float64
+    norm_b = norm(b)
     if norm_b == 0:
         return np.zeros_like(b), [0.0], "tol"
 
     def floor(x):                 # || |K| |x| || + ||b||
-        return np.linalg.norm(_abs_matvec(K, np.abs(x), threads)) + norm_b
+        return norm(_abs_matvec(K, np.abs(x), threads)) + norm_b
 
     x = np.zeros_like(b)
     r = b.copy()
     residuals = [1.0]
     z = M @ r
     p = z.copy()
-    rz = r @ z
+    rz = dot(r, z)
     scale = norm_b                # refreshed every 10 iterations
     status = ""
     for k in range(maxiter):
         q = A @ p
-        pq = p @ q
+        pq = dot(p, q)
         if not pq > 0:            # breakdown: nothing left to gain in this precision
             break
         alpha = rz / pq
         x += alpha * p
         r -= alpha * q
-        res = np.linalg.norm(r)
+        res = norm(r)
         if k % 10 == 9:
             scale = floor(x)
         if res <= tol * norm_b or res <= ROUNDOFF * scale:
             r = b - A @ x
-            res = np.linalg.norm(r)
-            scale = floor(x)
+            res = norm(r)
+            if res > tol * norm_b:
+                scale = floor(x)
             status = ("tol" if res <= tol * norm_b else
                       "round-off" if res <= ROUNDOFF * scale else "")
         residuals.append(float(res / norm_b))
         if status:
             return x, residuals, status
         z = M @ r
-        rz, rz_old = r @ z, rz
-        p = z + (rz / rz_old) * p
-    res = np.linalg.norm(b - A @ x)
+        rz, rz_old = dot(r, z), rz
+        beta = (-alpha * dot(z, q) if flexible else rz) / rz_old
+        p = z + beta * p
+    res = norm(b - A @ x)
     residuals[-1] = float(res / norm_b)
     status = ("tol" if res <= tol * norm_b else
               "round-off" if res <= ROUNDOFF * floor(x) else "")

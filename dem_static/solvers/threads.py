@@ -6,6 +6,11 @@ cores, 0.84 -> 0.46 s wall). :class:`Blocked` is a CSR matrix cut into row block
 equal nonzeros (views: no copy of the matrix) whose ``@`` and :meth:`Blocked.rmatvec`
 (``A.T @ x``) run the blocks on a shared pool; :func:`map_blocks` runs any per-block work.
 Small matrices (below :data:`MIN_NNZ` nonzeros) stay on the calling thread.
+
+:func:`dot` and :func:`norm` are the inner products of the iterative solvers without BLAS:
+numpy's ``a @ b`` on vectors calls OpenBLAS's threaded ddot, whose threads, on a loaded machine
+and beside this module's pool, took 10-20 ms for a dot product of 4e4 entries (einsum: 0.015
+ms) and 16-20 ms for 3e6 (einsum 7 ms).
 """
 
 from __future__ import annotations
@@ -119,6 +124,16 @@ def release() -> None:
 
 
 _TRIM = None
+
+
+def dot(a, b) -> float:
+    """a . b of two vectors by numpy's own summation loop (einsum), not BLAS."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def norm(a) -> float:
+    """||a||_2 of a vector by :func:`dot` (no scaling against overflow: solver residuals)."""
+    return float(np.sqrt(dot(a, a)))
 
 
 class Blocked:
