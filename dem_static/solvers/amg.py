@@ -72,7 +72,7 @@ CHEBYSHEV = ("chebyshev", {"degree": 2, "lower": 0.3, "upper": 1.1})
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 presmoother=CHEBYSHEV, postsmoother=CHEBYSHEV,
                 max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10,
-                threads=None, setup_threads=1, precision="single")
+                threads=None, setup_threads=None, precision="single")
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
@@ -322,7 +322,7 @@ def _smoother(spec):
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
               max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
-              block=3, scale=None, threads=None, setup_threads=1, precision="double"):
+              block=3, scale=None, threads=None, setup_threads=None, precision="double"):
     """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (sorted
     indices, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k)
     of the unit-diagonal matrix S A S, S = diag(``scale``) (default: A has a unit diagonal).
@@ -413,7 +413,7 @@ def _smoothed(A, T, factor, s, threads, parts=8):
     return P
 
 
-def _galerkin(A, P, threads=1, rows_per_chunk=1 << 15):
+def _galerkin(A, P, threads=1, rows_per_chunk=1 << 14):
     """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P, on ``threads`` threads: the
     temporaries are the chunks' (the full A P of the fine level is as large as A), chunks of
     ``rows_per_chunk`` / ``threads`` rows (those in flight hold as much as one would)."""
