@@ -155,3 +155,47 @@ def test_unknown_smoother_is_a_clear_error():
     K, b, free = system(p)
     with pytest.raises(ValueError, match="amg: unknown smoother 'jacobi'"):
         amg_solve(p, K, b, free, 1e-10, 10, {"presmoother": ("jacobi", {})})
+
+
+@pytest.mark.parametrize("smoothers", [{}, GAUSS_SEIDEL], ids=["chebyshev", "gauss_seidel"])
+def test_single_precision_cycle_gives_the_double_answer(smoothers):
+    p = lattice_problem(n=24, nu=0.3)
+    K, b, free = system(p)
+    xs, its = {}, {}
+    for precision in ("double", "single"):
+        x, info = amg_solve(p, K, b, free, 1e-10, 200, {"precision": precision, **smoothers})
+        xs[precision], its[precision] = x, info["iterations"]
+        assert info["converged"] in ("tol", "round-off")
+        assert np.linalg.norm(K[free][:, free] @ x - b[free]) <= 1e-10 * np.linalg.norm(b[free])
+    assert abs(its["single"] - its["double"]) <= 1
+    assert relative_error(xs["single"], xs["double"]) < 1e-9
+    s = FreeSystem(K, b, free, np.zeros(len(b)), p.model, b)
+    amg_run(s, 1e-10, 200, precision="single", **smoothers)
+    ml = s.cache["amg"][1]
+    assert ml.A[0] is not None and ml.A[0].dtype == np.float64       # CG's K: double
+    assert all(op.A.dtype == np.float32 for op in ml.ops + ml.P_ops)
+    with pytest.raises(ValueError, match="amg: unknown precision 'half'"):
+        amg_solve(p, K, b, free, 1e-10, 10, {"precision": "half"})
+
+
+def test_the_hierarchy_is_freed_without_the_garbage_collector():
+    import gc
+    import weakref
+    p = lattice_problem(n=8)
+    K, b, free = system(p)
+    s = FreeSystem(K, b, free, np.zeros(len(b)), p.model, b)
+    amg_run(s, 1e-10, 200)
+    ref = weakref.ref(s.cache["amg"][1])
+    gc.disable()
+    try:
+        s.cache.clear()                      # a reference cycle would keep it until gc runs
+        assert ref() is None
+    finally:
+        gc.enable()
+
+
+def test_inner_products_equal_numpys():
+    from dem_static.solvers.threads import dot, norm
+    a, b = np.random.default_rng(0).standard_normal((2, 1001))
+    assert dot(a, b) == pytest.approx(a @ b, rel=1e-13)
+    assert norm(a) == pytest.approx(np.linalg.norm(a), rel=1e-13)

@@ -211,14 +211,15 @@ class Hierarchy:
             raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
         self.gamma = 1 if cycle == "V" else 2
         coarse = A[-1]
-        if coarse_solver == "splu":
+        dtype = self.dtype            # not self in the closures: no reference cycle, so the
+        if coarse_solver == "splu":   # hierarchy is freed as soon as it is dropped
             import scipy.sparse.linalg as spla
             lu = spla.splu(sp.csc_matrix(coarse, dtype=float)) if coarse.shape[0] else None
-            self.coarse = ((lambda b: lu.solve(b.astype(float)).astype(self.dtype)) if lu
+            self.coarse = ((lambda b: lu.solve(b.astype(float)).astype(dtype)) if lu
                            else (lambda b: b.copy()))
         elif coarse_solver == "pinv":
             inverse = np.linalg.pinv(coarse.toarray().astype(float))
-            self.coarse = lambda b: (inverse @ b).astype(self.dtype)
+            self.coarse = lambda b: (inverse @ b).astype(dtype)
         else:
             raise ValueError(f"amg: unknown coarse_solver {coarse_solver!r}; choose 'splu' "
                              "or 'pinv'")
