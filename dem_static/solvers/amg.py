@@ -30,13 +30,27 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
    on 1e5 particles. The hierarchy is kept in ``system.cache`` for further load cases.
 5. **Both cores in the cycle.** scipy's sparse products release the GIL, so those of the
    cycle and of CG run by row blocks on the cores (:mod:`.threads`; ``threads=1`` turns it
-   off; the setup's products likewise with ``setup_threads``, default 1: on a loaded machine
-   two threads raised its CPU time and peak memory). pyamg's Gauss-Seidel holds the GIL, so
+   off; the setup's products likewise with ``setup_threads``, default the cores in 2D, by
+   chunks of 1/threads the size, so that the temporaries in flight stay those of one thread).
+   pyamg's Gauss-Seidel holds the GIL, so
    the 2D default smoother is a Chebyshev polynomial of degree 2 in D^-1 A on [0.3, 1.1] rho
    (:data:`CHEBYSHEV`, products only): 13 iterations against 15 with forward / backward
    Gauss-Seidel on the 1e5 block, 36-38 against 37-39 on Girkmann; ``presmoother=
    ("gauss_seidel", {"sweep": "forward"})``, ``postsmoother=("gauss_seidel", {"sweep":
    "backward"})`` is the former cycle.
+6. **A single-precision cycle** (2D default ``precision="single"``): the levels, the
+   prolongators and a float32 copy of K's values (on K's index arrays) for the fine-level
+   smoothing; CG itself, its products with K, its residuals and stops stay in double. The
+   cycle applies to r / 2^e (exact scaling into [0.5, 1): nothing underflows) and CG takes
+   the flexible (Polak-Ribiere) beta, since the preconditioner is symmetric only to float32
+   round-off. Same iterations and stops on the blocks and Girkmann meshes measured, answers
+   equal to 1e-13 (tol stop) or within the round-off-stop spread (Girkmann default: 2.4e-10
+   between single and double, 2.1e-10 either against SuperLU); a sparse product costs about
+   20 % less (8 bytes a nonzero instead of 12). ``precision="double"`` is the former cycle;
+   3D keeps it.
+7. **No BLAS in the inner products** (:func:`.threads.dot`): numpy's ``a @ b`` on vectors is
+   OpenBLAS's threaded ddot, which beside the product threads took 10-20 ms per call on the
+   loaded machine (the whole CG of the Girkmann default 1.9 -> 0.7 s CPU without it).
 
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
@@ -76,7 +90,8 @@ DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omeg
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
-               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC, "precision": "double"}
+               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC, "precision": "double",
+               "setup_threads": 1}
 PRECISIONS = {"single": np.float32, "double": np.float64}
 THIN = 2.0                             # width below which a 3D model takes SHELL
 
@@ -106,7 +121,9 @@ def run(system, tol=1e-10, maxiter=None, **options):
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
         ("V" or "W"; default "V"), ``threads`` (the threads of the cycle's and CG's sparse
         products; default None: the cores this process may use), ``setup_threads`` (those of
-        the setup's; default 1) and the keys of :data:`DEFAULTS` (see
+        the setup's; default None, the cores; 3D 1), ``precision`` ("single", the 2D default,
+        or "double": the cycle's arithmetic, CG's is double) and the keys of
+        :data:`DEFAULTS` (see
         :func:`hierarchy`; 3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is
         thin); an unknown key is a ValueError.
 
@@ -188,7 +205,9 @@ class Hierarchy:
     D^-1/2. Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
     computes two residual norms per call (two extra fine-level products per CG iteration).
     The products with A_k, P_k and P_k^T run on ``threads`` threads (:class:`Blocked`);
-    Gauss-Seidel (pyamg's, which holds the GIL) on one."""
+    Gauss-Seidel (pyamg's, which holds the GIL) on one. The cycle runs in ``dtype``
+    (float32: ``ops[0]`` is K's values in float32 on K's index arrays); ``fine`` is A_0 in
+    double, for CG."""
 
     def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V",
                  threads=1, rho=None, scale=None, dtype=np.float64):
@@ -341,9 +360,11 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     forward sweep before, one backward after: a symmetric cycle at half the cost of
     symmetric sweeps on both sides; measured in docs/solvers.md). The products of the cycle
     (and of the Lanczos estimate) run by row blocks on ``threads`` threads (default: the
-    cores), the other products of the setup on ``setup_threads`` (default 1: two threads
-    raised the peak memory of a 3e5 setup by 11 % and, on a loaded machine, its CPU time;
-    docs/solvers.md).
+    cores), the other products of the setup on ``setup_threads`` (default None: the cores;
+    the chunks shrink with the threads, so the temporaries in flight do not grow;
+    docs/solvers.md). With ``precision="single"`` the levels below the fine one and the
+    prolongators are stored in float32 once the next level is built (the setup itself runs
+    in double), and the cycle runs in float32 (:class:`Hierarchy`).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
