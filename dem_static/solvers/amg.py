@@ -30,13 +30,27 @@ on the thin axisymmetric Girkmann shell, where the plain PyAMG call ran 1000 ite
    on 1e5 particles. The hierarchy is kept in ``system.cache`` for further load cases.
 5. **Both cores in the cycle.** scipy's sparse products release the GIL, so those of the
    cycle and of CG run by row blocks on the cores (:mod:`.threads`; ``threads=1`` turns it
-   off; the setup's products likewise with ``setup_threads``, default 1: on a loaded machine
-   two threads raised its CPU time and peak memory). pyamg's Gauss-Seidel holds the GIL, so
+   off; the setup's products likewise with ``setup_threads``, default the cores in 2D, by
+   chunks of 1/threads the size, so that the temporaries in flight stay those of one thread).
+   pyamg's Gauss-Seidel holds the GIL, so
    the 2D default smoother is a Chebyshev polynomial of degree 2 in D^-1 A on [0.3, 1.1] rho
    (:data:`CHEBYSHEV`, products only): 13 iterations against 15 with forward / backward
    Gauss-Seidel on the 1e5 block, 36-38 against 37-39 on Girkmann; ``presmoother=
    ("gauss_seidel", {"sweep": "forward"})``, ``postsmoother=("gauss_seidel", {"sweep":
    "backward"})`` is the former cycle.
+6. **A single-precision cycle** (2D default ``precision="single"``): the levels, the
+   prolongators and a float32 copy of K's values (on K's index arrays) for the fine-level
+   smoothing; CG itself, its products with K, its residuals and stops stay in double. The
+   cycle applies to r / 2^e (exact scaling into [0.5, 1): nothing underflows) and CG takes
+   the flexible (Polak-Ribiere) beta, since the preconditioner is symmetric only to float32
+   round-off. Same iterations and stops on the blocks and Girkmann meshes measured, answers
+   equal to 1e-13 (tol stop) or within the round-off-stop spread (Girkmann default: 2.4e-10
+   between single and double, 2.1e-10 either against SuperLU); a sparse product costs about
+   20 % less (8 bytes a nonzero instead of 12). ``precision="double"`` is the former cycle;
+   3D keeps it.
+7. **No BLAS in the inner products** (:func:`.threads.dot`): numpy's ``a @ b`` on vectors is
+   OpenBLAS's threaded ddot, which beside the product threads took 10-20 ms per call on the
+   loaded machine (the whole CG of the Girkmann default 1.9 -> 0.7 s CPU without it).
 
 The near-nullspace is the rigid modes; ``nullspace="quadratic"`` adds the three uniform
 strains and the six quadratic fields (theta = curl u / 2), which contain pure bending in any
@@ -53,6 +67,7 @@ one cell thick 1.3-1.4, a cube of n^3 cells n/2) gets them by default.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -60,7 +75,8 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from .system import near_nullspace, width
-from .threads import Blocked, compressed, cores, map_blocks, row_splits, row_view, stack
+from .threads import (Blocked, compressed, cores, dot, map_blocks, norm, row_splits, row_view,
+                      stack)
 
 NAME = "amg"
 ASSEMBLED = True
@@ -70,11 +86,13 @@ CHEBYSHEV = ("chebyshev", {"degree": 2, "lower": 0.3, "upper": 1.1})
 DEFAULTS = dict(strength=("symmetric", {"theta": 0.1}), smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 presmoother=CHEBYSHEV, postsmoother=CHEBYSHEV,
                 max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10,
-                threads=None, setup_threads=1)
+                threads=None, setup_threads=None, precision="single")
 SHELL = dict(strength=("symmetric", {"theta": 0.1}), max_coarse=300)
 SYMMETRIC = ("gauss_seidel", {"sweep": "symmetric"})
 DEFAULTS_3D = {**DEFAULTS, "strength": ("symmetric", {"theta": 0.0}), "max_coarse": 600,
-               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC}
+               "presmoother": SYMMETRIC, "postsmoother": SYMMETRIC, "precision": "double",
+               "setup_threads": 1}
+PRECISIONS = {"single": np.float32, "double": np.float64}
 THIN = 2.0                             # width below which a 3D model takes SHELL
 
 
@@ -103,7 +121,9 @@ def run(system, tol=1e-10, maxiter=None, **options):
         ``nullspace`` ("rigid", default, or "quadratic", or an array 3N x k), ``cycle``
         ("V" or "W"; default "V"), ``threads`` (the threads of the cycle's and CG's sparse
         products; default None: the cores this process may use), ``setup_threads`` (those of
-        the setup's; default 1) and the keys of :data:`DEFAULTS` (see
+        the setup's; default None, the cores; 3D 1), ``precision`` ("single", the 2D default,
+        or "double": the cycle's arithmetic, CG's is double) and the keys of
+        :data:`DEFAULTS` (see
         :func:`hierarchy`; 3D: :data:`DEFAULTS_3D`, with :data:`SHELL` when the model is
         thin); an unknown key is a ValueError.
 
@@ -185,32 +205,40 @@ class Hierarchy:
     D^-1/2. Written out here rather than pyamg's ``MultilevelSolver.solve`` because that
     computes two residual norms per call (two extra fine-level products per CG iteration).
     The products with A_k, P_k and P_k^T run on ``threads`` threads (:class:`Blocked`);
-    Gauss-Seidel (pyamg's, which holds the GIL) on one."""
+    Gauss-Seidel (pyamg's, which holds the GIL) on one. The cycle runs in ``dtype``
+    (float32: ``ops[0]`` is K's values in float32 on K's index arrays); ``fine`` is A_0 in
+    double, for CG."""
 
     def __init__(self, A, P, presmoother, postsmoother, coarse_solver="splu", cycle="V",
-                 threads=1, rho=None, scale=None):
+                 threads=1, rho=None, scale=None, dtype=np.float64):
         from pyamg.relaxation.relaxation import gauss_seidel
+        self.dtype = np.dtype(dtype)
         self.A, self.P = A, P
-        self.ops = [Blocked(a, threads) for a in A]
-        self.P_ops = [Blocked(p, threads) for p in P]
+        self.fine = Blocked(A[0], threads)       # CG's products: always in double precision
+        self.ops = [self.fine if A[0].dtype == self.dtype else
+                    Blocked(_cast(A[0], self.dtype), threads)]
+        self.ops += [Blocked(_cast(a, self.dtype), threads) for a in A[1:]]
+        self.P_ops = [Blocked(_cast(p, self.dtype), threads) for p in P]
         self.threads = threads
         self.gauss_seidel = gauss_seidel
         self.pre, self.post = (_smoother(presmoother), _smoother(postsmoother))
         self.rho = list(rho) if rho is not None else [None] * len(P)
         self.dinv = [None] * len(A)            # the inverse diagonal (the fine level's)
         if scale is not None:
-            self.dinv[0] = np.asarray(scale) ** 2
+            self.dinv[0] = (np.asarray(scale) ** 2).astype(self.dtype)
         if cycle not in ("V", "W"):
             raise ValueError(f"amg: unknown cycle {cycle!r}; choose 'V' or 'W'")
         self.gamma = 1 if cycle == "V" else 2
         coarse = A[-1]
-        if coarse_solver == "splu":
+        dtype = self.dtype            # not self in the closures: no reference cycle, so the
+        if coarse_solver == "splu":   # hierarchy is freed as soon as it is dropped
             import scipy.sparse.linalg as spla
-            lu = spla.splu(sp.csc_matrix(coarse)) if coarse.shape[0] else None
-            self.coarse = (lambda b: lu.solve(b)) if lu else (lambda b: b.copy())
+            lu = spla.splu(sp.csc_matrix(coarse, dtype=float)) if coarse.shape[0] else None
+            self.coarse = ((lambda b: lu.solve(b.astype(float)).astype(dtype)) if lu
+                           else (lambda b: b.copy()))
         elif coarse_solver == "pinv":
-            inverse = np.linalg.pinv(coarse.toarray())
-            self.coarse = lambda b: inverse @ b
+            inverse = np.linalg.pinv(coarse.toarray().astype(float))
+            self.coarse = lambda b: (inverse @ b).astype(dtype)
         else:
             raise ValueError(f"amg: unknown coarse_solver {coarse_solver!r}; choose 'splu' "
                              "or 'pinv'")
@@ -223,7 +251,15 @@ class Hierarchy:
         return sum(a.nnz for a in self.A) / max(self.A[0].nnz, 1)
 
     def __matmul__(self, b):
-        return self._cycle(0, np.asarray(b, float))
+        b = np.asarray(b, float)
+        if self.dtype == np.float64:
+            return self._cycle(0, b)
+        top = float(np.max(np.abs(b))) if b.size else 0.0
+        if top == 0 or not np.isfinite(top):
+            return self._cycle(0, b.astype(self.dtype)).astype(float)
+        scale = math.ldexp(1.0, math.frexp(top)[1])     # the cycle is linear: r / 2^e, exact,
+        z = self._cycle(0, (b / scale).astype(self.dtype))  # in [0.5, 1): no underflow in single
+        return np.multiply(z, scale, dtype=float)
 
     def _relax(self, k, spec, x, b, zero):
         """Smooth A_k x = b in place of x (zero: x is 0); returns (x, r = b - A_k x or None
@@ -231,7 +267,7 @@ class Hierarchy:
         name, opts = spec
         if name == "gauss_seidel":
             for sweep, count in opts:
-                self.gauss_seidel(self.A[k], x, b, iterations=count, sweep=sweep)
+                self.gauss_seidel(self.ops[k].A, x, b, iterations=count, sweep=sweep)
             return x, None
         return self._chebyshev(k, x, b, zero, *opts)
 
@@ -276,6 +312,16 @@ class Hierarchy:
         return self._relax(k, self.post, x, b, False)[0]
 
 
+def _cast(A, dtype):
+    """The CSR matrix ``A`` with its values in ``dtype`` (itself when they are; else new
+    values on A's index arrays, no copy of them)."""
+    if A.dtype == dtype:
+        return A
+    out = compressed("csr", A.data.astype(dtype), A.indices, A.indptr, A.shape)
+    out.has_sorted_indices = A.has_sorted_indices
+    return out
+
+
 def _smoother(spec):
     """("gauss_seidel", ((sweep, iterations), ...)) of a pyamg-style ("gauss_seidel",
     {"sweep", "iterations"}), ("chebyshev", (degree, lower, upper)) of ("chebyshev",
@@ -296,7 +342,7 @@ def _smoother(spec):
 def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
               presmoother=DEFAULTS["presmoother"], postsmoother=DEFAULTS["postsmoother"],
               max_coarse=300, max_levels=20, coarse_solver="splu", lanczos=10, cycle="V",
-              block=3, scale=None, threads=None, setup_threads=1):
+              block=3, scale=None, threads=None, setup_threads=None, precision="double"):
     """Smoothed-aggregation hierarchy (:class:`Hierarchy`) of the CSR matrix ``A`` (sorted
     indices, DOFs in blocks of ``block`` per particle) with the near-nullspace ``B`` (n x k)
     of the unit-diagonal matrix S A S, S = diag(``scale``) (default: A has a unit diagonal).
@@ -314,9 +360,11 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     forward sweep before, one backward after: a symmetric cycle at half the cost of
     symmetric sweeps on both sides; measured in docs/solvers.md). The products of the cycle
     (and of the Lanczos estimate) run by row blocks on ``threads`` threads (default: the
-    cores), the other products of the setup on ``setup_threads`` (default 1: two threads
-    raised the peak memory of a 3e5 setup by 11 % and, on a loaded machine, its CPU time;
-    docs/solvers.md).
+    cores), the other products of the setup on ``setup_threads`` (default None: the cores;
+    the chunks shrink with the threads, so the temporaries in flight do not grow;
+    docs/solvers.md). With ``precision="single"`` the levels below the fine one and the
+    prolongators are stored in float32 once the next level is built (the setup itself runs
+    in double), and the cycle runs in float32 (:class:`Hierarchy`).
     """
     import pyamg
     from pyamg.aggregation.aggregate import standard_aggregation
@@ -330,6 +378,9 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
     threads = cores() if threads is None else max(1, int(threads))
     work = cores() if setup_threads is None else max(1, int(setup_threads))
     s = None if scale is None else np.asarray(scale, float)
+    if precision not in PRECISIONS:
+        raise ValueError(f"amg: unknown precision {precision!r}; choose from {sorted(PRECISIONS)}")
+    dtype = PRECISIONS[precision]
     matrices, prolongators, rhos = [A], [], []
     while A.shape[0] > max_coarse and len(matrices) < max_levels:
         C = pyamg.strength.symmetric_strength_of_connection(
@@ -350,20 +401,24 @@ def hierarchy(A, B, strength=DEFAULTS["strength"], smooth=DEFAULTS["smooth"],
         A.data *= d[A.indices]
         P.data *= d[P.indices]
         B = B / d[:, None]
+        if len(matrices) > 1:                       # done with in double precision
+            matrices[-1] = _cast(matrices[-1], dtype)
         matrices.append(A)
-        prolongators.append(P)
+        prolongators.append(_cast(P, dtype))
+        del P
         block, s = B.shape[1], None
     empty = matrices[-1].diagonal() == 0            # coarse DOFs of held DOFs only
     if empty.any():
         matrices[-1] = sp.csr_matrix(matrices[-1] + sp.diags(empty.astype(float)))
     return Hierarchy(matrices, prolongators, presmoother, postsmoother, coarse_solver, cycle,
-                     threads, rhos, scale)
+                     threads, rhos, scale, dtype)
 
 
 def _smoothed(A, T, factor, s, threads, parts=8):
     """P = S T - factor S^2 A S T (S = diag(s), the identity when s is None): the Jacobi-
-    smoothed prolongator of S A S, for A; CSR, sorted. By row blocks on ``threads``
-    threads; the temporaries are a block's. T (CSR) is scaled in place."""
+    smoothed prolongator of S A S, for A; CSR, sorted. By ``parts`` row blocks per thread on
+    ``threads`` threads (the temporaries in flight are those of ``parts`` blocks whatever the
+    threads). T (CSR) is scaled in place."""
     if s is not None:
         T.data *= np.repeat(s, np.diff(T.indptr))
     w = factor if s is None else factor * s * s
@@ -375,16 +430,18 @@ def _smoothed(A, T, factor, s, threads, parts=8):
         out = row_view(T, r0, r1) - AT
         out.sort_indices()
         return out
-    P = stack(map_blocks(part, row_splits(A, max(parts, threads)), threads))
+    P = stack(map_blocks(part, row_splits(A, parts * threads), threads))
     P.has_sorted_indices = True
     return P
 
 
-def _galerkin(A, P, threads=1, rows_per_chunk=1 << 15):
+def _galerkin(A, P, threads=1, rows_per_chunk=1 << 14):
     """P^T A P (CSR, sorted) by chunks of its rows, (P^T)_c A P, on ``threads`` threads: the
-    temporaries are the chunks' (the full A P of the fine level is as large as A)."""
+    temporaries are the chunks' (the full A P of the fine level is as large as A), chunks of
+    ``rows_per_chunk`` / ``threads`` rows (those in flight hold as much as one would)."""
     R = P.T.tocsr()
     n = R.shape[0]
+    rows_per_chunk = max(1, rows_per_chunk // threads)
 
     def part(r0):
         out = (row_view(R, r0, min(n, r0 + rows_per_chunk)) @ A) @ P
@@ -399,12 +456,12 @@ def _block_norms(A, block, s=None, threads=1, chunks=8):
     """The matrix of Frobenius norms of the block x block blocks of S A S (S = diag(s), the
     identity when s is None), CSR with sorted indices: G (S A S)^2 G^T, with ^2 the
     entrywise square and G the sum over the rows of a block, by chunks of block rows on
-    ``threads`` threads."""
+    ``threads`` threads (``chunks`` per thread)."""
     n = A.shape[0] // block
     columns = np.arange(A.shape[1])
     GT = sp.csr_matrix((np.ones(A.shape[1]), (columns, columns // block)),
                        shape=(A.shape[1], n))
-    step = max(1, -(-n // max(chunks, threads))) * block
+    step = max(1, -(-n // (chunks * threads))) * block
 
     def part(r0):
         r1 = min(A.shape[0], r0 + step)
@@ -427,15 +484,15 @@ def _spectral_radius(A, steps=10, seed=0, scale=None):
     """The largest eigenvalue of the symmetric S A S (S = diag(``scale``), the identity when
     None) from ``steps`` of Lanczos (seeded start)."""
     v = np.random.default_rng(seed).standard_normal(A.shape[0])
-    v /= np.linalg.norm(v)
+    v /= norm(v)
     v_old, beta_old = np.zeros_like(v), 0.0
     alpha, beta = [], []
     for _ in range(min(steps, A.shape[0])):
         w = A @ v if scale is None else scale * (A @ (scale * v))
-        a = float(w @ v)
+        a = dot(w, v)
         w -= a * v + beta_old * v_old
         alpha.append(a)
-        beta_old = float(np.linalg.norm(w))
+        beta_old = norm(w)
         if beta_old <= 1e-12 * abs(a):
             break
         beta.append(beta_old)
@@ -498,49 +555,55 @@ def _pcg(M, b, tol, maxiter):
     when the normwise backward error ||r|| / (|| |A| |x| || + ||b||) is below ROUNDOFF: the
     residual is then at the round-off level of the product A x itself. (On Girkmann, 0.02 m to
     0.005 m and graded, CG settles at 0.54-0.69 eps and stays there.) Every stop is decided on
-    the true residual, which then replaces the recursive one.
+    the true residual, which then replaces the recursive one. With a single-precision cycle
+    (``M.dtype``) the preconditioner is symmetric only to its round-off, and the search
+    directions are those of flexible CG (Polak-Ribiere: beta = z_k+1 . (r_k+1 - r_k) / z_k . r_k,
+    with r_k+1 - r_k = -alpha q_k: one more dot product).
     Returns (x, relative residuals, "tol" | "round-off" | "" for neither).
     """
-    A, K, threads = M.ops[0], M.A[0], M.threads
-    norm_b = np.linalg.norm(b)
+    A, K, threads = M.fine, M.A[0], M.threads
+    flexible = getattr(M, "dtype", np.float64) != np.float64
+    norm_b = norm(b)
     if norm_b == 0:
         return np.zeros_like(b), [0.0], "tol"
 
     def floor(x):                 # || |K| |x| || + ||b||
-        return np.linalg.norm(_abs_matvec(K, np.abs(x), threads)) + norm_b
+        return norm(_abs_matvec(K, np.abs(x), threads)) + norm_b
 
     x = np.zeros_like(b)
     r = b.copy()
     residuals = [1.0]
     z = M @ r
     p = z.copy()
-    rz = r @ z
+    rz = dot(r, z)
     scale = norm_b                # refreshed every 10 iterations
     status = ""
     for k in range(maxiter):
         q = A @ p
-        pq = p @ q
+        pq = dot(p, q)
         if not pq > 0:            # breakdown: nothing left to gain in this precision
             break
         alpha = rz / pq
         x += alpha * p
         r -= alpha * q
-        res = np.linalg.norm(r)
+        res = norm(r)
         if k % 10 == 9:
             scale = floor(x)
         if res <= tol * norm_b or res <= ROUNDOFF * scale:
             r = b - A @ x
-            res = np.linalg.norm(r)
-            scale = floor(x)
+            res = norm(r)
+            if res > tol * norm_b:
+                scale = floor(x)
             status = ("tol" if res <= tol * norm_b else
                       "round-off" if res <= ROUNDOFF * scale else "")
         residuals.append(float(res / norm_b))
         if status:
             return x, residuals, status
         z = M @ r
-        rz, rz_old = r @ z, rz
-        p = z + (rz / rz_old) * p
-    res = np.linalg.norm(b - A @ x)
+        rz, rz_old = dot(r, z), rz
+        beta = (-alpha * dot(z, q) if flexible else rz) / rz_old
+        p = z + beta * p
+    res = norm(b - A @ x)
     residuals[-1] = float(res / norm_b)
     status = ("tol" if res <= tol * norm_b else
               "round-off" if res <= ROUNDOFF * floor(x) else "")
