@@ -14,6 +14,7 @@ import numpy as np
 from meshing import GeometryError, tessellate
 
 from ..errors import DemStaticError, ResourceError, SceneError, own_errors
+from .pages import with_small_pages
 from ..forces import contact_forces
 from ..limits import check_scene
 from ..model import build_model
@@ -102,6 +103,7 @@ def stderr_progress(prefix="dem-static"):
     return report
 
 @own_errors
+@with_small_pages
 def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
               tol=None, target_error=None, on_step=None, target_on="energy") -> SceneResult:
     """Validate, mesh, build, solve and post-process a scene; write its outputs.
