@@ -31,8 +31,8 @@ from __future__ import annotations
 # FITTED BEGIN (python3 -m verification.bench_auto --write-constants)
 COSTS = {
     '2d': {
-        'direct': {'a': 1.15, 'b': 0.523, 'c': 1.49e-06, 'v_consistent': 3.06, 'v_seed': 3.43},
-        'amg': {'a': 0.997, 'c': 3.48e-05, 'o': 0.001, 't': 1.0, 'v_axisymmetric': 2.79, 'v_consistent': 1.59, 'v_seed': 1.97},
+        'direct': {'a': 1.15, 'b': 0.493, 'c': 1.63e-06, 'v_consistent': 3.3, 'v_seed': 3.68},
+        'amg': {'a': 1.04, 'c': 1.54e-05, 'o': 0.0268, 't': 1.0, 'v_axisymmetric': 1.98, 'v_consistent': 1.96, 'v_seed': 2.21},
     },
     '3d': {
         'direct': {'a': 1.43, 'b': 2.16, 'c': 1.12e-06},
