@@ -25,11 +25,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .laws import energy_terms
+from .operators import index_dtype
 from .walls import Walls
-
-
-def _index_dtype(n):
-    return np.int32 if n < np.iinfo(np.int32).max else np.int64
 
 
 def _as_vector(value, n):
@@ -54,7 +51,7 @@ def stacked_operator(terms, n_dofs: int, consume: bool = False):
            for t in terms]
     sizes = [t.rows.shape[0] * op[0].size if isinstance(op, tuple) else op.nnz
              for t, op in zip(terms, ops)]
-    idx = _index_dtype(max(n_dofs, sum(sizes)))
+    idx = index_dtype(max(n_dofs, sum(sizes)))
     data, indices = np.empty(sum(sizes)), np.empty(sum(sizes), idx)
     counts, ws, bs, pos = [], [], [], 0
     for t, op, size in zip(terms, ops, sizes):

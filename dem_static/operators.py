@@ -14,6 +14,12 @@ from meshing.ragged import cross
 from meshing.ragged import rows as take_rows
 
 SKIP_TAU = 1e-12          # |tau| / D below which a face's tangential offset is round-off
+                          # (the seed law's e_i here, the consistent laws' corrections)
+
+
+def index_dtype(n) -> type:
+    """int32 when indices below ``n`` fit in it, else int64 (sparse index arrays)."""
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
 
 
 def coo(rows, cols, vals, shape) -> sp.coo_matrix:
@@ -60,7 +66,7 @@ def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
     xi, xj = take_rows(model.x, i), take_rows(model.x, j)
     tau = cross(n, model.c - 0.5 * (xi + xj))                    # (c - m).t, t = k x n
     tau[np.abs(tau) < SKIP_TAU * model.D] = 0.0
-    idx = np.int32 if 3 * N < np.iinfo(np.int32).max else np.int64
+    idx = index_dtype(3 * N)
     # phi: the link rows (6 slots: j's DOFs, then i's) and the wall rows (3), in one array
     data, cols = np.empty(6 * L + 3 * F), np.empty(6 * L + 3 * F, idx)
     link, link_cols = data[:6 * L].reshape(L, 6), cols[:6 * L].reshape(L, 6)

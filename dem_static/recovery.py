@@ -397,7 +397,7 @@ def seed_stress(problem, solution=None, sigma=None, rings=PARTICLE_RINGS) -> np.
     the solution's own: its displacement error is O(h^2) but rough at the cell scale, so even
     a cell operator made exact for every quadratic displacement field (a defect correction
     of the link-force, face-quadrature and cell-pressure terms) leaves an O(h) error
-    (docs/stresses.md, "Particle stress on random cells"; verification/graded_study.py). The
+    (docs/stresses.md, "The reported particle stress"; verification/particle_stress_study.py). The
     linear least-squares fit over the ~19 cells of a 2-ring averages that rough part: on the
     Lamé LAME_GRADING meshes its largest error converges at fitted orders 1.30-1.47
     (Love-Weber 0.75-0.91), 0.35-0.47 % of p at ~3 400 particles (Love-Weber 0.72-0.91 %).

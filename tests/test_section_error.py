@@ -132,6 +132,19 @@ def test_cli_target_on_sections(capsys, tmp_path):
     assert len(err) == 1 and "no section with an error estimate" in err[0]
 
 
+def _block(n, solver="amg"):
+    h = (2.0 * 2.0 / (3.0 ** 0.5 * n)) ** 0.5
+    return dict(
+        mode="plane_strain", materials=dict(m=dict(E=1e9, nu=0.3)),
+        regions=[dict(name="b", material="m", rectangle=[0.0, 0.0, 2.0, 1.0],
+                      tags=["bottom", "right", "top", "left"],
+                      seeding=dict(type="lattice", kind="hex", h=h))],
+        bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
+             dict(tag="top", type="traction", t=[3e5, -1e6])],
+        sections=[dict(name="mid", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
+        solver=dict(type=solver))
+
+
 def test_companions_start_from_the_fine_solution():
     """The fine solution carried to a companion (extrapolate.transferred) is AMG's initial
     guess: fewer CG iterations, the same residual test, the same estimate (to the solver's
@@ -140,16 +153,7 @@ def test_companions_start_from_the_fine_solution():
     from dem_static.scene.run import companion_estimates, section_results, solve_problem
     from dem_static.solvers import solve
 
-    h = (2.0 * 2.0 / (3.0 ** 0.5 * 8000)) ** 0.5
-    spec = validate_scene(dict(
-        mode="plane_strain", materials=dict(m=dict(E=1e9, nu=0.3)),
-        regions=[dict(name="b", material="m", rectangle=[0.0, 0.0, 2.0, 1.0],
-                      tags=["bottom", "right", "top", "left"],
-                      seeding=dict(type="lattice", kind="hex", h=h))],
-        bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
-             dict(tag="top", type="traction", t=[3e5, -1e6])],
-        sections=[dict(name="mid", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
-        solver=dict(type="amg")), "block", check_outputs=False)
+    spec = validate_scene(_block(8000), "block", check_outputs=False)
     fine, _ = build_problem(spec)
     sol = solve_problem(fine, spec)
     coarse, _ = build_problem(coarsened(spec))
@@ -169,19 +173,6 @@ def test_companions_start_from_the_fine_solution():
     for q in ("N", "M"):
         a, b = both[0]["mid"]["estimate"][q], both[1]["mid"]["estimate"][q]
         assert a > 0 and abs(a - b) < 1e-6 * a
-
-
-def _block(n, solver="amg"):
-    h = (2.0 * 2.0 / (3.0 ** 0.5 * n)) ** 0.5
-    return dict(
-        mode="plane_strain", materials=dict(m=dict(E=1e9, nu=0.3)),
-        regions=[dict(name="b", material="m", rectangle=[0.0, 0.0, 2.0, 1.0],
-                      tags=["bottom", "right", "top", "left"],
-                      seeding=dict(type="lattice", kind="hex", h=h))],
-        bcs=[dict(tag="bottom", type="prescribe", u=[0.0, 0.0]),
-             dict(tag="top", type="traction", t=[3e5, -1e6])],
-        sections=[dict(name="mid", polyline=[[1.0, -0.1], [1.0, 1.1]], point=[1.0, 0.5])],
-        solver=dict(type=solver))
 
 
 def test_concurrent_companions_give_the_same_estimates(monkeypatch, tmp_path):

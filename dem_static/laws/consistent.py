@@ -56,7 +56,7 @@ import scipy.sparse as sp
 
 from .. import operators as op
 
-SKIP_TAU = 1e-12          # |tau| / D below which the (C3) correction is skipped
+SKIP_TAU = op.SKIP_TAU    # |tau| / D below which the (C3) correction is skipped
 MIN_APEX = 1e-3           # |b| / D below which a third particle counts as collinear
 
 
@@ -199,7 +199,7 @@ def strain_operator(model, wall_faces):
     face: S n.rig_A(c_f) - J_f theta_A). The product sums each row's repeated particles
     without a sort. Zero weights (the (C3) slots of skipped links, n_k = 0) are left out."""
     N, L, geo = model.n_particles, model.n_links, model.cons
-    idx = np.int32 if 3 * N < np.iinfo(np.int32).max else np.int64
+    idx = op.index_dtype(3 * N)
     free = np.ones(model.n_faces, bool)
     free[wall_faces] = False
     fc = np.flatnonzero(free)

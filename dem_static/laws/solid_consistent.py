@@ -45,7 +45,7 @@ import scipy.sparse as sp
 from .. import operators as op
 from .solid_operators import NDOF
 
-SKIP_TAU = 1e-12          # |tau| / D below which (S2) is skipped
+SKIP_TAU = op.SKIP_TAU    # |tau| / D below which (S2) is skipped
 RANK_TOL = 1e-6           # eigenvalue of M / trace(M) below which a direction is not spanned
 SPAN_TOL = 1e-8           # |tau - projection on the ring's span| / |tau| of an exact stencil
 

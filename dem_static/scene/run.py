@@ -14,7 +14,6 @@ import numpy as np
 from meshing import GeometryError, tessellate
 
 from ..errors import DemStaticError, ResourceError, SceneError, own_errors
-from .pages import with_small_pages
 from ..forces import contact_forces
 from ..limits import check_scene
 from ..model import build_model
@@ -23,6 +22,7 @@ from ..post import link_forces, particle_stress, section_resultants
 from ..problem import Problem
 from ..solvers import solve
 from . import extrapolate
+from .pages import with_small_pages
 from .parse import validate_scene
 from .results import SceneResult, recovered_arrays, write_outputs
 from .spec import SceneSpec, load_scene
