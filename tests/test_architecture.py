@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # bottom to top; a module may import only modules of its own layer or below
 LAYERS = [
+    ("set-up (standard library only)", ["dem_static.setup_venv"]),
     ("meshing", ["meshing.ragged", "meshing._timer", "meshing.sizefield", "meshing.geometry"]),
     ("meshing: Voronoi", ["meshing._tiles", "meshing.voronoi", "meshing.tessellation"]),
     ("meshing: seeds and tessellate", ["meshing.seeding", "meshing.conform", "meshing"]),
