@@ -6,7 +6,7 @@ geometry, seeds and tessellation (:mod:`meshing`) -> model (:func:`build_model`,
 (:mod:`dem_static.assembly`) -> solver backend (:mod:`dem_static.solvers`) -> :class:`Solution`
 -> post-processing (:mod:`dem_static.post`), export (:mod:`dem_static.export`), scenes
 (:mod:`dem_static.scene`), the command line (:mod:`dem_static.cli`). Standard problems:
-:mod:`dem_static.gallery`. The laws: ../shared/FORMULATION.md (one elastic energy; K is its
+:mod:`dem_static.gallery`. The laws: docs/formulation.md (one elastic energy; K is its
 Hessian).
 """
 

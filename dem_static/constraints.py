@@ -1,7 +1,7 @@
 """Detection of the rigid-body modes that the boundary conditions leave free, and of
 near-mechanisms, for 2D and 3D models.
 
-The links give exactly zero energy to a rigid motion (FORMULATION.md, patch tests), so a
+The links give exactly zero energy to a rigid motion (docs/formulation.md, patch tests), so a
 component is free in a rigid mode iff the walls and point constraints give it none. The
 energy of each component's rigid modes is the small block Rᵀ (K_walls + P) R (P a penalty
 on the fixed DOFs), vectorised over the connected components. The 3D modes (three

@@ -3,7 +3,7 @@
 An independent kinematic path from :mod:`dem_static.operators` / :mod:`dem_static.assembly`:
 it computes Delta_f, e_i and eps^v_i itself by gathers and bincounts, and takes the
 stiffnesses and the free-volume and hoop laws from :mod:`dem_static.laws` (paper eqs. 3,
-13-15, 20; FORMULATION.md), so that ``K u == internal_forces(u)`` checks the assembly.
+13-15, 20; docs/formulation.md), so that ``K u == internal_forces(u)`` checks the assembly.
 """
 
 from __future__ import annotations

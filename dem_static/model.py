@@ -1,6 +1,6 @@
 """The DEM model: per-link, per-particle and per-free-face arrays derived from a tessellation.
 
-Every quantity follows FORMULATION.md, "Particles, links, modes"; the stiffnesses come from
+Every quantity follows docs/formulation.md, "Particles, links, modes"; the stiffnesses come from
 the laws of :mod:`dem_static.laws`. The model keeps the cell polygons (for export, loads and
 post-processing), so nothing downstream needs the tessellation. Units: SI (m, Pa, N);
 in axisymmetric mode surfaces and volumes are per radian.
@@ -86,7 +86,7 @@ class Model:
     hoop: str = "seed"
     hoop_d: np.ndarray | None = None
     hoop_m: np.ndarray | None = None    # (3, N): m0, m1, m2
-    # volumetric law: "seed" (FORMULATION.md 3) or "consistent" (dem_static.laws.consistent)
+    # volumetric law: "seed" (docs/formulation.md 3) or "consistent" (dem_static.laws.consistent)
     volumetric: str = "seed"
     cons: object = None                 # laws.consistent.ConsistentGeometry (consistent only)
 
@@ -137,7 +137,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
     thickness : float
         Out-of-plane thickness t in plane modes (m); ignored in axisymmetric mode (w = r).
     beta : float
-        Flexion coefficient of FORMULATION.md, "Flexion" (Mka3D: 1).
+        Flexion coefficient of docs/formulation.md, "Flexion" (Mka3D: 1).
     hoop : {"seed", "cell"}, optional
         Axisymmetric hoop law (default: "cell" with the consistent volumetric law, which needs
         it, "seed" with the seed's). "seed": the paper's eq. 20, hoop strain u_r,i / r_i
@@ -146,7 +146,7 @@ def build_model(tess, materials, mode="plane_strain", thickness=1.0, beta=1.0,
         it adds the cell's own inertia that the seed value misses (an extension, measured on
         Girkmann in verification/results/girkmann_report.md).
     volumetric : {"seed", "consistent"}
-        Volumetric law. "seed": FORMULATION.md 3 (eq. 13, free-volume correction).
+        Volumetric law. "seed": docs/formulation.md 3 (eq. 13, free-volume correction).
         "consistent": Green-Gauss strain with linearly exact shared face values and the
         traction condition on free faces (:mod:`dem_static.laws.consistent`): the affine patch
         test is exact on any Voronoi cells. In axisymmetric mode it implies hoop="cell" and

@@ -1,7 +1,7 @@
 """Sparse kinematic operators of the DEM (COO or CSR, vectorised over links, faces, particles).
 
 Each operator maps the 3N DOF vector u (DOF 3i+k: u_x, u_y, theta of particle i) to a
-kinematic quantity of FORMULATION.md. Only geometry goes in here; the laws (weights) are in
+kinematic quantity of docs/formulation.md. Only geometry goes in here; the laws (weights) are in
 :mod:`dem_static.laws`.
 """
 
@@ -46,7 +46,7 @@ def uniform_rows(vals, cols, n_cols) -> sp.csr_matrix:
 
 
 def raw_volumetric_strain(model, wall_faces, hoop=False) -> sp.csr_matrix:
-    """B_e (N x 3N CSR): the linear part of e_i (FORMULATION.md 3, eq. 13 without g_i).
+    """B_e (N x 3N CSR): the linear part of e_i (docs/formulation.md 3, eq. 13 without g_i).
 
     e_i = (1/V_i) [sum_links 1/2 S_f n_f.Delta_f  -  sum_walls S_f n_f.u_c]; the constant
     wall part S_f n_f.g is added by the assembly. ``n_f.Delta_f`` is the same seen from i or j:
@@ -101,7 +101,7 @@ def normal_row(arm, normal) -> np.ndarray:
 
 
 def hoop_strain(model) -> sp.coo_matrix:
-    """B_hoop (N x 3N): epsilon^theta_i = (u_{r,i} - d_i theta_i) / r_i (FORMULATION.md 4;
+    """B_hoop (N x 3N): epsilon^theta_i = (u_{r,i} - d_i theta_i) / r_i (docs/formulation.md 4;
     d_i = 0 with the paper's seed law, the centroid offset with the "cell" law)."""
     N = model.n_particles
     p = np.arange(N)

@@ -1,6 +1,6 @@
 """Post-processing: link forces, Love-Weber particle stresses, section resultants.
 
-FORMULATION.md, "Post-processing". Forces in N, moments in N m, stresses in Pa (per radian
+docs/formulation.md, "Post-processing". Forces in N, moments in N m, stresses in Pa (per radian
 in axisymmetric mode for forces and moments).
 """
 

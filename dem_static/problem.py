@@ -1,6 +1,6 @@
 """Boundary conditions and loads on a DEM model, 2D or 3D, and their assembly into K u = f.
 
-FORMULATION.md, "Boundary conditions" (docs/formulation-3d.md, "Conditions", in 3D). Forces
+docs/formulation.md, "Boundary conditions" (docs/formulation-3d.md, "Conditions", in 3D). Forces
 in N (per radian in axisymmetric mode), displacements in m, tractions and pressures in Pa,
 body forces in N/m^3. One :class:`Problem` for both: the model's dimension (``model.dim``,
 2 or 3) sets the DOFs per particle (3: u_x, u_y, theta; 6: u_x, u_y, u_z, t_x, t_y, t_z),
@@ -101,7 +101,7 @@ class Problem:
     # ------------------------------------------------------------ boundary conditions
     def prescribe(self, tag, u):
         """Prescribed displacement ``u`` (a vector or callable x(F,d) -> (F,d)) on the faces
-        tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls)."""
+        tagged ``tag``: wall half-links of stiffness K_s S/h (docs/formulation.md, walls)."""
         faces = self.faces(tag)
         self._no_load(tag, faces, "a prescribed wall")
         self._wall_kind[faces] = 1

@@ -78,7 +78,7 @@ def check_patch_affine():
 
 def check_axisymmetric_patch():
     """The Lamé slice with rollers z = 0 and z = eps H, free inner and outer faces:
-    u_r = -nu eps r exactly (FORMULATION.md patch tests)."""
+    u_r = -nu eps r exactly (docs/formulation.md patch tests)."""
     d = scene("lame")
     eps, H = 1e-3, 0.5
     d["bcs"] = [dict(tag="bottom", type="roller"),
@@ -121,6 +121,23 @@ def check_lame():
     return rows
 
 
+def face_mean_displacement(problem, solution, tag):
+    """Area-weighted mean over the free faces ``tag`` of each owner's rigid motion at the face
+    centroid, u + theta x (c_f - x): the displacement of the face itself, not of the seeds
+    half a cell inside it."""
+    m = problem.model
+    f = problem.faces(tag)
+    A = m.face_cell[f]
+    arm = m.face_c[f] - m.x[A]
+    u, th = solution.u[A], solution.theta[A]
+    if m.dim == 3:
+        u = u + np.cross(th, arm)
+    else:
+        u = u + th[:, None] * np.stack([-arm[:, 1], arm[:, 0]], axis=1)
+    w = m.face_S[f]
+    return (w[:, None] * u).sum(0) / w.sum()
+
+
 def check_cantilever():
     """Tip deflection against Timoshenko's beam; midspan Q and M against statics."""
     d = scene("cantilever")
@@ -133,10 +150,10 @@ def check_cantilever():
     P = tau * H * t
     I, A, G = t * H**3 / 12, H * t, E / (2 * (1 + nu))
     delta = P * L**3 / (3 * E * I) + P * L / (5 / 6 * G * A)
-    tip = np.isclose(r.seeds[:, 0], r.seeds[:, 0].max())
-    value = -r.u[tip, 1].mean()
+    value = -face_mean_displacement(r.problem, r.solution, "tip")[1]
     sec = r.summary["sections"]["midspan"]
-    return [_row("cantilever", "tip deflection / Timoshenko", value / delta, 1.0, 1.0, 0.02),
+    return [_row("cantilever", "tip deflection / Timoshenko", value / delta, 1.0, 1.0, 0.008,
+                 particles=r.problem.model.n_particles),
             _row("cantilever", "midspan Q / (-P)", sec["Q"] / -P, 1.0, 1.0, 1e-8),
             _row("cantilever", "midspan M / (-P L/2)", sec["M"] / (-P * L / 2), 1.0, 1.0, 1e-8)]
 
@@ -214,9 +231,15 @@ def check_solid_lame():
     return rows
 
 
+# tip deflection / Timoshenko of the fully clamped b x b x 8b beam, nu = 0.3, by scikit-fem
+# P2 tetrahedra: 0.9909 (6 hexes across), 0.9912 (8 across), converging to about 0.992
+CLAMPED_TIP = 0.992
+
+
 def check_solid_cantilever():
-    """Cantilever of square section, 6 cells across, L/b = 8, nu = 0.3: tip deflection /
-    Timoshenko (beta = 1 stiffens bending by ~(h/b)^2: 0.974 measured)."""
+    """Cantilever of square section, 6 cells across, L/b = 8, nu = 0.3, zmin fully clamped:
+    the area-mean deflection of the tip face against the converged P2 finite-element model
+    of the same clamped beam (CLAMPED_TIP of Timoshenko's deflection)."""
     from meshing.solid import Cubic, box
 
     from .problem import Problem
@@ -232,8 +255,11 @@ def check_solid_cantilever():
     I, Gm = bb**4 / 12, E / (2 * (1 + nu))
     kappa = 10 * (1 + nu) / (12 + 11 * nu)
     exact = P * L**3 / (3 * E * I) + P * L / (kappa * Gm * bb * bb)
-    ratio = s.u[m.face_cell[p.faces("zmax")], 1].mean() / exact
-    return [_row("3d cantilever 6 across", "tip deflection / Timoshenko", ratio, 1.0, 1.0, 0.04,
+    ratio = face_mean_displacement(p, s, "zmax")[1] / exact
+    # the fully clamped root holds the Poisson contraction that beam theory lets free: a P2
+    # finite-element model of the same beam converges to CLAMPED_TIP x Timoshenko
+    return [_row("3d cantilever 6 across", "tip deflection / P2 FEM of the clamped beam",
+                 ratio / CLAMPED_TIP, 1.0, 1.0, 0.01,
                  particles=m.n_particles, iterations=s.info["iterations"])]
 
 

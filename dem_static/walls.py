@@ -9,7 +9,7 @@ import numpy as np
 
 @dataclass(eq=False)
 class Walls:
-    """Wall half-links (FORMULATION.md, "Boundary conditions").
+    """Wall half-links (docs/formulation.md, "Boundary conditions").
 
     ``full`` faces have a prescribed displacement ``g`` (W, 2) at their centroid; ``roller``
     faces a prescribed normal displacement ``value`` (R,) along the outward normal.

@@ -295,11 +295,11 @@ def test_girkmann_sector_bad_options_are_one_line_errors(extra, message, capsys)
 
 
 def test_readme_3d_python_example(tmp_path, monkeypatch):
-    """The code block of README.md's "3D" section, run as it stands."""
+    """The Python block of README.md's 3D example, run as it stands."""
     from test_scene import readme_block
     monkeypatch.chdir(tmp_path)
     ns = {}
-    exec(compile(readme_block("\n## 3D\n"), "README.md", "exec"), ns)
+    exec(compile(readme_block("## A 3D example"), "README.md", "exec"), ns)
     for name in ("beam.vtu", "beam.links.vtu", "beam.faces.vtu"):
         assert (tmp_path / name).exists()
     sigma, s_mid = ns["sigma"], ns["s_mid"]

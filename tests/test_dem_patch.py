@@ -1,4 +1,4 @@
-"""Patch tests of FORMULATION.md ("What the patch tests must show") on meshing's scenes."""
+"""Patch tests of docs/formulation.md ("What the patch tests must show") on meshing's scenes."""
 
 from functools import lru_cache
 

@@ -12,7 +12,7 @@ def tension_bar(mode="plane_stress", nu=0.3, eps=1e-4, kind="square"):
     """Rollers left and right (u_x = eps x), free top and bottom; returns the exact sigma_xx.
 
     Displacement-driven: a traction-loaded face would count as free in g_i (sigma_nn = 0,
-    FORMULATION.md 3), which is not exact next to the loaded face.
+    docs/formulation.md 3), which is not exact next to the loaded face.
     """
     E = 1.0e7
     m = build_model(block(kind, 0.1), Material(E, nu), mode, thickness=0.5)

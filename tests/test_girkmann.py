@@ -45,7 +45,7 @@ def test_coarse_graded_mesh_matches_the_reference_within_its_discretisation_erro
 def test_loads_balance_and_the_constraint_carries_nothing(coarse):
     r = coarse
     assert abs(r["reaction"]) < 1e-8 * r["weight_per_radian"]
-    assert r["weight_per_radian"] == pytest.approx(249_889, rel=2e-3)    # GIRKMANN.md
+    assert r["weight_per_radian"] == pytest.approx(249_889, rel=2e-3)    # docs/girkmann.md
     assert r["residual"] < 1e-8         # direct solve of a stiff thin shell: ~3e-10 here
 
 

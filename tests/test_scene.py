@@ -196,23 +196,25 @@ def test_axisymmetric_section_reports_per_unit_length():
     assert r.stress.shape[1] == 4 and r.stress_components[-1] == "stt"
 
 
-def readme_block(heading):
-    """The first ```python block after ``heading`` in README.md."""
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+def readme_block(heading, page="README.md", lang="python"):
+    """The first ```LANG block after ``heading`` in ``page`` (README.md)."""
+    text = (Path(__file__).resolve().parent.parent / page).read_text()
     after = text[text.index(heading):]
-    start = after.index("```python\n") + len("```python\n")
+    start = after.index(f"```{lang}\n") + len(f"```{lang}\n")
     return after[start:after.index("```", start)]
 
 
 def test_readme_python_example(tmp_path, monkeypatch):
-    """The first code block of README.md, "Python API", run as it stands."""
+    """The Python block of README.md's 2D example, run as it stands: the cantilever's bending
+    stress at mid-span is M y / I (P = 1e5 N at L = 10 m: M = 5e5 N m, I = 1/12 m^4)."""
     monkeypatch.chdir(tmp_path)
     ns = {}
-    exec(compile(readme_block("## Python API"), "README.md", "exec"), ns)
-    assert os.path.exists("plate.vtu") and os.path.exists("plate.links.vtu")
+    exec(compile(readme_block("## A 2D example"), "README.md", "exec"), ns)
+    assert os.path.exists("beam.vtu") and os.path.exists("beam.links.vtu")
     tess, sigma = ns["tess"], ns["sigma"]
-    far = tess.seeds[:, 0] > 1.0
-    assert np.median(sigma[far, 0]) == pytest.approx(1e6, rel=0.05)
+    mid = np.abs(tess.seeds[:, 0] - 5.0) < 0.3
+    slope = np.polyfit(tess.seeds[mid, 1] - 0.5, sigma[mid, 0], 1)[0]
+    assert slope == pytest.approx(5e5 * 12, rel=0.02)
     assert dem_static.run_scene is run_scene
 
 
@@ -267,7 +269,8 @@ def test_readme_documents_every_scene_key():
     from dem_static.scene import parse_conditions as S
     from dem_static.scene import parse_geometry as PG
     root = Path(__file__).resolve().parent.parent
-    readme = (root / "README.md").read_text() + (root / "docs" / "scene-format.md").read_text()
+    readme = "".join((root / p).read_text() for p in
+                     ("README.md", "docs/scene-reference.md", "docs/scene-format.md"))
     keys = set(P.TOP_KEYS) | {k for v in PG.SEEDING_KEYS.values() for k in v} \
         | {k for v in S.BC_KEYS.values() for k in v} | set(S.SELECTORS) | {
         "E", "nu", "density", "h_far", "refinements", "rate", "name", "material",
@@ -280,15 +283,14 @@ def test_readme_documents_every_scene_key():
     assert missing == []
 
 
-def test_readme_run_scene_example(monkeypatch):
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    block = readme_block("The same through a")
+def test_api_page_run_scene_example(monkeypatch):
+    """The run_scene block of docs/api.md, run as it stands."""
+    block = readme_block("The same through a", page="docs/api.md")
     assert "run_scene(" in block
     monkeypatch.chdir(Path(__file__).resolve().parent.parent)
     ns = {}
-    exec(compile(block, "README.md", "exec"), ns)
+    exec(compile(block, "docs/api.md", "exec"), ns)
     assert ns["r"].summary["sections"]["midspan"]["M"] == pytest.approx(-5e5, rel=1e-8)
-    assert "## Scene files" in text
 
 
 def test_axisymmetric_scene_must_stay_at_r_positive():
@@ -301,10 +303,21 @@ def test_axisymmetric_scene_must_stay_at_r_positive():
 
 def test_readme_scene_example_runs(tmp_path, monkeypatch):
     import tomllib
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    after = text[text.index("A complete scene:"):]
-    start = after.index("```toml\n") + len("```toml\n")
     monkeypatch.chdir(tmp_path)
-    r = run_scene(tomllib.loads(after[start:after.index("```", start)]))
+    r = run_scene(tomllib.loads(readme_block("## A 2D example", lang="toml")))
     assert r.summary["sections"]["midspan"]["Q"] == pytest.approx(-1e5, rel=1e-8)
-    assert (tmp_path / "cantilever.vtu").exists()
+    assert (tmp_path / "cantilever.vtu").exists() and (tmp_path / "cantilever.npz").exists()
+
+
+def test_readme_3d_scene_is_the_gallery_scene():
+    """README's 3D scene block is beam3d.toml less its title, description and outputs."""
+    import tomllib
+
+    from dem_static.gallery import scene
+    shown = tomllib.loads(readme_block("## A 3D example", lang="toml"))
+    full = scene("beam3d")
+    for key in ("title", "description", "outputs"):
+        full.pop(key, None)
+    assert shown == full
+
+

@@ -2,11 +2,11 @@
 
 - :mod:`.lattices`: closed-form and meshed blocks, the block problem, patch-test helpers;
 - :mod:`.girkmann`: the Girkmann benchmark (shell on a stiffening ring), its scene and Q, M;
-- the example scenes ``patch``, ``patch_affine``, ``lame``, ``cantilever`` (TOML files
+- the example scenes ``patch``, ``patch_affine``, ``lame``, ``cantilever``, ``beam3d`` (TOML files
   shipped with the package): :func:`scene` reads one as a dict, :func:`scene_path` locates it.
 
 >>> sorted(SCENES)
-['cantilever', 'lame', 'patch', 'patch_affine']
+['beam3d', 'cantilever', 'lame', 'patch', 'patch_affine']
 >>> scene("lame")["mode"]
 'axisymmetric'
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-SCENES = ("cantilever", "lame", "patch", "patch_affine")
+SCENES = ("beam3d", "cantilever", "lame", "patch", "patch_affine")
 
 
 def scene_path(name: str) -> Path:

@@ -1,4 +1,4 @@
-"""The Girkmann benchmark (../shared/GIRKMANN.md): a spherical shell on a stiffening ring.
+"""The Girkmann benchmark (docs/girkmann.md): a spherical shell on a stiffening ring.
 
 One definition, used by ``dem-static girkmann``, the tests and the studies: :func:`scene`
 builds the scene dict (geometry, seedings, loads, the junction sections) that

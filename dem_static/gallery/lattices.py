@@ -98,7 +98,7 @@ def affine_field(model, G):
 def irregular_particles(model, tol=1e-10) -> np.ndarray:
     """Particles with a free face or with a face whose centroid is off the line of centres
     (by more than tol * D): where the volumetric sum of eq. 13 is not exact for an affine
-    field (FORMULATION.md, patch tests)."""
+    field (docs/formulation.md, patch tests)."""
     t = np.stack([-model.n[:, 1], model.n[:, 0]], axis=1)
     mid = 0.5 * (model.x[model.link_i] + model.x[model.link_j])
     off = np.abs(np.sum((model.c - mid) * t, axis=1)) > tol * model.D

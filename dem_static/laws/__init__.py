@@ -1,9 +1,9 @@
-"""The laws of the DEM, each one term of the elastic energy W (FORMULATION.md).
+"""The laws of the DEM, each one term of the elastic energy W (docs/formulation.md).
 
 Every law is written once, here, in the paper's notation, and used by the assembled
 stiffness (:mod:`dem_static.assembly`, through :func:`energy_terms`), the matrix-free forces
 (:mod:`dem_static.forces`) and the dynamic relaxation alike. Equation numbers are the seed
-paper's (``../shared/seed``); "F. n" is section n of FORMULATION.md.
+paper's (docs/formulation.md, "Sources"); "F. n" is section n of docs/formulation.md.
 
 Each term of W is a weighted sum of squares of linear kinematic quantities q = B u - b:
 W_term = 1/2 sum_k w_k q_k^2, so its Hessian is B^T diag(w) B and its gradient B^T (w q).

@@ -2,14 +2,14 @@
 
 All the law's code is here, as small pure functions (numpy arrays in, arrays or scipy COO
 operators out); the hooks in model / assembly / internal_forces / post / problem only call
-them. Notation of FORMULATION.md; the equations are numbered (C1)...(C9) below.
+them. Notation of docs/formulation.md; the equations are numbered (C1)...(C9) below.
 
 (C1) Green-Gauss raw strain of cell A (w = t in plane modes, w = r in axisymmetric mode):
 
     V_A e_A = sum_{links f of A} int_f w n^A.u_f ds + sum_{walls} S_f n.g_f
               + sum_{free faces} int_f w n.rig_A ds,     V_A = int_A w dA,
 
-    rig_A(x) = u_A + theta_A k x (x - x_A). In plane modes it is the seed's e_A (FORMULATION.md
+    rig_A(x) = u_A + theta_A k x (x - x_A). In plane modes it is the seed's e_A (docs/formulation.md
     3) rewritten with the identity "the normal flux of a rigid motion over a closed cell is
     zero", except for the link face value. In axisymmetric mode it is the full trace
     e_rr + e_zz + e_tt (the hoop strain included).
