@@ -46,7 +46,7 @@ def girkmann(repeat, *args):
             "time": statistics.median(r[0]["times"]["total"] for r in runs),
             "time_solve_path": statistics.median(
                 r[0]["times"]["total"] - r[0]["times"].get("companion", 0.0) for r in runs),
-            "warnings": err.count("Warning")}
+            "warnings": err.lower().count("warning")}
 
 
 def scene(repeat, name):
@@ -99,11 +99,11 @@ def main(argv=None):
     d, t, err = scene(args.repeat, "cantilever")
     sec = d["sections"]["midspan"]
     out["cantilever"] = {"particles": d["particles"], "time": t, "Q": sec["Q"], "M": sec["M"],
-                         "warnings": err.count("Warning")}
+                         "warnings": err.lower().count("warning")}
     d, t, err = scene(args.repeat, "beam3d")
     out["beam3d"] = {"particles": d["particles"], "time": t, "solver": d["solver"]["name"]
                      if isinstance(d.get("solver"), dict) else d.get("solver"),
-                     "warnings": err.count("Warning")}
+                     "warnings": err.lower().count("warning")}
     text = json.dumps(out, indent=1, sort_keys=True)
     print(text)
     if args.write:
