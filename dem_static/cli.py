@@ -290,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --sector: skip the axisymmetric run on the same section")
     g.set_defaults(func=_girkmann)
 
-    r = sub.add_parser("run", help="run a scene file (TOML; format in README.md)")
+    r = sub.add_parser("run", help="run a scene file (TOML; keys in README.md, docs/scene-reference.md)")
     r.add_argument("scene", metavar="SCENE.toml")
     r.add_argument("--solver", choices=SOLVERS, default=None,
                    help="override the scene's [solver] type")

@@ -106,7 +106,7 @@ def traction_strain_shift(face_cell, face_volume, contact, sigma_n, mu, V):
     With an applied normal traction sigma_n the same balance, eps_nn = (sigma_n - lambda
     eps^v) / (2 mu) on the face, gives the shift s_i = (d / (2 mu_i V_i)) sum_{loaded free f}
     V^F_f sigma_n,f: zero without tractions (the paper's law), and it makes uniform stress
-    states under tractions exact on lattices (an extension, README "The model").
+    states under tractions exact on lattices (an extension, docs/model.md).
     """
     N = len(V)
     if sigma_n is None:

@@ -3,7 +3,7 @@
 A scene gives the mode, the materials, the regions (boundaries of segments and arcs with edge
 tags, a seeding each), a size field, the boundary conditions and loads per tag, body forces
 per region, point constraints and forces, the sections to report and the output files. The
-format, key by key, is in README.md ("Scene files"); the examples are in
+format, key by key, is in docs/scene-reference.md; the examples are in
 :mod:`dem_static.gallery`. The stages, one module each:
 
 - :mod:`.validate` (small value validators), :mod:`.parse_geometry` and

@@ -1,5 +1,5 @@
 """Parsers of the scene's boundary conditions, loads, constraints, sections, solver and
-outputs (README "Scene files"); output paths are checked for writability here."""
+outputs (docs/scene-reference.md); output paths are checked for writability here."""
 
 from __future__ import annotations
 

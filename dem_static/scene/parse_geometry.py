@@ -1,4 +1,4 @@
-"""Parsers of the scene's materials, size fields, seedings and regions (README "Scene files")."""
+"""Parsers of the scene's materials, size fields, seedings and regions (docs/scene-reference.md)."""
 
 from __future__ import annotations
 
