@@ -41,3 +41,15 @@ def test_a_stale_number_is_found(tmp_path, monkeypatch):
 def test_an_unmarked_measurement_is_found():
     text = "took 1.5 s and 3 %\n```\nin code 2.0 s\n```\n<!--num f k .2f-->0.06<!--/num--> s"
     assert [t for _, t in pages.unmarked(text)] == ["1.5 s", "3 %"]
+
+
+def test_a_section_and_a_text_file_are_included(tmp_path, monkeypatch):
+    (tmp_path / "s.md").write_text("# T\n\n## one\n1\n## two\n2\n")
+    (tmp_path / "t.txt").write_text("a b\n")
+    monkeypatch.setattr(pages, "RESULTS", tmp_path)
+    assert pages.fill("<!--include s.md#2-->\n<!--/include-->") == \
+        "<!--include s.md#2-->\n## two\n2\n<!--/include-->"
+    assert pages.fill("<!--include t.txt-->\n<!--/include-->") == \
+        "<!--include t.txt-->\n```text\na b\n```\n<!--/include-->"
+    with pytest.raises(pages.PageError, match="no section 5"):
+        pages.fill("<!--include s.md#5-->\n<!--/include-->")

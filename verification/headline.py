@@ -46,7 +46,21 @@ def girkmann(repeat, *args):
             "time": statistics.median(r[0]["times"]["total"] for r in runs),
             "time_solve_path": statistics.median(
                 r[0]["times"]["total"] - r[0]["times"].get("companion", 0.0) for r in runs),
+            "reaction_rel": abs(d["reaction"]) / d["weight_per_radian"],
+            "solver": d["solver"], "iterations": d["iterations"],
+            "time_solve": statistics.median(r[0]["times"]["solve"] for r in runs),
             "warnings": err.lower().count("warning")}
+
+
+def sector(repeat):
+    """``girkmann --sector 2``: the section revolved 2 degrees, one cell thick."""
+    runs = [cli_json("girkmann", "--sector", "2") for _ in range(repeat)]
+    d = runs[0][0]
+    return {key: d.get(key) for key in ("particles", "dofs", "Q", "M", "solver", "iterations")} | {
+        "Q_error_pct": 100 * d["Q_error"], "M_error_pct": 100 * d["M_error"],
+        "Q_vs_axisymmetric_pct": 100 * d["Q_vs_axisymmetric"],
+        "M_vs_axisymmetric_pct": 100 * d["M_vs_axisymmetric"],
+        "time": statistics.median(r[0]["times"]["total"] for r in runs)}
 
 
 def scene(repeat, name):
@@ -91,7 +105,10 @@ def main(argv=None):
                         help="store verification/results/headline.json")
     args = parser.parse_args(argv)
     out = {"girkmann": girkmann(args.repeat),
-           "girkmann_target_035": girkmann(args.repeat, "--target", "0.35")}
+           "girkmann_target_035": girkmann(args.repeat, "--target", "0.35"),
+           "girkmann_direct": girkmann(args.repeat, "--solver", "direct"),
+           "girkmann_amg": girkmann(args.repeat, "--solver", "amg"),
+           "girkmann_sector_2": sector(1)}
     t0 = time.perf_counter()
     rows, _, _ = cli_json("verify")
     out["verify"] = {"rows": len(rows), "passed": sum(r["passed"] for r in rows),

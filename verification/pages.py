@@ -11,7 +11,8 @@ its results file and a rerun of the study changes both:
   (``.3g``, ``+.3f``, ``,d``: thousands separated by a space, as the pages write them) or a
   template with one ``{}`` field (``{:.2f} %``; ``{:.2%}`` for a fraction as a percentage).
 - ``<!--include FILE-->`` ... ``<!--/include-->``: the lines between are FILE's text (a table a
-  study writes as markdown).
+  study writes as markdown; a file that is not ``.md`` is shown as a ```` ```text ```` block);
+  ``FILE#N`` takes only the file's N-th ``## `` section (1 for the first).
 
 ``tests/test_docs_numbers.py`` fails when a marker's text is not what its file gives, when a marker
 names a missing file or key, and when a page listed in :data:`CHECKED` quotes a measurement (a
@@ -30,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "verification" / "results"
 
 NUM = re.compile(r"<!--num (\S+) (\S+) (.*?)-->(.*?)<!--/num-->", re.S)
-INCLUDE = re.compile(r"(<!--include (\S+)-->\n)(.*?)(<!--/include-->)", re.S)
+INCLUDE = re.compile(r"(<!--include (\S+?)(?:#(\d+))?-->\n)(.*?)(<!--/include-->)", re.S)
 # a figure with a unit of measurement: what goes stale when the code changes
 MEASUREMENT = re.compile(r"(?<![\w.])[-+−]?\d[\d ]*(?:\.\d+)?(?:e[-+]?\d+)?\s?"
                          r"(?:%|s\b|ms\b|GB\b|MB\b|kB\b|×)")
@@ -79,12 +80,20 @@ def fill(text):
         return f"<!--num {file} {key} {fmt}-->{render(lookup(file, key), fmt.strip())}<!--/num-->"
 
     def include(m):
-        head, file, _, tail = m.groups()
+        head, file, section, _, tail = m.groups()
         path = RESULTS / file
         if not path.exists():
             raise PageError(f"no results file verification/results/{file}")
         body = path.read_text()
-        return head + body + ("" if body.endswith("\n") else "\n") + tail
+        if section:
+            parts = re.split(r"(?m)^(?=## )", body)
+            if int(section) >= len(parts):
+                raise PageError(f"{file} has no section {section}")
+            body = parts[int(section)]
+        body += "" if body.endswith("\n") else "\n"
+        if path.suffix != ".md":                      # plain text: shown as a code block
+            body = "```text\n" + body + "```\n"
+        return head + body + tail
 
     return INCLUDE.sub(include, NUM.sub(num, text))
 
