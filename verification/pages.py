@@ -34,9 +34,11 @@ NUM = re.compile(r"<!--num (\S+) (\S+) (.*?)-->(.*?)<!--/num-->", re.S)
 INCLUDE = re.compile(r"(<!--include (\S+?)(?:#(\d+))?-->\n)(.*?)(<!--/include-->)", re.S)
 # a figure with a unit of measurement: what goes stale when the code changes
 MEASUREMENT = re.compile(r"(?<![\w.])[-+−]?\d[\d ]*(?:\.\d+)?(?:e[-+]?\d+)?\s?"
-                         r"(?:%|s\b|ms\b|GB\b|MB\b|kB\b|×)")
-# pages whose every measurement must come through a marker
-CHECKED = ["README.md"]
+                         r"(?:%|s\b|ms\b|GB\b|MB\b|kB\b|×(?!\s?\d))")
+# pages whose every measurement must come through a marker (docs/bad-inputs.md is written and
+# checked by tests/test_bad_inputs.py itself)
+CHECKED = ["README.md", "docs/api.md", "docs/cli.md", "docs/architecture.md", "docs/girkmann.md",
+           "docs/formulation.md"]
 
 
 class PageError(ValueError):
