@@ -119,4 +119,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    from verification.common import parser
+    parser(__doc__).parse_args()
     main()

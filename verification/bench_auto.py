@@ -42,9 +42,11 @@ import argparse
 import json
 import math
 import re
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -448,7 +450,11 @@ def main(argv=None):
                     help="expected peak (GB, from the family's smaller case) above which a "
                          "case runs under the big-run lock")
     ap.add_argument("--timeout", type=float, default=3600.0)
-    ap.add_argument("--out", default=str(RESULTS / "auto_bench"))
+    ap.add_argument("--write", action="store_true",
+                    help="store the runs in verification/results/auto_bench.json and write "
+                         "auto_bench.md (default: on copies in a temporary directory)")
+    ap.add_argument("--out", default=None,
+                    help="path prefix of the .json and .md instead (implies --write)")
     ap.add_argument("--fresh", action="store_true", help="remeasure the stored cases too")
     ap.add_argument("--refit", action="store_true", help="only reanalyse the stored JSON")
     ap.add_argument("--write-constants", action="store_true",
@@ -461,7 +467,14 @@ def main(argv=None):
     if args.child:
         print(json.dumps(child(args.child, args.repeat, args.long, args.skip_direct)))
         return
-    out_json, out_md = Path(args.out + ".json"), Path(args.out + ".md")
+    prefix = args.out or str(RESULTS / "auto_bench")
+    if not (args.write or args.out):       # measure and report on a copy: nothing tracked
+        tmp = Path(tempfile.mkdtemp(prefix="dem-static-bench_auto-"))
+        if Path(prefix + ".json").exists():
+            shutil.copy(prefix + ".json", tmp / "auto_bench.json")
+        prefix = str(tmp / "auto_bench")
+        print(f"writing into {tmp} (untracked; --write writes verification/results/)")
+    out_json, out_md = Path(prefix + ".json"), Path(prefix + ".md")
     if args.fresh and out_json.exists() and not args.refit:
         out_json.unlink()
     cases = args.cases.split(",")

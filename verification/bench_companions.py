@@ -23,7 +23,7 @@ import time
 import warnings
 from pathlib import Path
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, save
 
 PARTS = ("build", "assemble", "setup", "iterate", "sections")
 
@@ -101,7 +101,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1e4,1e5")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--out", default=str(RESULTS))
+    add_out(ap, "companions.md")
     args = ap.parse_args(argv)
     lines = ["# Companion solves of the section error estimate", "",
              f"Produced by `python3 -m verification.bench_companions --sizes {args.sizes} "
@@ -126,9 +126,8 @@ def main(argv=None):
         lines.append(f"| {r['n']} | estimate diff | {r['estimate_difference']:.2g} | | | | | "
                      "| | | | |")
         print("\n".join(lines[-5:]), flush=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "companions.md").write_text("\n".join(lines) + "\n")
+    save((args.out or RESULTS) / "companions.md", "\n".join(lines) + "\n",
+         args.write or args.out is not None)
 
 
 if __name__ == "__main__":

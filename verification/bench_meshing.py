@@ -40,6 +40,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "verification" / "results" / "meshing_bench.md"
+
+from verification.common import save  # noqa: E402
+
 STAGE_ORDER = ("generate", "relax", "delaunay", "stars", "clip", "order", "faces", "assemble")
 
 
@@ -135,7 +138,9 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--baseline", default=None, help="git revision of the old meshing")
     ap.add_argument("--no-graded", action="store_true")
-    ap.add_argument("--out", default=str(RESULTS), help="the markdown table written")
+    ap.add_argument("--write", action="store_true",
+                    help=f"write the table to {RESULTS.relative_to(ROOT)} (default: print only)")
+    ap.add_argument("--out", default=None, help="write the table to this file instead")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -198,10 +203,8 @@ def main(argv=None) -> None:
         st = r["stages"]
         say(f"| {case} | {int(n) if n else '-'} | {e} | "
             + " | ".join(f"{st.get(k, 0.0):.3f}" for k in STAGE_ORDER) + f" | {r['cpu']:.3f} |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("# Meshing benchmark\n\n" + "\n".join(lines) + "\n")
-    print(f"wrote {out}")
+    save(args.out or RESULTS, "# Meshing benchmark\n\n" + "\n".join(lines) + "\n",
+         args.write or args.out is not None)
 
 
 if __name__ == "__main__":

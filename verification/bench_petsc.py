@@ -16,13 +16,13 @@ same assembled free-DOF system (setup + solve, medians of ``--repeat`` runs):
 * ``splu``: ``scipy.sparse.linalg.splu`` with ``DIRECT_DEFAULTS``.
 
 Then the 2D block on 1 and 2 MPI ranks (``mpiexec``): times per stage and peak resident
-memory per rank. One BLAS/OpenMP thread per process. Writes
-verification/results/petsc_bench.md.
+memory per rank. One BLAS/OpenMP thread per process. ``--write``
+stores the runs in verification/results/petsc_bench.json and writes petsc_bench.md
+(without it: printed only).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import resource
@@ -38,6 +38,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import numpy as np  # noqa: E402
+
+from verification.common import parser, require, save  # noqa: E402
 
 TOL = 1e-8
 ROOT = Path(__file__).resolve().parents[1]
@@ -197,7 +199,8 @@ def bench_ranks(repeat):
     return out
 
 
-def write_table(rows, ranks, repeat):
+def table_text(rows, ranks, repeat):
+    """The markdown report of ``rows`` (solver runs) and ``ranks`` (MPI runs)."""
     lines = ["# PETSc backend: GAMG vs PyAMG SA vs SuperLU", "",
              f"`python3 -m verification.bench_petsc` (2-core machine, one thread per process, "
              f"medians of {repeat}). Time = setup + solve to the true relative residual "
@@ -234,8 +237,7 @@ def write_table(rows, ranks, repeat):
                   f"{', '.join(f'{m:.0f}' for m in r['rss_mb'])} | "
                   f"{', '.join(f'{c:.1f}' for c in r['cpu'])} |" for r in ranks]
         lines.append("")
-    RESULTS.write_text("\n".join(lines))
-    print(f"wrote {RESULTS}")
+    return "\n".join(lines)
 
 
 def store(rows=(), ranks=()):
@@ -254,19 +256,29 @@ def store(rows=(), ranks=()):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = parser(__doc__, write="the runs into verification/results/petsc_bench.json and "
+                               "the table petsc_bench.md")
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     ap.add_argument("--solvers", nargs="*", default=list(SOLVERS))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-ranks", action="store_true")
     ap.add_argument("--ranks-only", action="store_true", help="(internal, under mpiexec)")
     args = ap.parse_args(argv)
+    require("petsc4py", "mpi4py", study="bench_petsc")
     if args.ranks_only:
         return ranks_only(args.repeat)
+    rows, ranks = [], []
     for case in args.cases:
-        write_table(*store(rows=bench_case(case, args.repeat, args.solvers)), args.repeat)
+        rows += bench_case(case, args.repeat, args.solvers)
+        if args.write:      # stored case by case: an interrupted run keeps what it measured
+            save(RESULTS, table_text(*store(rows=rows[-len(args.solvers):]), args.repeat), True)
     if not args.no_ranks:
-        write_table(*store(ranks=bench_ranks(args.repeat)), args.repeat)
+        ranks = bench_ranks(args.repeat)
+        if args.write:
+            save(RESULTS, table_text(*store(ranks=ranks), args.repeat), True)
+    if not args.write:
+        print(table_text(rows, ranks, args.repeat))
+        save(RESULTS, "", False)
 
 
 if __name__ == "__main__":

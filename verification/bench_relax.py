@@ -50,7 +50,7 @@ def clock():
     return time.process_time()
 
 
-from verification.common import RESULTS, fit_exponent  # noqa: E402
+from verification.common import RESULTS, fit_exponent, save  # noqa: E402
 
 TABLE = RESULTS / "relax_table.md"
 
@@ -197,12 +197,17 @@ def main(argv=None):
     ap.add_argument("--damping", default="kinetic")
     ap.add_argument("--variants", action="store_true",
                     help="compare the relax options instead (writes relax_variants.md)")
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--write", action="store_true",
+                    help="write the table to verification/results/relax_table.md (or "
+                         "relax_variants.md; default: print only)")
+    ap.add_argument("--out", default=None, help="write the table to this file instead")
     args = ap.parse_args(argv)
     if args.variants:
         lines = [f"Relax options: iterations / CPU time (s) to a relative error in u (vs "
                  "direct) of 1e-3, 1e-6, 1e-9.", ""] + variants(args.time_limit)
-        _write(args.out or TABLE.with_name("relax_variants.md"), "\n".join(lines) + "\n")
+        print("\n".join(lines))
+        _write(args.out or TABLE.with_name("relax_variants.md"), "\n".join(lines) + "\n",
+               args.write or args.out is not None)
         return
     blocks = [0.1, 0.05, 0.025, 0.0125]
     girk = [0.06, 0.04, 0.03, 0.02] + ([0.015] if args.full else [])
@@ -225,14 +230,11 @@ def main(argv=None):
     text = "\n".join(lines) + "\n"
     print("\n" + text)
     print(f"total CPU {clock() - t0:.0f} s")
-    _write(args.out or TABLE, text)
+    _write(args.out or TABLE, text, args.write or args.out is not None)
 
 
-def _write(path, text):
-    out = pathlib.Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    print(f"wrote {out}")
+def _write(path, text, write):
+    save(pathlib.Path(path), text, write)
 
 
 if __name__ == "__main__":

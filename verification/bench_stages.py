@@ -2,12 +2,12 @@
 against Qhull's bare Voronoi diagram of the same seeds measured in the same process.
 
     python3 -m verification.bench_stages [--sizes 1e3,1e4,1e5,1e6] [--repeat 3]
-                                         [--solver auto] [--nu 0.3] [--write]
-                                         [--out verification/results]
+                                         [--solver auto] [--nu 0.3] [--outputs]
+                                         [--write | --out DIR]
 
 Scene: plane strain 2 x 1 block, hexagonal lattice (spacing for the given particle count),
 E = 1 GPa, nu = 0.3, bottom wall u = 0, top traction (0, -1 MPa), one section across the
-middle; with ``--write`` the run also writes its ``.vtu`` and ``.npz`` (to a temporary
+middle; with ``--outputs`` the run also writes its ``.vtu`` and ``.npz`` (to a temporary
 directory), else nothing (``write=False``). Every size runs in its own subprocess. Stages:
 those of the run (validate, mesh, model, loads, solve, post, recover, write), the mesh split
 into ``seeding`` and ``tessellation`` (meshing's own timers) and the solve into ``assemble``,
@@ -25,7 +25,8 @@ each stage's time kept.
 child; the ``ratio`` columns are run / qhull. Growth exponents are least-squares slopes of
 log(time) or log(peak memory above the interpreter) against log(N) over the sizes >= 10^4.
 
-Writes ``stages.md`` and ``stages.json`` to ``--out``. The machine is shared: compare the
+``--write`` writes ``stages.md`` and ``stages.json`` to verification/results/ (``--out DIR``:
+there; without either, to a temporary directory). The machine is shared: compare the
 stages and the ratio within one run, and the CPU columns.
 """
 
@@ -40,7 +41,7 @@ import sys
 import time
 from pathlib import Path
 
-from verification.common import RESULTS, fit_exponent
+from verification.common import RESULTS, add_out, fit_exponent, out_dir
 
 STAGES = ("validate", "estimate", "mesh", "model", "loads", "assemble", "solve", "post",
           "recover", "companion", "write")
@@ -220,25 +221,27 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--solver", default="auto")
     ap.add_argument("--nu", type=float, default=0.3)
-    ap.add_argument("--write", action="store_true", help="also write the .vtu and .npz")
+    ap.add_argument("--outputs", action="store_true",
+                    help="the run also writes its .vtu and .npz (to a temporary directory)")
     ap.add_argument("--append", action="store_true",
-                    help="keep the rows of other sizes already in --out/stages.json")
-    ap.add_argument("--out", default=str(RESULTS))
+                    help="keep the rows of other sizes already in stages.json")
+    add_out(ap, "stages.md and stages.json")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         n, nu, solver, repeat, outputs = json.loads(args.child)
         print(json.dumps(child(n, nu, solver, repeat, outputs)))
         return
-    out = Path(args.out)
-    rows = (json.loads((out / "stages.json").read_text())
-            if args.append and (out / "stages.json").exists() else [])
+    source = args.out or RESULTS
+    rows = (json.loads((source / "stages.json").read_text())
+            if args.append and (source / "stages.json").exists() else [])
+    out = out_dir(args, "bench_stages")
     sizes = {int(float(size)) for size in args.sizes.split(",")}
     rows = [r for r in rows if r["n"] not in sizes]
     for size in args.sizes.split(","):
         n = int(float(size))
         proc = subprocess.run([sys.executable, "-m", "verification.bench_stages", "--child",
-                               json.dumps([n, args.nu, args.solver, args.repeat, args.write])],
+                               json.dumps([n, args.nu, args.solver, args.repeat, args.outputs])],
                               capture_output=True, text=True)
         if proc.returncode != 0:
             print(f"{n}: FAILED {proc.stderr.strip()[-400:]}", flush=True)
@@ -278,7 +281,7 @@ def write(rows, out: Path, args, note=""):
     (out / "stages.json").write_text(json.dumps(rows, indent=1))
     cols = [k for k in CPU_COLUMNS if any(r["stage_cpu"].get(k) for r in rows)]
     mcols = [k for k in MEMORY_COLUMNS if any(r["memory"].get(k) for r in rows)]
-    flags = " --write" if getattr(args, "write", False) else ""
+    flags = " --outputs" if getattr(args, "outputs", False) else ""
     lines = ["# Stages of a whole `dem-static run`, 10^3 ... 10^6 particles", "",
              "Produced by `python3 -m verification.bench_stages --sizes "
              f"{','.join(_size(r['n']) for r in rows)} "

@@ -55,9 +55,10 @@ def main(argv=None):
     ap.add_argument("--fem-args", nargs=3, default=["2", "0.04", "0.3"])
     a = ap.parse_args(argv)
     if not (Path(FEM_PYTHON).exists() and Path(FEM_SCRIPT).exists()):
-        print(f"skipped: the FE peer is not installed (FEM_PYTHON={FEM_PYTHON}, "
-              f"FEM_SCRIPT={FEM_SCRIPT}); see ../shared/peers/README.md")
-        return 0
+        print(f"bench_vs_fem: needs the finite-element peer, not installed (FEM_PYTHON="
+              f"{FEM_PYTHON}, FEM_SCRIPT={FEM_SCRIPT}: set both to its python and script)",
+              file=sys.stderr)
+        return 2
     bound, _, params = G.recipe(a.target)
     print(f"DEM: dem-static girkmann --target {a.target} -> {params} (guaranteed {bound} %)")
     print(f"FEM: {Path(FEM_SCRIPT).name} {' '.join(a.fem_args)}; both with "

@@ -1,7 +1,7 @@
 """A looser CG tolerance for the companion solves, against what the section error estimate
 needs (measured, not adopted: the companions solve to the scene's tolerance).
 
-    python3 -m verification.companion_tolerance [--quick] [--out DIR]
+    python3 -m verification.companion_tolerance [--quick] [--write | --out DIR]
 
 The extrapolation estimate (dem_static/scene/extrapolate.py) compares the fine resultant
 R_h with the companions' R_2h and R_4h; a companion's solver error dR only has to be a small
@@ -31,7 +31,7 @@ import time
 import warnings
 from pathlib import Path
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, save
 
 REF_TOL = 1e-10          # the reference: AMG's default, the companions' tolerance
 
@@ -124,7 +124,7 @@ def dict_spec(spec, solver, tol=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--out", default=str(RESULTS))
+    add_out(ap, "companion_tolerance.md")
     args = ap.parse_args(argv)
     lines = ["# A looser CG tolerance for the companions (measured, not adopted)", "",
              "Produced by `python3 -m verification.companion_tolerance"
@@ -147,9 +147,8 @@ def main(argv=None):
             + " | " + ", ".join(f"{x['ref']['cpu']:.2f} -> {x['tol']['cpu']:.2f}" for x in lv)
             + " |")
         print(lines[-1], flush=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "companion_tolerance.md").write_text("\n".join(lines) + "\n")
+    save((args.out or RESULTS) / "companion_tolerance.md", "\n".join(lines) + "\n",
+         args.write or args.out is not None)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,10 @@
 """Axisymmetric affine patch (u_r = a r, u_z = b z) on Lloyd cells with each ingredient of the
 consistent law removed in turn (C7 springs, C8 traction torque, cell hoop law, l^2/12 flux
-terms). python3 -m verification.consistent_axisymmetric_ingredients"""
+terms). python3 -m verification.consistent_axisymmetric_ingredients (prints; writes nothing)"""
+if __name__ == "__main__":       # --help before the imports and the module-level set-up
+    from verification.common import parser
+    parser(__doc__).parse_args()
+
 import warnings
 
 import numpy as np

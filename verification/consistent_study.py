@@ -12,7 +12,6 @@ error, observed orders; (iii) nonzeros per row of K and assembly time (median of
 from __future__ import annotations
 
 import math
-import sys
 import time
 import warnings
 
@@ -192,4 +191,7 @@ def main(quick=False):
 
 
 if __name__ == "__main__":
-    main("--quick" in sys.argv)
+    from verification.common import parser
+    ap = parser(__doc__)
+    ap.add_argument("--quick", action="store_true", help="three Lamé levels instead of four")
+    main(ap.parse_args().quick)

@@ -18,13 +18,15 @@ Also printed: the largest particle stress error (raw) and recovered-field error 
 (relative to the load scale), and for the Lamé cases the surface hoop stress at the bore
 (raw: the first cell's average; recovered: dem_static.recovery.surface_stress).
 
-    python3 -m verification.effectivity [--quick]
+    python3 -m verification.effectivity [--quick] [--write]
+
+Prints the tables; ``--write`` (full run only) writes verification/results/effectivity.md
+and section_effectivity.json.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 
 import numpy as np
@@ -32,7 +34,7 @@ import numpy as np
 from dem_static import Material, Problem, build_model, particle_stress, solve
 from dem_static.recovery import compliance_product, recover, surface_stress
 from meshing import RandomSeeding, Refinement, Region, Scene, SizeField, rectangle, tessellate
-from verification.common import RESULTS
+from verification.common import RESULTS, parser, save
 from verification.consistent_study import A_IN, B_OUT, E, NU, P, lame_tess
 from verification.lame import exact as lame_exact
 
@@ -199,7 +201,7 @@ CASES = {
 }
 
 
-def main(quick=False):
+def main(quick=False, write=False):
     lines = ["| case | N | estimate % | effectivity | raw max err | recovered max err | "
              "bore hoop raw | bore hoop recovered |",
              "|---|---|---|---|---|---|---|---|"]
@@ -222,7 +224,7 @@ def main(quick=False):
         print(line, flush=True)
         ad.append(line)
     from verification import section_effectivity
-    _, sec_lines, sec_stats = section_effectivity.main(quick)
+    _, sec_lines, sec_stats = section_effectivity.main(quick, write)
     text = ("# Effectivity of the error estimates\n\n"
             "`python3 -m verification.effectivity` (nu = 0.3, consistent law, graded "
             "random Lloyd cells). Effectivity = estimate / true error in the energy norm of the "
@@ -248,10 +250,15 @@ def main(quick=False):
             "below 5e-4; Devloo's values are given to 5e-6 and 1.4e-4, and the DEM's limit of "
             "M lies about 3e-4 from it).\n\n" + "\n".join(sec_lines) + "\n\nSpread of the "
             "effectivity over the rows that have one:\n\n" + "\n".join(sec_stats) + "\n")
-    if not quick:
-        (RESULTS / "effectivity.md").write_text(text)
+    if quick and write:
+        print("not written: --quick runs a subset; the results files hold the full run")
+    else:
+        save(RESULTS / "effectivity.md", text, write)
     return lines
 
 
 if __name__ == "__main__":
-    main("--quick" in sys.argv)
+    ap = parser(__doc__, write="verification/results/effectivity.md (full run only)")
+    ap.add_argument("--quick", action="store_true", help="the two coarsest meshes of each case")
+    args = ap.parse_args()
+    main(args.quick, args.write)

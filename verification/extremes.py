@@ -44,7 +44,7 @@ from dem_static.gallery.lattices import affine_field, block, irregular_particles
 from dem_static.gallery.lattices import block_problem as lattice_block
 from meshing import Lattice, Region, Scene, rectangle, tessellate
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, out_dir
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -497,8 +497,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", default=",".join(STUDIES))
-    ap.add_argument("--out", type=Path, default=RESULTS)
+    add_out(ap, "extremes.csv and extremes.json")
     args = ap.parse_args(argv)
+    out = out_dir(args, "extremes")
     rows = []
     for name in args.only.split(","):
         t0 = time.perf_counter()
@@ -513,7 +514,7 @@ def main(argv=None) -> int:
                              for k, v in nums.items() if v not in ("", None))
                   + (f"  [{r['message'][:120]}]" if r.get("message") else ""), flush=True)
     classify(rows)
-    write(rows, args.out, "extremes" if args.only == ",".join(STUDIES) else
+    write(rows, out, "extremes" if args.only == ",".join(STUDIES) else
           "extremes_" + args.only.replace(",", "_"))
     return 0
 

@@ -74,7 +74,13 @@ def sweep(var, values, base):
 
 
 def main(argv=None):
-    names = (sys.argv[1:] if argv is None else argv) or list(EXPERIMENTS)
+    from verification.common import parser
+    ap = parser(__doc__)
+    ap.add_argument("names", nargs="*", metavar="NAME", help="experiments to run (default: all)")
+    names = ap.parse_args(argv).names or list(EXPERIMENTS)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        ap.error(f"unknown experiment {unknown[0]} (one of {', '.join(EXPERIMENTS)})")
     for name in names:
         var, values, base = EXPERIMENTS[name]
         Q, M = sweep(var, values, base)

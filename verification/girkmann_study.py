@@ -40,7 +40,7 @@ from dem_static import SolverError
 from dem_static.gallery import girkmann as GK
 from dem_static.gallery import girkmann as G
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, out_dir
 UNIFORM = (0.02, 0.01, 0.0075, 0.005, 0.0035)
 GRADED = (0.01, 0.0075, 0.005, 0.0035, 0.0025)
 BETAS = (0.0, 0.25, 0.5, 1.0, 2.0)
@@ -291,10 +291,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m verification.girkmann_study",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a few coarse meshes only (~1 min)")
-    ap.add_argument("--out", type=Path, default=RESULTS, help="output directory")
+    add_out(ap, "the tables, plots, .csv and .json")
     args = ap.parse_args(argv)
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    if args.quick and args.write and not args.out:
+        ap.error("--quick runs a subset; --write keeps the full study's files (use --out DIR)")
+    out = out_dir(args, "girkmann_study")
     t_start = time.perf_counter()
     uniform = UNIFORM[:2] if args.quick else UNIFORM
     graded = (0.01, 0.005) if args.quick else GRADED

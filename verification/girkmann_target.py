@@ -11,14 +11,13 @@ meshes (against Devloo et al.); its cost is the median of 5 in-process pipeline 
 (:func:`dem_static.gallery.girkmann.pipeline`: mesh -> model -> assemble -> solve ->
 resultants) of the recipe itself, after a warm-up run.
 
-Writes verification/results/girkmann_target.md and .json. The recipe table of
+Prints the table; ``--write`` writes verification/results/girkmann_target.md and .json. The recipe table of
 dem_static/gallery/girkmann.py (``RECIPES``) is copied from the printed ``RECIPES = ...``
 block: bounds are the measured worst errors rounded up to 0.01 %.
 """
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
@@ -27,7 +26,7 @@ import statistics
 
 from dem_static.gallery import girkmann as G
 
-from verification.common import RESULTS
+from verification.common import RESULTS, parser, save
 
 # candidates: the layered collar (girkmann_scatter.md) owning nothing ("shell": the shell's
 # cut column mirrored into the collar, the default) or the cut ("collar": coarse junctions)
@@ -99,9 +98,13 @@ def study(recipe, repeats=5):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="the three cheapest candidates only")
+    ap = parser(__doc__, write="verification/results/girkmann_target.md and .json (full run "
+                               "only)")
+    ap.add_argument("--quick", action="store_true",
+                    help="the three cheapest candidates only (printed, never written)")
     args = ap.parse_args(argv)
+    if args.quick and args.write:
+        ap.error("--quick runs three of the candidates; --write keeps the full table")
     cands = CANDIDATES[:3] if args.quick else CANDIDATES
     out = []
     for c in cands:
@@ -110,10 +113,9 @@ def main(argv=None):
         print(f"{s['particles']:6d} particles  worst |Q| {s['worst_Q_pct']:.3f} %  worst |M| "
               f"{s['worst_M_pct']:.3f} %  (M {s['M_range_pct'][0]:+.3f}..{s['M_range_pct'][1]:+.3f})"
               f"  time {s['time_s']:.3f} s  {c}", flush=True)
-    RESULTS.mkdir(exist_ok=True)
     meta = dict(machine=platform.node(), python=platform.python_version())
-    (RESULTS / "girkmann_target.json").write_text(json.dumps(dict(meta=meta, studies=out),
-                                                             indent=1, default=float))
+    save(RESULTS / "girkmann_target.json", json.dumps(dict(meta=meta, studies=out), indent=1,
+                                                      default=float), args.write)
     lines = ["# Girkmann recipes: worst error over neighbouring meshes, and cost", "",
              "Regenerate: `python3 -m verification.girkmann_target` (times depend on the load).",
              "Neighbours: junction size x {0.9, 1, 1.1}, shell rate x {0.8, 1, 1.25}, "
@@ -138,8 +140,8 @@ def main(argv=None):
     block = ["RECIPES = ("] + [f"    ({b}, {t:.3f}, {r!r})," for b, t, r in table] + [")"]
     lines += ["", "Recipe table (bound %, time s, parameters), cheapest first, for "
               "dem_static/gallery/girkmann.py:", "", "```python", *block, "```"]
-    (RESULTS / "girkmann_target.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(block))
+    print("\n".join(lines))
+    save(RESULTS / "girkmann_target.md", "\n".join(lines) + "\n", args.write)
 
 
 if __name__ == "__main__":

@@ -28,14 +28,13 @@ orders, the Kirsch table that field's largest error. Parts:
    exact displacements (the stress operator's own error, no solve);
 5. the goal sizes on further random seeds 8-15.
 
-Run: python3 -m verification.graded_study [--quick]   (writes results/graded_study.md;
+Run: python3 -m verification.graded_study [--quick] [--write]   (--write: results/graded_study.md;
 about 30 min on a loaded 2-core machine)
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 import warnings
 
@@ -46,7 +45,7 @@ from dem_static.gallery import curved as C
 from dem_static.recovery import boundary_particles, seed_stress
 from dem_static.scene import run_scene
 from dem_static.verify import kirsch_line_error, lame_stress_error, lame_u_error
-from verification.common import RESULTS, fit_exponent
+from verification.common import RESULTS, fit_exponent, parser, save
 
 SEEDS = (0, 1, 2, 3)
 
@@ -264,7 +263,7 @@ def more_seeds(lines, seeds):
               f"{max(v['hole'] for v in kir):.1e}", ""]
 
 
-def main(quick=False):
+def main(quick=False, write=False):
     from dem_static.verify import kirsch_graded, lame_graded
     t0 = time.time()
     lines = ["# Graded random cells: where the stress errors sit, how they converge, the size "
@@ -309,9 +308,15 @@ def main(quick=False):
     definitions(lines)
     more_seeds(lines, (8, 9) if quick else tuple(range(8, 16)))
     lines.append(f"Total time {time.time() - t0:.0f} s.")
-    (RESULTS / "graded_study.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    if quick and write:
+        print("not written: --quick runs a subset; the results file holds the full run")
+    else:
+        save(RESULTS / "graded_study.md", "\n".join(lines) + "\n", write)
 
 
 if __name__ == "__main__":
-    main("--quick" in sys.argv)
+    ap = parser(__doc__, write="verification/results/graded_study.md (full run only)")
+    ap.add_argument("--quick", action="store_true", help="two levels and fewer seeds")
+    args = ap.parse_args()
+    main(args.quick, args.write)

@@ -1,6 +1,6 @@
 """Communication volume of the three partitions of the PETSc backend, for P = 2, 4, 8 parts.
 
-    python3 -m verification.petsc_partitions        # writes results/petsc_partitions.md
+    python3 -m verification.petsc_partitions [--write]   # --write: results/petsc_partitions.md
 
 For each model (2D random Lloyd block, 2D hex block, 3D random box, consistent law) and each
 partition of :func:`dem_static.solvers.partition.partition` ("tiles": contiguous ranges of
@@ -36,8 +36,10 @@ def models():
     yield "3D random box", m, assemble3d(m)[0], 6
 
 
-def main():
+def main(write=False):
     from dem_static.solvers.partition import PARTITIONS, ghosts, partition
+    from verification.common import require, save
+    require("petsc4py", study="petsc_partitions", what=" (the 'graph' partition)")
 
     lines = ["# Partitions: off-rank particles per matrix-vector product", "",
              "`python3 -m verification.petsc_partitions`. Ghosts: the off-rank particles in "
@@ -55,9 +57,9 @@ def main():
                 lines.append(f"| {name} | {m.n_particles} | {P} | {how} | {g.sum()} | "
                              f"{g.max()} | {lay.counts.min()}-{lay.counts.max()} |")
                 print(lines[-1], flush=True)
-    OUT.write_text("\n".join(lines) + "\n")
-    print(f"wrote {OUT}")
+    save(OUT, "\n".join(lines) + "\n", write)
 
 
 if __name__ == "__main__":
-    main()
+    from verification.common import parser
+    main(parser(__doc__, write="verification/results/petsc_partitions.md").parse_args().write)

@@ -10,7 +10,7 @@ law, bottom held, traction on top), builds the model and the energy terms; the p
 are partitioned, each rank assembles its own rows, PETSc solves (CG + GAMG with the rigid
 modes, to the relative residual 1e-8), and the solution is gathered on rank 0. Prints one
 JSON line on rank 0 (stage seconds, peak resident MB of every rank, iterations, ghost
-particles per rank, the Lloyd iterations and the GAMG threshold); ``--store`` appends it to
+particles per rank, the Lloyd iterations and the GAMG threshold); ``--write`` appends it to
 verification/results/petsc_stages.json (``--table`` prints the stored runs as markdown).
 One BLAS thread per process.
 """
@@ -93,12 +93,15 @@ def main(argv=None):
     ap.add_argument("--partition", default="bisection")
     ap.add_argument("--lloyd", type=int, default=3, help="3D: Lloyd iterations (default 3)")
     ap.add_argument("--petsc-options", default=None, help="PETSc options over the defaults")
-    ap.add_argument("--store", action="store_true")
+    ap.add_argument("--write", "--store", dest="write", action="store_true",
+                    help="append the run to verification/results/petsc_stages.json")
     ap.add_argument("--table", action="store_true", help="print the stored runs' table")
     args = ap.parse_args(argv)
     if args.table:
         print(table(json.loads(STORE.read_text())))
         return
+    from verification.common import require
+    require("petsc4py", "mpi4py", study="petsc_stages")
     from dem_static.solvers import petsc
     PETSc = petsc.petsc()
     rank, size = PETSc.COMM_WORLD.getRank(), PETSc.COMM_WORLD.getSize()
@@ -127,7 +130,7 @@ def main(argv=None):
                ghosts=info["ghosts"], peak_rss_mb=[round(m) for m in info["peak_rss_mb"]],
                times={k: round(v, 2) for k, v in times.items()})
     print(json.dumps(row), flush=True)
-    if args.store:
+    if args.write:
         rows = json.loads(STORE.read_text()) if STORE.exists() else []
         rows.append(row)
         STORE.write_text(json.dumps(rows, indent=1) + "\n")

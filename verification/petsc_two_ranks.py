@@ -24,6 +24,8 @@ def main(argv=None):
     ap.add_argument("--method", choices=METHODS, default="gamg")
     ap.add_argument("--petsc-options", default=None)
     args = ap.parse_args(argv)
+    from verification.common import require
+    require("petsc4py", "mpi4py", study="petsc_two_ranks")
     PETSc = petsc()
     system = ref = None
     if PETSc.COMM_WORLD.getRank() == 0:

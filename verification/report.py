@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, out_dir
 
 
 def _load(out, name):
@@ -389,13 +390,17 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", default="", help="comma list of extremes,scaling,speed to re-run")
     ap.add_argument("--scaling-max", default="1e6")
-    ap.add_argument("--out", type=Path, default=RESULTS)
+    add_out(ap, "the reports (and the re-run studies' files)")
     ap.add_argument("--previous", metavar="REV",
                     help="also write previous_compare.md: the tables against those of git "
                          "revision REV")
     args = ap.parse_args(argv)
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    source = args.out or RESULTS
+    out = out_dir(args, "report")
+    if out != source:       # print-only run: work on copies of the stored results
+        for name in ("scaling.json", "speed_accuracy.json", "extremes.json"):
+            if (source / name).exists():
+                shutil.copy(source / name, out / name)
     todo = [s for s in args.run.split(",") if s]
     if "scaling" in todo:
         subprocess.run([sys.executable, "-m", "verification.scaling", "--max",

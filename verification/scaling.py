@@ -44,7 +44,7 @@ import sys
 import time
 from pathlib import Path
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, out_dir
 from verification.common import fit_exponent as common_fit
 STAGES = ("mesh", "assemble", "solve", "post")
 DEFAULT_SIZES = {
@@ -304,21 +304,23 @@ def main(argv=None) -> int:
     ap.add_argument("--solvers", default="direct,amg")
     ap.add_argument("--orderings", action="store_true",
                     help="also the direct solver with permc_spec=MMD_AT_PLUS_A (as 'direct_mmd')")
-    ap.add_argument("--out", type=Path, default=RESULTS)
+    add_out(ap, "scaling.csv, scaling_fits.csv and scaling.json")
     ap.add_argument("--append", action="store_true",
                     help="merge into the existing scaling.json (same scene/solver/N replaced)")
     ap.add_argument("--reanalyse", action="store_true",
                     help="no runs: recompute the fits, defects and crossovers of scaling.json")
     args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(json.loads(args.child)), default=float))
+        return 0
+    source = args.out or RESULTS             # what --append and --reanalyse read
+    args.out = out_dir(args, "scaling")
     if args.reanalyse:
-        data = json.loads((args.out / "scaling.json").read_text())
+        data = json.loads((source / "scaling.json").read_text())
         fits, defects, cross = analyse(data["rows"])
         write_outputs(data["rows"], fits, defects, cross, args.out, data.get("command"),
                       data.get("note"))
         print("amg overtakes direct:", json.dumps(cross))
-        return 0
-    if args.child:
-        print(json.dumps(child(json.loads(args.child)), default=float))
         return 0
     solvers = args.solvers.split(",") + (["direct_mmd"] if args.orderings else [])
     rows = []
@@ -361,15 +363,15 @@ def main(argv=None) -> int:
                       f"{t['total']:>8.2f}{row['peak_bytes'] / 2**20:>9.0f}"
                       f"{row.get('iterations') or '':>5}  ok", flush=True)
                 last.append((row["particles"], t.get("cpu_total", t["total"])))
-    if args.append and (args.out / "scaling.json").exists():
-        old = json.loads((args.out / "scaling.json").read_text())["rows"]
+    if args.append and (source / "scaling.json").exists():
+        old = json.loads((source / "scaling.json").read_text())["rows"]
         new_keys = {(r["scene"], r["solver"], r["n"]) for r in rows}
         rows = [r for r in old if (r["scene"], r["solver"], r["n"]) not in new_keys] + rows
     fits, defects, cross = analyse(rows)
     command = "python3 -m verification.scaling " + " ".join(argv if argv is not None
                                                            else sys.argv[1:])
-    if args.append and (args.out / "scaling.json").exists():
-        before = json.loads((args.out / "scaling.json").read_text()).get("command")
+    if args.append and (source / "scaling.json").exists():
+        before = json.loads((source / "scaling.json").read_text()).get("command")
         command = f"{before}; then {command}" if before else command
     write_outputs(rows, fits, defects, cross, args.out, command.strip())
     print("\ngrowth exponents (fit over N >= 1e4):")

@@ -21,18 +21,17 @@ Cases (known answers):
   particle held): N, Q, M through x = 2 (fixed by the end loads: the true error is the
   quadrature of the parabolic end traction).
 
-    python3 -m verification.section_effectivity [--quick] [--factor F]
+    python3 -m verification.section_effectivity [--quick] [--factor F] [--write]
 
 ``--factor F`` (default 2, :data:`dem_static.scene.extrapolate.FACTOR`) measures the same
 estimate with companions F and F^2 times coarser instead (a cheaper variant: F = 4 costs
 about 1/16 + 1/256 of the particles instead of 1/4 + 1/16); the results are then only
-printed.
+printed. ``--write`` (full run, F = 2) writes verification/results/section_effectivity.json.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 
 import numpy as np
@@ -41,7 +40,7 @@ from dem_static.gallery import girkmann
 from dem_static.scene import Stages, validate_scene
 from dem_static.scene.extrapolate import ORDER, QUANTITIES
 from dem_static.scene.run import run_spec
-from verification.common import RESULTS
+from verification.common import RESULTS, parser, save
 from verification.consistent_study import A_IN, B_OUT, E, NU, P
 from verification.lame import exact as lame_exact
 
@@ -251,7 +250,7 @@ def spread(rows, key, n_min=0):
                 min=float(e.min()), median=float(np.median(e)), max=float(e.max()))
 
 
-def main(quick=False):
+def main(quick=False, write=False):
     import json
     rows = measure(quick)
     lines = table(rows)
@@ -268,13 +267,20 @@ def main(quick=False):
                      f"{d['max']:.3g} |")
     print("\n".join(lines + [""] + stats))
     if not quick and _factor() == 2.0:     # the tables go into effectivity.md
-        (RESULTS / "section_effectivity.json").write_text(json.dumps(rows, indent=1,
-                                                                      default=float))
+        save(RESULTS / "section_effectivity.json", json.dumps(rows, indent=1, default=float),
+             write)
+    elif write:
+        print("not written: --quick or --factor runs are printed only")
     return rows, lines, stats
 
 
 if __name__ == "__main__":
-    if "--factor" in sys.argv:
+    ap = parser(__doc__, write="verification/results/section_effectivity.json")
+    ap.add_argument("--quick", action="store_true", help="fewer meshes")
+    ap.add_argument("--factor", type=float, default=None,
+                    help="companion coarsening factor (default 2; other values print only)")
+    args = ap.parse_args()
+    if args.factor is not None:
         from dem_static.scene import extrapolate
-        extrapolate.FACTOR = float(sys.argv[sys.argv.index("--factor") + 1])
-    main("--quick" in sys.argv)
+        extrapolate.FACTOR = args.factor
+    main(args.quick, args.write)

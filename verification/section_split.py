@@ -20,7 +20,7 @@ resultant) against the exact answers:
 - 3D: a box [0, 1]^2 x [0, 2] fixed at z = 0 with a shear traction tau on x = 1, and the same
   box under a body force (work-equivalent); cuts z = const: F = the load above the plane.
 
-    python3 -m verification.section_split       (-> verification/results/section_split.md)
+    python3 -m verification.section_split [--write]   (--write: verification/results/section_split.md)
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from dem_static.post import section_resultants
 from dem_static.scene import Stages, validate_scene
 from dem_static.scene.run import build_problem, solve_problem
 from dem_static.solid.post import section_resultant
-from verification.common import RESULTS
+from verification.common import RESULTS, parser, save
 from verification.consistent_study import A_IN, B_OUT, NU, P
 from verification.section_effectivity import H_AXI, lame_axi_scene
 
@@ -156,7 +156,7 @@ def box_rows(seeding, load):
     return out
 
 
-def main():
+def main(write=False):
     warnings.simplefilter("ignore")
     rows = []
     for h in (0.02, 0.01, 0.005):
@@ -180,10 +180,10 @@ def main():
         lines.append(f"| {name} | {n} | {cut} | {q} | {before:+.2e} | {after:+.2e} |")
     text = "\n".join(lines)
     print(text)
-    (RESULTS / "section_split.md").write_text(
-        "Errors of section resultants, whole cells against the split share "
-        "(`python3 -m verification.section_split`; docs/stresses.md).\n\n" + text + "\n")
+    save(RESULTS / "section_split.md",
+         "Errors of section resultants, whole cells against the split share "
+         "(`python3 -m verification.section_split`; docs/stresses.md).\n\n" + text + "\n", write)
 
 
 if __name__ == "__main__":
-    main()
+    main(parser(__doc__, write="verification/results/section_split.md").parse_args().write)

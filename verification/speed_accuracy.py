@@ -41,7 +41,7 @@ import sys
 import time
 from pathlib import Path
 
-from verification.common import RESULTS
+from verification.common import RESULTS, add_out, out_dir
 TARGETS = (0.01, 0.003, 0.001, 0.0003)
 REPEAT_BELOW = 2.0      # CPU s: runs cheaper than this are repeated (medians kept)
 REPEAT = 3
@@ -262,7 +262,7 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer, coarser runs")
     ap.add_argument("--only", choices=("lame", "girkmann"))
-    ap.add_argument("--out", type=Path, default=RESULTS)
+    add_out(ap, "speed_accuracy.csv, .json and .png")
     ap.add_argument("--lame-hmin", type=float, default=0.0025,
                     help="finest Lame spacing (default 0.0025: the 32 000-particle lattice)")
     ap.add_argument("--repeat", type=int, default=REPEAT,
@@ -272,6 +272,8 @@ def main(argv=None) -> int:
                          "speed_accuracy.json")
     args = ap.parse_args(argv)
     REPEAT = max(1, args.repeat)
+    source = args.out or RESULTS             # what --replot reads
+    args.out = out_dir(args, "speed_accuracy")
     rows = []
     jobs = []
     if args.only in (None, "lame"):
@@ -283,7 +285,7 @@ def main(argv=None) -> int:
     import verification.lame  # noqa: F401
     extra = {}
     if args.replot:                     # keep the rows and the notes on how they were run
-        data = json.loads((args.out / "speed_accuracy.json").read_text())
+        data = json.loads((source / "speed_accuracy.json").read_text())
         rows, jobs = data["rows"], []
         extra = {k: data[k] for k in ("command", "note") if k in data}
     for fn, case in jobs:
