@@ -26,7 +26,8 @@
   Cartesian components; for viewing only.
 
 Files ending in ``.vtp`` are written as PolyData instead (the revolved file is always
-``.vtu``). The files are VTK XML with the arrays raw in one appended block, uncompressed
+``.vtu``): ParaView and pyvista read them, meshio does not (it has no ``.vtp`` reader;
+docs/output-files.md). The files are VTK XML with the arrays raw in one appended block, uncompressed
 (:mod:`dem_static.vtkxml`); the ``*_mesh`` functions give the meshes with their data, the
 ``*_grid`` functions the same as pyvista grids. Every file is first written to a temporary file in the same directory and moved
 into place with ``os.replace`` only when all of them are complete: a failed export leaves no

@@ -8,7 +8,8 @@ and :meth:`Mesh.save` writes it as an XML UnstructuredGrid (``.vtu``) or PolyDat
 file as they are, with no VTK object, no copy into Python bytes and no zlib. A scene run's
 whole write stage at 10^5 particles (``python3 -m verification.bench_write``): 0.155 s CPU
 against 2.17 s through pyvista and VTK's zlib writer, for files about twice as large.
-ParaView, VTK (``pyvista.read``) and meshio read them.
+ParaView, VTK (``pyvista.read``) and meshio read the ``.vtu`` files except the polyhedra
+(see :class:`Mesh`); meshio has no ``.vtp`` reader at all.
 
 :meth:`Mesh.to_pyvista` gives the same mesh as a pyvista grid, for rendering or filters.
 
@@ -31,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Mesh", "LINE", "TRIANGLE", "POLYGON", "QUAD", "WEDGE"]
+__all__ = ["Mesh", "LINE", "TRIANGLE", "POLYGON", "QUAD", "WEDGE", "POLYHEDRON"]
 
-LINE, TRIANGLE, POLYGON, QUAD, WEDGE = 3, 5, 7, 9, 13       # VTK cell type numbers
+LINE, TRIANGLE, POLYGON, QUAD, WEDGE, POLYHEDRON = 3, 5, 7, 9, 13, 42   # VTK cell types
 
 _TYPES = {"f8": "Float64", "f4": "Float32", "i8": "Int64", "i4": "Int32", "i2": "Int16",
           "i1": "Int8", "u8": "UInt64", "u4": "UInt32", "u2": "UInt16", "u1": "UInt8"}
@@ -44,7 +45,17 @@ _ORDER = "LittleEndian" if sys.byteorder == "little" else "BigEndian"
 class Mesh:
     """Points (n, 3), cells (``connectivity`` into the points, ``offsets``: the end of each
     cell in ``connectivity``, ``types``: VTK cell types), cell and point data
-    (arrays of n_cells or n_points rows; 2D arrays are vectors or tensors)."""
+    (arrays of n_cells or n_points rows; 2D arrays are vectors or tensors).
+
+    Polyhedra (``POLYHEDRON`` cells, .vtu only) also need ``faces``: per cell the stream
+    [n_faces, n_0, ids..., n_1, ids..., ...], concatenated, and ``faceoffsets``: the end of
+    each cell's stream in ``faces``. They are written in the XML layout VTK wrote up to
+    file version 2.2 (``faces``/``faceoffsets`` arrays; VTK 9.4 and later write 2.3 with
+    four other arrays), which every VTK and ParaView since 9.1 / 5.10 reads. The file says
+    version 2.2 rather than 1.0 on purpose: meshio (5.3) reads 1.0 polyhedra but pairs the
+    cell data of polyhedra with different vertex counts with the wrong cells, and refuses
+    2.2 with a clear message ("Unknown VTU file version"); files without polyhedra are
+    version 1.0, which meshio reads."""
 
     points: np.ndarray
     connectivity: np.ndarray
@@ -52,6 +63,8 @@ class Mesh:
     types: np.ndarray
     cell_data: dict = field(default_factory=dict)
     point_data: dict = field(default_factory=dict)
+    faces: np.ndarray | None = None
+    faceoffsets: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -84,6 +97,9 @@ class Mesh:
     def to_pyvista(self, polydata=False):
         """The mesh as a ``pyvista.UnstructuredGrid`` (or ``PolyData``) with its data."""
         import pyvista as pv
+
+        if self.faces is not None:
+            raise ValueError("to_pyvista: polyhedra are read back with pyvista.read")
 
         cells = self.legacy_cells()
         if polydata:
@@ -144,7 +160,8 @@ def _write(path: Path, mesh: Mesh, polydata: bool) -> None:
         xml.append(f"</{tag}>")
 
     kind = "PolyData" if polydata else "UnstructuredGrid"
-    index = np.int32 if max(n_points, len(mesh.connectivity)) < 2 ** 31 - 1 else np.int64
+    longest = max(n_points, len(mesh.connectivity), 0 if mesh.faces is None else len(mesh.faces))
+    index = np.int32 if longest < 2 ** 31 - 1 else np.int64
     if polydata:
         counts = {"NumberOfVerts": 0, "NumberOfLines": 0, "NumberOfStrips": 0,
                   "NumberOfPolys": 0}
@@ -163,6 +180,11 @@ def _write(path: Path, mesh: Mesh, polydata: bool) -> None:
     data_array("offsets", np.asarray(mesh.offsets).astype(index, copy=False))
     if not polydata:
         data_array("types", types)
+    if mesh.faces is not None:
+        if polydata:
+            raise ValueError("a .vtp file holds lines or polygons, not polyhedra")
+        data_array("faces", np.asarray(mesh.faces).astype(index, copy=False))
+        data_array("faceoffsets", np.asarray(mesh.faceoffsets).astype(index, copy=False))
     xml.append(f"</{section}>" if polydata else "</Cells>")
     xml.append("</Piece>")
     # The blocks go into the appended data in the reverse order of their tags: VTK seeks
@@ -172,7 +194,8 @@ def _write(path: Path, mesh: Mesh, polydata: bool) -> None:
     for line, a in reversed(blocks):
         xml[line] = xml[line].format(offset)
         offset += 8 + a.nbytes
-    head = (f'<?xml version="1.0"?>\n<VTKFile type="{kind}" version="1.0" '
+    version = "2.2" if mesh.faces is not None else "1.0"     # see Mesh
+    head = (f'<?xml version="1.0"?>\n<VTKFile type="{kind}" version="{version}" '
             f'byte_order="{_ORDER}" header_type="UInt64">\n<{kind}>\n' + "\n".join(xml)
             + f'\n</{kind}>\n<AppendedData encoding="raw">\n_')
     with open(path, "wb") as fh:

@@ -8,15 +8,16 @@ The polyhedron face stream was already built with numpy from the ragged face arr
 loop over cells or faces); the previous route lost its time elsewhere: importing pyvista
 (about 1 s, all of a small model's write), the contact forces computed three times, and
 ``pyvista.PolyData`` converted to an unstructured grid for the faces. The current route
-builds the vtkUnstructuredGrid with ``vtkmodules``, computes the forces once and writes
-with zlib level 1 (pyvista: level 5; 1 % larger files). ``import`` is measured in a fresh
-interpreter (median of the repeats); ``build`` makes the grids, ``write`` runs VTK's XML
-writer.
+computes the forces once, builds :class:`dem_static.vtkxml.Mesh` objects and writes them as
+raw appended binary (no VTK object, no zlib; the polyhedra in the file-version-2.2 layout,
+plus their meshio-readable twin ``.polygons.vtu``, docs/output-files.md), so its files are
+larger. ``import`` (pyvista, counted in the previous route's total; the current route
+imports no VTK) is measured in a fresh interpreter (median of the repeats); ``build`` makes
+the grids or meshes, ``write`` writes them.
 """
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import subprocess
 import sys
@@ -122,13 +123,14 @@ def _timed(fns, repeat):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
+    from verification.common import parser
+    ap = parser(__doc__)
     ap.add_argument("--sizes", type=int, nargs="*", default=[1000, 10000])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     imp_pv = _import_time("pyvista", args.repeat)
-    imp_vtk = _import_time("vtkmodules.vtkCommonDataModel, vtkmodules.vtkIOXML", args.repeat)
-    print(f"import (fresh interpreter): pyvista {imp_pv:.2f} s, vtkmodules {imp_vtk:.2f} s")
+    print(f"import (fresh interpreter): pyvista {imp_pv:.2f} s (the current route imports no "
+          "VTK)")
     print("times in s, medians of the repeats; before = the pyvista route")
     print(f"{'N':>7} {'faces':>8} {'MB':>6} | {'build before':>12} {'now':>6} | "
           f"{'write before':>12} {'now':>6} | {'total before':>12} {'now':>6} {'ratio':>6}")
@@ -144,7 +146,7 @@ def main(argv=None):
                  lambda: [w(f) for f, w in new[1].items()]], args.repeat)
             mb = sum(f.stat().st_size for f in new[1]) / 2**20
             before = imp_pv + old_build + old_write
-            now = imp_vtk + new_build + new_write
+            now = new_build + new_write
             print(f"{p.model.n_particles:>7} {len(p.model.tessellation.poly_offsets) - 1:>8} "
                   f"{mb:6.1f} | {old_build:12.2f} {new_build:6.2f} | {old_write:12.2f} "
                   f"{new_write:6.2f} | {before:12.2f} {now:6.2f} {before / now:6.2f}",
