@@ -671,7 +671,14 @@ def _push_from_boundary(rp, x, movable, clear):
 #: centred cells (layered shells) pass. :func:`meshing.tessellate` warns when at least
 #: POOR_FRACTION of the boundary cells are poor (measured in verification/curved_study.py:
 #: a lattice cut by an arc 2-7 %, random + Lloyd, conforming and layered 0-0.2 %).
-#: Faces shorter than SHORT x sqrt(cell area) (corner pieces) are not judged off their foot.
+#: Faces shorter than SHORT x sqrt(cell area) (corner pieces) are not judged off their foot,
+#: nor are the cells where an interface meets the boundary (a free face and a link across an
+#: interface): such a cell is cut by the other region, whose seeds the tessellation mirrors
+#: across the interface, so its free face ends at the corner off the seed's foot whatever
+#: its own region's seeding -- the layered and conforming seedings the warning recommends
+#: give such cells too (the Girkmann recipes: the layered shell's and collar's cells at the
+#: junction's ends), and no seeding of the region would remove them. Corners between two
+#: free edges are judged: a conforming row centres those (its merged corner seed).
 OFF_FOOT = 0.4
 SLIVER = 0.3
 SHORT = 0.3
@@ -687,13 +694,16 @@ def boundary_cell_quality(tess) -> dict:
     depth of the cell behind the seed (the largest extent of its vertices from the seed
     against the normal).
 
-    Returns ``dict(cells, off_foot, sliver, max_offset, min_distance, worst)``: the number of
-    boundary cells, of cells off their foot, of cut cells, the extreme ratios and the seed of
-    the worst cell.
+    The boundary cells at an interface's end (see :data:`SHORT`) are counted in ``cells`` and
+    ``interface_ends`` but not judged.
+
+    Returns ``dict(cells, interface_ends, off_foot, sliver, max_offset, min_distance,
+    worst)``: the number of boundary cells, of those at an interface's end, of cells off
+    their foot, of cut cells, the extreme ratios and the seed of the worst cell.
     """
     if tess.n_faces == 0:
-        return dict(cells=0, off_foot=0, sliver=0, max_offset=0.0, min_distance=np.inf,
-                    worst=None)
+        return dict(cells=0, interface_ends=0, off_foot=0, sliver=0, max_offset=0.0,
+                    min_distance=np.inf, worst=None)
     key = tess.face_cell.astype(np.int64) * (len(tess.tags) + 1) + tess.face_tag
     groups, g = np.unique(key, return_inverse=True)
     n = len(groups)
@@ -716,12 +726,19 @@ def boundary_cell_quality(tess) -> dict:
     np.maximum.at(depth, grp, behind)
     off, dist = tangential / L, normal / np.maximum(depth, 1e-300)
     off[L < SHORT * np.sqrt(tess.area[cell])] = 0.0      # corner pieces: little load
+    corner = np.zeros(tess.n_cells, bool)                 # where an interface meets a face
+    corner[tess.link_cells[tess.link_tag >= 0].ravel()] = True
+    corner_group = corner[cell]
+    off[corner_group] = 0.0
+    dist[corner_group] = np.inf
     bad_off = np.zeros(tess.n_cells, bool)
     bad_off[cell[off > OFF_FOOT]] = True
     bad_sliver = np.zeros(tess.n_cells, bool)
     bad_sliver[cell[dist < SLIVER]] = True
     score = np.maximum(off / OFF_FOOT, SLIVER / np.maximum(dist, 1e-300))
     worst = tuple(float(v) for v in tess.seeds[cell[int(np.argmax(score))]])
-    return dict(cells=int(len(np.unique(cell))), off_foot=int(bad_off.sum()),
+    on_boundary = np.unique(cell)
+    return dict(cells=int(len(on_boundary)), interface_ends=int(corner[on_boundary].sum()),
+                off_foot=int(bad_off.sum()),
                 sliver=int(bad_sliver.sum()), max_offset=float(off.max()),
                 min_distance=float(dist.min()), worst=worst)
