@@ -1,12 +1,12 @@
 """The ``dem-static`` command line.
 
     dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
-                   [--target-error PCT [--target-on energy|sections]]
+                   [--target-error PCT [--target-on energy|sections]] [--png PATH [--field NAME]]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N]
                         [--solver auto|direct|pardiso|amg|petsc] [--collar N]
                         [--collar-owner shell|collar] [--target PCT]
-                        [--vtk PATH] [--json] [--quiet] [--sector DEG [--no-compare]]
+                        [--vtk PATH] [--png PATH] [--json] [--quiet] [--sector DEG [--no-compare]]
     dem-static --version          (also: python -m dem_static ...)
 
 Errors (bad scenes, runs refused up front for their memory or time, conflicting conditions,
@@ -63,7 +63,16 @@ def _check_girkmann_args(args) -> None:
                              f"coarser spacing or give --layers")
 
 
-SECTOR_UNUSED = dict(hoop="the wedge's symmetry planes are its hoop term",
+def _check_png(path) -> None:
+    """One line for a --png path that is not a writable .png file."""
+    from dem_static.scene.parse_conditions import check_writable
+    if not path or not path.lower().endswith(".png"):
+        raise SceneError(f"--png = {path!r}: must end in .png")
+    check_writable(path, "--png")
+
+
+SECTOR_UNUSED = dict(hoop="the wedge's symmetry planes are its hoop term", png="the moment "
+                     "curve is the axisymmetric model's (run without --sector)",
                      target="its recipes are for the axisymmetric model",
                      write_scene="the wedge is built in Python (gallery.girkmann.sector_problem)")
 
@@ -127,6 +136,8 @@ def _girkmann(args) -> int:
     if args.sector is not None:
         return _girkmann_sector(args)
     _check_girkmann_args(args)
+    if args.png is not None:
+        _check_png(args.png)
     params = dict(size=args.size, junction_size=args.junction_size, layers=args.layers,
                   solver=args.solver, beta=args.beta, ring=args.ring, hoop=args.hoop,
                   volumetric=args.volumetric,
@@ -153,9 +164,12 @@ def _girkmann(args) -> int:
         return 0
     # a recipe's bound is measured over neighbouring meshes: no extrapolation estimate
     estimate = "none" if chosen is not None else "extrapolation"
-    out = {k: v for k, v in G.run(vtk=args.vtk, progress=_progress(args),
-                                  section_error=estimate, **params).items()
-           if not k.startswith("_")}
+    run = G.run(vtk=args.vtk, progress=_progress(args), section_error=estimate, **params)
+    out = {k: v for k, v in run.items() if not k.startswith("_")}
+    if args.png is not None:
+        from dem_static.pictures import girkmann_picture
+        girkmann_picture(run, args.png)
+        out["png"] = args.png
     if chosen is not None:
         out["target"] = dict(target_pct=args.target, bound_pct=chosen[0], recipe=chosen[2],
                              study_time_s=chosen[1])
@@ -193,6 +207,8 @@ def _girkmann(args) -> int:
     print("  times (s): " + ", ".join(f"{k} {t[k]:.2f}" for k in
                                       ("mesh", "assemble", "solve", "post", "companion",
                                        "total") if k != "companion" or t[k]))
+    if args.png is not None:
+        print(f"  wrote {args.png}: the shell moment along the meridian")
     return 0
 
 
@@ -214,17 +230,42 @@ def _run(args) -> int:
         if mpi_rank() > 0:
             petsc.serve()          # the PETSc solves rank 0 starts, each rank its own rows
             return 0
+    field = _check_picture(args)
     try:
         result = run_scene(args.scene, solver=args.solver, vtk=args.vtk, npz=args.npz,
                            progress=_progress(args), target_error=args.target_error,
                            on_step=on_step, target_on=args.target_on)
     finally:
         petsc.release()
+    if args.png is not None:
+        from dem_static.pictures import scene_picture
+        result.summary["png"] = dict(path=args.png, field=field,
+                                     renderer=scene_picture(result, args.png, field))
     if args.json:
         print(json.dumps(result.summary, default=float))
     else:
         print(format_summary(result.summary))
+        if args.png is not None:
+            print(f"wrote {args.png}: {field} on the deformed body"
+                  + (", the error estimate per step" if "adapt" in result.summary else ""))
     return 0
+
+
+def _check_picture(args):
+    """The --field of a --png picture, checked against the scene's fields before the run."""
+    if args.png is None:
+        if args.field is not None:
+            raise SceneError("--field needs --png PATH (the picture it colours)")
+        return None
+    from dem_static.pictures import DEFAULT_FIELD, scene_field_names
+    from dem_static.scene.spec import load_scene
+    _check_png(args.png)
+    names = scene_field_names(load_scene(args.scene))
+    field = args.field or DEFAULT_FIELD
+    if field not in names:
+        raise SceneError(f"--field = {field!r}: not a field of this scene; choose one of "
+                         f"{', '.join(names)}")
+    return field
 
 
 def _verify(args) -> int:
@@ -278,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pick the cheapest measured recipe whose Q and M errors stay <= PCT "
                         "%% over neighbouring meshes (verification/results/girkmann_target.md)")
     g.add_argument("--vtk", metavar="PATH", help="write the particles and links to VTK")
+    g.add_argument("--png", metavar="PATH",
+                   help="draw the shell's meridional moment against the reference to PATH")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     g.add_argument("--write-scene", metavar="PATH",
@@ -305,6 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--target-on", choices=("energy", "sections"), default="energy",
                    help="with --target-error: the energy-norm estimate (default) or the "
                         "largest relative error estimate of the scene's sections")
+    r.add_argument("--png", metavar="PATH",
+                   help="draw the deformed body coloured by --field to PATH (.png; after "
+                        "--target-error also the error estimate per step)")
+    r.add_argument("--field", metavar="NAME", default=None,
+                   help="the field of --png (default von_mises, the recovered field's; "
+                        "docs/output-files.md lists the others)")
     r.set_defaults(func=_run)
 
     v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")

@@ -665,7 +665,9 @@ def max_principal(T) -> np.ndarray:
     return np.linalg.eigvalsh(T)[:, -1]
 
 
-def _tensors(m, s, cells):
+def stress_tensors(m, s, cells):
+    """(n, 3, 3) tensors of the (n, nc) stresses ``s`` of the particles ``cells`` of model
+    ``m``: :func:`full_tensor`, with sigma_zz = nu (sxx + syy) in plane strain."""
     T = full_tensor(m, s)
     if m.mode == "plane_strain" and m.dim == 2:
         T[:, 2, 2] = m.nu[cells] * (s[:, 0] + s[:, 1])
@@ -680,7 +682,7 @@ def extremes(problem, rec: Recovery, surface=None) -> dict:
         surface = surface_stress(problem, rec)
     pts = np.concatenate([m.x, m.face_c])
     cells = np.concatenate([np.arange(m.n_particles), m.face_cell])
-    T = _tensors(m, np.concatenate([rec.stress, surface]), cells)
+    T = stress_tensors(m, np.concatenate([rec.stress, surface]), cells)
     out = {}
     for name, val in (("von_mises", von_mises(T)), ("max_principal", max_principal(T))):
         k = int(np.argmax(val))

@@ -31,7 +31,8 @@ LAYERS = [
     ("post-processing", ["dem_static.post", "dem_static.recovery", "dem_static.solid.post"]),
     ("export", ["dem_static.vtkxml", "dem_static.export", "dem_static.solid.export"]),
     ("scene runner", ["dem_static.scene"]),
-    ("gallery, verify, plots", ["dem_static.gallery", "dem_static.verify", "dem_static.plots"]),
+    ("gallery, verify, plots", ["dem_static.gallery", "dem_static.verify", "dem_static.plots",
+                                 "dem_static.pictures"]),
     ("command line and facade", ["dem_static.cli", "dem_static.__main__", "dem_static"]),
 ]
 
