@@ -21,7 +21,6 @@ import argparse
 import statistics
 import time
 import warnings
-from pathlib import Path
 
 from verification.common import RESULTS, add_out, save
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
-from pathlib import Path
 
 from verification.common import RESULTS, add_out, save
 

@@ -44,7 +44,7 @@ from dem_static.gallery.lattices import affine_field, block, irregular_particles
 from dem_static.gallery.lattices import block_problem as lattice_block
 from meshing import Lattice, Region, Scene, rectangle, tessellate
 
-from verification.common import RESULTS, add_out, out_dir
+from verification.common import add_out, out_dir
 
 
 # ------------------------------------------------------------------------------ helpers

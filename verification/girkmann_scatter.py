@@ -13,7 +13,6 @@ The evidence and its reading: verification/results/girkmann_scatter.md.
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 

@@ -40,7 +40,7 @@ from dem_static import SolverError
 from dem_static.gallery import girkmann as GK
 from dem_static.gallery import girkmann as G
 
-from verification.common import RESULTS, add_out, out_dir
+from verification.common import add_out, out_dir
 UNIFORM = (0.02, 0.01, 0.0075, 0.005, 0.0035)
 GRADED = (0.01, 0.0075, 0.005, 0.0035, 0.0025)
 BETAS = (0.0, 0.25, 0.5, 1.0, 2.0)
