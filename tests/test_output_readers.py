@@ -68,7 +68,7 @@ def test_gallery_outputs_open_in_meshio_and_pyvista(tmp_path, scene):
                   progress=None)
     files = r.summary["outputs"]["vtk"]
     assert len(files) >= 2 and all(Path(f).exists() for f in files)
-    _check(files, tmp_path / "out.npz", 2)
+    _check(files, tmp_path / "out.npz", r.problem.model.dim)
 
 
 def test_revolved_output_opens_in_meshio(tmp_path):
@@ -84,7 +84,8 @@ def test_revolved_output_opens_in_meshio(tmp_path):
 
 
 def test_vtp_outputs_open_in_pyvista(tmp_path):
-    r = run_scene(SCENES[0], vtk=str(tmp_path / "out.vtp"), write=True)
+    cantilever = next(s for s in SCENES if s.stem == "cantilever")
+    r = run_scene(cantilever, vtk=str(tmp_path / "out.vtp"), write=True)
     for f in r.summary["outputs"]["vtk"]:
         assert pv.read(f).n_cells > 0
 

@@ -4,12 +4,11 @@ recipe, the gallery scenes and the README's Python examples (warnings are errors
 import json
 import warnings
 
-import numpy as np
 import pytest
 
 from dem_static.cli import main
 from dem_static.gallery import girkmann as G
-from dem_static.gallery import scene_path
+from dem_static.gallery import SCENES, scene_path
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -37,46 +36,22 @@ def test_the_junction_corner_cells_are_corners_not_poor_cells():
     assert q["cells"] == 297
 
 
-@pytest.mark.parametrize("name", ["cantilever", "lame", "patch", "patch_affine"])
+@pytest.mark.parametrize("name", SCENES)
 def test_gallery_scenes_run_clean(name):
     from dem_static import run_scene
     r = run_scene(scene_path(name), write=False)
     assert r.summary["particles"] > 0
 
 
-def test_readme_examples_run_clean(tmp_path, monkeypatch):
-    """The README's 2D and 3D Python examples, as written there (files into tmp_path)."""
-    from meshing import RandomSeeding, Region, Scene, rectangle, tessellate
-    from meshing.solid import Random, box
-    from dem_static import (Material, Problem, build_model, particle_stress, recover,
-                            run_scene, solve, stress_at)
-    from dem_static.export import write_vtk
-    from dem_static.solid import build_model3d
-    from dem_static.solid.export import write_vtk3d
-
+@pytest.mark.parametrize("page, heading", [("README.md", "## A 2D example"),
+                                           ("README.md", "## A 3D example"),
+                                           ("docs/api.md", "The same through a")])
+def test_readme_examples_run_clean(tmp_path, monkeypatch, page, heading):
+    """The README's 2D and 3D Python examples and the API page's run_scene example, run as
+    they are written there (files into tmp_path), with warnings as errors."""
+    from test_scene import readme_block
+    block = readme_block(heading, page=page)
     monkeypatch.chdir(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        tess = tessellate(Scene([Region("plate", rectangle(0, 0, 2, 1),
-                                        seeding=RandomSeeding(h=0.1))]))
-        problem = Problem(build_model(tess, Material(210e9, 0.3), mode="plane_stress",
-                                      thickness=0.01))
-        problem.prescribe("left", (0.0, 0.0))
-        problem.traction("right", (1e6, 0.0))
-        solution = solve(problem)
-        assert particle_stress(problem, solution).shape == (problem.model.n_particles, 3)
-        write_vtk("plate.vtu", problem, solution)
-
-        r = run_scene(scene_path("cantilever"))
-        assert np.all(np.isfinite(stress_at(r, [[5.0, 0.5]])))
-
-        tess = box((0, 0, 0), (0.1, 0.1, 1.0), Random(0.025, lloyd=5))
-        problem = Problem(build_model3d(tess, Material(210e9, 0.3)))
-        problem.prescribe("zmin", (0.0, 0.0, 0.0))
-        problem.traction("zmax", (0.0, 1e5, 0.0))
-        solution = solve(problem)
-        assert particle_stress(problem, solution).shape == (problem.model.n_particles, 6)
-        rec = recover(problem, solution)
-        assert np.all(np.isfinite(stress_at(problem, rec, [[0.05, 0.0, 0.5]])))
-        write_vtk3d("beam.vtu", problem, solution, recovery=rec)
-    assert (tmp_path / "plate.vtu").exists() and (tmp_path / "beam.polygons.vtu").exists()
+        exec(compile(block, page, "exec"), {})
