@@ -62,7 +62,11 @@ def contact_forces(problem_or_model, u) -> ContactForces:
     wall_cell = model.face_cell[wall]
     wall_n = model.face_n[wall]
     u_c = at_point(wall_cell, model.face_c[wall])
-    gap = np.concatenate([walls.g, walls.value[:, None] * model.face_n[roller]]) - u_c
+    target = walls.g
+    if model.volumetric == "consistent":        # laws/consistent.py (C10)
+        from .laws.consistent import wall_target
+        target = wall_target(model, walls)
+    gap = np.concatenate([target, walls.value[:, None] * model.face_n[roller]]) - u_c
     gap_n = np.sum(wall_n * gap, axis=1)                         # n.(g - u_c)
     gap[len(full):] = gap_n[len(full):, None] * wall_n[len(full):]  # roller: normal part
 

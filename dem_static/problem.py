@@ -89,6 +89,7 @@ class Problem:
         self._wall_kind = np.zeros(F, np.int8)        # 0 free, 1 prescribed, 2 roller
         self._wall_g = np.zeros((F, self.dim))
         self._wall_value = np.zeros(F)
+        self._wall_grad = np.zeros((F, self.dim, self.dim))   # d g_a / d x_b of the walls
         self._fixed = np.zeros(n, bool)
         self._fixed_value = np.zeros(n)
         self._fix_source = np.full(n, -1)              # index into _sources (scene labels)
@@ -99,13 +100,44 @@ class Problem:
         self.symmetry_tags: list[str] = []             # tags given by symmetry()
 
     # ------------------------------------------------------------ boundary conditions
-    def prescribe(self, tag, u):
+    def prescribe(self, tag, u, gradient=None):
         """Prescribed displacement ``u`` (a vector or callable x(F,d) -> (F,d)) on the faces
-        tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls)."""
+        tagged ``tag``: wall half-links of stiffness K_s S/h (FORMULATION.md, walls).
+
+        ``gradient`` (a d x d matrix d u_a / d x_b, or (F, d, d) per face) is the gradient of
+        the prescribed field at the faces, which the consistent law's wall target uses
+        (laws/consistent.py (C10)); by default zero for a vector ``u`` and, for a callable,
+        its central differences over the seed-face distance h_f (exact for a quadratic
+        field)."""
         faces = self.faces(tag)
         self._no_load(tag, faces, "a prescribed wall")
+        points = self.model.face_c[faces]
         self._wall_kind[faces] = 1
-        self._wall_g[faces] = _vector_field(u, self.model.face_c[faces], "u", self.dim)
+        self._wall_g[faces] = _vector_field(u, points, "u", self.dim)
+        d = self.dim
+        if gradient is not None:
+            grad = np.asarray(gradient, float)
+            try:
+                grad = np.broadcast_to(grad, (len(faces), d, d))
+            except ValueError:
+                raise ValueError(f"gradient must be a {d} x {d} matrix or give an array of "
+                                 f"shape ({len(faces)}, {d}, {d}), got shape {grad.shape}"
+                                 ) from None
+        elif callable(u):
+            step = self.model.face_h[faces]
+            grad = np.zeros((len(faces), d, d))
+            for k in range(d):                  # the d directions, vectorised over the faces
+                dx = np.zeros((len(faces), d))
+                dx[:, k] = step
+                diff = (_vector_field(u, points + dx, "u", d)
+                        - _vector_field(u, points - dx, "u", d))
+                grad[:, :, k] = diff / (2.0 * step[:, None])
+            if not np.all(np.isfinite(grad)):
+                raise ValueError(f"tag {tag!r}: u is not finite within h of its faces; give "
+                                 "its gradient (prescribe(..., gradient=...))")
+        else:
+            grad = np.zeros((len(faces), d, d))
+        self._wall_grad[faces] = grad
 
     def roller(self, tag, value=0.0):
         """Prescribed normal displacement ``value`` (along the outward normal) on ``tag``;
@@ -279,12 +311,12 @@ class Problem:
             force = self._face_force.copy()
             force[self._wall_kind > 0] = 0.0
             return Walls3D(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n,
-                           force)
+                           force, self._wall_grad[full])
         ft = cross(m.face_n, self._face_force)
         sigma_t = np.divide(ft, m.face_S, out=np.zeros_like(ft), where=m.face_S > 0)
         sigma_t[self._wall_kind > 0] = 0.0
         return Walls(full, self._wall_g[full], roller, self._wall_value[roller], sigma_n,
-                     sigma_t)
+                     sigma_t, self._wall_grad[full])
 
     def traction_forces(self) -> np.ndarray:
         """Applied traction force t S_f of every free face (F, d), at the face centroid."""

@@ -13,6 +13,8 @@ class Walls:
 
     ``full`` faces have a prescribed displacement ``g`` (W, 2) at their centroid; ``roller``
     faces a prescribed normal displacement ``value`` (R,) along the outward normal.
+    ``grad`` (W, 2, 2), the gradient of the prescribed field at the ``full`` faces (None:
+    uniform g), gives the consistent law's wall target (laws/consistent.py (C10)).
     ``sigma_n`` (F,) is the applied normal traction t.n (Pa, tension positive) of every free
     face that is not a wall: the free-surface condition of the volumetric strain becomes
     sigma_nn = sigma_n instead of 0 (see :func:`dem_static.model.traction_strain_shift`).
@@ -24,6 +26,8 @@ class Walls:
     value: np.ndarray
     sigma_n: np.ndarray | None = None
     sigma_t: np.ndarray | None = None   # t.(k x n): the consistent law's traction condition
+    grad: np.ndarray | None = None      # (W, 2, 2) d g_a / d x_b of the prescribed field at
+                                        # the ``full`` faces (the consistent law's (C10))
 
     @classmethod
     def none(cls) -> "Walls":

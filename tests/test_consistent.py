@@ -180,3 +180,108 @@ def test_lattice_plane_strain_coincides_with_the_seed_law():
 def test_unknown_volumetric_law_is_an_error():
     with pytest.raises(ValueError, match="volumetric"):
         build_model(block("square", 0.25), Material(1.0, 0.3), volumetric="exact")
+
+
+# ------------------------------------------------- walls, rollers, symmetry planes (C10)
+def stress_error(m, p, s, G):
+    """max |sigma_i - sigma| / |sigma|max over the interior and the boundary particles."""
+    sigma, tr = exact_stress(m, G)
+    st = particle_stress(p, s)
+    err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
+                  enumerate([(0, 0), (1, 1), (0, 1)])], axis=0) / np.abs(sigma).max()
+    if m.axisymmetric:
+        err = np.maximum(err, np.abs(st[:, 3] - (2.0 * m.mu[0] * G[0, 0] + m.lam[0] * tr))
+                         / np.abs(sigma).max())
+    boundary = np.zeros(m.n_particles, bool)
+    boundary[m.face_cell] = True
+    return err[~boundary].max(), err[boundary].max()
+
+
+@lru_cache(maxsize=None)
+def quadrilateral(kind, axi):
+    """A quadrilateral with a slanted edge (tags a b c d): wall faces of every direction."""
+    from meshing import Lattice, polygon
+    x0 = 1.0 if axi else 0.0
+    seeding = (RandomSeeding(h=0.08, lloyd=10, seed=4) if kind == "random"
+               else Lattice("square", h=0.08))
+    pts = [(x0, 0.0), (x0 + 1.0, 0.0), (x0 + 0.7, 1.0), (x0, 0.8)]
+    return tessellate(Scene([Region("q", polygon(pts, ("a", "b", "c", "d")), seeding=seeding)]))
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "graded", "two-region", "square", "slanted",
+                                  "slanted-lattice"])
+@pytest.mark.parametrize("mode", MODES)
+def test_affine_patch_with_walls_is_exact(kind, mode):
+    """Walls g = G x on every edge: the affine state and its stress to round-off, interior
+    and boundary cells (the target (C10); the centroid g(c_f) leaked about 1 %)."""
+    axi = mode == "axisymmetric"
+    if kind.startswith("slanted"):
+        t = quadrilateral("random" if kind == "slanted" else "lattice", axi)
+        tags = ("a", "b", "c", "d")
+    else:
+        t = block("square", 0.1, x0=1.0 if axi else 0.0) if kind == "square" else tess(kind, axi)
+        tags = SIDES
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = build_model(t, Material(2.0e9, 0.3), mode, volumetric="consistent")
+    G = gradient(mode)
+    p = Problem(m)
+    for tag in tags:
+        p.prescribe(tag, lambda x: x @ G.T)
+    s = solve(p)
+    U, theta = affine_field(m, G)
+    assert relative_error(m, s, U, theta, slice(None)) < 1e-12
+    assert max(stress_error(m, p, s, G)) < 1e-11
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_wall_gradient_given_equals_the_differenced_one(mode):
+    m = model("lloyd", mode, 0.3)
+    G = gradient(mode)
+    p1, p2 = Problem(m), Problem(m)
+    for tag in SIDES:
+        p1.prescribe(tag, lambda x: x @ G.T)
+        p2.prescribe(tag, lambda x: x @ G.T, gradient=G)
+    np.testing.assert_allclose(p1.walls().grad, p2.walls().grad, rtol=0, atol=1e-12)
+    assert np.abs(solve(p1).u - solve(p2).u).max() < 1e-12 * np.abs(solve(p2).u).max()
+
+
+@pytest.mark.parametrize("kind", ["lloyd", "graded"])
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("nu", [0.3, 0.49])
+def test_affine_patch_with_symmetry_planes_and_rollers_is_exact(kind, mode, nu):
+    """Symmetry planes (bottom, and left in plane modes), rollers with a graded value, a
+    wall on top: the shear-free affine state (G diagonal) to round-off."""
+    m = model(kind, mode, nu)
+    G = np.diag([3e-3, -2e-3])
+    p = Problem(m)
+    p.symmetry("bottom")
+    if m.axisymmetric:
+        p.roller("left", lambda x: -G[0, 0] * x[:, 0])
+    else:
+        p.symmetry("left")
+    p.roller("right", lambda x: G[0, 0] * x[:, 0])
+    p.prescribe("top", lambda x: x @ G.T)
+    s = solve(p)
+    U, theta = affine_field(m, G)
+    assert relative_error(m, s, U, theta, slice(None)) < 1e-12
+    assert max(stress_error(m, p, s, G)) < 1e-11
+
+
+def test_walls_keep_K_and_the_seed_law():
+    """(C10) changes the wall load only: K is the same, and the seed law keeps g(c_f)."""
+    G = gradient("plane_strain")
+    out = {}
+    for law in ("seed", "consistent"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            m = build_model(tess("lloyd", False), Material(2.0e9, 0.3), volumetric=law)
+        p1, p2 = Problem(m), Problem(m)
+        for tag in SIDES:
+            p1.prescribe(tag, lambda x: x @ G.T)
+            p2.prescribe(tag, lambda x: x @ G.T, gradient=np.zeros((2, 2)))
+        a1, a2 = p1.assemble(), p2.assemble()
+        assert abs(a1.K - a2.K).max() == 0.0
+        out[law] = np.abs(a1.f - a2.f).max() / np.abs(a2.f).max()
+    assert out["seed"] == 0.0
+    assert out["consistent"] > 1e-3

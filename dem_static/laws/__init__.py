@@ -263,7 +263,11 @@ def wall_term(model, walls) -> Term:
     w = np.concatenate([np.repeat(model.k_wall[walls.full], 2),
                         np.stack([k_roller, np.zeros_like(k_roller)], 1).ravel()])
     value = np.asarray(walls.value, float)
-    b = np.concatenate([np.ravel(walls.g), np.stack([value, np.zeros_like(value)], 1).ravel()])
+    target = walls.g
+    if model.volumetric == "consistent":        # consistent.py (C10)
+        from .consistent import wall_target
+        target = wall_target(model, walls)
+    b = np.concatenate([np.ravel(target), np.stack([value, np.zeros_like(value)], 1).ravel()])
     return Term("walls", w=w, b=b, particles=np.concatenate([cell, rcell])[:, None],
                 rows=np.concatenate([full, roller]), n_dofs=3 * N)
 

@@ -2,7 +2,7 @@
 
 All the law's code is here, as small pure functions (numpy arrays in, arrays or scipy COO
 operators out); the hooks in model / assembly / internal_forces / post / problem only call
-them. Notation of FORMULATION.md; the equations are numbered (C1)...(C9) below.
+them. Notation of FORMULATION.md; the equations are numbered (C1)...(C10) below.
 
 (C1) Green-Gauss raw strain of cell A (w = t in plane modes, w = r in axisymmetric mode):
 
@@ -45,6 +45,21 @@ them. Notation of FORMULATION.md; the equations are numbered (C1)...(C9) below.
 (C9) Particle stress: Love-Weber of the spring, wall and free-face forces (applied traction
     minus p_A n) plus p_A I; in axisymmetric mode the face first moments include J_f t (x) F/S
     and the 2 mu hoop force acts at the cell centroid; sigma_tt = 2 mu eps_theta + p_A.
+(C10) Wall target (docs/stresses.md, "Walls on random cells"): the half-link of a wall face
+    f of cell A, W = 1/2 k_w |b_f - u_c|^2 with u_c = u_A + theta_A k x (c_f - x_A) (its
+    rows unchanged: K is the seed's), aims at
+        b_f = g(c_f) - eps_g o_f,    o_f = (c_f - x_A) - ((c_f - x_A).n) n,
+    eps_g = sym(grad g) of the prescribed field at the face and o_f the offset of the
+    centroid from the foot of the perpendicular from the seed. For an affine g and the
+    affine state (u, theta) = (G x, skew G), b_f - u_c = h_f eps n: the wall force is the
+    spring part 2 mu eps n S_f of the exact traction, at c_f, as on a link. With g(c_f) the
+    force had the extra 2 mu S_f eps o_f / h_f (the leak of the tangential offset). Only
+    the data change: the law stays an energy with the seed's symmetric half-link rows. In
+    axisymmetric mode the wall flux of (C1) is int_f r n.g ds = S_f n.g(c_f) + J_f n.G t
+    (G = grad g) and the normal target is the r-weighted mean of (C7), + (J_f/S_f) n.W t
+    (W = G - eps_g, the rotation of g).
+    Rollers keep their value: their exact state is shear-free (n.eps t = 0), so n.eps o_f
+    = 0. The same target in every dimension (laws/solid_consistent.py (S7)).
 """
 
 from __future__ import annotations
@@ -221,13 +236,39 @@ def strain_operator(model, wall_faces):
                            np.r_[np.stack([inv_v[i], -inv_v[j]], 1).ravel(), inv_v[A]], N)
 
 
+def wall_target(model, walls):
+    """(C10) b_f = g(c_f) - eps_g o_f of the ``full`` walls (W, d), any dimension d."""
+    g = np.asarray(walls.g, float)
+    grad = getattr(walls, "grad", None)
+    if grad is None or len(g) == 0:
+        return g
+    cell = model.face_cell[walls.full]
+    nf = model.face_n[walls.full]
+    arm = model.face_c[walls.full] - model.x[cell]
+    off = arm - np.sum(arm * nf, 1)[:, None] * nf
+    eps = 0.5 * (grad + np.swapaxes(grad, 1, 2))
+    b = g - np.einsum("wab,wb->wa", eps, off)
+    if model.axisymmetric:          # the r-weighted mean of n.b along the face (C7)
+        js = np.divide(model.cons.face_J[walls.full], model.face_S[walls.full],
+                       out=np.zeros(len(g)), where=model.face_S[walls.full] > 0)
+        spin = np.einsum("wa,wab,wb->w", nf, grad - eps, perp(nf))
+        b = b + (js * spin)[:, None] * nf
+    return b
+
+
 def wall_strain(model, walls):
-    """Prescribed part of e_A: (1/V_A) sum_walls S_f n.g_f (C1)."""
+    """Prescribed part of e_A: (1/V_A) sum_walls int_f w n.g ds (C1): S_f n.g(c_f), plus in
+    axisymmetric mode J_f n.(grad g) t of a full wall (r linear along the face, (C10))."""
     gn = np.concatenate([np.einsum("ij,ij->i", model.face_n[walls.full], walls.g),
                          walls.value])
     faces = walls.faces
-    return (np.bincount(model.face_cell[faces], model.face_S[faces] * gn, model.n_particles)
-            / model.cons.V)
+    flux = model.face_S[faces] * gn
+    grad = getattr(walls, "grad", None)
+    if model.axisymmetric and grad is not None and len(walls.full):
+        nf = model.face_n[walls.full]
+        flux[:len(walls.full)] += model.cons.face_J[walls.full] * np.einsum(
+            "wa,wab,wb->w", nf, grad, perp(nf))
+    return np.bincount(model.face_cell[faces], flux, model.n_particles) / model.cons.V
 
 
 def free_factor(model, contact):

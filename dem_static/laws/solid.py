@@ -30,6 +30,8 @@ class Walls3D:
     value: np.ndarray
     sigma_n: np.ndarray | None = None
     face_force: np.ndarray | None = None    # (F, 3) applied force t S of the free faces
+    grad: np.ndarray | None = None          # (W, 3, 3) gradient of g at the full faces
+                                            # (the consistent law's wall target (S7))
 
     @classmethod
     def none(cls):

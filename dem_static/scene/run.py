@@ -415,8 +415,10 @@ def apply_conditions(problem, spec: SceneSpec) -> None:
     for bc in spec.bcs:
         if bc["type"] == "prescribe":
             u0, G = bc["u"], bc["gradient"]
-            problem.prescribe(bc["tag"], u0 if G is None else (lambda x, u0=u0, G=G:
-                                                               u0 + x @ G.T))
+            if G is None:
+                problem.prescribe(bc["tag"], u0)
+            else:
+                problem.prescribe(bc["tag"], lambda x, u0=u0, G=G: u0 + x @ G.T, gradient=G)
         elif bc["type"] == "roller":
             problem.roller(bc["tag"], bc["value"])
         elif bc["type"] == "traction":
