@@ -5,7 +5,7 @@ import pytest
 
 from dem_static.errors import UnconstrainedModelError
 from dem_static.materials import Material
-from dem_static import Problem, free_rigid_modes, solve
+from dem_static import Problem, free_rigid_modes, particle_stress, solve
 from dem_static.solid import build_model3d, energy, internal_forces, rigid_modes
 from dem_static.solid.testing import affine_field, irregular_particles, neighbours
 from dem_static.gallery.lattices import block
@@ -80,9 +80,12 @@ def test_affine_patch_exact_on_lattices(name, nu):
     assert np.abs(s.theta - t0).max() <= 1e-11 * np.abs(G).max()
 
 
-@pytest.mark.parametrize("name", ["cubic", "extruded-square"])
+@pytest.mark.parametrize("name", ["cubic", "extruded-square", "lloyd"])
 @pytest.mark.parametrize("nu", [0.0, 0.25, 0.45])
 def test_affine_patch_with_walls_all_round(name, nu):
+    """Walls g = G x on the six faces: the affine state and the particle stress to round-off,
+    on random Lloyd cells too (the wall target (S7); g(c_f) left 1 % inside, 3 % at the
+    boundary)."""
     m = build_model3d(mesh(name), Material(1.0, nu))
     p = Problem(m)
     for tag in m.tags:
@@ -91,6 +94,28 @@ def test_affine_patch_with_walls_all_round(name, nu):
     u0, t0 = affine_field(m, G)
     assert np.abs(s.u - u0).max() <= 1e-12 * np.abs(G).max()
     assert np.abs(s.theta - t0).max() <= 1e-11 * np.abs(G).max()
+    E = 0.5 * (G + G.T)
+    sig = m.lam[0] * np.trace(E) * np.eye(3) + 2.0 * m.mu[0] * E
+    st = particle_stress(p, s)
+    for k, (a, b) in enumerate([(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]):
+        assert np.abs(st[:, k] - sig[a, b]).max() <= 1e-11 * np.abs(sig).max()
+
+
+@pytest.mark.parametrize("nu", [0.25, 0.45])
+def test_affine_patch_with_symmetry_planes_and_walls_on_random_cells(nu):
+    """Symmetry planes on xmin, ymin, zmin, rollers with the affine value on xmax and ymax, a
+    wall on zmax: the shear-free affine state (G diagonal) to round-off."""
+    D = np.diag([1.0, -0.6, 0.8]) * 1e-3
+    m = build_model3d(mesh("lloyd"), Material(1.0, nu))
+    p = Problem(m)
+    for tag in ("xmin", "ymin", "zmin"):
+        p.symmetry(tag)
+    p.roller("xmax", lambda c: D[0, 0] * c[:, 0])
+    p.roller("ymax", lambda c: D[1, 1] * c[:, 1])
+    p.prescribe("zmax", lambda c: c @ D.T)
+    s = solve(p, "direct")
+    u0, _ = affine_field(m, D)
+    assert np.abs(s.u - u0).max() <= 1e-12 * np.abs(D).max()
 
 
 def outer_layers(m, depth):

@@ -248,7 +248,7 @@ def wall_target(model, walls):
     off = arm - np.sum(arm * nf, 1)[:, None] * nf
     eps = 0.5 * (grad + np.swapaxes(grad, 1, 2))
     b = g - np.einsum("wab,wb->wa", eps, off)
-    if model.axisymmetric:          # the r-weighted mean of n.b along the face (C7)
+    if getattr(model, "axisymmetric", False):   # the r-weighted mean of n.b (C7)
         js = np.divide(model.cons.face_J[walls.full], model.face_S[walls.full],
                        out=np.zeros(len(g)), where=model.face_S[walls.full] > 0)
         spin = np.einsum("wa,wab,wb->w", nf, grad - eps, perp(nf))

@@ -82,7 +82,8 @@ def flexion_energy(model):
 
 
 def wall_energy(model, walls: Walls3D):
-    """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part)."""
+    """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part);
+    the consistent law aims at the target b of solid_consistent.py (S7) instead of g."""
     N = model.n_particles
     cell = model.face_cell[walls.full]
     full = op.point_displacement(N, cell, model.face_c[walls.full] - model.x[cell])
@@ -91,7 +92,11 @@ def wall_energy(model, walls: Walls3D):
                                     model.face_n[walls.roller])
     B = sp.vstack([full, roller], format="coo")
     w = np.concatenate([np.repeat(model.k_wall[walls.full], 3), model.k_wall[walls.roller]])
-    b = np.concatenate([np.ravel(walls.g), walls.value])
+    target = walls.g
+    if getattr(model, "volumetric", "seed") == "consistent":   # solid_consistent.py (S7)
+        from .consistent import wall_target
+        target = wall_target(model, walls)
+    b = np.concatenate([np.ravel(target), walls.value])
     return B, w, b
 
 

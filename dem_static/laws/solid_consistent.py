@@ -33,6 +33,10 @@ Equations (S1)...(S6) below; docs/formulation-3d.md, "The consistent volumetric 
     consistency), so a uniform strain with the matching tractions is an exact solution.
 (S6) Particle stress: Love-Weber of the spring, wall and free-face forces (applied force minus
     p_A S n) plus p_A I (the closed cell gives sum_f (c_f - x_A) (x) S_f n_f = V_A I).
+(S7) Wall target: the half-link of a wall face aims at b_f = g(c_f) - eps_g o_f, o_f the
+    in-plane offset of the face centroid from the foot of the perpendicular from the seed and
+    eps_g the strain of the prescribed field (the 2D law's (C10), the same function): for an
+    affine g the wall force is 2 mu eps n S_f at c_f, as on a link. K is unchanged.
 """
 
 from __future__ import annotations

@@ -49,7 +49,11 @@ def contact_forces(problem_or_model, u) -> ContactForces3D:
     wc = m.face_cell[wall]
     wn = m.face_n[wall]
     u_c = at(wc, m.face_c[wall])
-    gap = np.concatenate([walls.g, walls.value[:, None] * m.face_n[roller]]) - u_c
+    target = walls.g
+    if getattr(m, "volumetric", "seed") == "consistent":     # laws/solid_consistent.py (S7)
+        from dem_static.laws.consistent import wall_target
+        target = wall_target(m, walls)
+    gap = np.concatenate([target, walls.value[:, None] * m.face_n[roller]]) - u_c
     gap_n = np.einsum("ij,ij->i", wn, gap)
     gap[len(full):] = gap_n[len(full):, None] * wn[len(full):]    # a roller: normal part
     e = (np.bincount(i, 0.5 * S * opening, N) + np.bincount(j, 0.5 * S * opening, N)
