@@ -287,6 +287,28 @@ class Problem:
             T = np.broadcast_to(np.asarray(torque, float), (len(p), rot) if rot > 1 else p.shape)
             np.add.at(self._loads, (p[:, None], d + np.arange(rot)), T.reshape(len(p), rot))
 
+    def point_load(self, point, F, region=None) -> int:
+        """Force ``F`` (N, a d-vector) acting at ``point`` (inside the body): on the particle
+        whose cell holds the point, with the moment of its offset from the seed,
+        (point - x_i) x F, i.e. the work-equivalent load of the particle's rigid motion (as
+        for tractions and body forces). ``region`` restricts the search to one region's
+        cells. The cell is the Voronoi cell of the nearest seed (of the region); in 2D a point
+        on the far side of a clipped or conforming cell's edge goes to the neighbour whose
+        polygon holds it. Returns the particle."""
+        m = self.model
+        q = np.asarray(point, float).reshape(self.dim)
+        cand = (np.arange(m.n_particles) if region is None
+                else np.flatnonzero(m.region == self._region_id(region)))
+        d2 = np.sum((m.x[cand] - q) ** 2, axis=1)
+        near = cand[np.argsort(d2, kind="stable")[:8]]    # the nearest few seeds
+        k = int(near[0])
+        if self.dim == 2:
+            inside = _holding_cells(m, near, q)
+            if inside.size:
+                k = int(inside[0])
+        self._add_at_points(np.array([k]), q[None, :], np.asarray(F, float).reshape(1, -1))
+        return k
+
     # ---------------------------------------------------------------------- queries
     def faces(self, tag) -> np.ndarray:
         """Free-face indices carrying ``tag`` (a clear error for an unknown tag)."""
@@ -375,6 +397,24 @@ class Problem:
             np.add.at(self._loads, (cells[:, None], [3, 4, 5]), np.cross(arm, force))
         else:
             np.add.at(self._loads[:, 2], cells, cross(arm, force))
+
+
+def _holding_cells(model, cells, q) -> np.ndarray:
+    """The cells of ``cells`` (a few) whose polygon holds the point q (2D), in order: the
+    winding of q around each cell's vertex ring, with a round-off margin on the edges."""
+    off = model.cell_offsets
+    start, stop = off[cells], off[cells + 1]
+    size = stop - start
+    owner = np.repeat(np.arange(len(cells)), size)
+    pos = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)   # within the ring
+    idx = start[owner] + pos
+    nxt = start[owner] + (pos + 1) % size[owner]
+    p, r = model.cell_vertices[idx] - q, model.cell_vertices[nxt] - q
+    side = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]          # > 0: q left of a CCW edge
+    edge = np.hypot(*(r - p).T)
+    tol = 1e-12 * edge * np.sqrt(model.A[cells[owner]])
+    bad = np.bincount(owner, side < -tol, len(cells)) > 0
+    return cells[~bad]
 
 
 def _vector_field(value, points, name, dim=2) -> np.ndarray:

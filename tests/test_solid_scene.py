@@ -100,19 +100,19 @@ def test_cli_runs_a_3d_scene_file(tmp_path, capsys):
 # ------------------------------------------------------------------ point forces
 def test_a_point_force_is_carried_by_the_section_below_it():
     """The part in front of z = 1 carries only the point force and the torque: the section
-    gives F and (x_k - point) x F + T, x_k the seed nearest to near."""
+    gives F and (near - point) x F + T, the force acting at its point (work-equivalent: the
+    particle holding it takes the moment of its offset)."""
     F, T = [2e-4, -1e-4, 3e-4], [0.0, 5e-5, 1e-5]
     scene = box_scene(bcs=[{"tag": "zmin", "type": "prescribe"}],
                       point_forces=[{"near": [0.4, 0.6, 1.6], "F": F, "torque": T}])
     r = run_scene(scene, write=False)
     s = r.summary["sections"]["mid"]
-    x = r.seeds[np.argmin(np.linalg.norm(r.seeds - [0.4, 0.6, 1.6], axis=1))]
     assert s["force"] == pytest.approx(F, rel=1e-9, abs=1e-15)
-    M = np.cross(x - [0.5, 0.5, 1.0], F) + T
+    M = np.cross(np.subtract([0.4, 0.6, 1.6], [0.5, 0.5, 1.0]), F) + T
     assert s["moment"] == pytest.approx(M.tolist(), rel=1e-8, abs=1e-14)
 
 
-def test_a_point_force_in_a_region_goes_to_its_nearest_particle():
+def test_a_point_force_in_a_region_goes_to_its_nearest_particle_with_its_moment():
     two = [dict(BLOCK[0], name="a"),
            dict(BLOCK[0], name="b", boundary=[
                {"type": "segment", "start": [2, 0], "end": [3, 0], "tag": "bottom"},
@@ -127,7 +127,9 @@ def test_a_point_force_in_a_region_goes_to_its_nearest_particle():
     p = r.problem
     loaded = np.flatnonzero(np.any(p._loads != 0, axis=1))
     assert len(loaded) == 1 and r.region_names[r.region[loaded[0]]] == "b"
-    assert np.allclose(p._loads[loaded[0]], [0, 0, 1e-4, 0, 0, 0])
+    arm = np.subtract([2.0, 0.5, 0.25], r.seeds[loaded[0]])
+    assert np.allclose(p._loads[loaded[0]], np.r_[0, 0, 1e-4, np.cross(arm, [0, 0, 1e-4])],
+                       rtol=1e-12, atol=0)
 
 
 @pytest.mark.parametrize("force, message", [

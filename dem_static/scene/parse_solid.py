@@ -485,8 +485,6 @@ def apply_solid(problem, spec: SolidSpec):
                              f"{m.n_particles})")
         for dof, v in c["dofs"].items():      # conflicts named as in 2D (Problem.fix)
             problem.fix(k, dof, v, source=f"constraints[{i}]")
-    for f in spec.point_forces:               # on the nearest particle (of the region)
-        cand = np.arange(m.n_particles) if f["region"] is None else \
-            np.flatnonzero(m.region == list(m.region_names).index(f["region"]))
-        k = cand[int(np.argmin(np.linalg.norm(m.x[cand] - f["near"], axis=1)))]
-        problem.point_force(int(k), f["F"], f["torque"])
+    for f in spec.point_forces:     # at the point (its cell, the moment of its offset)
+        k = problem.point_load(f["near"], f["F"], region=f["region"])
+        problem.point_force(k, (0.0, 0.0, 0.0), f["torque"])

@@ -441,8 +441,11 @@ def apply_conditions(problem, spec: SceneSpec) -> None:
         else:
             for d, v in c["values"].items():
                 problem.fix(p, d, v, source=source)
-    for f in spec.point_forces:
-        problem.point_force(select(problem, f["select"]), f["F"], f["torque"])
+    for f in spec.point_forces:       # at the point, with the moment of its offset
+        sel = f["select"]
+        k = problem.point_load(sel["near"], f["F"], region=sel.get("region"))
+        if f["torque"]:
+            problem.point_force(k, (0.0, 0.0), f["torque"])
 
 def section_results(problem, sol, spec, forces=None) -> dict:
     """The resultants of every section of the scene (per radian and per unit length in
