@@ -6,6 +6,8 @@ before and after, consistent law.
    particle-stress error over |sigma|max, interior and boundary cells. "before" is the wall
    target g(c_f) (``prescribe(..., gradient=0)``: the half-link aims at the centroid value),
    "after" the target of laws/consistent.py (C10).
+   A clamp (g = 0, no gradient) on one edge of a simple-shear state: the target cannot see
+   the clamp's unknown shear strain (rows before / after / with the exact gradient given).
 2. 3D walls: the same on the six faces of a random Lloyd box (laws/solid_consistent.py (S7)).
 3. Point forces: a block [0, 2] x [0, 1] clamped on its left edge, a force at P = (1.537,
    0.613) (plane stress, h = 0.1, seeds 0-3). "before": the force at the nearest seed;
@@ -65,7 +67,31 @@ def walls_2d(mode, h, nu=0.3):
         p = Problem(m)
         for tag in SIDES:
             p.prescribe(tag, lambda x: x @ G.T, gradient=grad)
-        st = particle_stress(p, solve(p))
+        st = particle_stress(p, solve(p, "direct"))
+        err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
+                      enumerate(COMPONENTS_2D)], axis=0) / np.abs(sigma).max()
+        row[f"{label}_interior"], row[f"{label}_boundary"] = split_error(m, err)
+    return row
+
+
+def clamp_2d(mode="plane_strain", h=0.1, nu=0.3):
+    """A clamp (g = 0 given as a vector: no gradient) on the bottom edge and g = G x on the
+    others, G = [[0, a], [0, b]] (u = 0 on y = 0: simple shear and stretch): the wall target
+    knows the clamp's strain only if its gradient is given."""
+    from dem_static import Material, Problem, build_model, particle_stress, solve
+    from dem_static.gallery.lattices import block
+    m = build_model(block("random", h, lloyd=10, seed=0), Material(2.0e9, nu), mode,
+                    volumetric="consistent")
+    G = np.array([[0.0, 2e-3], [0.0, -1e-3]])
+    E = 0.5 * (G + G.T)
+    sigma = 2.0 * m.mu[0] * E + m.lam[0] * np.trace(E) * np.eye(2)
+    row = dict(h=h, N=m.n_particles)
+    for label, grad in (("before", np.zeros((2, 2))), ("after", None), ("given", G)):
+        p = Problem(m)
+        p.prescribe("bottom", (0.0, 0.0), gradient=grad)
+        for tag in SIDES[1:]:
+            p.prescribe(tag, lambda x: x @ G.T, gradient=None if label != "before" else grad)
+        st = particle_stress(p, solve(p, "direct"))
         err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
                       enumerate(COMPONENTS_2D)], axis=0) / np.abs(sigma).max()
         row[f"{label}_interior"], row[f"{label}_boundary"] = split_error(m, err)
@@ -174,7 +200,7 @@ def interface_case(kind, mats, load):
     p.fix(a, "ux", U[a, 0])
     p.fix(a, "uy", U[a, 1])
     p.fix(a, "theta", 0.5 * (G1[1, 0] - G1[0, 1]))
-    st = particle_stress(p, solve(p))
+    st = particle_stress(p, solve(p, "direct"))
     sig = np.where((m.region == 1)[:, None, None], s2, s1)
     scale = max(abs(load[0]), abs(load[1]), np.abs(s1).max())
     err = np.max([np.abs(st[:, k] - sig[:, a_, b_]) for k, (a_, b_) in
@@ -237,6 +263,12 @@ def main(argv=None):
             print(f"{mode:14s} {r['N']:6d} | {r['before_interior']:11.2e} "
                   f"{r['before_boundary']:9.2e} | {r['after_interior']:10.2e} "
                   f"{r['after_boundary']:9.2e}")
+    c = clamp_2d()
+    out["clamp_2d"] = c
+    print(f"clamp (g = 0) on the bottom, N {c['N']}: before {c['before_interior']:.2e} / "
+          f"{c['before_boundary']:.2e}, after {c['after_interior']:.2e} / "
+          f"{c['after_boundary']:.2e}, its gradient given {c['given_interior']:.2e} / "
+          f"{c['given_boundary']:.2e} (interior / boundary)")
     print("\n2. walls on the six faces, random Lloyd box, nu = 0.3")
     for h in ((0.125,) if args.quick else (0.2, 0.125)):
         r = walls_3d(h)
