@@ -111,6 +111,12 @@ def _consistent_forces(model, walls, u, delta, wall, gap) -> ContactForces:
     shift = cs.spring_shift(model, u) if model.axisymmetric else np.zeros(model.n_links)
     link_force = model.k_spring[:, None] * (delta + shift[:, None] * model.n)
     link_moment = model.k_flex * (u[model.link_j, 2] - u[model.link_i, 2])
+    c, f = laws.interface_rotation(model)
+    if f.size and model.beta > 0:   # (C11): q = theta_j - theta_i - c t.Delta, force -k q c t
+        t = np.stack([-model.n[f, 1], model.n[f, 0]], axis=1)
+        q = u[model.link_j[f], 2] - u[model.link_i[f], 2] - c * np.sum(t * delta[f], 1)
+        link_moment[f] = model.k_flex[f] * q
+        link_force[f] -= (model.k_flex[f] * q * c)[:, None] * t
     if model.axisymmetric:
         js = np.divide(model.cons.link_J, model.S, out=np.zeros(model.n_links),
                        where=model.S > 0)

@@ -77,6 +77,20 @@ def flexion_stiffness(beta, E_i, E_j, I, D):
     return beta * series(E_i, E_j) * I / D
 
 
+def rotation_jump(mu_i, mu_j, h_i, h_j):
+    """c_f of the flexion law across a material interface (consistent law, (C11) of
+    laws/consistent.py): the rotation jump of the piecewise-affine state, theta_j - theta_i =
+    c_f t.Delta_f, with h_i, h_j the seeds' distances to the face. Traction continuity gives
+    2 mu_i eps_nt,i = 2 mu_j eps_nt,j = sigma_nt, the jump of the rotation is eps_nt,j -
+    eps_nt,i and t.Delta_f = h_i eps_nt,i + h_j eps_nt,j, so
+        c_f = (1/(2 mu_j) - 1/(2 mu_i)) / (h_i/(2 mu_i) + h_j/(2 mu_j))   (0 if mu_i = mu_j).
+
+    >>> float(rotation_jump(1.0, 1.0, 0.5, 0.5)), float(rotation_jump(1.0, 3.0, 0.5, 0.5))
+    (0.0, -1.0)
+    """
+    return (0.5 / mu_j - 0.5 / mu_i) / (0.5 * h_i / mu_i + 0.5 * h_j / mu_j)
+
+
 def wall_stiffness(K_s, S, h):
     """k_w = K_s S_f / h_f of a wall half-link, W = 1/2 k_w |g - u_c|^2 (F., walls): half the
     energy of a full link to the mirror ghost at D = 2 h_f."""
@@ -272,6 +286,14 @@ def wall_term(model, walls) -> Term:
                 rows=np.concatenate([full, roller]), n_dofs=3 * N)
 
 
+def interface_rotation(model):
+    """(c_f, links) of (C11) on the links whose two particles differ in mu."""
+    i, j = model.link_i, model.link_j
+    f = np.flatnonzero(model.mu[i] != model.mu[j])
+    h_i = np.sum((model.c[f] - model.x[i[f]]) * model.n[f], 1)
+    return rotation_jump(model.mu[i[f]], model.mu[j[f]], h_i, model.D[f] - h_i), f
+
+
 def raw_strain_constant(model, walls) -> np.ndarray:
     """Prescribed part of e_i: (1/V_i) sum_walls S_f n_f.g_f (F., walls)."""
     N = model.n_particles
@@ -291,6 +313,14 @@ def energy_terms(model, walls) -> list[Term]:
     if model.beta > 0:                                                      # 2
         flex = np.zeros((L, 1, 6))
         flex[:, 0, 2], flex[:, 0, 5] = -1.0, 1.0
+        if consistent:                      # consistent.py (C11): theta_j - theta_i - c t.Delta
+            c, f = interface_rotation(model)
+            if f.size:
+                n = model.n[f]
+                t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+                arm_i = model.c[f] - model.x[model.link_i[f]]
+                arm_j = model.c[f] - model.x[model.link_j[f]]
+                flex[f, 0] -= c[:, None] * _link_rows(arm_i, arm_j, t)
         terms.append(Term("flexion", w=model.k_flex, particles=links, rows=flex, n_dofs=3 * N))
     if model.axisymmetric:                                                      # 4, eq. 20
         ratio, w_ur, w_own = hoop_weights(model.mu, model.hoop_m)

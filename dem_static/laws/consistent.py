@@ -2,7 +2,7 @@
 
 All the law's code is here, as small pure functions (numpy arrays in, arrays or scipy COO
 operators out); the hooks in model / assembly / internal_forces / post / problem only call
-them. Notation of FORMULATION.md; the equations are numbered (C1)...(C10) below.
+them. Notation of FORMULATION.md; the equations are numbered (C1)...(C11) below.
 
 (C1) Green-Gauss raw strain of cell A (w = t in plane modes, w = r in axisymmetric mode):
 
@@ -60,6 +60,14 @@ them. Notation of FORMULATION.md; the equations are numbered (C1)...(C10) below.
     (W = G - eps_g, the rotation of g).
     Rollers keep their value: their exact state is shear-free (n.eps t = 0), so n.eps o_f
     = 0. The same target in every dimension (laws/solid_consistent.py (S7)).
+(C11) Flexion across a material interface (docs/stresses.md, "Material interfaces"): in a
+    piecewise-affine state the two sides rotate by different amounts. Traction continuity
+    (2 mu_i eps_nt,i = 2 mu_j eps_nt,j) makes the jump theta_j - theta_i = eps_nt,j -
+    eps_nt,i = c_f t.Delta_f, with t.Delta_f = h_i eps_nt,i + h_j eps_nt,j the tangential
+    opening of the link and c_f of laws.rotation_jump (0 for equal mu). The flexion
+    law measures W_flex = 1/2 k_flex (theta_j - theta_i - c_f t.Delta_f)^2, which is zero in
+    that state instead of resisting the jump. One row per link on [i, j] (symmetric K);
+    the force -k_flex q c_f t on i (j: the opposite) acts at c_f with the link force.
 """
 
 from __future__ import annotations
