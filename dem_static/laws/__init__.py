@@ -85,8 +85,8 @@ def rotation_jump(mu_i, mu_j, h_i, h_j):
     eps_nt,i and t.Delta_f = h_i eps_nt,i + h_j eps_nt,j, so
         c_f = (1/(2 mu_j) - 1/(2 mu_i)) / (h_i/(2 mu_i) + h_j/(2 mu_j))   (0 if mu_i = mu_j).
 
-    >>> float(rotation_jump(1.0, 1.0, 0.5, 0.5)), round(float(rotation_jump(1.0, 3.0, 0.5, 0.5)), 12)
-    (0.0, -1.0)
+    >>> float(rotation_jump(1.0, 1.0, 0.5, 0.5)), float(rotation_jump(1.0, 2.0, 1.0, 1.0))
+    (0.0, -0.3333333333333333)
     """
     return (0.5 / mu_j - 0.5 / mu_i) / (0.5 * h_i / mu_i + 0.5 * h_j / mu_j)
 
