@@ -16,9 +16,10 @@ before and after, consistent law.
    stresses of the band 0.4 < x < 0.8 fitted linearly in y, before against after on the same
    cells, over the band's largest stress (the error of the nearest-seed load against the load
    at its point).
-4. Material interfaces (not changed): two regions joined along y = 0.5, tractions of the
-   piecewise-uniform state (sigma_yy, sigma_xy continuous, eps_xx matched); largest particle
-   stress error over the load, aligned lattice and random cells.
+4. Material interfaces: two regions joined along y = 0.5, tractions of the piecewise-uniform
+   state (sigma_yy, sigma_xy continuous, eps_xx matched); largest particle-stress error over
+   the load, aligned lattice and random cells, without (C11) (the flexion law of
+   laws/consistent.py, patched out) and with it.
 5. nu -> 1/2 (not changed): the plane-strain Lame quarter annulus on graded random cells,
    largest particle-stress error over p for nu = 0.3 ... 0.4999.
 
@@ -184,7 +185,17 @@ def piecewise_state(E, nu, s_yy, s_xy, e_xx):
     return G, lam * (e_xx + e_yy) * np.eye(2) + mu * (G + G.T)
 
 
-def interface_case(kind, mats, load):
+def without_c11(model):
+    """No link with a rotation jump: the flexion law before (C11)."""
+    return np.zeros(0), np.zeros(0, np.int64)
+
+
+def interface_case(kind, mats, load, before=False):
+    """Largest particle-stress error over the load, with (C11) or without it (``before``)."""
+    from unittest import mock
+    if before:
+        with mock.patch("dem_static.laws.interface_rotation", without_c11):
+            return interface_case(kind, mats, load)
     from dem_static import Material, Problem, build_model, particle_stress, solve
     m = build_model(interface_tess(kind), {"a": Material(*mats[0]), "b": Material(*mats[1])},
                     "plane_strain", volumetric="consistent")
@@ -199,7 +210,7 @@ def interface_case(kind, mats, load):
     a = int(np.argmin(np.hypot(*(m.x - [0.5, 0.25]).T)))
     p.fix(a, "ux", U[a, 0])
     p.fix(a, "uy", U[a, 1])
-    p.fix(a, "theta", 0.5 * (G1[1, 0] - G1[0, 1]))
+    p.fix(a, "theta", 0.5 * (G1[1, 0] - G1[0, 1]))     # a is in region "a" (y < 0.5)
     st = particle_stress(p, solve(p, "direct"))
     sig = np.where((m.region == 1)[:, None, None], s2, s1)
     scale = max(abs(load[0]), abs(load[1]), np.abs(s1).max())
@@ -216,6 +227,8 @@ INTERFACE_CASES = [
     ("E ratio 3, nu = 0, normal", ((1e9, 0.0), (3e9, 0.0)), (1e6, 0.0, 0.0)),
     ("nu 0.1 / 0.4, normal", ((1e9, 0.1), (1e9, 0.4)), (1e6, 0.0, 0.0)),
     ("E ratio 1e6, normal", ((1e9, 0.3), (1e15, 0.3)), (1e6, 0.0, 0.0)),
+    ("E ratio 1e6, shear", ((1e9, 0.3), (1e15, 0.3)), (0.0, 1e6, 0.0)),
+    ("nu 0.1 / 0.45, E ratio 3, shear", ((1e9, 0.1), (3e9, 0.45)), (0.0, 1e6, 0.0)),
 ]
 
 
@@ -284,12 +297,14 @@ def main(argv=None):
     print("  moment at x = 1, before        " + " ".join(f"{x:8.1e}" for x in pf["moment_before"]))
     print("  moment at x = 1, after         " + " ".join(f"{x:8.1e}" for x in pf["moment_after"]))
     print("  far stress, before - after     " + " ".join(f"{x:8.1e}" for x in pf["far"]))
-    print("\n4. material interfaces (plane strain, y = 0.5): max particle-stress error / load")
+    print("\n4. material interfaces (plane strain, y = 0.5): max particle-stress error / load,"
+          " before / after (C11)")
     for name, mats, load in INTERFACE_CASES:
         for kind in ("lattice", "random"):
-            r = interface_case(kind, mats, load)
-            out["interfaces"].append(dict(case=name, mesh=kind, **r))
-            print(f"  {name:30s} {kind:8s} N {r['N']:5d}  {r['stress']:.3e}")
+            b, r = interface_case(kind, mats, load, before=True), interface_case(kind, mats, load)
+            out["interfaces"].append(dict(case=name, mesh=kind, N=r["N"], before=b["stress"],
+                                          stress=r["stress"]))
+            print(f"  {name:30s} {kind:8s} N {r['N']:5d}  {b['stress']:.3e}  {r['stress']:.3e}")
     print("\n5. Lame plane strain, graded random cells: max particle-stress error / p")
     for nu in (0.3, 0.49, 0.499, 0.4999):
         r = lame_nu(nu, 0.04 if args.quick else 0.02)
