@@ -107,3 +107,38 @@ def test_two_materials_K_symmetric_and_matrix_free(kind, nu):
     c = np.array([0.3, 0.7])
     r = np.column_stack([-(m.x[:, 1] - c[1]), m.x[:, 0] - c[0], np.ones(N)]).ravel()
     assert np.abs(internal_forces(m, r)).max() < 1e-13 * np.abs(asm.K @ u).max()
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.3])
+def test_3d_shear_across_an_extruded_lattice_interface_is_exact(nu):
+    """3D (laws/solid_consistent.py (S8)): the two regions extruded three layers, walls with
+    the piecewise-affine field (sigma_xy across y = 0.5) on every face: exact to round-off
+    (4-5 % without the rotation jump); K symmetric and equal to the matrix-free forces."""
+    from dem_static.solid import build_model3d, internal_forces as forces3d
+    from meshing.solid import extrude
+    mats = ((1e9, nu), (3e9, nu))
+    m = build_model3d(extrude(two_regions("lattice", 0.1), 0.3, 3),
+                      {"a": Material(*mats[0]), "b": Material(*mats[1])})
+    Gs = []
+    for E, v in mats:
+        G = np.zeros((3, 3))
+        G[0, 1] = 1e6 * 2 * (1 + v) / E           # sigma_xy / mu
+        Gs.append(G)
+    shift = (Gs[0] - Gs[1]) @ [0.0, 0.5, 0.0]
+
+    def field(x):
+        return np.where((x[:, 1] > 0.5)[:, None], x @ Gs[1].T + shift, x @ Gs[0].T)
+
+    p = Problem(m)
+    for tag in m.tags:
+        if "|" not in tag:
+            p.prescribe(tag, field)
+    s = solve(p, "direct")
+    U = field(m.x)
+    assert np.abs(s.u - U).max() < 1e-12 * np.abs(U).max()
+    assert np.abs(particle_stress(p, s)[:, 5] - 1e6).max() < 1e-11 * 1e6
+    asm = p.assemble()
+    assert abs(asm.K - asm.K.T).max() <= 1e-14 * abs(asm.K).max()
+    u = np.random.default_rng(0).standard_normal(asm.K.shape[0])
+    expected = asm.K @ u - asm.f_walls
+    assert np.abs(forces3d(p, u).ravel() - expected).max() <= 1e-12 * np.abs(expected).max()

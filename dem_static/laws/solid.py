@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import interface_rotation
 from . import solid_operators as op
 from .solid_operators import NDOF
 
@@ -77,8 +78,23 @@ def spring_energy(model):
 
 def flexion_energy(model):
     """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
-    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n)."""
-    return op.rotation_jump(model), op.block_diagonal(model.k_flex).tocsr(), 0.0
+    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n). The
+    consistent law measures dtheta - c_f n x Delta_f on the links between two materials
+    (solid_consistent.py (S8), the 2D law's (C11))."""
+    B = op.rotation_jump(model)
+    if getattr(model, "volumetric", "seed") == "consistent":
+        c, f = interface_rotation(model)
+        if f.size:
+            n = model.n[f]
+            X = np.zeros((len(f), 3, 3))                   # c_f [n]_x, one block per link
+            X[:, 0, 1], X[:, 0, 2], X[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
+            X -= np.swapaxes(X, 1, 2)
+            X *= c[:, None, None]
+            rows = (3 * f[:, None, None] + np.arange(3)[None, :, None]).repeat(3, 2)
+            cols = (3 * f[:, None, None] + np.arange(3)[None, None, :]).repeat(3, 1)
+            C = op.coo(rows, cols, X, (3 * model.n_links, 3 * model.n_links))
+            B = (B.tocsr() - C.tocsr() @ op.relative_displacement(model).tocsr()).tocoo()
+    return B, op.block_diagonal(model.k_flex).tocsr(), 0.0
 
 
 def wall_energy(model, walls: Walls3D):

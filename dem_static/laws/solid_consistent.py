@@ -37,6 +37,11 @@ Equations (S1)...(S6) below; docs/formulation-3d.md, "The consistent volumetric 
     in-plane offset of the face centroid from the foot of the perpendicular from the seed and
     eps_g the strain of the prescribed field (the 2D law's (C10), the same function): for an
     affine g the wall force is 2 mu eps n S_f at c_f, as on a link. K is unchanged.
+(S8) Flexion across a material interface: the 2D law's (C11) with the rotation vector. With
+    G_b = G_a + a (x) n the rotations jump by 1/2 n x a, and traction continuity makes the
+    tangential part of a equal to 2 c_f Delta_t (c_f of laws.rotation_jump), so the flexion
+    law measures dtheta - c_f n x Delta_f (laws/solid.py flexion_energy): zero in the
+    piecewise-affine state, dtheta itself inside one material.
 """
 
 from __future__ import annotations

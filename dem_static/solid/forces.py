@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dem_static.laws import interface_rotation
 from dem_static.laws.solid import Walls3D
 
 
@@ -73,7 +74,13 @@ def contact_forces(problem_or_model, u) -> ContactForces3D:
     if getattr(m, "volumetric", "seed") == "consistent":
         from dem_static.laws.solid_consistent import trace, volumetric_forces
         link_force = m.k_spring[:, None] * delta
-        link_moment = np.einsum("fab,fb->fa", m.k_flex, T[j] - T[i])
+        dtheta = T[j] - T[i]
+        c, f = interface_rotation(m)     # laws/solid_consistent.py (S8): the rotation jump
+        if f.size:
+            dtheta[f] -= c[:, None] * np.cross(n[f], delta[f])
+        link_moment = np.einsum("fab,fb->fa", m.k_flex, dtheta)
+        if f.size:                       # dW/dDelta = c n x (K q)
+            link_force[f] += c[:, None] * np.cross(n[f], link_moment[f])
         wall_force = m.k_wall[wall][:, None] * gap
         _, tr = trace(m, walls, u)
         p = m.lam * tr
