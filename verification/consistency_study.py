@@ -232,6 +232,39 @@ INTERFACE_CASES = [
 ]
 
 
+def interface_case_3d(kind, nu, before=False):
+    """3D: the two regions extruded three layers (h = 0.1), walls with the piecewise-affine
+    shear field (sigma_xy = 1e6 across y = 0.5) on every face; the largest sigma_xy error over
+    sigma_xy, with (S8) or without it (``before``)."""
+    from unittest import mock
+    if before:
+        with mock.patch("dem_static.laws.solid.interface_rotation", without_c11), \
+                mock.patch("dem_static.solid.forces.interface_rotation", without_c11):
+            return interface_case_3d(kind, nu)
+    from dem_static import Material, Problem, particle_stress, solve
+    from dem_static.solid import build_model3d
+    from meshing.solid import extrude
+    mats = ((1e9, nu), (3e9, nu))
+    m = build_model3d(extrude(interface_tess(kind, h=0.1), 0.3, 3),
+                      {"a": Material(*mats[0]), "b": Material(*mats[1])})
+    Gs = []
+    for E, v in mats:
+        G = np.zeros((3, 3))
+        G[0, 1] = 1e6 * 2 * (1 + v) / E
+        Gs.append(G)
+    shift = (Gs[0] - Gs[1]) @ [0.0, 0.5, 0.0]
+
+    def field(x):
+        return np.where((x[:, 1] > 0.5)[:, None], x @ Gs[1].T + shift, x @ Gs[0].T)
+
+    p = Problem(m)
+    for tag in m.tags:
+        if "|" not in tag:
+            p.prescribe(tag, field)
+    st = particle_stress(p, solve(p, "direct"))
+    return dict(N=m.n_particles, stress=float(np.abs(st[:, 5] - 1e6).max() / 1e6))
+
+
 # ------------------------------------------------------------------------ 5. nu -> 1/2
 def lame_nu(nu, h_near):
     from dem_static import Material, Problem, build_model, particle_stress, solve
@@ -305,6 +338,13 @@ def main(argv=None):
             out["interfaces"].append(dict(case=name, mesh=kind, N=r["N"], before=b["stress"],
                                           stress=r["stress"]))
             print(f"  {name:30s} {kind:8s} N {r['N']:5d}  {b['stress']:.3e}  {r['stress']:.3e}")
+    out["interfaces_3d"] = []
+    for kind in ("lattice", "random"):
+        b, r = interface_case_3d(kind, 0.3, before=True), interface_case_3d(kind, 0.3)
+        out["interfaces_3d"].append(dict(mesh=kind, N=r["N"], before=b["stress"],
+                                         stress=r["stress"]))
+        print(f"  3D extruded, E ratio 3, shear  {kind:8s} N {r['N']:5d}  {b['stress']:.3e}  "
+              f"{r['stress']:.3e}")
     print("\n5. Lame plane strain, graded random cells: max particle-stress error / p")
     for nu in (0.3, 0.49, 0.499, 0.4999):
         r = lame_nu(nu, 0.04 if args.quick else 0.02)
