@@ -285,3 +285,22 @@ def test_walls_keep_K_and_the_seed_law():
         out[law] = np.abs(a1.f - a2.f).max() / np.abs(a2.f).max()
     assert out["seed"] == 0.0
     assert out["consistent"] > 1e-3
+
+
+def test_scene_walls_with_a_gradient_are_exact_on_random_cells():
+    """The gallery's patch_affine scene (walls u = G x all round) on random Lloyd cells: the
+    scene passes its gradient to the wall target (C10)."""
+    from pathlib import Path
+
+    from dem_static import run_scene
+    from dem_static.scene import load_scene
+    scene = load_scene(Path(__file__).resolve().parent.parent / "dem_static" / "gallery"
+                       / "scenes" / "patch_affine.toml")
+    scene["regions"][0]["seeding"] = {"type": "random", "h": 0.1, "lloyd": 10, "seed": 0}
+    r = run_scene(scene, write=False)
+    G = np.array([[3e-3, 1e-3], [-5e-4, -2e-3]])
+    m = r.problem.model
+    E = 0.5 * (G + G.T)
+    sigma = 2.0 * m.mu[0] * E + m.lam[0] * np.trace(E) * np.eye(2)
+    for k, (a, b) in enumerate([(0, 0), (1, 1), (0, 1)]):
+        assert np.abs(r.love_weber_stress[:, k] - sigma[a, b]).max() < 1e-9 * np.abs(sigma).max()
