@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import interface_rotation
 from . import solid_operators as op
 from .solid_operators import NDOF
 
@@ -30,6 +31,8 @@ class Walls3D:
     value: np.ndarray
     sigma_n: np.ndarray | None = None
     face_force: np.ndarray | None = None    # (F, 3) applied force t S of the free faces
+    grad: np.ndarray | None = None          # (W, 3, 3) gradient of g at the full faces
+                                            # (the consistent law's wall target (S7))
 
     @classmethod
     def none(cls):
@@ -75,12 +78,28 @@ def spring_energy(model):
 
 def flexion_energy(model):
     """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
-    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n)."""
-    return op.rotation_jump(model), op.block_diagonal(model.k_flex).tocsr(), 0.0
+    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n). The
+    consistent law measures dtheta - c_f n x Delta_f on the links between two materials
+    (solid_consistent.py (S8), the 2D law's (C11))."""
+    B = op.rotation_jump(model)
+    if getattr(model, "volumetric", "seed") == "consistent":
+        c, f = interface_rotation(model)
+        if f.size:
+            n = model.n[f]
+            X = np.zeros((len(f), 3, 3))                   # c_f [n]_x, one block per link
+            X[:, 0, 1], X[:, 0, 2], X[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
+            X -= np.swapaxes(X, 1, 2)
+            X *= c[:, None, None]
+            rows = (3 * f[:, None, None] + np.arange(3)[None, :, None]).repeat(3, 2)
+            cols = (3 * f[:, None, None] + np.arange(3)[None, None, :]).repeat(3, 1)
+            C = op.coo(rows, cols, X, (3 * model.n_links, 3 * model.n_links))
+            B = (B.tocsr() - C.tocsr() @ op.relative_displacement(model).tocsr()).tocoo()
+    return B, op.block_diagonal(model.k_flex).tocsr(), 0.0
 
 
 def wall_energy(model, walls: Walls3D):
-    """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part)."""
+    """eq. 3D-14: half-links to the walls, 1/2 (K_s S/h) |g - u_c|^2 (roller: normal part);
+    the consistent law aims at the target b of solid_consistent.py (S7) instead of g."""
     N = model.n_particles
     cell = model.face_cell[walls.full]
     full = op.point_displacement(N, cell, model.face_c[walls.full] - model.x[cell])
@@ -89,7 +108,11 @@ def wall_energy(model, walls: Walls3D):
                                     model.face_n[walls.roller])
     B = sp.vstack([full, roller], format="coo")
     w = np.concatenate([np.repeat(model.k_wall[walls.full], 3), model.k_wall[walls.roller]])
-    b = np.concatenate([np.ravel(walls.g), walls.value])
+    target = walls.g
+    if getattr(model, "volumetric", "seed") == "consistent":   # solid_consistent.py (S7)
+        from .consistent import wall_target
+        target = wall_target(model, walls)
+    b = np.concatenate([np.ravel(target), walls.value])
     return B, w, b
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dem_static.laws import interface_rotation
 from dem_static.laws.solid import Walls3D
 
 
@@ -49,7 +50,11 @@ def contact_forces(problem_or_model, u) -> ContactForces3D:
     wc = m.face_cell[wall]
     wn = m.face_n[wall]
     u_c = at(wc, m.face_c[wall])
-    gap = np.concatenate([walls.g, walls.value[:, None] * m.face_n[roller]]) - u_c
+    target = walls.g
+    if getattr(m, "volumetric", "seed") == "consistent":     # laws/solid_consistent.py (S7)
+        from dem_static.laws.consistent import wall_target
+        target = wall_target(m, walls)
+    gap = np.concatenate([target, walls.value[:, None] * m.face_n[roller]]) - u_c
     gap_n = np.einsum("ij,ij->i", wn, gap)
     gap[len(full):] = gap_n[len(full):, None] * wn[len(full):]    # a roller: normal part
     e = (np.bincount(i, 0.5 * S * opening, N) + np.bincount(j, 0.5 * S * opening, N)
@@ -69,7 +74,13 @@ def contact_forces(problem_or_model, u) -> ContactForces3D:
     if getattr(m, "volumetric", "seed") == "consistent":
         from dem_static.laws.solid_consistent import trace, volumetric_forces
         link_force = m.k_spring[:, None] * delta
-        link_moment = np.einsum("fab,fb->fa", m.k_flex, T[j] - T[i])
+        dtheta = T[j] - T[i]
+        c, f = interface_rotation(m)     # laws/solid_consistent.py (S8): the rotation jump
+        if f.size:
+            dtheta[f] -= c[:, None] * np.cross(n[f], delta[f])
+        link_moment = np.einsum("fab,fb->fa", m.k_flex, dtheta)
+        if f.size:                       # dW/dDelta = c n x (K q)
+            link_force[f] += c[:, None] * np.cross(n[f], link_moment[f])
         wall_force = m.k_wall[wall][:, None] * gap
         _, tr = trace(m, walls, u)
         p = m.lam * tr
