@@ -49,6 +49,25 @@ def seeding(s, **shape):
     return [r]
 
 
+BOX = {"mode": "3d", "materials": {"steel": {"E": 210e9, "nu": 0.3}},
+       "box": {"lo": [0, 0, 0], "hi": [1, 0.1, 0.1], "region": "steel",
+               "seeding": {"type": "cubic", "h": 0.05}},
+       "bcs": [{"tag": "xmin", "type": "prescribe"},
+               {"tag": "xmax", "type": "traction", "t": [0, -1e5, 0]}]}
+
+
+def box(path=(), value=None, **top):
+    """BOX (a 3D cantilever) with ``top`` keys replaced and the value at ``path`` set."""
+    d = copy.deepcopy(BOX)
+    d.update(copy.deepcopy(top))
+    if path:
+        parent = d
+        for k in path[:-1]:
+            parent = parent[k]
+        parent[path[-1]] = value
+    return dump_toml(d)
+
+
 DISC_ROLLERS = dump_toml(dict(
     mode="plane_strain", materials=dict(steel=dict(E=1e9, nu=0.3)),
     regions=seeding(dict(type="random", h=0.1), boundary=DISC),
@@ -154,6 +173,27 @@ ROWS = [
     ("girkmann --vtk ''", ["girkmann", "--vtk", ""], None),
     ("girkmann --junction-size 0.1 --size 0.05", ["girkmann", "--junction-size", "0.1",
                                                   "--size", "0.05"], None),
+    # issue 23, silent wrong answers
+    ("3D section plane outside the body", ["run", "{scene}"],
+     box(sections=[dict(name="out", point=[1.5, 0.05, 0.05], normal=[1, 0, 0])])),
+    ("3D traction and pressure on one face", ["run", "{scene}"],
+     box(bcs=BOX["bcs"] + [dict(tag="xmax", type="pressure", p=1e5)])),
+    ("3D traction on a walled face", ["run", "{scene}"],
+     box(bcs=BOX["bcs"] + [dict(tag="xmin", type="traction", t=[1.0, 0, 0])])),
+    ("3D t = [0, true, 0]", ["run", "{scene}"], box(("bcs", 1, "t"), [0, True, 0])),
+    ("3D traction 1e300", ["run", "{scene}"], box(("bcs", 1, "t"), [0, 1e300, 0])),
+    ("3D point constraint near a point outside", ["run", "{scene}"],
+     box(constraints=[dict(near=[2.0, 0.05, 0.05], ux=0.0)])),
+    ("point constraint near a point outside", ["run", "{scene}"],
+     scene(constraints=[dict(near=[2.0, 0.25], ux=0.0)])),
+    ("solver.tol = 1", ["run", "{scene}"], scene(solver=dict(tol=1))),
+    ("solver.tol = 1 in 3D", ["run", "{scene}"], box(solver=dict(tol=1))),
+    ("traction 1e-300 (the answer underflows)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), [1e-300, 0.0])),
+    ("traction \"1e99 * 1e99\" (stresses beyond 1e100)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["1e99 * 1e99", 0.0])),
+    ("3D traction 1e-300 (the answer underflows)", ["run", "{scene}"],
+     box(("bcs", 1, "t"), [0, 1e-300, 0])),
 ]
 
 

@@ -135,6 +135,8 @@ def parse_constraints(items, spec):
         path = f"constraints[{k}]"
         keys(c, path, optional=SELECTORS + ("ux", "uy", "theta", "gradient", "dofs"))
         sel = parse_selector(c, path, spec)
+        if "near" in sel:
+            inside_body(sel, f"{path}.near", spec, "a point constraint")
         values = {d: number(c[d], f"{path}.{d}") for d in ("ux", "uy", "theta") if d in c}
         gradient = matrix(c["gradient"], f"{path}.gradient") if "gradient" in c else None
         if gradient is not None and values:
@@ -239,7 +241,7 @@ def parse_point_forces(items, spec):
                                                         f"{path}.torque")))
     return out
 
-def inside_body(sel, path, spec) -> None:
+def inside_body(sel, path, spec, what="a point force") -> None:
     """Refuse a point outside the body (or outside the selected region), naming the point and
     its distance to the body: the load would silently go to the nearest particle."""
     import shapely
@@ -253,7 +255,7 @@ def inside_body(sel, path, spec) -> None:
     if dist > 1e-6 * scene.size:
         where = f"region {sel['region']!r}" if "region" in sel else "the body"
         raise SceneError(f"{path} = [{x:g}, {y:g}]: outside {where} (nearest boundary point "
-                         f"at distance {dist:.6g}); a point force must act inside the body")
+                         f"at distance {dist:.6g}); {what} must act inside the body")
 
 
 def parse_sections(items, spec):
@@ -290,12 +292,21 @@ def parse_sections(items, spec):
         out.append(item)
     return out
 
+TOL_MAX = 1e-2     # the loosest solver tolerance accepted (tol = 1 stops AMG at once)
+
+
+def solver_tol(value, path="solver.tol") -> float:
+    """A solver tolerance: a finite number in (0, :data:`TOL_MAX`] (a relative residual:
+    at tol = 1 AMG stops after one iteration, rotations 15 % off)."""
+    return number(value, path, lo=0, hi=TOL_MAX, lo_open=True)
+
+
 def parse_solver(table, overrides):
     keys(table, "solver", optional=("type", "tol", "maxiter", "near_mechanism"))
     kind = string(table.get("type", "auto"), "solver.type", (AUTO,) + BACKENDS)
     tol = table.get("tol")          # None: the solver's own default (amg 1e-10, relax 1e-8)
     if tol is not None:
-        tol = number(tol, "solver.tol", lo=0, lo_open=True)
+        tol = solver_tol(tol)
     maxiter = table.get("maxiter")
     if maxiter is not None:
         maxiter = number(maxiter, "solver.maxiter", lo=1, hi=CAPS["maxiter"], integer=True)

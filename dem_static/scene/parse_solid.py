@@ -76,13 +76,11 @@ def is_solid(data) -> bool:
 
 
 def vector3(value, path):
-    try:
-        v = np.asarray(value, float)
-    except (TypeError, ValueError):
-        raise err(path, value, "must be a list of 3 numbers") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
+    """A list of 3 numbers, each checked as in 2D (:func:`~dem_static.scene.validate.number`:
+    finite, at most 1e100 in magnitude, booleans refused)."""
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
         raise err(path, value, "must be a list of 3 finite numbers")
-    return v
+    return np.array([number(v, f"{path}[{k}]") for k, v in enumerate(value)])
 
 
 def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = None,
@@ -131,9 +129,11 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
                                  ("consistent", "seed"))
     spec.bcs = _bcs(data.get("bcs", []), spec)
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
-    spec.constraints = _constraints(data.get("constraints", []))
+    spec.constraints = _constraints(data.get("constraints", []), spec)
     spec.point_forces = _point_forces(data.get("point_forces", []), spec)
     spec.sections = _sections(data.get("sections", []))
+    for k, sec in enumerate(spec.sections):
+        _plane_cuts_solid(sec, f"sections[{k}]", spec)
     from .parse_conditions import parse_solver
     spec.solver = parse_solver(data.get("solver", {}), overrides)
     if spec.solver["type"] not in SOLVERS_3D:
@@ -191,7 +191,10 @@ def _box(data, source):
 
 
 def _bcs(items, spec):
-    out, walls = [], {}
+    """``bcs`` of a 3D scene: one wall or one load per face tag, the conflicts named as in
+    2D (:func:`~dem_static.scene.parse_conditions.parse_bcs`, "face" for "edge")."""
+    from ..errors import ConflictError
+    out, walls, loaded = [], {}, {}
     for k, bc in enumerate(tables(items, "bcs")):
         path = f"bcs[{k}]"
         if not isinstance(bc, dict) or "type" not in bc:
@@ -199,10 +202,30 @@ def _bcs(items, spec):
         kind = string(bc["type"], f"{path}.type", tuple(BC3))
         keys(bc, path, required=("tag", "type"), optional=BC3[kind])
         item = dict(type=kind, tag=known_tag(bc["tag"], f"{path}.tag", spec))
+        tag = item["tag"]
         if kind in ("prescribe", "roller", "symmetry"):
-            if item["tag"] in walls:
-                raise err(f"{path}.tag", item["tag"], f"already has a wall ({walls[item['tag']]})")
-            walls[item["tag"]] = f"bcs[{walls.__len__()}], {kind}"
+            if tag in walls:
+                raise err(f"{path}.tag", tag, f"already has a wall ({walls[tag]})")
+            if tag in loaded:
+                wall = "prescribed" if kind == "prescribe" else kind
+                raise ConflictError(f"{path}.tag = {tag!r}: a {wall} wall on a face loaded by "
+                                    f"{loaded[tag]}: a wall takes the load itself; remove one "
+                                    f"of them")
+            if spec.kind == "revolve" and tag in _axis_tags(spec):
+                raise err(f"{path}.tag", tag, "its edges lie on the axis r = 0, whose faces "
+                                              "collapse to a line in a revolution (no area "
+                                              "for a wall): the axis needs no condition; "
+                                              "remove it")
+            walls[tag] = f"bcs[{k}], {kind}"
+        else:
+            if tag in walls:
+                raise ConflictError(f"{path}.tag = {tag!r}: a {kind} on a face that has a wall "
+                                    f"({walls[tag]}): the wall would take the load itself; "
+                                    f"remove one of them")
+            if tag in loaded:
+                raise ConflictError(f"{path}.tag = {tag!r}: a {kind} on a face already loaded "
+                                    f"by {loaded[tag]}: give their sum as one condition")
+            loaded[tag] = f"bcs[{k}], {kind}"
         if kind == "prescribe":
             item["u"] = vector3(bc.get("u", [0.0, 0.0, 0.0]), f"{path}.u")
         elif kind == "roller":
@@ -217,6 +240,17 @@ def _bcs(items, spec):
             item["p"] = "balance" if bc["p"] == "balance" else number(bc["p"], f"{path}.p")
         out.append(item)
     return out
+
+
+def _axis_tags(spec) -> set:
+    """The tags of a revolution's section whose edges all lie on the axis r = x = 0."""
+    scene = spec.base.scene
+    tol = 1e-9 * scene.size
+    on, off = set(), set()
+    for se in scene.edges:
+        pts = np.asarray(se.curve.points(np.linspace(0.0, 1.0, 9)), float)
+        (on if np.all(np.abs(pts[:, 0]) <= tol) else off).add(se.tag)
+    return on - off
 
 
 def _body_forces(items, spec):
@@ -243,7 +277,7 @@ def _body_forces(items, spec):
     return out
 
 
-def _constraints(items):
+def _constraints(items, spec):
     out = []
     for k, c in enumerate(tables(items, "constraints")):
         path = f"constraints[{k}]"
@@ -253,10 +287,12 @@ def _constraints(items):
         dofs = {d: number(c[d], f"{path}.{d}") for d in DOFS if d in c}
         if not dofs:
             raise SceneError(f"{path}: give at least one of {', '.join(DOFS)}")
+        near = vector3(c["near"], f"{path}.near") if "near" in c else None
+        if near is not None:
+            _inside_solid(near, None, f"{path}.near", spec, "a point constraint")
         out.append(dict(particle=int(number(c["particle"], f"{path}.particle", lo=0,
                                             integer=True)) if "particle" in c else None,
-                        near=vector3(c["near"], f"{path}.near") if "near" in c else None,
-                        dofs=dofs))
+                        near=near, dofs=dofs))
     return out
 
 
@@ -275,7 +311,7 @@ def _point_forces(items, spec):
     return out
 
 
-def _inside_solid(point, region, path, spec) -> None:
+def _inside_solid(point, region, path, spec, what="a point force") -> None:
     """Refuse a point outside the body (or the region), naming its distance to it: the
     load would silently go to the nearest particle. Box and extrusion: the exact distance;
     revolution (the section (x, z) swept between the planes |y| = x tan(angle/2)): the
@@ -303,8 +339,8 @@ def _inside_solid(point, region, path, spec) -> None:
         where = f"region {region!r}" if region is not None else "the body"
         near = f"nearest boundary point at distance {dist:.6g}" if exact else \
             f"at distance {dist:.6g} or more"
-        raise SceneError(f"{path} = [{x:g}, {y:g}, {z:g}]: outside {where} ({near}); a point "
-                         f"force must act inside the body")
+        raise SceneError(f"{path} = [{x:g}, {y:g}, {z:g}]: outside {where} ({near}); {what} "
+                         f"must act inside the body")
 
 
 def _sections(items):
@@ -318,6 +354,47 @@ def _sections(items):
         out.append(dict(name=string(s["name"], f"{path}.name"),
                         point=vector3(s["point"], f"{path}.point"), normal=nrm))
     return out
+
+
+def _body_points(spec) -> np.ndarray:
+    """Points whose convex hull holds the body and whose signed distances to any plane
+    reach the body's extremes (box: its corners; extrusion: the section's vertices at both
+    ends; revolution: the section's vertices (r, z), lifted to the wedge's two flat sides in
+    :func:`_plane_cuts_solid`)."""
+    if spec.kind == "box":
+        lo, hi = spec.params["lo"], spec.params["hi"]
+        return np.array([[(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
+                         for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    scene = spec.base.scene
+    xy = np.concatenate([scene.region_polygon(k).xy for k in range(len(scene.regions))])
+    if spec.kind == "extrude":
+        L = spec.params["length"]
+        return np.concatenate([np.column_stack([xy, np.full(len(xy), z)]) for z in (0.0, L)])
+    return xy                                    # (r, z): swept in _plane_cuts_solid
+
+
+def _plane_cuts_solid(sec, path, spec) -> None:
+    """Refuse a section plane that does not reach the body (the body wholly in front of it
+    or wholly behind it, beyond round-off): there is nothing across it to report."""
+    p, n = sec["point"], sec["normal"] / np.linalg.norm(sec["normal"])
+    pts = _body_points(spec)
+    if spec.kind == "revolve":             # the wedge's flat sides: y = -+ r tan(angle / 2)
+        t = np.tan(np.radians(spec.params["angle"]) / 2.0)
+        r, z = pts[:, 0], pts[:, 1]
+        pts = np.concatenate([np.column_stack([r, side * t * r, z]) for side in (-1.0, 1.0)])
+    d = (pts - p) @ n
+    size = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    tol = 1e-9 * size
+    if d.min() > tol or d.max() < -tol:
+        where = "in front of" if d.min() > tol else "behind"
+        gap = float(d.min() if d.min() > tol else -d.max())
+        raise SceneError(f"{path} ({sec['name']!r}): the plane through {_vec(p)} with normal "
+                         f"{_vec(sec['normal'])} does not cut the body (all of it lies "
+                         f"{gap:.6g} or more {where} the plane): it crosses no link")
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
 
 
 # ----------------------------------------------------------------------------- running
@@ -385,6 +462,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from ..solid.post import VOIGT, particle_stress, recovered_difference, section_resultant
     from ..solvers import solve
     from .results import SceneResult, recovered_arrays, write_outputs
+    from .run import check_answer_range
 
     msg = reducible_warning(spec)
     if msg:
@@ -404,10 +482,15 @@ def run_solid(spec: SolidSpec, stages, write=True):
 
     def post():
         sigma = particle_stress(problem, sol)
+        check_answer_range(sigma)
         eps_v = contact_forces(problem, sol.vector).eps_v
         sections = {}
-        for s in spec.sections:
+        for k, s in enumerate(spec.sections):
             r = resultants[s["name"]] = section_resultant(problem, sol, s["point"], s["normal"])
+            if not r.cuts:
+                raise SceneError(f"sections[{k}] ({s['name']!r}): the plane through "
+                                 f"{_vec(s['point'])} with normal {_vec(s['normal'])} does "
+                                 f"not cut the mesh: it crosses no link")
             nrm = s["normal"] / np.linalg.norm(s["normal"])
             N_ = float(r.force @ nrm)
             sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
@@ -439,6 +522,8 @@ def run_solid(spec: SolidSpec, stages, write=True):
                    max_displacement=float(np.linalg.norm(sol.u, axis=1).max()),
                    max_rotation=float(np.linalg.norm(sol.theta, axis=1).max()),
                    sections=sections, outputs={}, times={}, **readable)
+    if sol.info.get("fallback"):          # auto's first backend failed: the other one ran
+        summary["solver_fallback"] = dict(sol.info["fallback"], to=sol.info["solver"])
     if msg:
         summary["note"] = msg
     result = SceneResult(

@@ -136,6 +136,10 @@ def format_summary(summary: dict) -> str:
              f"  solver {s['solver']}: relative residual {s['residual']:.2e}, iterations "
              f"{s['iterations']}",
              f"  max |u| {s['max_displacement']:.6e} m, max |theta| {s['max_rotation']:.6e} rad"]
+    if s.get("solver_fallback"):
+        fb = s["solver_fallback"]
+        lines.insert(3, f"  solver_fallback: {fb['from']} failed after {fb['seconds']:.2f} s "
+                        f"({fb['reason']}); solved with {fb['to']}")
     if "particle_stress" in s:
         lines.append(f"  particle stress: {s['particle_stress']}")
     unit = " per radian" if axi else ""

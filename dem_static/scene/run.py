@@ -4,6 +4,7 @@ times and progress lines, from a file or dict to a :class:`~dem_static.scene.res
 from __future__ import annotations
 
 import contextvars
+import re
 import sys
 import threading
 import time
@@ -132,10 +133,16 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
     """
     stages = Stages(progress)
     t_start = time.perf_counter()
-    if isinstance(scene, dict):
-        data, source = scene, "<dict>"
-    else:
-        data, source = load_scene(scene), str(scene)
+    data, source = scene_data(scene)
+    if tol is not None:
+        from .parse_conditions import solver_tol
+        tol = solver_tol(tol, "tol")
+    if target_error is not None:             # a percentage; its range is checked in adapt.py
+        if isinstance(target_error, (bool, str, bytes)) or not isinstance(
+                target_error, (int, float, np.integer, np.floating)):
+            from .validate import err
+            raise err("target_error", target_error, "must be a number (a percentage > 0)")
+        target_error = float(target_error)
     overrides = dict(solver=solver, vtk=vtk, npz=npz)
     spec = stages.run("validate", validate_scene, data, source, check_outputs=write,
                       overrides=overrides)
@@ -155,6 +162,23 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
                             on_step, on=target_on)
     return run_spec(spec, stages, write, t_start)
 
+def scene_data(scene) -> tuple[dict, str]:
+    """(scene dict, source name) of what :func:`run_scene` was given: a dict as is, a path
+    (str or os.PathLike) read with :func:`~dem_static.scene.spec.load_scene`; anything else,
+    and TOML text passed as a path, refused in one line."""
+    import os
+    if isinstance(scene, dict):
+        return scene, "<dict>"
+    if isinstance(scene, str) and not os.path.exists(scene) and (
+            "\n" in scene or re.match(r"\s*(\[|[A-Za-z_][\w.-]*\s*=)", scene)):
+        raise SceneError(f"scene: {scene[:40]!r}...: looks like TOML text, not a path; pass "
+                         f"the scene as a dict (tomllib.loads(text)) or the path of a file")
+    if not isinstance(scene, (str, os.PathLike)):
+        raise SceneError(f"scene: got {type(scene).__name__} {scene!r:.40}; give the path of "
+                         f"a TOML scene file or the scene as a dict")
+    return load_scene(scene), str(scene)
+
+
 def build_problem(scene, stages: Stages | None = None, overrides: dict | None = None,
                   check_outputs: bool = False):
     """Validate, mesh, build the model and apply the conditions: (problem, spec).
@@ -164,8 +188,7 @@ def build_problem(scene, stages: Stages | None = None, overrides: dict | None = 
     if isinstance(scene, SceneSpec):
         spec = scene
     else:
-        data, source = (scene, "<dict>") if isinstance(scene, dict) else \
-            (load_scene(scene), str(scene))
+        data, source = scene_data(scene)
         spec = stages.run("validate", validate_scene, data, source,
                           check_outputs=check_outputs, overrides=overrides)
     stages.run("estimate", check_scene, spec)   # refuse what cannot fit, before meshing
@@ -210,6 +233,7 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
     def post():
         forces = contact_forces(problem, sol.vector)
         sigma = particle_stress(problem, sol, forces)
+        check_answer_range(sigma)
         return sigma, forces, section_results(problem, sol, spec, forces)
     sigma, forces, sections = stages.run("post", post)
     eps_v = forces.eps_v
@@ -229,6 +253,8 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
         max_displacement=float(np.hypot(*sol.u.T).max()),
         max_rotation=float(np.abs(sol.theta).max()),
         sections=sections, outputs={}, times={}, **readable)
+    if sol.info.get("fallback"):          # auto's first backend failed: the other one ran
+        summary["solver_fallback"] = dict(sol.info["fallback"], to=sol.info["solver"])
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names),
         u=sol.u, theta=sol.theta, stress=stress, love_weber_stress=sigma,
@@ -251,6 +277,29 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
+
+
+ANSWER_RANGE = 1e100   # stresses (Pa) beyond it, or below its inverse, are refused
+
+
+def check_answer_range(sigma) -> None:
+    """Refuse particle stresses ``sigma`` whose size is beyond :data:`ANSWER_RANGE` Pa or,
+    when not zero, below its inverse: the post-processing squares them (von Mises, the
+    energies of the error estimate), which would overflow (stresses of 1e200 Pa: von Mises
+    inf, an error estimate of 0 %) or underflow (1e-300 Pa: 0 %). The answer is linear in
+    the loads, so scaling them (or the units) brings it into range."""
+    with np.errstate(all="ignore"):
+        size = float(np.max(np.abs(sigma), initial=0.0))
+    if not np.isfinite(size) or size > ANSWER_RANGE:
+        raise SceneError(f"loads: the stresses reach about {size:.3g} Pa, beyond "
+                         f"{ANSWER_RANGE:.0e} Pa, where their squares (von Mises, the error "
+                         f"estimate's energies) overflow; the answer is linear in the loads: "
+                         f"solve with smaller loads (or other units) and scale the results")
+    if 0 < size < 1 / ANSWER_RANGE:
+        raise SceneError(f"loads: the stresses are about {size:.3g} Pa, below "
+                         f"{1 / ANSWER_RANGE:.0e} Pa, where their squares (von Mises, the error "
+                         f"estimate's energies) underflow; the answer is linear in the loads: "
+                         f"solve with larger loads (or other units) and scale the results")
 
 
 def solve_problem(problem, spec, x0=None):

@@ -93,6 +93,8 @@ def load_scene(path, max_bytes: int = MAX_SCENE_BYTES) -> dict:
         line = raw[:error.start].count(b"\n") + 1
         raise SceneError(f"{name}: not UTF-8 text (byte {error.start}, line {line}); save the "
                          f"scene as UTF-8") from None
+    if text.startswith("\ufeff"):          # a UTF-8 byte-order mark (some editors write one)
+        text = text[1:]
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

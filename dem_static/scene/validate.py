@@ -17,7 +17,10 @@ MAX_REPR = 80        # characters of a value quoted in a message
 
 def fmt(value) -> str:
     """The value as quoted in a message: repr, shortened past :data:`MAX_REPR` characters
-    (an integer by its number of digits, a list by its first items and length)."""
+    (an integer by its number of digits, a list by its first items and length; a numpy
+    scalar as the plain number)."""
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
         return f"<an integer of {len(str(abs(value)))} digits>"
     text = repr(value)
@@ -52,7 +55,10 @@ def join(path: str, key) -> str:
 
 def number(value, path: str, lo=None, hi=None, lo_open=False, hi_open=False,
             integer=False) -> float:
-    """A finite number (bools are not numbers) within optional bounds."""
+    """A finite number (bools are not numbers; numpy's integer and floating scalars are)
+    within optional bounds."""
+    if isinstance(value, (np.integer, np.floating)) and not isinstance(value, np.bool_):
+        value = int(value) if isinstance(value, np.integer) else float(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise err(path, value, "must be a number")
     if isinstance(value, int) and abs(value) > CAPS["magnitude"]:

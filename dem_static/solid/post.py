@@ -55,6 +55,7 @@ class Resultant3D:
     links: np.ndarray
     edge: np.ndarray | None = None      # the split boundary faces' load share (included)
     edge_moment: np.ndarray | None = None
+    cuts: bool = True                   # False: the plane does not cut (or touch) the body
 
 
 def section_resultant(problem, solution, point, normal):
@@ -75,26 +76,74 @@ def section_resultant(problem, solution, point, normal):
     other side, at that share's centroid (:func:`_split_faces`, the load taken as uniform
     over the face), and so is the share of the volume loads (body and point forces: the
     particle loads less the tractions) of every cell the plane splits, by volume
-    (:func:`_split_cells`); ``edge`` and ``edge_moment`` hold what was moved.
+    (:func:`_split_cells`); ``edge`` and ``edge_moment`` hold what was moved. A boundary
+    face wholly across the plane from its cell (a plane between a loaded or supported face
+    and the first seeds) is moved whole, and so is a face lying in the plane: the plane on
+    the clamped face of a cantilever carries the clamp's reaction, the plane on its loaded
+    end the end load (the limits from inside the body). Distances to the plane within
+    :data:`PLANE_TOL` of the model's size count as on it, so that round-off does not split
+    the faces that lie in it. Such a cut may cross no link: the resultant is then what the
+    loads on the part fix (e.g. the clamp's reaction), still exact.
+
+    ``cuts`` is False (force and moment zero) for a plane that neither cuts the body (points
+    of it strictly on both sides) nor holds one of its boundary faces: nothing to report.
     """
     m = problem.model
     p = np.asarray(point, float)
     nrm = np.asarray(normal, float) / np.linalg.norm(normal)
-    si = (m.x[m.link_i] - p) @ nrm
-    sj = (m.x[m.link_j] - p) @ nrm
+    tol = plane_tol(m)
+    si = _snap((m.x[m.link_i] - p) @ nrm, tol)
+    sj = _snap((m.x[m.link_j] - p) @ nrm, tol)
     cross = np.flatnonzero((si < 0) != (sj < 0))
     sign = np.where(si[cross] < 0, 1.0, -1.0)       # force on the back side from the front
     cf = contact_forces(problem, solution.vector)
     F = cf.link_force[cross] * sign[:, None]
     M = np.cross(m.c[cross] - p, F).sum(0) + (cf.link_moment[cross] * sign[:, None]).sum(0)
     F = F.sum(0)
-    back = (m.x - p) @ nrm < 0
+    back = _snap((m.x - p) @ nrm, tol) < 0
     if cf.volumetric_fint is not None:
         vf, vm = _volumetric_on_part(m, cf.pressure, back, p)
         F, M = F - vf, M - vm
-    eF, eM = _split_faces(problem, cf, p, nrm, back)
-    cF, cM = _split_cells(problem, p, nrm, back)
-    return Resultant3D(F + eF + cF, M + eM + cM, cross, eF + cF, eM + cM)
+    tess = m.tessellation
+    dP = None if tess is None else _snap((np.asarray(tess.poly_points, float) - p) @ nrm, tol)
+    eF, eM = _split_faces(problem, cf, p, nrm, back, dP)
+    cF, cM = _split_cells(problem, p, nrm, back, dP)
+    cuts = plane_cuts(m, dP, cross)
+    return Resultant3D(F + eF + cF, M + eM + cM, cross, eF + cF, eM + cM, cuts)
+
+
+PLANE_TOL = 1e-9        # distances to a section plane below this times the model size: on it
+
+
+def plane_tol(m) -> float:
+    """:data:`PLANE_TOL` times the size (bounding-box diagonal) of the model's seeds and
+    vertices."""
+    pts = m.x if m.tessellation is None else np.asarray(m.tessellation.poly_points, float)
+    return PLANE_TOL * float(np.linalg.norm(np.ptp(pts, axis=0))) if len(pts) else 0.0
+
+
+def _snap(d, tol):
+    """Signed distances with those within ``tol`` of the plane set to 0 (on it)."""
+    return np.where(np.abs(d) <= tol, 0.0, d)
+
+
+def plane_cuts(m, dP, cross) -> bool:
+    """Whether a plane (``dP``: the snapped distances of the tessellation's vertices) cuts
+    the body (vertices strictly on both sides, or links crossing it) or holds one of its
+    boundary faces."""
+    if len(cross):
+        return True
+    if dP is None or not len(dP):
+        return False
+    if dP.min() < 0 < dP.max():
+        return True
+    off = np.asarray(m.tessellation.poly_offsets)
+    faces = m.n_links + np.arange(m.n_faces)
+    on = np.abs(dP) == 0
+    first = off[faces]
+    cnt = off[faces + 1] - first
+    hits = np.add.reduceat(on, off[:-1])[faces] if len(dP) else np.zeros(0)
+    return bool(np.any((cnt > 0) & (hits == cnt)))
 
 
 def boundary_loads(problem, cf) -> np.ndarray:
@@ -111,12 +160,14 @@ def boundary_loads(problem, cf) -> np.ndarray:
     return load
 
 
-def _split_faces(problem, cf, point, normal, back):
+def _split_faces(problem, cf, point, normal, back, dP=None):
     """(force (3,), moment (3,)) to add to the back part's resultant so that it is the
     resultant across the plane: for every loaded boundary face the plane splits, the share
     (by area) of its load on the far side of the plane from its cell (the front for a back
     cell, the back for a front cell), added for a back cell and taken off for a front cell,
-    at that share's centroid. Faces taken as convex polygons."""
+    at that share's centroid; a face wholly on the far side, or lying in the plane, whole at
+    its centroid. ``dP``: the (snapped) distances of the tessellation's vertices to the
+    plane. Faces taken as convex polygons."""
     m = problem.model
     tess = m.tessellation
     load = boundary_loads(problem, cf)
@@ -126,6 +177,8 @@ def _split_faces(problem, cf, point, normal, back):
         return zero, zero.copy()
     off = np.asarray(tess.poly_offsets)
     P = np.asarray(tess.poly_points, float)
+    if dP is None:
+        dP = (P - point) @ normal
     poly = m.n_links + faces
     cnt = off[poly + 1] - off[poly]
     face = np.repeat(np.arange(len(faces)), cnt)              # local face of every vertex
@@ -133,13 +186,19 @@ def _split_faces(problem, cf, point, normal, back):
     a = np.repeat(off[poly], cnt) + local
     b = a - local + (local + 1) % np.repeat(cnt, cnt)          # the next vertex of the face
     s = np.where(back[m.face_cell[faces]], 1.0, -1.0)          # far: s d > 0
-    da, db = (P[a] - point) @ normal, (P[b] - point) @ normal
+    da, db = dP[a], dP[b]
     fa, fb = s[face] * da > 0, s[face] * db > 0
     split = np.zeros(len(faces), bool)
     np.logical_or.at(split, face, fa != fb)
+    near = np.zeros(len(faces), bool)                          # a vertex on the near side
+    np.logical_or.at(near, face, s[face] * da < 0)
+    whole = ~near & ~split          # every vertex far or on the plane, none split: moved whole
+    Fw = (s[whole])[:, None] * load[faces[whole]]
+    wF, wM = Fw.sum(0), np.cross(m.face_c[faces[whole]] - point, Fw).sum(0)
+    split &= near
     keep_f = np.flatnonzero(split)
     if not len(keep_f):
-        return zero, zero.copy()
+        return wF, wM
     with np.errstate(divide="ignore", invalid="ignore"):
         t = da / (da - db)
         x = P[a] + t[:, None] * (P[b] - P[a])                 # where an edge crosses
@@ -166,7 +225,7 @@ def _split_faces(problem, cf, point, normal, back):
     keep_f, area, cen = keep_f[ok], area[ok], cen[ok] / area[ok, None]
     share = np.abs(area) / m.face_S[faces[keep_f]]
     F = (s[keep_f] * share)[:, None] * load[faces[keep_f]]
-    return F.sum(0), np.cross(cen - point, F).sum(0)
+    return F.sum(0) + wF, np.cross(cen - point, F).sum(0) + wM
 
 
 def _volumetric_on_part(m, pressure, part, point):
@@ -192,7 +251,7 @@ def _volumetric_on_part(m, pressure, part, point):
     return force, moment
 
 
-def _split_cells(problem, point, normal, back):
+def _split_cells(problem, point, normal, back, dP=None):
     """(force (3,), moment (3,)): the volume loads (the particle loads less the tractions) of
     the cells the plane splits, in the share (by volume) of each cell on the far side of the
     plane from its part (the front for a back cell, the back for a front cell), added for a
@@ -214,7 +273,7 @@ def _split_cells(problem, point, normal, back):
     owner, poly = tess.cell_faces()
     off = np.asarray(tess.poly_offsets)
     P = np.asarray(tess.poly_points, float)
-    d = (P - point) @ normal
+    d = (P - point) @ normal if dP is None else dP
     crosses = ((np.minimum.reduceat(d, off[:-1]) < 0)          # polygons the plane cuts
                & (np.maximum.reduceat(d, off[:-1]) > 0))
     split = np.zeros(N, bool)

@@ -112,10 +112,31 @@ def choose(model) -> str:
     from . import pardiso
     cost = predicted_costs(model)
     options = [name for name in ("direct", "pardiso") if _fits(model, name)]
+    if options and amg_hard(model):         # the known bad picks of AMG: a factorisation
+        return "pardiso" if "pardiso" in options and pardiso.available() else options[0]
     if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.available():
         if "direct" not in options or cost["pardiso"] < cost["direct"]:
             return "pardiso"
     return "direct" if "direct" in options and cost["direct"] <= cost["amg"] else "amg"
+
+
+NU_HARD = 0.49      # AMG stalls near incompressibility: nu = 0.4999, 699 CG iterations
+
+
+def amg_hard(model) -> str | None:
+    """Why AMG is a known bad pick on ``model`` (None when it is not): nearly incompressible
+    material (nu > :data:`NU_HARD` somewhere; the 2D volumetric term dominates: 699 CG
+    iterations at nu = 0.4999 against 12-46 usually) or no flexion stiffness (beta = 0:
+    the rotations hold only through the springs' offsets, CG diverged at residual 0.956
+    after 909 iterations)."""
+    if float(np.max(model.nu, initial=0.0)) > NU_HARD:
+        return f"nu = {float(np.max(model.nu)):.6g} > {NU_HARD}"
+    if float(getattr(model, "beta", 1.0)) == 0.0:
+        return "beta = 0"
+    return None
+
+
+AUTO_AMG_MAXITER = 300    # auto's CG budget when a factorisation would fit: then it falls back
 
 
 def _fits(model, solver) -> bool:
@@ -183,7 +204,8 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
         assemble_cpu, setup_cpu, solve_cpu of the assembled backends).
     """
     model = problem.model
-    if solver == AUTO:
+    auto = solver == AUTO
+    if auto:
         solver = choose(model)
     module = backend(solver)
     if model.dim == 3 and not module.ASSEMBLED:
@@ -228,19 +250,100 @@ def solve(problem, solver=AUTO, tol=None, maxiter=None, near_mechanism="refuse",
             f_loads = asm.f_loads
             del asm
         assemble_time, assemble_cpu = time.perf_counter() - start, time.process_time() - cpu
-        if x0 is not None and solver == "amg":
-            x_free, info = _from_guess(module, system, x0, tol, maxiter, options)
-        else:
-            x_free, info = module.run(system, tol=tol, maxiter=maxiter, **options)
-        x = system.expand(x_free)
-        info.update(system.residual_info(x), assemble_time=assemble_time,
-                    assemble_cpu=assemble_cpu)
-        check_near_mechanism(problem, system.K, x, f_loads, near_mechanism)
+        scaled, lam = load_scaled(system)
+        guess = None if x0 is None else np.asarray(x0, float) / lam
+        x_free, info, solver = _run(module, solver, auto, scaled, guess, tol, maxiter, options)
+        xs = scaled.expand(x_free)
+        info.update(scaled.residual_info(xs), assemble_time=assemble_time,
+                    assemble_cpu=assemble_cpu, load_scale=lam)
+        check_near_mechanism(problem, system.K, xs, f_loads / lam, near_mechanism)
+        x = _unscaled(xs, lam)
+        module = backend(solver)
     info.update(solver=solver, n_dofs=int(x.size))
     d = model.dim
     X = x.reshape(-1, 3 if d == 2 else 6)
     kept = system if module.ASSEMBLED and not getattr(module, "DISTRIBUTED", False) else None
     return Solution(X[:, :d].copy(), (X[:, 2] if d == 2 else X[:, 3:]).copy(), info, kept)
+
+
+SCALE_RANGE = 2.0 ** 64     # loads beyond 1 / this ... this (N, m): solved on scaled loads
+
+
+def load_scaled(system):
+    """(system, lambda): the system with its loads and prescribed values divided by the
+    power of two lambda that brings their size (the largest of |f|, |b| and |K x0| on the
+    free DOFs, max-norm) near 1, when it lies outside 1 / :data:`SCALE_RANGE` ...
+    :data:`SCALE_RANGE` (else the system itself, lambda = 1). The problem is linear:
+    u(f, u_p) = lambda u(f / lambda, u_p / lambda), and a power of two scales exactly; the
+    squares in the residual norms and the CG recurrences then stay finite (loads of 1e300) and
+    normal (loads of 1e-300). The setup (AMG hierarchy, factors) depends on K alone and is
+    shared."""
+    free = system.free
+    size = max(float(np.max(np.abs(system.f), initial=0.0)),
+               float(np.max(np.abs(system.b[free]), initial=0.0)),
+               float(np.max(np.abs(system.x0), initial=0.0)))
+    if not np.isfinite(size):
+        from ..errors import SolverError
+        raise SolverError("loads: not finite after assembly (a load or a prescribed value "
+                          "too large for double precision); change the units")
+    if size == 0 or 1.0 / SCALE_RANGE <= size <= SCALE_RANGE:
+        return system, 1.0
+    lam = float(2.0 ** np.round(np.log2(size)))
+    out = FreeSystem(system.K, system.b / lam, free, system.x0 / lam, system.model,
+                     system.f / lam, system.block_size, info=system.info, cache=system.cache)
+    return out, lam
+
+
+def _unscaled(xs, lam):
+    """lambda xs (:func:`load_scaled`), refused where the answer leaves double precision."""
+    if lam == 1.0:
+        return xs
+    with np.errstate(over="ignore", under="ignore"):
+        x = xs * lam
+    from ..errors import SolverError
+    big = float(np.max(np.abs(xs))) if xs.size else 0.0
+    if not np.all(np.isfinite(x)):
+        raise SolverError(f"loads: the answer overflows: displacements of about {big:.3g} x "
+                          f"{lam:.3g} (the load scale) exceed double precision; change the "
+                          f"units")
+    if big > 0 and big * lam < UNDERFLOW:
+        raise SolverError(f"loads: the answer underflows: displacements of about {big * lam:.3g} m "
+                          f"are below double precision's normal range; the answer is linear "
+                          f"in the loads: solve with larger loads and scale the results")
+    return x
+
+
+UNDERFLOW = 1e-290      # |u| below this (m) has lost its digits (normal range ends at 2e-308)
+
+
+def _run(module, solver, auto, system, guess, tol, maxiter, options):
+    """``module.run`` (from the initial ``guess`` for AMG); with ``auto``, a backend that fails
+    (AMG that does not converge, a factorisation that runs out of memory or breaks down) is
+    followed by the other one when it fits in memory: (x_free, info, solver that ran), info
+    with ``fallback`` = {"from", "reason", "seconds"} then."""
+    from ..errors import SolverError
+
+    def once(mod, name):
+        if guess is not None and name == "amg":
+            return _from_guess(mod, system, guess, tol, maxiter, options)
+        return mod.run(system, tol=tol, maxiter=maxiter, **options)
+
+    t0 = time.perf_counter()
+    if auto and solver == "amg" and maxiter is None and _fits(system.model, "direct"):
+        maxiter = AUTO_AMG_MAXITER          # a stall falls back to the factorisation
+    try:
+        x_free, info = once(module, solver)
+        return x_free, info, solver
+    except (SolverError, MemoryError) as error:
+        other = "direct" if solver == "amg" else "amg"
+        reason = " ".join(str(error).split())
+        if not auto or options or "singular" in reason or not _fits(system.model, other):
+            raise
+    spent = time.perf_counter() - t0
+    system.cache.clear()                    # the failed backend's setup
+    x_free, info = once(backend(other), other)
+    info["fallback"] = {"from": solver, "reason": reason, "seconds": spent}
+    return x_free, info, other
 
 
 def _from_guess(module, system, x0, tol, maxiter, options):
