@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 
 from dem_static.errors import DemStaticError, SceneError
@@ -341,6 +342,7 @@ def main(argv=None) -> int:
         text = " ".join(str(message).split())
         print(f"dem-static {args.command}: warning: {text}", file=sys.stderr, flush=True)
 
+    previous = _terminating_signals()
     try:
         with warnings.catch_warnings():
             warnings.showwarning = one_line_warning
@@ -349,9 +351,41 @@ def main(argv=None) -> int:
             OSError, MemoryError, RecursionError) as err:
         print(f"dem-static {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"dem-static {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        signum = getattr(err, "signum", signal.SIGINT)
+        name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
+        print(f"dem-static {args.command}: interrupted{name}", file=sys.stderr)
+        return 128 + int(signum)
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised in the main thread like SIGINT's KeyboardInterrupt, so that
+    the same ``finally`` blocks remove the temporaries of an atomic write
+    (:func:`dem_static.export.atomic_write_many`) and the run exits with 128 + the signal."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _terminating_signals() -> dict:
+    """Handlers raising :class:`Terminated` for SIGTERM and SIGHUP (main thread only);
+    returns the previous handlers."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        raise Terminated(signum)
+    previous = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None:
+            previous[signum] = signal.signal(signum, handler)
+    return previous
 
 
 def entry(argv=None) -> None:
@@ -359,7 +393,8 @@ def entry(argv=None) -> None:
     process ends at once (``os._exit``) so that the abandoned stage's daemon thread cannot
     write or fail during interpreter shutdown."""
     code = main(argv)
-    if code == 130:
+    if code in (128 + signal.SIGINT, 128 + getattr(signal, "SIGTERM", 15),
+                128 + getattr(signal, "SIGHUP", 1)):
         import os
         sys.stdout.flush()
         sys.stderr.flush()

@@ -194,6 +194,13 @@ ROWS = [
      scene(("bcs", 1, "t"), ["1e99 * 1e99", 0.0])),
     ("3D traction 1e-300 (the answer underflows)", ["run", "{scene}"],
      box(("bcs", 1, "t"), [0, 1e-300, 0])),
+    # issue 23, never lose a file
+    ("--npz onto the scene file itself", ["run", "{scene}", "--npz", "{scene}"],
+     ("scene.npz", scene())),
+    ("[outputs] npz naming the scene file", ["run", "{scene}"],
+     ("scene.npz", scene(outputs=dict(npz="{tmp}/scene.npz")))),
+    ("3D --vtk onto the scene file itself", ["run", "{scene}", "--vtk", "{scene}"],
+     ("scene.vtu", box())),
 ]
 
 
@@ -208,6 +215,10 @@ def normalise(text, tmp):
 def run_row(argv, text, tmp):
     from dem_static.cli import main
     path = tmp / "scene.toml"
+    if isinstance(text, tuple):          # (file name, text): a scene under another name
+        path, text = tmp / text[0], text[1]
+    if isinstance(text, str):
+        text = text.replace("{tmp}", str(tmp))
     if text == "BIG":
         with open(tmp / "big.toml", "wb") as fh:
             fh.truncate(20_000_000)
@@ -253,7 +264,9 @@ def test_bad_inputs_table(tmp_path):
         code, lines, out = run_row(argv, text, tmp)
         assert code == 2 and len(lines) == 1 and out == "", (what, code, lines)
         assert "Traceback" not in lines[0]
-        rows.append((what, argv, code, normalise(lines[0], tmp)))
+        shown = argv if not isinstance(text, tuple) else \
+            [a.replace("{scene}", text[0]) for a in argv]     # a scene under another name
+        rows.append((what, shown, code, normalise(lines[0], tmp)))
     assert len(rows) >= 40
     table = render(rows)
     if os.environ.get("DEM_STATIC_WRITE_BAD_INPUTS"):

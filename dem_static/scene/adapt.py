@@ -192,12 +192,23 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
     if on == "sections" and (not spec.sections or spec.section_error == "none"):
         raise SceneError("--target-on sections: the scene has no section with an error "
                          "estimate (add [[sections]]; section_error must not be \"none\")")
+    from ..errors import ResourceError
+    from ..limits import check_scene
     steps = []
     current = spec
-    result = previous = None
+    result = previous = best = None
+    stopped = None                   # the refusal of the next step's estimate, if any
     for k in range(1, max_steps + 1):
         stages = Stages(progress)
-        result = run_spec(current, stages, False, time.perf_counter())
+        try:
+            if k > 1:                # the refined mesh must fit before it is meshed
+                check_scene(current)
+            result = run_spec(current, stages, False, time.perf_counter())
+        except ResourceError as error:
+            if best is None:
+                raise
+            stopped = str(error)
+            break
         err = result.summary["error"]
         measure, where = err["percent"], None
         if on == "sections":
@@ -214,25 +225,38 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         steps.append(step)
         if on_step:
             on_step(step)
+        if best is None or measure <= best[1]["percent"]:
+            if best is not None:
+                previous = best[0].summary["sections"]
+            best = (result, step, current)
         if measure <= target_pct:
             break
         if k < max_steps:
-            previous = result.summary["sections"]
             energy_target = target_pct if on == "energy" else \
                 err["percent"] * min(0.5, target_pct / measure)
             current = refine_spec(current, result.problem, result.recovery, energy_target, p)
+        result = None                # the step is kept in best if it is the best so far
+    result, kept, current = best
     if previous is not None:         # the change of every resultant over the last step
         for name, sec in result.summary["sections"].items():
             if name in previous:
                 sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
-    converged = steps[-1]["percent"] <= target_pct
+    converged = kept["percent"] <= target_pct
     what = "estimate" if on == "energy" else "section estimate"
-    message = (f"{what} {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
-               f"{len(steps)} step(s)" if converged else
-               f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
-               f"{what} {steps[-1]['percent']:.3g} %")
+    if converged:
+        message = (f"{what} {kept['percent']:.3g} % <= target {target_pct:g} % after "
+                   f"{len(steps)} step(s)")
+    elif stopped is not None:
+        message = (f"target {target_pct:g} % not reached: the next refinement does not fit "
+                   f"({stopped}); kept step {kept['step']} of {len(steps)}, {what} "
+                   f"{kept['percent']:.3g} % with {kept['particles']} particles")
+    else:
+        message = (f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
+                   f"kept step {kept['step']}, {what} {kept['percent']:.3g} % with "
+                   f"{kept['particles']} particles")
     result.summary["adapt"] = dict(target=target_pct, on=on, steps=steps,
-                                   converged=converged, message=message)
+                                   converged=converged, message=message, kept=kept["step"],
+                                   stopped=stopped)
     if write:
         stages = Stages(progress)
         stages.run("write", write_outputs, result, current)

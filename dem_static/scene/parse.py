@@ -12,7 +12,8 @@ from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from ..recovery import PARTICLE_STRESSES     # scene key particle_stress, default first
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
-                               parse_sections, parse_solver, check_writable, output_files)
+                               parse_sections, parse_solver, check_writable, not_an_input,
+                               output_files)
 from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
                              resolve_scene_refinements)
 from .spec import SceneSpec
@@ -96,5 +97,6 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
         for key in ("vtk", "npz"):
             if spec.outputs.get(key):
                 for p in output_files(spec, key):
+                    not_an_input(p, spec.outputs["origin"][key], source)
                     check_writable(p, spec.outputs["origin"][key])
     return spec

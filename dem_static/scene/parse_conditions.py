@@ -349,6 +349,22 @@ def output_files(spec_or_outputs, key) -> list[Path]:
     return list(vtk_files(outputs["vtk"], links=outputs["links"],
                           revolve=outputs["revolve"]).values())
 
+def not_an_input(path, what, source) -> None:
+    """Refuse an output ``path`` that is the scene file ``source`` itself (the same file, by
+    its resolved path or its inode): writing it would replace the scene."""
+    if not source or source.startswith("<"):
+        return
+    out, scene = Path(path), Path(source)
+    try:
+        same = out.resolve() == scene.resolve() or (out.exists() and scene.exists()
+                                                    and os.path.samefile(out, scene))
+    except OSError:
+        same = False
+    if same:
+        raise err(what, str(path), f"is the scene file {source!r} itself: writing it would "
+                                   f"replace the scene; choose another output name")
+
+
 def check_writable(path, what="output") -> None:
     """Raise :class:`SceneError` unless ``path`` can be written (tested by creating and
     removing a temporary file next to it, which is what the atomic write will do)."""

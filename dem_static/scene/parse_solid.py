@@ -139,17 +139,17 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
     if spec.solver["type"] not in SOLVERS_3D:
         raise err("solver.type", spec.solver["type"], f"is 2D only; a 3D scene takes "
                                                       f"{', '.join(SOLVERS_3D)}")
-    spec.outputs = _outputs(data.get("outputs", {}), overrides, check_outputs)
+    spec.outputs = _outputs(data.get("outputs", {}), overrides, check_outputs, source)
     return spec
 
 
-def _outputs(table, overrides, check_outputs):
+def _outputs(table, overrides, check_outputs, source="<dict>"):
     """``[outputs]`` of a 3D scene: vtk (.vtu: particles, links, faces), npz, links (the
     2D parser's keys and messages; no ``revolve``)."""
     from types import SimpleNamespace
 
     from ..solid.export import vtk_files3d
-    from .parse_conditions import check_writable, parse_outputs
+    from .parse_conditions import check_writable, not_an_input, parse_outputs
     out = parse_outputs(table, SimpleNamespace(mode="3d"), overrides)
     if out["vtk"] and not out["vtk"].endswith(".vtu"):
         raise err(out["origin"]["vtk"], out["vtk"], "3D VTK output must end in .vtu")
@@ -159,6 +159,7 @@ def _outputs(table, overrides, check_outputs):
                  if out["vtk"] else []}
         for key, paths in files.items():
             for p in paths:
+                not_an_input(p, out["origin"][key], source)
                 check_writable(p, out["origin"][key])
     return out
 

@@ -152,3 +152,64 @@ def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + dump_toml(plate(1e6)).encode())
     assert load_scene(path)["mode"] == "plane_stress"
+
+
+SLOW_WRITE = """
+import sys, time, numpy
+orig = numpy.savez
+def slow(*args, **kwargs):
+    orig(*args, **kwargs)
+    print("WRITING", flush=True)
+    time.sleep(60)
+numpy.savez = slow
+from dem_static.cli import entry
+entry(sys.argv[1:])
+"""
+
+
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGHUP"])
+def test_a_terminating_signal_during_a_write_removes_the_temporaries(tmp_path, name):
+    """SIGTERM or SIGHUP while the .npz is being written: its temporary file is removed (as
+    for SIGINT), the earlier file is untouched and the exit status is 128 + the signal."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from dem_static.scene.spec import dump_toml
+    root = Path(__file__).resolve().parent.parent
+    scene = tmp_path / "plate.toml"
+    scene.write_text(dump_toml(plate(1e6)))
+    out = tmp_path / "out.npz"
+    out.write_bytes(b"old")
+    p = subprocess.Popen([sys.executable, "-c", SLOW_WRITE, "run", str(scene), "--npz",
+                          str(out), "--quiet"], cwd=root, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    line = p.stdout.readline()
+    assert "WRITING" in line, p.stderr.read()
+    assert any(f.name.startswith(".out.tmp") for f in tmp_path.iterdir())
+    signum = getattr(signal, name)
+    p.send_signal(signum)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 128 + signum, err
+    assert f"interrupted ({name})" in err and "Traceback" not in err
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["out.npz", "plate.toml"]
+    assert out.read_bytes() == b"old"
+
+
+def test_an_unreachable_target_error_keeps_and_writes_the_best_step(tmp_path, monkeypatch):
+    """--target-error 1e-9 %: the refinement stops when the next step's estimate is refused
+    (here: more than 300 particles), the best finished step is kept and written, and the
+    summary says the target was not reached, with the estimate reached."""
+    import dem_static.limits as limits
+    monkeypatch.setattr(limits, "MAX_PARTICLES", 300)
+    out = tmp_path / "best.npz"
+    r = run_scene(plate(1e6), npz=str(out), target_error=1e-9)
+    a = r.summary["adapt"]
+    assert not a["converged"] and a["stopped"] and "particles: about" in a["stopped"]
+    assert "target 1e-09 % not reached: the next refinement does not fit" in a["message"]
+    assert f"kept step {a['kept']}" in a["message"]
+    assert r.summary["particles"] <= 300 and out.exists()
+    assert a["steps"][a["kept"] - 1]["percent"] == min(s["percent"] for s in a["steps"])
