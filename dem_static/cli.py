@@ -70,14 +70,12 @@ SECTOR_UNUSED = dict(hoop="the wedge's symmetry planes are its hoop term",
 
 
 def _girkmann_sector(args) -> int:
-    import math
-
     from dem_static.gallery import girkmann as G
     for name, why in SECTOR_UNUSED.items():
         if getattr(args, name) is not None:
             raise SceneError(f"--{name.replace('_', '-')} is not used with --sector: {why}")
-    if not (math.isfinite(args.sector) and 0 < args.sector < 180):
-        raise SceneError(f"--sector = {args.sector!r}: must be an angle in (0, 180) degrees")
+    from dem_static.scene.parse_solid import revolve_angle
+    revolve_angle(args.sector, "--sector")
     if args.solver == "relax":
         raise SceneError("--solver relax is 2D only; --sector takes auto, direct, pardiso, "
                          "amg or petsc")
@@ -145,9 +143,14 @@ def _girkmann(args) -> int:
         params.update(chosen[2])
     if params["collar_owner"] is None:
         del params["collar_owner"]
-    if args.write_scene:            # the benchmark as an editable scene file, then stop
+    if args.write_scene is not None:   # the benchmark as an editable scene file, then stop
         from dem_static.export import atomic_write
+        from dem_static.scene.parse_conditions import check_writable
         from dem_static.scene.spec import dump_toml
+        if not args.write_scene:
+            raise SceneError("--write-scene = '': an empty path: give a file name ending in "
+                             ".toml")
+        check_writable(args.write_scene, "--write-scene")
         text = dump_toml(G.scene(**params))
         atomic_write(args.write_scene, lambda tmp: open(tmp, "w").write(text))
         print(f"wrote {args.write_scene} (run it with: dem-static run {args.write_scene})")

@@ -404,3 +404,136 @@ def check_scene(spec, available: float | None = None, max_seconds: float | None 
             f"(DEM_STATIC_MAX_SECONDS): {way_out}"
             + ("; or fewer Lloyd iterations" if stage == "mesh" else ""))
     return est
+
+
+# ------------------------------------------------------------------ up-front 3D estimate
+# Per particle, 2-core machine (busy), meshing.solid.box on the unit cube: cubic 32 768 cells
+# in 3.7 s CPU, random 13 824 cells in 2.6 s and 1.76e-4 s more per Lloyd iteration (each a
+# Qhull Voronoi of the seeds and their mirrors); extrusions and revolutions of a 2D
+# tessellation: the 2D stage (MESH_SECONDS) plus the lifting, below the box's cost.
+MESH_3D_SECONDS = 2.0e-4           # per particle (the random box; cubic 1.1e-4)
+LLOYD_3D_SECONDS = 1.8e-4          # one Lloyd iteration, per particle
+ASSEMBLY_3D_SECONDS = 1.0e-4       # per particle (6 DOFs, ~183 nonzeros per row)
+
+
+def _box_count(lo, hi, seeding) -> float:
+    """The seeds :mod:`meshing.solid.box` places: cubic round(w / h) per axis (at least 1),
+    bcc that plus the (n - 1)^3 body centres, random round(V / h^3) (at least 1)."""
+    import numpy as np
+    w = np.asarray(hi, float) - np.asarray(lo, float)
+    h = float(seeding["h"])
+    with np.errstate(over="ignore", divide="ignore"):
+        n = np.maximum(1.0, np.round(w / h))
+        if seeding["type"] == "random":
+            return float(max(1.0, round(float(np.prod(w)) / h ** 3)))
+        count = float(np.prod(n))
+        if seeding["type"] == "bcc" and np.all(n >= 2):
+            count += float(np.prod(n - 1))
+    return count
+
+
+def estimate_solid(spec, available: float | None = None) -> dict:
+    """The particle count, peak memory and stage times of a validated 3D scene (a box, an
+    extrusion or a revolution: :class:`dem_static.scene.parse_solid.SolidSpec`), before
+    meshing. Counts: a box by its seeding (:func:`_box_count`); an extrusion the 2D section's
+    estimate (:func:`estimate_scene`) times its layers; a revolution (one cell thick) the
+    section's. Memory :func:`estimate_memory` (mode ``"3d"``) of the backend ``auto`` would
+    run (the cheaper predicted that fits, as :func:`estimate_scene`), or AMG. Times: meshing
+    (:data:`MESH_3D_SECONDS`, :data:`LLOYD_3D_SECONDS`), assembly and the predicted solve
+    (:func:`dem_static.costs.predict`, dim 3, w the particles across the thinnest direction).
+
+    Returns
+    -------
+    dict
+        ``particles``, ``section`` (the 2D section's estimate, or None for a box), ``memory``,
+        ``backend``, ``seconds`` {stage: s}, ``total_seconds``, ``w``, ``spacing`` (the
+        finest h).
+    """
+    import math
+
+    from .costs import predict
+    section = None
+    lloyd_work = 0.0
+    if spec.kind == "box":
+        s = spec.params["seeding"]
+        N = _box_count(spec.params["lo"], spec.params["hi"], s)
+        w_box = min(float(v) / s["h"] for v in (spec.params["hi"] - spec.params["lo"]))
+        w = max(1.0, min(w_box, N ** (1.0 / 3.0)))
+        mesh = MESH_3D_SECONDS * N
+        if s["type"] == "random":
+            lloyd_work = N * s["lloyd"]
+        h = float(s["h"])
+    else:
+        section = estimate_scene(spec.base, available)
+        n2 = section["particles"]
+        layers = spec.params.get("layers", 1) if spec.kind == "extrude" else 1
+        N = n2 * layers
+        w2 = section["features"]["w"]
+        w = max(1.0, min(float(layers), w2)) if spec.kind == "extrude" else 1.3
+        mesh = section["seconds"]["mesh"] + MESH_3D_SECONDS * N
+        h = min(section["spacing"].values()) if section["spacing"] else float("nan")
+    cost = predict(dict(dim=3, N=N, w=w))
+    solver = spec.solver.get("type", "auto") if spec.solver else "auto"
+    backend = solver if solver in ("direct", "pardiso") else "amg"
+    n_int = int(min(N, 1e18))
+    if solver == "auto" and cost["direct"] <= cost["amg"] and N < 1e18:
+        have = available_memory() if available is None else float(available)
+        if not have > 0 or estimate_memory(n_int, "3d", "direct") <= 0.9 * have:
+            backend = "direct"
+    mem = estimate_memory(n_int, "3d", backend) if N < 1e18 else float("inf")
+    seconds = dict(mesh=mesh + LLOYD_3D_SECONDS * lloyd_work,
+                   assemble=ASSEMBLY_3D_SECONDS * N,
+                   solve=cost[backend] if math.isfinite(cost[backend]) else float("inf"))
+    return dict(particles=N, section=section, memory=mem, backend=backend, solver=solver,
+                seconds=seconds, total_seconds=float(sum(seconds.values())), w=w, spacing=h)
+
+
+def check_solid(spec, available: float | None = None, max_seconds: float | None = None,
+                fraction: float = 0.9) -> dict:
+    """:func:`estimate_solid`, then refuse (:class:`~dem_static.errors.ResourceError`, one
+    line naming the key, the estimate and the way out) a 3D scene that would not fit: the
+    2D section of an extrusion or a revolution first (:func:`check_scene`: its particles,
+    memory, one-particle regions), then the 3D model: a box of fewer than
+    :data:`MIN_PARTICLES` particles, more than :data:`MAX_PARTICLES`, more memory than
+    ``fraction`` of the available, or an estimated time over ``max_seconds``. Returns the
+    estimate."""
+    if spec.kind != "box":
+        check_scene(spec.base, available, max_seconds, fraction)
+    est = estimate_solid(spec, available)
+    N = est["particles"]
+    if spec.kind == "box":
+        key = "box.seeding.h"
+        s = spec.params["seeding"]
+        w = spec.params["hi"] - spec.params["lo"]
+        if N < MIN_PARTICLES - 0.5:
+            raise ResourceError(
+                f"{key} = {s['h']:g}: gives about {_fmt_count(N)} particle(s) in a box of "
+                f"{w[0]:.6g} x {w[1]:.6g} x {w[2]:.6g}: a one-particle model; use h <= "
+                f"{float(min(w)) / 3:.6g}")
+    else:
+        key = "extrude.layers" if spec.kind == "extrude" else "the section's spacing"
+    way_out = (f"use a coarser spacing (finest h = {est['spacing']:.3g})"
+               + (" or fewer extrude.layers" if spec.kind == "extrude" else "")
+               + "; or the plane-strain / axisymmetric model if the scene allows")
+    if N > MAX_PARTICLES:
+        raise ResourceError(f"particles: about {_fmt_count(N)} polyhedra estimated ({key}), "
+                            f"more than the {MAX_PARTICLES:.0e} one machine can hold: "
+                            f"{way_out}")
+    have = available_memory() if available is None else float(available)
+    if est["memory"] > fraction * have > 0:
+        raise ResourceError(
+            f"memory: about {_fmt_count(N)} polyhedra (3d, {est['solver']} solver) need about "
+            f"{_fmt_bytes(est['memory'])}, this machine has {_fmt_bytes(have)} available "
+            f"({key}): {way_out}")
+    limit_s = limit_from_env("max_seconds", MAX_SECONDS) if max_seconds is None else max_seconds
+    if est["total_seconds"] > limit_s:
+        stage = max(est["seconds"], key=est["seconds"].get)
+        lloyd = (spec.kind == "box" and spec.params["seeding"]["type"] == "random"
+                 and spec.params["seeding"]["lloyd"] > 0 and stage == "mesh")
+        raise ResourceError(
+            f"time: about {_fmt_count(N)} polyhedra would take about "
+            f"{est['total_seconds']:.3g} s (mostly {stage}"
+            + (f", box.seeding.lloyd = {spec.params['seeding']['lloyd']}" if lloyd else "")
+            + f"), over the limit of {limit_s:.0f} s (DEM_STATIC_MAX_SECONDS): {way_out}"
+            + ("; or fewer Lloyd iterations" if lloyd else ""))
+    return est

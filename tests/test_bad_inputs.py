@@ -68,6 +68,18 @@ def box(path=(), value=None, **top):
     return dump_toml(d)
 
 
+EXTRUDE = dump_toml(dict(
+    mode="plane_strain", materials=dict(steel=dict(E=200e9, nu=0.3)),
+    regions=[dict(name="plate", material="steel", rectangle=[0.0, 0.0, 1.0, 0.5],
+                  seeding=dict(type="lattice", h=0.1))],
+    extrude=dict(length=0.4, layers=4), bcs=[dict(tag="left", type="prescribe")]))
+REVOLVE = dump_toml(dict(
+    mode="axisymmetric", materials=dict(steel=dict(E=200e9, nu=0.3)),
+    regions=[dict(name="disc", material="steel", rectangle=[0.0, 0.0, 1.0, 0.5],
+                  seeding=dict(type="lattice", h=0.1))],
+    revolve=dict(angle=5), bcs=[dict(tag="bottom", type="prescribe"),
+                                dict(tag="right", type="pressure", p=1e6)]))
+
 DISC_ROLLERS = dump_toml(dict(
     mode="plane_strain", materials=dict(steel=dict(E=1e9, nu=0.3)),
     regions=seeding(dict(type="random", h=0.1), boundary=DISC),
@@ -201,6 +213,44 @@ ROWS = [
      ("scene.npz", scene(outputs=dict(npz="{tmp}/scene.npz")))),
     ("3D --vtk onto the scene file itself", ["run", "{scene}", "--vtk", "{scene}"],
      ("scene.vtu", box())),
+    # issue 23, tracebacks and unclear messages
+    ("pressure \"(-2) ** 0.5\" (a complex number)", ["run", "{scene}"],
+     scene(bcs=[PLATE["bcs"][0], dict(tag="right", type="pressure", p="(-2) ** 0.5")])),
+    ("traction \"10.0 ** 400\" (overflow)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["10.0 ** 400", 0.0])),
+    ("an expression of 1201 characters", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["x" + "**x" * 400, 0.0])),
+    ("revolve.angle = 1e-9", ["run", "{scene}"], REVOLVE.replace("angle = 5", "angle = 1e-09")),
+    ("girkmann --sector 1e-6", ["girkmann", "--sector", "1e-6"], None),
+    ("3D box smaller than h", ["run", "{scene}"], box(("box", "seeding", "h"), 2.0)),
+    ("3D box seed = -1", ["run", "{scene}"],
+     box(("box", "seeding"), dict(type="random", h=0.05, seed=-1))),
+    ("3D duplicate wall names its bcs index", ["run", "{scene}"],
+     box(bcs=[BOX["bcs"][1], BOX["bcs"][0], dict(tag="xmin", type="roller")])),
+    ("a roller on the axis of a revolve", ["run", "{scene}"],
+     REVOLVE.replace('tag = "right"\ntype = "pressure"\np = 1000000.0',
+                     'tag = "left"\ntype = "roller"')),
+    ("girkmann --write-scene into a missing folder",
+     ["girkmann", "--write-scene", "{tmp}/no/g.toml"], None),
+    ("girkmann --write-scene onto a folder", ["girkmann", "--write-scene", "{tmp}"], None),
+    ("girkmann --write-scene ''", ["girkmann", "--write-scene", ""], None),
+    # issue 23, 3D refusals up front
+    ("3D box h = 1e-3", ["run", "{scene}"],
+     box(("box", "hi"), [1, 1, 1], **{}).replace("h = 0.05", "h = 0.001")),
+    ("3D box lloyd = 1e8", ["run", "{scene}"],
+     box(("box", "seeding"), dict(type="random", h=0.05, lloyd=10**8))),
+    ("3D box lloyd = 10000 (time)", ["run", "{scene}"],
+     box(box=dict(BOX["box"], hi=[1, 1, 1],
+                  seeding=dict(type="random", h=0.05, lloyd=10000)))),
+    ("extrude.layers = 1e9", ["run", "{scene}"], EXTRUDE.replace("layers = 4", "layers = 1000000000")),
+    ("extrude of a 2D section at h = 1e-4", ["run", "{scene}"],
+     EXTRUDE.replace("h = 0.1", "h = 0.0001")),
+    ("revolve at h = 1e-4", ["run", "{scene}"], REVOLVE.replace("h = 0.1", "h = 0.0001")),
+    ("girkmann --sector 5 --size 2e-4 --junction-size 2e-4",
+     ["girkmann", "--sector", "5", "--size", "2e-4", "--junction-size", "2e-4"], None),
+    ("3D box 1 x 1 x 1e-6", ["run", "{scene}"],
+     box(("box", "hi"), [1, 1, 1e-6]).replace("h = 0.05", "h = 0.1")),
+    ("3D box to 1e300", ["run", "{scene}"], box(("box", "hi"), [1e300, 1, 1])),
 ]
 
 

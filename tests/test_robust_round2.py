@@ -213,3 +213,29 @@ def test_an_unreachable_target_error_keeps_and_writes_the_best_step(tmp_path, mo
     assert f"kept step {a['kept']}" in a["message"]
     assert r.summary["particles"] <= 300 and out.exists()
     assert a["steps"][a["kept"] - 1]["percent"] == min(s["percent"] for s in a["steps"])
+
+
+@pytest.mark.parametrize("kind", ["cubic", "bcc", "random", "extrude", "revolve"])
+def test_3d_estimate_counts_the_polyhedra_before_meshing(kind):
+    """The up-front 3D count (dem_static.limits.estimate_solid) is the meshed count (boxes,
+    extrusions of a lattice, revolutions), within 20 %."""
+    from dem_static.limits import estimate_solid
+    from dem_static.scene import validate_scene
+    from dem_static.scene.parse_solid import mesh_solid
+    if kind in ("cubic", "bcc", "random"):
+        scene = dict(copy.deepcopy(CANTILEVER), box=dict(
+            CANTILEVER["box"], hi=[0.4, 0.2, 0.1], seeding=dict(type=kind, h=0.05)))
+    else:
+        axi = kind == "revolve"
+        scene = dict(mode="axisymmetric" if axi else "plane_strain",
+                     materials=dict(steel=dict(E=1.0, nu=0.3)),
+                     regions=[dict(name="a", material="steel",
+                                   rectangle=[0.5, 0.0, 1.0, 0.4],
+                                   seeding=dict(type="random", h=0.05))],
+                     bcs=[dict(tag="bottom", type="prescribe")],
+                     **({"revolve": dict(angle=5)} if axi else
+                        {"extrude": dict(length=0.3, layers=3)}))
+    spec = validate_scene(scene)
+    est = estimate_solid(spec)
+    n = mesh_solid(spec).n_cells
+    assert est["particles"] == pytest.approx(n, rel=0.2)

@@ -389,6 +389,27 @@ SECTOR_DEG = 2.0                    # default opening of the 3D wedge (degrees)
 SECTOR_MESH = dict(junction_size=0.006, size=0.05, layers=10)   # coarse default for 3D
 
 
+def check_sector(**params):
+    """The wedge's 2D section (a :class:`meshing.Scene`) after the up-front estimates, before
+    any meshing: the section's own (:func:`dem_static.limits.check_scene`: particles, memory,
+    time) and the wedge's, one polyhedron per section cell with the 3D memory of its
+    smallest solver (AMG; :func:`dem_static.limits.estimate_memory`). A refusal is one
+    :class:`~dem_static.errors.ResourceError` line naming the spacing options."""
+    from ..errors import ResourceError
+    from ..limits import available_memory, check_scene, estimate_memory
+    from ..scene import validate_scene
+    spec = validate_scene(scene(**params, solver="amg"), "girkmann", check_outputs=False)
+    est = check_scene(spec)                 # the section (with its smallest solver)
+    n = int(est["particles"])
+    need, have = estimate_memory(n, "3d", "amg"), available_memory()
+    if have > 0 and need > 0.9 * have:
+        raise ResourceError(f"memory: the wedge of about {n} polyhedra (3d, amg solver) needs "
+                            f"about {need / 1e9:.3g} GB, this machine has {have / 1e9:.3g} GB "
+                            f"available: use a coarser --size / --junction-size, or the "
+                            f"axisymmetric model (without --sector)")
+    return spec.scene
+
+
 def sector_problem(sector=SECTOR_DEG, volumetric="consistent", **params):
     """The benchmark as a 3D wedge: the 2D section of :func:`scene` (its tessellation)
     revolved by ``sector`` degrees about the z axis, one cell thick, symmetry planes on both
@@ -414,7 +435,7 @@ def sector_problem(sector=SECTOR_DEG, volumetric="consistent", **params):
     from ..solid import build_model3d
 
     p = {**SECTOR_MESH, **{k: v for k, v in params.items() if v is not None}}
-    spec_scene = mesh_scene(**p)
+    spec_scene = check_sector(**p)
     tess2 = tessellate(spec_scene)
     tess = revolve(tess2, float(sector))
     mats = dict(shell=Material(E, NU), ring=Material(E, NU))

@@ -32,8 +32,10 @@ from ..errors import SceneError
 FUNCTIONS = {"sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan": np.tan, "exp": np.exp,
              "log": np.log, "abs": np.abs, "atan2": np.arctan2, "hypot": np.hypot}
 CONSTANTS = {"pi": np.pi}
-BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-          ast.Div: operator.truediv, ast.Pow: operator.pow}
+BINARY = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply,
+          ast.Div: np.divide, ast.Pow: np.power}      # numpy's: inf / nan, never complex
+MAX_LENGTH = 1000      # characters of an expression (deeper nesting than Python's parser allows
+                       # is refused too)
 UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
 _OP_NAMES = {ast.Mod: "%", ast.FloorDiv: "//", ast.MatMult: "@", ast.BitAnd: "&",
              ast.BitOr: "|", ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>",
@@ -54,18 +56,25 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
         raise SceneError(f"{path}: {text!r}: an expression must be a non-empty string")
 
     def fail(why):
-        return SceneError(f'{path}: "{text}": {why}')
+        shown = text if len(text) <= 80 else f"{text[:60]}... ({len(text)} characters)"
+        return SceneError(f'{path}: "{shown}": {why}')
 
+    if len(text) > MAX_LENGTH:
+        raise fail(f"longer than the limit of {MAX_LENGTH} characters")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as error:
         raise fail(f"syntax error at column {error.offset or 0}") from None
+    except (RecursionError, MemoryError):
+        raise fail("nested too deeply") from None
 
     def build(node):
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise fail(f"constant {node.value!r} is not a number")
-            v = float(node.value)
+            if isinstance(node.value, int) and abs(node.value) > 10**300:
+                raise fail(f"constant of {len(str(abs(node.value)))} digits is too large")
+            v = np.float64(node.value)
             return lambda X, Y: v
         if isinstance(node, ast.Name):
             if node.id == names[0]:
@@ -107,16 +116,23 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
         raise fail(f"{token!r} is not allowed (numbers, {names[0]}, {names[1]}, pi, "
                    f"+ - * / **, and {', '.join(sorted(FUNCTIONS))})")
 
-    body = build(tree.body)
+    try:
+        body = build(tree.body)
+    except RecursionError:
+        raise fail("nested too deeply") from None
 
     def evaluate(points):
         p = np.atleast_2d(np.asarray(points, float))
-        with np.errstate(all="ignore"):
-            out = np.broadcast_to(np.asarray(body(p[:, 0], p[:, 1]), float), (len(p),))
+        try:
+            with np.errstate(all="ignore"):
+                out = np.broadcast_to(np.asarray(body(p[:, 0], p[:, 1]), float), (len(p),))
+        except RecursionError:
+            raise fail("nested too deeply") from None
         if not np.all(np.isfinite(out)):
             bad = p[~np.isfinite(out)][0]
-            raise SceneError(f"{path}: \"{text}\" is not finite at {names[0]} = {bad[0]:.6g}, "
-                             f"{names[1]} = {bad[1]:.6g}")
+            raise fail(f"is not a finite real number at {names[0]} = {bad[0]:.6g}, "
+                       f"{names[1]} = {bad[1]:.6g} (an overflow, a division by zero, or the "
+                       f"root or log of a negative number?)")
         return out.copy()
 
     evaluate.text = text

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import CAPS
 from .parse_conditions import known_region, known_tag, point_force_tables
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
@@ -65,6 +66,20 @@ class SolidSpec:
     solver: dict = field(default_factory=dict)
     outputs: dict = field(default_factory=dict)
     solid: bool = True
+
+
+MIN_ANGLE = 0.01     # degrees: below 1e-4 the wedge's rotations are lost to round-off
+
+
+def revolve_angle(value, path) -> float:
+    """A revolution's opening in degrees, in [:data:`MIN_ANGLE`, 180): thinner wedges leave
+    their rotations to round-off (at 1e-5 degrees the solve reports free rigid modes)."""
+    a = number(value, path, lo=0, hi=180, lo_open=True, hi_open=True)
+    if a < MIN_ANGLE:
+        raise err(path, value, f"below {MIN_ANGLE} degrees: a wedge this thin holds its "
+                               f"rotations only to round-off; use an angle in [{MIN_ANGLE}, "
+                               f"180)")
+    return a
 
 
 def is_solid(data) -> bool:
@@ -115,12 +130,11 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
             t = keys(data["extrude"], "extrude", required=("length", "layers"))
             params = dict(length=number(t["length"], "extrude.length", lo=0, lo_open=True),
                           layers=int(number(t["layers"], "extrude.layers", lo=1,
-                                            integer=True)))
+                                            hi=CAPS["layers"], integer=True)))
             extra = ("back", "front")
         else:
             t = keys(data["revolve"], "revolve", required=("angle",))
-            params = dict(angle=number(t["angle"], "revolve.angle", lo=0, hi=180,
-                                       lo_open=True, hi_open=True))
+            params = dict(angle=revolve_angle(t["angle"], "revolve.angle"))
             extra = ("wedge-", "wedge+")
         spec = SolidSpec(source, title, kind, base, params, base.materials,
                          dict(base.region_material), base.beta,
@@ -174,8 +188,9 @@ def _box(data, source):
     seeding = dict(type=string(s["type"], "box.seeding.type", ("cubic", "bcc", "random")),
                    h=number(s["h"], "box.seeding.h", lo=0, lo_open=True),
                    lloyd=int(number(s.get("lloyd", 0), "box.seeding.lloyd", lo=0,
-                                    integer=True)),
-                   seed=int(number(s.get("seed", 0), "box.seeding.seed", integer=True)))
+                                    hi=CAPS["lloyd"], integer=True)),
+                   seed=int(number(s.get("seed", 0), "box.seeding.seed", lo=0,
+                                   hi=CAPS["seed"], integer=True)))
     region = string(t.get("region", "solid"), "box.region")
     materials = parse_materials(data["materials"])
     if region not in materials and len(materials) != 1:
@@ -403,6 +418,7 @@ def mesh_solid(spec: SolidSpec):
     """The 3D tessellation of a validated 3D scene."""
     from meshing import GeometryError, tessellate
     from meshing.solid import BCC, Cubic, MeshError, Random, box, extrude, revolve
+    from scipy.spatial import QhullError
 
     try:
         if spec.kind == "box":
@@ -410,7 +426,17 @@ def mesh_solid(spec: SolidSpec):
             seeding = (Cubic(s["h"]) if s["type"] == "cubic" else BCC(s["h"])
                        if s["type"] == "bcc" else Random(s["h"], lloyd=s["lloyd"],
                                                          seed=s["seed"]))
-            return box(spec.params["lo"], spec.params["hi"], seeding, region=spec.params["region"])
+            try:
+                return box(spec.params["lo"], spec.params["hi"], seeding,
+                           region=spec.params["region"])
+            except (MeshError, QhullError) as error:
+                w = spec.params["hi"] - spec.params["lo"]
+                if float(w.max()) > 1e3 * float(w.min()):
+                    raise MeshError(f"{' '.join(str(error).split())[:200]} (box: "
+                                    f"{w.max() / w.min():.3g} times wider than thin, beyond the "
+                                    f"3D mesher's tolerances: model a plate this thin with "
+                                    f"mode = \"plane_stress\" or thicken it)") from None
+                raise
         b = spec.base
         t2 = tessellate(b.scene, b.size, chord_tol=b.chord_tol)
         if spec.kind == "extrude":
@@ -418,6 +444,11 @@ def mesh_solid(spec: SolidSpec):
         return revolve(t2, spec.params["angle"])
     except (GeometryError, MeshError) as error:
         raise SceneError(f"meshing: {error}") from None
+    except QhullError as error:              # degenerate seeds: one line, not Qhull's report
+        first = " ".join(str(error).split("\n")[0].split())
+        raise SceneError(f"meshing: Qhull could not build the Voronoi cells ({first[:160]}); "
+                         f"is the body much thinner than the spacing h in one direction?") \
+            from None
 
 
 def reducible_warning(spec: SolidSpec):
@@ -462,12 +493,13 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from ..solid import build_model3d, contact_forces
     from ..solid.post import VOIGT, particle_stress, recovered_difference, section_resultant
     from ..solvers import solve
-    from .results import SceneResult, recovered_arrays, write_outputs
-    from .run import check_answer_range
+    from .results import SceneResult, check_answer_range, recovered_arrays, write_outputs
 
     msg = reducible_warning(spec)
     if msg:
         warnings.warn(msg, UserWarning, stacklevel=3)
+    from ..limits import check_solid
+    stages.run("estimate", check_solid, spec)   # refuse what cannot fit, before meshing
     tess = stages.run("mesh", mesh_solid, spec)
     model = stages.run("model", build_model3d, tess, spec.region_material, spec.beta, 1.0,
                        spec.volumetric)

@@ -25,7 +25,7 @@ from ..solvers import solve
 from . import extrapolate
 from .pages import with_small_pages
 from .parse import validate_scene
-from .results import SceneResult, recovered_arrays, write_outputs
+from .results import SceneResult, check_answer_range, recovered_arrays, write_outputs
 from .spec import SceneSpec, load_scene
 
 
@@ -277,29 +277,6 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
-
-
-ANSWER_RANGE = 1e100   # stresses (Pa) beyond it, or below its inverse, are refused
-
-
-def check_answer_range(sigma) -> None:
-    """Refuse particle stresses ``sigma`` whose size is beyond :data:`ANSWER_RANGE` Pa or,
-    when not zero, below its inverse: the post-processing squares them (von Mises, the
-    energies of the error estimate), which would overflow (stresses of 1e200 Pa: von Mises
-    inf, an error estimate of 0 %) or underflow (1e-300 Pa: 0 %). The answer is linear in
-    the loads, so scaling them (or the units) brings it into range."""
-    with np.errstate(all="ignore"):
-        size = float(np.max(np.abs(sigma), initial=0.0))
-    if not np.isfinite(size) or size > ANSWER_RANGE:
-        raise SceneError(f"loads: the stresses reach about {size:.3g} Pa, beyond "
-                         f"{ANSWER_RANGE:.0e} Pa, where their squares (von Mises, the error "
-                         f"estimate's energies) overflow; the answer is linear in the loads: "
-                         f"solve with smaller loads (or other units) and scale the results")
-    if 0 < size < 1 / ANSWER_RANGE:
-        raise SceneError(f"loads: the stresses are about {size:.3g} Pa, below "
-                         f"{1 / ANSWER_RANGE:.0e} Pa, where their squares (von Mises, the error "
-                         f"estimate's energies) underflow; the answer is linear in the loads: "
-                         f"solve with larger loads (or other units) and scale the results")
 
 
 def solve_problem(problem, spec, x0=None):
