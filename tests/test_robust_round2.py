@@ -239,3 +239,23 @@ def test_3d_estimate_counts_the_polyhedra_before_meshing(kind):
     est = estimate_solid(spec)
     n = mesh_solid(spec).n_cells
     assert est["particles"] == pytest.approx(n, rel=0.2)
+
+
+@pytest.mark.parametrize("rect,h,compact", [([0.5, 0.0, 1.5, 1.0], 0.05, True),
+                                            ([1.0, 0.0, 1.05, 1.0], 0.01, False)])
+def test_auto_takes_amg_on_a_revolved_block_and_not_on_a_revolved_shell(rect, h, compact):
+    """A revolution of a compact section (a block) is a one-cell-thick sheet on which
+    SuperLU's fill is that of the 2D block with 6 DOFs per node: auto takes AMG there
+    (solvers.compact_sheet); a revolved thin shell keeps the cost model's pick."""
+    from dem_static.scene import validate_scene
+    from dem_static.scene.parse_solid import mesh_solid
+    from dem_static.solid import build_model3d
+    scene = dict(mode="axisymmetric", materials=dict(steel=dict(E=200e9, nu=0.3)),
+                 regions=[dict(name="a", material="steel", rectangle=rect,
+                               seeding=dict(type="lattice", h=h))],
+                 bcs=[dict(tag="bottom", type="prescribe")], revolve=dict(angle=5))
+    spec = validate_scene(scene)
+    model = build_model3d(mesh_solid(spec), spec.region_material)
+    assert solvers.compact_sheet(model) is compact
+    if compact:
+        assert solvers.choose(model) == "amg"

@@ -114,6 +114,8 @@ def choose(model) -> str:
     options = [name for name in ("direct", "pardiso") if _fits(model, name)]
     if options and amg_hard(model):         # the known bad picks of AMG: a factorisation
         return "pardiso" if "pardiso" in options and pardiso.available() else options[0]
+    if compact_sheet(model):                # the known bad pick of SuperLU: AMG
+        return "amg"
     if "pardiso" in options and cost["pardiso"] < cost["amg"] and pardiso.available():
         if "direct" not in options or cost["pardiso"] < cost["direct"]:
             return "pardiso"
@@ -134,6 +136,30 @@ def amg_hard(model) -> str | None:
     if float(getattr(model, "beta", 1.0)) == 0.0:
         return "beta = 0"
     return None
+
+
+SHEET_COMPACT = 0.75   # 2 w2 / sqrt(N) above it: a compact section (a block, not a shell)
+
+
+def compact_sheet(model) -> bool:
+    """A 3D model one cell thick (the width of :func:`cost_features` below 2: a revolution's
+    wedge, a one-layer extrusion) on a compact section: its section's width w2 = 2 N / (the
+    free faces off the two flat sides) above :data:`SHEET_COMPACT` sqrt(N) / 2, as a block's
+    (about sqrt(N) / 2) and unlike a shell's (its layers). The 3D cost model sees only the
+    one-cell thickness and predicts SuperLU cheaper on both; measured on revolved 1 x 1 blocks
+    (random, 2815 / 5028 / 11401 cells, w2 / (sqrt(N) / 2) 1.1 - 1.2) AMG took 0.29 / 0.52 /
+    1.19 s of CPU against SuperLU's 0.67 / 1.39 / 6.42 s, while on the Girkmann wedges (ratio
+    0.3 - 0.4, verification/results/auto_bench.md) SuperLU is the faster."""
+    if model.dim != 3 or model.n_particles < 2:
+        return False
+    if width(model) >= 2.0:
+        return False
+    sides = 2 * model.n_particles                 # one face on each flat side per cell
+    rest = model.n_faces - sides
+    if rest <= 0:
+        return False
+    w2 = 2.0 * model.n_particles / rest
+    return bool(w2 > SHEET_COMPACT * np.sqrt(model.n_particles) / 2.0)
 
 
 AUTO_AMG_MAXITER = 300    # auto's CG budget when a factorisation would fit: then it falls back
