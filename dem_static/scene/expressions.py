@@ -130,7 +130,7 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
             raise fail("nested too deeply") from None
         if not np.all(np.isfinite(out)):
             bad = p[~np.isfinite(out)][0]
-            raise fail(f"is not a finite real number at {names[0]} = {bad[0]:.6g}, "
+            raise fail(f"is not finite (or not real) at {names[0]} = {bad[0]:.6g}, "
                        f"{names[1]} = {bad[1]:.6g} (an overflow, a division by zero, or the "
                        f"root or log of a negative number?)")
         return out.copy()
