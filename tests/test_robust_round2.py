@@ -259,3 +259,16 @@ def test_auto_takes_amg_on_a_revolved_block_and_not_on_a_revolved_shell(rect, h,
     assert solvers.compact_sheet(model) is compact
     if compact:
         assert solvers.choose(model) == "amg"
+
+
+def test_auto_falls_back_to_amg_when_the_factorisation_runs_out_of_memory(monkeypatch):
+    from dem_static.solvers import direct
+    monkeypatch.setattr(solvers, "choose", lambda model: "direct")
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError("SuperLU could not allocate its factors")
+    monkeypatch.setattr(direct, "run", no_memory)
+    r = quiet_run(plate(1e6, dict(type="lattice", h=0.05)), solver="auto")
+    fb = r.summary["solver_fallback"]
+    assert (fb["from"], fb["to"]) == ("direct", "amg") and "allocate" in fb["reason"]
+    assert r.summary["residual"] < 1e-8
