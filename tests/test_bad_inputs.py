@@ -49,6 +49,37 @@ def seeding(s, **shape):
     return [r]
 
 
+BOX = {"mode": "3d", "materials": {"steel": {"E": 210e9, "nu": 0.3}},
+       "box": {"lo": [0, 0, 0], "hi": [1, 0.1, 0.1], "region": "steel",
+               "seeding": {"type": "cubic", "h": 0.05}},
+       "bcs": [{"tag": "xmin", "type": "prescribe"},
+               {"tag": "xmax", "type": "traction", "t": [0, -1e5, 0]}]}
+
+
+def box(path=(), value=None, **top):
+    """BOX (a 3D cantilever) with ``top`` keys replaced and the value at ``path`` set."""
+    d = copy.deepcopy(BOX)
+    d.update(copy.deepcopy(top))
+    if path:
+        parent = d
+        for k in path[:-1]:
+            parent = parent[k]
+        parent[path[-1]] = value
+    return dump_toml(d)
+
+
+EXTRUDE = dump_toml(dict(
+    mode="plane_strain", materials=dict(steel=dict(E=200e9, nu=0.3)),
+    regions=[dict(name="plate", material="steel", rectangle=[0.0, 0.0, 1.0, 0.5],
+                  seeding=dict(type="lattice", h=0.1))],
+    extrude=dict(length=0.4, layers=4), bcs=[dict(tag="left", type="prescribe")]))
+REVOLVE = dump_toml(dict(
+    mode="axisymmetric", materials=dict(steel=dict(E=200e9, nu=0.3)),
+    regions=[dict(name="disc", material="steel", rectangle=[0.0, 0.0, 1.0, 0.5],
+                  seeding=dict(type="lattice", h=0.1))],
+    revolve=dict(angle=5), bcs=[dict(tag="bottom", type="prescribe"),
+                                dict(tag="right", type="pressure", p=1e6)]))
+
 DISC_ROLLERS = dump_toml(dict(
     mode="plane_strain", materials=dict(steel=dict(E=1e9, nu=0.3)),
     regions=seeding(dict(type="random", h=0.1), boundary=DISC),
@@ -154,6 +185,72 @@ ROWS = [
     ("girkmann --vtk ''", ["girkmann", "--vtk", ""], None),
     ("girkmann --junction-size 0.1 --size 0.05", ["girkmann", "--junction-size", "0.1",
                                                   "--size", "0.05"], None),
+    # issue 23, silent wrong answers
+    ("3D section plane outside the body", ["run", "{scene}"],
+     box(sections=[dict(name="out", point=[1.5, 0.05, 0.05], normal=[1, 0, 0])])),
+    ("3D traction and pressure on one face", ["run", "{scene}"],
+     box(bcs=BOX["bcs"] + [dict(tag="xmax", type="pressure", p=1e5)])),
+    ("3D traction on a walled face", ["run", "{scene}"],
+     box(bcs=BOX["bcs"] + [dict(tag="xmin", type="traction", t=[1.0, 0, 0])])),
+    ("3D t = [0, true, 0]", ["run", "{scene}"], box(("bcs", 1, "t"), [0, True, 0])),
+    ("3D traction 1e300", ["run", "{scene}"], box(("bcs", 1, "t"), [0, 1e300, 0])),
+    ("3D point constraint near a point outside", ["run", "{scene}"],
+     box(constraints=[dict(near=[2.0, 0.05, 0.05], ux=0.0)])),
+    ("point constraint near a point outside", ["run", "{scene}"],
+     scene(constraints=[dict(near=[2.0, 0.25], ux=0.0)])),
+    ("solver.tol = 1", ["run", "{scene}"], scene(solver=dict(tol=1))),
+    ("solver.tol = 1 in 3D", ["run", "{scene}"], box(solver=dict(tol=1))),
+    ("traction 1e-300 (the answer underflows)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), [1e-300, 0.0])),
+    ("traction \"1e99 * 1e99\" (stresses beyond 1e100)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["1e99 * 1e99", 0.0])),
+    ("3D traction 1e-300 (the answer underflows)", ["run", "{scene}"],
+     box(("bcs", 1, "t"), [0, 1e-300, 0])),
+    # issue 23, never lose a file
+    ("--npz onto the scene file itself", ["run", "{scene}", "--npz", "{scene}"],
+     ("scene.npz", scene())),
+    ("[outputs] npz naming the scene file", ["run", "{scene}"],
+     ("scene.npz", scene(outputs=dict(npz="{tmp}/scene.npz")))),
+    ("3D --vtk onto the scene file itself", ["run", "{scene}", "--vtk", "{scene}"],
+     ("scene.vtu", box())),
+    # issue 23, tracebacks and unclear messages
+    ("pressure \"(-2) ** 0.5\" (a complex number)", ["run", "{scene}"],
+     scene(bcs=[PLATE["bcs"][0], dict(tag="right", type="pressure", p="(-2) ** 0.5")])),
+    ("traction \"10.0 ** 400\" (overflow)", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["10.0 ** 400", 0.0])),
+    ("an expression of 1201 characters", ["run", "{scene}"],
+     scene(("bcs", 1, "t"), ["x" + "**x" * 400, 0.0])),
+    ("revolve.angle = 1e-9", ["run", "{scene}"], REVOLVE.replace("angle = 5", "angle = 1e-09")),
+    ("girkmann --sector 1e-6", ["girkmann", "--sector", "1e-6"], None),
+    ("3D box smaller than h", ["run", "{scene}"], box(("box", "seeding", "h"), 2.0)),
+    ("3D box seed = -1", ["run", "{scene}"],
+     box(("box", "seeding"), dict(type="random", h=0.05, seed=-1))),
+    ("3D duplicate wall names its bcs index", ["run", "{scene}"],
+     box(bcs=[BOX["bcs"][1], BOX["bcs"][0], dict(tag="xmin", type="roller")])),
+    ("a roller on the axis of a revolve", ["run", "{scene}"],
+     REVOLVE.replace('tag = "right"\ntype = "pressure"\np = 1000000.0',
+                     'tag = "left"\ntype = "roller"')),
+    ("girkmann --write-scene into a missing folder",
+     ["girkmann", "--write-scene", "{tmp}/no/g.toml"], None),
+    ("girkmann --write-scene onto a folder", ["girkmann", "--write-scene", "{tmp}"], None),
+    ("girkmann --write-scene ''", ["girkmann", "--write-scene", ""], None),
+    # issue 23, 3D refusals up front
+    ("3D box h = 1e-3", ["run", "{scene}"],
+     box(("box", "hi"), [1, 1, 1], **{}).replace("h = 0.05", "h = 0.001")),
+    ("3D box lloyd = 1e8", ["run", "{scene}"],
+     box(("box", "seeding"), dict(type="random", h=0.05, lloyd=10**8))),
+    ("3D box lloyd = 10000 (time)", ["run", "{scene}"],
+     box(box=dict(BOX["box"], hi=[1, 1, 1],
+                  seeding=dict(type="random", h=0.05, lloyd=10000)))),
+    ("extrude.layers = 1e9", ["run", "{scene}"], EXTRUDE.replace("layers = 4", "layers = 1000000000")),
+    ("extrude of a 2D section at h = 1e-4", ["run", "{scene}"],
+     EXTRUDE.replace("h = 0.1", "h = 0.0001")),
+    ("revolve at h = 1e-4", ["run", "{scene}"], REVOLVE.replace("h = 0.1", "h = 0.0001")),
+    ("girkmann --sector 5 --size 2e-4 --junction-size 2e-4",
+     ["girkmann", "--sector", "5", "--size", "2e-4", "--junction-size", "2e-4"], None),
+    ("3D box 1 x 1 x 1e-6", ["run", "{scene}"],
+     box(("box", "hi"), [1, 1, 1e-6]).replace("h = 0.05", "h = 0.1")),
+    ("3D box to 1e300", ["run", "{scene}"], box(("box", "hi"), [1e300, 1, 1])),
 ]
 
 
@@ -168,6 +265,10 @@ def normalise(text, tmp):
 def run_row(argv, text, tmp):
     from dem_static.cli import main
     path = tmp / "scene.toml"
+    if isinstance(text, tuple):          # (file name, text): a scene under another name
+        path, text = tmp / text[0], text[1]
+    if isinstance(text, str):
+        text = text.replace("{tmp}", str(tmp))
     if text == "BIG":
         with open(tmp / "big.toml", "wb") as fh:
             fh.truncate(20_000_000)
@@ -213,7 +314,9 @@ def test_bad_inputs_table(tmp_path):
         code, lines, out = run_row(argv, text, tmp)
         assert code == 2 and len(lines) == 1 and out == "", (what, code, lines)
         assert "Traceback" not in lines[0]
-        rows.append((what, argv, code, normalise(lines[0], tmp)))
+        shown = argv if not isinstance(text, tuple) else \
+            [a.replace("{scene}", text[0]) for a in argv]     # a scene under another name
+        rows.append((what, shown, code, normalise(lines[0], tmp)))
     assert len(rows) >= 40
     table = render(rows)
     if os.environ.get("DEM_STATIC_WRITE_BAD_INPUTS"):

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import CAPS
 from .parse_conditions import known_region, known_tag, point_force_tables
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
@@ -67,6 +68,20 @@ class SolidSpec:
     solid: bool = True
 
 
+MIN_ANGLE = 0.01     # degrees: below 1e-4 the wedge's rotations are lost to round-off
+
+
+def revolve_angle(value, path) -> float:
+    """A revolution's opening in degrees, in [:data:`MIN_ANGLE`, 180): thinner wedges leave
+    their rotations to round-off (at 1e-5 degrees the solve reports free rigid modes)."""
+    a = number(value, path, lo=0, hi=180, lo_open=True, hi_open=True)
+    if a < MIN_ANGLE:
+        raise err(path, value, f"below {MIN_ANGLE} degrees: a wedge this thin holds its "
+                               f"rotations only to round-off; use an angle in [{MIN_ANGLE}, "
+                               f"180)")
+    return a
+
+
 def is_solid(data) -> bool:
     """True for a 3D scene (the hook in :func:`dem_static.scene.parse.validate_scene`): a
     top-level ``extrude`` or ``revolve``, or ``mode = "3d"`` with a ``box`` (without one, the
@@ -76,13 +91,11 @@ def is_solid(data) -> bool:
 
 
 def vector3(value, path):
-    try:
-        v = np.asarray(value, float)
-    except (TypeError, ValueError):
-        raise err(path, value, "must be a list of 3 numbers") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
+    """A list of 3 numbers, each checked as in 2D (:func:`~dem_static.scene.validate.number`:
+    finite, at most 1e100 in magnitude, booleans refused)."""
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
         raise err(path, value, "must be a list of 3 finite numbers")
-    return v
+    return np.array([number(v, f"{path}[{k}]") for k, v in enumerate(value)])
 
 
 def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = None,
@@ -117,12 +130,11 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
             t = keys(data["extrude"], "extrude", required=("length", "layers"))
             params = dict(length=number(t["length"], "extrude.length", lo=0, lo_open=True),
                           layers=int(number(t["layers"], "extrude.layers", lo=1,
-                                            integer=True)))
+                                            hi=CAPS["layers"], integer=True)))
             extra = ("back", "front")
         else:
             t = keys(data["revolve"], "revolve", required=("angle",))
-            params = dict(angle=number(t["angle"], "revolve.angle", lo=0, hi=180,
-                                       lo_open=True, hi_open=True))
+            params = dict(angle=revolve_angle(t["angle"], "revolve.angle"))
             extra = ("wedge-", "wedge+")
         spec = SolidSpec(source, title, kind, base, params, base.materials,
                          dict(base.region_material), base.beta,
@@ -131,25 +143,27 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
                                  ("consistent", "seed"))
     spec.bcs = _bcs(data.get("bcs", []), spec)
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
-    spec.constraints = _constraints(data.get("constraints", []))
+    spec.constraints = _constraints(data.get("constraints", []), spec)
     spec.point_forces = _point_forces(data.get("point_forces", []), spec)
     spec.sections = _sections(data.get("sections", []))
+    for k, sec in enumerate(spec.sections):
+        _plane_cuts_solid(sec, f"sections[{k}]", spec)
     from .parse_conditions import parse_solver
     spec.solver = parse_solver(data.get("solver", {}), overrides)
     if spec.solver["type"] not in SOLVERS_3D:
         raise err("solver.type", spec.solver["type"], f"is 2D only; a 3D scene takes "
                                                       f"{', '.join(SOLVERS_3D)}")
-    spec.outputs = _outputs(data.get("outputs", {}), overrides, check_outputs)
+    spec.outputs = _outputs(data.get("outputs", {}), overrides, check_outputs, source)
     return spec
 
 
-def _outputs(table, overrides, check_outputs):
+def _outputs(table, overrides, check_outputs, source="<dict>"):
     """``[outputs]`` of a 3D scene: vtk (.vtu: particles, links, faces), npz, links (the
     2D parser's keys and messages; no ``revolve``)."""
     from types import SimpleNamespace
 
     from ..solid.export import vtk_files3d
-    from .parse_conditions import check_writable, parse_outputs
+    from .parse_conditions import check_writable, not_an_input, parse_outputs
     out = parse_outputs(table, SimpleNamespace(mode="3d"), overrides)
     if out["vtk"] and not out["vtk"].endswith(".vtu"):
         raise err(out["origin"]["vtk"], out["vtk"], "3D VTK output must end in .vtu")
@@ -159,6 +173,7 @@ def _outputs(table, overrides, check_outputs):
                  if out["vtk"] else []}
         for key, paths in files.items():
             for p in paths:
+                not_an_input(p, out["origin"][key], source)
                 check_writable(p, out["origin"][key])
     return out
 
@@ -173,8 +188,9 @@ def _box(data, source):
     seeding = dict(type=string(s["type"], "box.seeding.type", ("cubic", "bcc", "random")),
                    h=number(s["h"], "box.seeding.h", lo=0, lo_open=True),
                    lloyd=int(number(s.get("lloyd", 0), "box.seeding.lloyd", lo=0,
-                                    integer=True)),
-                   seed=int(number(s.get("seed", 0), "box.seeding.seed", integer=True)))
+                                    hi=CAPS["lloyd"], integer=True)),
+                   seed=int(number(s.get("seed", 0), "box.seeding.seed", lo=0,
+                                   hi=CAPS["seed"], integer=True)))
     region = string(t.get("region", "solid"), "box.region")
     materials = parse_materials(data["materials"])
     if region not in materials and len(materials) != 1:
@@ -191,7 +207,10 @@ def _box(data, source):
 
 
 def _bcs(items, spec):
-    out, walls = [], {}
+    """``bcs`` of a 3D scene: one wall or one load per face tag, the conflicts named as in
+    2D (:func:`~dem_static.scene.parse_conditions.parse_bcs`, "face" for "edge")."""
+    from ..errors import ConflictError
+    out, walls, loaded = [], {}, {}
     for k, bc in enumerate(tables(items, "bcs")):
         path = f"bcs[{k}]"
         if not isinstance(bc, dict) or "type" not in bc:
@@ -199,10 +218,30 @@ def _bcs(items, spec):
         kind = string(bc["type"], f"{path}.type", tuple(BC3))
         keys(bc, path, required=("tag", "type"), optional=BC3[kind])
         item = dict(type=kind, tag=known_tag(bc["tag"], f"{path}.tag", spec))
+        tag = item["tag"]
         if kind in ("prescribe", "roller", "symmetry"):
-            if item["tag"] in walls:
-                raise err(f"{path}.tag", item["tag"], f"already has a wall ({walls[item['tag']]})")
-            walls[item["tag"]] = f"bcs[{walls.__len__()}], {kind}"
+            if tag in walls:
+                raise err(f"{path}.tag", tag, f"already has a wall ({walls[tag]})")
+            if tag in loaded:
+                wall = "prescribed" if kind == "prescribe" else kind
+                raise ConflictError(f"{path}.tag = {tag!r}: a {wall} wall on a face loaded by "
+                                    f"{loaded[tag]}: a wall takes the load itself; remove one "
+                                    f"of them")
+            if spec.kind == "revolve" and tag in _axis_tags(spec):
+                raise err(f"{path}.tag", tag, "its edges lie on the axis r = 0, whose faces "
+                                              "collapse to a line in a revolution (no area "
+                                              "for a wall): the axis needs no condition; "
+                                              "remove it")
+            walls[tag] = f"bcs[{k}], {kind}"
+        else:
+            if tag in walls:
+                raise ConflictError(f"{path}.tag = {tag!r}: a {kind} on a face that has a wall "
+                                    f"({walls[tag]}): the wall would take the load itself; "
+                                    f"remove one of them")
+            if tag in loaded:
+                raise ConflictError(f"{path}.tag = {tag!r}: a {kind} on a face already loaded "
+                                    f"by {loaded[tag]}: give their sum as one condition")
+            loaded[tag] = f"bcs[{k}], {kind}"
         if kind == "prescribe":
             item["u"] = vector3(bc.get("u", [0.0, 0.0, 0.0]), f"{path}.u")
         elif kind == "roller":
@@ -217,6 +256,17 @@ def _bcs(items, spec):
             item["p"] = "balance" if bc["p"] == "balance" else number(bc["p"], f"{path}.p")
         out.append(item)
     return out
+
+
+def _axis_tags(spec) -> set:
+    """The tags of a revolution's section whose edges all lie on the axis r = x = 0."""
+    scene = spec.base.scene
+    tol = 1e-9 * scene.size
+    on, off = set(), set()
+    for se in scene.edges:
+        pts = np.asarray(se.curve.points(np.linspace(0.0, 1.0, 9)), float)
+        (on if np.all(np.abs(pts[:, 0]) <= tol) else off).add(se.tag)
+    return on - off
 
 
 def _body_forces(items, spec):
@@ -243,7 +293,7 @@ def _body_forces(items, spec):
     return out
 
 
-def _constraints(items):
+def _constraints(items, spec):
     out = []
     for k, c in enumerate(tables(items, "constraints")):
         path = f"constraints[{k}]"
@@ -253,10 +303,12 @@ def _constraints(items):
         dofs = {d: number(c[d], f"{path}.{d}") for d in DOFS if d in c}
         if not dofs:
             raise SceneError(f"{path}: give at least one of {', '.join(DOFS)}")
+        near = vector3(c["near"], f"{path}.near") if "near" in c else None
+        if near is not None:
+            _inside_solid(near, None, f"{path}.near", spec, "a point constraint")
         out.append(dict(particle=int(number(c["particle"], f"{path}.particle", lo=0,
                                             integer=True)) if "particle" in c else None,
-                        near=vector3(c["near"], f"{path}.near") if "near" in c else None,
-                        dofs=dofs))
+                        near=near, dofs=dofs))
     return out
 
 
@@ -275,7 +327,7 @@ def _point_forces(items, spec):
     return out
 
 
-def _inside_solid(point, region, path, spec) -> None:
+def _inside_solid(point, region, path, spec, what="a point force") -> None:
     """Refuse a point outside the body (or the region), naming its distance to it: the
     load would silently go to the nearest particle. Box and extrusion: the exact distance;
     revolution (the section (x, z) swept between the planes |y| = x tan(angle/2)): the
@@ -303,8 +355,8 @@ def _inside_solid(point, region, path, spec) -> None:
         where = f"region {region!r}" if region is not None else "the body"
         near = f"nearest boundary point at distance {dist:.6g}" if exact else \
             f"at distance {dist:.6g} or more"
-        raise SceneError(f"{path} = [{x:g}, {y:g}, {z:g}]: outside {where} ({near}); a point "
-                         f"force must act inside the body")
+        raise SceneError(f"{path} = [{x:g}, {y:g}, {z:g}]: outside {where} ({near}); {what} "
+                         f"must act inside the body")
 
 
 def _sections(items):
@@ -320,11 +372,53 @@ def _sections(items):
     return out
 
 
+def _body_points(spec) -> np.ndarray:
+    """Points whose convex hull holds the body and whose signed distances to any plane
+    reach the body's extremes (box: its corners; extrusion: the section's vertices at both
+    ends; revolution: the section's vertices (r, z), lifted to the wedge's two flat sides in
+    :func:`_plane_cuts_solid`)."""
+    if spec.kind == "box":
+        lo, hi = spec.params["lo"], spec.params["hi"]
+        return np.array([[(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
+                         for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    scene = spec.base.scene
+    xy = np.concatenate([scene.region_polygon(k).xy for k in range(len(scene.regions))])
+    if spec.kind == "extrude":
+        L = spec.params["length"]
+        return np.concatenate([np.column_stack([xy, np.full(len(xy), z)]) for z in (0.0, L)])
+    return xy                                    # (r, z): swept in _plane_cuts_solid
+
+
+def _plane_cuts_solid(sec, path, spec) -> None:
+    """Refuse a section plane that does not reach the body (the body wholly in front of it
+    or wholly behind it, beyond round-off): there is nothing across it to report."""
+    p, n = sec["point"], sec["normal"] / np.linalg.norm(sec["normal"])
+    pts = _body_points(spec)
+    if spec.kind == "revolve":             # the wedge's flat sides: y = -+ r tan(angle / 2)
+        t = np.tan(np.radians(spec.params["angle"]) / 2.0)
+        r, z = pts[:, 0], pts[:, 1]
+        pts = np.concatenate([np.column_stack([r, side * t * r, z]) for side in (-1.0, 1.0)])
+    d = (pts - p) @ n
+    size = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    tol = 1e-9 * size
+    if d.min() > tol or d.max() < -tol:
+        where = "in front of" if d.min() > tol else "behind"
+        gap = float(d.min() if d.min() > tol else -d.max())
+        raise SceneError(f"{path} ({sec['name']!r}): the plane through {_vec(p)} with normal "
+                         f"{_vec(sec['normal'])} does not cut the body (all of it lies "
+                         f"{gap:.6g} or more {where} the plane): it crosses no link")
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
+
+
 # ----------------------------------------------------------------------------- running
 def mesh_solid(spec: SolidSpec):
     """The 3D tessellation of a validated 3D scene."""
     from meshing import GeometryError, tessellate
     from meshing.solid import BCC, Cubic, MeshError, Random, box, extrude, revolve
+    from scipy.spatial import QhullError
 
     try:
         if spec.kind == "box":
@@ -332,7 +426,17 @@ def mesh_solid(spec: SolidSpec):
             seeding = (Cubic(s["h"]) if s["type"] == "cubic" else BCC(s["h"])
                        if s["type"] == "bcc" else Random(s["h"], lloyd=s["lloyd"],
                                                          seed=s["seed"]))
-            return box(spec.params["lo"], spec.params["hi"], seeding, region=spec.params["region"])
+            try:
+                return box(spec.params["lo"], spec.params["hi"], seeding,
+                           region=spec.params["region"])
+            except (MeshError, QhullError) as error:
+                w = spec.params["hi"] - spec.params["lo"]
+                if float(w.max()) > 1e3 * float(w.min()):
+                    raise MeshError(f"{' '.join(str(error).split())[:200]} (box: "
+                                    f"{w.max() / w.min():.3g} times wider than thin, beyond the "
+                                    f"3D mesher's tolerances: model a plate this thin with "
+                                    f"mode = \"plane_stress\" or thicken it)") from None
+                raise
         b = spec.base
         t2 = tessellate(b.scene, b.size, chord_tol=b.chord_tol)
         if spec.kind == "extrude":
@@ -340,6 +444,11 @@ def mesh_solid(spec: SolidSpec):
         return revolve(t2, spec.params["angle"])
     except (GeometryError, MeshError) as error:
         raise SceneError(f"meshing: {error}") from None
+    except QhullError as error:              # degenerate seeds: one line, not Qhull's report
+        first = " ".join(str(error).split("\n")[0].split())
+        raise SceneError(f"meshing: Qhull could not build the Voronoi cells ({first[:160]}); "
+                         f"is the body much thinner than the spacing h in one direction?") \
+            from None
 
 
 def reducible_warning(spec: SolidSpec):
@@ -384,11 +493,13 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from ..solid import build_model3d, contact_forces
     from ..solid.post import VOIGT, particle_stress, recovered_difference, section_resultant
     from ..solvers import solve
-    from .results import SceneResult, recovered_arrays, write_outputs
+    from .results import SceneResult, check_answer_range, recovered_arrays, write_outputs
 
     msg = reducible_warning(spec)
     if msg:
         warnings.warn(msg, UserWarning, stacklevel=3)
+    from ..limits import check_solid
+    stages.run("estimate", check_solid, spec)   # refuse what cannot fit, before meshing
     tess = stages.run("mesh", mesh_solid, spec)
     model = stages.run("model", build_model3d, tess, spec.region_material, spec.beta, 1.0,
                        spec.volumetric)
@@ -404,10 +515,15 @@ def run_solid(spec: SolidSpec, stages, write=True):
 
     def post():
         sigma = particle_stress(problem, sol)
+        check_answer_range(sigma)
         eps_v = contact_forces(problem, sol.vector).eps_v
         sections = {}
-        for s in spec.sections:
+        for k, s in enumerate(spec.sections):
             r = resultants[s["name"]] = section_resultant(problem, sol, s["point"], s["normal"])
+            if not r.cuts:
+                raise SceneError(f"sections[{k}] ({s['name']!r}): the plane through "
+                                 f"{_vec(s['point'])} with normal {_vec(s['normal'])} does "
+                                 f"not cut the mesh: it crosses no link")
             nrm = s["normal"] / np.linalg.norm(s["normal"])
             N_ = float(r.force @ nrm)
             sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
@@ -439,6 +555,8 @@ def run_solid(spec: SolidSpec, stages, write=True):
                    max_displacement=float(np.linalg.norm(sol.u, axis=1).max()),
                    max_rotation=float(np.linalg.norm(sol.theta, axis=1).max()),
                    sections=sections, outputs={}, times={}, **readable)
+    if sol.info.get("fallback"):          # auto's first backend failed: the other one ran
+        summary["solver_fallback"] = dict(sol.info["fallback"], to=sol.info["solver"])
     if msg:
         summary["note"] = msg
     result = SceneResult(
