@@ -216,7 +216,8 @@ class Problem:
         self.traction(tag, lambda x: -pn[:, None] * normal)
 
     def body_force(self, region, b, moment=True):
-        """Body force ``b`` (N/m^3; a vector or callable x(n,d) -> (n,d) at the seeds) in the
+        """Body force ``b`` (N/m^3; a vector or callable x(n,d) -> (n,d) at the w-weighted
+        cell centroids, so that b V_i is the exact cell integral of a linear field) in the
         cells of ``region``: F_i = b * integral of w over the cell at the seed (in 3D: b V_i),
         and with ``moment`` (default) its moment about the seed, (c_i - x_i) x F_i with c_i
         the w-weighted centroid of the cell: the work-equivalent load of the particle's rigid
@@ -224,7 +225,7 @@ class Problem:
         wrong point (a spurious distributed moment; measured on the graded Girkmann shell)."""
         m = self.model
         cells = np.flatnonzero(m.region == self._region_id(region))
-        F = _vector_field(b, m.x[cells], "b", self.dim) * m.weight_area[cells, None]
+        F = _vector_field(b, m.weight_centroid[cells], "b", self.dim) * m.weight_area[cells, None]
         if moment:
             self._add_at_points(cells, m.weight_centroid[cells], F)
         else:

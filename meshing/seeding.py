@@ -113,6 +113,9 @@ class Lattice(Seeding):
         return keep_inside(rp, pts, self.margin * min(hx, hy))
 
 
+LLOYD = 10      # Lloyd iterations of every random seeding (2D, 3D, scenes and API) by default
+
+
 @dataclass(frozen=True)
 class RandomSeeding(Seeding):
     """Jittered hexagonal seeds at the local spacing, then ``lloyd`` Lloyd iterations.
@@ -123,7 +126,7 @@ class RandomSeeding(Seeding):
     """
 
     h: float | SizeField | None = None
-    lloyd: int = 10
+    lloyd: int = LLOYD
     seed: int = 0
     jitter: float = 0.35
     margin: float = 0.3
@@ -474,7 +477,7 @@ class Conforming(Seeding):
 
     h: float | SizeField | None = None
     interior: str = "random"
-    lloyd: int = 10
+    lloyd: int = LLOYD
     seed: int = 0
     clear: float = 0.9
 

@@ -200,3 +200,15 @@ def test_body_forces_carry_their_moment_by_default_as_in_2d():
     s = run_scene(scene, write=False).summary["sections"]["mid"]
     assert s["force"] == pytest.approx([0.0, 1e-4, 0.0], abs=1e-13)
     assert s["moment"][0] == pytest.approx(-0.5e-4, rel=1e-9)
+
+
+def test_random_seeding_has_one_lloyd_default_in_2d_3d_scenes_and_the_api():
+    from meshing import RandomSeeding
+    from meshing.seeding import LLOYD
+    from meshing.solid import Random
+    from dem_static.scene import validate_scene
+    spec = validate_scene({"mode": "3d", "materials": MAT,
+                           "box": {"lo": [0, 0, 0], "hi": [1, 1, 1], "region": "steel",
+                                   "seeding": {"type": "random", "h": 0.25}}})
+    assert spec.params["seeding"]["lloyd"] == Random(0.1).lloyd == RandomSeeding().lloyd \
+        == LLOYD == 10

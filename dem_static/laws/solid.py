@@ -74,8 +74,9 @@ def spring_energy(model):
 
 
 def flexion_energy(model):
-    """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
-    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n)."""
+    """eq. 3D-6: W = sum_f 1/2 (beta / D) dtheta . (E J_b + G J_t) dtheta,
+    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n: the face
+    as the section of a beam of length D, Kawai's rigid-body-spring model)."""
     return op.rotation_jump(model), op.block_diagonal(model.k_flex).tocsr(), 0.0
 
 

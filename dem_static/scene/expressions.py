@@ -4,11 +4,12 @@ A scene may give a traction component or a pressure as a string such as ``"1e6 *
 ``"1e5 * (1 - x / 2)"``. The string is parsed with :mod:`ast` and checked against a small
 whitelist; it is never passed to ``eval``. Allowed:
 
-- numbers, the coordinates ``x, y`` (``r, z`` in axisymmetric mode) and the constant ``pi``;
+- numbers, the coordinates ``x, y`` (``r, z`` in axisymmetric mode, ``x, y, z`` in 3D
+  scenes) and the constant ``pi``;
 - the operators ``+ - * / **`` and unary ``-`` / ``+``;
 - the functions ``sqrt, sin, cos, tan, exp, log, abs, atan2, hypot`` of numpy.
 
-The result is a vectorised function of the points (n, 2) -> (n,).
+The result is a vectorised function of the points (n, d) -> (n,), d = len(names).
 
 >>> f = compile_expression("1e5 * (1 - x / 2)", "bcs[0].p")
 >>> import numpy as np
@@ -40,13 +41,15 @@ _OP_NAMES = {ast.Mod: "%", ast.FloorDiv: "//", ast.MatMult: "@", ast.BitAnd: "&"
              ast.Not: "not", ast.Invert: "~"}
 
 
-def coordinate_names(mode: str) -> tuple[str, str]:
-    """The names of the two coordinates: (r, z) in axisymmetric mode, else (x, y)."""
-    return ("r", "z") if mode == "axisymmetric" else ("x", "y")
+def coordinate_names(mode: str) -> tuple[str, ...]:
+    """The names of the coordinates: (r, z) in axisymmetric mode, (x, y, z) in 3D
+    (``mode = "3d"``), else (x, y)."""
+    return {"axisymmetric": ("r", "z"), "3d": ("x", "y", "z")}.get(mode, ("x", "y"))
 
 
-def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")):
-    """The expression ``text`` as a function of points (n, 2) -> (n,) values.
+def compile_expression(text: str, path: str, names: tuple[str, ...] = ("x", "y")):
+    """The expression ``text`` as a function of points (n, d) -> (n,) values, the columns
+    of the points named by ``names`` (d = len(names)).
 
     Raises :class:`SceneError` naming ``path``, the expression and the offending token.
     """
@@ -56,6 +59,8 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
     def fail(why):
         return SceneError(f'{path}: "{text}": {why}')
 
+    names = tuple(names)
+    listed = ", ".join(names)
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as error:
@@ -66,30 +71,29 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise fail(f"constant {node.value!r} is not a number")
             v = float(node.value)
-            return lambda X, Y: v
+            return lambda P: v
         if isinstance(node, ast.Name):
-            if node.id == names[0]:
-                return lambda X, Y: X
-            if node.id == names[1]:
-                return lambda X, Y: Y
+            if node.id in names:
+                k = names.index(node.id)
+                return lambda P: P[k]
             if node.id in CONSTANTS:
                 c = CONSTANTS[node.id]
-                return lambda X, Y: c
-            raise fail(f"unknown name {node.id!r} (allowed: {names[0]}, {names[1]}, pi)")
+                return lambda P: c
+            raise fail(f"unknown name {node.id!r} (allowed: {listed}, pi)")
         if isinstance(node, ast.BinOp):
             op = BINARY.get(type(node.op))
             if op is None:
                 raise fail(f"operator {_OP_NAMES.get(type(node.op), type(node.op).__name__)!r}"
                            f" is not allowed (allowed: + - * / **)")
             a, b = build(node.left), build(node.right)
-            return lambda X, Y: op(a(X, Y), b(X, Y))
+            return lambda P: op(a(P), b(P))
         if isinstance(node, ast.UnaryOp):
             op = UNARY.get(type(node.op))
             if op is None:
                 raise fail(f"operator {_OP_NAMES.get(type(node.op), type(node.op).__name__)!r}"
                            f" is not allowed")
             a = build(node.operand)
-            return lambda X, Y: op(a(X, Y))
+            return lambda P: op(a(P))
         if isinstance(node, ast.Call):
             fname = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
             if not isinstance(node.func, ast.Name) or fname not in FUNCTIONS:
@@ -102,9 +106,9 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
                 raise fail(f"function {fname!r} takes {nargs} argument(s), got "
                            f"{len(node.args)}")
             fn, args = FUNCTIONS[fname], [build(a) for a in node.args]
-            return lambda X, Y: fn(*(a(X, Y) for a in args))
+            return lambda P: fn(*(a(P) for a in args))
         token = ast.get_source_segment(text.strip(), node) or type(node).__name__
-        raise fail(f"{token!r} is not allowed (numbers, {names[0]}, {names[1]}, pi, "
+        raise fail(f"{token!r} is not allowed (numbers, {listed}, pi, "
                    f"+ - * / **, and {', '.join(sorted(FUNCTIONS))})")
 
     body = build(tree.body)
@@ -112,11 +116,12 @@ def compile_expression(text: str, path: str, names: tuple[str, str] = ("x", "y")
     def evaluate(points):
         p = np.atleast_2d(np.asarray(points, float))
         with np.errstate(all="ignore"):
-            out = np.broadcast_to(np.asarray(body(p[:, 0], p[:, 1]), float), (len(p),))
+            out = np.broadcast_to(np.asarray(body([p[:, k] for k in range(len(names))]),
+                                             float), (len(p),))
         if not np.all(np.isfinite(out)):
             bad = p[~np.isfinite(out)][0]
-            raise SceneError(f"{path}: \"{text}\" is not finite at {names[0]} = {bad[0]:.6g}, "
-                             f"{names[1]} = {bad[1]:.6g}")
+            at = ", ".join(f"{name} = {v:.6g}" for name, v in zip(names, bad))
+            raise SceneError(f"{path}: \"{text}\" is not finite at {at}")
         return out.copy()
 
     evaluate.text = text
@@ -133,7 +138,7 @@ def scalar_field(value, path, names):
 
 
 def vector_field(values, path, names):
-    """A list of two numbers or expressions: a 2-vector, or a function (n, 2) -> (n, 2)."""
+    """A list of d numbers or expressions: a d-vector, or a function (n, d) -> (n, d)."""
     fs = [compile_expression(v, f"{path}[{k}]", names) if is_expression(v) else float(v)
           for k, v in enumerate(values)]
     if not any(callable(f) for f in fs):

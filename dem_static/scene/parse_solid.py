@@ -7,16 +7,18 @@ Three forms, recognised by one top-level key:
 - ``revolve = {angle = DEG}`` on an axisymmetric 2D scene: a wedge one cell thick about the
   z axis (x = r), tags plus ``wedge-`` and ``wedge+``;
 - ``mode = "3d"`` with ``box = {lo = [x, y, z], hi = [..], seeding = {type = "cubic" | "bcc" |
-  "random", h = .., lloyd = 0, seed = 0}, region = "solid"}``: tags xmin ... zmax.
+  "random", h = .., lloyd = 10, seed = 0}, region = "solid"}``: tags xmin ... zmax.
 
 Conditions use 3-vectors: ``bcs`` of type ``prescribe`` (u), ``roller`` (value),
 ``symmetry``, ``traction`` (t), ``pressure`` (p, a number or "balance"); ``body_forces``
 (region, b = [..] N/m^3 or gravity = [..] m/s^2 with the material density; moment = bool, default true as in 2D);
+u, value, t, p and b may be expressions of x, y, z (strings, :mod:`.expressions`);
 ``constraints`` (particle = k or near = [x, y, z], and any of ux uy uz tx ty tz);
 ``point_forces`` (near = [x, y, z] inside the body, region, F = [..] N, torque = [..] N m);
 ``sections`` (name, point, normal); ``[solver]`` type (auto, direct, pardiso, amg, petsc),
 tol, maxiter, near_mechanism; ``[outputs]`` vtk (.vtu), npz, links.
-Top-level ``beta``, ``volumetric`` ("consistent" or "seed"), ``title``, ``description``.
+Top-level ``beta``, ``volumetric`` ("consistent" or "seed"), ``particle_stress``
+("love_weber" or "recovered", as in 2D), ``title``, ``description``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from meshing.seeding import LLOYD
+
 from ..errors import SceneError
+from ..limits import CAPS
+from ..recovery import PARTICLE_STRESSES
+from .expressions import coordinate_names, is_expression, scalar_field, vector_field
 from .parse_conditions import known_region, known_tag, point_force_tables
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
@@ -33,7 +40,8 @@ from .validate import boolean, err, keys, number, string, tables
 SOLID_KEYS = ("extrude", "revolve", "box")
 CONDITION_KEYS = ("bcs", "body_forces", "constraints", "sections", "point_forces", "outputs",
                   "solver")
-TOP_3D = ("mode", "title", "description", "beta", "volumetric", "materials", "box", "bcs",
+TOP_3D = ("mode", "title", "description", "beta", "volumetric", "particle_stress", "materials",
+          "box", "bcs",
           "body_forces", "constraints", "point_forces", "sections", "solver", "outputs")
 BC3 = {"prescribe": ("u",), "roller": ("value",), "symmetry": (), "traction": ("t",),
        "pressure": ("p",)}
@@ -55,6 +63,7 @@ class SolidSpec:
     region_material: dict = field(default_factory=dict)
     beta: float = 1.0
     volumetric: str = "consistent"
+    particle_stress: str = "love_weber"   # or "recovered" (dem_static.recovery.seed_stress)
     tags: tuple = ()
     region_names: tuple = ()
     bcs: list = field(default_factory=list)
@@ -85,6 +94,25 @@ def vector3(value, path):
     return v
 
 
+XYZ = coordinate_names("3d")
+
+
+def field3(value, path):
+    """A 3-vector of numbers, or with any component an expression of x, y, z (the 2D
+    whitelist, :mod:`.expressions`): a function of the points (n, 3) -> (n, 3)."""
+    if isinstance(value, list) and len(value) == 3 and any(is_expression(v) for v in value):
+        for k, v in enumerate(value):
+            if not is_expression(v):
+                number(v, f"{path}[{k}]")
+        return vector_field(value, path, XYZ)
+    return vector3(value, path)
+
+
+def scalar3(value, path):
+    """A number, or an expression of x, y, z."""
+    return scalar_field(value, path, XYZ) if is_expression(value) else number(value, path)
+
+
 def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = None,
                    validate_scene=None, check_outputs: bool = False) -> SolidSpec:
     """Validate a 3D scene completely (geometry checked, no meshing); ``validate_scene`` is
@@ -105,9 +133,6 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
             raise err("mode", data.get("mode"), f"{kind} needs mode = \"{need}\" for the "
                                                 f"2D section")
         base_data = {k: v for k, v in data.items() if k not in SOLID_KEYS + CONDITION_KEYS}
-        if base_data.get("particle_stress", "love_weber") != "love_weber":
-            raise err("particle_stress", data["particle_stress"], "3D scenes report the "
-                                                                  "Love-Weber stress only")
         if kind == "extrude" and "thickness" in base_data:
             raise err("thickness", data["thickness"], "not used with extrude (the length is "
                                                       "extrude.length); remove it")
@@ -129,6 +154,7 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
                          tags=tuple(base.tags) + extra, region_names=tuple(base.region_names))
         spec.volumetric = string(data.get("volumetric", "consistent"), "volumetric",
                                  ("consistent", "seed"))
+        spec.particle_stress = base.particle_stress
     spec.bcs = _bcs(data.get("bcs", []), spec)
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
     spec.constraints = _constraints(data.get("constraints", []))
@@ -172,8 +198,8 @@ def _box(data, source):
              optional=("lloyd", "seed"))
     seeding = dict(type=string(s["type"], "box.seeding.type", ("cubic", "bcc", "random")),
                    h=number(s["h"], "box.seeding.h", lo=0, lo_open=True),
-                   lloyd=int(number(s.get("lloyd", 0), "box.seeding.lloyd", lo=0,
-                                    integer=True)),
+                   lloyd=int(number(s.get("lloyd", LLOYD), "box.seeding.lloyd", lo=0,
+                                    hi=CAPS["lloyd"], integer=True)),
                    seed=int(number(s.get("seed", 0), "box.seeding.seed", integer=True)))
     region = string(t.get("region", "solid"), "box.region")
     materials = parse_materials(data["materials"])
@@ -187,6 +213,8 @@ def _box(data, source):
                      tags=BOX_TAGS, region_names=(region,))
     spec.volumetric = string(data.get("volumetric", "consistent"), "volumetric",
                              ("consistent", "seed"))
+    spec.particle_stress = string(data.get("particle_stress", PARTICLE_STRESSES[0]),
+                                  "particle_stress", PARTICLE_STRESSES)
     return spec
 
 
@@ -204,17 +232,17 @@ def _bcs(items, spec):
                 raise err(f"{path}.tag", item["tag"], f"already has a wall ({walls[item['tag']]})")
             walls[item["tag"]] = f"bcs[{walls.__len__()}], {kind}"
         if kind == "prescribe":
-            item["u"] = vector3(bc.get("u", [0.0, 0.0, 0.0]), f"{path}.u")
+            item["u"] = field3(bc.get("u", [0.0, 0.0, 0.0]), f"{path}.u")
         elif kind == "roller":
-            item["value"] = number(bc.get("value", 0.0), f"{path}.value")
+            item["value"] = scalar3(bc.get("value", 0.0), f"{path}.value")
         elif kind == "traction":
             if "t" not in bc:
                 raise SceneError(f"{path}.t: missing (traction vector [tx, ty, tz], Pa)")
-            item["t"] = vector3(bc["t"], f"{path}.t")
+            item["t"] = field3(bc["t"], f"{path}.t")
         elif kind == "pressure":
             if "p" not in bc:
                 raise SceneError(f"{path}.p: missing (pressure, Pa, or \"balance\")")
-            item["p"] = "balance" if bc["p"] == "balance" else number(bc["p"], f"{path}.p")
+            item["p"] = "balance" if bc["p"] == "balance" else scalar3(bc["p"], f"{path}.p")
         out.append(item)
     return out
 
@@ -231,7 +259,7 @@ def _body_forces(items, spec):
         if ("b" in b) == ("gravity" in b):
             raise SceneError(f"{path}: give exactly one of b (N/m^3) or gravity (m/s^2)")
         if "b" in b:
-            vec = vector3(b["b"], f"{path}.b")
+            vec = field3(b["b"], f"{path}.b")
         else:
             rho = spec.region_material[region].density
             if rho <= 0:
@@ -357,10 +385,12 @@ def reducible_warning(spec: SolidSpec):
                 bc["type"] == "roller" and bc["value"] == 0.0):
             return None
         vec = bc.get("u", bc.get("t"))
+        if any(callable(v) for v in (vec, bc.get("p"), bc.get("value"))):
+            return None                       # an expression may vary along the axis
         if vec is not None and vec[axis] != 0.0:
             return None
-    if any(b["b"][axis] != 0.0 for b in spec.body_forces) or spec.constraints \
-            or spec.point_forces:
+    if any(callable(b["b"]) or b["b"][axis] != 0.0 for b in spec.body_forces) \
+            or spec.constraints or spec.point_forces:
         return None
     if not all(any(bc["tag"] == c for bc in spec.bcs) for c in caps):
         return None
@@ -390,8 +420,8 @@ def run_solid(spec: SolidSpec, stages, write=True):
     if msg:
         warnings.warn(msg, UserWarning, stacklevel=3)
     tess = stages.run("mesh", mesh_solid, spec)
-    model = stages.run("model", build_model3d, tess, spec.region_material, spec.beta, 1.0,
-                       spec.volumetric)
+    model = stages.run("model", build_model3d, tess, spec.region_material, spec.beta,
+                       volumetric=spec.volumetric)
     problem = Problem(model)
     stages.run("loads", apply_solid, problem, spec)
     sol = stages.run("solve", solve, problem, solver=spec.solver["type"],
@@ -425,11 +455,13 @@ def run_solid(spec: SolidSpec, stages, write=True):
         for s in spec.sections:             # link resultant - recovered traction (E2)
             sections[s["name"]]["recovered_difference"] = recovered_difference(
                 problem, rec, s["point"], s["normal"], resultants[s["name"]])
-        return rec, surface, recovery.summary_block(problem, rec, surface)
-    rec, surface, readable = stages.run("recover", recover)
+        stress = (recovery.seed_stress(problem, sol, sigma)
+                  if spec.particle_stress == "recovered" else sigma)
+        return rec, surface, recovery.summary_block(problem, rec, surface), stress
+    rec, surface, readable, stress = stages.run("recover", recover)
     N = model.n_particles
     summary = dict(scene=spec.title, source=spec.source, mode=f"3d ({spec.kind})",
-                   particle_stress="love_weber",
+                   particle_stress=spec.particle_stress,
                    particles=N, links=model.n_links, free_faces=model.n_faces,
                    dofs=model.n_dofs,
                    regions={name: int(np.sum(model.region == k))
@@ -443,7 +475,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
         summary["note"] = msg
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names), u=sol.u,
-        theta=sol.theta, stress=sigma, love_weber_stress=sigma, stress_components=VOIGT,
+        theta=sol.theta, stress=stress, love_weber_stress=sigma, stress_components=VOIGT,
         volume=model.V, area=None,
         eps_v=eps_v, cell_offsets=None, cell_vertices=None, summary=summary, problem=problem,
         solution=sol, spec=spec, recovery=rec, **recovered_arrays(model, rec, surface))

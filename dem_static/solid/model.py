@@ -21,13 +21,14 @@ DOF_NAMES = ("ux", "uy", "uz", "tx", "ty", "tz")
 class Model3D:
     """Arrays of a 3D DEM model (N particles, L links, F free faces).
 
-    ``k_flex`` (L, 3, 3) is the rotational stiffness (beta E/D)(J_b + tau J_t) of each link
-    (bending about the two in-face axes, torsion about n; eq. 3D-6). ``V_c, V_F, phi, g`` are
+    ``k_flex`` (L, 3, 3) is the rotational stiffness beta (E J_b + G_t J_t)/D of each link
+    (bending about the two in-face axes, torsion about n; eq. 3D-6), G_t = G the shear
+    modulus by default (``torsion = "shear"``) or tau E for a number ``torsion = tau``. ``V_c, V_F, phi, g`` are
     those of the bare model (every free face free); a problem with walls recomputes them.
     """
 
     beta: float
-    torsion: float
+    torsion: object          # "shear" (G J_t / D, the default) or a factor tau of E
     tags: tuple
     region_names: tuple
     x: np.ndarray           # (N, 3) seeds
@@ -106,14 +107,19 @@ class Model3D:
 VOLUMETRIC = ("consistent", "seed")
 
 
-def build_model3d(tess, materials, beta=1.0, torsion=1.0, volumetric="consistent") -> Model3D:
+TORSION = "shear"
+
+
+def build_model3d(tess, materials, beta=1.0, torsion=TORSION, volumetric="consistent") -> Model3D:
     """The 3D model of a :class:`meshing.solid.Tessellation3D`.
 
     materials : Material or {region name: Material}
     beta : flexion coefficient (Mka3D: 1), as in 2D.
-    torsion : factor tau of the torsion part (default 1: the same modulus beta E on the
-        polar moment, i.e. J = tr(Q) I - Q, the face's rotational inertia tensor);
-        tau = 1/(2(1+nu)) would use the shear modulus instead.
+    torsion : "shear" (default): the torsion part of the link is a shaft of length D and
+        polar moment J_t twisted by n.(theta_j - theta_i), stiffness beta G J_t / D with the
+        shear modulus G = E / (2 (1 + nu)) (eq. 3D-6; verified against Saint-Venant,
+        docs/formulation-3d.md); a number tau gives beta tau E J_t / D instead (tau = 1: the
+        full rotational inertia tensor J = tr(Q) I - Q on the modulus E, the former default).
     volumetric : "consistent" (default: the Green-Gauss trace with linearly exact face values
         and the traction condition on free faces, :mod:`dem_static.laws.solid_consistent`;
         affine patch exact on any cells) or "seed" (the seed's eq. 13 with the factor-3
@@ -124,8 +130,10 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0, volumetric="consistent
                          f"{list(VOLUMETRIC)}")
     if not (np.isfinite(beta) and beta >= 0):
         raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
-    if not (np.isfinite(torsion) and torsion >= 0):
-        raise ValueError(f"torsion must be a finite number >= 0, got {torsion!r}")
+    if torsion != TORSION and not (isinstance(torsion, (int, float)) and np.isfinite(torsion)
+                                   and torsion >= 0):
+        raise ValueError(f"torsion must be \"{TORSION}\" or a finite number >= 0, got "
+                         f"{torsion!r}")
     _check(tess)
     E, nu = _materials(tess, materials)
     x = np.asarray(tess.seeds, float)
@@ -138,14 +146,17 @@ def build_model3d(tess, materials, beta=1.0, torsion=1.0, volumetric="consistent
     J_b, J_t = rotational_inertia(np.asarray(tess.link_moment, float), n)
     K_s = spring_modulus(E, nu)                                     # eq. 16
     k_spring = _series(K_s[i], K_s[j]) * S / D
-    k_flex = (beta * _series(E[i], E[j]) / D)[:, None, None] * (J_b + torsion * J_t)
+    G_t = (_series(K_s[i], K_s[j]) / 2.0 if torsion == TORSION            # G = K_s / 2
+           else torsion * _series(E[i], E[j]))
+    k_flex = beta * (_series(E[i], E[j])[:, None, None] * J_b
+                     + G_t[:, None, None] * J_t) / D[:, None, None]      # eq. 3D-6
     N = len(x)
     V_c_links = (np.bincount(i, 0.5 * D * S, N) + np.bincount(j, 0.5 * D * S, N)) / DIM  # eq. 4
     face_cell = np.asarray(tess.face_cell, np.int64)
     face_S = np.asarray(tess.face_area, float)
     face_h = np.asarray(tess.face_distance, float)
     m = Model3D(
-        beta=float(beta), torsion=float(torsion), tags=tuple(tess.tags),
+        beta=float(beta), torsion=torsion if torsion == TORSION else float(torsion), tags=tuple(tess.tags),
         region_names=tuple(tess.region_names), x=x, region=np.asarray(tess.region, np.int64),
         V=np.asarray(tess.volume, float), E=E, nu=nu, K_s=K_s,
         lam=lame_lambda(E, nu), mu=K_s / 2.0, c_free=free_volume_coefficient(nu),

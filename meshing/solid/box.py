@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Voronoi
 
+from ..seeding import LLOYD
 from .tessellation import Tessellation3D, cell_volumes, polygon_measures, ragged_owner
 
 BOX_TAGS = ("xmin", "xmax", "ymin", "ymax", "zmin", "zmax")
@@ -59,9 +60,9 @@ class BCC:
 @dataclass(frozen=True)
 class Random:
     """round(volume / h^3) uniform random seeds, then ``lloyd`` Lloyd iterations (each moves
-    every seed to its cell's centroid)."""
+    every seed to its cell's centroid; default :data:`meshing.seeding.LLOYD`, 10, as in 2D)."""
     h: float
-    lloyd: int = 20
+    lloyd: int = LLOYD
     seed: int = 0
 
     def generate(self, lo, hi, rng=None):
