@@ -180,10 +180,11 @@ def boundary_particles(m) -> np.ndarray:
 
 def traction_rows(problem) -> tuple:
     """(R2') the known boundary stresses as linear conditions ``V_f . sigma = t_f``:
-    ``(faces (F,), V (F, nc), t (F,))``. A face that is not a wall (free or loaded) gives
-    sigma_nn = t . n (t the applied traction, 0 on a free face); a roller gives sigma_nt = 0;
-    prescribed walls give none. Plane (sxx, syy, sxy) and axisymmetric (srr, szz, srz, stt)
-    components; 3D: no rows.
+    ``(faces (R,), V (R, nc), t (R,))``, one row per condition (a face may give several). A
+    face that is not a wall (free or loaded) gives sigma_nn = t . n (t the applied traction,
+    0 on a free face); a roller gives sigma_nt = 0 along each tangent of the face (one in
+    2D, two in 3D); prescribed walls give none. Plane (sxx, syy, sxy), axisymmetric (srr,
+    szz, srz, stt) and 3D Voigt (sxx syy szz syz sxz sxy) components, the same rows.
 
     Only the normal component is imposed on free faces: on a curved boundary the faces are
     chords whose normals are off the true normal by up to half a chord angle, and the
@@ -191,26 +192,50 @@ def traction_rows(problem) -> tuple:
     (sigma_tt - sigma_nn) times that angle (2.7 % of p on the Lamé LAME_GRADING mesh, where
     imposing it made the boundary error worse: 4.5e-3 against 3.7e-3 of p)."""
     m = problem.model
-    nc = 4 if m.axisymmetric else 3
-    if m.dim == 3 or not m.n_faces:
+    d = m.dim
+    nc = 6 if d == 3 else 4 if m.axisymmetric else 3
+    if not m.n_faces:
         return np.zeros(0, np.int64), np.zeros((0, nc)), np.zeros(0)
     walls = problem.walls()
     S = m.face_S
     roller = np.zeros(m.n_faces, bool)
     roller[np.asarray(walls.roller, np.int64)] = True
-    free = ~walls.contact_mask(m.n_faces) & (S > 0)
     roller &= S > 0
+    free = np.flatnonzero(~walls.contact_mask(m.n_faces) & (S > 0))
     n = m.face_n
-    tau = np.stack([-n[:, 1], n[:, 0]], axis=1)
-    t = np.divide(problem.traction_forces(), S[:, None], out=np.zeros((m.n_faces, 2)),
+    t = np.divide(problem.traction_forces(), S[:, None], out=np.zeros((m.n_faces, d)),
                   where=S[:, None] > 0)
-    a, b = np.where(roller[:, None], tau, n), n        # the row of a . sigma b
-    V = np.zeros((m.n_faces, nc))
-    V[:, 0], V[:, 1] = a[:, 0] * b[:, 0], a[:, 1] * b[:, 1]
-    V[:, 2] = a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]
-    rhs = np.where(roller, 0.0, np.sum(t * n, 1))
-    keep = np.flatnonzero(free | roller)
-    return keep, V[keep], rhs[keep]
+    rf = np.flatnonzero(roller)
+    tangents = _tangents(n[rf])                        # (d - 1) per roller face
+    faces = np.concatenate([free] + [rf] * len(tangents))
+    a = np.concatenate([n[free]] + tangents)           # the row of a . sigma b, b = n
+    V = voigt_row(a, n[faces], m)
+    rhs = np.concatenate([np.sum(t[free] * n[free], 1), np.zeros(len(faces) - len(free))])
+    order = np.argsort(faces, kind="stable")
+    return faces[order], V[order], rhs[order]
+
+
+def _tangents(n) -> list:
+    """Unit tangents of the unit normals ``n`` (F, d): [tau] in 2D, [t1, t2] in 3D."""
+    if n.shape[1] == 2:
+        return [np.stack([-n[:, 1], n[:, 0]], axis=1)]
+    e = np.eye(3)[np.argmin(np.abs(n), axis=1)]        # the axis least along n
+    t1 = np.cross(n, e)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return [t1, np.cross(n, t1)]
+
+
+def voigt_row(a, b, m) -> np.ndarray:
+    """The coefficients V (F, nc) of a . sigma b in the model's stress components."""
+    if m.dim == 3:                                     # sxx syy szz syz sxz sxy
+        return np.stack([a[:, 0] * b[:, 0], a[:, 1] * b[:, 1], a[:, 2] * b[:, 2],
+                         a[:, 1] * b[:, 2] + a[:, 2] * b[:, 1],
+                         a[:, 0] * b[:, 2] + a[:, 2] * b[:, 0],
+                         a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]], axis=1)
+    V = [a[:, 0] * b[:, 0], a[:, 1] * b[:, 1], a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]]
+    if m.axisymmetric:                                 # srr szz srz stt
+        V.append(np.zeros(len(a)))
+    return np.stack(V, axis=1)
 
 
 def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEIGHT,

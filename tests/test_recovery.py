@@ -373,11 +373,10 @@ def test_love_weber_stays_the_default_where_it_is_second_order():
     assert lame_stress_error(r, seed_stress(r.problem, r.solution)) > 10 * lame_stress_error(r)
 
 
-def test_particle_stress_recovered_in_3d_is_refused():
-    from dem_static.errors import SceneError
+def test_particle_stress_recovered_is_a_3d_key_too():
+    """3D scenes take the key (tests/test_solid_outputs.py runs them)."""
     data = {"mode": "plane_strain", "materials": {"m": {"E": 1.0, "nu": 0.25}},
             "regions": [{"name": "r", "material": "m", "rectangle": [0, 0, 1, 1],
                          "seeding": {"type": "lattice", "h": 0.5}}],
             "extrude": {"length": 1.0, "layers": 2}, "particle_stress": "recovered"}
-    with pytest.raises(SceneError, match="particle_stress"):
-        validate_scene(data)
+    assert validate_scene(data).particle_stress == "recovered"

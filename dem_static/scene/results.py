@@ -41,13 +41,17 @@ class SceneResult:
     spec: Any = field(repr=False, default=None)
     # recovered field (dem_static.recovery): at the seeds (N, nc), the ZZ indicator eta_i^2
     # (N,), the surface stress at the free-face centroids (F, nc) with the faces' owner,
-    # centroid and outward normal
+    # centroid, outward normal, area (m^2: the length times the thickness in plane modes, per
+    # radian in axisymmetric mode) and tag (an index into ``tags``)
     recovered_stress: np.ndarray | None = None
     error_indicator: np.ndarray | None = None
     surface_stress: np.ndarray | None = None
     face_cell: np.ndarray | None = None
     face_centroid: np.ndarray | None = None
     face_normal: np.ndarray | None = None
+    face_area: np.ndarray | None = None
+    face_tag: np.ndarray | None = None
+    tags: tuple | None = None
     recovery: Any = field(repr=False, default=None)
     forces: Any = field(repr=False, default=None)   # contact forces of the solution (export)
     # the Love-Weber cell averages (dem_static.post.particle_stress) the recovery starts from;
@@ -57,14 +61,16 @@ class SceneResult:
     NPZ_FIELDS = ("seeds", "region", "region_names", "u", "theta", "stress",
                   "stress_components", "volume", "area", "eps_v", "cell_offsets",
                   "cell_vertices", "recovered_stress", "error_indicator", "surface_stress",
-                  "face_cell", "face_centroid", "face_normal", "love_weber_stress")
+                  "face_cell", "face_centroid", "face_normal", "face_area", "face_tag", "tags",
+                  "love_weber_stress")
 
 
 def recovered_arrays(model, rec, surface) -> dict:
     """The result arrays of the recovered field (also written to the ``.npz``)."""
     return dict(recovered_stress=rec.stress, error_indicator=rec.indicator,
                 surface_stress=surface, face_cell=model.face_cell, face_centroid=model.face_c,
-                face_normal=model.face_n)
+                face_normal=model.face_n, face_area=model.face_S, face_tag=model.face_tag,
+                tags=tuple(model.tags))
 
 
 def write_outputs(result: SceneResult, spec, before_summary=None) -> None:
@@ -78,7 +84,8 @@ def write_outputs(result: SceneResult, spec, before_summary=None) -> None:
     if out.get("vtk") and result.problem.model.dim == 3:
         from ..solid.export import vtk_writers3d
         files, w = vtk_writers3d(out["vtk"], result.problem, result.solution,
-                                 links=out["links"], recovery=result.recovery)
+                                 links=out["links"], recovery=result.recovery,
+                                 stress=result.stress)
         written["vtk"] = [str(p) for p in files.values()]
         writers.update(w)
     elif out.get("vtk"):
@@ -113,6 +120,8 @@ def npz_writer(result: SceneResult):
               if getattr(result, k) is not None}
     arrays["region_names"] = np.array(result.region_names, dtype=str)
     arrays["stress_components"] = np.array(result.stress_components, dtype=str)
+    if result.tags is not None:
+        arrays["tags"] = np.array(result.tags, dtype=str)
     summary = json.dumps(result.summary, default=float)
 
     def write(tmp):

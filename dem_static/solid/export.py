@@ -97,9 +97,10 @@ _POLYHEDRON, _LINE = 42, 3
 _POLYGON_TYPES = {3: 5, 4: 9}          # triangle, quad; else VTK_POLYGON 7
 
 
-def particle_grid(problem, solution, tess=None, recovery=None, forces=None):
+def particle_grid(problem, solution, tess=None, recovery=None, forces=None, stress=None):
     """The particles as polyhedra with their fields (module doc); ``forces``: the solution's
-    :func:`contact_forces`, if already computed."""
+    :func:`contact_forces`, if already computed; ``stress``: the reported particle stress
+    (N, 6) (default the Love-Weber :func:`particle_stress`)."""
     from .forces import contact_forces
 
     tess = problem.model.tessellation if tess is None else tess
@@ -108,7 +109,7 @@ def particle_grid(problem, solution, tess=None, recovery=None, forces=None):
     m = problem.model
     cf = contact_forces(problem, solution.vector) if forces is None else forces
     points, cells, vowner = polyhedron_cells(tess)
-    sigma = particle_stress(problem, solution, forces=cf)
+    sigma = particle_stress(problem, solution, forces=cf) if stress is None else stress
     data = {"particle_id": np.arange(m.n_particles), "region": m.region,
             "displacement": solution.u, "rotation": solution.theta, "stress": sigma}
     data.update({name: sigma[:, k] for k, name in enumerate(VOIGT)})
@@ -171,15 +172,16 @@ def vtk_files3d(path, links=True, faces=False) -> dict:
     return vtk_files(path, links=links, faces=faces)
 
 
-def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None):
+def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None, stress=None):
     """The grids of :func:`write_vtk3d`, built but not written: (files, {path:
     writer(tmp)}) for :func:`dem_static.export.atomic_write_many` (so that the ``.npz``
-    joins the same all-or-nothing write)."""
+    joins the same all-or-nothing write); ``stress``: the reported particle stress."""
     from .forces import contact_forces
 
     files = vtk_files3d(path, links, faces=recovery is not None)
     cf = contact_forces(problem, solution.vector)
-    grids = {"particles": particle_grid(problem, solution, tess, recovery, forces=cf)}
+    grids = {"particles": particle_grid(problem, solution, tess, recovery, forces=cf,
+                                        stress=stress)}
     if links:
         grids["links"] = link_grid(problem, solution, forces=cf)
     if recovery is not None:
