@@ -60,8 +60,8 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
 stress (:func:`dem_static.solid.post.particle_stress`, components ``VOIGT_3D``), the fits
 with the monomials of (x, y, z) scaled by s_i = V_i^(1/3), (R3), the surface stress on the
 free faces (sigma n = t imposed), the indicators with the 3D compliance, and
-:func:`stress_at` on points (n, 3) located in the convex cells by their face planes. The
-section estimate (E2) is 2D only.
+:func:`stress_at` on points (n, 3) located in the convex cells by their face planes; the
+section difference (E2) of a planar cut is :func:`dem_static.solid.post.recovered_difference`.
 """
 
 from __future__ import annotations

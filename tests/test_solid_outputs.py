@@ -77,3 +77,38 @@ def test_3d_npz_has_the_face_areas_and_tags(tmp_path):
     assert area["xmin"] == pytest.approx(1.5, rel=1e-12)
     assert area["zmax"] == pytest.approx(1.0, rel=1e-12)
     assert d["face_area"].shape == d["face_tag"].shape == (r.summary["free_faces"],)
+
+
+def test_3d_sections_get_the_extrapolation_estimate_of_2d():
+    """(X1) of dem_static/scene/extrapolate.py from the companions 2 and 4 times coarser: a
+    statically determinate section (the end shear fixes Q and M) gets a round-off estimate
+    and the coarse values equal the fine ones; section_error = "none" turns it off."""
+    from tests.test_solid_scene import box_scene
+    r = run_scene(box_scene(), write=False)
+    s = r.summary["sections"]["mid"]
+    e = s["estimate"]
+    assert e["method"] == "extrapolation" and e["companion_particles"][0] < s["links"] * 2
+    assert e["coarse"]["Q"] == pytest.approx(s["Q"], rel=1e-10)
+    assert max(e["N"], e["Q"], e["M"]) <= 1e-12 * 1e-4
+    assert "companion" in r.summary["times"]
+    off = run_scene(box_scene(section_error="none"), write=False)
+    assert "estimate" not in off.summary["sections"]["mid"]
+    assert "companion" not in off.summary["times"]
+
+
+def test_extruded_scene_estimate_coarsens_the_section_and_the_layers():
+    from dem_static.scene import validate_scene
+    from dem_static.scene.parse_solid import coarsened_solid
+    from tests.test_solid_scene import BLOCK, MAT
+    scene = {"mode": "plane_strain", "materials": MAT, "regions": BLOCK,
+             "extrude": {"length": 0.5, "layers": 4},
+             "bcs": [{"tag": "bottom", "type": "prescribe"},
+                     {"tag": "top", "type": "traction", "t": [1e-4, 0, 1e-4]}],
+             "sections": [{"name": "mid", "point": [1.5, 0.5, 0.25], "normal": [0, 1, 0]}]}
+    spec = validate_scene(scene)
+    coarse = coarsened_solid(spec, 2.0)
+    assert coarse.params["layers"] == 2 and spec.params["layers"] == 4
+    assert coarse.base.scene.regions[0].seeding.h == 0.5
+    r = run_scene(scene, write=False)
+    e = r.summary["sections"]["mid"]["estimate"]
+    assert e["companion_particles"][0] < r.summary["particles"] / 4

@@ -91,7 +91,7 @@ def measure(name, data) -> dict:
     est = {}
     for key in ("ref", "tol"):
         secs = {k: dict(v) for k, v in fine.items()}
-        R.put_estimates(secs, runs[key], None, n)
+        R.extrapolate.put_estimates(secs, runs[key], None, n)
         est[key] = secs
     change = 0.0
     for sec in fine:

@@ -46,6 +46,7 @@ from ..errors import SceneError
 FACTOR = 2.0          # companion spacing / spacing (the second companion: FACTOR^2)
 ORDER = 2.0           # p of (X1)
 QUANTITIES = ("N", "Q", "M")
+SECTION_ERRORS = ("extrapolation", "none")    # scene key section_error, default first
 
 
 def scaled(field, factor):
@@ -130,3 +131,33 @@ def extrapolation_estimates(fine: dict, coarse: dict, coarser: dict | None = Non
         out[name]["coarse"] = {q: c[q] for q in QUANTITIES}
         out[name]["coarser"] = None if cc is None else {q: cc[q] for q in QUANTITIES}
     return out
+
+
+def combine_companions(levels) -> tuple[list, str | None]:
+    """``(runs, failure)`` of :func:`dem_static.scene.run.solve_companions` from the results
+    ``levels`` of the two companions: ``(ok, section results or message, particles)`` each."""
+    (ok, value, particles), second = levels
+    if not ok:
+        return [], value
+    runs = [(value, particles)]
+    if second[0]:
+        runs.append(second[1:])
+    return runs, None
+
+
+def put_estimates(sections, runs, failure, particles) -> None:
+    """The extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``
+    from the companions' ``runs`` (:func:`dem_static.scene.run.solve_companions`)."""
+    if failure is not None:
+        for sec in sections.values():
+            sec["estimate"] = dict(method="extrapolation", failed=failure)
+        return
+    est = extrapolation_estimates(sections, runs[0][0], runs[1][0] if len(runs) > 1 else None,
+                                  factor=FACTOR)
+    for name, e in est.items():
+        e.update(method="extrapolation", order=ORDER, factor=FACTOR, particles=particles,
+                 companion_particles=[n for _, n in runs])
+        if "per_length" in sections[name]:
+            r = sections[name]["per_length"]["r"]
+            e["per_length"] = {q: e[q] / r for q in QUANTITIES}
+        sections[name]["estimate"] = e

@@ -11,6 +11,7 @@ from ..limits import CAPS
 from ..materials import MODES
 from ..model import DEFAULT_VOLUMETRIC, VOLUMETRIC_LAWS
 from ..recovery import PARTICLE_STRESSES     # scene key particle_stress, default first
+from .extrapolate import SECTION_ERRORS     # scene key section_error, default first
 from .parse_conditions import (parse_bcs, parse_body_forces, parse_constraints, parse_outputs, parse_point_forces,
                                parse_sections, parse_solver, check_writable, output_files)
 from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
@@ -18,8 +19,6 @@ from .parse_geometry import (parse_materials, parse_regions, parse_size_field,
 from .spec import SceneSpec
 from .validate import err, keys, number, string
 
-
-SECTION_ERRORS = ("extrapolation", "none")    # dem_static/scene/extrapolate.py
 TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
             "sections", "section_error", "particle_stress", "outputs", "solver")

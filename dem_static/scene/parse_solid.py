@@ -34,13 +34,15 @@ from ..limits import CAPS
 from ..recovery import PARTICLE_STRESSES
 from .expressions import coordinate_names, is_expression, scalar_field, vector_field
 from .parse_conditions import known_region, known_tag, point_force_tables
+from .extrapolate import SECTION_ERRORS
 from .parse_geometry import parse_materials
 from .validate import boolean, err, keys, number, string, tables
 
 SOLID_KEYS = ("extrude", "revolve", "box")
 CONDITION_KEYS = ("bcs", "body_forces", "constraints", "sections", "point_forces", "outputs",
                   "solver")
-TOP_3D = ("mode", "title", "description", "beta", "volumetric", "particle_stress", "materials",
+TOP_3D = ("mode", "title", "description", "beta", "volumetric", "particle_stress",
+          "section_error", "materials",
           "box", "bcs",
           "body_forces", "constraints", "point_forces", "sections", "solver", "outputs")
 BC3 = {"prescribe": ("u",), "roller": ("value",), "symmetry": (), "traction": ("t",),
@@ -64,6 +66,7 @@ class SolidSpec:
     beta: float = 1.0
     volumetric: str = "consistent"
     particle_stress: str = "love_weber"   # or "recovered" (dem_static.recovery.seed_stress)
+    section_error: str = "extrapolation"  # or "none" (dem_static/scene/extrapolate.py)
     tags: tuple = ()
     region_names: tuple = ()
     bcs: list = field(default_factory=list)
@@ -155,6 +158,7 @@ def validate_solid(data: dict, source: str = "<dict>", overrides: dict | None = 
         spec.volumetric = string(data.get("volumetric", "consistent"), "volumetric",
                                  ("consistent", "seed"))
         spec.particle_stress = base.particle_stress
+        spec.section_error = base.section_error
     spec.bcs = _bcs(data.get("bcs", []), spec)
     spec.body_forces = _body_forces(data.get("body_forces", []), spec)
     spec.constraints = _constraints(data.get("constraints", []))
@@ -215,6 +219,8 @@ def _box(data, source):
                              ("consistent", "seed"))
     spec.particle_stress = string(data.get("particle_stress", PARTICLE_STRESSES[0]),
                                   "particle_stress", PARTICLE_STRESSES)
+    spec.section_error = string(data.get("section_error", SECTION_ERRORS[0]), "section_error",
+                                SECTION_ERRORS)
     return spec
 
 
@@ -412,7 +418,7 @@ def run_solid(spec: SolidSpec, stages, write=True):
     from .. import recovery
     from ..problem import Problem
     from ..solid import build_model3d, contact_forces
-    from ..solid.post import VOIGT, particle_stress, recovered_difference, section_resultant
+    from ..solid.post import VOIGT, particle_stress, recovered_difference
     from ..solvers import solve
     from .results import SceneResult, recovered_arrays, write_outputs
 
@@ -435,19 +441,13 @@ def run_solid(spec: SolidSpec, stages, write=True):
     def post():
         sigma = particle_stress(problem, sol)
         eps_v = contact_forces(problem, sol.vector).eps_v
-        sections = {}
-        for s in spec.sections:
-            r = resultants[s["name"]] = section_resultant(problem, sol, s["point"], s["normal"])
-            nrm = s["normal"] / np.linalg.norm(s["normal"])
-            N_ = float(r.force @ nrm)
-            sections[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
-                                       M=float(np.linalg.norm(r.moment)),
-                                       force=r.force.tolist(), moment=r.moment.tolist(),
-                                       normal=nrm.tolist(), links=int(len(r.links)),
-                                       split_share=dict(force=r.edge.tolist(),
-                                                        moment=r.edge_moment.tolist()))
+        sections, found = solid_sections(problem, sol, spec)
+        resultants.update(found)
         return sigma, eps_v, sections
     sigma, eps_v, sections = stages.run("post", post)
+    if sections and spec.section_error == "extrapolation":
+        summary_companions = stages.run("companion", companion_estimates, spec, sections,
+                                        model.n_particles)
 
     def recover():
         rec = recovery.recover(problem, sol, sigma)
@@ -473,6 +473,8 @@ def run_solid(spec: SolidSpec, stages, write=True):
                    sections=sections, outputs={}, times={}, **readable)
     if msg:
         summary["note"] = msg
+    if sections and spec.section_error == "extrapolation":
+        summary["companions"] = summary_companions
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names), u=sol.u,
         theta=sol.theta, stress=stress, love_weber_stress=sigma, stress_components=VOIGT,
@@ -482,9 +484,91 @@ def run_solid(spec: SolidSpec, stages, write=True):
     if write:
         stages.run("write", write_outputs, result, spec)
     summary["times"] = {k: stages.times[k] for k in ("validate", "mesh", "model", "loads",
-                                                     "assemble", "solve", "post", "recover",
-                                                     "write") if k in stages.times}
+                                                     "assemble", "solve", "post", "companion",
+                                                     "recover", "write") if k in stages.times}
     return result
+
+
+def solid_sections(problem, sol, spec) -> tuple[dict, dict]:
+    """The summary rows {name: {N, Q, M, force, moment, ...}} of the scene's sections (N
+    along the unit normal, Q = |shear vector|, M = |moment|) and their
+    :func:`~dem_static.solid.post.section_resultant` {name: result}."""
+    from ..solid.post import section_resultant
+    rows, found = {}, {}
+    for s in spec.sections:
+        r = found[s["name"]] = section_resultant(problem, sol, s["point"], s["normal"])
+        nrm = s["normal"] / np.linalg.norm(s["normal"])
+        N_ = float(r.force @ nrm)
+        rows[s["name"]] = dict(N=N_, Q=float(np.linalg.norm(r.force - N_ * nrm)),
+                               M=float(np.linalg.norm(r.moment)),
+                               force=r.force.tolist(), moment=r.moment.tolist(),
+                               normal=nrm.tolist(), links=int(len(r.links)),
+                               split_share=dict(force=r.edge.tolist(),
+                                                moment=r.edge_moment.tolist()))
+    return rows, found
+
+
+def coarsened_solid(spec: SolidSpec, factor: float) -> SolidSpec:
+    """A copy of the validated 3D scene with every spacing ``factor`` times coarser: the
+    box's h; the 2D section's seedings and size field (:func:`.extrapolate.coarsened`) and
+    an extrusion's layers, round(layers / factor), at least 1."""
+    import copy
+
+    from .extrapolate import coarsened
+    new = copy.copy(spec)
+    new.params = dict(spec.params)
+    if spec.kind == "box":
+        sd = spec.params["seeding"]
+        new.params["seeding"] = dict(sd, h=factor * sd["h"])
+    else:
+        new.base = coarsened(spec.base, factor)
+        if spec.kind == "extrude":
+            new.params["layers"] = max(1, int(round(spec.params["layers"] / factor)))
+    return new
+
+
+def solid_companion(spec: SolidSpec, level: int) -> tuple:
+    """The companion mesh ``level`` (spacings x FACTOR^level) solved: ``(True, section rows,
+    particles)``, or ``(False, message, None)`` where it cannot be (the 2D
+    :func:`~dem_static.scene.run.solve_companion`)."""
+    import warnings
+
+    from ..errors import DemStaticError
+    from ..problem import Problem
+    from ..solid import build_model3d
+    from ..solvers import solve
+    from .extrapolate import FACTOR
+    coarse = coarsened_solid(spec, FACTOR ** level)
+    try:
+        with warnings.catch_warnings():      # the companions' meshes are not the user's
+            warnings.simplefilter("ignore")
+            model = build_model3d(mesh_solid(coarse), coarse.region_material, coarse.beta,
+                                  volumetric=coarse.volumetric)
+            problem = Problem(model)
+            apply_solid(problem, coarse)
+            sol = solve(problem, solver=coarse.solver["type"], tol=coarse.solver["tol"],
+                        maxiter=coarse.solver["maxiter"],
+                        near_mechanism=coarse.solver["near_mechanism"])
+            return True, solid_sections(problem, sol, coarse)[0], model.n_particles
+    except (DemStaticError, ValueError) as error:   # a mesh too coarse for the model too
+        return False, f"companion mesh: {error}", None
+
+
+def companion_estimates(spec: SolidSpec, sections: dict, particles: int) -> dict:
+    """The extrapolation estimate (X1 of :mod:`.extrapolate`) of every section into
+    ``sections[name]["estimate"]`` from the companions 2 and 4 times coarser, solved one
+    after the other; returns the summary's ``companions`` (wall and CPU seconds)."""
+    import time
+
+    from .extrapolate import combine_companions, put_estimates
+    t0, c0 = time.perf_counter(), time.process_time()
+    first = solid_companion(spec, 1)
+    if first[0]:
+        runs, failure = combine_companions([first, solid_companion(spec, 2)])
+    else:
+        runs, failure = [], first[1]
+    put_estimates(sections, runs, failure, particles)
+    return dict(concurrent=False, wall=time.perf_counter() - t0, cpu=time.process_time() - c0)
 
 
 def apply_solid(problem, spec: SolidSpec):

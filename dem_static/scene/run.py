@@ -313,45 +313,15 @@ def solve_companions(spec, fine=None) -> tuple[list, str | None]:
     first = solve_companion(spec, 1, fine, tree)
     if not first[0]:                        # no estimate: the 4h mesh is not needed
         return [], first[1]
-    return combine_companions([first, solve_companion(spec, 2, fine, tree)])
-
-
-def combine_companions(levels) -> tuple[list, str | None]:
-    """``(runs, failure)`` of :func:`solve_companions` from the results of the levels."""
-    (ok, value, particles), second = levels
-    if not ok:
-        return [], value
-    runs = [(value, particles)]
-    if second[0]:
-        runs.append(second[1:])
-    return runs, None
-
-
-def put_estimates(sections, runs, failure, particles) -> None:
-    """The extrapolation estimate (X1) of every section into ``sections[name]["estimate"]``
-    from the companions' ``runs`` (:func:`solve_companions`)."""
-    if failure is not None:
-        for sec in sections.values():
-            sec["estimate"] = dict(method="extrapolation", failed=failure)
-        return
-    est = extrapolate.extrapolation_estimates(
-        sections, runs[0][0], runs[1][0] if len(runs) > 1 else None,
-        factor=extrapolate.FACTOR)
-    for name, e in est.items():
-        e.update(method="extrapolation", order=extrapolate.ORDER,
-                 factor=extrapolate.FACTOR, particles=particles,
-                 companion_particles=[n for _, n in runs])
-        if "per_length" in sections[name]:
-            r = sections[name]["per_length"]["r"]
-            e["per_length"] = {q: e[q] / r for q in extrapolate.QUANTITIES}
-        sections[name]["estimate"] = e
+    return extrapolate.combine_companions([first, solve_companion(spec, 2, fine, tree)])
 
 
 def companion_estimates(spec, sections, particles, fine=None):
     """Solve the companion meshes and put the extrapolation estimate (X1) of every section
-    into ``sections[name]["estimate"]`` (:func:`solve_companions`, :func:`put_estimates`);
+    into ``sections[name]["estimate"]`` (:func:`solve_companions`,
+    :func:`~dem_static.scene.extrapolate.put_estimates`);
     ``particles``: those of the fine run (reported with the estimate)."""
-    put_estimates(sections, *solve_companions(spec, fine), particles)
+    extrapolate.put_estimates(sections, *solve_companions(spec, fine), particles)
 
 
 class Companions:
@@ -383,13 +353,13 @@ class Companions:
             levels = [job.result() for job in self.forked]
             info = dict(concurrent=True, wall=max(job.wall for job in self.forked),
                         cpu=sum(job.cpu for job in self.forked))
-            runs, failure = combine_companions(levels)
+            runs, failure = extrapolate.combine_companions(levels)
         else:
             t0, c0 = time.perf_counter(), time.process_time()
             runs, failure = solve_companions(self.spec, self.fine)
             info = dict(concurrent=False, wall=time.perf_counter() - t0,
                         cpu=time.process_time() - c0)
-        put_estimates(sections, runs, failure, self.particles)
+        extrapolate.put_estimates(sections, runs, failure, self.particles)
         return info
 
     def cancel(self) -> None:
