@@ -328,7 +328,7 @@ def mechanism_measures(problem, K, x, f_loads):
     r, coeff, comp = rigid_part(m, x)
     r_sym, coeff = symmetric_part(problem, coeff, comp)
     r = r if r_sym is None else r_sym
-    nd = 3 if m.dim == 2 else 6                  # DOFs per particle: d translations first
+    nd = m.ndof                                  # DOFs per particle: d translations first
     h2 = np.repeat(m.cell_size ** 2, nd).reshape(-1, nd)
     h2[:, :m.dim] = 1.0
     h2 = h2.ravel()

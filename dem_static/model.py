@@ -107,6 +107,20 @@ class Model:
         return self.mode == "axisymmetric"
 
     dim = 2                 # the 3D model (dem_static.solid.Model3D) has 3
+    dof_names = ("ux", "uy", "theta")   # the DOFs of a particle, in order (3D: 6)
+    ndof = 3
+
+    @property
+    def stress_components(self) -> tuple:
+        """The particle stress components: (sxx, syy, sxy), axisymmetric (srr, szz, srz,
+        stt); with :attr:`normal_stresses` and :attr:`shear_stresses` their indices."""
+        return ("srr", "szz", "srz", "stt") if self.axisymmetric else ("sxx", "syy", "sxy")
+
+    @property
+    def normal_stresses(self) -> tuple:
+        return (0, 1, 3) if self.axisymmetric else (0, 1)
+
+    shear_stresses = (2,)
 
     def links_with_tag(self, tag: str) -> np.ndarray:
         """Indices of the interface links carrying ``tag`` (e.g. ``"shell|ring"``)."""

@@ -21,13 +21,10 @@ from .errors import ConflictError
 from .laws.solid import Walls3D
 from .walls import Walls
 
-DOFS = {"ux": 0, "uy": 1, "theta": 2}
-DOFS_3D = {"ux": 0, "uy": 1, "uz": 2, "tx": 3, "ty": 4, "tz": 5}
-
 
 def dofs_of(model) -> dict:
     """{DOF name: index within a particle} of the model's dimension."""
-    return DOFS_3D if model.dim == 3 else DOFS
+    return {name: k for k, name in enumerate(model.dof_names)}
 
 
 @dataclass(eq=False)
@@ -59,7 +56,7 @@ class Problem:
     :class:`~dem_static.solid.Model3D`) with its walls, point constraints and loads.
 
     Vectors have the model's dimension (2 or 3 components); DOF names are ``ux uy theta``
-    in 2D and ``ux uy uz tx ty tz`` in 3D (:data:`DOFS`, :data:`DOFS_3D`).
+    in 2D and ``ux uy uz tx ty tz`` in 3D (the model's ``dof_names``).
 
     Examples
     --------

@@ -57,7 +57,7 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
     ((16, 3), True)
 
 3D models (:class:`~dem_static.solid.Model3D`) go through the same functions: the particle
-stress (:func:`dem_static.solid.post.particle_stress`, components ``VOIGT_3D``), the fits
+stress (:func:`dem_static.solid.post.particle_stress`, components ``Model3D.stress_components``), the fits
 with the monomials of (x, y, z) scaled by s_i = V_i^(1/3), (R3), the surface stress on the
 free faces (sigma n = t imposed), the indicators with the 3D compliance, and
 :func:`stress_at` on points (n, 3) located in the convex cells by their face planes; the
@@ -77,7 +77,6 @@ PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dr
 TRACTION_WEIGHT = 10.0   # weight of a traction row against a particle's row (R2')
 PARTICLE_RINGS = 2       # patch of the reported particle stress (P1, seed_stress)
 PARTICLE_STRESSES = ("love_weber", "recovered")   # scene key particle_stress, default first
-VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
 _PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 
@@ -398,8 +397,7 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True,
     else:
         rows = cols = np.arange(N)
     ptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=N))]
-    comps = (VOIGT_3D if m.dim == 3 else ("srr", "szz", "srz", "stt") if m.axisymmetric
-             else ("sxx", "syy", "sxy"))
+    comps = m.stress_components
     rec = Recovery(comps, degree, m.x, m.cell_size, coef, ptr, cols.astype(np.int64), None,
                    None, sigma, bnd, None, None)
     idx = np.arange(N)
@@ -443,19 +441,15 @@ def compliance_product(m, a, b, particles=None) -> np.ndarray:
     stress: sigma_zz = 0; axisymmetric: the 4 components srr, szz, srz, stt)."""
     p = np.arange(m.n_particles) if particles is None else np.asarray(particles)
     E, nu = m.E[p], m.nu[p]
-    if m.dim == 3:                           # Voigt (sxx syy szz syz sxz sxy)
-        tra, trb = a[:, :3].sum(1), b[:, :3].sum(1)
-        dd = np.sum(a[:, :3] * b[:, :3], 1) + 2.0 * np.sum(a[:, 3:] * b[:, 3:], 1)
-        return ((1.0 + nu) * dd - nu * tra * trb) / E
-    if m.mode == "plane_strain":
+    if m.mode == "plane_strain":             # the in-plane compliance, sigma_zz condensed
         E, nu = E / (1.0 - nu ** 2), nu / (1.0 - nu)
-    mu = E / (2.0 * (1.0 + nu))
-    if m.axisymmetric:
-        tra, trb = a[:, 0] + a[:, 1] + a[:, 3], b[:, 0] + b[:, 1] + b[:, 3]
-        dd = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 3] * b[:, 3] + 2 * a[:, 2] * b[:, 2]
-        return ((1.0 + nu) * dd - nu * tra * trb) / E
-    return ((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
-             - nu * (a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0])) / E + a[:, 2] * b[:, 2] / mu)
+    # one formula for every mode: ((1 + nu) a:b - nu tr a tr b) / E, a:b = the normal
+    # products plus twice the shear products (3D Voigt sxx syy szz | syz sxz sxy; plane
+    # sxx syy | sxy; axisymmetric srr szz stt | srz)
+    nrm, shr = list(m.normal_stresses), list(m.shear_stresses)
+    tra, trb = a[:, nrm].sum(1), b[:, nrm].sum(1)
+    dd = np.sum(a[:, nrm] * b[:, nrm], 1) + 2.0 * np.sum(a[:, shr] * b[:, shr], 1)
+    return ((1.0 + nu) * dd - nu * tra * trb) / E
 
 
 # ------------------------------------------------------------------ surface and points

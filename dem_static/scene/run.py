@@ -215,8 +215,7 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
     eps_v = forces.eps_v
     rec, surface, readable, stress = stages.run("recover", recover_stresses, problem, sol,
                                                 sigma, spec, sections)
-    comps = (("srr", "szz", "srz", "stt") if spec.mode == "axisymmetric"
-             else ("sxx", "syy", "sxy"))
+    comps = model.stress_components
     N = model.n_particles
     summary = dict(
         scene=spec.title, source=spec.source, mode=spec.mode, particles=N,

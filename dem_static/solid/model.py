@@ -15,6 +15,7 @@ from dem_static.materials import Material
 from meshing.solid.tessellation import rotational_inertia
 
 DOF_NAMES = ("ux", "uy", "uz", "tx", "ty", "tz")
+VOIGT = ("sxx", "syy", "szz", "syz", "sxz", "sxy")    # the particle stress components
 
 
 @dataclass(eq=False)
@@ -69,6 +70,11 @@ class Model3D:
     tessellation: object = None          # the Tessellation3D (its polyhedra, for VTK)
 
     dim = 3                 # the 2D model (dem_static.model.Model) has 2
+    dof_names = DOF_NAMES
+    ndof = NDOF
+    stress_components = VOIGT
+    normal_stresses = (0, 1, 2)
+    shear_stresses = (3, 4, 5)
     mode = "3d"
     axisymmetric = False
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .forces import contact_forces
+from .model import VOIGT
 
-VOIGT = ("sxx", "syy", "szz", "syz", "sxz", "sxy")
 _PAIRS = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 

@@ -34,7 +34,7 @@ class FreeSystem:
     @classmethod
     def from_assembled(cls, asm, model) -> "FreeSystem":
         K, b, free, x0 = asm.free_system()
-        return cls(K, b, free, x0, model, asm.f, block_size=3 if model.dim == 2 else 6)
+        return cls(K, b, free, x0, model, asm.f, block_size=model.ndof)
 
     def with_loads(self, f, x0=None) -> "FreeSystem":
         """The same K and free DOFs with the total load ``f`` (3N,) and prescribed values
@@ -194,7 +194,7 @@ class TermSystem:
         """The terms of a :class:`~dem_static.problem.Problem` (2D, or 3D: 6 DOFs per
         particle, :func:`solid_terms`)."""
         m = problem.model
-        bs = 6 if m.dim == 3 else 3
+        bs = m.ndof
         if m.dim == 3:
             terms = solid_terms(m, problem.walls())
         else:
