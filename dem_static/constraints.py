@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
-from .laws import wall_term
+from . import rigid
 from .errors import MechanismError, UnconstrainedModelError
+from .laws import wall_term
+from .rigid import rigid_part
 
 _REL_TOL = 1e-12    # eigenvalue / largest eigenvalue of the block: round-off of an exact zero
 _ABS_TOL = 1e-14    # eigenvalue / penalty: a component without any constraint
@@ -31,16 +32,13 @@ def free_rigid_modes(problem) -> list[str]:
         from .solid.constraints import free_rigid_modes_3d
         return free_rigid_modes_3d(problem)
     N = m.n_particles
-    adjacency = sp.coo_matrix((np.ones(m.n_links), (m.link_i, m.link_j)), shape=(N, N))
-    n_comp, comp = connected_components(adjacency, directed=False)
-    count = np.bincount(comp, minlength=n_comp)
-    centre = np.stack([np.bincount(comp, m.x[:, k], n_comp) for k in (0, 1)], 1) / count[:, None]
+    n_comp, comp, count, centre = rigid.components(m)
     h = m.cell_size
     arm = m.x - centre[comp]
     p = np.arange(N)
     if m.axisymmetric:                  # the translation along z is the only rigid mode
         rows, cols, vals, n_modes = 3 * p + 1, comp, np.ones(N), 1
-        gram = count[:, None].astype(float)
+        gram = count[:, None]
     else:
         rows = np.concatenate([3 * p, 3 * p + 1, 3 * p, 3 * p + 1, 3 * p + 2])
         cols = np.concatenate([3 * comp, 3 * comp + 1, 3 * comp + 2, 3 * comp + 2, 3 * comp + 2])
@@ -120,48 +118,13 @@ MECHANISM_SHARE = 0.995   # the rigid part carries at least this share of |x|^2
 MECHANISM_DRIVE = 0.5     # ... and the loads drive it at least this much (see below)
 
 
-def rigid_part(model, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rigid motion of each connected component closest to the DOF vector ``x`` (3N,):
-    (r (3N,), coefficients (n_comp, 3) of (T_x, T_y, rotation about the centroid), the
-    component of each particle). The metric is |u|^2 + h^2 theta^2 per particle (the Gram
-    matrix of :func:`free_rigid_modes`, diagonal with centred arms); axisymmetric: the
-    translation along z only. 3D: x (6N,), coefficients (n_comp, 6) of (t, w), the motion
-    t + w x (x - centroid), theta = w (:func:`dem_static.solid.constraints.rigid_part_3d`)."""
-    if model.dim == 3:
-        from .solid.constraints import rigid_part_3d
-        return rigid_part_3d(model, x)
-    N = model.n_particles
-    adjacency = sp.coo_matrix((np.ones(model.n_links), (model.link_i, model.link_j)),
-                              shape=(N, N))
-    n_comp, comp = connected_components(adjacency, directed=False)
-    count = np.bincount(comp, minlength=n_comp).astype(float)
-    centre = np.stack([np.bincount(comp, model.x[:, k], n_comp) for k in (0, 1)], 1) \
-        / count[:, None]
-    X = x.reshape(-1, 3)
-    coeff = np.zeros((n_comp, 3))
-    coeff[:, 1] = np.bincount(comp, X[:, 1], n_comp) / count
-    if not model.axisymmetric:
-        h = model.cell_size
-        arm = model.x - centre[comp]
-        coeff[:, 0] = np.bincount(comp, X[:, 0], n_comp) / count
-        moment = -arm[:, 1] * X[:, 0] + arm[:, 0] * X[:, 1] + h ** 2 * X[:, 2]
-        coeff[:, 2] = np.bincount(comp, moment, n_comp) / \
-            np.bincount(comp, np.sum(arm ** 2, 1) + h ** 2, n_comp)
-        c = coeff[comp]
-        r = np.stack([c[:, 0] - c[:, 2] * arm[:, 1], c[:, 1] + c[:, 2] * arm[:, 0], c[:, 2]], 1)
-    else:
-        r = np.zeros_like(X)
-        r[:, 1] = coeff[comp, 1]
-    return r.ravel(), coeff, comp
-
-
 def near_mechanism(problem, K, x, f_loads) -> str | None:
     """Describe the near-mechanism of a solved problem, or None.
 
     A near-mechanism is a rigid motion that the boundary conditions hold only weakly (e.g.
     the rotation of a disc held by rollers all round: its chords hold it, barely) while the
     loads drive it: the answer is then mostly that rigid motion, its size set by the weak
-    restraint. Let r be the rigid part of the solution x (:func:`rigid_part`) and E(r) =
+    restraint. Let r be the rigid part of the solution x (:func:`~.rigid.rigid_part`) and E(r) =
     rᵀ K r + the penalty on its point-constrained DOFs its energy (links give a rigid
     motion none: only walls and point constraints hold it). The test is
 
@@ -273,31 +236,10 @@ def symmetry_rows(problem) -> np.ndarray | None:
     return np.array(rows) if rows else None
 
 
-def _rigid_gram(model, comp):
-    """The Gram matrix of the rigid-mode coefficients per component in the metric of
-    :func:`rigid_part` (block diagonal with centred arms), (n_comp, k, k)."""
-    n_comp = int(comp.max()) + 1
-    count = np.bincount(comp, minlength=n_comp).astype(float)
-    centre = np.stack([np.bincount(comp, model.x[:, k], n_comp)
-                       for k in range(model.dim)], 1) / count[:, None]
-    arm = model.x - centre[comp]
-    h = model.cell_size
-    if model.dim == 3:
-        from .solid.constraints import _inertia
-        G = np.zeros((n_comp, 6, 6))
-        G[:, :3, :3] = count[:, None, None] * np.eye(3)
-        G[:, 3:, 3:] = _inertia(comp, n_comp, arm, h)
-        return G, arm
-    G = np.zeros((n_comp, 3, 3))
-    G[:, 0, 0] = G[:, 1, 1] = count
-    G[:, 2, 2] = np.bincount(comp, np.sum(arm ** 2, 1) + h ** 2, n_comp)
-    return G, arm
-
-
 def symmetric_part(problem, coeff, comp):
     """The rigid part restricted to the motions symmetric about the problem's symmetry
     planes (:func:`symmetry_rows`): (r, coefficients), the closest such rigid motion in the
-    metric of :func:`rigid_part`; unchanged (None for r) without symmetry planes."""
+    metric of :func:`~.rigid.rigid_part`; unchanged (None for r) without symmetry planes."""
     C = symmetry_rows(problem)
     if C is None:
         return None, coeff
@@ -305,19 +247,14 @@ def symmetric_part(problem, coeff, comp):
     _, sv, vt = np.linalg.svd(C)
     rank = int(np.sum(sv > 1e-9 * sv[0]))
     N = vt[rank:].T                                     # (k, free) basis of C c = 0
-    G, arm = _rigid_gram(m, comp)
+    G, arm = rigid.gram(m, comp)
     if N.shape[1] == 0:
         coeff = np.zeros_like(coeff)
     else:
         A = np.einsum("ia,cij,jb->cab", N, G, N)
         rhs = np.einsum("ia,cij,cj->ca", N, G, coeff)
         coeff = np.linalg.solve(A, rhs[:, :, None])[:, :, 0] @ N.T
-    c = coeff[comp]
-    if m.dim == 3:
-        r = np.concatenate([c[:, :3] + np.cross(c[:, 3:], arm), c[:, 3:]], axis=1)
-    else:
-        r = np.stack([c[:, 0] - c[:, 2] * arm[:, 1], c[:, 1] + c[:, 2] * arm[:, 0], c[:, 2]], 1)
-    return r.ravel(), coeff
+    return rigid.motion(coeff[comp], arm).ravel(), coeff
 
 
 def mechanism_measures(problem, K, x, f_loads):

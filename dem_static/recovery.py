@@ -57,7 +57,8 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
     ((16, 3), True)
 
 3D models (:class:`~dem_static.solid.Model3D`) go through the same functions: the particle
-stress (:func:`dem_static.solid.post.particle_stress`, components ``Model3D.stress_components``), the fits
+stress (:func:`dem_static.solid.post.particle_stress`, components
+``Model3D.stress_components``), the fits
 with the monomials of (x, y, z) scaled by s_i = V_i^(1/3), (R3), the surface stress on the
 free faces (sigma n = t imposed), the indicators with the 3D compliance, and
 :func:`stress_at` on points (n, 3) located in the convex cells by their face planes; the

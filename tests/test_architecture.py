@@ -18,7 +18,7 @@ LAYERS = [
     ("meshing: seeds and tessellate", ["meshing.seeding", "meshing.conform", "meshing"]),
     ("meshing: 3D", ["meshing.solid"]),
     ("errors and materials", ["dem_static.errors", "dem_static.materials"]),
-    ("kinematics (geometry)", ["dem_static.operators", "dem_static.walls"]),
+    ("kinematics (geometry)", ["dem_static.operators", "dem_static.walls", "dem_static.rigid"]),
     ("laws", ["dem_static.laws"]),
     ("model", ["dem_static.model", "dem_static.solid.model", "dem_static.solid.operators",
                "dem_static.solid.testing"]),

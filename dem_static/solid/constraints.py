@@ -1,6 +1,6 @@
 """The 3D rigid-body modes (3 translations, 3 rotations per connected component): those the
-walls and point constraints leave free, and the rigid part of a solution (for the
-near-mechanism test of :mod:`dem_static.constraints`, which calls these for 3D models).
+walls and point constraints leave free (:mod:`dem_static.constraints` calls these for 3D
+models; the rigid part of a solution, for 2D and 3D, is :mod:`dem_static.rigid`).
 
 The links give a rigid motion exactly zero energy, so a mode is free iff the walls and point
 constraints give it none: the 6x6 block R^T (K_walls + P) R of each component (P a penalty
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from dem_static.laws.solid import wall_energy
 from dem_static.laws.solid_operators import NDOF, rigid_modes_3d
+from dem_static.rigid import components, inertia
 
 _REL_TOL = 1e-12
 _ABS_TOL = 1e-14
@@ -25,41 +25,6 @@ def rigid_modes(model, centre=None):
     (translations along x, y, z; rotations about x, y, z through ``centre``, default the
     mean seed)."""
     return rigid_modes_3d(model.x, model.x.mean(0) if centre is None else centre)
-
-
-def _components(m):
-    N = m.n_particles
-    adj = sp.coo_matrix((np.ones(m.n_links), (m.link_i, m.link_j)), shape=(N, N))
-    n_comp, comp = connected_components(adj, directed=False)
-    count = np.bincount(comp, minlength=n_comp).astype(float)
-    centre = np.stack([np.bincount(comp, m.x[:, k], n_comp) for k in range(3)], 1) / count[:, None]
-    return n_comp, comp, count, centre
-
-
-def _inertia(comp, n_comp, arm, h):
-    """Per component: sum (|arm|^2 + h^2) I - arm arm^T (the rotation block of the Gram
-    matrix of the modes with theta measured as a length h theta), (n_comp, 3, 3)."""
-    return (np.bincount(comp, np.sum(arm**2, 1) + h**2, n_comp)[:, None, None] * np.eye(3)
-            - np.stack([np.stack([np.bincount(comp, arm[:, a] * arm[:, b], n_comp)
-                                  for b in range(3)], -1) for a in range(3)], -2))
-
-
-def rigid_part_3d(model, x):
-    """The rigid motion of each connected component closest to ``x`` (6N,) in the metric
-    |u|^2 + h^2 |theta|^2 per particle: (r (6N,), coefficients (n_comp, 6) of (t, w) for
-    u = t + w x (x - centroid), theta = w, the component of each particle). With centred
-    arms the normal equations split: t = mean u, J w = sum(arm x u + h^2 theta)."""
-    m = model
-    n_comp, comp, count, centre = _components(m)
-    X = np.asarray(x, float).reshape(-1, NDOF)
-    arm = m.x - centre[comp]
-    h2 = m.cell_size ** 2
-    t = np.stack([np.bincount(comp, X[:, k], n_comp) for k in range(3)], 1) / count[:, None]
-    rhs = np.cross(arm, X[:, :3]) + h2[:, None] * X[:, 3:]
-    rhs = np.stack([np.bincount(comp, rhs[:, k], n_comp) for k in range(3)], 1)
-    w = np.linalg.solve(_inertia(comp, n_comp, arm, m.cell_size), rhs[:, :, None])[:, :, 0]
-    r = np.concatenate([t[comp] + np.cross(w[comp], arm), w[comp]], axis=1)
-    return r.ravel(), np.concatenate([t, w], axis=1), comp
 
 
 def mode_name_3d(t, w, centre, arm) -> str:
@@ -82,7 +47,7 @@ def free_rigid_modes_3d(problem) -> list[str]:
     "translation along (1, 0, 0)", "rotation about the axis (0, 0, 1) through (x, y, z)"."""
     m = problem.model
     N = m.n_particles
-    n_comp, comp, count, centre = _components(m)
+    n_comp, comp, count, centre = components(m)
     arm = m.x - centre[comp]
     h = m.cell_size
     p = np.arange(N)
@@ -110,8 +75,8 @@ def free_rigid_modes_3d(problem) -> list[str]:
     np.add.at(blocks, (M.row // 6, M.row % 6, M.col % 6), M.data)
     gram = np.zeros((n_comp, 6, 6))
     gram[:, :3, :3] = count[:, None, None] * np.eye(3)
-    inertia = _inertia(comp, n_comp, arm, h)
-    gram[:, 3:, 3:] = inertia
+    J = inertia(comp, n_comp, arm, h)
+    gram[:, 3:, 3:] = J
     Lg = np.linalg.cholesky(gram)
     Li = np.linalg.inv(Lg)
     A = Li @ blocks @ np.swapaxes(Li, 1, 2)
@@ -120,7 +85,7 @@ def free_rigid_modes_3d(problem) -> list[str]:
     out = []
     for c in np.flatnonzero(free.any(axis=1)):            # only the components with a free mode
         coeff = np.swapaxes(Li[c], 0, 1) @ vec[c][:, free[c]]
-        scale = np.sqrt(inertia[c].trace() / (3 * count[c]))
+        scale = np.sqrt(J[c].trace() / (3 * count[c]))
         out.extend(_describe(v, centre[c], scale) for v in coeff.T)
     return out
 
