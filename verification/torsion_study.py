@@ -12,8 +12,8 @@ Rows: the default torsion law (``torsion = "shear"``, G J_t / D) and the former 
 five seeds at 12 across.
 
 Lloyd: the cantilever of tests/test_solid_beams.py (L/b = 8, clamped, end shear) on random
-cells 8 across, tip deflection / Timoshenko for lloyd = 0, 10, 20, with the CPU time of the
-meshing (busy shared machine: ratios of one run, not benchmarks).
+cells 8 across, tip deflection / Timoshenko for lloyd = 0, 10, 20 (SuperLU), with the CPU
+time of the meshing (busy shared machine: ratios of one run, not benchmarks).
 
     python3 -m verification.torsion_study [--quick] [--write]
 
@@ -106,7 +106,7 @@ def cantilever_random(n, lloyd, nu=0.3, slenderness=8.0):
     p = Problem(m)
     p.prescribe("zmin", (0.0, 0.0, 0.0))
     p.traction("zmax", (0.0, P / b**2, 0.0))
-    s = solve(p, "amg", tol=1e-10)
+    s = solve(p, "direct")          # AMG-CG diverged on the lloyd = 0 cells (see the docs)
     I, G = b**4 / 12, E / (2 * (1 + nu))
     kappa = 10 * (1 + nu) / (12 + 11 * nu)
     exact = P * L**3 / (3 * E * I) + P * L / (kappa * G * b * b)
