@@ -21,13 +21,10 @@ from .errors import ConflictError
 from .laws.solid import Walls3D
 from .walls import Walls
 
-DOFS = {"ux": 0, "uy": 1, "theta": 2}
-DOFS_3D = {"ux": 0, "uy": 1, "uz": 2, "tx": 3, "ty": 4, "tz": 5}
-
 
 def dofs_of(model) -> dict:
     """{DOF name: index within a particle} of the model's dimension."""
-    return DOFS_3D if model.dim == 3 else DOFS
+    return {name: k for k, name in enumerate(model.dof_names)}
 
 
 @dataclass(eq=False)
@@ -59,7 +56,7 @@ class Problem:
     :class:`~dem_static.solid.Model3D`) with its walls, point constraints and loads.
 
     Vectors have the model's dimension (2 or 3 components); DOF names are ``ux uy theta``
-    in 2D and ``ux uy uz tx ty tz`` in 3D (:data:`DOFS`, :data:`DOFS_3D`).
+    in 2D and ``ux uy uz tx ty tz`` in 3D (the model's ``dof_names``).
 
     Examples
     --------
@@ -248,7 +245,8 @@ class Problem:
         self.traction(tag, lambda x: -pn[:, None] * normal)
 
     def body_force(self, region, b, moment=True):
-        """Body force ``b`` (N/m^3; a vector or callable x(n,d) -> (n,d) at the seeds) in the
+        """Body force ``b`` (N/m^3; a vector or callable x(n,d) -> (n,d) at the w-weighted
+        cell centroids, so that b V_i is the exact cell integral of a linear field) in the
         cells of ``region``: F_i = b * integral of w over the cell at the seed (in 3D: b V_i),
         and with ``moment`` (default) its moment about the seed, (c_i - x_i) x F_i with c_i
         the w-weighted centroid of the cell: the work-equivalent load of the particle's rigid
@@ -256,7 +254,7 @@ class Problem:
         wrong point (a spurious distributed moment; measured on the graded Girkmann shell)."""
         m = self.model
         cells = np.flatnonzero(m.region == self._region_id(region))
-        F = _vector_field(b, m.x[cells], "b", self.dim) * m.weight_area[cells, None]
+        F = _vector_field(b, m.weight_centroid[cells], "b", self.dim) * m.weight_area[cells, None]
         if moment:
             self._add_at_points(cells, m.weight_centroid[cells], F)
         else:

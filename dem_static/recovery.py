@@ -57,11 +57,12 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
     ((16, 3), True)
 
 3D models (:class:`~dem_static.solid.Model3D`) go through the same functions: the particle
-stress (:func:`dem_static.solid.post.particle_stress`, components ``VOIGT_3D``), the fits
+stress (:func:`dem_static.solid.post.particle_stress`, components
+``Model3D.stress_components``), the fits
 with the monomials of (x, y, z) scaled by s_i = V_i^(1/3), (R3), the surface stress on the
 free faces (sigma n = t imposed), the indicators with the 3D compliance, and
-:func:`stress_at` on points (n, 3) located in the convex cells by their face planes. The
-section estimate (E2) is 2D only.
+:func:`stress_at` on points (n, 3) located in the convex cells by their face planes; the
+section difference (E2) of a planar cut is :func:`dem_static.solid.post.recovered_difference`.
 """
 
 from __future__ import annotations
@@ -77,7 +78,6 @@ PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dr
 TRACTION_WEIGHT = 10.0   # weight of a traction row against a particle's row (R2')
 PARTICLE_RINGS = 2       # patch of the reported particle stress (P1, seed_stress)
 PARTICLE_STRESSES = ("love_weber", "recovered")   # scene key particle_stress, default first
-VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
 _PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 
@@ -180,10 +180,11 @@ def boundary_particles(m) -> np.ndarray:
 
 def traction_rows(problem) -> tuple:
     """(R2') the known boundary stresses as linear conditions ``V_f . sigma = t_f``:
-    ``(faces (F,), V (F, nc), t (F,))``. A face that is not a wall (free or loaded) gives
-    sigma_nn = t . n (t the applied traction, 0 on a free face); a roller gives sigma_nt = 0;
-    prescribed walls give none. Plane (sxx, syy, sxy) and axisymmetric (srr, szz, srz, stt)
-    components; 3D: no rows.
+    ``(faces (R,), V (R, nc), t (R,))``, one row per condition (a face may give several). A
+    face that is not a wall (free or loaded) gives sigma_nn = t . n (t the applied traction,
+    0 on a free face); a roller gives sigma_nt = 0 along each tangent of the face (one in
+    2D, two in 3D); prescribed walls give none. Plane (sxx, syy, sxy), axisymmetric (srr,
+    szz, srz, stt) and 3D Voigt (sxx syy szz syz sxz sxy) components, the same rows.
 
     Only the normal component is imposed on free faces: on a curved boundary the faces are
     chords whose normals are off the true normal by up to half a chord angle, and the
@@ -191,26 +192,50 @@ def traction_rows(problem) -> tuple:
     (sigma_tt - sigma_nn) times that angle (2.7 % of p on the Lamé LAME_GRADING mesh, where
     imposing it made the boundary error worse: 4.5e-3 against 3.7e-3 of p)."""
     m = problem.model
-    nc = 4 if m.axisymmetric else 3
-    if m.dim == 3 or not m.n_faces:
+    d = m.dim
+    nc = 6 if d == 3 else 4 if m.axisymmetric else 3
+    if not m.n_faces:
         return np.zeros(0, np.int64), np.zeros((0, nc)), np.zeros(0)
     walls = problem.walls()
     S = m.face_S
     roller = np.zeros(m.n_faces, bool)
     roller[np.asarray(walls.roller, np.int64)] = True
-    free = ~walls.contact_mask(m.n_faces) & (S > 0)
     roller &= S > 0
+    free = np.flatnonzero(~walls.contact_mask(m.n_faces) & (S > 0))
     n = m.face_n
-    tau = np.stack([-n[:, 1], n[:, 0]], axis=1)
-    t = np.divide(problem.traction_forces(), S[:, None], out=np.zeros((m.n_faces, 2)),
+    t = np.divide(problem.traction_forces(), S[:, None], out=np.zeros((m.n_faces, d)),
                   where=S[:, None] > 0)
-    a, b = np.where(roller[:, None], tau, n), n        # the row of a . sigma b
-    V = np.zeros((m.n_faces, nc))
-    V[:, 0], V[:, 1] = a[:, 0] * b[:, 0], a[:, 1] * b[:, 1]
-    V[:, 2] = a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]
-    rhs = np.where(roller, 0.0, np.sum(t * n, 1))
-    keep = np.flatnonzero(free | roller)
-    return keep, V[keep], rhs[keep]
+    rf = np.flatnonzero(roller)
+    tangents = _tangents(n[rf])                        # (d - 1) per roller face
+    faces = np.concatenate([free] + [rf] * len(tangents))
+    a = np.concatenate([n[free]] + tangents)           # the row of a . sigma b, b = n
+    V = voigt_row(a, n[faces], m)
+    rhs = np.concatenate([np.sum(t[free] * n[free], 1), np.zeros(len(faces) - len(free))])
+    order = np.argsort(faces, kind="stable")
+    return faces[order], V[order], rhs[order]
+
+
+def _tangents(n) -> list:
+    """Unit tangents of the unit normals ``n`` (F, d): [tau] in 2D, [t1, t2] in 3D."""
+    if n.shape[1] == 2:
+        return [np.stack([-n[:, 1], n[:, 0]], axis=1)]
+    e = np.eye(3)[np.argmin(np.abs(n), axis=1)]        # the axis least along n
+    t1 = np.cross(n, e)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return [t1, np.cross(n, t1)]
+
+
+def voigt_row(a, b, m) -> np.ndarray:
+    """The coefficients V (F, nc) of a . sigma b in the model's stress components."""
+    if m.dim == 3:                                     # sxx syy szz syz sxz sxy
+        return np.stack([a[:, 0] * b[:, 0], a[:, 1] * b[:, 1], a[:, 2] * b[:, 2],
+                         a[:, 1] * b[:, 2] + a[:, 2] * b[:, 1],
+                         a[:, 0] * b[:, 2] + a[:, 2] * b[:, 0],
+                         a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]], axis=1)
+    V = [a[:, 0] * b[:, 0], a[:, 1] * b[:, 1], a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]]
+    if m.axisymmetric:                                 # srr szz srz stt
+        V.append(np.zeros(len(a)))
+    return np.stack(V, axis=1)
 
 
 def fit(m, sigma, rings=1, degree=1, points=None, rows=None, weight=TRACTION_WEIGHT,
@@ -373,8 +398,7 @@ def recover(problem, solution, sigma=None, rings=1, degree=1, zz_boundary=True,
     else:
         rows = cols = np.arange(N)
     ptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=N))]
-    comps = (VOIGT_3D if m.dim == 3 else ("srr", "szz", "srz", "stt") if m.axisymmetric
-             else ("sxx", "syy", "sxy"))
+    comps = m.stress_components
     rec = Recovery(comps, degree, m.x, m.cell_size, coef, ptr, cols.astype(np.int64), None,
                    None, sigma, bnd, None, None)
     idx = np.arange(N)
@@ -418,19 +442,15 @@ def compliance_product(m, a, b, particles=None) -> np.ndarray:
     stress: sigma_zz = 0; axisymmetric: the 4 components srr, szz, srz, stt)."""
     p = np.arange(m.n_particles) if particles is None else np.asarray(particles)
     E, nu = m.E[p], m.nu[p]
-    if m.dim == 3:                           # Voigt (sxx syy szz syz sxz sxy)
-        tra, trb = a[:, :3].sum(1), b[:, :3].sum(1)
-        dd = np.sum(a[:, :3] * b[:, :3], 1) + 2.0 * np.sum(a[:, 3:] * b[:, 3:], 1)
-        return ((1.0 + nu) * dd - nu * tra * trb) / E
-    if m.mode == "plane_strain":
+    if m.mode == "plane_strain":             # the in-plane compliance, sigma_zz condensed
         E, nu = E / (1.0 - nu ** 2), nu / (1.0 - nu)
-    mu = E / (2.0 * (1.0 + nu))
-    if m.axisymmetric:
-        tra, trb = a[:, 0] + a[:, 1] + a[:, 3], b[:, 0] + b[:, 1] + b[:, 3]
-        dd = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 3] * b[:, 3] + 2 * a[:, 2] * b[:, 2]
-        return ((1.0 + nu) * dd - nu * tra * trb) / E
-    return ((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
-             - nu * (a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0])) / E + a[:, 2] * b[:, 2] / mu)
+    # one formula for every mode: ((1 + nu) a:b - nu tr a tr b) / E, a:b = the normal
+    # products plus twice the shear products (3D Voigt sxx syy szz | syz sxz sxy; plane
+    # sxx syy | sxy; axisymmetric srr szz stt | srz)
+    nrm, shr = list(m.normal_stresses), list(m.shear_stresses)
+    tra, trb = a[:, nrm].sum(1), b[:, nrm].sum(1)
+    dd = np.sum(a[:, nrm] * b[:, nrm], 1) + 2.0 * np.sum(a[:, shr] * b[:, shr], 1)
+    return ((1.0 + nu) * dd - nu * tra * trb) / E
 
 
 # ------------------------------------------------------------------ surface and points

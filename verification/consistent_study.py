@@ -6,7 +6,7 @@ and a plane-strain quarter annulus with symmetry rollers): largest particle-stre
 (every particle, every component, relative to p), max displacement error, section resultant
 error, observed orders; (iii) nonzeros per row of K and assembly time (median of 3).
 
-    python3 -m verification.consistent_study [--quick]
+    python3 -m verification.consistent_study [--quick] [--write]
 """
 
 from __future__ import annotations
@@ -194,4 +194,17 @@ if __name__ == "__main__":
     from verification.common import parser
     ap = parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="three Lamé levels instead of four")
-    main(ap.parse_args().quick)
+    ap.add_argument("--write", action="store_true",
+                    help="also store the tables as verification/results/consistent_study.txt")
+    args = ap.parse_args()
+    if args.write and args.quick:
+        ap.error("--write stores the full tables: drop --quick")
+    import contextlib
+    import io
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        main(args.quick)
+    print(buf.getvalue(), end="")
+    if args.write:
+        from verification.common import RESULTS
+        (RESULTS / "consistent_study.txt").write_text(buf.getvalue())

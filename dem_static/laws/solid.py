@@ -77,9 +77,9 @@ def spring_energy(model):
 
 
 def flexion_energy(model):
-    """eq. 3D-6: W = sum_f 1/2 (beta E / D) dtheta . (J_b + tau J_t) dtheta,
-    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n). The
-    consistent law measures dtheta - c_f n x Delta_f on the links between two materials
+    """eq. 3D-6: W = sum_f 1/2 (beta / D) dtheta . (E J_b + G J_t) dtheta,
+    dtheta = theta_j - theta_i (bending about the in-face axes, torsion about n: the face
+    as the section of a beam of length D, Kawai's rigid-body-spring model). The consistent law measures dtheta - c_f n x Delta_f on the links between two materials
     (solid_consistent.py (S8), the 2D law's (C11))."""
     B = op.rotation_jump(model)
     if getattr(model, "volumetric", "seed") == "consistent":

@@ -97,9 +97,10 @@ def _polygon_types(cnt):
     return types
 
 
-def _particles(problem, solution, tess=None, recovery=None, forces=None):
+def _particles(problem, solution, tess=None, recovery=None, forces=None, stress=None):
     """(points, legacy polyhedron stream, vertex owner, cell data, point data) of the
-    particles (module doc)."""
+    particles (module doc); ``stress``: the reported particle stress (N, 6) (default the
+    Love-Weber :func:`particle_stress`)."""
     from .forces import contact_forces
 
     tess = tess_of(problem, tess)
@@ -108,7 +109,7 @@ def _particles(problem, solution, tess=None, recovery=None, forces=None):
     m = problem.model
     cf = contact_forces(problem, solution.vector) if forces is None else forces
     points, cells, vowner = polyhedron_cells(tess)
-    sigma = particle_stress(problem, solution, forces=cf)
+    sigma = particle_stress(problem, solution, forces=cf) if stress is None else stress
     data = {"particle_id": np.arange(m.n_particles), "region": m.region,
             "displacement": solution.u, "rotation": solution.theta, "stress": sigma}
     data.update({name: sigma[:, k] for k, name in enumerate(VOIGT)})
@@ -122,14 +123,16 @@ def _particles(problem, solution, tess=None, recovery=None, forces=None):
     return points, cells, vowner, data, {"displacement": moved}
 
 
-def particle_grid(problem, solution, tess=None, recovery=None, forces=None):
+def particle_grid(problem, solution, tess=None, recovery=None, forces=None, stress=None):
     """The particles as polyhedra with their fields (module doc), as a vtkUnstructuredGrid;
-    ``forces``: the solution's :func:`contact_forces`, if already computed."""
-    points, cells, _, data, point_data = _particles(problem, solution, tess, recovery, forces)
+    ``forces``: the solution's :func:`contact_forces`, if already computed; ``stress``: the
+    reported particle stress (default Love-Weber)."""
+    points, cells, _, data, point_data = _particles(problem, solution, tess, recovery, forces,
+                                                    stress)
     return _vtk_grid(points, cells, np.full(len(data["volume"]), POLYHEDRON), data, point_data)
 
 
-def particle_meshes(problem, solution, tess=None, recovery=None, forces=None):
+def particle_meshes(problem, solution, tess=None, recovery=None, forces=None, stress=None):
     """The particles as :class:`~dem_static.vtkxml.Mesh` objects, twice (module doc): as
     polyhedra (file version 1.0 layout: VTK and ParaView read it) and as every face of every
     particle a polygon carrying its particle's cell data (meshio reads it); they share the
@@ -137,7 +140,7 @@ def particle_meshes(problem, solution, tess=None, recovery=None, forces=None):
     already computed."""
     tess = tess_of(problem, tess)
     points, cells, vowner, data, point_data = _particles(problem, solution, tess, recovery,
-                                                         forces)
+                                                         forces, stress)
     N = len(data["volume"])
     owner, poly = tess.cell_faces()
     n_vert = np.bincount(vowner, minlength=N)
@@ -208,16 +211,18 @@ def vtk_files3d(path, links=True, faces=False) -> dict:
             **{k: v for k, v in files.items() if k != "particles"}}
 
 
-def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None):
+def vtk_writers3d(path, problem, solution, tess=None, links=True, recovery=None, stress=None):
     """The files of :func:`write_vtk3d` and their writers: (files, {path: writer(tmp)}) for
     :func:`dem_static.export.atomic_write_many` (so that the ``.npz`` joins the same
-    all-or-nothing write); the meshes are built here, written by the writers."""
+    all-or-nothing write); the meshes are built here, written by the writers; ``stress``:
+    the reported particle stress."""
     from .forces import contact_forces
 
     files = vtk_files3d(path, links, faces=recovery is not None)
     cf = contact_forces(problem, solution.vector)
     meshes = dict(zip(("particles", "polygons"),
-                      particle_meshes(problem, solution, tess, recovery, forces=cf)))
+                      particle_meshes(problem, solution, tess, recovery, forces=cf,
+                                      stress=stress)))
     if links:
         meshes["links"] = link_mesh(problem, solution, forces=cf)
     if recovery is not None:
