@@ -8,11 +8,12 @@
 """
 
 from .conform import perpendicularity, tessellate
+from .curves import Ellipse, Polyline, Spline
 from .geometry import Arc, GeometryError, Region, Scene, Segment, polygon, rectangle
 from .seeding import Conforming, Lattice, Layered, RandomSeeding
 from .sizefield import Refinement, SizeField
 from .tessellation import Tessellation
 
-__all__ = ["Arc", "Conforming", "GeometryError", "Lattice", "Layered", "RandomSeeding", "Refinement",
-           "Region", "Scene", "Segment", "SizeField", "Tessellation", "perpendicularity",
-           "polygon", "rectangle", "tessellate"]
+__all__ = ["Arc", "Conforming", "Ellipse", "GeometryError", "Lattice", "Layered", "Polyline",
+           "RandomSeeding", "Refinement", "Region", "Scene", "Segment", "SizeField", "Spline",
+           "Tessellation", "perpendicularity", "polygon", "rectangle", "tessellate"]

@@ -20,7 +20,7 @@ import numpy as np
 import shapely
 
 from . import _timer
-from .geometry import Arc, GeometryError, Scene, size_breakpoints
+from .geometry import Arc, GeometryError, Scene, is_curved, size_breakpoints
 from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .ragged import areas_and_moments, rows
@@ -55,7 +55,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             breaks.setdefault(si, []).extend(b)
     if chord_tol is None:      # the chord rule: about one chord per local spacing
         for si, se in enumerate(scene.edges):
-            if isinstance(se.curve, Arc) and si not in breaks:
+            if is_curved(se.curve) and si not in breaks:
                 f = sizes[se.regions[0]] if len(se.regions) == 1 else \
                     (lambda x, a=sizes[se.regions[0]], b=sizes[se.regions[1]]:
                      np.minimum(a(x), b(x)))
@@ -73,6 +73,11 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
         with _timer.stage("generate"):
             own = sp.generate(scene, ri, rp, sizes[ri],
                               np.random.default_rng(getattr(sp, "seed", 0)))
+        guards = _hole_corner_seeds(rp, sizes[ri])
+        if len(guards):
+            from scipy.spatial import cKDTree
+            d, _ = cKDTree(guards).query(own) if len(own) else (np.zeros(0), None)
+            own = np.concatenate([guards, own[d >= 0.6 * sizes[ri](own)]])
         bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
@@ -84,6 +89,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             own = own[keep]
         x = np.concatenate([fixed_pts, own])
         fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
+        fixed[len(fixed_pts):len(fixed_pts) + len(guards)] = True
         with _timer.stage("relax"):
             x = sp.relax(x, rp, sizes[ri], fixed,
                          _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
@@ -112,6 +118,39 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     return tess
 
 
+#: A hole corner turning by more than this (radians) gets a seed on its bisector
+#: (:func:`_hole_corner_seeds`).
+CORNER_TURN = math.radians(20.0)
+
+
+def _hole_corner_seeds(rp, size) -> np.ndarray:
+    """Seeds half a local spacing from every sharp corner of the region's holes, on the
+    corner's bisector (held through the smoothing): the corner is a re-entrant corner of the
+    region, and without a seed in front of both its edges a cell reaching round it has a
+    free face whose seed lies behind it (h_f <= 0) or is split in two."""
+    if len(rp.rings) <= 2:
+        return np.zeros((0, 2))
+    idx = np.arange(rp.rings[1], len(rp.xy))
+    nxt = rp.next_vertex
+    prv = np.empty_like(nxt)
+    prv[nxt] = np.arange(len(nxt))
+    a = rp.xy[idx] - rp.xy[prv[idx]]
+    b = rp.xy[nxt[idx]] - rp.xy[idx]
+    a /= np.hypot(*a.T)[:, None]
+    b /= np.hypot(*b.T)[:, None]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    turn = np.arctan2(cross, np.einsum("ij,ij->i", a, b))
+    sharp = turn < -CORNER_TURN             # region on the left: a right turn is re-entrant
+    if not sharp.any():
+        return np.zeros((0, 2))
+    v = rp.xy[idx[sharp]]
+    # inward bisector: the left normals of both edges, summed
+    n = np.stack([-a[sharp, 1], a[sharp, 0]], 1) + np.stack([-b[sharp, 1], b[sharp, 0]], 1)
+    n /= np.hypot(*n.T)[:, None]
+    g = v + 0.5 * size(v)[:, None] * n
+    return g[shapely.contains_xy(rp.polygon, g[:, 0], g[:, 1])]
+
+
 def _max_sagitta(scene: Scene, polys) -> float:
     """The largest sagitta of the chords that replace the scene's arcs (0 without arcs)."""
     out = 0.0
@@ -123,6 +162,10 @@ def _max_sagitta(scene: Scene, polys) -> float:
                 mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
                 gap = curve.radius - np.hypot(*(mid - np.asarray(curve.center)).T)
                 out = max(out, float(gap.max()))
+            elif is_curved(curve):          # ellipses, splines
+                k = rp.piece_edge == si
+                mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
+                out = max(out, float(curve.distance(mid).max()))
     return out
 
 

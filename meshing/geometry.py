@@ -14,24 +14,50 @@ regions, untagged outer edges, bad tag strings and non-finite coordinates.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 import shapely
 
-
-class GeometryError(ValueError):
-    """A scene whose geometry cannot be tessellated; the message says where and why."""
+from .points import GeometryError, _point
 
 
-def _point(p, what: str) -> tuple[float, float]:
-    arr = np.asarray(p, dtype=float)
-    if arr.shape != (2,):
-        raise GeometryError(f"{what}: expected a 2D point, got {p!r}")
-    if not np.all(np.isfinite(arr)):
-        raise GeometryError(f"{what}: non-finite coordinate {p!r}")
-    return (float(arr[0]), float(arr[1]))
+def _xy(p) -> str:
+    """A point as ``(x, y)`` in plain numbers (no numpy repr), 6 significant digits."""
+    return f"({float(p[0]):.6g}, {float(p[1]):.6g})"
+
+
+def _clean_reason(reason: str) -> str:
+    """GEOS's validity reason with its coordinates shortened."""
+    import re
+    return re.sub(r"-?\d+\.\d{7,}(e-?\d+)?", lambda m: f"{float(m.group()):.6g}", reason)
+
+
+def _signed_area(e) -> float:
+    """The integral of (x dy - y dx) / 2 along edge ``e`` (exact for segments, arcs and
+    polylines; Simpson on the dense sampling for ellipses and splines)."""
+    if isinstance(e, Segment):
+        (x0, y0), (x1, y1) = e.start, e.end
+        return 0.5 * (x0 * y1 - x1 * y0)
+    if isinstance(e, Arc):
+        cx, cy = e.center
+        r, a0, a1 = e.radius, e.start_angle, e.end_angle
+        return 0.5 * (r * r * (a1 - a0) + cx * r * (math.sin(a1) - math.sin(a0))
+                      - cy * r * (math.cos(a1) - math.cos(a0)))
+    if isinstance(e, Polyline):
+        x, y = e.xy[:, 0], e.xy[:, 1]
+        return 0.5 * float(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1]))
+    u = np.linspace(e._u0, e._u1, 2 * 2048 + 1)
+    p, d = e._eval(u, 0), e._eval(u, 1)
+    f = 0.5 * (p[:, 0] * d[:, 1] - p[:, 1] * d[:, 0])
+    return float((u[1] - u[0]) / 3 * (f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum()))
+
+
+def _loop_turns(curve) -> float:
+    """Signed area enclosed by a closed one-edge loop (its orientation)."""
+    p = curve.points(np.linspace(0, 1, 65))[:-1]
+    return float(np.sign(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])))
 
 
 @dataclass(frozen=True)
@@ -143,7 +169,16 @@ class Arc:
         return bool(ends and mid < tol)
 
 
-Edge = Segment | Arc
+from .curves import Ellipse, Polyline, Spline  # noqa: E402
+
+Edge = Segment | Arc | Polyline | Ellipse | Spline
+EDGE_TYPES = (Segment, Arc, Polyline, Ellipse, Spline)
+
+
+def is_curved(curve) -> bool:
+    """True for the exact curved edges (arcs, ellipses, splines): cut into chords by the
+    chord rule, refused as interfaces."""
+    return isinstance(curve, Arc) or getattr(curve, "curved", False)
 
 #: No chord turns by more than this (radians), whatever the spacing: a safeguard for arcs
 #: smaller than the spacing.
@@ -167,7 +202,11 @@ def size_breakpoints(curve: "Arc", size, chords_per_spacing: float = CHORDS_PER_
     s = np.linspace(0.0, 1.0, samples + 1)
     mid = curve.points(0.5 * (s[1:] + s[:-1]))
     h = np.asarray(size(mid), float) / chords_per_spacing
-    cum = np.r_[0.0, np.cumsum(curve.length / samples / h)]
+    if isinstance(curve, Arc):       # uniform speed
+        ds = curve.length / samples
+    else:                            # ellipses, splines: the sampled speed
+        ds = np.hypot(*np.diff(curve.points(s), axis=0).T)
+    cum = np.r_[0.0, np.cumsum(ds / h)]
     m = max(1, int(round(cum[-1])))
     return np.interp(np.arange(1, m) * cum[-1] / m, cum, s)
 
@@ -190,37 +229,84 @@ def rectangle(x0: float, y0: float, x1: float, y1: float,
 
 @dataclass
 class Region:
-    """A named region: one closed loop of edges and the seeding that fills it."""
+    """A named region: a closed outer loop of edges, any number of holes (each a closed loop
+    of edges), and the seeding that fills it.
+
+    A loop may be a single closed edge (a full-turn :class:`Arc` or :class:`Ellipse`, a
+    :class:`Polyline` or :class:`Spline` ending where it starts). Holes are tagged like
+    outer edges; a hole edge shared with a region inside it (an inclusion) is an interface.
+    """
 
     name: str
     edges: list
     seeding: Any = None
+    holes: list = field(default_factory=list)
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or "|" in self.name:
             raise GeometryError(f"region name must be a non-empty string without '|', "
                                 f"got {self.name!r}")
         self.edges = list(self.edges)
-        if len(self.edges) < 2:
-            raise GeometryError(f"region {self.name!r}: a closed boundary needs at least "
-                                f"2 edges, got {len(self.edges)}")
-        for k, e in enumerate(self.edges):
-            if not isinstance(e, (Segment, Arc)):
-                raise GeometryError(f"region {self.name!r}, edge {k}: expected Segment or "
-                                    f"Arc, got {type(e).__name__}")
-            if e.tag is not None and (not isinstance(e.tag, str) or not e.tag or "|" in e.tag):
-                raise GeometryError(f"region {self.name!r}, edge {k}: tag must be a non-empty "
-                                    f"string without '|', got {e.tag!r}")
+        self.holes = [list(h) for h in self.holes]
+        for loop, where in zip(self.loops, self._loop_names()):
+            if len(loop) < 1:
+                raise GeometryError(f"region {self.name!r}, {where or 'boundary, '}no edges")
+            for k, e in enumerate(loop):
+                if not isinstance(e, EDGE_TYPES):
+                    raise GeometryError(f"region {self.name!r}, {where}edge {k}: expected "
+                                        f"Segment, Arc, Polyline, Ellipse or Spline, got "
+                                        f"{type(e).__name__}")
+                if e.tag is not None and (not isinstance(e.tag, str) or not e.tag
+                                          or "|" in e.tag):
+                    raise GeometryError(f"region {self.name!r}, {where}edge {k}: tag must be "
+                                        f"a non-empty string without '|', got {e.tag!r}")
+            if len(loop) == 1 and math.dist(loop[0].start, loop[0].end) > \
+                    1e-9 * max(loop[0].length, 1e-300):
+                raise GeometryError(f"region {self.name!r}{', ' + where[:-2] if where else ''}: "
+                                    f"a closed boundary of one "
+                                    f"edge must end where it starts (a full circle: one arc "
+                                    f"of 360 deg)")
+
+    def _loop_names(self) -> list[str]:
+        return [""] + [f"hole {j}, " for j in range(len(self.holes))]
+
+    @property
+    def loops(self) -> list[list]:
+        """The outer loop, then the holes."""
+        return [self.edges] + self.holes
+
+    @property
+    def all_edges(self) -> list:
+        """Every edge, outer loop first then the holes in order (the order of
+        :attr:`Scene.region_edges`)."""
+        return [e for loop in self.loops for e in loop]
+
+    @property
+    def loop_of_edge(self) -> np.ndarray:
+        """Loop number (0 outer, 1 + j hole j) of every edge of :attr:`all_edges`."""
+        return np.repeat(np.arange(len(self.loops)), [len(lp) for lp in self.loops])
+
+    def edge_name(self, k: int) -> str:
+        """``edge 3`` or ``hole 1, edge 0`` for edge ``k`` of :attr:`all_edges`."""
+        j = int(self.loop_of_edge[k])
+        first = sum(len(lp) for lp in self.loops[:j])
+        return f"{self._loop_names()[j]}edge {k - first}"
 
 
 @dataclass
 class RegionPolygon:
-    """A region's boundary as a closed counter-clockwise polygon of straight pieces."""
+    """A region's boundary as closed rings of straight pieces: the outer ring
+    counter-clockwise, then one clockwise ring per hole (the region left of every piece)."""
 
     name: str
-    xy: np.ndarray          # (P, 2) vertices, CCW, not closed
-    piece_edge: np.ndarray  # (P,) edge index (in Scene.edges) of piece k (xy[k] -> xy[k+1])
-    polygon: Any            # shapely Polygon
+    xy: np.ndarray          # (P, 2) vertices of the rings, outer CCW then holes CW, not closed
+    piece_edge: np.ndarray  # (P,) edge index (in Scene.edges) of piece k (xy[k] -> next)
+    polygon: Any            # shapely Polygon (with interiors for the holes)
+    rings: np.ndarray | None = None   # (R + 1,) ring offsets into xy; None: one ring
+
+    def __post_init__(self):
+        if self.rings is None:
+            self.rings = np.array([0, len(self.xy)])
 
     @property
     def piece_start(self) -> np.ndarray:
@@ -228,7 +314,14 @@ class RegionPolygon:
 
     @property
     def piece_end(self) -> np.ndarray:
-        return np.roll(self.xy, -1, axis=0)
+        return self.xy[self.next_vertex]
+
+    @property
+    def next_vertex(self) -> np.ndarray:
+        """Index of the vertex after each vertex, within its ring."""
+        nxt = np.arange(1, len(self.xy) + 1)
+        nxt[self.rings[1:] - 1] = self.rings[:-1]
+        return nxt
 
 
 @dataclass
@@ -268,8 +361,12 @@ class Scene:
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise GeometryError(f"duplicate region names: {sorted(dup)}")
-        pts = np.array([p for r in self.regions for e in r.edges for p in (e.start, e.end)])
-        self.size = float(np.ptp(pts, axis=0).max()) or 1.0
+        lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+        for r in self.regions:
+            for e in r.all_edges:
+                p = e.xy if isinstance(e, Polyline) else np.array([e.start, e.end])
+                lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+        self.size = float((hi - lo).max()) or 1.0
         self.tol = tol if tol is not None else 1e-9 * self.size
         if chord_tol is not None and not (np.isfinite(chord_tol) and chord_tol > 0):
             raise GeometryError(f"chord_tol must be positive and finite, got {chord_tol!r}")
@@ -281,82 +378,128 @@ class Scene:
 
     # ------------------------------------------------------------ validation
     def _check_closed(self, region: Region) -> None:
-        edges = region.edges
-        for k, e in enumerate(edges):
-            nxt = edges[(k + 1) % len(edges)]
-            gap = math.dist(e.end, nxt.start)
-            if gap > self.tol:
-                raise GeometryError(
-                    f"region {region.name!r} is open: edge {k} ends at {e.end} but edge "
-                    f"{(k + 1) % len(edges)} starts at {nxt.start} (gap {gap:.3g})")
-            if e.length <= self.tol:
-                raise GeometryError(f"region {region.name!r}, edge {k} has zero length")
+        for loop, where in zip(region.loops, region._loop_names()):
+            n = len(loop)
+            for k, e in enumerate(loop):
+                nxt = loop[(k + 1) % n]
+                gap = math.dist(e.end, nxt.start)
+                if gap > self.tol:
+                    what = f"region {region.name!r}" + (f", {where[:-2]}," if where else "")
+                    raise GeometryError(
+                        f"{what} is open: edge {k} ends at {_xy(e.end)} but edge "
+                        f"{(k + 1) % n} starts at {_xy(nxt.start)} (gap {gap:.3g})")
+                if e.length <= self.tol:
+                    raise GeometryError(f"region {region.name!r}, {where}edge {k} has zero "
+                                        f"length")
 
     def _find_edges(self) -> None:
-        """Pair identical edges of different regions into interfaces, tag the rest."""
+        """Pair identical edges of different regions into interfaces, tag the rest.
+
+        Candidate pairs are edges whose end points and midpoints coincide (a k-d tree on
+        those, so the cost is linear in the number of edges); each edge is matched with the
+        first unmatched identical edge of an earlier region."""
+        from scipy.spatial import cKDTree
+        flat = [(ri, k, e) for ri, r in enumerate(self.regions)
+                for k, e in enumerate(r.all_edges)]
+        n = len(flat)
+        key = np.empty((n, 6))
+        for m, (_, _, e) in enumerate(flat):
+            a, b = e.start, e.end
+            mid = e.points(np.array([0.5]))[0]
+            if (a[0], a[1]) > (b[0], b[1]):
+                a, b = b, a
+            key[m] = (a[0], a[1], b[0], b[1], mid[0], mid[1])
+        reg = np.array([f[0] for f in flat], dtype=np.int64)
+        pairs = cKDTree(key).query_pairs(2 * self.tol, p=np.inf, output_type="ndarray") \
+            if n > 1 else np.zeros((0, 2), np.int64)
+        pairs = pairs[reg[pairs[:, 0]] != reg[pairs[:, 1]]] if len(pairs) else pairs
+        partner = {}
+        if len(pairs):
+            pairs = np.sort(pairs, axis=1)
+            pairs = pairs[np.lexsort((pairs[:, 0], pairs[:, 1]))]
+            taken = set()
+            for i, j in pairs.tolist():
+                if j in partner or i in taken or i in partner:
+                    continue
+                if flat[i][2].same_curve(flat[j][2], self.tol):
+                    partner[j] = i
+                    taken.add(i)
         self.edges: list[SceneEdge] = []
-        self.region_edges: list[list[tuple[int, bool]]] = []   # (scene edge, reversed?)
-        for ri, r in enumerate(self.regions):
-            refs = []
-            for k, e in enumerate(r.edges):
-                match = None
-                for si, se in enumerate(self.edges):
-                    if len(se.regions) == 1 and se.regions[0] != ri and \
-                            se.curve.same_curve(e, self.tol):
-                        match = si
-                        break
-                if match is not None:
-                    se = self.edges[match]
-                    other = self.regions[se.regions[0]]
-                    se.regions = (se.regions[0], ri)
-                    se.tag = f"{other.name}|{r.name}"
-                    rev = math.dist(se.curve.start, e.start) > self.tol
-                    refs.append((match, rev))
-                else:
-                    self.edges.append(SceneEdge(e, e.tag, (ri,)))
-                    refs.append((len(self.edges) - 1, False))
-            self.region_edges.append(refs)
-        for se in self.edges:
+        self.region_edges: list[list[tuple[int, bool]]] = [[] for _ in self.regions]
+        scene_of = np.empty(n, np.int64)
+        for m, (ri, k, e) in enumerate(flat):
+            if m in partner:
+                si = int(scene_of[partner[m]])
+                se = self.edges[si]
+                other = self.regions[se.regions[0]]
+                se.regions = (se.regions[0], ri)
+                se.tag = f"{other.name}|{self.regions[ri].name}"
+                rev = math.dist(se.curve.start, e.start) > self.tol or (
+                    math.dist(se.curve.start, se.curve.end) <= self.tol and
+                    _loop_turns(se.curve) != _loop_turns(e))
+                scene_of[m] = si
+                self.region_edges[ri].append((si, rev))
+            else:
+                scene_of[m] = len(self.edges)
+                self.edges.append(SceneEdge(e, e.tag, (ri,)))
+                self.region_edges[ri].append((len(self.edges) - 1, False))
+        for m, (ri, k, e) in enumerate(flat):
+            se = self.edges[scene_of[m]]
             if not se.is_interface and se.tag is None:
-                ri = se.regions[0]
-                k = [s for s, _ in self.region_edges[ri]].index(self.edges.index(se))
                 raise GeometryError(
-                    f"region {self.regions[ri].name!r}, edge {k} has no tag and is not "
-                    f"shared with another region")
-            if se.is_interface and isinstance(se.curve, Arc):
+                    f"region {self.regions[ri].name!r}, {self.regions[ri].edge_name(k)} has no "
+                    f"tag and is not shared with another region")
+        for se in self.edges:
+            if se.is_interface and (is_curved(se.curve) or isinstance(se.curve, Polyline)):
+                kind = "an arc" if isinstance(se.curve, Arc) else \
+                    f"a {type(se.curve).__name__.lower()}"
                 raise GeometryError(
-                    f"interface {se.tag!r} is an arc; only straight interfaces are supported "
+                    f"interface {se.tag!r} is {kind}; only straight interfaces are supported "
                     f"(their faces are exact Voronoi faces): split the regions along segments")
 
     def _check_regions(self) -> None:
         polys = []
         for ri, r in enumerate(self.regions):
             rp = self.region_polygon(ri, chord_tol=self._check_tol())
-            flat = np.linalg.svd(rp.xy - rp.xy.mean(0), compute_uv=False)
+            outer = rp.xy[:rp.rings[1]]
+            flat = np.linalg.svd(outer - outer.mean(0), compute_uv=False)
             if flat[-1] <= 1e-12 * flat[0] or self.area(ri) <= self.tol * self.size and \
                     rp.polygon.is_valid:
                 raise GeometryError(f"region {r.name!r} has zero area")
             if not rp.polygon.is_valid:
-                raise GeometryError(f"region {r.name!r} boundary is self-intersecting: "
-                                    f"{shapely.is_valid_reason(rp.polygon)}")
+                reason = shapely.is_valid_reason(rp.polygon)
+                what = "boundary is self-intersecting" if not r.holes else \
+                    "boundary is self-intersecting, or a hole crosses it or another hole or " \
+                    "lies outside it"
+                raise GeometryError(f"region {r.name!r} {what}: {_clean_reason(reason)}")
             polys.append(rp.polygon)
+        boxes = shapely.bounds(np.array(polys, dtype=object))
         for a in range(len(polys)):
-            for b in range(a + 1, len(polys)):
+            near = np.flatnonzero((boxes[:, 0] <= boxes[a, 2]) & (boxes[:, 2] >= boxes[a, 0])
+                                  & (boxes[:, 1] <= boxes[a, 3]) & (boxes[:, 3] >= boxes[a, 1]))
+            for b in near[near > a].tolist():
                 inter = polys[a].intersection(polys[b]).area
                 if inter > 1e-9 * min(polys[a].area, polys[b].area):
                     raise GeometryError(f"regions {self.regions[a].name!r} and "
                                         f"{self.regions[b].name!r} overlap (area {inter:.3g})")
                 self._check_gap(a, b, polys)
         union = shapely.union_all(polys)
-        for g in getattr(union, "geoms", [union]):
-            for hole in g.interiors:
-                hp = shapely.Polygon(hole)
-                raise GeometryError(f"the regions leave a gap (area {hp.area:.3g}) near "
-                                    f"{tuple(np.round(hp.centroid.coords[0], 6))}")
+        inner = [shapely.Polygon(hole) for g in getattr(union, "geoms", [union])
+                 for hole in g.interiors]
+        if inner:
+            declared = shapely.union_all([shapely.Polygon(h) for p in polys
+                                          for h in p.interiors])
+            left = shapely.union_all(inner).difference(declared)
+            if left.area > 1e-9 * self.size ** 2:
+                part = max(getattr(left, "geoms", [left]), key=lambda g: g.area)
+                raise GeometryError(
+                    f"the regions leave a gap (area {part.area:.3g}) near {_xy(part.centroid.coords[0])}; "
+                    f"regions must cover the body without gaps (a hole in a region is written "
+                    f"in that region with holes = [[edge, ...]])")
 
     def _check_gap(self, a: int, b: int, polys) -> None:
         """Boundaries that touch along a stretch must share the whole edge (an interface)."""
-        ba, bb = polys[a].exterior, polys[b].exterior
+        ba, bb = polys[a].boundary, polys[b].boundary
         if ba.distance(bb) > 1e-6 * self.size:
             return
         shared = [se for se in self.edges if set(se.regions) == {a, b}]
@@ -383,9 +526,12 @@ class Scene:
                                                              for b in extra]), 0, 1))
         t = t[np.r_[True, np.diff(t) * se.curve.length > 10 * self.tol]]
         t[-1] = 1.0
-        if isinstance(se.curve, Arc):
+        if isinstance(se.curve, Polyline):      # its vertices, nothing else
+            return se.curve.vertex_params
+        if is_curved(se.curve):
             base = se.curve.breakpoints(chord_tol) if chord_tol is not None else [0, 1]
-            turn = abs(se.curve.sweep) / MAX_CHORD_ANGLE
+            turn = (abs(se.curve.sweep) if isinstance(se.curve, Arc) else
+                    se.curve.total_turn) / MAX_CHORD_ANGLE
             pieces = np.maximum(1, np.ceil(np.diff(t) * max(len(base) - 1, turn) - 1e-9))
             pieces = pieces.astype(int)
             k = np.repeat(np.arange(len(pieces)), pieces)
@@ -396,46 +542,52 @@ class Scene:
 
     def region_polygon(self, ri: int, chord_tol: float | None = None,
                        breaks: dict | None = None) -> RegionPolygon:
-        """Region ``ri`` as a CCW polygon; arcs become chords of sagitta <= ``chord_tol``.
+        """Region ``ri`` as a polygon of straight pieces, the outer ring counter-clockwise
+        and the holes clockwise (the region on the left of every piece); curved edges become
+        chords of sagitta <= ``chord_tol``.
 
         ``breaks`` maps scene edge indices to lists of extra breakpoint arrays (parameters in
         [0, 1] along the edge), e.g. the column bisectors of a layered seeding."""
         chord_tol = chord_tol if chord_tol is not None else self._check_tol()
         breaks = breaks or {}
-        xy, piece_edge = [], []
-        edges = self.regions[ri].edges
-        for k, (si, rev) in enumerate(self.region_edges[ri]):
-            t = self.edge_breakpoints(si, chord_tol, breaks.get(si, ()))
-            p = self.edges[si].curve.points(t)
-            if rev:
-                p = p[::-1]
-            if isinstance(edges[k], Arc) and isinstance(edges[k - 1], Segment):
-                p[0] = edges[k - 1].end     # exact corner, not cos/sin of the arc's angle
-            xy.append(p[:-1])
-            piece_edge.append(np.full(len(p) - 1, si))
-        xy = np.concatenate(xy)
-        piece_edge = np.concatenate(piece_edge)
-        signed = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])
-        if signed < 0:   # make it counter-clockwise; piece k joins xy[k] -> xy[k+1]
-            xy = xy[::-1]
-            piece_edge = np.roll(piece_edge[::-1], -1)
-        return RegionPolygon(self.regions[ri].name, xy, piece_edge, shapely.Polygon(xy))
+        region = self.regions[ri]
+        refs = self.region_edges[ri]
+        rings_xy, rings_edge = [], []
+        first = 0
+        for j, loop in enumerate(region.loops):
+            xy, piece_edge = [], []
+            for k, e in enumerate(loop):
+                si, rev = refs[first + k]
+                t = self.edge_breakpoints(si, chord_tol, breaks.get(si, ()))
+                p = self.edges[si].curve.points(t)
+                if rev:
+                    p = p[::-1]
+                if isinstance(e, Arc) and isinstance(loop[k - 1], Segment):
+                    p[0] = loop[k - 1].end     # exact corner, not cos/sin of the arc's angle
+                xy.append(p[:-1])
+                piece_edge.append(np.full(len(p) - 1, si))
+            first += len(loop)
+            xy = np.concatenate(xy)
+            piece_edge = np.concatenate(piece_edge)
+            signed = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1)
+                                  - np.roll(xy[:, 0], -1) * xy[:, 1])
+            if (signed < 0) == (j == 0):   # outer CCW, holes CW; piece k: xy[k] -> xy[k+1]
+                xy = xy[::-1]
+                piece_edge = np.roll(piece_edge[::-1], -1)
+            rings_xy.append(xy)
+            rings_edge.append(piece_edge)
+        rings = np.r_[0, np.cumsum([len(x) for x in rings_xy])]
+        poly = shapely.Polygon(rings_xy[0], rings_xy[1:]) if len(rings_xy) > 1 else \
+            shapely.Polygon(rings_xy[0])
+        return RegionPolygon(region.name, np.concatenate(rings_xy), np.concatenate(rings_edge),
+                             poly, rings)
 
     def area(self, ri: int | None = None) -> float:
         """Exact area of region ``ri`` (all regions if None), arcs included exactly."""
         if ri is None:
             return sum(self.area(k) for k in range(len(self.regions)))
-        total = 0.0
-        for e in self.regions[ri].edges:
-            if isinstance(e, Segment):
-                (x0, y0), (x1, y1) = e.start, e.end
-                total += 0.5 * (x0 * y1 - x1 * y0)
-            else:   # integral of (x dy - y dx)/2 along the arc
-                cx, cy = e.center
-                r, a0, a1 = e.radius, e.start_angle, e.end_angle
-                total += 0.5 * (r * r * (a1 - a0) + cx * r * (math.sin(a1) - math.sin(a0))
-                                - cy * r * (math.cos(a1) - math.cos(a0)))
-        return abs(total)
+        loops = [abs(sum(_signed_area(e) for e in loop)) for loop in self.regions[ri].loops]
+        return loops[0] - sum(loops[1:])
 
     @property
     def tags(self) -> list[str]:

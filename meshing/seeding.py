@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 
 from . import ragged as R
-from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment
+from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment, is_curved
 from .sizefield import SizeField, as_size_field
 
 
@@ -328,6 +328,10 @@ class Layered(Seeding):
 
     def _frame(self, scene: Scene, ri: int):
         region = scene.regions[ri]
+        if region.holes:
+            raise GeometryError(f"region {region.name!r}: layered seeding needs a four-sided "
+                                f"region without holes; seed a region with holes with type = "
+                                f"\"conforming\" or \"random\"")
         if len(region.edges) != 4:
             raise GeometryError(f"region {region.name!r}: layered seeding needs exactly 4 "
                                 f"edges (side, end, side, end), got {len(region.edges)}")
@@ -492,9 +496,12 @@ class Conforming(Seeding):
         """Row seeds and, per outer arc, the bisector parameters: (seeds, {edge: params})."""
         region = scene.regions[ri]
         f = as_size_field(self.h) if self.h is not None else size
-        ccw = _region_is_ccw(region)
+        # the region lies left of a CCW outer loop and right of a CCW hole
+        left = [_loop_is_ccw(loop) == (j == 0) for j, loop in enumerate(region.loops)]
+        loop_of = region.loop_of_edge
         seeds, owner, params = [], [], []
-        for k, e in enumerate(region.edges):
+        for k, e in enumerate(region.all_edges):
+            ccw = left[loop_of[k]]
             si, rev = scene.region_edges[ri][k]
             if scene.edges[si].is_interface:
                 continue
@@ -526,12 +533,16 @@ class Conforming(Seeding):
         region = scene.regions[ri]
         seeds, owner = self._row(scene, ri, size)
         out = {}
-        for k, e in enumerate(region.edges):
+        for k, e in enumerate(region.all_edges):
             si, rev = scene.region_edges[ri][k]
-            if not isinstance(e, Arc) or scene.edges[si].is_interface:
+            if not is_curved(e) or scene.edges[si].is_interface:
                 continue
             mine = seeds[owner == k]
             if len(mine) < 2:
+                continue
+            if not isinstance(e, Arc):      # ellipses, splines
+                t = _bisector_on_curve(mine, e)
+                out.setdefault(si, []).append(1 - t if rev else t)
                 continue
             rel = mine - np.asarray(e.center)
             ang = e.start_angle + np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - e.start_angle
@@ -581,8 +592,8 @@ class Conforming(Seeding):
         return lloyd(seeds, rp, self.lloyd, f, held, push)
 
 
-def _region_is_ccw(region) -> bool:
-    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in region.edges])
+def _loop_is_ccw(loop) -> bool:
+    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in loop])
     return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
 
 
@@ -626,6 +637,32 @@ def _bisector_on_circle(a, b, c, radius, arc):
     ang = np.arctan2(p[:, 1], p[:, 0])
     rel = np.mod((ang - arc.start_angle) * np.sign(arc.sweep) + np.pi, 2 * np.pi) - np.pi
     return rel / abs(arc.sweep)
+
+
+def _bisector_on_curve(row, curve, samples: int = 4096):
+    """Parameters on a smooth ``curve`` where the perpendicular bisectors of consecutive
+    ``row`` seeds (ordered along the curve by their nearest curve samples) cross it: the
+    sign change of |c(t) - a|^2 - |c(t) - b|^2 between the two seeds' feet, refined by
+    bisection (vectorised over the pairs)."""
+    from scipy.spatial import cKDTree
+    s = np.linspace(0.0, 1.0, samples + 1)
+    _, k = cKDTree(curve.points(s)).query(row)
+    order = np.argsort(k, kind="stable")
+    a, b = row[order[:-1]], row[order[1:]]
+    lo, hi = s[k[order[:-1]]], s[k[order[1:]]]
+
+    def g(t):
+        c = curve.points(t)
+        return np.einsum("ij,ij->i", c - a, c - a) - np.einsum("ij,ij->i", c - b, c - b)
+    g_lo = g(lo)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        g_mid = g(mid)
+        same = np.sign(g_mid) == np.sign(g_lo)
+        lo, g_lo = np.where(same, mid, lo), np.where(same, g_mid, g_lo)
+        hi = np.where(same, hi, mid)
+    t = 0.5 * (lo + hi)
+    return t[(t > 0) & (t < 1)]
 
 
 def _outer_distance(scene, ri, rp, x):

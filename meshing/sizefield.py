@@ -17,9 +17,10 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Refinement:
-    """Spacing ``h`` on a point (``a`` only), on the segment ``a``-``b``, or on the circular
-    arc ``arc = (cx, cy, radius, start_angle, end_angle)`` (radians; ``a`` then unused),
-    growing at ``rate`` with the distance to that exact curve.
+    """Spacing ``h`` on a point (``a`` only), on the segment ``a``-``b``, on the circular
+    arc ``arc = (cx, cy, radius, start_angle, end_angle)`` (radians; ``a`` then unused), or
+    on an edge ``curve`` with a ``distance(x)`` method (:mod:`meshing.curves`: polyline,
+    ellipse, spline), growing at ``rate`` with the distance to that exact curve.
 
     >>> r = Refinement(None, 0.01, arc=(0.0, 0.0, 1.0, 0.0, math.pi / 2))
     >>> [round(float(d), 6) for d in r.distance(np.array([[2.0, 2.0], [0.0, -1.0]]))]
@@ -31,16 +32,20 @@ class Refinement:
     rate: float = 0.2
     b: tuple[float, float] | None = None
     arc: tuple[float, float, float, float, float] | None = None
+    curve: object = None
 
     def __post_init__(self):
         if not (np.isfinite(self.h) and self.h > 0):
             raise ValueError(f"refinement size must be positive, got {self.h!r}")
         if not (np.isfinite(self.rate) and self.rate >= 0):
             raise ValueError(f"refinement rate must be >= 0, got {self.rate!r}")
-        if (self.a is None) == (self.arc is None):
-            raise ValueError("a refinement needs a point a (and b for a segment) or an arc")
+        if (self.a is not None) + (self.arc is not None) + (self.curve is not None) != 1:
+            raise ValueError("a refinement needs a point a (and b for a segment), an arc or "
+                             "a curve")
 
     def distance(self, x: np.ndarray) -> np.ndarray:
+        if self.curve is not None:          # a polyline, ellipse or spline edge
+            return self.curve.distance(np.atleast_2d(np.asarray(x, float)))
         if self.arc is not None:
             cx, cy, radius, a0, a1 = self.arc
             return arc_distance(x, (cx, cy), radius, a0, a1)

@@ -363,12 +363,19 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         split &= exact
     ok = exact | (kinds == shapely.GeometryType.POLYGON) if exact is not None \
         else np.ones(nb, bool)
+    holed = np.flatnonzero(shapely.get_num_interior_rings(res) > 0)
+    if len(holed):
+        i = int(sl[holed[0]])
+        raise GeometryError(
+            f"region {rp.name!r}: the cell of seed {int(b_ids[i]) if b_ids is not None else i} "
+            f"at ({seeds[i][0]:.6g}, {seeds[i][1]:.6g}) contains a whole hole; refine the "
+            f"seeding near the hole (a spacing below the hole's size)")
     bad = np.flatnonzero(split)
     if len(bad):
         i = int(bad[0])
         raise GeometryError(
             f"region {rp.name!r}: the cell of seed {int(b_ids[i]) if b_ids is not None else i} "
-            f"at {tuple(np.round(seeds[i], 6))} "
+            f"at ({seeds[i][0]:.6g}, {seeds[i][1]:.6g}) "
             f"is split or emptied by the boundary "
             f"({shapely.GeometryType(kinds[bad[0]]).name}); refine the seeding there")
     s_xy, s_idx = shapely.get_coordinates(shapely.get_exterior_ring(res), return_index=True)

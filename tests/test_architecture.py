@@ -13,7 +13,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # bottom to top; a module may import only modules of its own layer or below
 LAYERS = [
-    ("meshing", ["meshing.ragged", "meshing._timer", "meshing.sizefield", "meshing.geometry"]),
+    ("meshing", ["meshing.ragged", "meshing._timer", "meshing.sizefield", "meshing.points",
+                 "meshing.curves",
+                 "meshing.geometry"]),
     ("meshing: Voronoi", ["meshing._tiles", "meshing.voronoi", "meshing.tessellation"]),
     ("meshing: seeds and tessellate", ["meshing.seeding", "meshing.conform", "meshing"]),
     ("meshing: 3D", ["meshing.solid"]),

@@ -64,7 +64,7 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
 
         from meshing import Arc
         pieces = sum(abs(e.sweep) / math.sqrt(8 * min(chord_tol, e.radius) / e.radius)
-                     for r in regions for e in r.edges if isinstance(e, Arc))
+                     for r in regions for e in r.all_edges if isinstance(e, Arc))
         if pieces > CAPS["polygon_points"]:
             raise err("chord_tol", data["chord_tol"], f"gives about {pieces:.3g} chords on the "
                                                       f"arcs, more than the limit of "

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from meshing import (Arc, Conforming, GeometryError, Lattice, Layered, RandomSeeding, Refinement, Region,
-                     Segment, SizeField, polygon, rectangle)
+from meshing import (Arc, Conforming, Ellipse, GeometryError, Lattice, Layered, Polyline,
+                     RandomSeeding, Refinement, Region, Segment, SizeField, Spline, polygon,
+                     rectangle)
 
 from ..errors import SceneError
 from ..materials import Material
@@ -67,6 +68,8 @@ class EdgeRefinement:
             if isinstance(c, Arc):
                 out.append(Refinement(None, self.h, self.rate, arc=(
                     c.center[0], c.center[1], c.radius, c.start_angle, c.end_angle)))
+            elif not isinstance(c, Segment):    # polyline, ellipse, spline
+                out.append(Refinement(None, self.h, self.rate, curve=c))
             else:
                 out.append(Refinement(tuple(c.start), self.h, self.rate, tuple(c.end)))
         return out
@@ -144,19 +147,43 @@ def parse_seeding(table, path, has_size):
         raise err(f"{path}.sides", sides, "must be two opposite edge indices, [0, 2] or [1, 3]")
     return Layered(layers, h=h, sides=(int(sides[0]), int(sides[1])))
 
+EDGE_KEYS = {"segment": (("start", "end"), ()),
+             "arc": (("center", "radius", "start_deg", "end_deg"), ()),
+             "polyline": (("points",), ()),
+             "ellipse": (("center", "a", "b"), ("rotation_deg", "start_deg", "end_deg")),
+             "spline": (("points",), ())}
+
 def parse_edge(e, path):
     if not isinstance(e, dict):
-        raise err(path, e, "must be a table {type = \"segment\" | \"arc\", ...}")
-    kind = string(e.get("type"), f"{path}.type", ("segment", "arc")) if "type" in e else None
+        raise err(path, e, "must be a table {type = \"segment\" | \"arc\" | \"polyline\" | "
+                           "\"ellipse\" | \"spline\", ...}")
+    kind = string(e.get("type"), f"{path}.type", tuple(EDGE_KEYS)) if "type" in e else None
     if kind is None:
-        raise SceneError(f"{path}.type: missing (segment or arc)")
+        raise SceneError(f"{path}.type: missing ({', '.join(EDGE_KEYS)})")
+    req, opt = EDGE_KEYS[kind]
+    keys(e, path, required=("type",) + req, optional=opt + ("tag",))
     tag = parse_tag(e.get("tag"), f"{path}.tag")
     if kind == "segment":
-        keys(e, path, required=("type", "start", "end"), optional=("tag",))
         return Segment(tuple(vector(e["start"], f"{path}.start")),
                        tuple(vector(e["end"], f"{path}.end")), tag)
-    keys(e, path, required=("type", "center", "radius", "start_deg", "end_deg"),
-          optional=("tag",))
+    if kind in ("polyline", "spline"):
+        pts = points(e["points"], f"{path}.points", 2 if kind == "polyline" else 3)
+        try:
+            return (Polyline if kind == "polyline" else Spline)(pts, tag)
+        except GeometryError as error:
+            raise SceneError(f"{path}.points: {error}") from None
+    if kind == "ellipse":
+        a0 = number(e.get("start_deg", 0.0), f"{path}.start_deg")
+        a1 = number(e.get("end_deg", 360.0), f"{path}.end_deg")
+        if not 0 < abs(a1 - a0) <= 360:
+            raise err(f"{path}.end_deg", e.get("end_deg", 360.0),
+                      f"the ellipse from start_deg = {a0:g} must sweep a non-zero angle of at "
+                      f"most 360")
+        return Ellipse(tuple(vector(e["center"], f"{path}.center")),
+                       number(e["a"], f"{path}.a", lo=0, lo_open=True),
+                       number(e["b"], f"{path}.b", lo=0, lo_open=True),
+                       math.radians(number(e.get("rotation_deg", 0.0), f"{path}.rotation_deg")),
+                       math.radians(a0), math.radians(a1), tag)
     a0 = number(e["start_deg"], f"{path}.start_deg")
     a1 = number(e["end_deg"], f"{path}.end_deg")
     if not 0 < abs(a1 - a0) <= 360:
@@ -165,6 +192,27 @@ def parse_edge(e, path):
     return Arc(tuple(vector(e["center"], f"{path}.center")),
                number(e["radius"], f"{path}.radius", lo=0, lo_open=True),
                math.radians(a0), math.radians(a1), tag)
+
+def parse_loop(value, path):
+    """A closed loop of edges: an array of edge tables, or a table {polygon = [[x, y], ...],
+    tags = ...} (holes)."""
+    if isinstance(value, dict):
+        keys(value, path, required=("polygon", "tags"))
+        pts = points(value["polygon"], f"{path}.polygon", 3)
+        return polygon(pts, parse_tags(value["tags"], f"{path}.tags", len(pts)))
+    if not isinstance(value, list) or not value:
+        raise err(path, value, "must be an array of edges [{type = ...}, ...] or a table "
+                               "{polygon = [[x, y], ...], tags = ...}")
+    count(value, path, "boundary_edges")
+    return [parse_edge(e, join(path, j)) for j, e in enumerate(value)]
+
+def parse_holes(value, path):
+    if not isinstance(value, list):
+        raise err(path, value, "must be an array of closed loops, e.g. [[{type = \"arc\", "
+                               "center = [0, 0], radius = 1, start_deg = 0, end_deg = 360, "
+                               "tag = \"hole\"}]]")
+    count(value, path, "regions")
+    return [parse_loop(h, join(path, j)) for j, h in enumerate(value)]
 
 def parse_tag(value, path):
     if value is None or value == "":
@@ -182,7 +230,8 @@ def parse_regions(items, materials, size):
     shapes = ("rectangle", "polygon", "boundary")
     for k, r in enumerate(items):
         path = f"regions[{k}]"
-        keys(r, path, required=("name", "material", "seeding"), optional=shapes + ("tags",))
+        keys(r, path, required=("name", "material", "seeding"),
+             optional=shapes + ("tags", "holes"))
         name = string(r["name"], f"{path}.name")
         if "|" in name:
             raise err(f"{path}.name", name, "must not contain '|'")
@@ -220,14 +269,15 @@ def parse_regions(items, materials, size):
                 raise err(f"{path}.boundary", b, "must be an array of at least 2 edges")
             count(b, f"{path}.boundary", "boundary_edges")
             edges = [parse_edge(e, f"{path}.boundary[{j}]") for j, e in enumerate(b)]
+        holes = parse_holes(r["holes"], f"{path}.holes") if "holes" in r else []
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
-        regions.append(make_region(name, edges, seeding, path))
+        regions.append(make_region(name, edges, seeding, path, holes))
         region_material[name] = materials[mat]
     return regions, region_material
 
-def make_region(name, edges, seeding, path):
+def make_region(name, edges, seeding, path, holes=()):
     try:
-        return Region(name, edges, seeding=seeding)
+        return Region(name, edges, seeding=seeding, holes=list(holes))
     except GeometryError as error:
         raise SceneError(f"{path}: {error}") from None
 
