@@ -21,6 +21,7 @@ import shapely
 
 from . import _timer
 from .geometry import Arc, GeometryError, Scene, is_curved, size_breakpoints
+from .junctions import CLEAR, junction_points, junction_seeds
 from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .ragged import areas_and_moments, rows
@@ -65,31 +66,45 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
+    junction = junction_seeds(scene, polys, sizes)
+    j_pts = junction_points(scene)
+    j_h = np.array([min(float(f(p[None])[0]) for f in sizes) for p in j_pts])
     seeds: list[np.ndarray | None] = [None] * len(scene.regions)
     cells: list[RegionCells | None] = [None] * len(scene.regions)
+    held_of: list[np.ndarray | None] = [None] * len(scene.regions)
     for ri in order:
         region = scene.regions[ri]
         sp, rp = region.seeding, polys[ri]
         with _timer.stage("generate"):
             own = sp.generate(scene, ri, rp, sizes[ri],
                               np.random.default_rng(getattr(sp, "seed", 0)))
-        guards = _hole_corner_seeds(rp, sizes[ri])
-        if len(guards):
+        held = np.concatenate([_hole_corner_seeds(rp, sizes[ri]), junction[ri]])
+        if len(held) and len(own):
             from scipy.spatial import cKDTree
-            d, _ = cKDTree(guards).query(own) if len(own) else (np.zeros(0), None)
-            own = np.concatenate([guards, own[d >= 0.6 * sizes[ri](own)]])
-        bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
+            d, _ = cKDTree(held).query(own)
+            own = own[d >= 0.6 * sizes[ri](own)]
+        if len(j_pts) and len(own):
+            from scipy.spatial import cKDTree
+            d, k = cKDTree(j_pts).query(own)
+            own = own[d >= CLEAR * j_h[k]]
+        bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri,
+                       held_of[owner])
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
         fixed_pts = np.concatenate([b[0] for b in bands]) if bands else np.zeros((0, 2))
+        if len(fixed_pts) > 1:       # one point mirrored across two interfaces: once
+            _, first = np.unique(np.round(fixed_pts / (1e3 * scene.tol)), axis=0,
+                                 return_index=True)
+            fixed_pts = fixed_pts[np.sort(first)]
         if bands:
             keep = np.ones(len(own), bool)
             for band_pts, line, clear in bands:
                 keep &= segment_distance(own, *line) >= clear + 0.5 * sizes[ri](own)
             own = own[keep]
-        x = np.concatenate([fixed_pts, own])
-        fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
-        fixed[len(fixed_pts):len(fixed_pts) + len(guards)] = True
+        x = np.concatenate([fixed_pts, held, own])
+        fixed = np.r_[np.ones(len(fixed_pts) + len(held), bool), np.zeros(len(own), bool)]
+        is_held = np.zeros(len(x), bool)         # the junction seeds: never mirrored
+        is_held[len(fixed_pts) + len(held) - len(junction[ri]):len(fixed_pts) + len(held)] = True
         with _timer.stage("relax"):
             x = sp.relax(x, rp, sizes[ri], fixed,
                          _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
@@ -97,6 +112,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
                                 f"larger than the region")
         seeds[ri] = x
+        held_of[ri] = is_held
         with _timer.stage("voronoi"):
             cells[ri] = clipped_voronoi(x, rp, face_tol)
     with _timer.stage("assemble"):
@@ -204,11 +220,14 @@ def _owner_order(n: int, owners: dict[int, int], scene: Scene) -> list[int]:
     return order
 
 
-def _band(scene, si, owner, own_seeds, own_cells, polys, target):
-    """Mirror the owner's seeds whose cells touch interface ``si`` into region ``target``."""
+def _band(scene, si, owner, own_seeds, own_cells, polys, target, held=None):
+    """Mirror the owner's seeds whose cells touch interface ``si`` into region ``target``
+    (not its junction seeds, ``held``: their mirror images are the target's own)."""
     rp_o = polys[owner]
     on_edge = rp_o.piece_edge[own_cells.face_piece] == si
     cell_ids = np.unique(own_cells.face_cell[on_edge])
+    if held is not None:
+        cell_ids = cell_ids[~held[cell_ids]]
     p0 = np.asarray(scene.edges[si].curve.start)
     p1 = np.asarray(scene.edges[si].curve.end)
     d = (p1 - p0) / np.linalg.norm(p1 - p0)
