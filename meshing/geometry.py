@@ -364,7 +364,13 @@ class Scene:
         lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
         for r in self.regions:
             for e in r.all_edges:
-                p = e.xy if isinstance(e, Polyline) else np.array([e.start, e.end])
+                if isinstance(e, Polyline):
+                    p = e.xy
+                elif isinstance(e, Segment) or (isinstance(e, Arc) and
+                                                abs(e.sweep) < 2 * math.pi - 1e-9):
+                    p = np.array([e.start, e.end])
+                else:        # ellipses, splines, full circles: their extent
+                    p = e.points(np.linspace(0, 1, 65))
                 lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
         self.size = float((hi - lo).max()) or 1.0
         self.tol = tol if tol is not None else 1e-9 * self.size

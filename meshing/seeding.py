@@ -493,40 +493,44 @@ class Conforming(Seeding):
 
     # ------------------------------------------------------------- the boundary row
     def _rows(self, scene: Scene, ri: int, size: SizeField):
-        """Row seeds and, per outer arc, the bisector parameters: (seeds, {edge: params})."""
+        """Row seeds, their edges (index into the region's ``all_edges``) and their chains
+        (the merge groups): (seeds, owner, chain).
+
+        Consecutive outer edges of a loop that meet smoothly (turning by less than
+        :data:`CHAIN_TURN`) form one chain, seeded as one curve: a polygon of short chords
+        keeps one row seed per spacing h, whatever the chord lengths."""
         region = scene.regions[ri]
         f = as_size_field(self.h) if self.h is not None else size
         # the region lies left of a CCW outer loop and right of a CCW hole
         left = [_loop_is_ccw(loop) == (j == 0) for j, loop in enumerate(region.loops)]
         loop_of = region.loop_of_edge
-        seeds, owner, params = [], [], []
-        for k, e in enumerate(region.all_edges):
-            ccw = left[loop_of[k]]
-            si, rev = scene.region_edges[ri][k]
-            if scene.edges[si].is_interface:
-                continue
-            n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
-            s = np.linspace(0, 1, n_samp + 1)
-            p = e.points(s)
-            hm = f(0.5 * (p[1:] + p[:-1]))
-            cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
-            m = max(1, int(round(cum[-1])))
-            sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
-            x, hj = e.points(sj), f(e.points(sj))
-            tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
-            tang /= np.hypot(*tang.T)[:, None]
-            inward = np.stack([-tang[:, 1], tang[:, 0]], 1) * (1.0 if ccw else -1.0)
-            seeds.append(x + 0.5 * hj[:, None] * inward)
-            owner.append(np.full(m, k))
-            params.append(sj)
+        edges = region.all_edges
+        seeds, owner, chain = [], [], []
+        for c, ks in enumerate(_chains(scene, ri)):
+            ccw = left[loop_of[ks[0]]]
+            if len(ks) == 1:
+                e = edges[ks[0]]
+                x, inward, _ = _row_along(e, f)
+                own = np.full(len(x), ks[0])
+            else:
+                e, vk = _chain_curve([edges[k] for k in ks], f.h_min)
+                x, inward, sj = _row_along(e, f)
+                piece = np.clip(np.searchsorted(e.vertex_params, sj, side="right") - 1, 0,
+                                len(vk) - 1)
+                own = np.asarray(ks)[vk[piece]]
+            inward = inward * (1.0 if ccw else -1.0)
+            seeds.append(x + 0.5 * f(x)[:, None] * inward)
+            owner.append(own)
+            chain.append(np.full(len(x), c))
         if not seeds:
-            return np.zeros((0, 2)), np.zeros(0, int), []
-        return np.concatenate(seeds), np.concatenate(owner), params
+            return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
+        return np.concatenate(seeds), np.concatenate(owner), np.concatenate(chain)
 
     def _row(self, scene, ri, size):
-        seeds, owner, _ = self._rows(scene, ri, size)
+        seeds, owner, chain = self._rows(scene, ri, size)
         f = as_size_field(self.h) if self.h is not None else size
-        return _merge_close(seeds, owner, 0.6 * f(seeds)) if len(seeds) else (seeds, owner)
+        return _merge_close(seeds, owner, 0.6 * f(seeds), chain) if len(seeds) \
+            else (seeds, owner)
 
     def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
         """Every outer arc cut at the bisectors of consecutive row seeds: {scene edge: t}."""
@@ -540,8 +544,13 @@ class Conforming(Seeding):
             mine = seeds[owner == k]
             if len(mine) < 2:
                 continue
-            if not isinstance(e, Arc):      # ellipses, splines
-                t = _bisector_on_curve(mine, e)
+            if not isinstance(e, Arc):      # ellipses, splines; with the corner seeds
+                f = as_size_field(self.h) if self.h is not None else size
+                ends = np.array([e.start, e.end])
+                d_end = np.min(np.hypot(*(seeds[:, None, :] - ends[None]).transpose(2, 0, 1)),
+                               axis=1)
+                corner = (owner != k) & (d_end < 0.75 * f(seeds))
+                t = _bisector_on_curve(np.concatenate([mine, seeds[corner]]), e)
                 out.setdefault(si, []).append(1 - t if rev else t)
                 continue
             rel = mine - np.asarray(e.center)
@@ -592,13 +601,94 @@ class Conforming(Seeding):
         return lloyd(seeds, rp, self.lloyd, f, held, push)
 
 
+#: Consecutive outer edges meeting at a turn below this (radians) share one boundary row
+#: (:meth:`Conforming._rows`).
+CHAIN_TURN = math.radians(25.0)
+
+
+def _chains(scene, ri) -> list[list[int]]:
+    """The outer (non-interface) edges of region ``ri`` (indices into ``all_edges``) in
+    chains of consecutive edges of one loop meeting smoothly (turn < :data:`CHAIN_TURN`);
+    a loop smooth all round is one chain."""
+    region = scene.regions[ri]
+    out, first = [], 0
+    for loop in region.loops:
+        n = len(loop)
+        ks = list(range(first, first + n))
+        outer = [not scene.edges[scene.region_edges[ri][k][0]].is_interface for k in ks]
+        smooth = [outer[j] and outer[(j + 1) % n] and n > 1 and
+                  _turn(loop[j], loop[(j + 1) % n]) < CHAIN_TURN for j in range(n)]
+        first += n
+        if all(smooth):
+            out.append(ks)
+            continue
+        # a chain may run on past the loop's last edge: start after a break then
+        start = 0 if not smooth[n - 1] else next(j for j in range(n) if not smooth[j]) + 1
+        cur: list[int] = []
+        for step in range(n):
+            j = (start + step) % n
+            if outer[j]:
+                cur.append(ks[j])
+            if not smooth[j] and cur:
+                out.append(cur)
+                cur = []
+        if cur:
+            out.append(cur)
+    return out
+
+
+def _turn(e0, e1) -> float:
+    """The angle between the tangent at the end of ``e0`` and at the start of ``e1``."""
+    a = np.asarray(e0.points(np.array([1.0]))[0]) - e0.points(np.array([1 - 1e-6]))[0]
+    b = np.asarray(e1.points(np.array([1e-6]))[0]) - e1.points(np.array([0.0]))[0]
+    cross = a[0] * b[1] - a[1] * b[0]
+    return abs(math.atan2(cross, float(a @ b)))
+
+
+def _chain_curve(edges, h_min):
+    """A chain of edges as one :class:`~meshing.curves.Polyline` (segments exactly, curved
+    edges sampled at h/8) and the chain position of the edge each of its pieces lies on."""
+    from .curves import Polyline
+    pts, who = [], []
+    for j, e in enumerate(edges):
+        if isinstance(e, Segment):
+            p = np.array([e.start, e.end])
+        elif isinstance(e, Polyline):
+            p = e.xy
+        else:
+            p = e.points(np.linspace(0, 1, max(2, int(math.ceil(8 * e.length / h_min))) + 1))
+        pts.append(p[:-1] if j < len(edges) - 1 else p)
+        who.append(np.full(len(p) - 1, j))
+    return Polyline(np.concatenate(pts)), np.concatenate(who)
+
+
+def _row_along(e, f):
+    """Row points along edge ``e`` at the local spacing (the first and last half a spacing
+    from its ends): (points on the edge, left normals, parameters)."""
+    n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
+    s = np.linspace(0, 1, n_samp + 1)
+    if hasattr(e, "vertex_params"):          # polylines: every vertex a sample
+        s = np.union1d(s, e.vertex_params)
+    p = e.points(s)
+    hm = f(0.5 * (p[1:] + p[:-1]))
+    cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
+    m = max(1, int(round(cum[-1])))
+    sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
+    x = e.points(sj)
+    tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
+    tang /= np.hypot(*tang.T)[:, None]
+    return x, np.stack([-tang[:, 1], tang[:, 0]], 1), sj
+
+
 def _loop_is_ccw(loop) -> bool:
     pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in loop])
     return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
 
 
-def _merge_close(seeds, owner, radius):
-    """Seeds of different rows (corners) nearer than ``radius`` merged into their mean."""
+def _merge_close(seeds, owner, radius, group=None):
+    """Seeds of different rows (``group``: chains; default ``owner``) nearer than ``radius``
+    merged into their mean (corners)."""
+    group = owner if group is None else group
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -606,7 +696,7 @@ def _merge_close(seeds, owner, radius):
     if len(pairs):
         i, j = pairs.T
         dist = np.hypot(*(seeds[i] - seeds[j]).T)
-        ok = (dist < np.minimum(radius[i], radius[j])) & (owner[i] != owner[j])
+        ok = (dist < np.minimum(radius[i], radius[j])) & (group[i] != group[j])
         i, j = i[ok], j[ok]
     else:
         i = j = np.zeros(0, int)
