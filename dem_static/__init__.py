@@ -17,7 +17,7 @@ from .materials import Material
 from .model import Model, build_model
 from .post import link_forces, particle_stress, section_resultants
 from .problem import Problem
-from .recovery import recover, stress_at
+from .recovery import displacement_at, recover, stress_at
 from .scene import run_scene
 from .solvers import Solution, solve
 
@@ -25,4 +25,4 @@ __version__ = "0.2.0"
 __all__ = ["Material", "Model", "build_model", "Problem", "solve", "Solution",
            "link_forces", "particle_stress", "section_resultants", "internal_forces",
            "free_rigid_modes", "DemStaticError", "SolverError", "UnconstrainedModelError",
-           "run_scene", "SceneError", "recover", "stress_at", "__version__"]
+           "run_scene", "SceneError", "recover", "stress_at", "displacement_at", "__version__"]

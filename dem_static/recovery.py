@@ -626,16 +626,81 @@ def stress_at(result_or_problem, solution=None, points=None) -> np.ndarray:
     if points is None:
         raise TypeError("stress_at needs points (n, d)")
     problem, rec = recovery_of(result_or_problem, solution)
-    d = problem.model.dim
+    pts = np.atleast_2d(np.asarray(points, float))
+    cells = locate_points(problem.model, pts, "stress_at")
+    return rec.evaluate(cells, pts)
+
+
+def _motion_of(result_or_problem, solution):
+    """(model, u, theta) of a SceneResult or of a problem and its solution."""
+    if hasattr(result_or_problem, "summary") and hasattr(result_or_problem, "u"):
+        res = result_or_problem
+        return res.problem.model, np.asarray(res.u), np.asarray(res.theta)
+    if solution is None or not hasattr(solution, "u"):
+        raise TypeError("displacement_at needs a SceneResult, or a problem and its solution")
+    return result_or_problem.model, np.asarray(solution.u), np.asarray(solution.theta)
+
+
+def locate_points(m, points, what: str) -> np.ndarray:
+    """The cell holding each of ``points`` (n, d); :class:`OutsideError` naming the first
+    point outside the body (``what``: the caller, e.g. ``"displacement_at"``)."""
+    d = m.dim
     pts = np.atleast_2d(np.asarray(points, float))
     if pts.ndim != 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
         raise ValueError(f"points must be finite (n, {d}) coordinates, got shape {pts.shape}")
-    cells = locate(problem.model, pts)
+    cells = locate(m, pts)
     if np.any(cells < 0):
         bad = np.flatnonzero(cells < 0)
-        raise OutsideError(f"stress_at: {len(bad)} point(s) outside the body, first "
-                           f"({', '.join(f'{v:.6g}' for v in pts[bad[0]])})")
-    return rec.evaluate(cells, pts)
+        raise OutsideError(f"{what}: {len(bad)} point(s) outside the body, first "
+                           f"({', '.join(f'{v:.6g}' for v in pts[bad[0]])}) (point "
+                           f"{int(bad[0])})")
+    return cells
+
+
+def rigid_motion(x, u, theta, cells, points) -> tuple:
+    """The rigid motion of the cells ``cells`` at ``points``: u_i + theta_i x (p - x_i)
+    (in 2D theta_i k x (p - x_i)), and the cells' rotations."""
+    r = points - x[cells]
+    if theta.ndim == 1:                      # 2D (plane and axisymmetric: the (r, z) plane)
+        t = theta[cells]
+        return u[cells] + t[:, None] * np.stack([-r[:, 1], r[:, 0]], 1), t
+    return u[cells] + np.cross(theta[cells], r), theta[cells]
+
+
+def displacement_at(result_or_problem, solution=None, points=None,
+                    rotations: bool = False):
+    """The displacement at any ``points`` (n, d) of the body, m: the rigid motion of the
+    particle whose cell holds each point, u_i + theta_i k x (p - x_i) (3D: theta_i x
+    (p - x_i)).
+
+    ``displacement_at(result, points)`` with a :class:`~dem_static.scene.SceneResult`, or
+    ``displacement_at(problem, solution, points)``. With ``rotations=True`` also the cells'
+    rotations (``(u, theta)``). A point outside the body raises :class:`OutsideError`
+    naming its index.
+
+    >>> from dem_static import run_scene
+    >>> r = run_scene({"mode": "plane_stress", "materials": {"m": {"E": 1e9, "nu": 0.0}},
+    ...                "regions": [{"name": "bar", "material": "m", "rectangle": [0, 0, 2, 1],
+    ...                             "seeding": {"type": "lattice", "h": 0.25}}],
+    ...                "bcs": [{"tag": "left", "type": "roller"},
+    ...                        {"tag": "bottom", "type": "roller"},
+    ...                        {"tag": "right", "type": "traction", "t": [1e6, 0]}]},
+    ...               write=False)
+    >>> [round(float(v) * 1e3, 9) for v in displacement_at(r, [[2.0, 0.5]])[0]]
+    [1.875, 0.0]
+
+    (the cell of the seed at x = 1.875 holds the point; its rigid motion is its seed's
+    u = 1.875e-3 m, the strain inside the cell is not added.)
+    """
+    if points is None and solution is not None and not hasattr(solution, "u"):
+        points, solution = solution, None           # displacement_at(result, points)
+    if points is None:
+        raise TypeError("displacement_at needs points (n, d)")
+    m, u, theta = _motion_of(result_or_problem, solution)
+    pts = np.atleast_2d(np.asarray(points, float))
+    cells = locate_points(m, pts, "displacement_at")
+    disp, rot = rigid_motion(m.x, u, theta, cells, pts)
+    return (disp, rot) if rotations else disp
 
 
 # ------------------------------------------------------------------ derived quantities

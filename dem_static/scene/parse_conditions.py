@@ -307,8 +307,10 @@ def parse_solver(table, overrides):
 
 
 def parse_outputs(table, spec, overrides):
-    keys(table, "outputs", optional=("vtk", "npz", "links", "revolve"))
-    out = dict(vtk=None, npz=None, links=True, revolve=None, origin={})
+    keys(table, "outputs", optional=("vtk", "npz", "links", "revolve", "probes"))
+    out = dict(vtk=None, npz=None, links=True, revolve=None, origin={}, probes=None)
+    if "probes" in table:
+        out["probes"] = parse_probes(table["probes"], spec)
     for key in ("vtk", "npz"):
         given = overrides.get(key)
         origin = f"--{key}" if given is not None else f"outputs.{key}"
@@ -329,6 +331,21 @@ def parse_outputs(table, spec, overrides):
         out["revolve"] = number(table["revolve"], "outputs.revolve", lo=0, hi=360,
                                  lo_open=True)
     return out
+
+def parse_probes(value, spec) -> np.ndarray:
+    """``[outputs] probes = [[x, y], ...]``: points of the body, each checked inside the
+    regions (their polygons at the check tolerance); (n, 2)."""
+    import shapely
+    pts = points(value, "outputs.probes", 1)
+    scene = spec.scene
+    body = shapely.union_all([scene.region_polygon(k).polygon
+                              for k in range(len(scene.regions))])
+    inside = shapely.intersects_xy(body.buffer(1e-9 * scene.size), pts[:, 0], pts[:, 1])
+    if not inside.all():
+        k = int(np.flatnonzero(~inside)[0])
+        raise err(f"outputs.probes[{k}]", value[k], "outside the body (a probe must lie in a "
+                                                    "region)")
+    return pts
 
 def output_files(spec_or_outputs, key) -> list[Path]:
     """Every file an output writes (VTK: particles, links, revolved)."""

@@ -155,6 +155,12 @@ def format_summary(summary: dict) -> str:
                          f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
         lines += section_error_lines(r)
     lines += readable_lines(s)
+    for k, pr in enumerate(s.get("probes", [])):
+        at = ", ".join(f"{c:.6g}" for c in pr["point"])
+        u = ", ".join(f"{c:.6e}" for c in pr["u"])
+        st = ", ".join(f"{name} {v:.6g}" for name, v in pr["stress"].items())
+        lines.append(f"  probe {k} ({at}) in {pr['region']}: u = ({u}) m, theta = "
+                     f"{pr['theta']:.6e} rad, stress {st} Pa")
     if s.get("note"):
         lines.append(f"  note: {s['note']}")
     if "adapt" in s:

@@ -229,6 +229,8 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
         max_displacement=float(np.hypot(*sol.u.T).max()),
         max_rotation=float(np.abs(sol.theta).max()),
         sections=sections, outputs={}, times={}, **readable)
+    if spec.outputs.get("probes") is not None:
+        summary["probes"] = probe_records(problem, sol, rec, spec.outputs["probes"], comps)
     result = SceneResult(
         seeds=model.x, region=model.region, region_names=tuple(model.region_names),
         u=sol.u, theta=sol.theta, stress=stress, love_weber_stress=sigma,
@@ -251,6 +253,26 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
                         if k in stages.times}
     summary["times"]["total"] = time.perf_counter() - t_start
     return result
+
+
+def probe_records(problem, sol, rec, pts, comps) -> list:
+    """Per probe point: the region, the particle whose cell holds it, its displacement (the
+    cell's rigid motion, :func:`~dem_static.recovery.rigid_motion`), rotation and recovered
+    stress (:meth:`~dem_static.recovery.Recovery.evaluate`)."""
+    m = problem.model
+    try:
+        cells = recovery.locate_points(m, pts, "outputs.probes")
+    except recovery.OutsideError:
+        bad = int(np.flatnonzero(recovery.locate(m, pts) < 0)[0])
+        raise SceneError(f"outputs.probes[{bad}] = [{pts[bad][0]:.6g}, {pts[bad][1]:.6g}]: "
+                         f"outside the body's cells (between a curve and its chords?); move "
+                         f"it inside") from None
+    u, theta = recovery.rigid_motion(m.x, sol.u, sol.theta, cells, pts)
+    stress = rec.evaluate(cells, pts)
+    return [dict(point=[float(v) for v in p], region=m.region_names[int(m.region[c])],
+                 particle=int(c), u=[float(v) for v in uk], theta=float(tk),
+                 stress={name: float(v) for name, v in zip(comps, sk)})
+            for p, c, uk, tk, sk in zip(pts, cells, u, theta, stress)]
 
 
 def solve_problem(problem, spec, x0=None):
