@@ -294,6 +294,18 @@ class Problem:
     def fixed_dofs(self) -> np.ndarray:
         return np.flatnonzero(self._fixed)
 
+    def fixed_sources(self) -> dict:
+        """{source name: its fixed DOFs} of the fixes made with a ``source`` (scene
+        constraints, e.g. ``"constraints[2]"``), in the order they were made."""
+        dofs = np.flatnonzero(self._fixed & (self._fix_source >= 0))
+        src = self._fix_source[dofs]
+        out: dict = {}
+        for k, name in enumerate(self._sources):
+            mine = dofs[src == k]
+            if len(mine):
+                out.setdefault(name, []).append(mine)
+        return {name: np.concatenate(v) for name, v in out.items()}
+
     @property
     def fixed_values(self) -> np.ndarray:
         """Prescribed values of :attr:`fixed_dofs` (same order)."""

@@ -155,6 +155,10 @@ def format_summary(summary: dict) -> str:
                          f"Q = {p['Q']:.6g} N/m, M = {p['M']:.6g} N m/m")
         lines += section_error_lines(r)
     lines += readable_lines(s)
+    for name, c in s.get("constraints", {}).items():
+        lines.append(f"  {name} ({c['particles']} particle{'s' if c['particles'] > 1 else ''})"
+                     f": reaction Fx = {c['Fx']:.6g} N, Fy = {c['Fy']:.6g} N, M = "
+                     f"{c['M']:.6g} N m")
     for k, pr in enumerate(s.get("probes", [])):
         at = ", ".join(f"{c:.6g}" for c in pr["point"])
         u = ", ".join(f"{c:.6e}" for c in pr["u"])

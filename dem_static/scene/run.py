@@ -24,6 +24,7 @@ from ..solvers import solve
 from . import extrapolate
 from .pages import with_small_pages
 from .parse import validate_scene
+from .reactions import constraint_reactions
 from .results import SceneResult, recovered_arrays, write_outputs
 from .spec import SceneSpec, load_scene
 
@@ -229,6 +230,9 @@ def _finish_run(spec, stages, write, t_start, problem, sol, companions) -> Scene
         max_displacement=float(np.hypot(*sol.u.T).max()),
         max_rotation=float(np.abs(sol.theta).max()),
         sections=sections, outputs={}, times={}, **readable)
+    reactions = constraint_reactions(problem, sol, forces)
+    if reactions:
+        summary["constraints"] = reactions
     if spec.outputs.get("probes") is not None:
         summary["probes"] = probe_records(problem, sol, rec, spec.outputs["probes"], comps)
     result = SceneResult(
