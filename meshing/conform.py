@@ -21,7 +21,7 @@ import shapely
 
 from . import _timer
 from .geometry import Arc, GeometryError, Scene, is_curved, size_breakpoints
-from .junctions import CLEAR, junction_points, junction_seeds
+from .junctions import CLEAR, interior_junctions, junction_seeds
 from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .ragged import areas_and_moments, rows
@@ -66,8 +66,9 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
-    junction = junction_seeds(scene, polys, sizes)
-    j_pts = junction_points(scene)
+    found = interior_junctions(scene)
+    junction = junction_seeds(scene, polys, sizes, found)
+    j_pts = np.array([J for J, _ in found]) if found else np.zeros((0, 2))
     j_h = np.array([min(float(f(p[None])[0]) for f in sizes) for p in j_pts])
     seeds: list[np.ndarray | None] = [None] * len(scene.regions)
     cells: list[RegionCells | None] = [None] * len(scene.regions)
@@ -170,8 +171,9 @@ def _hole_corner_seeds(rp, size) -> np.ndarray:
 def _max_sagitta(scene: Scene, polys) -> float:
     """The largest sagitta of the chords that replace the scene's arcs (0 without arcs)."""
     out = 0.0
+    curved = np.array([is_curved(se.curve) for se in scene.edges])
     for rp in polys:
-        for si in np.unique(rp.piece_edge):
+        for si in np.unique(rp.piece_edge[curved[rp.piece_edge]]):
             curve = scene.edges[si].curve
             if isinstance(curve, Arc):
                 k = rp.piece_edge == si

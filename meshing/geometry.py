@@ -72,6 +72,15 @@ class Segment:
         object.__setattr__(self, "start", _point(self.start, "segment start"))
         object.__setattr__(self, "end", _point(self.end, "segment end"))
 
+    @classmethod
+    def _checked(cls, start: tuple, end: tuple, tag) -> "Segment":
+        """A segment between points already checked (tuples of two finite floats)."""
+        seg = object.__new__(cls)
+        object.__setattr__(seg, "start", start)
+        object.__setattr__(seg, "end", end)
+        object.__setattr__(seg, "tag", tag)
+        return seg
+
     @property
     def length(self) -> float:
         return math.dist(self.start, self.end)
@@ -213,12 +222,17 @@ def size_breakpoints(curve: "Arc", size, chords_per_spacing: float = CHORDS_PER_
 
 def polygon(points: Sequence, tags: Sequence[str | None] | str) -> list[Segment]:
     """Closed loop of segments through ``points``; ``tags[k]`` tags the edge from point k."""
-    pts = [_point(p, f"polygon point {k}") for k, p in enumerate(points)]
+    arr = np.asarray(points, dtype=float) if len(points) else np.zeros((0, 2))
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.all(np.isfinite(arr)):
+        pts = [_point(p, f"polygon point {k}") for k, p in enumerate(points)]
+    else:                      # checked at once: tuples of Python floats, as _point gives
+        pts = list(map(tuple, arr.tolist()))
     if isinstance(tags, str) or tags is None:
         tags = [tags] * len(pts)
     if len(tags) != len(pts):
         raise GeometryError(f"polygon: {len(pts)} points but {len(tags)} tags")
-    return [Segment(pts[k], pts[(k + 1) % len(pts)], tags[k]) for k in range(len(pts))]
+    n = len(pts)
+    return [Segment._checked(pts[k], pts[(k + 1) % n], tags[k]) for k in range(n)]
 
 
 def rectangle(x0: float, y0: float, x1: float, y1: float,
@@ -361,18 +375,19 @@ class Scene:
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise GeometryError(f"duplicate region names: {sorted(dup)}")
-        lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+        ends, extra = [], []
         for r in self.regions:
             for e in r.all_edges:
-                if isinstance(e, Polyline):
-                    p = e.xy
-                elif isinstance(e, Segment) or (isinstance(e, Arc) and
-                                                abs(e.sweep) < 2 * math.pi - 1e-9):
-                    p = np.array([e.start, e.end])
+                if type(e) is Segment or (isinstance(e, Arc) and
+                                          abs(e.sweep) < 2 * math.pi - 1e-9):
+                    ends.append(e.start)
+                    ends.append(e.end)
+                elif isinstance(e, Polyline):
+                    extra.append(e.xy)
                 else:        # ellipses, splines, full circles: their extent
-                    p = e.points(np.linspace(0, 1, 65))
-                lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
-        self.size = float((hi - lo).max()) or 1.0
+                    extra.append(e.points(np.linspace(0, 1, 65)))
+        pts = np.concatenate([np.array(ends, float).reshape(-1, 2)] + extra)
+        self.size = float(np.ptp(pts, axis=0).max()) or 1.0
         self.tol = tol if tol is not None else 1e-9 * self.size
         if chord_tol is not None and not (np.isfinite(chord_tol) and chord_tol > 0):
             raise GeometryError(f"chord_tol must be positive and finite, got {chord_tol!r}")
@@ -401,20 +416,19 @@ class Scene:
     def _find_edges(self) -> None:
         """Pair identical edges of different regions into interfaces, tag the rest.
 
-        Candidate pairs are edges whose end points and midpoints coincide (a k-d tree on
-        those, so the cost is linear in the number of edges); each edge is matched with the
-        first unmatched identical edge of an earlier region."""
+        Candidate pairs are edges whose midpoints coincide (a k-d tree on them, so the cost
+        is linear in the number of edges), checked with ``same_curve``; each edge is matched
+        with the first unmatched identical edge of an earlier region."""
         from scipy.spatial import cKDTree
         flat = [(ri, k, e) for ri, r in enumerate(self.regions)
                 for k, e in enumerate(r.all_edges)]
         n = len(flat)
-        key = np.empty((n, 6))
-        for m, (_, _, e) in enumerate(flat):
+        rows = []
+        for _, _, e in flat:
             a, b = e.start, e.end
-            mid = e.points(np.array([0.5]))[0]
-            if (a[0], a[1]) > (b[0], b[1]):
-                a, b = b, a
-            key[m] = (a[0], a[1], b[0], b[1], mid[0], mid[1])
+            rows.append(((a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5) if type(e) is Segment
+                        else tuple(e.points(np.array([0.5]))[0]))
+        key = np.array(rows, float).reshape(n, 2)      # midpoints: identical edges share it
         reg = np.array([f[0] for f in flat], dtype=np.int64)
         pairs = cKDTree(key).query_pairs(2 * self.tol, p=np.inf, output_type="ndarray") \
             if n > 1 else np.zeros((0, 2), np.int64)
@@ -564,8 +578,15 @@ class Scene:
             xy, piece_edge = [], []
             for k, e in enumerate(loop):
                 si, rev = refs[first + k]
-                t = self.edge_breakpoints(si, chord_tol, breaks.get(si, ()))
-                p = self.edges[si].curve.points(t)
+                if type(e) is Segment and si not in breaks:    # one piece: its first point
+                    xy.append(self.edges[si].curve.end if rev else self.edges[si].curve.start)
+                    piece_edge.append(si)
+                    continue
+                curve = self.edges[si].curve
+                if isinstance(curve, Polyline):      # its vertices, exactly
+                    p = curve.xy.copy()
+                else:
+                    p = curve.points(self.edge_breakpoints(si, chord_tol, breaks.get(si, ())))
                 if rev:
                     p = p[::-1]
                 if isinstance(e, Arc) and isinstance(loop[k - 1], Segment):
@@ -573,8 +594,11 @@ class Scene:
                 xy.append(p[:-1])
                 piece_edge.append(np.full(len(p) - 1, si))
             first += len(loop)
-            xy = np.concatenate(xy)
-            piece_edge = np.concatenate(piece_edge)
+            if all(isinstance(p, tuple) for p in xy):
+                xy, piece_edge = np.array(xy, float), np.array(piece_edge, np.int64)
+            else:
+                xy = np.concatenate([np.atleast_2d(np.asarray(p, float)) for p in xy])
+                piece_edge = np.concatenate([np.atleast_1d(p) for p in piece_edge])
             signed = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1)
                                   - np.roll(xy[:, 0], -1) * xy[:, 1])
             if (signed < 0) == (j == 0):   # outer CCW, holes CW; piece k: xy[k] -> xy[k+1]

@@ -39,15 +39,17 @@ def interior_junctions(scene):
     outer_pts = []
     for si, se in enumerate(scene.edges):
         if not se.is_interface:
-            outer_pts.append(np.asarray(se.curve.start))
-            outer_pts.append(np.asarray(se.curve.end))
+            outer_pts.append(se.curve.start)
+            outer_pts.append(se.curve.end)
             continue
         if not isinstance(se.curve, Segment):
             continue
         for p, q in ((se.curve.start, se.curve.end), (se.curve.end, se.curve.start)):
             key = (round(p[0] / (1e3 * tol)), round(p[1] / (1e3 * tol)))
             ends.setdefault(key, []).append((np.asarray(p), np.asarray(q), se.regions))
-    outer_pts = np.array(outer_pts) if outer_pts else np.zeros((0, 2))
+    if not ends:
+        return []
+    outer_pts = np.array(outer_pts, float) if outer_pts else np.zeros((0, 2))
     out = []
     for items in ends.values():
         if len(items) < 2:
@@ -66,10 +68,10 @@ def interior_junctions(scene):
     return out
 
 
-def junction_seeds(scene, polys, sizes) -> list[np.ndarray]:
-    """Held seeds of every region around the interior junctions (one (n, 2) array per
-    region; empty without junctions)."""
-    found = interior_junctions(scene)
+def junction_seeds(scene, polys, sizes, found=None) -> list[np.ndarray]:
+    """Held seeds of every region around the interior junctions ``found`` (default
+    :func:`interior_junctions`): one (n, 2) array per region, empty without junctions."""
+    found = interior_junctions(scene) if found is None else found
     out = [np.zeros((0, 2)) for _ in scene.regions]
     if not found:
         return out
@@ -97,9 +99,3 @@ def junction_seeds(scene, polys, sizes) -> list[np.ndarray]:
                 t = np.linspace(a0, a1, n[j])
                 per[owner[j]].append(J + r * np.stack([np.cos(t), np.sin(t)], 1))
     return [np.concatenate(p) if p else np.zeros((0, 2)) for p in per]
-
-
-def junction_points(scene) -> np.ndarray:
-    """The interior junction points (m, 2)."""
-    found = interior_junctions(scene)
-    return np.array([J for J, _ in found]) if found else np.zeros((0, 2))

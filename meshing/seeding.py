@@ -27,10 +27,18 @@ from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment, is_curv
 from .sizefield import SizeField, as_size_field
 
 
+def piece_tree(rp: RegionPolygon):
+    """The STRtree of the region polygon's straight pieces (built once, kept on ``rp``)."""
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1)))
+        rp._piece_tree = tree
+    return tree
+
+
 def boundary_distance(rp: RegionPolygon, x: np.ndarray) -> np.ndarray:
     """Distance from points ``x`` to the region's boundary polygon (STRtree, vectorised)."""
-    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
-    tree = shapely.STRtree(pieces)
+    tree = piece_tree(rp)
     (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
     return dist
 
@@ -420,6 +428,7 @@ def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField
     from .voronoi import clipped_voronoi
     seeds = seeds.copy()
     fixed = np.zeros(len(seeds), bool) if fixed is None else fixed
+    rp = _coarse_for_lloyd(rp, size.h_min, len(seeds))
     for _ in range(iterations):
         cells = clipped_voronoi(seeds, rp, faces=False)
         c = weighted_centroids(cells.offsets, cells.vertices, lambda x: size(x) ** -4.0)
@@ -428,6 +437,30 @@ def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField
         if keep_away is not None:
             seeds = keep_away(seeds, move)
     return seeds
+
+
+#: A boundary with more than this many vertices per seed is simplified (to within
+#: :data:`LLOYD_SIMPLIFY` x the smallest spacing) for the Lloyd iterations only
+LLOYD_VERTICES_PER_SEED = 4.0
+LLOYD_SIMPLIFY = 1e-3
+
+
+def _coarse_for_lloyd(rp, h_min, n_seeds):
+    """``rp`` itself, or for a boundary of many more vertices than seeds (a polyline of
+    10^5 points) its simplification to within 1e-3 h_min, enough for centroids: the clipping
+    of every Lloyd iteration then does not run over all the vertices (the final cells are
+    clipped to the exact polygon)."""
+    if len(rp.xy) <= LLOYD_VERTICES_PER_SEED * max(n_seeds, 1):
+        return rp
+    simple = shapely.simplify(rp.polygon, LLOYD_SIMPLIFY * h_min, preserve_topology=True)
+    if not isinstance(simple, shapely.Polygon) or simple.is_empty or not simple.is_valid:
+        return rp
+    simple = shapely.orient_polygons(simple, exterior_cw=False)
+    rings = [np.asarray(simple.exterior.coords)[:-1]] + \
+        [np.asarray(r.coords)[:-1] for r in simple.interiors]
+    off = np.r_[0, np.cumsum([len(r) for r in rings])]
+    xy = np.concatenate(rings)
+    return RegionPolygon(rp.name, xy, np.zeros(len(xy), np.int64), simple, off)
 
 
 def weighted_centroids(offsets, verts, density) -> np.ndarray:
@@ -591,6 +624,7 @@ class Conforming(Seeding):
         f = as_size_field(self.h) if self.h is not None else size
         d = boundary_distance(rp, seeds)
         row = d < 0.75 * f(seeds)
+        rp = _coarse_for_lloyd(rp, f.h_min, len(seeds))
         held = fixed | row
         clear = self.clear
 
@@ -639,16 +673,25 @@ def _chains(scene, ri) -> list[list[int]]:
 
 def _turn(e0, e1) -> float:
     """The angle between the tangent at the end of ``e0`` and at the start of ``e1``."""
-    a = np.asarray(e0.points(np.array([1.0]))[0]) - e0.points(np.array([1 - 1e-6]))[0]
-    b = np.asarray(e1.points(np.array([1e-6]))[0]) - e1.points(np.array([0.0]))[0]
+    if type(e0) is Segment:
+        a = (e0.end[0] - e0.start[0], e0.end[1] - e0.start[1])
+    else:
+        a = np.asarray(e0.points(np.array([1.0]))[0]) - e0.points(np.array([1 - 1e-6]))[0]
+    if type(e1) is Segment:
+        b = (e1.end[0] - e1.start[0], e1.end[1] - e1.start[1])
+    else:
+        b = np.asarray(e1.points(np.array([1e-6]))[0]) - e1.points(np.array([0.0]))[0]
     cross = a[0] * b[1] - a[1] * b[0]
-    return abs(math.atan2(cross, float(a @ b)))
+    return abs(math.atan2(cross, a[0] * b[0] + a[1] * b[1]))
 
 
 def _chain_curve(edges, h_min):
     """A chain of edges as one :class:`~meshing.curves.Polyline` (segments exactly, curved
     edges sampled at h/8) and the chain position of the edge each of its pieces lies on."""
     from .curves import Polyline
+    if all(type(e) is Segment for e in edges):
+        pts = np.array([e.start for e in edges] + [edges[-1].end], float)
+        return Polyline(pts), np.arange(len(edges))
     pts, who = [], []
     for j, e in enumerate(edges):
         if isinstance(e, Segment):
@@ -681,7 +724,10 @@ def _row_along(e, f):
 
 
 def _loop_is_ccw(loop) -> bool:
-    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in loop])
+    if all(type(e) is Segment for e in loop):
+        pts = np.array([e.start for e in loop], float)
+    else:
+        pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in loop])
     return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
 
 
@@ -771,8 +817,7 @@ def _push_from_boundary(rp, x, movable, clear):
     along the normal from the nearest boundary point."""
     if not movable.any():
         return x
-    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
-    tree = shapely.STRtree(pieces)
+    tree = piece_tree(rp)
     idx = np.flatnonzero(movable)
     (_, near), dist = tree.query_nearest(shapely.points(x[idx]), return_distance=True,
                                          all_matches=False)

@@ -250,13 +250,20 @@ def _piece_pairs(rp, off, xy, tol):
 def _on_piece(rp, off, xy, mid, tol):
     """For every edge of the ragged polygons (``off``, ``xy``; edge k from vertex k to the
     next, midpoint ``mid[k]``): the nearest straight piece of ``rp`` within ``tol`` of the
-    midpoint, or -1 (a point-segment distance over the pieces near each polygon)."""
+    midpoint, or -1 (a point-segment distance over the pieces whose boxes meet the
+    midpoint's box of half-size ``tol``: one STRtree query per midpoint, so the cost does not
+    grow with the number of pieces a cell spans)."""
     on = np.full(len(mid), -1)
     if len(mid) == 0:
         return on
-    q_cell, q_piece = _piece_pairs(rp, off, xy, tol)
-    edge = R.take(off, q_cell)
-    piece = np.repeat(q_piece, np.diff(off)[q_cell])
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1)))
+        rp._piece_tree = tree
+    edge, piece = tree.query(shapely.box(mid[:, 0] - tol, mid[:, 1] - tol,
+                                         mid[:, 0] + tol, mid[:, 1] + tol))
+    o = np.lexsort((piece, edge))
+    edge, piece = edge[o], piece[o]
     a = R.rows(rp.piece_start, piece)
     d = R.rows(rp.piece_end, piece) - a
     w = R.rows(mid, edge) - a

@@ -104,6 +104,14 @@ def points(value, path: str, minimum=2) -> np.ndarray:
     if not isinstance(value, list) or len(value) < minimum:
         raise err(path, value, f"must be a list of at least {minimum} points [x, y]")
     count(value, path, "polygon_points")
+    if all(type(p) is list and len(p) == 2 and type(p[0]) in (int, float)
+           and type(p[1]) in (int, float) for p in value):
+        arr = np.array(value, dtype=float)      # numbers all: the checks at once
+        bad = ~np.isfinite(arr) | (np.abs(arr) > CAPS["magnitude"])
+        if not bad.any():
+            return arr
+        k = int(np.flatnonzero(bad.any(1))[0])
+        return np.stack([vector(value[k], join(path, k))])      # raises, naming the point
     return np.stack([vector(p, join(path, k)) for k, p in enumerate(value)])
 
 def tables(value, path: str, cap: str = "conditions") -> list:
