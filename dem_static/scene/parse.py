@@ -21,6 +21,7 @@ from .validate import err, keys, number, string
 
 SECTION_ERRORS = ("extrapolation", "none")    # dem_static/scene/extrapolate.py
 TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
+            "geometry",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
             "sections", "section_error", "particle_stress", "outputs", "solver")
 
@@ -58,7 +59,11 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
 
     materials = parse_materials(data["materials"])
     size = parse_size_field(data["size_field"], "size_field") if "size_field" in data else None
-    regions, region_material = parse_regions(data["regions"], materials, size)
+    from_file = None
+    if "geometry" in data:
+        from .geometry_file import read_geometry
+        from_file = read_geometry(data["geometry"], source)
+    regions, region_material = parse_regions(data["regions"], materials, size, from_file)
     if chord_tol is not None:         # chords of sagitta chord_tol: sweep / sqrt(8 tol / r)
         import math
 

@@ -222,10 +222,15 @@ def parse_tag(value, path):
                                 "interface edge shared with another region)")
     return value
 
-def parse_regions(items, materials, size):
+def parse_regions(items, materials, size, from_file=None):
+    """The regions and their materials; ``from_file`` the shapes of ``geometry = FILE``
+    ({name: (edges, holes)}, :func:`~dem_static.scene.geometry_file.read_geometry`): the
+    entries then give only name, material and seeding."""
     if not isinstance(items, list) or not items:
         raise err("regions", items, "must be a non-empty array of tables [[regions]]")
     count(items, "regions", "regions")
+    if from_file is not None:
+        return _file_regions(items, materials, size, from_file)
     regions, region_material = [], {}
     shapes = ("rectangle", "polygon", "boundary")
     for k, r in enumerate(items):
@@ -273,6 +278,33 @@ def parse_regions(items, materials, size):
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
         regions.append(make_region(name, edges, seeding, path, holes))
         region_material[name] = materials[mat]
+    return regions, region_material
+
+def _file_regions(items, materials, size, shapes):
+    """Regions whose shapes come from the geometry file: one entry per physical surface."""
+    regions, region_material = [], {}
+    for k, r in enumerate(items):
+        path = f"regions[{k}]"
+        keys(r, path, required=("name", "material", "seeding"))
+        name = string(r["name"], f"{path}.name")
+        if name not in shapes:
+            raise err(f"{path}.name", name, f"no physical surface of that name in the "
+                                            f"geometry file; it has {', '.join(shapes)}")
+        if name in region_material:
+            raise err(f"{path}.name", name, "duplicate region name")
+        mat = string(r["material"], f"{path}.material")
+        if mat not in materials:
+            raise err(f"{path}.material", mat,
+                      f"unknown material; known: {', '.join(materials)}")
+        seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
+        edges, holes = shapes[name]
+        regions.append(make_region(name, edges, seeding, path, holes))
+        region_material[name] = materials[mat]
+    missing = [n for n in shapes if n not in region_material]
+    if missing:
+        raise SceneError(f"regions: no [[regions]] entry for the physical surface"
+                         f"{'s' if len(missing) > 1 else ''} {', '.join(missing)} of the "
+                         f"geometry file (give each its material and seeding)")
     return regions, region_material
 
 def make_region(name, edges, seeding, path, holes=()):
