@@ -368,9 +368,18 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         r_s = retry[sl]
         res[r_s] = shapely.box(*(seeds[sl[r_s]] - 1.0).T, *(seeds[sl[r_s]] + 1.0).T)
         split &= exact
-    ok = exact | (kinds == shapely.GeometryType.POLYGON) if exact is not None \
-        else np.ones(nb, bool)
-    holed = np.flatnonzero(shapely.get_num_interior_rings(res) > 0)
+    holed_all = np.zeros(nb, bool)
+    holed_all[sl] = shapely.get_num_interior_rings(res) > 0
+    redo = np.zeros(nb, bool)
+    if exact is not None and holed_all.any():
+        # an uncertified star's cell may be too large and hold a hole: redone, as split ones
+        redo = holed_all & ~exact
+        r_s = redo[sl]
+        res[r_s] = shapely.box(*(seeds[sl[r_s]] - 1.0).T, *(seeds[sl[r_s]] + 1.0).T)
+        holed_all &= exact
+    ok = (exact | ((kinds == shapely.GeometryType.POLYGON) & ~redo)) \
+        if exact is not None else np.ones(nb, bool)
+    holed = np.flatnonzero(holed_all[sl])
     if len(holed):
         i = int(sl[holed[0]])
         raise GeometryError(

@@ -163,3 +163,12 @@ def test_bad_holes_name_the_key(holes, needle):
     with pytest.raises(SceneError, match=needle) as e:
         run_scene(scene_dict(holes), write=False)
     assert "\n" not in str(e.value) and "np." not in str(e.value)
+
+
+def test_plate_with_a_hole_whole_matches_the_finite_width_factor():
+    """verification/plate_hole.py at a coarser spacing (3 680 particles): sigma_xx at the top
+    of the hole of a 40 x 40 plate, no symmetry, within 1 % of Heywood's fit of Howland."""
+    from verification.plate_hole import K_GROSS, peak
+    row = peak("circle", 0.02)
+    assert row["particles"] < 2e4
+    assert abs(row["factor"] / K_GROSS - 1) < 0.01
