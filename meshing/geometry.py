@@ -546,8 +546,8 @@ class Scene:
                                                              for b in extra]), 0, 1))
         t = t[np.r_[True, np.diff(t) * se.curve.length > 10 * self.tol]]
         t[-1] = 1.0
-        if isinstance(se.curve, Polyline):      # its vertices, nothing else
-            return se.curve.vertex_params
+        if isinstance(se.curve, Polyline):      # its vertices, or the seeding's chords
+            return t if len(extra) else se.curve.vertex_params
         if is_curved(se.curve):
             base = se.curve.breakpoints(chord_tol) if chord_tol is not None else [0, 1]
             turn = (abs(se.curve.sweep) if isinstance(se.curve, Arc) else
@@ -583,7 +583,7 @@ class Scene:
                     piece_edge.append(si)
                     continue
                 curve = self.edges[si].curve
-                if isinstance(curve, Polyline):      # its vertices, exactly
+                if isinstance(curve, Polyline) and si not in breaks:   # its vertices, exactly
                     p = curve.xy.copy()
                 else:
                     p = curve.points(self.edge_breakpoints(si, chord_tol, breaks.get(si, ())))

@@ -566,13 +566,15 @@ class Conforming(Seeding):
             else (seeds, owner)
 
     def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
-        """Every outer arc cut at the bisectors of consecutive row seeds: {scene edge: t}."""
+        """Every outer curved edge (arc, ellipse, spline, polyline drawn as a curve:
+        :func:`_fine_polyline`) cut at the bisectors of consecutive row seeds:
+        {scene edge: t}."""
         region = scene.regions[ri]
         seeds, owner = self._row(scene, ri, size)
         out = {}
         for k, e in enumerate(region.all_edges):
             si, rev = scene.region_edges[ri][k]
-            if not is_curved(e) or scene.edges[si].is_interface:
+            if scene.edges[si].is_interface or not (is_curved(e) or _fine_polyline(e, size)):
                 continue
             mine = seeds[owner == k]
             if len(mine) < 2:
@@ -633,6 +635,22 @@ class Conforming(Seeding):
                 x = keep_away(x, movable)
             return _push_from_boundary(rp, x, movable & ~row, clear * f(x))
         return lloyd(seeds, rp, self.lloyd, f, held, push)
+
+
+def _fine_polyline(e, size) -> bool:
+    """A polyline drawn as a curve: pieces mostly shorter than the spacing, no vertex
+    turning by :data:`CHAIN_TURN` or more. Conforming seeding cuts it into chords at its
+    row's bisectors (one chord per boundary cell, as an arc), its own vertices dropped (the
+    chords stay within their sagitta of it)."""
+    from .curves import Polyline
+    if not isinstance(e, Polyline) or len(e.xy) < 3:
+        return False
+    d = np.diff(e.xy, axis=0)
+    step = np.hypot(*d.T)
+    h = as_size_field(size)(0.5 * (e.xy[1:] + e.xy[:-1]))
+    turn = np.abs(np.arctan2(d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0],
+                             np.einsum("ij,ij->i", d[:-1], d[1:])))
+    return bool(np.median(step / h) < 1.0 and turn.max() < CHAIN_TURN)
 
 
 #: Consecutive outer edges meeting at a turn below this (radians) share one boundary row

@@ -153,3 +153,38 @@ def test_polyline_ellipse_and_spline_edges_in_scene_files():
 def test_bad_edges_name_the_key(edge, needle):
     with pytest.raises(SceneError, match=needle):
         run_scene(scene_dict(edge, {"type": "random", "h": 0.05}), write=False)
+
+
+def test_conforming_polyline_ellipse_matches_the_exact_ellipse():
+    """The quarter plate with an elliptical hole a = 2, b = 1 (tension across the major
+    axis), h = 0.025 on the hole: the 128-point polyline (re-chorded at its row's bisectors)
+    keeps its row and gives sigma_yy at the tip within 0.5 % of the exact ellipse edge."""
+    a, b, L = 2.0, 1.0, 6.0
+
+    def run(edge):
+        d = {"mode": "plane_stress", "materials": {"m": {"E": 1e9, "nu": 0.3}},
+             "size_field": {"h_far": 0.3, "refinements": [{"edge": "hole", "h": 0.025,
+                                                             "rate": 0.25}]},
+             "regions": [{"name": "q", "material": "m", "seeding": {"type": "conforming"},
+                          "boundary": [
+                              {"type": "segment", "start": [a, 0], "end": [L, 0], "tag": "bottom"},
+                              {"type": "segment", "start": [L, 0], "end": [L, L], "tag": "right"},
+                              {"type": "segment", "start": [L, L], "end": [0, L], "tag": "top"},
+                              {"type": "segment", "start": [0, L], "end": [0, b], "tag": "left"},
+                              edge]}],
+             "bcs": [{"tag": "bottom", "type": "roller"}, {"tag": "left", "type": "roller"},
+                     {"tag": "top", "type": "traction", "t": [0, 1e6]}]}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = run_scene(d, write=False)
+        m = r.problem.model
+        hole = r.problem.faces("hole")
+        depth = np.einsum("ij,ij->i", m.face_c[hole] - m.x[m.face_cell[hole]], m.face_n[hole])
+        return stress_at(r, np.array([[a + 1e-9, 1e-9]]))[0, 1], depth.max()
+    t = np.linspace(0.5 * np.pi, 0.0, 129)
+    exact, _ = run({"type": "ellipse", "center": [0, 0], "a": a, "b": b, "start_deg": 90,
+                    "end_deg": 0, "tag": "hole"})
+    poly, depth = run({"type": "polyline", "tag": "hole",
+                       "points": np.stack([a * np.cos(t), b * np.sin(t)], 1).tolist()})
+    assert depth < 0.6 * 0.025
+    assert abs(poly / exact - 1) < 5e-3
