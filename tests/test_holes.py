@@ -172,3 +172,16 @@ def test_plate_with_a_hole_whole_matches_the_finite_width_factor():
     row = peak("circle", 0.02)
     assert row["particles"] < 2e4
     assert abs(row["factor"] / K_GROSS - 1) < 0.01
+
+
+def test_a_polygonal_circular_inclusion_is_exact_in_the_patch_test():
+    """A 32-gon inclusion (bends every 1.2 h: a junction at every vertex) in a random
+    plate: perpendicular links and the affine patch exact to round-off."""
+    ring = [(0.3 * math.cos(t), 0.3 * math.sin(t)) for t in np.linspace(0, 2 * np.pi, 33)[:-1]]
+    plate = Region("plate", rectangle(-1, -1, 1, 1), seeding=RandomSeeding(h=0.05, seed=3),
+                   holes=[polygon(ring, None)])
+    core = Region("core", polygon(ring[::-1], None), seeding=RandomSeeding(h=0.05))
+    t = mesh([plate, core])
+    assert t.stats["max_perpendicularity_defect"] < 1e-9
+    m, sigma, st, s, U = patch_stress(t, "plane_strain", np.array([[2e-3, 0], [1e-3, -1e-3]]))
+    assert np.abs(st[:, :3] - sigma[[0, 1, 0], [0, 1, 1]]).max() < 1e-9 * np.abs(sigma).max()
