@@ -53,7 +53,16 @@ def broken(sd):
                                 ["b", "r", "t", None, None]), seeding=sd(1))]
 
 
-SCENES = {"T": t_junction, "2x2": patchwork, "fan6": fan, "broken": broken}
+def boundary_fan(sd):
+    """Three regions meeting at (1, 0) on the bottom edge, at 45 and 135 degrees."""
+    return [Region("a", polygon([(0, 0), (1, 0), (0, 1)], ["b", None, "l"]), seeding=sd(1)),
+            Region("b", polygon([(1, 0), (2, 1), (1, 1), (0, 1)], [None, "t", "t", None]),
+                   seeding=sd(2)),
+            Region("c", polygon([(1, 0), (2, 0), (2, 1)], ["b", "r", None]), seeding=sd(3))]
+
+
+SCENES = {"T": t_junction, "2x2": patchwork, "fan6": fan, "broken": broken,
+          "boundary-fan": boundary_fan}
 
 
 @pytest.mark.parametrize("seeding", list(SEEDINGS))
