@@ -20,7 +20,8 @@ import numpy as np
 import shapely
 
 from . import _timer
-from .geometry import Arc, GeometryError, Scene, size_breakpoints
+from .geometry import Arc, GeometryError, Scene, is_curved, size_breakpoints
+from .junctions import CLEAR, interior_junctions, junction_seeds
 from .seeding import OFF_FOOT, POOR_FRACTION, SLIVER, boundary_cell_quality
 from .sizefield import SizeField, segment_distance
 from .ragged import areas_and_moments, rows
@@ -55,7 +56,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             breaks.setdefault(si, []).extend(b)
     if chord_tol is None:      # the chord rule: about one chord per local spacing
         for si, se in enumerate(scene.edges):
-            if isinstance(se.curve, Arc) and si not in breaks:
+            if is_curved(se.curve) and si not in breaks:
                 f = sizes[se.regions[0]] if len(se.regions) == 1 else \
                     (lambda x, a=sizes[se.regions[0]], b=sizes[se.regions[1]]:
                      np.minimum(a(x), b(x)))
@@ -65,25 +66,46 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
 
     owners = _interface_owners(scene, sizes)
     order = _owner_order(len(scene.regions), owners, scene)
+    found = interior_junctions(scene)
+    junction = junction_seeds(scene, polys, sizes, found)
+    j_pts = np.array([J for J, _ in found]) if found else np.zeros((0, 2))
+    j_h = np.array([min(float(f(p[None])[0]) for f in sizes) for p in j_pts])
     seeds: list[np.ndarray | None] = [None] * len(scene.regions)
     cells: list[RegionCells | None] = [None] * len(scene.regions)
+    held_of: list[np.ndarray | None] = [None] * len(scene.regions)
     for ri in order:
         region = scene.regions[ri]
         sp, rp = region.seeding, polys[ri]
         with _timer.stage("generate"):
             own = sp.generate(scene, ri, rp, sizes[ri],
                               np.random.default_rng(getattr(sp, "seed", 0)))
-        bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri)
+        held = np.concatenate([_hole_corner_seeds(rp, sizes[ri]), junction[ri]])
+        if len(held) and len(own):
+            from scipy.spatial import cKDTree
+            d, _ = cKDTree(held).query(own)
+            own = own[d >= 0.6 * sizes[ri](own)]
+        if len(j_pts) and len(own):
+            from scipy.spatial import cKDTree
+            d, k = cKDTree(j_pts).query(own)
+            own = own[d >= CLEAR * j_h[k]]
+        bands = [_band(scene, si, owner, seeds[owner], cells[owner], polys, ri,
+                       held_of[owner])
                  for si, owner in owners.items()
                  if ri in scene.edges[si].regions and owner != ri]
         fixed_pts = np.concatenate([b[0] for b in bands]) if bands else np.zeros((0, 2))
+        if len(fixed_pts) > 1:       # one point mirrored across two interfaces: once
+            _, first = np.unique(np.round(fixed_pts / (1e3 * scene.tol)), axis=0,
+                                 return_index=True)
+            fixed_pts = fixed_pts[np.sort(first)]
         if bands:
             keep = np.ones(len(own), bool)
             for band_pts, line, clear in bands:
                 keep &= segment_distance(own, *line) >= clear + 0.5 * sizes[ri](own)
             own = own[keep]
-        x = np.concatenate([fixed_pts, own])
-        fixed = np.r_[np.ones(len(fixed_pts), bool), np.zeros(len(own), bool)]
+        x = np.concatenate([fixed_pts, held, own])
+        fixed = np.r_[np.ones(len(fixed_pts) + len(held), bool), np.zeros(len(own), bool)]
+        is_held = np.zeros(len(x), bool)         # the junction seeds: never mirrored
+        is_held[len(fixed_pts) + len(held) - len(junction[ri]):len(fixed_pts) + len(held)] = True
         with _timer.stage("relax"):
             x = sp.relax(x, rp, sizes[ri], fixed,
                          _keep_away([(b[1], b[2]) for b in bands]) if bands else None)
@@ -91,6 +113,7 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
             raise GeometryError(f"region {region.name!r} received no seeds: its spacing is "
                                 f"larger than the region")
         seeds[ri] = x
+        held_of[ri] = is_held
         with _timer.stage("voronoi"):
             cells[ri] = clipped_voronoi(x, rp, face_tol)
     with _timer.stage("assemble"):
@@ -112,17 +135,55 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
     return tess
 
 
+#: A hole corner turning by more than this (radians) gets a seed on its bisector
+#: (:func:`_hole_corner_seeds`).
+CORNER_TURN = math.radians(20.0)
+
+
+def _hole_corner_seeds(rp, size) -> np.ndarray:
+    """Seeds half a local spacing from every sharp corner of the region's holes, on the
+    corner's bisector (held through the smoothing): the corner is a re-entrant corner of the
+    region, and without a seed in front of both its edges a cell reaching round it has a
+    free face whose seed lies behind it (h_f <= 0) or is split in two."""
+    if len(rp.rings) <= 2:
+        return np.zeros((0, 2))
+    idx = np.arange(rp.rings[1], len(rp.xy))
+    nxt = rp.next_vertex
+    prv = np.empty_like(nxt)
+    prv[nxt] = np.arange(len(nxt))
+    a = rp.xy[idx] - rp.xy[prv[idx]]
+    b = rp.xy[nxt[idx]] - rp.xy[idx]
+    a /= np.hypot(*a.T)[:, None]
+    b /= np.hypot(*b.T)[:, None]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    turn = np.arctan2(cross, np.einsum("ij,ij->i", a, b))
+    sharp = turn < -CORNER_TURN             # region on the left: a right turn is re-entrant
+    if not sharp.any():
+        return np.zeros((0, 2))
+    v = rp.xy[idx[sharp]]
+    # inward bisector: the left normals of both edges, summed
+    n = np.stack([-a[sharp, 1], a[sharp, 0]], 1) + np.stack([-b[sharp, 1], b[sharp, 0]], 1)
+    n /= np.hypot(*n.T)[:, None]
+    g = v + 0.5 * size(v)[:, None] * n
+    return g[shapely.contains_xy(rp.polygon, g[:, 0], g[:, 1])]
+
+
 def _max_sagitta(scene: Scene, polys) -> float:
     """The largest sagitta of the chords that replace the scene's arcs (0 without arcs)."""
     out = 0.0
+    curved = np.array([is_curved(se.curve) for se in scene.edges])
     for rp in polys:
-        for si in np.unique(rp.piece_edge):
+        for si in np.unique(rp.piece_edge[curved[rp.piece_edge]]):
             curve = scene.edges[si].curve
             if isinstance(curve, Arc):
                 k = rp.piece_edge == si
                 mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
                 gap = curve.radius - np.hypot(*(mid - np.asarray(curve.center)).T)
                 out = max(out, float(gap.max()))
+            elif is_curved(curve):          # ellipses, splines
+                k = rp.piece_edge == si
+                mid = 0.5 * (rp.piece_start[k] + rp.piece_end[k])
+                out = max(out, float(curve.distance(mid).max()))
     return out
 
 
@@ -161,11 +222,14 @@ def _owner_order(n: int, owners: dict[int, int], scene: Scene) -> list[int]:
     return order
 
 
-def _band(scene, si, owner, own_seeds, own_cells, polys, target):
-    """Mirror the owner's seeds whose cells touch interface ``si`` into region ``target``."""
+def _band(scene, si, owner, own_seeds, own_cells, polys, target, held=None):
+    """Mirror the owner's seeds whose cells touch interface ``si`` into region ``target``
+    (not its junction seeds, ``held``: their mirror images are the target's own)."""
     rp_o = polys[owner]
     on_edge = rp_o.piece_edge[own_cells.face_piece] == si
     cell_ids = np.unique(own_cells.face_cell[on_edge])
+    if held is not None:
+        cell_ids = cell_ids[~held[cell_ids]]
     p0 = np.asarray(scene.edges[si].curve.start)
     p1 = np.asarray(scene.edges[si].curve.end)
     d = (p1 - p0) / np.linalg.norm(p1 - p0)

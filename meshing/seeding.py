@@ -23,14 +23,22 @@ import numpy as np
 import shapely
 
 from . import ragged as R
-from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment
+from .geometry import Arc, GeometryError, RegionPolygon, Scene, Segment, is_curved
 from .sizefield import SizeField, as_size_field
+
+
+def piece_tree(rp: RegionPolygon):
+    """The STRtree of the region polygon's straight pieces (built once, kept on ``rp``)."""
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1)))
+        rp._piece_tree = tree
+    return tree
 
 
 def boundary_distance(rp: RegionPolygon, x: np.ndarray) -> np.ndarray:
     """Distance from points ``x`` to the region's boundary polygon (STRtree, vectorised)."""
-    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
-    tree = shapely.STRtree(pieces)
+    tree = piece_tree(rp)
     (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
     return dist
 
@@ -331,6 +339,10 @@ class Layered(Seeding):
 
     def _frame(self, scene: Scene, ri: int):
         region = scene.regions[ri]
+        if region.holes:
+            raise GeometryError(f"region {region.name!r}: layered seeding needs a four-sided "
+                                f"region without holes; seed a region with holes with type = "
+                                f"\"conforming\" or \"random\"")
         if len(region.edges) != 4:
             raise GeometryError(f"region {region.name!r}: layered seeding needs exactly 4 "
                                 f"edges (side, end, side, end), got {len(region.edges)}")
@@ -419,6 +431,7 @@ def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField
     from .voronoi import clipped_voronoi
     seeds = seeds.copy()
     fixed = np.zeros(len(seeds), bool) if fixed is None else fixed
+    rp = _coarse_for_lloyd(rp, size.h_min, len(seeds))
     for _ in range(iterations):
         cells = clipped_voronoi(seeds, rp, faces=False)
         c = weighted_centroids(cells.offsets, cells.vertices, lambda x: size(x) ** -4.0)
@@ -427,6 +440,30 @@ def lloyd(seeds: np.ndarray, rp: RegionPolygon, iterations: int, size: SizeField
         if keep_away is not None:
             seeds = keep_away(seeds, move)
     return seeds
+
+
+#: A boundary with more than this many vertices per seed is simplified (to within
+#: :data:`LLOYD_SIMPLIFY` x the smallest spacing) for the Lloyd iterations only
+LLOYD_VERTICES_PER_SEED = 4.0
+LLOYD_SIMPLIFY = 1e-3
+
+
+def _coarse_for_lloyd(rp, h_min, n_seeds):
+    """``rp`` itself, or for a boundary of many more vertices than seeds (a polyline of
+    10^5 points) its simplification to within 1e-3 h_min, enough for centroids: the clipping
+    of every Lloyd iteration then does not run over all the vertices (the final cells are
+    clipped to the exact polygon)."""
+    if len(rp.xy) <= LLOYD_VERTICES_PER_SEED * max(n_seeds, 1):
+        return rp
+    simple = shapely.simplify(rp.polygon, LLOYD_SIMPLIFY * h_min, preserve_topology=True)
+    if not isinstance(simple, shapely.Polygon) or simple.is_empty or not simple.is_valid:
+        return rp
+    simple = shapely.orient_polygons(simple, exterior_cw=False)
+    rings = [np.asarray(simple.exterior.coords)[:-1]] + \
+        [np.asarray(r.coords)[:-1] for r in simple.interiors]
+    off = np.r_[0, np.cumsum([len(r) for r in rings])]
+    xy = np.concatenate(rings)
+    return RegionPolygon(rp.name, xy, np.zeros(len(xy), np.int64), simple, off)
 
 
 def weighted_centroids(offsets, verts, density) -> np.ndarray:
@@ -492,49 +529,67 @@ class Conforming(Seeding):
 
     # ------------------------------------------------------------- the boundary row
     def _rows(self, scene: Scene, ri: int, size: SizeField):
-        """Row seeds and, per outer arc, the bisector parameters: (seeds, {edge: params})."""
+        """Row seeds, their edges (index into the region's ``all_edges``) and their chains
+        (the merge groups): (seeds, owner, chain).
+
+        Consecutive outer edges of a loop that meet smoothly (turning by less than
+        :data:`CHAIN_TURN`) form one chain, seeded as one curve: a polygon of short chords
+        keeps one row seed per spacing h, whatever the chord lengths."""
         region = scene.regions[ri]
         f = as_size_field(self.h) if self.h is not None else size
-        ccw = _region_is_ccw(region)
-        seeds, owner, params = [], [], []
-        for k, e in enumerate(region.edges):
-            si, rev = scene.region_edges[ri][k]
-            if scene.edges[si].is_interface:
-                continue
-            n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
-            s = np.linspace(0, 1, n_samp + 1)
-            p = e.points(s)
-            hm = f(0.5 * (p[1:] + p[:-1]))
-            cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
-            m = max(1, int(round(cum[-1])))
-            sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
-            x, hj = e.points(sj), f(e.points(sj))
-            tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
-            tang /= np.hypot(*tang.T)[:, None]
-            inward = np.stack([-tang[:, 1], tang[:, 0]], 1) * (1.0 if ccw else -1.0)
-            seeds.append(x + 0.5 * hj[:, None] * inward)
-            owner.append(np.full(m, k))
-            params.append(sj)
+        # the region lies left of a CCW outer loop and right of a CCW hole
+        left = [_loop_is_ccw(loop) == (j == 0) for j, loop in enumerate(region.loops)]
+        loop_of = region.loop_of_edge
+        edges = region.all_edges
+        seeds, owner, chain = [], [], []
+        for c, ks in enumerate(_chains(scene, ri)):
+            ccw = left[loop_of[ks[0]]]
+            if len(ks) == 1:
+                e = edges[ks[0]]
+                x, inward, _ = _row_along(e, f)
+                own = np.full(len(x), ks[0])
+            else:
+                e, vk = _chain_curve([edges[k] for k in ks], f.h_min)
+                x, inward, sj = _row_along(e, f)
+                piece = np.clip(np.searchsorted(e.vertex_params, sj, side="right") - 1, 0,
+                                len(vk) - 1)
+                own = np.asarray(ks)[vk[piece]]
+            inward = inward * (1.0 if ccw else -1.0)
+            seeds.append(x + 0.5 * f(x)[:, None] * inward)
+            owner.append(own)
+            chain.append(np.full(len(x), c))
         if not seeds:
-            return np.zeros((0, 2)), np.zeros(0, int), []
-        return np.concatenate(seeds), np.concatenate(owner), params
+            return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
+        return np.concatenate(seeds), np.concatenate(owner), np.concatenate(chain)
 
     def _row(self, scene, ri, size):
-        seeds, owner, _ = self._rows(scene, ri, size)
+        seeds, owner, chain = self._rows(scene, ri, size)
         f = as_size_field(self.h) if self.h is not None else size
-        return _merge_close(seeds, owner, 0.6 * f(seeds)) if len(seeds) else (seeds, owner)
+        return _merge_close(seeds, owner, 0.6 * f(seeds), chain) if len(seeds) \
+            else (seeds, owner)
 
     def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
-        """Every outer arc cut at the bisectors of consecutive row seeds: {scene edge: t}."""
+        """Every outer curved edge (arc, ellipse, spline, polyline drawn as a curve:
+        :func:`_fine_polyline`) cut at the bisectors of consecutive row seeds:
+        {scene edge: t}."""
         region = scene.regions[ri]
         seeds, owner = self._row(scene, ri, size)
         out = {}
-        for k, e in enumerate(region.edges):
+        for k, e in enumerate(region.all_edges):
             si, rev = scene.region_edges[ri][k]
-            if not isinstance(e, Arc) or scene.edges[si].is_interface:
+            if scene.edges[si].is_interface or not (is_curved(e) or _fine_polyline(e, size)):
                 continue
             mine = seeds[owner == k]
             if len(mine) < 2:
+                continue
+            if not isinstance(e, Arc):      # ellipses, splines; with the corner seeds
+                f = as_size_field(self.h) if self.h is not None else size
+                ends = np.array([e.start, e.end])
+                d_end = np.min(np.hypot(*(seeds[:, None, :] - ends[None]).transpose(2, 0, 1)),
+                               axis=1)
+                corner = (owner != k) & (d_end < 0.75 * f(seeds))
+                t = _bisector_on_curve(np.concatenate([mine, seeds[corner]]), e)
+                out.setdefault(si, []).append(1 - t if rev else t)
                 continue
             rel = mine - np.asarray(e.center)
             ang = e.start_angle + np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - e.start_angle
@@ -574,6 +629,7 @@ class Conforming(Seeding):
         f = as_size_field(self.h) if self.h is not None else size
         d = boundary_distance(rp, seeds)
         row = d < 0.75 * f(seeds)
+        rp = _coarse_for_lloyd(rp, f.h_min, len(seeds))
         held = fixed | row
         clear = self.clear
 
@@ -584,13 +640,122 @@ class Conforming(Seeding):
         return lloyd(seeds, rp, self.lloyd, f, held, push)
 
 
-def _region_is_ccw(region) -> bool:
-    pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in region.edges])
+def _fine_polyline(e, size) -> bool:
+    """A polyline drawn as a curve: pieces mostly shorter than the spacing, no vertex
+    turning by :data:`CHAIN_TURN` or more. Conforming seeding cuts it into chords at its
+    row's bisectors (one chord per boundary cell, as an arc), its own vertices dropped (the
+    chords stay within their sagitta of it)."""
+    from .curves import Polyline
+    if not isinstance(e, Polyline) or len(e.xy) < 3:
+        return False
+    d = np.diff(e.xy, axis=0)
+    step = np.hypot(*d.T)
+    h = as_size_field(size)(0.5 * (e.xy[1:] + e.xy[:-1]))
+    turn = np.abs(np.arctan2(d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0],
+                             np.einsum("ij,ij->i", d[:-1], d[1:])))
+    return bool(np.median(step / h) < 1.0 and turn.max() < CHAIN_TURN)
+
+
+#: Consecutive outer edges meeting at a turn below this (radians) share one boundary row
+#: (:meth:`Conforming._rows`).
+CHAIN_TURN = math.radians(25.0)
+
+
+def _chains(scene, ri) -> list[list[int]]:
+    """The outer (non-interface) edges of region ``ri`` (indices into ``all_edges``) in
+    chains of consecutive edges of one loop meeting smoothly (turn < :data:`CHAIN_TURN`);
+    a loop smooth all round is one chain."""
+    region = scene.regions[ri]
+    out, first = [], 0
+    for loop in region.loops:
+        n = len(loop)
+        ks = list(range(first, first + n))
+        outer = [not scene.edges[scene.region_edges[ri][k][0]].is_interface for k in ks]
+        smooth = [outer[j] and outer[(j + 1) % n] and n > 1 and
+                  _turn(loop[j], loop[(j + 1) % n]) < CHAIN_TURN for j in range(n)]
+        first += n
+        if all(smooth):
+            out.append(ks)
+            continue
+        # a chain may run on past the loop's last edge: start after a break then
+        start = 0 if not smooth[n - 1] else next(j for j in range(n) if not smooth[j]) + 1
+        cur: list[int] = []
+        for step in range(n):
+            j = (start + step) % n
+            if outer[j]:
+                cur.append(ks[j])
+            if not smooth[j] and cur:
+                out.append(cur)
+                cur = []
+        if cur:
+            out.append(cur)
+    return out
+
+
+def _turn(e0, e1) -> float:
+    """The angle between the tangent at the end of ``e0`` and at the start of ``e1``."""
+    if type(e0) is Segment:
+        a = (e0.end[0] - e0.start[0], e0.end[1] - e0.start[1])
+    else:
+        a = np.asarray(e0.points(np.array([1.0]))[0]) - e0.points(np.array([1 - 1e-6]))[0]
+    if type(e1) is Segment:
+        b = (e1.end[0] - e1.start[0], e1.end[1] - e1.start[1])
+    else:
+        b = np.asarray(e1.points(np.array([1e-6]))[0]) - e1.points(np.array([0.0]))[0]
+    cross = a[0] * b[1] - a[1] * b[0]
+    return abs(math.atan2(cross, a[0] * b[0] + a[1] * b[1]))
+
+
+def _chain_curve(edges, h_min):
+    """A chain of edges as one :class:`~meshing.curves.Polyline` (segments exactly, curved
+    edges sampled at h/8) and the chain position of the edge each of its pieces lies on."""
+    from .curves import Polyline
+    if all(type(e) is Segment for e in edges):
+        pts = np.array([e.start for e in edges] + [edges[-1].end], float)
+        return Polyline(pts), np.arange(len(edges))
+    pts, who = [], []
+    for j, e in enumerate(edges):
+        if isinstance(e, Segment):
+            p = np.array([e.start, e.end])
+        elif isinstance(e, Polyline):
+            p = e.xy
+        else:
+            p = e.points(np.linspace(0, 1, max(2, int(math.ceil(8 * e.length / h_min))) + 1))
+        pts.append(p[:-1] if j < len(edges) - 1 else p)
+        who.append(np.full(len(p) - 1, j))
+    return Polyline(np.concatenate(pts)), np.concatenate(who)
+
+
+def _row_along(e, f):
+    """Row points along edge ``e`` at the local spacing (the first and last half a spacing
+    from its ends): (points on the edge, left normals, parameters)."""
+    n_samp = int(min(2e6, max(2000, 16 * e.length / f.h_min)))
+    s = np.linspace(0, 1, n_samp + 1)
+    if hasattr(e, "vertex_params"):          # polylines: every vertex a sample
+        s = np.union1d(s, e.vertex_params)
+    p = e.points(s)
+    hm = f(0.5 * (p[1:] + p[:-1]))
+    cum = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T) / hm)]
+    m = max(1, int(round(cum[-1])))
+    sj = np.interp((np.arange(m) + 0.5) * cum[-1] / m, cum, s)
+    x = e.points(sj)
+    tang = e.points(np.minimum(sj + 1e-6, 1)) - e.points(np.maximum(sj - 1e-6, 0))
+    tang /= np.hypot(*tang.T)[:, None]
+    return x, np.stack([-tang[:, 1], tang[:, 0]], 1), sj
+
+
+def _loop_is_ccw(loop) -> bool:
+    if all(type(e) is Segment for e in loop):
+        pts = np.array([e.start for e in loop], float)
+    else:
+        pts = np.concatenate([e.points(np.linspace(0, 1, 9))[:-1] for e in loop])
     return 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]) > 0
 
 
-def _merge_close(seeds, owner, radius):
-    """Seeds of different rows (corners) nearer than ``radius`` merged into their mean."""
+def _merge_close(seeds, owner, radius, group=None):
+    """Seeds of different rows (``group``: chains; default ``owner``) nearer than ``radius``
+    merged into their mean (corners)."""
+    group = owner if group is None else group
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -598,7 +763,7 @@ def _merge_close(seeds, owner, radius):
     if len(pairs):
         i, j = pairs.T
         dist = np.hypot(*(seeds[i] - seeds[j]).T)
-        ok = (dist < np.minimum(radius[i], radius[j])) & (owner[i] != owner[j])
+        ok = (dist < np.minimum(radius[i], radius[j])) & (group[i] != group[j])
         i, j = i[ok], j[ok]
     else:
         i = j = np.zeros(0, int)
@@ -631,6 +796,32 @@ def _bisector_on_circle(a, b, c, radius, arc):
     return rel / abs(arc.sweep)
 
 
+def _bisector_on_curve(row, curve, samples: int = 4096):
+    """Parameters on a smooth ``curve`` where the perpendicular bisectors of consecutive
+    ``row`` seeds (ordered along the curve by their nearest curve samples) cross it: the
+    sign change of |c(t) - a|^2 - |c(t) - b|^2 between the two seeds' feet, refined by
+    bisection (vectorised over the pairs)."""
+    from scipy.spatial import cKDTree
+    s = np.linspace(0.0, 1.0, samples + 1)
+    _, k = cKDTree(curve.points(s)).query(row)
+    order = np.argsort(k, kind="stable")
+    a, b = row[order[:-1]], row[order[1:]]
+    lo, hi = s[k[order[:-1]]], s[k[order[1:]]]
+
+    def g(t):
+        c = curve.points(t)
+        return np.einsum("ij,ij->i", c - a, c - a) - np.einsum("ij,ij->i", c - b, c - b)
+    g_lo = g(lo)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        g_mid = g(mid)
+        same = np.sign(g_mid) == np.sign(g_lo)
+        lo, g_lo = np.where(same, mid, lo), np.where(same, g_mid, g_lo)
+        hi = np.where(same, hi, mid)
+    t = 0.5 * (lo + hi)
+    return t[(t > 0) & (t < 1)]
+
+
 def _outer_distance(scene, ri, rp, x):
     """Distance to the region's outer (non-interface) boundary pieces."""
     outer = ~np.array([scene.edges[e].is_interface for e in rp.piece_edge])
@@ -647,8 +838,7 @@ def _push_from_boundary(rp, x, movable, clear):
     along the normal from the nearest boundary point."""
     if not movable.any():
         return x
-    pieces = shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1))
-    tree = shapely.STRtree(pieces)
+    tree = piece_tree(rp)
     idx = np.flatnonzero(movable)
     (_, near), dist = tree.query_nearest(shapely.points(x[idx]), return_distance=True,
                                          all_matches=False)

@@ -250,13 +250,20 @@ def _piece_pairs(rp, off, xy, tol):
 def _on_piece(rp, off, xy, mid, tol):
     """For every edge of the ragged polygons (``off``, ``xy``; edge k from vertex k to the
     next, midpoint ``mid[k]``): the nearest straight piece of ``rp`` within ``tol`` of the
-    midpoint, or -1 (a point-segment distance over the pieces near each polygon)."""
+    midpoint, or -1 (a point-segment distance over the pieces whose boxes meet the
+    midpoint's box of half-size ``tol``: one STRtree query per midpoint, so the cost does not
+    grow with the number of pieces a cell spans)."""
     on = np.full(len(mid), -1)
     if len(mid) == 0:
         return on
-    q_cell, q_piece = _piece_pairs(rp, off, xy, tol)
-    edge = R.take(off, q_cell)
-    piece = np.repeat(q_piece, np.diff(off)[q_cell])
+    tree = getattr(rp, "_piece_tree", None)
+    if tree is None:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([rp.piece_start, rp.piece_end], 1)))
+        rp._piece_tree = tree
+    edge, piece = tree.query(shapely.box(mid[:, 0] - tol, mid[:, 1] - tol,
+                                         mid[:, 0] + tol, mid[:, 1] + tol))
+    o = np.lexsort((piece, edge))
+    edge, piece = edge[o], piece[o]
     a = R.rows(rp.piece_start, piece)
     d = R.rows(rp.piece_end, piece) - a
     w = R.rows(mid, edge) - a
@@ -361,14 +368,30 @@ def _clip_cells(b_seeds, offsets, verts, b_idx, far, rp, scale, b_ids=None, exac
         r_s = retry[sl]
         res[r_s] = shapely.box(*(seeds[sl[r_s]] - 1.0).T, *(seeds[sl[r_s]] + 1.0).T)
         split &= exact
-    ok = exact | (kinds == shapely.GeometryType.POLYGON) if exact is not None \
-        else np.ones(nb, bool)
+    holed_all = np.zeros(nb, bool)
+    holed_all[sl] = shapely.get_num_interior_rings(res) > 0
+    redo = np.zeros(nb, bool)
+    if exact is not None and holed_all.any():
+        # an uncertified star's cell may be too large and hold a hole: redone, as split ones
+        redo = holed_all & ~exact
+        r_s = redo[sl]
+        res[r_s] = shapely.box(*(seeds[sl[r_s]] - 1.0).T, *(seeds[sl[r_s]] + 1.0).T)
+        holed_all &= exact
+    ok = (exact | ((kinds == shapely.GeometryType.POLYGON) & ~redo)) \
+        if exact is not None else np.ones(nb, bool)
+    holed = np.flatnonzero(holed_all[sl])
+    if len(holed):
+        i = int(sl[holed[0]])
+        raise GeometryError(
+            f"region {rp.name!r}: the cell of seed {int(b_ids[i]) if b_ids is not None else i} "
+            f"at ({seeds[i][0]:.6g}, {seeds[i][1]:.6g}) contains a whole hole; refine the "
+            f"seeding near the hole (a spacing below the hole's size)")
     bad = np.flatnonzero(split)
     if len(bad):
         i = int(bad[0])
         raise GeometryError(
             f"region {rp.name!r}: the cell of seed {int(b_ids[i]) if b_ids is not None else i} "
-            f"at {tuple(np.round(seeds[i], 6))} "
+            f"at ({seeds[i][0]:.6g}, {seeds[i][1]:.6g}) "
             f"is split or emptied by the boundary "
             f"({shapely.GeometryType(kinds[bad[0]]).name}); refine the seeding there")
     s_xy, s_idx = shapely.get_coordinates(shapely.get_exterior_ring(res), return_index=True)

@@ -21,6 +21,7 @@ from .spec import SceneSpec
 from .validate import err, keys, number, string
 
 TOP_KEYS = ("mode", "title", "description", "thickness", "beta", "hoop", "volumetric", "chord_tol",
+            "geometry",
             "materials", "size_field", "regions", "bcs", "body_forces", "constraints", "point_forces",
             "sections", "section_error", "particle_stress", "outputs", "solver")
 
@@ -58,13 +59,17 @@ def validate_scene(data: dict, source: str = "<dict>", check_outputs: bool = Tru
 
     materials = parse_materials(data["materials"])
     size = parse_size_field(data["size_field"], "size_field") if "size_field" in data else None
-    regions, region_material = parse_regions(data["regions"], materials, size)
+    from_file = None
+    if "geometry" in data:
+        from .geometry_file import read_geometry
+        from_file = read_geometry(data["geometry"], source)
+    regions, region_material = parse_regions(data["regions"], materials, size, from_file)
     if chord_tol is not None:         # chords of sagitta chord_tol: sweep / sqrt(8 tol / r)
         import math
 
         from meshing import Arc
         pieces = sum(abs(e.sweep) / math.sqrt(8 * min(chord_tol, e.radius) / e.radius)
-                     for r in regions for e in r.edges if isinstance(e, Arc))
+                     for r in regions for e in r.all_edges if isinstance(e, Arc))
         if pieces > CAPS["polygon_points"]:
             raise err("chord_tol", data["chord_tol"], f"gives about {pieces:.3g} chords on the "
                                                       f"arcs, more than the limit of "
