@@ -706,7 +706,7 @@ def displacement_at(result_or_problem, solution=None, points=None,
     ...                        {"tag": "bottom", "type": "roller"},
     ...                        {"tag": "right", "type": "traction", "t": [1e6, 0]}]},
     ...               write=False)
-    >>> [round(float(v) * 1e3, 9) for v in displacement_at(r, [[2.0, 0.5]])[0]]
+    >>> [round(float(v) * 1e3, 9) + 0.0 for v in displacement_at(r, [[2.0, 0.5]])[0]]
     [1.875, 0.0]
 
     (the cell of the seed at x = 1.875 holds the point; its rigid motion is its seed's
