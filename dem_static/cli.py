@@ -1,7 +1,7 @@
 """The ``dem-static`` command line.
 
     dem-static run SCENE.toml [--solver auto|direct|pardiso|amg] [--vtk PATH] [--npz PATH] [--json] [--quiet]
-                   [--target-error PCT [--target-on energy|sections]] [--png PATH [--field NAME]]
+                   [--target-error PCT [--target-on energy|sections|stress]] [--png PATH [--field NAME]]
     dem-static verify [--json]
     dem-static girkmann [--size H] [--junction-size H] [--layers N]
                         [--solver auto|direct|pardiso|amg|petsc] [--collar N]
@@ -345,9 +345,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--target-error", type=float, metavar="PCT", default=None,
                    help="refine and re-solve until the ZZ error estimate is at most PCT %% "
                         "(at most 6 solves)")
-    r.add_argument("--target-on", choices=("energy", "sections"), default="energy",
-                   help="with --target-error: the energy-norm estimate (default) or the "
-                        "largest relative error estimate of the scene's sections")
+    r.add_argument("--target-on", choices=("energy", "sections", "stress"), default="energy",
+                   help="with --target-error: the energy-norm estimate (default), the "
+                        "largest relative error estimate of the scene's sections, or the "
+                        "estimated largest particle-stress error in %% of the peak stress")
     r.add_argument("--png", metavar="PATH",
                    help="draw the deformed body coloured by --field to PATH (.png; after "
                         "--target-error also the error estimate per step)")

@@ -787,3 +787,23 @@ def summary_block(problem, rec: Recovery, surface=None) -> dict:
                    percent=100.0 * rec.relative, regions=region_estimates(m, rec),
                    worst_particle=int(np.argmax(rec.indicator)),
                    worst_at=m.x[int(np.argmax(rec.indicator))].tolist()))
+
+
+# ------------------------------------------------------------------ pointwise (E3)
+def pointwise_indicator(rec: Recovery, stress) -> tuple:
+    """(E3) The pointwise estimate of the error of the reported particle stresses ``stress``
+    (N, nc) at the seeds: e_i = max_c |sigma_i,c - sigma*_c(x_i)| (Pa), the difference from
+    the recovered field at the seed, and the largest stress magnitude in the body, peak =
+    max_i,c |sigma_i,c| (Pa): ``(e (N,), peak)``. The estimate of the largest error is
+    max e_i; docs/stresses.md ("A target on the stress") gives its measured effectivity."""
+    stress = np.asarray(stress, float)
+    e = np.abs(stress - rec.stress).max(axis=1)
+    return e, float(np.abs(stress).max())
+
+
+def recovered_gradient(rec: Recovery) -> np.ndarray:
+    """|grad sigma*| per particle (N,), Pa/m: the largest gradient norm over the components
+    of each particle's own linear fit (R2)."""
+    d = rec.x.shape[1]
+    g = rec.coef[:, 1:1 + d, :] / rec.scale[:, None, None]     # (N, d, nc)
+    return np.sqrt(np.sum(g * g, axis=1)).max(axis=1)

@@ -30,6 +30,19 @@ a message saying so.
      least a factor 2 finer in the target per step). Each section of the last step also gets ``change`` = {N, Q, M}: the
 change of its resultant over the last refinement (a refinement estimate of its error, free
 here).
+
+(A6) ``on="stress"``: the measure is the estimated largest error of the reported particle
+     stress in % of the largest stress magnitude in the body, 100 max_i e_i / peak with
+     (E3) of :mod:`dem_static.recovery`: e_i = max_c |sigma_i - sigma*(x_i)| (the reported
+     stress against the recovered field at the seed), peak = max_i,c |sigma_i,c|. The
+     refinement aims at tau = STRESS_AIM x target x peak: the cell error is first order,
+     e ~ c h |grad sigma| (docs/stresses.md), so h' = h tau / max over the 1-ring of e where
+     that exceeds tau, and everywhere h' <= tau / (c |grad sigma*|) with c the largest
+     e_i / (h_i |grad sigma*_i|) of the particles above tau (h_i = sqrt(A_i)): a size field
+     that follows the recovered gradient, doubling only where the gradient has halved; then
+     (A3)-(A4).
+(A7) Every adaptive run ends with :func:`closing_line` (summary ``adapt.closing``,
+     ``adapt.time``): the estimate reached, the particles, the steps and the time.
 """
 
 from __future__ import annotations
@@ -48,8 +61,10 @@ from meshing.sizefield import as_size_field
 from ..errors import SceneError
 
 MAX_STEPS = 6
+ON = ("energy", "sections", "stress")    # the measures of --target-on
 RATE = 0.3            # slope of the adapted size field (A3)
 MAX_FACTOR = 4.0      # at most this much finer per step (A2)
+STRESS_AIM = 0.7      # (A6) aims at this fraction of the target
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +114,41 @@ def targets(problem, rec, target_pct, p):
     return np.clip(np.where(rho > 1, rho ** (-1.0 / p), 1.0), 1.0 / MAX_FACTOR, 1.0)
 
 
+def stress_percent(result) -> tuple:
+    """(E3) of :mod:`dem_static.recovery` on a run: (the estimated largest error of the
+    reported particle stress in % of the largest stress magnitude, the particle where, e (N,)
+    in Pa, peak in Pa) (A6)."""
+    from ..recovery import pointwise_indicator
+
+    e, peak = pointwise_indicator(result.recovery, result.stress)
+    k = int(np.argmax(e))
+    pct = 100.0 * float(e[k]) / peak if peak > 0 else 0.0
+    return pct, k, e, peak
+
+
+def stress_targets(problem, rec, e, peak, target_pct):
+    """Per particle the factor h'/h (<= 1) of (A6)."""
+    from ..recovery import recovered_gradient
+
+    m = problem.model
+    tau = STRESS_AIM * target_pct / 100.0 * peak
+    same = m.region[m.link_i] == m.region[m.link_j]
+    i, j = m.link_i[same], m.link_j[same]
+    ring = e.copy()                                    # the largest e over the 1-ring
+    np.maximum.at(ring, i, e[j])
+    np.maximum.at(ring, j, e[i])
+    local = np.where(ring > tau, tau / np.maximum(ring, 1e-300), 1.0)
+    g = recovered_gradient(rec)
+    h = m.cell_size
+    ok = (g * h > 0) & (e > tau)
+    if ok.any():     # the constant of e ~ c h |grad sigma| where the target is not met
+        c = float(np.max(e[ok] / (h[ok] * g[ok])))
+        grad = np.where(ok, tau / np.maximum(c * g * h, 1e-300), 1.0)
+    else:
+        grad = np.ones(m.n_particles)
+    return np.clip(np.minimum(local, grad), 1.0 / MAX_FACTOR, 1.0)
+
+
 def lipschitz(m, values, rate, sweeps=200):
     """(A3): v_i <- min(v_i, v_j + rate D_ij) along the links until nothing changes."""
     v = values.copy()
@@ -112,10 +162,12 @@ def lipschitz(m, values, rate, sweeps=200):
     return v
 
 
-def refine_spec(spec, problem, rec, target_pct, p):
-    """A copy of ``spec`` with the seedings refined by (A1)-(A4)."""
+def refine_spec(spec, problem, rec, target_pct, p, factor=None):
+    """A copy of ``spec`` with the seedings refined by (A1)-(A4) (``factor``: the per
+    particle h'/h of (A6) instead of (A1)-(A2))."""
     m = problem.model
-    factor = targets(problem, rec, target_pct, p)
+    if factor is None:
+        factor = targets(problem, rec, target_pct, p)
     scene = copy.copy(spec.scene)
     regions = []
     for k, region in enumerate(spec.scene.regions):
@@ -187,8 +239,8 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
     Stages = stages_class
     if not (np.isfinite(target_pct) and target_pct > 0):
         raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
-    if on not in ("energy", "sections"):
-        raise SceneError(f"--target-on = {on!r}: choose energy or sections")
+    if on not in ON:
+        raise SceneError(f"--target-on = {on!r}: choose energy, sections or stress")
     if on == "sections" and (not spec.sections or spec.section_error == "none"):
         raise SceneError("--target-on sections: the scene has no section with an error "
                          "estimate (add [[sections]]; section_error must not be \"none\")")
@@ -205,6 +257,10 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             if not np.isfinite(measure):
                 raise SceneError("--target-on sections: no section estimate is available "
                                  "(the companion mesh failed)")
+        elif on == "stress":
+            measure, worst, e, peak = stress_percent(result)
+            where = "particle %d at (%s)" % (worst, ", ".join(
+                f"{v:.4g}" for v in result.seeds[worst]))
         p = observed_order(steps + [dict(particles=result.summary["particles"],
                                          percent=measure)])
         step = dict(step=k, particles=result.summary["particles"], percent=measure,
@@ -220,13 +276,17 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             previous = result.summary["sections"]
             energy_target = target_pct if on == "energy" else \
                 err["percent"] * min(0.5, target_pct / measure)
-            current = refine_spec(current, result.problem, result.recovery, energy_target, p)
+            factor = None if on != "stress" else stress_targets(
+                result.problem, result.recovery, e, peak, target_pct)
+            current = refine_spec(current, result.problem, result.recovery, energy_target, p,
+                                  factor)
     if previous is not None:         # the change of every resultant over the last step
         for name, sec in result.summary["sections"].items():
             if name in previous:
                 sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
     converged = steps[-1]["percent"] <= target_pct
-    what = "estimate" if on == "energy" else "section estimate"
+    what = {"energy": "estimate", "sections": "section estimate",
+            "stress": "stress estimate"}[on]
     message = (f"{what} {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
                f"{len(steps)} step(s)" if converged else
                f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
@@ -239,12 +299,37 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         result.summary["times"]["write"] = stages.times["write"]
     result.summary["times"].pop("total", None)
     result.summary["times"]["total"] = time.perf_counter() - t_start
+    a = result.summary["adapt"]
+    a["time"] = result.summary["times"]["total"]
+    a["closing"] = closing_line(a, result.summary["particles"])
     return result
+
+
+def closing_line(adapt, particles) -> str:
+    """(A7) The last line of every adaptive run: the error (estimate) reached against the
+    target, the particles, the steps and the time, e.g. ``adapt: stress estimate 0.28 % of
+    the peak <= target 0.3 % with 7 830 particles in 4 steps, 3.1 s``."""
+    on = adapt["on"]
+    what = {"energy": "estimate", "sections": "section estimate",
+            "stress": "stress estimate"}[on]
+    tail = " of the peak" if on == "stress" else ""
+    last = adapt["steps"][-1]
+    rel = "<=" if adapt["converged"] else ">"
+    worst = f" ({last['worst']})" if on == "sections" and last.get("worst") else ""
+    n = len(adapt["steps"])
+    count = f"{particles:,}".replace(",", " ")
+    return (f"adapt: {what}{worst} {last['percent']:.3g} %{tail} {rel} target "
+            f"{adapt['target']:g} % with {count} particles in {n} step{'s' if n > 1 else ''}, "
+            f"{adapt['time']:.3g} s" + ("" if adapt["converged"] else
+                                        " (not reached: the step cap)"))
 
 
 def format_step(step) -> str:
     """The line ``dem-static run --target-error`` prints for a step."""
-    what = "error estimate" if step.get("on", "energy") == "energy" else \
-        f"section error estimate ({step.get('worst', '')})"
+    on = step.get("on", "energy")
+    what = {"energy": "error estimate",
+            "sections": f"section error estimate ({step.get('worst', '')})",
+            "stress": f"stress error estimate ({step.get('worst', '')})"}[on]
     return (f"adapt step {step['step']}: {step['particles']} particles, {what} "
-            f"{step['percent']:.4g} % (order {step['order']:.2f}, {step['time']:.2f} s)")
+            f"{step['percent']:.4g} %{' of the peak' if on == 'stress' else ''} "
+            f"(order {step['order']:.2f}, {step['time']:.2f} s)")

@@ -157,12 +157,12 @@ def format_summary(summary: dict) -> str:
     lines += readable_lines(s)
     if s.get("note"):
         lines.append(f"  note: {s['note']}")
-    if "adapt" in s:
-        lines.append("  adapt: " + s["adapt"]["message"])
     t = s["times"]
     lines.append("  times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
     for key, files in s.get("outputs", {}).items():
         lines.append(f"  wrote {key}: " + ", ".join(files))
+    if "adapt" in s:            # the last line: what was reached, with what, in what time
+        lines.append("  " + s["adapt"].get("closing", "adapt: " + s["adapt"]["message"]))
     return "\n".join(lines)
 
 

@@ -124,7 +124,9 @@ def run_scene(scene, solver=None, vtk=None, npz=None, write=True, progress=None,
         Refine and re-solve until the ZZ error estimate is at most this percentage
         (:mod:`dem_static.scene.adapt`); ``on_step(dict)`` receives each step.
         ``target_on="sections"``: until every section's extrapolation estimate is at most
-        this percentage instead (adapt.py, A5).
+        this percentage instead (adapt.py, A5); ``target_on="stress"``: until the
+        estimated largest error of the reported particle stress is at most this
+        percentage of the largest stress magnitude in the body (A6).
 
     Returns
     -------
