@@ -64,7 +64,8 @@ MAX_STEPS = 6
 ON = ("energy", "sections", "stress")    # the measures of --target-on
 RATE = 0.3            # slope of the adapted size field (A3)
 MAX_FACTOR = 4.0      # at most this much finer per step (A2)
-STRESS_AIM = 0.7      # (A6) aims at this fraction of the target
+STRESS_AIM = 0.5      # (A6) aims at this fraction of the target
+STRESS_RATE = 0.1     # (A6) the slope of (A3): gentler, the cell error grows on steep gradings
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,9 +163,9 @@ def lipschitz(m, values, rate, sweeps=200):
     return v
 
 
-def refine_spec(spec, problem, rec, target_pct, p, factor=None):
+def refine_spec(spec, problem, rec, target_pct, p, factor=None, rate=RATE):
     """A copy of ``spec`` with the seedings refined by (A1)-(A4) (``factor``: the per
-    particle h'/h of (A6) instead of (A1)-(A2))."""
+    particle h'/h of (A6) instead of (A1)-(A2); ``rate``: the slope of (A3))."""
     m = problem.model
     if factor is None:
         factor = targets(problem, rec, target_pct, p)
@@ -175,14 +176,15 @@ def refine_spec(spec, problem, rec, target_pct, p, factor=None):
         sel = m.region == m.region_names.index(region.name)
         old = s.size(spec.size)
         h_old = old(m.x[sel])
-        h_new = lipschitz_region(m, sel, h_old * factor[sel])
+        h_new = lipschitz_region(m, sel, h_old * factor[sel], rate)
         fmin = float(np.min(h_new / h_old))
         if isinstance(s, Lattice):
             h0 = s.h if s.h is not None else old.h_min
             new = dataclasses.replace(s, h=h0 * max(fmin, 0.5)) if fmin < 1 else s
         elif isinstance(s, (RandomSeeding, Layered)):
             root = old.base if isinstance(old, AdaptedSize) else as_size_field(old)
-            field = AdaptedSize(old.h_far, (), base=root, points=m.x[sel], values=h_new)
+            field = AdaptedSize(old.h_far, (), base=root, points=m.x[sel], values=h_new,
+                                rate=rate)
             new = dataclasses.replace(s, h=field)
             if isinstance(s, Layered) and fmin < 1:
                 new = dataclasses.replace(new, layers=int(math.ceil(s.layers / max(fmin, 0.5))))
@@ -194,10 +196,10 @@ def refine_spec(spec, problem, rec, target_pct, p, factor=None):
     return dataclasses.replace(spec, scene=scene)
 
 
-def lipschitz_region(m, sel, values):
+def lipschitz_region(m, sel, values, rate=RATE):
     full = np.full(m.n_particles, np.inf)
     full[sel] = values
-    return lipschitz(m, full, RATE)[sel]
+    return lipschitz(m, full, rate)[sel]
 
 
 def observed_order(steps):
@@ -279,7 +281,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             factor = None if on != "stress" else stress_targets(
                 result.problem, result.recovery, e, peak, target_pct)
             current = refine_spec(current, result.problem, result.recovery, energy_target, p,
-                                  factor)
+                                  factor, STRESS_RATE if on == "stress" else RATE)
     if previous is not None:         # the change of every resultant over the last step
         for name, sec in result.summary["sections"].items():
             if name in previous:

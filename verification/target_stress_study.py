@@ -1,0 +1,106 @@
+"""``--target-on stress`` (issue 24, items 2 and 4): the estimated largest particle-stress
+error against the true one at every step of the adaptive run, on cases with exact solutions.
+
+1. The quarter plate with a hole under the exact Kirsch far-field tractions, plane strain,
+   nu = 0.3, random cells refined around the hole at rate 0.2 (gallery.curved.kirsch(0.05,
+   0.005, "random", rate=0.2), ~600 particles), the Love-Weber particle stress (the default),
+   ``--target-error PCT --target-on stress`` for PCT = 1, 0.3, 0.1.
+2. The plane-strain Lamé quarter annulus on random cells refined towards the bore at rate
+   0.2 (gallery.curved.lame_quarter(0.2, 0.04, "random", rate=0.2), ~200 particles), PCT = 1
+   and 0.3.
+
+Per step: particles, the estimate (% of the peak, adapt.py A6), the true largest error of the
+reported particle stress against the exact field at the seeds, every component, over the same
+peak (%), the effectivity estimate / true, and the step's CPU time (busy shared machine). A run
+stopped by the scene's resource checks is recorded with its message.
+
+    python3 -m verification.target_stress_study [--write]
+
+``--write`` writes verification/results/target_stress_study.json (docs/stresses.md quotes
+it); without it the study prints only. A few minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results" / "target_stress_study.json"
+
+
+def lame_exact(x):
+    from dem_static.gallery import curved as C
+    srr, stt = C.lame_stress(x)
+    r = np.hypot(*x.T)
+    c, s = x[:, 0] / r, x[:, 1] / r
+    return np.stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
+                     (srr - stt) * c * s], 1)
+
+
+def cases():
+    from dem_static.gallery import curved as C
+    return {"kirsch": (C.kirsch(0.05, 0.005, "random", rate=0.2), C.kirsch_stress, (1, 0.3, 0.1)),
+            "lame": (C.lame_quarter(0.2, 0.04, "random", rate=0.2), lame_exact, (1, 0.3))}
+
+
+def adapt_run(scene, exact, pct):
+    """One adaptive run: {"target", "steps": [...], "converged", "closing" | "stopped"}."""
+    from dem_static.errors import DemStaticError
+    from dem_static.scene.adapt import run_adaptive, stress_percent
+    from dem_static.scene.parse import validate_scene
+    from dem_static.scene.run import Stages, run_spec
+
+    rows = []
+
+    def recorded(spec, *args):
+        t = time.process_time()
+        r = run_spec(spec, *args)
+        est, _, _, peak = stress_percent(r)
+        true = 100.0 * float(np.abs(r.stress - exact(r.seeds)).max()) / peak
+        rows.append(dict(particles=int(r.summary["particles"]), estimate=est, true=true,
+                         effectivity=est / true, cpu=time.process_time() - t))
+        print(f"  PCT {pct:g}: {rows[-1]['particles']} particles, estimate {est:.3f} %, "
+              f"true {true:.3f} %, effectivity {est / true:.2f}", flush=True)
+        return r
+
+    spec = validate_scene(scene, "<dict>", check_outputs=False)
+    out = dict(target=pct, steps=rows)
+    t = time.process_time()
+    try:
+        r = run_adaptive(spec, pct, False, time.perf_counter(), recorded, Stages, on="stress")
+        out.update(converged=bool(r.summary["adapt"]["converged"]),
+                   closing=r.summary["adapt"]["closing"])
+    except DemStaticError as error:
+        out.update(converged=False, stopped=str(error))
+    out["cpu"] = time.process_time() - t
+    if rows:
+        eff = [s["effectivity"] for s in rows]
+        out.update(eff_min=min(eff), eff_max=max(eff), final_true=rows[-1]["true"],
+                   final_particles=rows[-1]["particles"])
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--write", action="store_true",
+                    help="write verification/results/target_stress_study.json")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    out = {}
+    for name, (scene, exact, targets) in cases().items():
+        print(name)
+        out[name] = [adapt_run(scene, exact, pct) for pct in targets]
+    if args.write:
+        RESULTS.write_text(json.dumps(out, indent=1) + "\n")
+        print(f"\nwrote {RESULTS}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
