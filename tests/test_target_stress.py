@@ -78,7 +78,9 @@ def test_cli_target_on_stress_closing_line_and_json(capsys):
     assert main(["run", path, "--target-error", "0.2", "--target-on", "stress", "--quiet",
                  "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert s["adapt"]["closing"] == last and s["adapt"]["on"] == "stress"
+    closing = s["adapt"]["closing"]     # the same line but for the time
+    assert closing[:closing.rindex(", ")] == last[:last.rindex(", ")]
+    assert s["adapt"]["on"] == "stress"
     assert s["adapt"]["steps"][-1]["percent"] <= 0.2
 
 
@@ -91,8 +93,9 @@ def test_closing_line_on_the_energy_target_and_the_cap():
     assert "> target 0.001 %" in closing and closing.endswith("(not reached: the step cap)")
 
 
-def test_bad_target_on(capsys):
-    from dem_static.cli import main
-    assert main(["run", str(scene_path("lame")), "--target-error", "1", "--target-on",
-                 "peak", "--quiet"]) == 2
-    assert "stress" in capsys.readouterr().err
+def test_bad_target_on():
+    import pytest
+
+    from dem_static.errors import SceneError
+    with pytest.raises(SceneError, match="choose energy, sections or stress"):
+        run_scene(scene_path("lame"), write=False, target_error=1.0, target_on="peak")
