@@ -43,6 +43,9 @@ Error estimate (ZZ 1987), with the compliance C^-1 of the particle's material an
      (for a linear fit, the recovered cell average): an estimate of the error of the cell
      averages. eta^2 = sum eta_i^2; relative: eta / ||sigma*||_E, ||sigma*||_E^2 = sum V_i
      sigma*_i : C^-1 sigma*_i, globally and per region.
+(E3) Pointwise: e_i = max_c |sigma_i - sigma**(x_i)|, the reported particle stress against
+     the 2-ring quadratic recovered field at the seed (:func:`pointwise_indicator`); max e_i
+     estimates the largest error of the reported stress (``--target-on stress``).
 (E2) Section resultants: the difference between the link-force resultant and the integral of
      the recovered traction sigma* n over the section (:func:`section_estimates`; a scene
      run reports it as ``recovered_difference``, its ``estimate`` is the extrapolation of
@@ -76,6 +79,7 @@ from .errors import DemStaticError
 PINV_TOL = 1e-8          # relative eigenvalue below which a fit direction is dropped
 TRACTION_WEIGHT = 10.0   # weight of a traction row against a particle's row (R2')
 PARTICLE_RINGS = 2       # patch of the reported particle stress (P1, seed_stress)
+ESTIMATE_RINGS, ESTIMATE_DEGREE = 2, 2   # the field of the pointwise estimate (E3)
 PARTICLE_STRESSES = ("love_weber", "recovered")   # scene key particle_stress, default first
 VOIGT_3D = ("sxx", "syy", "szz", "syz", "sxz", "sxy")   # dem_static.solid.post.VOIGT
 _PAIRS_3D = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -790,20 +794,29 @@ def summary_block(problem, rec: Recovery, surface=None) -> dict:
 
 
 # ------------------------------------------------------------------ pointwise (E3)
-def pointwise_indicator(rec: Recovery, stress) -> tuple:
+def pointwise_indicator(problem, solution, stress, sigma=None) -> tuple:
     """(E3) The pointwise estimate of the error of the reported particle stresses ``stress``
-    (N, nc) at the seeds: e_i = max_c |sigma_i,c - sigma*_c(x_i)| (Pa), the difference from
-    the recovered field at the seed, and the largest stress magnitude in the body, peak =
-    max_i,c |sigma_i,c| (Pa): ``(e (N,), peak)``. The estimate of the largest error is
-    max e_i; docs/stresses.md ("A target on the stress") gives its measured effectivity."""
+    (N, nc) at the seeds: e_i = max_c |sigma_i,c - sigma**_c(x_i)| (Pa), the difference from
+    the 2-ring quadratic recovered field sigma** (:func:`recover` with ``rings=2,
+    degree=2``, from the Love-Weber cell averages ``sigma``, default
+    :func:`~dem_static.post.particle_stress`) at the seed; and the largest stress
+    magnitude in the body, peak = max_i,c |sigma_i,c| (Pa): ``(e (N,), peak, sigma**)``.
+    The estimate of the largest error is max e_i.
+
+    Why the quadratic 2-ring field and not the 1-ring linear one of (E1): next to a hole the
+    stress is far from linear over a patch, and the linear field's own error is then the
+    size of the error it is to measure; on the coarsest Kirsch mesh of docs/stresses.md ("A
+    target on the stress") max e_i was 2.0 times the true largest error with the 1-ring
+    linear field, 1.5 times with this one; the measured effectivities are there."""
     stress = np.asarray(stress, float)
-    e = np.abs(stress - rec.stress).max(axis=1)
-    return e, float(np.abs(stress).max())
+    fine = recover(problem, solution, sigma, rings=ESTIMATE_RINGS, degree=ESTIMATE_DEGREE)
+    e = np.abs(stress - fine.stress).max(axis=1)
+    return e, float(np.abs(stress).max()), fine
 
 
 def recovered_gradient(rec: Recovery) -> np.ndarray:
     """|grad sigma*| per particle (N,), Pa/m: the largest gradient norm over the components
-    of each particle's own linear fit (R2)."""
+    of each particle's own fit (R2) at its seed (the fit's linear terms)."""
     d = rec.x.shape[1]
     g = rec.coef[:, 1:1 + d, :] / rec.scale[:, None, None]     # (N, d, nc)
     return np.sqrt(np.sum(g * g, axis=1)).max(axis=1)

@@ -34,7 +34,7 @@ def test_target_on_stress_effectivity_and_final_error():
 
     def recorded(spec, *args):
         r = run_spec(spec, *args)
-        est, _, _, peak = stress_percent(r)
+        est, _, _, peak, _ = stress_percent(r)
         true = 100.0 * np.abs(r.stress - lame_exact(r.seeds)).max() / peak
         rows.append((r.summary["particles"], est, true))
         return r

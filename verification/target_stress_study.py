@@ -60,7 +60,7 @@ def adapt_run(scene, exact, pct):
     def recorded(spec, *args):
         t = time.process_time()
         r = run_spec(spec, *args)
-        est, _, _, peak = stress_percent(r)
+        est, _, _, peak, _ = stress_percent(r)
         true = 100.0 * float(np.abs(r.stress - exact(r.seeds)).max()) / peak
         rows.append(dict(particles=int(r.summary["particles"]), estimate=est, true=true,
                          effectivity=est / true, cpu=time.process_time() - t))

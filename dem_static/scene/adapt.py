@@ -33,14 +33,15 @@ here).
 
 (A6) ``on="stress"``: the measure is the estimated largest error of the reported particle
      stress in % of the largest stress magnitude in the body, 100 max_i e_i / peak with
-     (E3) of :mod:`dem_static.recovery`: e_i = max_c |sigma_i - sigma*(x_i)| (the reported
-     stress against the recovered field at the seed), peak = max_i,c |sigma_i,c|. The
-     refinement aims at tau = STRESS_AIM x target x peak: the cell error is first order,
+     (E3) of :mod:`dem_static.recovery`: e_i = max_c |sigma_i - sigma**(x_i)| (the reported
+     stress against the 2-ring quadratic recovered field at the seed), peak = max_i,c
+     |sigma_i,c|. The refinement aims at tau = STRESS_AIM x target x peak: the cell error is first order,
      e ~ c h |grad sigma| (docs/stresses.md), so h' = h tau / max over the 1-ring of e where
-     that exceeds tau, and everywhere h' <= tau / (c |grad sigma*|) with c the largest
-     e_i / (h_i |grad sigma*_i|) of the particles above tau (h_i = sqrt(A_i)): a size field
+     that exceeds tau, and everywhere h' <= tau / (c |grad sigma**|) with c the largest
+     e_i / (h_i |grad sigma**_i|) of the particles above tau (h_i = sqrt(A_i)): a size field
      that follows the recovered gradient, doubling only where the gradient has halved; then
-     (A3)-(A4).
+     (A3)-(A4) with the gentler slope STRESS_RATE (the worst cell's error grows on steeper
+     gradings).
 (A7) Every adaptive run ends with :func:`closing_line` (summary ``adapt.closing``,
      ``adapt.time``): the estimate reached, the particles, the steps and the time.
 """
@@ -118,13 +119,15 @@ def targets(problem, rec, target_pct, p):
 def stress_percent(result) -> tuple:
     """(E3) of :mod:`dem_static.recovery` on a run: (the estimated largest error of the
     reported particle stress in % of the largest stress magnitude, the particle where, e (N,)
-    in Pa, peak in Pa) (A6)."""
+    in Pa, peak in Pa, the recovered field of the estimate) (A6)."""
     from ..recovery import pointwise_indicator
 
-    e, peak = pointwise_indicator(result.recovery, result.stress)
+    raw = result.love_weber_stress
+    e, peak, fine = pointwise_indicator(result.problem, result.solution, result.stress,
+                                        result.stress if raw is None else raw)
     k = int(np.argmax(e))
     pct = 100.0 * float(e[k]) / peak if peak > 0 else 0.0
-    return pct, k, e, peak
+    return pct, k, e, peak, fine
 
 
 def stress_targets(problem, rec, e, peak, target_pct):
@@ -260,7 +263,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
                 raise SceneError("--target-on sections: no section estimate is available "
                                  "(the companion mesh failed)")
         elif on == "stress":
-            measure, worst, e, peak = stress_percent(result)
+            measure, worst, e, peak, fine = stress_percent(result)
             where = "particle %d at (%s)" % (worst, ", ".join(
                 f"{v:.4g}" for v in result.seeds[worst]))
         p = observed_order(steps + [dict(particles=result.summary["particles"],
@@ -279,7 +282,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             energy_target = target_pct if on == "energy" else \
                 err["percent"] * min(0.5, target_pct / measure)
             factor = None if on != "stress" else stress_targets(
-                result.problem, result.recovery, e, peak, target_pct)
+                result.problem, fine, e, peak, target_pct)
             current = refine_spec(current, result.problem, result.recovery, energy_target, p,
                                   factor, STRESS_RATE if on == "stress" else RATE)
     if previous is not None:         # the change of every resultant over the last step
