@@ -4,6 +4,7 @@ closing line of every adaptive run (A7): through the scene dict, the API, the CL
 import json
 
 import numpy as np
+import pytest
 
 from dem_static import run_scene
 from dem_static.gallery import curved as C
@@ -22,12 +23,15 @@ def lame_exact(x):
                      (srr - stt) * c * s], 1)
 
 
-def lame_scene():
+def lame_scene(particle_stress="love_weber"):
     """The plane-strain Lamé quarter on random cells refined towards the bore (rate 0.2)."""
-    return C.lame_quarter(0.2, 0.04, "random", rate=0.2)
+    d = C.lame_quarter(0.2, 0.04, "random", rate=0.2)
+    d["particle_stress"] = particle_stress
+    return d
 
 
-def test_target_on_stress_effectivity_and_final_error():
+@pytest.mark.parametrize("particle_stress, target", [("love_weber", 2.0), ("recovered", 1.0)])
+def test_target_on_stress_effectivity_and_final_error(particle_stress, target):
     """Every step's estimate within 0.5-2 of the true largest particle-stress error (over the
     same peak), and the true error of the last step at or below the target."""
     rows = []
@@ -39,14 +43,14 @@ def test_target_on_stress_effectivity_and_final_error():
         rows.append((r.summary["particles"], est, true))
         return r
 
-    spec = validate_scene(lame_scene(), "<dict>", check_outputs=False)
-    r = run_adaptive(spec, 2.0, False, 0.0, recorded, Stages, on="stress")
+    spec = validate_scene(lame_scene(particle_stress), "<dict>", check_outputs=False)
+    r = run_adaptive(spec, target, False, 0.0, recorded, Stages, on="stress")
     a = r.summary["adapt"]
-    assert a["converged"] and len(rows) >= 2 and rows[0][1] > 2.0
+    assert a["converged"] and len(rows) >= 2 and rows[0][1] > target
     assert [n for n, _, _ in rows] == sorted(n for n, _, _ in rows)
     for n, est, true in rows:
         assert 0.5 <= est / true <= 2.0, (n, est, true)
-    assert rows[-1][2] <= 2.0
+    assert rows[-1][2] <= target
     assert a["steps"][-1]["percent"] == rows[-1][1]
 
 
@@ -94,8 +98,6 @@ def test_closing_line_on_the_energy_target_and_the_cap():
 
 
 def test_bad_target_on():
-    import pytest
-
     from dem_static.errors import SceneError
     with pytest.raises(SceneError, match="choose energy, sections or stress"):
         run_scene(scene_path("lame"), write=False, target_error=1.0, target_on="peak")

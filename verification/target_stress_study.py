@@ -8,6 +8,8 @@ error against the true one at every step of the adaptive run, on cases with exac
 2. The plane-strain Lamé quarter annulus on random cells refined towards the bore at rate
    0.2 (gallery.curved.lame_quarter(0.2, 0.04, "random", rate=0.2), ~200 particles), PCT = 1
    and 0.3.
+3. Both again with ``particle_stress = "recovered"`` (the 2-ring recovered field at the seeds
+   is the reported stress; the estimate is the same difference, from it).
 
 Per step: particles, the estimate (% of the peak, adapt.py A6), the true largest error of the
 reported particle stress against the exact field at the seeds, every component, over the same
@@ -43,9 +45,20 @@ def lame_exact(x):
 
 
 def cases():
+    """{name: (scene, exact stress, targets)}: each case with the Love-Weber particle
+    stress (the default) and with ``particle_stress = "recovered"`` (name + "_recovered")."""
     from dem_static.gallery import curved as C
-    return {"kirsch": (C.kirsch(0.05, 0.005, "random", rate=0.2), C.kirsch_stress, (1, 0.3, 0.1)),
-            "lame": (C.lame_quarter(0.2, 0.04, "random", rate=0.2), lame_exact, (1, 0.3))}
+    out = {}
+    for ps in ("love_weber", "recovered"):
+        tail = "" if ps == "love_weber" else "_recovered"
+        for name, scene, exact, targets in (
+                ("kirsch", C.kirsch(0.05, 0.005, "random", rate=0.2), C.kirsch_stress,
+                 (1, 0.3, 0.1)),
+                ("lame", C.lame_quarter(0.2, 0.04, "random", rate=0.2), lame_exact,
+                 (1, 0.3))):
+            scene["particle_stress"] = ps
+            out[name + tail] = (scene, exact, targets)
+    return out
 
 
 def adapt_run(scene, exact, pct):
