@@ -13,8 +13,10 @@ error against the true one at every step of the adaptive run, on cases with exac
 
 Per step: particles, the estimate (% of the peak, adapt.py A6), the true largest error of the
 reported particle stress against the exact field at the seeds, every component, over the same
-peak (%), the effectivity estimate / true, and the step's CPU time (busy shared machine). A run
-stopped by the scene's resource checks is recorded with its message.
+peak (%), the effectivity estimate / true, and the step's CPU time (busy shared machine); also
+the effectivity the same difference would have against the 1-ring linear recovered field of
+(E1) instead of the 2-ring quadratic one (``linear_effectivity``). A run stopped by the
+scene's resource checks is recorded with its message.
 
     python3 -m verification.target_stress_study [--write]
 
@@ -33,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "target_stress_study.json"
+TABLE = RESULTS.with_suffix(".md")
 
 
 def lame_exact(x):
@@ -75,8 +78,10 @@ def adapt_run(scene, exact, pct):
         r = run_spec(spec, *args)
         est, _, _, peak, _ = stress_percent(r)
         true = 100.0 * float(np.abs(r.stress - exact(r.seeds)).max()) / peak
+        cpu = time.process_time() - t
+        linear = 100.0 * float(np.abs(r.stress - r.recovery.stress).max()) / peak
         rows.append(dict(particles=int(r.summary["particles"]), estimate=est, true=true,
-                         effectivity=est / true, cpu=time.process_time() - t))
+                         effectivity=est / true, cpu=cpu, linear_effectivity=linear / true))
         print(f"  PCT {pct:g}: {rows[-1]['particles']} particles, estimate {est:.3f} %, "
               f"true {true:.3f} %, effectivity {est / true:.2f}", flush=True)
         return r
@@ -109,10 +114,46 @@ def main(argv=None):
     for name, (scene, exact, targets) in cases().items():
         print(name)
         out[name] = [adapt_run(scene, exact, pct) for pct in targets]
+    out["summary"] = summary(out)
+    print(table(out))
     if args.write:
         RESULTS.write_text(json.dumps(out, indent=1) + "\n")
-        print(f"\nwrote {RESULTS}")
+        TABLE.write_text(table(out))
+        print(f"\nwrote {RESULTS}, {TABLE}")
     return 0
+
+
+def summary(out) -> dict:
+    """Per case: the effectivity range over every step of every run, and whether every
+    converged run's true final error is at or below its target."""
+    res = {}
+    for name, runs in out.items():
+        if name == "summary":
+            continue
+        eff = [s["effectivity"] for r in runs for s in r["steps"]]
+        res[name] = dict(eff_min=min(eff), eff_max=max(eff), steps=len(eff),
+                         in_band=sum(0.5 <= e <= 2.0 for e in eff),
+                         true_below_target=all(r["final_true"] <= r["target"]
+                                               for r in runs if r["converged"]))
+    return res
+
+
+def table(out) -> str:
+    """The markdown table of every step (docs/stresses.md includes it)."""
+    lines = ["| case | PCT | step | particles | estimate % | true % | effectivity | CPU s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, runs in out.items():
+        if name == "summary":
+            continue
+        for r in runs:
+            for k, s in enumerate(r["steps"], 1):
+                lines.append(f"| {name} | {r['target']:g} | {k} | {s['particles']:,} | "
+                             f"{s['estimate']:.3g} | {s['true']:.3g} | {s['effectivity']:.2f} | "
+                             f"{s['cpu']:.1f} |".replace(",", " "))
+            end = ("reached" if r["converged"] else
+                   "stopped: " + r.get("stopped", "the step cap"))
+            lines.append(f"| {name} | {r['target']:g} | {end} | | | | | {r['cpu']:.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
