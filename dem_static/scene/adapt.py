@@ -63,6 +63,7 @@ from ..errors import SceneError
 
 MAX_STEPS = 6
 ON = ("energy", "sections", "stress")    # the measures of --target-on
+WHAT = {"energy": "estimate", "sections": "section estimate", "stress": "stress estimate"}
 RATE = 0.3            # slope of the adapted size field (A3)
 MAX_FACTOR = 4.0      # at most this much finer per step (A2)
 STRESS_AIM = 0.5      # (A6) aims at this fraction of the target
@@ -143,13 +144,12 @@ def stress_targets(problem, rec, e, peak, target_pct):
     np.maximum.at(ring, j, e[i])
     local = np.where(ring > tau, tau / np.maximum(ring, 1e-300), 1.0)
     g = recovered_gradient(rec)
-    h = m.cell_size
-    ok = (g * h > 0) & (e > tau)
+    gh = g * m.cell_size
+    ok = (gh > 0) & (e > tau)
+    grad = np.ones(m.n_particles)
     if ok.any():     # the constant of e ~ c h |grad sigma| where the target is not met
-        c = float(np.max(e[ok] / (h[ok] * g[ok])))
-        grad = np.where(ok, tau / np.maximum(c * g * h, 1e-300), 1.0)
-    else:
-        grad = np.ones(m.n_particles)
+        c = float(np.max(e[ok] / gh[ok]))
+        grad = np.where(gh > 0, tau / np.maximum(c * gh, 1e-300), 1.0)
     return np.clip(np.minimum(local, grad), 1.0 / MAX_FACTOR, 1.0)
 
 
@@ -290,8 +290,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             if name in previous:
                 sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
     converged = steps[-1]["percent"] <= target_pct
-    what = {"energy": "estimate", "sections": "section estimate",
-            "stress": "stress estimate"}[on]
+    what = WHAT[on]
     message = (f"{what} {steps[-1]['percent']:.3g} % <= target {target_pct:g} % after "
                f"{len(steps)} step(s)" if converged else
                f"target {target_pct:g} % not reached after {len(steps)} steps (the cap): "
@@ -315,8 +314,7 @@ def closing_line(adapt, particles) -> str:
     target, the particles, the steps and the time, e.g. ``adapt: stress estimate 0.28 % of
     the peak <= target 0.3 % with 7 830 particles in 4 steps, 3.1 s``."""
     on = adapt["on"]
-    what = {"energy": "estimate", "sections": "section estimate",
-            "stress": "stress estimate"}[on]
+    what = WHAT[on]
     tail = " of the peak" if on == "stress" else ""
     last = adapt["steps"][-1]
     rel = "<=" if adapt["converged"] else ">"
