@@ -234,9 +234,11 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
                  on_step=None, max_steps=MAX_STEPS, on="energy"):
     """Solve, estimate, refine until the estimate is <= ``target_pct`` % (module doc).
 
-    ``on_step(dict)`` receives every step: {"step", "particles", "percent", "order"}.
-    Returns the last :class:`SceneResult`, its summary with ``adapt`` = {"target", "steps",
-    "converged", "message"}; the outputs are those of the last step. ``run_spec`` and
+    ``on`` is the measure (:data:`ON`: A1-A4, A5 or A6). ``on_step(dict)`` receives every
+    step: {"step", "particles", "percent", "order", "time", "on"} (and "worst" for sections
+    and stress). Returns the last :class:`SceneResult`, its summary with ``adapt`` =
+    {"target", "on", "steps", "converged", "message", "time", "closing"} (A7); the outputs
+    are those of the last step. ``run_spec`` and
     ``stages_class`` are :func:`dem_static.scene.run.run_spec` and its ``Stages`` (passed in:
     the runner imports this module)."""
     from .results import write_outputs
