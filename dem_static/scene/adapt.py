@@ -30,6 +30,20 @@ a message saying so.
      least a factor 2 finer in the target per step). Each section of the last step also gets ``change`` = {N, Q, M}: the
 change of its resultant over the last refinement (a refinement estimate of its error, free
 here).
+
+(A6) ``on="stress"``: the measure is the estimated largest error of the reported particle
+     stress in % of the largest stress magnitude in the body, 100 max_i e_i / peak with
+     (E3) of :mod:`dem_static.recovery`: e_i = max_c |sigma_i - sigma**(x_i)| (the reported
+     stress against the 2-ring quadratic recovered field at the seed), peak = max_i,c
+     |sigma_i,c|. The refinement aims at tau = STRESS_AIM x target x peak: the cell error is first order,
+     e ~ c h |grad sigma| (docs/stresses.md), so h' = h tau / max over the 1-ring of e where
+     that exceeds tau, and everywhere h' <= tau / (c |grad sigma**|) with c the largest
+     e_i / (h_i |grad sigma**_i|) of the particles above tau (h_i = sqrt(A_i)): a size field
+     that follows the recovered gradient, doubling only where the gradient has halved; then
+     (A3)-(A4) with the gentler slope STRESS_RATE (the worst cell's error grows on steeper
+     gradings).
+(A7) Every adaptive run ends with :func:`closing_line` (summary ``adapt.closing``,
+     ``adapt.time``): the estimate reached, the particles, the steps and the time.
 """
 
 from __future__ import annotations
@@ -48,8 +62,12 @@ from meshing.sizefield import as_size_field
 from ..errors import SceneError
 
 MAX_STEPS = 6
+ON = ("energy", "sections", "stress")    # the measures of --target-on
+WHAT = {"energy": "estimate", "sections": "section estimate", "stress": "stress estimate"}
 RATE = 0.3            # slope of the adapted size field (A3)
 MAX_FACTOR = 4.0      # at most this much finer per step (A2)
+STRESS_AIM = 0.5      # (A6) aims at this fraction of the target
+STRESS_RATE = 0.1     # (A6) the slope of (A3): gentler, the cell error grows on steep gradings
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +117,42 @@ def targets(problem, rec, target_pct, p):
     return np.clip(np.where(rho > 1, rho ** (-1.0 / p), 1.0), 1.0 / MAX_FACTOR, 1.0)
 
 
+def stress_percent(result) -> tuple:
+    """(E3) of :mod:`dem_static.recovery` on a run: (the estimated largest error of the
+    reported particle stress in % of the largest stress magnitude, the particle where, e (N,)
+    in Pa, peak in Pa, the recovered field of the estimate) (A6)."""
+    from ..recovery import pointwise_indicator
+
+    raw = result.love_weber_stress
+    e, peak, fine = pointwise_indicator(result.problem, result.solution, result.stress,
+                                        result.stress if raw is None else raw)
+    k = int(np.argmax(e))
+    pct = 100.0 * float(e[k]) / peak if peak > 0 else 0.0
+    return pct, k, e, peak, fine
+
+
+def stress_targets(problem, rec, e, peak, target_pct):
+    """Per particle the factor h'/h (<= 1) of (A6)."""
+    from ..recovery import recovered_gradient
+
+    m = problem.model
+    tau = STRESS_AIM * target_pct / 100.0 * peak
+    same = m.region[m.link_i] == m.region[m.link_j]
+    i, j = m.link_i[same], m.link_j[same]
+    ring = e.copy()                                    # the largest e over the 1-ring
+    np.maximum.at(ring, i, e[j])
+    np.maximum.at(ring, j, e[i])
+    local = np.where(ring > tau, tau / np.maximum(ring, 1e-300), 1.0)
+    g = recovered_gradient(rec)
+    gh = g * m.cell_size
+    ok = (gh > 0) & (e > tau)
+    grad = np.ones(m.n_particles)
+    if ok.any():     # the constant of e ~ c h |grad sigma| where the target is not met
+        c = float(np.max(e[ok] / gh[ok]))
+        grad = np.where(gh > 0, tau / np.maximum(c * gh, 1e-300), 1.0)
+    return np.clip(np.minimum(local, grad), 1.0 / MAX_FACTOR, 1.0)
+
+
 def lipschitz(m, values, rate, sweeps=200):
     """(A3): v_i <- min(v_i, v_j + rate D_ij) along the links until nothing changes."""
     v = values.copy()
@@ -112,10 +166,12 @@ def lipschitz(m, values, rate, sweeps=200):
     return v
 
 
-def refine_spec(spec, problem, rec, target_pct, p):
-    """A copy of ``spec`` with the seedings refined by (A1)-(A4)."""
+def refine_spec(spec, problem, rec, target_pct, p, factor=None, rate=RATE):
+    """A copy of ``spec`` with the seedings refined by (A1)-(A4) (``factor``: the per
+    particle h'/h of (A6) instead of (A1)-(A2); ``rate``: the slope of (A3))."""
     m = problem.model
-    factor = targets(problem, rec, target_pct, p)
+    if factor is None:
+        factor = targets(problem, rec, target_pct, p)
     scene = copy.copy(spec.scene)
     regions = []
     for k, region in enumerate(spec.scene.regions):
@@ -123,14 +179,15 @@ def refine_spec(spec, problem, rec, target_pct, p):
         sel = m.region == m.region_names.index(region.name)
         old = s.size(spec.size)
         h_old = old(m.x[sel])
-        h_new = lipschitz_region(m, sel, h_old * factor[sel])
+        h_new = lipschitz_region(m, sel, h_old * factor[sel], rate)
         fmin = float(np.min(h_new / h_old))
         if isinstance(s, Lattice):
             h0 = s.h if s.h is not None else old.h_min
             new = dataclasses.replace(s, h=h0 * max(fmin, 0.5)) if fmin < 1 else s
         elif isinstance(s, (RandomSeeding, Layered)):
             root = old.base if isinstance(old, AdaptedSize) else as_size_field(old)
-            field = AdaptedSize(old.h_far, (), base=root, points=m.x[sel], values=h_new)
+            field = AdaptedSize(old.h_far, (), base=root, points=m.x[sel], values=h_new,
+                                rate=rate)
             new = dataclasses.replace(s, h=field)
             if isinstance(s, Layered) and fmin < 1:
                 new = dataclasses.replace(new, layers=int(math.ceil(s.layers / max(fmin, 0.5))))
@@ -142,10 +199,10 @@ def refine_spec(spec, problem, rec, target_pct, p):
     return dataclasses.replace(spec, scene=scene)
 
 
-def lipschitz_region(m, sel, values):
+def lipschitz_region(m, sel, values, rate=RATE):
     full = np.full(m.n_particles, np.inf)
     full[sel] = values
-    return lipschitz(m, full, RATE)[sel]
+    return lipschitz(m, full, rate)[sel]
 
 
 def observed_order(steps):
@@ -177,9 +234,11 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
                  on_step=None, max_steps=MAX_STEPS, on="energy"):
     """Solve, estimate, refine until the estimate is <= ``target_pct`` % (module doc).
 
-    ``on_step(dict)`` receives every step: {"step", "particles", "percent", "order"}.
-    Returns the last :class:`SceneResult`, its summary with ``adapt`` = {"target", "steps",
-    "converged", "message"}; the outputs are those of the last step. ``run_spec`` and
+    ``on`` is the measure (:data:`ON`: A1-A4, A5 or A6). ``on_step(dict)`` receives every
+    step: {"step", "particles", "percent", "order", "time", "on"} (and "worst" for sections
+    and stress). Returns the last :class:`SceneResult`, its summary with ``adapt`` =
+    {"target", "on", "steps", "converged", "message", "time", "closing"} (A7); the outputs
+    are those of the last step. ``run_spec`` and
     ``stages_class`` are :func:`dem_static.scene.run.run_spec` and its ``Stages`` (passed in:
     the runner imports this module)."""
     from .results import write_outputs
@@ -187,8 +246,8 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
     Stages = stages_class
     if not (np.isfinite(target_pct) and target_pct > 0):
         raise SceneError(f"--target-error = {target_pct!r}: must be a percentage > 0")
-    if on not in ("energy", "sections"):
-        raise SceneError(f"--target-on = {on!r}: choose energy or sections")
+    if on not in ON:
+        raise SceneError(f"--target-on = {on!r}: choose energy, sections or stress")
     if on == "sections" and (not spec.sections or spec.section_error == "none"):
         raise SceneError("--target-on sections: the scene has no section with an error "
                          "estimate (add [[sections]]; section_error must not be \"none\")")
@@ -216,6 +275,10 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             if not np.isfinite(measure):
                 raise SceneError("--target-on sections: no section estimate is available "
                                  "(the companion mesh failed)")
+        elif on == "stress":
+            measure, worst, e, peak, fine = stress_percent(result)
+            where = "particle %d at (%s)" % (worst, ", ".join(
+                f"{v:.4g}" for v in result.seeds[worst]))
         p = observed_order(steps + [dict(particles=result.summary["particles"],
                                          percent=measure)])
         step = dict(step=k, particles=result.summary["particles"], percent=measure,
@@ -234,7 +297,10 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         if k < max_steps:
             energy_target = target_pct if on == "energy" else \
                 err["percent"] * min(0.5, target_pct / measure)
-            current = refine_spec(current, result.problem, result.recovery, energy_target, p)
+            factor = None if on != "stress" else stress_targets(
+                result.problem, fine, e, peak, target_pct)
+            current = refine_spec(current, result.problem, result.recovery, energy_target, p,
+                                  factor, STRESS_RATE if on == "stress" else RATE)
         result = None                # the step is kept in best if it is the best so far
     result, kept, current = best
     if previous is not None:         # the change of every resultant over the last step
@@ -242,7 +308,7 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
             if name in previous:
                 sec["change"] = {q: abs(sec[q] - previous[name][q]) for q in ("N", "Q", "M")}
     converged = kept["percent"] <= target_pct
-    what = "estimate" if on == "energy" else "section estimate"
+    what = WHAT[on]
     if converged:
         message = (f"{what} {kept['percent']:.3g} % <= target {target_pct:g} % after "
                    f"{len(steps)} step(s)")
@@ -263,12 +329,38 @@ def run_adaptive(spec, target_pct, write, t_start, run_spec, stages_class, progr
         result.summary["times"]["write"] = stages.times["write"]
     result.summary["times"].pop("total", None)
     result.summary["times"]["total"] = time.perf_counter() - t_start
+    a = result.summary["adapt"]
+    a["time"] = result.summary["times"]["total"]
+    a["closing"] = closing_line(a, result.summary["particles"])
     return result
+
+
+def closing_line(adapt, particles) -> str:
+    """(A7) The last line of every adaptive run: the error (estimate) reached against the
+    target, the particles, the steps and the time, e.g. ``adapt: stress estimate 0.28 % of
+    the peak <= target 0.3 % with 7 830 particles in 4 steps, 3.1 s``."""
+    on = adapt["on"]
+    what = WHAT[on]
+    tail = " of the peak" if on == "stress" else ""
+    last = adapt["steps"][adapt.get("kept", len(adapt["steps"])) - 1]
+    rel = "<=" if adapt["converged"] else ">"
+    worst = f" ({last['worst']})" if on == "sections" and last.get("worst") else ""
+    n = len(adapt["steps"])
+    count = f"{particles:,}".replace(",", " ")
+    return (f"adapt: {what}{worst} {last['percent']:.3g} %{tail} {rel} target "
+            f"{adapt['target']:g} % with {count} particles in {n} step{'s' if n > 1 else ''}, "
+            f"{adapt['time']:.3g} s" + ("" if adapt["converged"] else
+                                        " (not reached: the next refinement does not fit)"
+                                        if adapt.get("stopped") else
+                                        " (not reached: the step cap)"))
 
 
 def format_step(step) -> str:
     """The line ``dem-static run --target-error`` prints for a step."""
-    what = "error estimate" if step.get("on", "energy") == "energy" else \
-        f"section error estimate ({step.get('worst', '')})"
+    on = step.get("on", "energy")
+    what = {"energy": "error estimate",
+            "sections": f"section error estimate ({step.get('worst', '')})",
+            "stress": f"stress error estimate ({step.get('worst', '')})"}[on]
     return (f"adapt step {step['step']}: {step['particles']} particles, {what} "
-            f"{step['percent']:.4g} % (order {step['order']:.2f}, {step['time']:.2f} s)")
+            f"{step['percent']:.4g} %{' of the peak' if on == 'stress' else ''} "
+            f"(order {step['order']:.2f}, {step['time']:.2f} s)")
