@@ -273,8 +273,14 @@ def _check_picture(args):
 
 
 def _verify(args) -> int:
-    from dem_static.verify import format_table, run_checks
-    rows = run_checks(progress=_progress(args))
+    from dem_static.verify import CHECKS, format_table, run_checks
+    only = None
+    if args.only is not None:
+        only = [name.strip() for name in args.only.split(",") if name.strip()]
+        unknown = [name for name in only if name not in CHECKS]
+        if unknown or not only:
+            raise SceneError(f"--only = {args.only!r}: choose among {', '.join(CHECKS)}")
+    rows = run_checks(only=only, progress=_progress(args))
     if args.json:
         print(json.dumps(rows, default=float))
     else:
@@ -364,6 +370,8 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="patch tests and analytic checks (under a minute)")
     v.add_argument("--json", action="store_true", help="print the checks as one JSON list")
     v.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    v.add_argument("--only", metavar="NAMES", help="comma-separated checks to run (default all: "
+                   "dem_static.verify.CHECKS)")
     v.set_defaults(func=_verify)
     return ap
 

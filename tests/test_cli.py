@@ -119,11 +119,20 @@ def test_unwritable_output_fails_before_solving(tmp_path, capsys):
 
 
 def test_verify_passes():
-    p = cli("verify", "--json")
+    """Every check of ``dem-static verify`` but the curved ones, which
+    tests/test_curved.py::test_curved_verify_rows_pass runs (together: all of them)."""
+    from dem_static.verify import CHECKS
+    rest = [name for name in CHECKS if name not in ("patch_lloyd", "kirsch", "lame_curved")]
+    p = cli("verify", "--json", "--only", ",".join(rest))
     assert p.returncode == 0, p.stdout + p.stderr
     rows = json.loads(p.stdout)
     assert len(rows) >= 10 and all(r["passed"] for r in rows)
     assert {r["check"].split()[0] for r in rows} >= {"patch", "lame", "cantilever", "girkmann"}
+
+
+def test_verify_only_names_the_checks():
+    p = cli("verify", "--only", "patch,nope")
+    assert p.returncode == 2 and "--only = 'patch,nope': choose among patch," in p.stderr
 
 
 def test_girkmann_fast_recipe_json(capsys):
