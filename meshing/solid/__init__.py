@@ -5,9 +5,11 @@
 16
 """
 
-from .box import BCC, BOX_TAGS, Cubic, MeshError, Random, box, qhull_time, voronoi_box
+from . import dual
+from .box import (BCC, BOX_TAGS, Cubic, MeshError, Random, box, lloyd_step, qhull_time,
+                  voronoi_box)
 from .extrude import extrude, revolve
 from .tessellation import Tessellation3D
 
 __all__ = ["BCC", "BOX_TAGS", "Cubic", "MeshError", "Random", "Tessellation3D", "box",
-           "qhull_time", "voronoi_box", "extrude", "revolve"]
+           "qhull_time", "voronoi_box", "lloyd_step", "dual", "extrude", "revolve"]

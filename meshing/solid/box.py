@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Voronoi
 
+from . import dual
 from .tessellation import Tessellation3D, cell_volumes, polygon_measures, ragged_owner
 
 BOX_TAGS = ("xmin", "xmax", "ymin", "ymax", "zmin", "zmax")
@@ -69,8 +70,7 @@ class Random:
         n = max(1, int(round(np.prod(hi - lo) / self.h**3)))
         x = lo + (hi - lo) * rng.random((n, 3))
         for _ in range(self.lloyd):
-            raw = voronoi_box(x, lo, hi)
-            x = raw["centroid"]
+            x, _ = lloyd_step(x, lo, hi)
         return x
 
 
@@ -81,32 +81,72 @@ def _divisions(lo, hi, h):
 
 
 # ------------------------------------------------------------------ Voronoi in a box
-def voronoi_box(seeds, lo, hi, margin=None, face_tol=1e-9):
+ENGINES = ("delaunay", "voronoi")
+
+
+def voronoi_box(seeds, lo, hi, margin=None, face_tol=1e-9, engine="delaunay"):
     """Voronoi cells of ``seeds`` clipped by the box [lo, hi] (mirror construction).
 
-    Returns a dict of raw arrays: links (i, j), free faces (cell, plane 0..5), their ordered
-    polygons, and the cell volumes and centroids.
+    ``engine``: ``"delaunay"`` (the faces from the Delaunay tetrahedra of
+    :mod:`meshing.solid.dual`; shull when installed, else Qhull) or ``"voronoi"`` (one
+    ``scipy.spatial.Voronoi``, the reference). Returns a dict of raw arrays:
+    links (i, j), free faces (cell, plane 0..5), their ordered polygons, and the cell volumes
+    and centroids.
     """
-    seeds = np.asarray(seeds, float)
+    seeds, lo, hi = _check_box_seeds(seeds, lo, hi)
+    if engine not in ENGINES:
+        raise MeshError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     N = len(seeds)
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    if np.any(seeds <= lo) or np.any(seeds >= hi):
-        raise MeshError("every seed must lie strictly inside the box")
     h = (np.prod(hi - lo) / N) ** (1.0 / 3.0)
     for m in ((3.0 * h if margin is None else margin), np.inf):
-        out = _try_voronoi(seeds, lo, hi, m, face_tol * h * h)
-        if out is not None:
+        pts, src, plane = _mirrored(seeds, lo, hi, m)
+        rid = _ridges_delaunay(pts, N, 1e-9 * h) if engine == "delaunay" else None
+        if rid is None:
+            rid = _ridges_voronoi(pts, N)
+        if rid is not None:
             break
     else:
-        raise MeshError("Qhull left a cell unbounded even with every seed mirrored")
-    V, cen = out["volume"], out["centroid"]
-    if abs(V.sum() - np.prod(hi - lo)) > 1e-9 * np.prod(hi - lo):
-        raise MeshError(f"the cells do not fill the box: volume {V.sum():.12g} vs "
-                        f"{np.prod(hi - lo):.12g}")
+        raise MeshError("a cell is left unbounded even with every seed mirrored")
+    out = _assemble(seeds, pts, src, plane, rid, face_tol * h * h)
+    _check_fill(out["volume"], lo, hi)
     return out
 
 
-def _try_voronoi(seeds, lo, hi, margin, area_tol):
+def lloyd_step(seeds, lo, hi, margin=None):
+    """Centroids and volumes of the Voronoi cells of ``seeds`` in the box [lo, hi], from the
+    Delaunay tetrahedra of the seeds and their mirrors without building any face
+    (:func:`meshing.solid.dual.cell_moments`); :func:`voronoi_box` if a cell is left
+    unbounded (a seed on the hull of the mirrored set). Returns ``(centroid (N, 3), volume (N,))``."""
+    seeds, lo, hi = _check_box_seeds(seeds, lo, hi)
+    N = len(seeds)
+    h = (np.prod(hi - lo) / N) ** (1.0 / 3.0)
+    pts, _, _ = _mirrored(seeds, lo, hi, 3.0 * h if margin is None else margin)
+    simp, nbr, _ = dual.delaunay(pts)
+    if not np.any(dual.hull_points(simp, nbr) < N):
+        V, cen = dual.cell_moments(pts, simp, N)
+        _check_fill(V, lo, hi)
+        return cen, V
+    raw = voronoi_box(seeds, lo, hi, margin)
+    return raw["centroid"], raw["volume"]
+
+
+def _check_box_seeds(seeds, lo, hi):
+    seeds = np.asarray(seeds, float)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if np.any(seeds <= lo) or np.any(seeds >= hi):
+        raise MeshError("every seed must lie strictly inside the box")
+    return seeds, lo, hi
+
+
+def _check_fill(V, lo, hi):
+    if abs(V.sum() - np.prod(hi - lo)) > 1e-9 * np.prod(hi - lo):
+        raise MeshError(f"the cells do not fill the box: volume {V.sum():.12g} vs "
+                        f"{np.prod(hi - lo):.12g}")
+
+
+def _mirrored(seeds, lo, hi, margin):
+    """The seeds, then their mirror images across each box plane they are within ``margin``
+    of: points (M, 3), the seed of each point, the plane of each point (-1: a seed)."""
     N = len(seeds)
     pts, src, plane = [seeds], [np.arange(N)], [np.full(N, -1)]
     for axis, side in itertools.product(range(3), range(2)):      # the six planes
@@ -115,10 +155,15 @@ def _try_voronoi(seeds, lo, hi, margin, area_tol):
         m = seeds[sel].copy()
         m[:, axis] = 2.0 * wall - m[:, axis]
         pts.append(m), src.append(sel), plane.append(np.full(len(sel), 2 * axis + side))
-    pts, src, plane = np.concatenate(pts), np.concatenate(src), np.concatenate(plane)
+    return np.concatenate(pts), np.concatenate(src), np.concatenate(plane)
+
+
+def _ridges_voronoi(pts, N):
+    """The faces of the points < N from one scipy Voronoi: (lo, hi, offsets, loops, stats),
+    loops ordered; None if a cell is unbounded."""
     t0 = time.perf_counter()
     vor = Voronoi(pts)
-    t_qhull = time.perf_counter() - t0
+    t_q = time.perf_counter() - t0
     rp = vor.ridge_points
     keep = np.flatnonzero(rp.min(axis=1) < N)
     counts = np.fromiter(map(len, vor.ridge_vertices), np.int64, len(rp))
@@ -139,8 +184,27 @@ def _try_voronoi(seeds, lo, hi, margin, area_tol):
     # order each ridge's vertices by angle about their mean, in the plane normal to the line
     d = pts[hi_pt] - pts[lo_pt]
     nrm = d / np.linalg.norm(d, axis=1)[:, None]
-    owner = ragged_owner(koffs)
-    P = _order_loops(P, owner, koffs, nrm)
+    P = _order_loops(P, ragged_owner(koffs), koffs, nrm)
+    return lo_pt, hi_pt, koffs, P, dict(engine="voronoi", qhull_time=t_q)
+
+
+def _ridges_delaunay(pts, N, merge_tol):
+    """The faces of the points < N from the Delaunay tetrahedra (:func:`dual.ridges`), as
+    :func:`_ridges_voronoi`; None if a cell is unbounded."""
+    t0 = time.perf_counter()
+    simp, nbr, eng = dual.delaunay(pts)
+    t_d = time.perf_counter() - t0
+    if np.any(dual.hull_points(simp, nbr) < N):
+        return None
+    lo_pt, hi_pt, koffs, P = dual.ridges(pts, simp, N, merge_tol)
+    return lo_pt, hi_pt, koffs, P, dict(engine="delaunay-" + eng, qhull_time=t_d)
+
+
+def _assemble(seeds, pts, src, plane, rid, area_tol):
+    """Links, free faces, polygons and cell measures from the ordered face loops."""
+    N = len(seeds)
+    lo_pt, hi_pt, koffs, P, st = rid
+    kc = np.diff(koffs)
     area, cen, _, Q = polygon_measures(koffs, P)
     link = (hi_pt < N)
     free = (~link) & (src[hi_pt] == lo_pt)
@@ -148,9 +212,9 @@ def _try_voronoi(seeds, lo, hi, margin, area_tol):
     if np.any(area[other] > area_tol):
         raise MeshError("a cell touches a mirror image of another seed over a face: the "
                         "mirror construction failed (seeds too close to the box?)")
-    good = area > area_tol
-    out = dict(n_qhull_points=len(pts), qhull_time=t_qhull,
-               dropped_faces=int(np.sum(~good & (link | free))))
+    good = area > area_tol           # (loops of < 3 vertices: cospherical seeds, not dropped)
+    out = dict(n_qhull_points=len(pts), qhull_time=st["qhull_time"], engine=st["engine"],
+               dropped_faces=int(np.sum(~good & (link | free) & (kc >= 3))))
     sel_l = np.flatnonzero(link & good)
     sel_f = np.flatnonzero(free & good)
     out.update(link_i=lo_pt[sel_l], link_j=hi_pt[sel_l], link_area=area[sel_l],
@@ -187,11 +251,12 @@ def _order_loops(P, owner, offsets, normal):
 
 
 # ------------------------------------------------------------------ the generator
-def box(lo, hi, seeding, region="solid", face_tol=1e-9) -> Tessellation3D:
+def box(lo, hi, seeding, region="solid", face_tol=1e-9, engine="delaunay") -> Tessellation3D:
     """Tessellate the box [lo, hi] (3-vectors, m).
 
     ``seeding``: :class:`Cubic`, :class:`BCC`, :class:`Random` or an (N, 3) array of seeds.
-    Free faces are tagged ``xmin xmax ymin ymax zmin zmax``.
+    Free faces are tagged ``xmin xmax ymin ymax zmin zmax``. ``engine``: as in
+    :func:`voronoi_box`.
 
     >>> t = box((0, 0, 0), (1, 1, 1), Cubic(0.5))
     >>> t.n_cells, t.n_links, t.n_faces, round(float(t.volume.sum()), 12)
@@ -204,7 +269,7 @@ def box(lo, hi, seeding, region="solid", face_tol=1e-9) -> Tessellation3D:
     seeds = (np.asarray(seeding, float) if isinstance(seeding, (np.ndarray, list))
              else seeding.generate(lo, hi))
     t_seed = time.perf_counter() - t0
-    raw = voronoi_box(seeds, lo, hi, face_tol=face_tol)
+    raw = voronoi_box(seeds, lo, hi, face_tol=face_tol, engine=engine)
     i, j = raw["link_i"], raw["link_j"]
     dvec = seeds[j] - seeds[i]
     D = np.linalg.norm(dvec, axis=1)
@@ -223,7 +288,7 @@ def box(lo, hi, seeding, region="solid", face_tol=1e-9) -> Tessellation3D:
         face_centroid=raw["face_centroid"], face_normal=fn, face_distance=h,
         face_moment=raw["face_moment"], poly_offsets=raw["poly_offsets"],
         poly_points=raw["poly_points"], region_names=(region,), tags=BOX_TAGS,
-        stats=dict(seeding_time=t_seed, qhull_time=raw["qhull_time"],
+        stats=dict(seeding_time=t_seed, qhull_time=raw["qhull_time"], engine=raw["engine"],
                    qhull_points=raw["n_qhull_points"], dropped_faces=raw["dropped_faces"],
                    total_time=time.perf_counter() - t0))
     return tess
