@@ -197,13 +197,14 @@ def _ridges_delaunay(pts, N, merge_tol):
     if np.any(dual.hull_points(simp, nbr) < N):
         return None
     lo_pt, hi_pt, koffs, P = dual.ridges(pts, simp, N, merge_tol)
-    return lo_pt, hi_pt, koffs, P, dict(engine="delaunay-" + eng, qhull_time=t_d)
+    return lo_pt, hi_pt, koffs, P, dict(engine="delaunay-" + eng, qhull_time=t_d,
+                                        moments=dual.cell_moments(pts, simp, N))
 
 
 def _assemble(seeds, pts, src, plane, rid, area_tol):
     """Links, free faces, polygons and cell measures from the ordered face loops."""
     N = len(seeds)
-    lo_pt, hi_pt, koffs, P, st = rid
+    lo_pt, hi_pt, koffs, P, st0 = rid
     kc = np.diff(koffs)
     area, cen, _, Q = polygon_measures(koffs, P)
     link = (hi_pt < N)
@@ -213,7 +214,7 @@ def _assemble(seeds, pts, src, plane, rid, area_tol):
         raise MeshError("a cell touches a mirror image of another seed over a face: the "
                         "mirror construction failed (seeds too close to the box?)")
     good = area > area_tol           # (loops of < 3 vertices: cospherical seeds, not dropped)
-    out = dict(n_qhull_points=len(pts), qhull_time=st["qhull_time"], engine=st["engine"],
+    out = dict(n_qhull_points=len(pts), qhull_time=st0["qhull_time"], engine=st0["engine"],
                dropped_faces=int(np.sum(~good & (link | free) & (kc >= 3))))
     sel_l = np.flatnonzero(link & good)
     sel_f = np.flatnonzero(free & good)
@@ -230,8 +231,11 @@ def _assemble(seeds, pts, src, plane, rid, area_tol):
     L = len(sel_l)
     owner_c = np.concatenate([out["link_i"], out["link_j"], out["face_cell"]])
     poly_c = np.concatenate([np.arange(L), np.arange(L), L + np.arange(len(sel_f))])
-    out["volume"], out["centroid"] = cell_volumes(N, seeds, owner_c, poly_c, poffs,
-                                                  out["poly_points"])
+    if "moments" in st0:                     # from the tetrahedra (equal to round-off)
+        out["volume"], out["centroid"] = st0["moments"]
+    else:
+        out["volume"], out["centroid"] = cell_volumes(N, seeds, owner_c, poly_c, poffs,
+                                                      out["poly_points"])
     return out
 
 

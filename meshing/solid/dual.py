@@ -1,7 +1,8 @@
 """3D Voronoi cells from the Delaunay tetrahedra (docs/meshing-speed.md, section 3D).
 
 The Delaunay tetrahedralization comes from ``shull`` (S-hull in Rust with Shewchuk's exact
-predicates) when it is installed, else from ``scipy.spatial.Delaunay`` (Qhull).
+predicates; GPL-3, an optional extra) when it is installed, else from
+``scipy.spatial.Delaunay`` (Qhull); see :func:`delaunay`.
 ``DEM_DELAUNAY3D=auto|shull|qhull`` (or :data:`ENGINE`) forces either; ``shull`` without the
 package raises ImportError.
 
@@ -12,11 +13,12 @@ c_f, the edge midpoint m_ij. The Voronoi cell of x_i is the signed union, over t
 around x_i and over the ordered pairs (k, l) of the two other vertices of each edge (i, j),
 of the tetrahedra (x_i, m_ij, c_f, c_T) of signed volume
 
-    v = |det(x_j - x_i, x_k - x_i, x_l - x_i)| / 12 * beta_k * gamma_l,
+    v = |det(x_j - x_i, x_k - x_i, x_l - x_i)| / 12 * beta_k * gamma_l
+      = det(m_ij - x_i, c_f - x_i, c_T - x_i) / 6 * sign det(x_j - x_i, x_k - x_i, x_l - x_i),
 
 beta_k the barycentric coordinate of c_f on k in the triangle, gamma_l that of c_T on l in the
 tetrahedron (the circumcentric dual; negative pieces where a circumcentre lies outside its
-simplex cancel the overlaps exactly). The same piece, with apex x_j, belongs to the cell of
+simplex cancel the overlaps exactly). The second form is the one computed. The same piece, with apex x_j, belongs to the cell of
 x_j (it is a pyramid on the bisector plane of height D/2 either way), so twelve pieces per
 tetrahedron give V_i = sum v and V_i c_i = sum v (x_i + m_ij + c_f + c_T) / 4.
 
@@ -40,8 +42,6 @@ FLAT_TOL = 1e-10                 # |6 V| of a flat tetrahedron, relative to the 
 # the 6 edges (p, q) of a tetrahedron and, for each, the two other corners (u, w)
 _EDGES = np.array([(0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2), (1, 2, 0, 3), (1, 3, 0, 2),
                    (2, 3, 0, 1)])
-# the 12 pieces (i, j, k, l): each edge with (k, l) = (u, w) and (w, u)
-_PIECES = np.concatenate([_EDGES, _EDGES[:, [0, 1, 3, 2]]])
 
 
 def engine() -> str:
@@ -59,40 +59,59 @@ def engine() -> str:
     return "shull"
 
 
-SHULL_TRIES = 16                 # insertion orders tried before falling back to Qhull
+SHULL_TRIES = 4                  # jittered copies tried before falling back to Qhull
+SHULL_JITTER = 1e-10             # of the mean spacing
 
 
 def delaunay(points: np.ndarray):
     """Delaunay tetrahedra of ``points`` (M, 3).
 
-    shull can stop on an internal consistency check on the exactly symmetric point sets of
-    the mirror construction (measured: about half of the mirrored sets of 5e4 to 1e5 random
-    seeds in the given order, each failure within 0.05 s); its outcome depends on the
-    insertion order, so up to
-    :data:`SHULL_TRIES` orders are tried (the given one, then seeded permutations) before
-    Qhull. Returns ``(simplices, neighbors, engine)``: (T, 4) vertex indices, (T, 4) the
+    shull stops on an internal consistency check (or, measured once, returns overlapping
+    tetrahedra) on most of the exactly symmetric point sets of the mirror construction at
+    1e5 seeds: a seed, another and their two mirrors are cocircular. So shull is given a copy
+    jittered by :data:`SHULL_JITTER` of the mean spacing (normal, seeded) and its tetrahedra
+    are used with the exact points: any triangulation of an exactly cospherical set is a
+    Delaunay one, and the flat tetrahedra it makes of a cocircular four are handled as such
+    (:func:`_circumcentres`). The result must pass :func:`fills_hull`; up to
+    :data:`SHULL_TRIES` jitters are tried, then Qhull (exact, slower on these sets).
+    Returns ``(simplices, neighbors, engine)``: (T, 4) vertex indices, (T, 4) the
     tetrahedron opposite each corner (-1 on the convex hull), and the engine that gave them
-    (``"shull"``, ``"shull-k"`` after k reorderings, or ``"qhull"``).
+    (``"shull"``, ``"shull-k"`` after k retries, or ``"qhull"``).
     """
     x = np.ascontiguousarray(points, float)
     if engine() == "shull":
         import shull
+        h = (np.ptp(x, axis=0).prod() / len(x)) ** (1.0 / 3.0)
         for k in range(SHULL_TRIES):
-            perm = None if k == 0 else np.random.default_rng(k).permutation(len(x))
+            y = x + (SHULL_JITTER * h) * np.random.default_rng(k).standard_normal(x.shape)
             try:
-                d = shull.Delaunay(x if perm is None else x[perm])
+                d = shull.Delaunay(y)
             except ValueError:
                 continue
             simp = np.asarray(d.simplices, np.int64)
             nbr = np.asarray(d.neighbors, np.int64)
-            if perm is not None:
-                simp = perm[simp]
-            return simp, nbr, "shull" if k == 0 else f"shull-{k}"
+            if fills_hull(x, simp, nbr):
+                return simp, nbr, "shull" if k == 0 else f"shull-{k}"
         if ENGINE == "shull":
-            raise ValueError(f"shull failed in {SHULL_TRIES} insertion orders")
+            raise ValueError(f"shull failed on {SHULL_TRIES} jittered copies")
     from scipy.spatial import Delaunay
     d = Delaunay(x)
     return np.asarray(d.simplices, np.int64), np.asarray(d.neighbors, np.int64), "qhull"
+
+
+def fills_hull(x: np.ndarray, simplices: np.ndarray, neighbors: np.ndarray,
+               rtol: float = 1e-11) -> bool:
+    """Whether the tetrahedra fill their hull once: the sum of their |volumes| equals the
+    volume enclosed by the faces without a neighbour (pyramids from the points' mean, inside
+    the convex hull). Overlapping tetrahedra (a triangulation gone wrong) fail it."""
+    P = x[simplices]
+    D6 = np.einsum("ij,ij->i", P[:, 1] - P[:, 0], np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 0]))
+    t, corner = np.nonzero(neighbors < 0)
+    keep = np.ones((len(t), 4), bool)
+    keep[np.arange(len(t)), corner] = False
+    F = x[simplices[t][keep].reshape(-1, 3)] - x.mean(axis=0)
+    hull = np.abs(np.einsum("ij,ij->i", F[:, 0], np.cross(F[:, 1], F[:, 2]))).sum()
+    return bool(abs(np.abs(D6).sum() - hull) <= rtol * hull)
 
 
 def hull_points(simplices: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
@@ -104,11 +123,11 @@ def hull_points(simplices: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
 
 
 def _circumcentres(x: np.ndarray, simp: np.ndarray, flat_tol: float):
-    """|6 V|, the circumcentre and its barycentric coordinates for every tetrahedron, and
-    the flat ones (|6 V| <= ``flat_tol``: four cospherical seeds on one circle, as the mirror
-    construction makes them; their circumcentre is put at the centre of that circle, on the
-    Voronoi edge between the neighbours' circumcentres, and their barycentric coordinates are
-    zero, so their pieces vanish)."""
+    """|6 V| and the circumcentre of every tetrahedron, and the flat ones (|6 V| <=
+    ``flat_tol``: four cospherical seeds on one circle, as the mirror construction makes
+    them; their circumcentre is put at the centre of that circle, which is also the
+    circumcentre of each of their faces and lies on the Voronoi edge between the neighbours'
+    circumcentres, so their pieces vanish)."""
     P = x[simp]                                          # (C, 4, 3)
     e = P[:, 1:] - P[:, :1]                              # (C, 3, 3)
     c23, c31, c12 = (np.cross(e[:, 1], e[:, 2]), np.cross(e[:, 2], e[:, 0]),
@@ -117,15 +136,11 @@ def _circumcentres(x: np.ndarray, simp: np.ndarray, flat_tol: float):
     flat = np.abs(D6) <= flat_tol
     D = np.where(flat, 1.0, D6)[:, None]
     sq = np.einsum("ijk,ijk->ij", e, e)
-    r = (sq[:, :1] * c23 + sq[:, 1:2] * c31 + sq[:, 2:] * c12) / (2.0 * D)
-    g = np.stack([np.einsum("ij,ij->i", r, c) for c in (c23, c31, c12)], 1) / D
-    gamma = np.concatenate([1.0 - g.sum(1, keepdims=True), g], 1)
-    cT = P[:, 0] + r
+    cT = P[:, 0] + (sq[:, :1] * c23 + sq[:, 1:2] * c31 + sq[:, 2:] * c12) / (2.0 * D)
     if np.any(flat):
         f = np.flatnonzero(flat)
         cT[f] = _triangle_circumcentre(P[f, 0], P[f, 1], P[f, 2])
-        gamma[f] = 0.0
-    return np.abs(D6), cT, gamma, flat
+    return D6, cT, flat
 
 
 def _triangle_circumcentre(a, b, c):
@@ -136,33 +151,28 @@ def _triangle_circumcentre(a, b, c):
                 + np.einsum("ij,ij->i", v, v)[:, None] * np.cross(w, u)) / (2.0 * ww[:, None])
 
 
-def _geometry(x: np.ndarray, simp: np.ndarray, flat_tol: float):
-    """Per tetrahedron: |6 V|, circumcentre (C, 3), its barycentric coordinates (C, 4), the
-    face circumcentres (C, 4, 3) (face l: opposite corner l) and the barycentric coordinate
-    of each face circumcentre on each corner (C, 4, 4) (zero on the corner l itself)."""
-    D6, cT, gamma, _ = _circumcentres(x, simp, flat_tol)
-    P = x[simp]
-    L = np.zeros((len(simp), 4, 4))                      # squared edge lengths L[p, q]
-    for p, q, _, _ in _EDGES:
-        d = P[:, q] - P[:, p]
-        L[:, p, q] = L[:, q, p] = np.einsum("ij,ij->i", d, d)
-    cf = np.empty((len(simp), 4, 3))
-    beta = np.zeros((len(simp), 4, 4))
-    for l in range(4):
-        a, b, c = [m for m in range(4) if m != l]
-        la, lb, lc = L[:, b, c], L[:, c, a], L[:, a, b]      # side opposite a, b, c
-        wa, wb, wc = la * (lb + lc - la), lb * (lc + la - lb), lc * (la + lb - lc)
-        s = wa + wb + wc
-        beta[:, l, a], beta[:, l, b], beta[:, l, c] = wa / s, wb / s, wc / s
-        cf[:, l] = (beta[:, l, a, None] * P[:, a] + beta[:, l, b, None] * P[:, b]
-                    + beta[:, l, c, None] * P[:, c])
-    return D6, cT, gamma, cf, beta
+def _perm_sign(p):
+    p, s = list(p), 1
+    for i in range(len(p)):
+        while p[i] != i:
+            j = p[i]
+            p[i], p[j] = p[j], p[i]
+            s = -s
+    return s
+
+
+_EDGE_SIGN = np.array([_perm_sign(p) for p in _EDGES], float)   # of (i, j, u, w)
 
 
 def cell_moments(points: np.ndarray, simplices: np.ndarray, n: int):
     """Volume and centroid of the Voronoi cells of the first ``n`` points from the Delaunay
     tetrahedra, without building any face (module docstring).
 
+    Each piece's volume is the determinant det(m_ij - x_i, c_f - x_i, c_T - x_i) / 6 times
+    the orientation of (i, j, k, l) (equal to the barycentric form of the docstring, but
+    without its cancellations on thin triangles: a seed close to a box plane and its mirror
+    make them); the two pieces of an edge share (c_T - x_i) x (m_ij - x_i). The pieces are
+    summed per corner of each tetrahedron, then over the tetrahedra (one ``bincount``).
     Returns ``(volume (n,), centroid (n, 3))``.
     """
     x = np.asarray(points, float)
@@ -173,19 +183,27 @@ def cell_moments(points: np.ndarray, simplices: np.ndarray, n: int):
     tol = FLAT_TOL * np.ptp(x[:n], axis=0).prod() / max(n, 1)
     for s0 in range(0, len(simp), CHUNK):
         blk = simp[s0:s0 + CHUNK]
-        D6, cT, gamma, cf, beta = _geometry(x, blk, tol)
-        r = np.arange(len(blk))
-        idx, vol, wsum = [], [], []
-        for i, j, k, l in _PIECES:
-            v = D6 / 12.0 * beta[:, l, k] * gamma[:, l]
-            w = 0.5 * (x[blk[:, i]] + x[blk[:, j]]) + cf[r, l] + cT
-            idx += [blk[:, i], blk[:, j]]
-            vol += [v, v]
-            wsum += [v[:, None] * w] * 2
-        idx, vol, wsum = np.concatenate(idx), np.concatenate(vol), np.concatenate(wsum)
-        V += np.bincount(idx, vol, M)
+        P = x[blk]
+        D6, cT, _ = _circumcentres(x, blk, tol)
+        orient = np.sign(D6) / 6.0
+        cf = [_triangle_circumcentre(*(P[:, m] for m in range(4) if m != l)) for l in range(4)]
+        Vc = np.zeros((len(blk), 4))                   # per corner: volume, first moment
+        Sc = np.zeros((len(blk), 4, 3))
+        for (i, j, u, w), sg in zip(_EDGES, _EDGE_SIGN):
+            xi = P[:, i]
+            m = 0.5 * (xi + P[:, j])
+            cr = np.cross(cT - xi, m - xi) * (sg * orient)[:, None]
+            for k, l, sk in ((u, w, 1.0), (w, u, -1.0)):   # piece (i, j, k, l); face l
+                v = sk * np.einsum("ij,ij->i", cf[l] - xi, cr)
+                mom = v[:, None] * (m + cf[l] + cT)
+                Vc[:, i] += v
+                Vc[:, j] += v
+                Sc[:, i] += mom
+                Sc[:, j] += mom
+        idx = blk.ravel()
+        V += np.bincount(idx, Vc.ravel(), M)
         for c in range(3):
-            S[:, c] += np.bincount(idx, wsum[:, c], M)
+            S[:, c] += np.bincount(idx, Sc[:, :, c].ravel(), M)
     V, S = V[:n], S[:n]
     cen = (x[:n] * V[:, None] + S) / (4.0 * np.where(V > 0, V, 1.0)[:, None])
     return V, cen
@@ -203,7 +221,7 @@ def ridges(points: np.ndarray, simplices: np.ndarray, n: int, merge_tol: float):
     M = len(x)
     simp = simplices[np.any(simplices < n, axis=1)]
     tol = FLAT_TOL * np.ptp(x[:n], axis=0).prod() / max(n, 1)
-    _, cT, _, flat = _circumcentres(x, simp, tol)
+    _, cT, flat = _circumcentres(x, simp, tol)
     simp, cT = simp[~flat], cT[~flat]           # on a Voronoi edge between their neighbours'
     # (tetrahedron, edge) incidences of the edges with an end < n, grouped by edge
     a = simp[:, _EDGES[:, 0]].ravel()
@@ -212,40 +230,45 @@ def ridges(points: np.ndarray, simplices: np.ndarray, n: int, merge_tol: float):
     t_of = np.repeat(np.arange(len(simp)), 6)
     keep = np.flatnonzero(lo < n)
     key = lo[keep] * M + hi[keep]
-    order = np.argsort(key, kind="stable")
+    order = np.argsort(key)
     key, t_of = key[order], t_of[keep[order]]
     first = np.r_[True, key[1:] != key[:-1]]
     grp = np.cumsum(first) - 1
     G = int(grp[-1]) + 1 if len(grp) else 0
     starts = np.flatnonzero(first)
     glo, ghi = key[starts] // M, key[starts] % M
-    V = cT[t_of]
+    V = np.take(cT, t_of, axis=0)
     cnt = np.diff(np.r_[starts, len(key)]).astype(float)
     mean = np.stack([np.bincount(grp, V[:, k], G) for k in range(3)], 1) / cnt[:, None]
-    d = x[ghi] - x[glo]
+    d = np.take(x, ghi, axis=0) - np.take(x, glo, axis=0)
     nrm = d / np.linalg.norm(d, axis=1)[:, None]
     ref = np.where(np.abs(nrm[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
     e1 = np.cross(nrm, ref)
     e1 /= np.linalg.norm(e1, axis=1)[:, None]
     e2 = np.cross(nrm, e1)
-    rr = V - mean[grp]
-    ang = np.arctan2(np.einsum("ij,ij->i", rr, e2[grp]), np.einsum("ij,ij->i", rr, e1[grp]))
-    srt = np.lexsort((ang, grp))
-    V, grp = V[srt], grp[srt]
+    # the frame of box._order_loops; one sort on group + angle fraction (groups are sorted)
+    rr = V - np.take(mean, grp, axis=0)
+    ang = np.arctan2(np.einsum("ij,ij->i", rr, np.take(e2, grp, axis=0)),
+                     np.einsum("ij,ij->i", rr, np.take(e1, grp, axis=0)))
+    srt = np.argsort(grp + (ang + np.pi) * (0.999 / (2.0 * np.pi)))
+    V, grp = np.take(V, srt, axis=0), grp[srt]
     # merge coincident neighbours around each loop: a vertex goes if it coincides with the
     # one before it; then the last ones while they coincide with the first (which stays)
-    gap = np.linalg.norm(V[1:] - V[:-1], axis=1)
-    close = np.r_[False, (grp[1:] == grp[:-1]) & (gap <= merge_tol)]
-    V, grp = V[~close], grp[~close]
+    dv = V[1:] - V[:-1]
+    tol2 = merge_tol * merge_tol
+    close = np.r_[False, (grp[1:] == grp[:-1]) & (np.einsum("ij,ij->i", dv, dv) <= tol2)]
+    if np.any(close):
+        V, grp = np.compress(~close, V, axis=0), grp[~close]
     while len(grp):
         offs0 = np.r_[0, np.cumsum(np.bincount(grp, minlength=G))]
         lastv, firstv = offs0[1:] - 1, offs0[:-1]
-        wrap = (lastv > firstv) & (np.linalg.norm(V[lastv] - V[firstv], axis=1) <= merge_tol)
+        dw = np.take(V, lastv, axis=0) - np.take(V, firstv, axis=0)
+        wrap = (lastv > firstv) & (np.einsum("ij,ij->i", dw, dw) <= tol2)
         if not np.any(wrap):
             break
         drop = np.ones(len(V), bool)
         drop[lastv[wrap]] = False
-        V, grp = V[drop], grp[drop]
+        V, grp = np.compress(drop, V, axis=0), grp[drop]
     counts = np.bincount(grp, minlength=G)
     offsets = np.r_[0, np.cumsum(counts)]
     return glo, ghi, offsets, V

@@ -166,11 +166,13 @@ def polygon_measures(offsets: np.ndarray, points: np.ndarray):
     first = np.stack([np.bincount(owner, a * tc[:, k], n) for k in range(3)], 1)
     d = first / np.where(area > 0, area, 1.0)[:, None]
     P = p1 + p2
-    tri = (a / 12.0)[:, None, None] * (p1[:, :, None] * p1[:, None, :]
-                                       + p2[:, :, None] * p2[:, None, :]
-                                       + P[:, :, None] * P[:, None, :])
-    Q = np.zeros((n, 3, 3))
-    np.add.at(Q, owner, tri)
+    w = a / 12.0
+    Q = np.empty((n, 3, 3))
+    for r in range(3):                                # the six components, one pass each
+        for c in range(r, 3):
+            Q[:, r, c] = np.bincount(owner, w * (p1[:, r] * p1[:, c] + p2[:, r] * p2[:, c]
+                                                 + P[:, r] * P[:, c]), n)
+            Q[:, c, r] = Q[:, r, c]
     Q -= area[:, None, None] * d[:, :, None] * d[:, None, :]
     return area, mean + d, normal, Q
 
