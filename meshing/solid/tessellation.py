@@ -155,13 +155,13 @@ def polygon_measures(offsets: np.ndarray, points: np.ndarray):
     n = len(offsets) - 1
     counts = np.diff(offsets).astype(float)
     mean = np.stack([np.bincount(owner, points[:, k], n) for k in range(3)], 1) / counts[:, None]
-    p1 = points - mean[owner]
-    p2 = p1[next_vertex(offsets)]
+    p1 = points - np.take(mean, owner, axis=0)
+    p2 = np.take(p1, next_vertex(offsets), axis=0)
     cr = 0.5 * np.cross(p1, p2)                       # oriented triangle areas (vectors)
     avec = np.stack([np.bincount(owner, cr[:, k], n) for k in range(3)], 1)
     area = np.linalg.norm(avec, axis=1)
     normal = avec / np.where(area > 0, area, 1.0)[:, None]
-    a = np.einsum("ij,ij->i", cr, normal[owner])      # signed triangle areas
+    a = np.einsum("ij,ij->i", cr, np.take(normal, owner, axis=0))   # signed triangle areas
     tc = (p1 + p2) / 3.0
     first = np.stack([np.bincount(owner, a * tc[:, k], n) for k in range(3)], 1)
     d = first / np.where(area > 0, area, 1.0)[:, None]
