@@ -1,12 +1,18 @@
 """Boxes: cubic / BCC lattices and random + Lloyd seeds, Voronoi cells bounded by the box.
 
-The cells come from one ``scipy.spatial.Voronoi`` (Qhull) of the seeds and of their mirror
-images across the six box planes. A mirror never comes closer than its original to a point
-inside the box, so the cells of the seeds are exactly their Voronoi cells clipped by the box,
-and the bisector of a seed and its own mirror is the box plane: every boundary piece is a
-planar face with its foot-of-perpendicular distance h. Only seeds within ``margin`` of a plane
-are mirrored (default 3 spacings); if a cell is left unbounded the diagram is recomputed with
-every seed mirrored. Measured Qhull time: see :func:`qhull_time` and docs/formulation-3d.md.
+The cells come from the seeds and their mirror images across the six box planes. A mirror
+never comes closer than its original to a point inside the box, so the cells of the seeds are
+exactly their Voronoi cells clipped by the box, and the bisector of a seed and its own mirror
+is the box plane: every boundary piece is a planar face with its foot-of-perpendicular
+distance h. Only seeds within ``margin`` of a plane are mirrored (default 3 spacings); if a
+cell is left unbounded the diagram is recomputed with every seed mirrored.
+
+Two engines give the same cells (to round-off; tests/test_solid_dual.py): ``"delaunay"``
+(default: the Delaunay tetrahedra of the mirrored set, shull or Qhull, the faces as loops of
+circumcentres and the cell volumes and centroids from signed circumcentric pieces,
+:mod:`meshing.solid.dual`) and ``"voronoi"`` (one ``scipy.spatial.Voronoi``, the faces from
+its ridges). A Lloyd step (:func:`lloyd_step`) builds no face at all. Measured:
+docs/meshing-speed.md (section 3D) and :func:`qhull_time`.
 """
 
 from __future__ import annotations
@@ -60,7 +66,7 @@ class BCC:
 @dataclass(frozen=True)
 class Random:
     """round(volume / h^3) uniform random seeds, then ``lloyd`` Lloyd iterations (each moves
-    every seed to its cell's centroid)."""
+    every seed to its cell's centroid, from :func:`lloyd_step`)."""
     h: float
     lloyd: int = 20
     seed: int = 0
@@ -198,7 +204,7 @@ def _ridges_delaunay(pts, N, merge_tol):
         return None
     lo_pt, hi_pt, koffs, P = dual.ridges(pts, simp, N, merge_tol)
     return lo_pt, hi_pt, koffs, P, dict(engine="delaunay-" + eng, qhull_time=t_d,
-                                        moments=dual.cell_moments(pts, simp, N))
+                                        pyramids=True)
 
 
 def _assemble(seeds, pts, src, plane, rid, area_tol):
@@ -231,12 +237,34 @@ def _assemble(seeds, pts, src, plane, rid, area_tol):
     L = len(sel_l)
     owner_c = np.concatenate([out["link_i"], out["link_j"], out["face_cell"]])
     poly_c = np.concatenate([np.arange(L), np.arange(L), L + np.arange(len(sel_f))])
-    if "moments" in st0:                     # from the tetrahedra (equal to round-off)
-        out["volume"], out["centroid"] = st0["moments"]
+    if st0.get("pyramids"):
+        out["volume"], out["centroid"] = _pyramid_volumes(seeds, out, owner_c)
     else:
         out["volume"], out["centroid"] = cell_volumes(N, seeds, owner_c, poly_c, poffs,
                                                       out["poly_points"])
     return out
+
+
+def _pyramid_volumes(seeds, out, owner):
+    """Cell volumes and centroids as sums of the pyramids from the seed on its faces: the
+    face (area A, centroid c) at distance d from the seed (D/2 for a link, the distance to
+    the box plane for a free face) adds A d / 3 at x + 3/4 (c - x). Equal to the fan of
+    tetrahedra of :func:`cell_volumes` to round-off, with the faces' own measures."""
+    N = len(seeds)
+    i, j, fc = out["link_i"], out["link_j"], out["face_cell"]
+    dl = 0.5 * np.linalg.norm(np.take(seeds, j, axis=0) - np.take(seeds, i, axis=0), axis=1)
+    fcen = out["face_centroid"]
+    plane = out["face_plane"]
+    xs = np.take(seeds, fc, axis=0)
+    df = np.abs(np.take_along_axis(fcen - xs, (plane // 2)[:, None], 1)[:, 0])
+    area = np.concatenate([out["link_area"], out["link_area"], out["face_area"]])
+    vol = area * np.concatenate([dl, dl, df]) / 3.0
+    cen = np.concatenate([out["link_centroid"], out["link_centroid"], fcen])
+    V = np.bincount(owner, vol, N)
+    xo = np.take(seeds, owner, axis=0)
+    M = np.stack([np.bincount(owner, vol * (0.25 * xo[:, k] + 0.75 * cen[:, k]), N)
+                  for k in range(3)], 1)
+    return V, M / np.where(V > 0, V, 1.0)[:, None]
 
 
 def _order_loops(P, owner, offsets, normal):
