@@ -1,16 +1,17 @@
 """3D box tessellation and Lloyd step: the Voronoi path against the Delaunay path, one run.
 
     python3 -m verification.bench_tessellation3d [--n 100000] [--cantilever 8000]
-                                                [--bindings] [--write]
+                                                [--bindings 10000] [--write]
 
 On the same ``--n`` uniform random seeds in the unit cube (``default_rng(0)``), CPU seconds
 of the process (``time.process_time``), in one process, per 1e5 cells:
 
 - anchors: scipy's bare ``Voronoi`` and ``Delaunay`` of the seeds, ``shull.Delaunay`` (if
-  installed); with ``--bindings`` the voro++ bindings that are installed (``pyvoro`` from
-  pyvoro-rimoli: every cell with its faces; ``pyvoro2``: volumes only) and geogram's
-  restricted Voronoi diagram (``geogram.Voronoi`` in the cube as six tetrahedra), each
-  returning per-cell Python objects or tetrahedra, never a face structure;
+  installed); with ``--bindings N``, on the first N seeds, those three again and the voro++
+  bindings that are installed (``pyvoro`` from pyvoro-rimoli: every cell with its faces;
+  ``pyvoro2``: volumes only) and geogram's restricted Voronoi diagram (``geogram.Voronoi``
+  in the cube as six tetrahedra), which return per-cell Python objects or tetrahedra, not
+  a face structure (pyvoro-rimoli held 22 GB at 1e5 seeds: N is capped at 20000);
 - ``box`` (the whole tessellation with the mirrors, ``meshing.solid.box``) with
   ``engine="voronoi"`` (before: one scipy Voronoi, faces from its ridges, volumes from the
   polygons) and ``engine="delaunay"`` with shull and with Qhull's Delaunay;
@@ -48,32 +49,36 @@ def _engine(name):
     dual.ENGINE = name
 
 
-def anchors(x, bindings):
+def anchors(x):
     from scipy.spatial import Delaunay, Voronoi
-    rows = {}
-    _, rows["scipy Voronoi (bare)"], _ = _timed(Voronoi, x)
-    _, rows["scipy Delaunay (bare)"], _ = _timed(Delaunay, x)
+    rows = {"scipy Voronoi (bare)": _timed(Voronoi, x)[1],
+            "scipy Delaunay (bare)": _timed(Delaunay, x)[1]}
     try:
         import shull
-        _, rows["shull Delaunay (bare)"], _ = _timed(shull.Delaunay, x)
+        rows["shull Delaunay (bare)"] = _timed(shull.Delaunay, x)[1]
     except ImportError:
         pass
-    if not bindings:
-        return rows
+    return rows
+
+
+def bindings(x):
+    """The voro++ and geogram bindings that are installed, on the seeds ``x`` in the unit
+    cube. pyvoro-rimoli held 2.3 GB for 1e4 seeds and 22 GB for 1e5 here (one Python dict of
+    lists per cell): keep ``x`` small."""
+    rows = {}
     n = len(x)
-    disp = 2.5 * n ** (-1 / 3)
     try:
         import pyvoro
-        _, rows["pyvoro-rimoli cells (voro++)"], _ = _timed(
-            pyvoro.compute_voronoi, x.tolist(), [[0.0, 1.0]] * 3, disp)
+        rows["pyvoro-rimoli cells (voro++)"] = _timed(
+            pyvoro.compute_voronoi, x.tolist(), [[0.0, 1.0]] * 3, 2.5 * n ** (-1 / 3))[1]
     except ImportError:
         pass
     try:
         import pyvoro2._core as p2
         nb = max(1, round(n ** (1 / 3) / 2.5))
-        _, rows["pyvoro2 volumes (voro++)"], _ = _timed(
+        rows["pyvoro2 volumes only (voro++)"] = _timed(
             p2.compute_box_standard, x, np.arange(n, dtype=np.int32), [[0.0, 1.0]] * 3,
-            [nb] * 3, [False] * 3, 8, (False, False, False))
+            [nb] * 3, [False] * 3, 8, (False, False, False))[1]
     except ImportError:
         pass
     try:
@@ -81,8 +86,8 @@ def anchors(x, bindings):
         cube = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
         tets = np.array([[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7],
                          [0, 5, 1, 7]], np.uint32)
-        _, rows["geogram restricted Voronoi"], _ = _timed(geogram.Voronoi, x.copy(), None,
-                                                          cube, tets)
+        rows["geogram restricted Voronoi"] = _timed(geogram.Voronoi, x.copy(), None, cube,
+                                                    tets)[1]
     except ImportError:
         pass
     return rows
@@ -104,8 +109,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100_000, help="seeds of the cube rows")
     ap.add_argument("--cantilever", type=int, default=8000, help="polyhedra of the cantilever")
-    ap.add_argument("--bindings", action="store_true", help="also time the voro++/geogram "
-                    "bindings that are installed")
+    ap.add_argument("--bindings", type=int, default=0, metavar="N",
+                    help="also time the voro++/geogram bindings that are installed, on the "
+                    "first N seeds (with scipy and shull on the same N); at most 20000")
     ap.add_argument("--write", action="store_true", help="store tessellation3d.json/.md")
     a = ap.parse_args(argv)
 
@@ -116,9 +122,19 @@ def main(argv=None) -> int:
     _engine("auto")
     has_shull = dual.engine() == "shull"
     res = dict(n=a.n, shull=has_shull, anchors={}, box={}, lloyd={}, engines={})
-    for k, v in anchors(x, a.bindings).items():
+    if a.bindings > 20000:
+        ap.error("--bindings: at most 20000 seeds (pyvoro-rimoli's memory)")
+    for k, v in anchors(x).items():
         res["anchors"][k] = v * per
         print(f"{k:<34}{v * per:8.2f} CPU s per 1e5", flush=True)
+    if a.bindings:
+        xb = x[:a.bindings]
+        res["bindings_n"] = a.bindings
+        res["bindings"] = {}
+        for k, v in {**anchors(xb), **bindings(xb)}.items():
+            res["bindings"][k] = v * 1e5 / a.bindings
+            print(f"{k + f' ({a.bindings} seeds)':<48}{v * 1e5 / a.bindings:8.2f} CPU s per "
+                  "1e5", flush=True)
 
     engines = [("voronoi", "qhull")] + [("delaunay", e) for e in
                                         (("shull", "qhull") if has_shull else ("qhull",))]
@@ -170,6 +186,8 @@ def main(argv=None) -> int:
                           lloyd_before=res["lloyd"]["voronoi (before)"], lloyd_after=best_ll,
                           seeding_20_over_box=20 * best_ll / best_box,
                           seeding_10_over_box=10 * best_ll / best_box)
+    import resource
+    res["maxrss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(res["summary"], indent=1))
     if a.write:
         RESULTS.mkdir(exist_ok=True)
@@ -186,6 +204,8 @@ def table(res) -> str:
              "| what | CPU s per 1e5 |", "|---|---|"]
     for k, v in res["anchors"].items():
         lines.append(f"| {k} | {v:.2f} |")
+    for k, v in res.get("bindings", {}).items():
+        lines.append(f"| {k}, first {res['bindings_n']:,} seeds | {v:.2f} |")
     for k, v in res["box"].items():
         lines.append(f"| box tessellation, {k} | {v:.2f} |")
     for k, v in res["lloyd"].items():
