@@ -29,7 +29,20 @@ def _by_key(*cols):
     return np.lexsort(cols[::-1])
 
 
-@pytest.mark.parametrize("kind", ["random", "cubic", "bcc", "lloyd"])
+@pytest.mark.parametrize("kind", ["cubic", "bcc"])
+def test_cospherical_seeds_keep_the_voronoi_faces(kind, delaunay_engine):
+    """Lattices have coincident circumcentres: the Delaunay engine hands them to Qhull's
+    Voronoi (merged facets), so their cells are bit-identical to the reference."""
+    x = _seeds(kind)
+    a = voronoi_box(x, LO, HI, engine="voronoi")
+    b = voronoi_box(x, LO, HI, engine="delaunay")
+    assert b["engine"] == "voronoi"
+    for k in ("link_i", "link_j", "link_area", "link_moment", "face_cell", "face_area",
+              "poly_points", "volume", "centroid"):
+        assert np.array_equal(a[k], b[k]), k
+
+
+@pytest.mark.parametrize("kind", ["random", "lloyd"])
 def test_delaunay_faces_equal_the_voronoi_faces(kind, delaunay_engine):
     x = _seeds(kind)
     a = voronoi_box(x, LO, HI, engine="voronoi")

@@ -9,9 +9,8 @@ cell is left unbounded the diagram is recomputed with every seed mirrored.
 
 Two engines give the same cells (to round-off; tests/test_solid_dual.py): ``"delaunay"``
 (default: the Delaunay tetrahedra of the mirrored set, shull or Qhull, the faces as loops of
-circumcentres and the cell volumes and centroids from signed circumcentric pieces,
-:mod:`meshing.solid.dual`) and ``"voronoi"`` (one ``scipy.spatial.Voronoi``, the faces from
-its ridges). A Lloyd step (:func:`lloyd_step`) builds no face at all. Measured:
+circumcentres, :mod:`meshing.solid.dual`; cospherical seeds such as the lattices go to the
+other engine) and ``"voronoi"`` (one ``scipy.spatial.Voronoi``, the faces from its ridges). A Lloyd step (:func:`lloyd_step`) builds no face at all. Measured:
 docs/meshing-speed.md (section 3D) and :func:`qhull_time`.
 """
 
@@ -95,7 +94,9 @@ def voronoi_box(seeds, lo, hi, margin=None, face_tol=1e-9, engine="delaunay"):
 
     ``engine``: ``"delaunay"`` (the faces from the Delaunay tetrahedra of
     :mod:`meshing.solid.dual`; shull when installed, else Qhull) or ``"voronoi"`` (one
-    ``scipy.spatial.Voronoi``, the reference). Returns a dict of raw arrays:
+    ``scipy.spatial.Voronoi``, the reference, also taken by ``"delaunay"`` for cospherical
+    seeds such as lattices, where Qhull's merged facets give the exact lattice faces).
+    Returns a dict of raw arrays:
     links (i, j), free faces (cell, plane 0..5), their ordered polygons, and the cell volumes
     and centroids.
     """
@@ -107,7 +108,7 @@ def voronoi_box(seeds, lo, hi, margin=None, face_tol=1e-9, engine="delaunay"):
     for m in ((3.0 * h if margin is None else margin), np.inf):
         pts, src, plane = _mirrored(seeds, lo, hi, m)
         rid = _ridges_delaunay(pts, N, 1e-9 * h) if engine == "delaunay" else None
-        if rid is None:
+        if rid is None:                  # the reference, cospherical seeds, or unbounded
             rid = _ridges_voronoi(pts, N)
         if rid is not None:
             break
@@ -196,13 +197,16 @@ def _ridges_voronoi(pts, N):
 
 def _ridges_delaunay(pts, N, merge_tol):
     """The faces of the points < N from the Delaunay tetrahedra (:func:`dual.ridges`), as
-    :func:`_ridges_voronoi`; None if a cell is unbounded."""
+    :func:`_ridges_voronoi`; None if a cell is unbounded or the seeds are cospherical."""
     t0 = time.perf_counter()
     simp, nbr, eng = dual.delaunay(pts)
     t_d = time.perf_counter() - t0
     if np.any(dual.hull_points(simp, nbr) < N):
         return None
-    lo_pt, hi_pt, koffs, P = dual.ridges(pts, simp, N, merge_tol)
+    rid = dual.ridges(pts, simp, N, merge_tol)
+    if rid is None:
+        return None
+    lo_pt, hi_pt, koffs, P = rid
     return lo_pt, hi_pt, koffs, P, dict(engine="delaunay-" + eng, qhull_time=t_d,
                                         pyramids=True)
 
@@ -219,9 +223,9 @@ def _assemble(seeds, pts, src, plane, rid, area_tol):
     if np.any(area[other] > area_tol):
         raise MeshError("a cell touches a mirror image of another seed over a face: the "
                         "mirror construction failed (seeds too close to the box?)")
-    good = area > area_tol           # (loops of < 3 vertices: cospherical seeds, not dropped)
+    good = area > area_tol
     out = dict(n_qhull_points=len(pts), qhull_time=st0["qhull_time"], engine=st0["engine"],
-               dropped_faces=int(np.sum(~good & (link | free) & (kc >= 3))))
+               dropped_faces=int(np.sum(~good & (link | free))))
     sel_l = np.flatnonzero(link & good)
     sel_f = np.flatnonzero(free & good)
     out.update(link_i=lo_pt[sel_l], link_j=hi_pt[sel_l], link_area=area[sel_l],

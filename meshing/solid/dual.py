@@ -26,7 +26,9 @@ Faces
 -----
 The face between seeds a < b is the loop of the circumcentres of the tetrahedra around the
 Delaunay edge (a, b), sorted by angle about its mean in the plane normal to b - a. Coincident
-circumcentres (five or more cospherical seeds, as in lattices) are merged.
+circumcentres of a mirror's cocircular four with a fifth point are merged; among seeds only
+(lattices) they are reported: the caller takes Qhull's Voronoi there, whose merged facets
+give the lattice's exact faces.
 """
 
 from __future__ import annotations
@@ -213,9 +215,11 @@ def ridges(points: np.ndarray, simplices: np.ndarray, n: int, merge_tol: float):
     """Voronoi faces between a point < ``n`` and any other, as ordered loops.
 
     Returns ``(lo, hi, offsets, loops)``: the face's two points (lo < hi, lo < n) and a
-    ragged array of its vertices sorted by angle about their mean, coincident vertices
-    (closer than ``merge_tol``) merged; flat tetrahedra are left out of the loops (their
-    circumcentre lies on the segment between two neighbouring vertices).
+    ragged array of its vertices sorted by angle about their mean; flat tetrahedra are left
+    out of the loops (their circumcentre lies on the segment between two neighbouring
+    vertices); coincident vertices (closer than ``merge_tol``) are merged. None if two
+    coincident vertices come from tetrahedra of seeds only (cospherical seeds, as in
+    lattices).
     """
     x = np.asarray(points, float)
     M = len(x)
@@ -252,11 +256,17 @@ def ridges(points: np.ndarray, simplices: np.ndarray, n: int, merge_tol: float):
                      np.einsum("ij,ij->i", rr, np.take(e1, grp, axis=0)))
     srt = np.argsort(grp + (ang + np.pi) * (0.999 / (2.0 * np.pi)))
     V, grp = np.take(V, srt, axis=0), grp[srt]
-    # merge coincident neighbours around each loop: a vertex goes if it coincides with the
-    # one before it; then the last ones while they coincide with the first (which stays)
+    # coincident neighbours around a loop: five or more cospherical points. Among seeds only
+    # (lattices) the caller wants Qhull's merged facets (None); with mirrors (a seed, another
+    # and their mirrors are cocircular, so the spheres through them and a fifth point agree)
+    # they are merged: a vertex goes if it coincides with the one before it, then the last
+    # ones while they coincide with the first (which stays)
+    seeds_only = np.all(simp < n, axis=1)[t_of[srt]]
     dv = V[1:] - V[:-1]
     tol2 = merge_tol * merge_tol
     close = np.r_[False, (grp[1:] == grp[:-1]) & (np.einsum("ij,ij->i", dv, dv) <= tol2)]
+    if np.any(close[1:] & seeds_only[1:] & seeds_only[:-1]):
+        return None
     if np.any(close):
         V, grp = np.compress(~close, V, axis=0), grp[~close]
     while len(grp):
