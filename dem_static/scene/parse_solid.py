@@ -465,10 +465,11 @@ def mesh_solid(spec: SolidSpec):
             except (MeshError, QhullError) as error:
                 w = spec.params["hi"] - spec.params["lo"]
                 if float(w.max()) > 1e3 * float(w.min()):
-                    raise MeshError(f"{' '.join(str(error).split())[:200]} (box: "
-                                    f"{w.max() / w.min():.3g} times wider than thin, beyond the "
-                                    f"3D mesher's tolerances: model a plate this thin with "
-                                    f"mode = \"plane_stress\" or thicken it)") from None
+                    # the engine's own complaint differs from engine to engine: name the cause
+                    raise MeshError(f"the box is {w.max() / w.min():.3g} times wider than thin, "
+                                    f"beyond the 3D mesher's tolerances (the cells do not close): "
+                                    f"model a plate this thin with mode = \"plane_stress\" or "
+                                    f"thicken it") from None
                 raise
         b = spec.base
         t2 = tessellate(b.scene, b.size, chord_tol=b.chord_tol)
