@@ -792,7 +792,11 @@ def _bisector_on_circle(a, b, c, radius, arc):
     t = np.where(np.abs(t1) < np.abs(t2), t1, t2)      # the crossing nearer to the seeds
     p = m + t[:, None] * d - c
     ang = np.arctan2(p[:, 1], p[:, 0])
-    rel = np.mod((ang - arc.start_angle) * np.sign(arc.sweep) + np.pi, 2 * np.pi) - np.pi
+    # the angle from the start in the full turn centred on the arc's middle (a 360-degree
+    # arc keeps all its crossings)
+    half = 0.5 * abs(arc.sweep)
+    rel = np.mod((ang - arc.start_angle) * np.sign(arc.sweep) - half + np.pi,
+                 2 * np.pi) - np.pi + half
     return rel / abs(arc.sweep)
 
 

@@ -132,9 +132,9 @@ ROWS = [
     ("chord_tol = 1e-15 on a disc", ["run", "{scene}"],
      scene(chord_tol=1e-15, regions=seeding(dict(type="lattice", h=0.1), boundary=DISC),
            bcs=[dict(tag="rim", type="prescribe")])),
-    ("a single 360-degree arc", ["run", "{scene}"],
+    ("a single open arc as the boundary", ["run", "{scene}"],
      scene(regions=seeding(dict(type="lattice", h=0.1), boundary=[
-         dict(type="arc", center=[0.0, 0.0], radius=1.0, start_deg=0, end_deg=360,
+         dict(type="arc", center=[0.0, 0.0], radius=1.0, start_deg=0, end_deg=180,
               tag="rim")]), bcs=[])),
     ("an arc of zero sweep", ["run", "{scene}"],
      scene(regions=seeding(dict(type="lattice", h=0.1), boundary=[

@@ -138,11 +138,17 @@ def test_a_polygon_with_too_many_points_is_refused_without_the_array():
     assert len(str(e.value)) < 200
 
 
-def test_a_single_full_circle_arc_is_refused_in_one_short_line():
-    with pytest.raises(SceneError, match="a single edge") as e:
+def test_a_single_full_circle_arc_is_a_disc():
+    r = run_scene(scene(regions=region(dict(type="lattice", h=0.1), boundary=[dict(DISC[0], end_deg=360)]),
+                        bcs=[dict(tag="rim", type="prescribe")]), write=False)
+    assert r.volume.sum() == pytest.approx(np.pi, rel=2e-3)
+
+
+def test_a_single_open_arc_is_refused_in_one_short_line():
+    with pytest.raises(SceneError, match="one edge must end where it starts") as e:
         run_scene(scene(regions=region(dict(type="lattice", h=0.1), boundary=DISC[:1])),
                   write=False)
-    assert "center" not in str(e.value)
+    assert "center" not in str(e.value) and len(str(e.value)) < 200
 
 
 # ------------------------------------------------------------------ conflicts

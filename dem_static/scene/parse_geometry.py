@@ -267,11 +267,9 @@ def parse_regions(items, materials, size, from_file=None):
             edges = polygon(pts, parse_tags(r["tags"], f"{path}.tags", len(pts)))
         else:
             b = r["boundary"]
-            if isinstance(b, list) and len(b) == 1:
-                raise SceneError(f"{path}.boundary: a single edge; a closed boundary needs at "
-                                 f"least 2 (a full circle: two arcs, 0-180 and 180-360 deg)")
-            if not isinstance(b, list) or len(b) < 2:
-                raise err(f"{path}.boundary", b, "must be an array of at least 2 edges")
+            if not isinstance(b, list) or not b:
+                raise err(f"{path}.boundary", b, "must be a non-empty array of edges (a disc: "
+                                                 "one arc of 360 deg)")
             count(b, f"{path}.boundary", "boundary_edges")
             edges = [parse_edge(e, f"{path}.boundary[{j}]") for j, e in enumerate(b)]
         holes = parse_holes(r["holes"], f"{path}.holes") if "holes" in r else []
