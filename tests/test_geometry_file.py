@@ -3,6 +3,7 @@ The fixture is written here with meshio itself (no gmsh): a plate of two materia
 one with a circular hole; the run matches the same boundary written by hand as polylines."""
 
 import math
+import sys
 
 import meshio
 import numpy as np
@@ -130,15 +131,43 @@ def test_bad_geometry_files(change, needle, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "part.geo").write_text("Point(1) = {0, 0, 0};\n")
     (tmp_path / "plate.txt").write_text("")
-    pytest.importorskip("meshio")
-    try:
-        import gmsh  # noqa: F401
-        if "geo" in change["geometry"]:
-            pytest.skip("gmsh installed")
-    except ImportError:
-        pass
+    monkeypatch.setitem(sys.modules, "gmsh", None)      # gmsh absent: import gmsh fails
     with pytest.raises(SceneError, match=needle):
         run_scene(dict(scene(), **change), write=False)
+
+
+def write_geo(path):
+    """The plate of :func:`write_msh` as a gmsh .geo (the hole the same 32-gon, every line
+    meshed by gmsh at 0.1), physical groups of the same names."""
+    corners = [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (0, 1)]
+    pts = corners + HOLE
+    out = [f"Point({k + 1}) = {{{x!r}, {y!r}, 0, 0.1}};" for k, (x, y) in enumerate(pts)]
+    lines = [(1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (6, 1), (2, 5)]
+    lines += [(7 + k, 7 + (k + 1) % 32) for k in range(32)]
+    out += [f"Line({k + 1}) = {{{a}, {b}}};" for k, (a, b) in enumerate(lines)]
+    hole = ", ".join(str(8 + k) for k in range(32))
+    out += ["Curve Loop(1) = {1, 7, 5, 6};", f"Curve Loop(2) = {{{hole}}};",
+            "Curve Loop(3) = {2, 3, 4, -7};",
+            "Plane Surface(1) = {1, 2};", "Plane Surface(2) = {3};",
+            'Physical Surface("left", 1) = {1};', 'Physical Surface("right", 2) = {2};',
+            'Physical Curve("fixed", 3) = {6};', 'Physical Curve("load", 4) = {3};',
+            f'Physical Curve("hole", 5) = {{{hole}}};',
+            'Physical Curve("outer", 6) = {1, 2, 4, 5};']
+    path.write_text("\n".join(out) + "\n")
+
+
+def test_a_geo_file_meshed_by_gmsh_gives_the_same_run_as_the_msh(msh, tmp_path):
+    """gmsh's own triangles of the .geo give the same shapes as the .msh written with
+    meshio: the same particles and displacements (skipped without the gmsh package)."""
+    pytest.importorskip("gmsh")
+    geo = tmp_path / "plate.geo"
+    write_geo(geo)
+    by_geo = run_scene(dict(scene(), geometry=str(geo)), write=False)
+    by_msh = run_scene(dict(scene(), geometry=str(msh)), write=False)
+    assert by_geo.seeds.shape == by_msh.seeds.shape
+    assert np.abs(by_geo.seeds - by_msh.seeds).max() < 1e-10
+    scale = np.abs(by_msh.u).max()
+    assert np.abs(by_geo.u - by_msh.u).max() < 1e-10 * scale
 
 
 def test_regions_must_match_the_surfaces(msh):

@@ -110,7 +110,7 @@ def _read_geo(path, value):
         raise SceneError(f"geometry = {value!r}: a .geo file needs the gmsh Python package "
                          f"(pip install gmsh); or mesh it in gmsh and give the .msh") from None
     import tempfile
-    gmsh.initialize()
+    gmsh.initialize(interruptible=False)      # no SIGINT handler: runs off the main thread
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.open(str(path))
