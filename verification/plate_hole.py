@@ -5,13 +5,17 @@ written with ``holes`` (issue 22, item 8).
 
 - circle: radius 1, tension s0 along x; sigma_xx at the top of the hole (0, 1) against the
   finite-width value: Howland's strip, with Heywood's fit K_net = 2 + (1 - d/W)^3 of it, the
-  gross factor K = K_net / (1 - d/W) = 3.0075 at d/W = 0.05 (Pilkey, Peterson's stress
-  concentration factors, chart 4.1), and against a converged reference (``--reference``:
-  the same scene at half the spacing on the hole).
+  gross factor K = K_net / (1 - d/W) = 3.0078 at d/W = 0.05 (Pilkey, Peterson's stress
+  concentration factors, chart 4.1).
 - ellipse: a = 2 along x, b = 1, tension s0 along y (across the major axis); sigma_yy at the
-  tip (2, 0) against a converged reference (Inglis: 1 + 2 a / b = 5 in an infinite plate):
-  Richardson's extrapolation f_0 + C h^p through the spacings 3 h, 1.5 h and h on the hole
-  (half the spacing is refused by the memory estimate of the random seeding).
+  tip (2, 0) (Inglis: 1 + 2 a / b = 5 in an infinite plate).
+
+Both against the converged finite-element references of the same plates
+(verification/results/plate_hole_reference.json, written by
+``verification/plate_hole_fem.py``: P2 triangles, converged to 4 digits) when that file is
+present. ``--reference`` adds the DEM's own convergence: the circle at half the spacing on
+the hole, the ellipse extrapolated (Richardson f_0 + C h^p) through the spacings 3 h, 1.5 h
+and h on the hole (half the spacing is refused by the memory estimate of the random seeding).
 
 Random seeding (10 Lloyd iterations) graded by an edge refinement on the hole, at most 2e4
 particles; point constraints 3-2-1 (ux, uy at (-15, 0), uy at (15, 0)). The stress is the
@@ -27,6 +31,7 @@ import time
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results" / "plate_hole.json"
+FEM = RESULTS.with_name("plate_hole_reference.json")
 S0 = 1e6
 HOWLAND = 2.0 + (1 - 0.05) ** 3 / 1.0          # K_net at d/W = 0.05
 K_GROSS = HOWLAND / (1 - 0.05)
@@ -94,24 +99,32 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--write", action="store_true", help="write the results JSON")
     ap.add_argument("--reference", action="store_true",
-                    help="also the converged references (Richardson from 3 spacings)")
+                    help="also the DEM's own convergence (half the spacing; Richardson "
+                         "from 3 spacings)")
     args = ap.parse_args(argv)
+    fem = json.loads(FEM.read_text())["rows"] if FEM.exists() else {}
     rows = {}
     for kind, h0 in CASES.items():
         row = peak(kind, h0)
         if args.reference and kind == "circle":     # half the spacing on the hole
             fine = peak(kind, h0 / 2)
             row["levels"] = [fine]
-            row["reference"] = fine["factor"]
-            row["error_vs_reference"] = row["factor"] / fine["factor"] - 1
+            row["dem_reference"] = fine["factor"]
+            row["error_vs_dem_reference"] = row["factor"] / fine["factor"] - 1
         elif args.reference:                        # finer is refused: extrapolated
             coarse = [peak(kind, h0 * m) for m in LEVELS[:-1]]
             f0, p = extrapolated([h0 * m for m in LEVELS],
                                  [c["factor"] for c in coarse] + [row["factor"]])
             row["levels"] = coarse
-            row["reference"] = f0
-            row["reference_order"] = p
-            row["error_vs_reference"] = row["factor"] / f0 - 1
+            row["dem_reference"] = f0
+            row["dem_reference_order"] = p
+            row["error_vs_dem_reference"] = row["factor"] / f0 - 1
+        if kind in fem:
+            row["fem_reference"] = fem[kind]["reference"]
+            row["error_vs_fem"] = row["factor"] / fem[kind]["reference"] - 1
+        for level in row.get("levels", []):
+            if kind in fem:
+                level["error_vs_fem"] = level["factor"] / fem[kind]["reference"] - 1
         if kind == "circle":
             row["howland"] = K_GROSS
             row["error_vs_howland"] = row["factor"] / K_GROSS - 1
