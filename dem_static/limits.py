@@ -182,7 +182,7 @@ def _integral_inv_h2(rp, size, budget=40_000, levels=14):
     total = area = 0.0
     for level in range(levels):
         h = size(c)
-        dist = boundary_distance(rp, c)
+        dist = boundary_distance(rp, c, within=0.7072 * d)   # only "nearer than" is used
         inside = shapely.contains_xy(rp.polygon, c[:, 0], c[:, 1])
         split = ((dist < 0.7072 * d) & (d > 0.5 * h) & (level < 5)) | \
             (graded & (h < 2 * d) & inside)

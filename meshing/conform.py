@@ -191,9 +191,8 @@ def _max_sagitta(scene: Scene, polys) -> float:
 def _interface_owners(scene: Scene, sizes) -> dict[int, int]:
     """For every interface edge, the region whose seeds are mirrored across it."""
     owners = {}
-    for si, se in enumerate(scene.edges):
-        if not se.is_interface:
-            continue
+    for si in np.flatnonzero(scene.interface).tolist():
+        se = scene.edges[si]
         a, b = se.regions
         la = scene.regions[a].seeding.owns_interfaces
         lb = scene.regions[b].seeding.owns_interfaces
@@ -287,13 +286,12 @@ def _assemble(scene: Scene, polys, seeds, cells, face_tol) -> Tessellation:
         fe.append(c.face_ends)
         fedge.append(polys[k].piece_edge[c.face_piece])
     fc, fe, fedge = np.concatenate(fc), np.concatenate(fe), np.concatenate(fedge)
-    is_iface = np.array([scene.edges[e].is_interface for e in range(len(scene.edges))])[fedge]
+    is_iface = scene.interface[fedge]
 
     dropped_iface = 0
     defects = []
-    for si, se in enumerate(scene.edges):
-        if not se.is_interface:
-            continue
+    for si in np.flatnonzero(scene.interface).tolist():
+        se = scene.edges[si]
         a, b = se.regions
         sel_a = np.flatnonzero((fedge == si) & (fc >= base[a]) & (fc < base[a + 1]))
         sel_b = np.flatnonzero((fedge == si) & (fc >= base[b]) & (fc < base[b + 1]))

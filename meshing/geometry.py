@@ -395,6 +395,12 @@ class Scene:
         for r in self.regions:
             self._check_closed(r)
         self._find_edges()
+        #: per scene edge: True for an interface (two regions)
+        self.interface = np.fromiter((len(se.regions) == 2 for se in self.edges), bool,
+                                     len(self.edges))
+        #: per scene edge: True for a plain :class:`Segment`
+        self.straight = np.fromiter((type(se.curve) is Segment for se in self.edges), bool,
+                                    len(self.edges))
         self._check_regions()
 
     # ------------------------------------------------------------ validation
@@ -423,12 +429,15 @@ class Scene:
         flat = [(ri, k, e) for ri, r in enumerate(self.regions)
                 for k, e in enumerate(r.all_edges)]
         n = len(flat)
-        rows = []
-        for _, _, e in flat:
-            a, b = e.start, e.end
-            rows.append(((a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5) if type(e) is Segment
-                        else tuple(e.points(np.array([0.5]))[0]))
-        key = np.array(rows, float).reshape(n, 2)      # midpoints: identical edges share it
+        curves = [f[2] for f in flat]
+        seg = np.fromiter((type(e) is Segment for e in curves), bool, n)
+        key = np.empty((n, 2))          # midpoints: identical edges share it
+        if seg.any():
+            ks = np.flatnonzero(seg).tolist()
+            key[seg] = 0.5 * (np.array([curves[k].start for k in ks], float) +
+                              np.array([curves[k].end for k in ks], float))
+        for k in np.flatnonzero(~seg).tolist():
+            key[k] = curves[k].points(np.array([0.5]))[0]
         reg = np.array([f[0] for f in flat], dtype=np.int64)
         pairs = cKDTree(key).query_pairs(2 * self.tol, p=np.inf, output_type="ndarray") \
             if n > 1 else np.zeros((0, 2), np.int64)
@@ -444,32 +453,42 @@ class Scene:
                 if flat[i][2].same_curve(flat[j][2], self.tol):
                     partner[j] = i
                     taken.add(i)
-        self.edges: list[SceneEdge] = []
-        self.region_edges: list[list[tuple[int, bool]]] = [[] for _ in self.regions]
+        # every edge without an identical edge of an earlier region is a scene edge
+        second = np.zeros(n, bool)
+        second[list(partner)] = True
+        first = np.flatnonzero(~second)
         scene_of = np.empty(n, np.int64)
-        for m, (ri, k, e) in enumerate(flat):
-            if m in partner:
-                si = int(scene_of[partner[m]])
-                se = self.edges[si]
-                other = self.regions[se.regions[0]]
-                se.regions = (se.regions[0], ri)
-                se.tag = f"{other.name}|{self.regions[ri].name}"
-                rev = math.dist(se.curve.start, e.start) > self.tol or (
-                    math.dist(se.curve.start, se.curve.end) <= self.tol and
-                    _loop_turns(se.curve) != _loop_turns(e))
-                scene_of[m] = si
-                self.region_edges[ri].append((si, rev))
-            else:
-                scene_of[m] = len(self.edges)
-                self.edges.append(SceneEdge(e, e.tag, (ri,)))
-                self.region_edges[ri].append((len(self.edges) - 1, False))
-        for m, (ri, k, e) in enumerate(flat):
-            se = self.edges[scene_of[m]]
-            if not se.is_interface and se.tag is None:
-                raise GeometryError(
-                    f"region {self.regions[ri].name!r}, {self.regions[ri].edge_name(k)} has no "
-                    f"tag and is not shared with another region")
-        for se in self.edges:
+        scene_of[first] = np.arange(len(first))
+        self.edges: list[SceneEdge] = [SceneEdge(curves[m], curves[m].tag, (int(reg[m]),))
+                                       for m in first.tolist()]
+        rev = np.zeros(n, bool)
+        for m in sorted(partner):
+            ri, e = flat[m][0], flat[m][2]
+            si = int(scene_of[partner[m]])
+            se = self.edges[si]
+            other = self.regions[se.regions[0]]
+            se.regions = (se.regions[0], ri)
+            se.tag = f"{other.name}|{self.regions[ri].name}"
+            rev[m] = math.dist(se.curve.start, e.start) > self.tol or (
+                math.dist(se.curve.start, se.curve.end) <= self.tol and
+                _loop_turns(se.curve) != _loop_turns(e))
+            scene_of[m] = si
+        bounds = np.r_[0, np.cumsum([len(r.all_edges) for r in self.regions])]
+        self.region_edges: list[list[tuple[int, bool]]] = [
+            list(zip(scene_of[bounds[ri]:bounds[ri + 1]].tolist(),
+                     rev[bounds[ri]:bounds[ri + 1]].tolist()))
+            for ri in range(len(self.regions))]
+        shared = np.zeros(len(self.edges), bool)
+        shared[scene_of[second]] = True
+        untagged = np.flatnonzero(~shared[scene_of] &
+                                  np.fromiter((e.tag is None for e in curves), bool, n))
+        if len(untagged):
+            ri, k, _ = flat[int(untagged[0])]
+            raise GeometryError(
+                f"region {self.regions[ri].name!r}, {self.regions[ri].edge_name(k)} has no "
+                f"tag and is not shared with another region")
+        for si in np.flatnonzero(shared).tolist():
+            se = self.edges[si]
             if se.is_interface and (is_curved(se.curve) or isinstance(se.curve, Polyline)):
                 kind = "an arc" if isinstance(se.curve, Arc) else \
                     f"a {type(se.curve).__name__.lower()}"

@@ -36,29 +36,37 @@ def interior_junctions(scene):
     collinear through it or three or more regions meet. Inside the body the rays are the
     interfaces; on the outer boundary (two or more interfaces ending on it) also the outer
     edges' tangents there, the sectors outside the body getting no seeds."""
-    from .geometry import Segment
     tol = scene.tol
     q = 1e3 * tol
 
     def key(p):
         return (round(p[0] / q), round(p[1] / q))
     ends, outer = {}, {}
-    for si, se in enumerate(scene.edges):
+    iface = np.flatnonzero(scene.interface & scene.straight).tolist()
+    for si in iface:
+        se = scene.edges[si]
         c = se.curve
-        if not se.is_interface:
-            for p, t in ((c.start, 1e-6), (c.end, 1 - 1e-6)):
-                outer.setdefault(key(p), []).append((c, p, t))
-            continue
-        if not isinstance(c, Segment):
-            continue
         for p, o in ((c.start, c.end), (c.end, c.start)):
             ends.setdefault(key(p), []).append((np.asarray(p), np.asarray(o), se.regions))
+    ends = {k: v for k, v in ends.items() if len(v) >= 2}
     if not ends:
         return []
+    # the outer edges ending at those points (a k-d tree on the outer edges' end points)
+    from scipy.spatial import cKDTree
+    free = np.flatnonzero(~scene.interface).tolist()
+    if free:
+        pts = np.array([p for si in free for p in (scene.edges[si].curve.start,
+                                                    scene.edges[si].curve.end)], float)
+        near = cKDTree(pts).query_ball_point(np.array([v[0][0] for v in ends.values()]),
+                                             2 * q, p=np.inf)
+        for k, hits in zip(ends, near):
+            for h in hits:
+                c = scene.edges[free[h // 2]].curve
+                p, t = ((c.start, 1e-6), (c.end, 1 - 1e-6))[h % 2]
+                if key(p) == k:
+                    outer.setdefault(k, []).append((c, p, t))
     out = []
     for k, items in ends.items():
-        if len(items) < 2:
-            continue
         J = items[0][0]
         d = [o - J for _, o, _ in items]
         regions = {r for _, _, rs in items for r in rs}

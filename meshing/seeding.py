@@ -36,10 +36,23 @@ def piece_tree(rp: RegionPolygon):
     return tree
 
 
-def boundary_distance(rp: RegionPolygon, x: np.ndarray) -> np.ndarray:
-    """Distance from points ``x`` to the region's boundary polygon (STRtree, vectorised)."""
-    tree = piece_tree(rp)
-    (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
+def boundary_distance(rp: RegionPolygon, x: np.ndarray, within: float | None = None
+                      ) -> np.ndarray:
+    """Distance from points ``x`` to the region's boundary polygon (STRtree, vectorised).
+
+    With ``within``, only distances below it are needed: points inside the region eroded
+    by ``within`` get ``inf`` without a query (a nearest-piece search from deep inside a
+    polygon of many pieces visits most of them)."""
+    dist = np.full(len(x), np.inf)
+    ask = np.ones(len(x), bool)
+    if within is not None and within > 0 and len(x):
+        core = shapely.buffer(rp.polygon, -1.02 * float(within))   # chords: a little more
+        if not core.is_empty:
+            ask = ~shapely.contains_xy(core, x[:, 0], x[:, 1])
+    if ask.any():
+        (_, _), dist[ask] = piece_tree(rp).query_nearest(shapely.points(x[ask]),
+                                                         return_distance=True,
+                                                         all_matches=False)
     return dist
 
 
@@ -563,10 +576,19 @@ class Conforming(Seeding):
         return np.concatenate(seeds), np.concatenate(owner), np.concatenate(chain)
 
     def _row(self, scene, ri, size):
-        seeds, owner, chain = self._rows(scene, ri, size)
-        f = as_size_field(self.h) if self.h is not None else size
-        return _merge_close(seeds, owner, 0.6 * f(seeds), chain) if len(seeds) \
-            else (seeds, owner)
+        """The merged row (seeds, owner), computed once per scene, region and size field
+        (:meth:`breaks` and :meth:`generate` both need it)."""
+        cache = scene.__dict__.setdefault("_conforming_rows", {})
+        h = self.h if self.h is None or isinstance(self.h, (int, float)) else id(self.h)
+        key = (ri, id(self), h, None if self.h is not None else id(size))
+        if key not in cache:
+            seeds, owner, chain = self._rows(scene, ri, size)
+            f = as_size_field(self.h) if self.h is not None else size
+            row = _merge_close(seeds, owner, 0.6 * f(seeds), chain) if len(seeds) \
+                else (seeds, owner)
+            cache[key] = (row, self, size)      # the objects kept: their ids stay unique
+        seeds, owner = cache[key][0]
+        return seeds.copy(), owner.copy()
 
     def breaks(self, scene: Scene, ri: int, size: SizeField) -> dict:
         """Every outer curved edge (arc, ellipse, spline, polyline drawn as a curve:
@@ -575,9 +597,13 @@ class Conforming(Seeding):
         region = scene.regions[ri]
         seeds, owner = self._row(scene, ri, size)
         out = {}
-        for k, e in enumerate(region.all_edges):
+        edges = region.all_edges
+        refs = np.array(scene.region_edges[ri], np.int64).reshape(-1, 2)
+        bent = np.flatnonzero(~scene.straight[refs[:, 0]] & ~scene.interface[refs[:, 0]])
+        for k in bent.tolist():             # the outer edges that are not segments
+            e = edges[k]
             si, rev = scene.region_edges[ri][k]
-            if scene.edges[si].is_interface or not (is_curved(e) or _fine_polyline(e, size)):
+            if not (is_curved(e) or _fine_polyline(e, size)):
                 continue
             mine = seeds[owner == k]
             if len(mine) < 2:
@@ -613,8 +639,14 @@ class Conforming(Seeding):
         else:
             fill = RandomSeeding(h=f, lloyd=0, seed=self.seed).generate(scene, ri, rp, f, rng)
         if len(fill):
-            d_row = _outer_distance(scene, ri, rp, fill)
-            fill = fill[d_row >= self.clear * f(fill)]
+            clear = self.clear * f(fill)
+            # seeds inside the region eroded by the largest clearance need no distance
+            core = shapely.buffer(rp.polygon, -1.02 * float(clear.max()))
+            far = shapely.contains_xy(core, fill[:, 0], fill[:, 1]) if not core.is_empty \
+                else np.zeros(len(fill), bool)
+            near = np.flatnonzero(~far)
+            far[near] = _outer_distance(scene, ri, rp, fill[near]) >= clear[near]
+            fill = fill[far]
             if len(row) and len(fill):
                 from scipy.spatial import cKDTree
                 dist, _ = cKDTree(row).query(fill)
@@ -627,8 +659,8 @@ class Conforming(Seeding):
         if not self.lloyd or len(seeds) == 0:
             return seeds
         f = as_size_field(self.h) if self.h is not None else size
-        d = boundary_distance(rp, seeds)
-        row = d < 0.75 * f(seeds)
+        reach = 0.75 * f(seeds)
+        row = boundary_distance(rp, seeds, within=float(reach.max())) < reach
         rp = _coarse_for_lloyd(rp, f.h_min, len(seeds))
         held = fixed | row
         clear = self.clear
@@ -666,44 +698,47 @@ def _chains(scene, ri) -> list[list[int]]:
     chains of consecutive edges of one loop meeting smoothly (turn < :data:`CHAIN_TURN`);
     a loop smooth all round is one chain."""
     region = scene.regions[ri]
+    refs = np.array(scene.region_edges[ri], np.int64).reshape(-1, 2)
     out, first = [], 0
     for loop in region.loops:
         n = len(loop)
-        ks = list(range(first, first + n))
-        outer = [not scene.edges[scene.region_edges[ri][k][0]].is_interface for k in ks]
-        smooth = [outer[j] and outer[(j + 1) % n] and n > 1 and
-                  _turn(loop[j], loop[(j + 1) % n]) < CHAIN_TURN for j in range(n)]
+        ks = np.arange(first, first + n)
         first += n
-        if all(smooth):
-            out.append(ks)
+        outer = ~scene.interface[refs[ks, 0]]
+        nxt = np.roll(np.arange(n), -1)
+        smooth = outer & outer[nxt] & (n > 1) & (_turns(loop) < CHAIN_TURN)
+        if smooth.all():
+            out.append(ks.tolist())
             continue
         # a chain may run on past the loop's last edge: start after a break then
-        start = 0 if not smooth[n - 1] else next(j for j in range(n) if not smooth[j]) + 1
-        cur: list[int] = []
-        for step in range(n):
-            j = (start + step) % n
-            if outer[j]:
-                cur.append(ks[j])
-            if not smooth[j] and cur:
-                out.append(cur)
-                cur = []
-        if cur:
-            out.append(cur)
+        start = 0 if not smooth[n - 1] else int(np.flatnonzero(~smooth)[0]) + 1
+        j = (start + np.arange(n)) % n
+        group = np.r_[0, np.cumsum(~smooth[j])[:-1]]      # chains end at each break
+        keep = outer[j]
+        j, group = j[keep], group[keep]
+        cuts = np.flatnonzero(np.diff(group)) + 1
+        out.extend(c.tolist() for c in np.split(ks[j], cuts) if len(c))
     return out
 
 
-def _turn(e0, e1) -> float:
-    """The angle between the tangent at the end of ``e0`` and at the start of ``e1``."""
-    if type(e0) is Segment:
-        a = (e0.end[0] - e0.start[0], e0.end[1] - e0.start[1])
-    else:
-        a = np.asarray(e0.points(np.array([1.0]))[0]) - e0.points(np.array([1 - 1e-6]))[0]
-    if type(e1) is Segment:
-        b = (e1.end[0] - e1.start[0], e1.end[1] - e1.start[1])
-    else:
-        b = np.asarray(e1.points(np.array([1e-6]))[0]) - e1.points(np.array([0.0]))[0]
-    cross = a[0] * b[1] - a[1] * b[0]
-    return abs(math.atan2(cross, a[0] * b[0] + a[1] * b[1]))
+def _turns(loop) -> np.ndarray:
+    """The angle between the tangent at the end of edge k of a closed ``loop`` and at the
+    start of edge k + 1 (vectorised over the loop's segments)."""
+    n = len(loop)
+    seg = np.fromiter((type(e) is Segment for e in loop), bool, n)
+    t_end, t_start = np.zeros((n, 2)), np.zeros((n, 2))
+    if seg.any():
+        ks = np.flatnonzero(seg)
+        a = np.array([loop[k].start for k in ks.tolist()], float).reshape(-1, 2)
+        b = np.array([loop[k].end for k in ks.tolist()], float).reshape(-1, 2)
+        t_end[ks] = t_start[ks] = b - a
+    for k in np.flatnonzero(~seg).tolist():
+        e = loop[k]
+        p = e.points(np.array([0.0, 1e-6, 1 - 1e-6, 1.0]))
+        t_start[k], t_end[k] = p[1] - p[0], p[3] - p[2]
+    a, b = t_end, np.roll(t_start, -1, axis=0)
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
 
 
 def _chain_curve(edges, h_min):
@@ -828,9 +863,11 @@ def _bisector_on_curve(row, curve, samples: int = 4096):
 
 def _outer_distance(scene, ri, rp, x):
     """Distance to the region's outer (non-interface) boundary pieces."""
-    outer = ~np.array([scene.edges[e].is_interface for e in rp.piece_edge])
+    outer = ~scene.interface[rp.piece_edge]
     if not outer.any():
         return np.full(len(x), np.inf)
+    if outer.all():
+        return boundary_distance(rp, x)          # the region polygon's own (cached) tree
     pieces = shapely.linestrings(np.stack([rp.piece_start[outer], rp.piece_end[outer]], 1))
     tree = shapely.STRtree(pieces)
     (_, _), dist = tree.query_nearest(shapely.points(x), return_distance=True, all_matches=False)
