@@ -34,6 +34,19 @@ def _clean_reason(reason: str) -> str:
     return re.sub(r"-?\d+\.\d{7,}(e-?\d+)?", lambda m: f"{float(m.group()):.6g}", reason)
 
 
+def _loop_signed_area(loop) -> float:
+    """The signed area of a closed loop of edges: the sum of :func:`_signed_area`, its
+    segments in one array sum."""
+    seg = [e for e in loop if type(e) is Segment]
+    rest = [e for e in loop if type(e) is not Segment]
+    total = sum(_signed_area(e) for e in rest)
+    if seg:
+        a = np.array([e.start for e in seg], float).reshape(-1, 2)
+        b = np.array([e.end for e in seg], float).reshape(-1, 2)
+        total += 0.5 * float(np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]))
+    return total
+
+
 def _signed_area(e) -> float:
     """The integral of (x dy - y dx) / 2 along edge ``e`` (exact for segments, arcs and
     polylines; Simpson on the dense sampling for ellipses and splines)."""
@@ -338,7 +351,7 @@ class RegionPolygon:
         return nxt
 
 
-@dataclass
+@dataclass(slots=True)
 class SceneEdge:
     """One geometric edge of the scene (an interface is stored once, for both regions)."""
 
@@ -407,17 +420,26 @@ class Scene:
     def _check_closed(self, region: Region) -> None:
         for loop, where in zip(region.loops, region._loop_names()):
             n = len(loop)
-            for k, e in enumerate(loop):
-                nxt = loop[(k + 1) % n]
-                gap = math.dist(e.end, nxt.start)
-                if gap > self.tol:
-                    what = f"region {region.name!r}" + (f", {where[:-2]}," if where else "")
-                    raise GeometryError(
-                        f"{what} is open: edge {k} ends at {_xy(e.end)} but edge "
-                        f"{(k + 1) % n} starts at {_xy(nxt.start)} (gap {gap:.3g})")
-                if e.length <= self.tol:
-                    raise GeometryError(f"region {region.name!r}, {where}edge {k} has zero "
-                                        f"length")
+            start = np.array([e.start for e in loop], float).reshape(n, 2)
+            end = np.array([e.end for e in loop], float).reshape(n, 2)
+            gap = np.hypot(*(end - np.roll(start, -1, axis=0)).T)
+            seg = np.fromiter((type(e) is Segment for e in loop), bool, n)
+            length = np.hypot(*(end - start).T)
+            for k in np.flatnonzero(~seg).tolist():
+                length[k] = loop[k].length
+            # the first edge that fails either check, the gap to the next edge first
+            bad = np.flatnonzero((gap > self.tol) | (length <= self.tol))
+            if not len(bad):
+                continue
+            k = int(bad[0])
+            e, nxt = loop[k], loop[(k + 1) % n]
+            if gap[k] > self.tol:
+                what = f"region {region.name!r}" + (f", {where[:-2]}," if where else "")
+                raise GeometryError(
+                    f"{what} is open: edge {k} ends at {_xy(e.end)} but edge "
+                    f"{(k + 1) % n} starts at {_xy(nxt.start)} (gap {gap[k]:.3g})")
+            raise GeometryError(f"region {region.name!r}, {where}edge {k} has zero "
+                                f"length")
 
     def _find_edges(self) -> None:
         """Pair identical edges of different regions into interfaces, tag the rest.
@@ -635,7 +657,7 @@ class Scene:
         """Exact area of region ``ri`` (all regions if None), arcs included exactly."""
         if ri is None:
             return sum(self.area(k) for k in range(len(self.regions)))
-        loops = [abs(sum(_signed_area(e) for e in loop)) for loop in self.regions[ri].loops]
+        loops = [abs(_loop_signed_area(loop)) for loop in self.regions[ri].loops]
         return loops[0] - sum(loops[1:])
 
     @property
