@@ -5,13 +5,14 @@
 A unit disc written as a ``polygon`` of n points (n segments, one tag) and as two
 ``polyline`` edges of n points in all, seeded at h = 0.05 (about 1 400 particles), random
 (10 Lloyd iterations) and conforming: the CPU seconds of ``validate_scene`` and of
-``tessellate`` (each case once, in this process; the machine is shared, so compare within
-one run). ``--write`` writes verification/results/boundary_bench.json.
+``tessellate`` (the smallest of ``--repeat`` runs of each case, in this process; the machine
+is shared, so compare within one run). ``--write`` writes verification/results/boundary_bench.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import time
 from pathlib import Path
@@ -35,23 +36,32 @@ def scene(n: int, kind: str, seeding: str) -> dict:
             "regions": [region]}
 
 
-def run(n: int, kind: str, seeding: str) -> dict:
+def run(n: int, kind: str, seeding: str, repeat: int = 3) -> dict:
     from dem_static.scene.parse import validate_scene
     from meshing import tessellate
     data = scene(n, kind, seeding)
-    c0 = time.process_time()
-    spec = validate_scene(data, check_outputs=False)
-    c1 = time.process_time()
-    tess = tessellate(spec.scene, spec.size)
-    c2 = time.process_time()
-    return dict(points=n, boundary=kind, seeding=seeding, particles=int(tess.n_cells),
-                validate_cpu=round(c1 - c0, 3), mesh_cpu=round(c2 - c1, 3),
-                total_cpu=round(c2 - c0, 3))
+    validate, mesh = [], []
+    for _ in range(repeat):
+        gc.collect()              # the previous run's objects freed, as in a fresh process
+        c0 = time.process_time()
+        spec = validate_scene(data, check_outputs=False)
+        c1 = time.process_time()
+        tess = tessellate(spec.scene, spec.size)
+        c2 = time.process_time()
+        validate.append(c1 - c0)
+        mesh.append(c2 - c1)
+        particles = int(tess.n_cells)
+        del spec, tess
+    return dict(points=n, boundary=kind, seeding=seeding, particles=particles,
+                validate_cpu=round(min(validate), 3), mesh_cpu=round(min(mesh), 3),
+                total_cpu=round(min(validate) + min(mesh), 3), repeat=repeat)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, nargs="+", default=[1000, 8000, 100000])
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each case; the smallest CPU times are kept")
     ap.add_argument("--write", action="store_true", help="write the results JSON")
     args = ap.parse_args(argv)
     import warnings
@@ -61,10 +71,10 @@ def main(argv=None) -> int:
         for n in args.points:
             for kind in ("polyline", "polygon"):
                 for seeding in ("random", "conforming"):
-                    rows.append(run(n, kind, seeding))
+                    rows.append(run(n, kind, seeding, args.repeat))
                     print(json.dumps(rows[-1]), flush=True)
     if args.write:
-        RESULTS.write_text(json.dumps(dict(note="CPU seconds, busy shared machine", rows=rows),
+        RESULTS.write_text(json.dumps(dict(note="CPU seconds (the smallest of repeat runs), busy shared machine", rows=rows),
                                       indent=1) + "\n")
         print(f"wrote {RESULTS}")
     return 0
