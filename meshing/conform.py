@@ -43,6 +43,13 @@ def tessellate(scene: Scene, size: SizeField | float | None = None, face_tol: fl
         conforming seedings: one chord per boundary cell), else chords of about the local
         spacing (:func:`~meshing.geometry.size_breakpoints`), never turning more than 30 deg.
     """
+    try:
+        return _tessellate(scene, size, face_tol, chord_tol)
+    finally:            # the conforming rows memoised for this call (Conforming._row)
+        scene.__dict__.pop("_conforming_rows", None)
+
+
+def _tessellate(scene, size, face_tol, chord_tol) -> Tessellation:
     t0 = time.perf_counter()
     for r in scene.regions:
         if r.seeding is None:

@@ -351,7 +351,7 @@ class RegionPolygon:
         return nxt
 
 
-@dataclass(slots=True)
+@dataclass
 class SceneEdge:
     """One geometric edge of the scene (an interface is stored once, for both regions)."""
 

@@ -576,8 +576,9 @@ class Conforming(Seeding):
         return np.concatenate(seeds), np.concatenate(owner), np.concatenate(chain)
 
     def _row(self, scene, ri, size):
-        """The merged row (seeds, owner), computed once per scene, region and size field
-        (:meth:`breaks` and :meth:`generate` both need it)."""
+        """The merged row (seeds, owner), computed once per region and size field in one
+        :func:`meshing.tessellate` (:meth:`breaks` and :meth:`generate` both need it; the
+        memo is dropped when it returns)."""
         cache = scene.__dict__.setdefault("_conforming_rows", {})
         h = self.h if self.h is None or isinstance(self.h, (int, float)) else id(self.h)
         key = (ri, id(self), h, None if self.h is not None else id(size))
