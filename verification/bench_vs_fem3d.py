@@ -144,13 +144,15 @@ def fem_once(order: int, m: int) -> dict:
                              - c0.children_user - c0.children_system))
 
 
-def fem(order: int, m: int, repeat: int) -> dict:
+def fem(order: int, m: int, repeat: int, startup: float = 0.0) -> dict:
+    """Median of ``repeat`` peer runs when cheap; ``cpu``: the process CPU less ``startup``."""
     runs = [fem_once(order, m)]
     while len(runs) < repeat and runs[0]["wall"] < CHEAP:
         runs.append(fem_once(order, m))
     r = dict(runs[-1])
     r["wall"] = statistics.median(x["wall"] for x in runs)
     r["process_cpu"] = statistics.median(x["process_cpu"] for x in runs)
+    r["cpu"] = max(r["process_cpu"] - startup, 0.0)
     r["stages"] = {k: statistics.median(x["stages"][k] for x in runs) for k in r["stages"]}
     r["runs"] = len(runs)
     return r
@@ -194,10 +196,15 @@ def time_at(f, err):
     return None if f is None else f["a"] * err ** f["b"]
 
 
-def compare(rows, limit):
+def compare(rows, limit, worst=None, key="wall"):
     """At each target distance from ``limit``: the cheapest measured run of each model within
-    it and the DEM / P2 ratios of those, and the log-log fits' times and ratios."""
+    it and the DEM / P2 ratios of those, and the log-log fits' times and ratios. ``worst``:
+    {n: (min, max) ratio over seeds} of random sizes, whose error is then the worst seed's.
+    ``key``: "wall" or "cpu" (the FEM's: its process CPU less the interpreter's start-up)."""
     err = {id(r): abs(r["ratio"] - limit) / limit for r in rows}
+    for r in rows:
+        if worst and r["kind"] == "random" and r["n"] in worst:
+            err[id(r)] = max(abs(v - limit) / limit for v in (r["ratio"], *worst[r["n"]]))
     fits = {kind: fit([r for r in rows if r["kind"] == kind], limit)
             for kind in ("random", "cubic", "P2", "P1")}
     out = []
@@ -210,19 +217,19 @@ def compare(rows, limit):
         best = {}
         for k in fits:
             ok = [r for r in rows if r["kind"] == k and err[id(r)] <= target]
-            best[k] = min(ok, key=lambda r: r["wall"]) if ok else None
-        c["cheapest"] = {k: (None if r is None else dict(n=r["n"], wall=r["wall"],
+            best[k] = min(ok, key=lambda r: r[key]) if ok else None
+        c["cheapest"] = {k: (None if r is None else dict(n=r["n"], wall=r["wall"], cpu=r["cpu"],
                                                           error=err[id(r)], dofs=r["dofs"]))
                          for k, r in best.items()}
         for kind in ("random", "cubic"):
             c[f"{kind}_over_P2"] = (t[kind] / t["P2"]) if t[kind] and t["P2"] else None
-            c[f"{kind}_over_P2_measured"] = (best[kind]["wall"] / best["P2"]["wall"]
+            c[f"{kind}_over_P2_measured"] = (best[kind][key] / best["P2"][key]
                                              if best[kind] and best["P2"] else None)
         out.append(c)
     return fits, out
 
 
-def analyse(rows) -> dict:
+def analyse(rows, spread=()) -> dict:
     """The converged ratio (P2 extrapolated), each row's distance from it, the comparison at
     the target distances; the same comparison with the cubic DEM's own extrapolated limit (how
     much the verdict hangs on the limit)."""
@@ -232,13 +239,21 @@ def analyse(rows) -> dict:
         r["error"] = abs(r["ratio"] - limit) / limit
     fits, cmp = compare(rows, limit)
     _, cmp_cubic = compare(rows, limit_cubic)
+    worst = {sp["n"]: (sp["min"], sp["max"]) for sp in spread}
+    _, cmp_seeds = compare(rows, limit, worst) if worst else (None, cmp)
+    _, cmp_cpu = compare(rows, limit, worst, key="cpu")
     res = dict(limit=limit, p2_order=order, limit_cubic=limit_cubic, cubic_order=order_cubic,
                timoshenko=timoshenko(), fits=fits, compare=cmp, compare_cubic_limit=cmp_cubic)
-    for c, cc in zip(cmp, cmp_cubic):
+    res["compare_cpu"] = cmp_cpu
+    for c, cc, cs, cu in zip(cmp, cmp_cubic, cmp_seeds, cmp_cpu):
         tag = f"{1000 * c['error']:g}".replace(".", "")          # 0.5 % -> "5", 0.2 % -> "2"
         for kind in ("random", "cubic"):
             res[f"{kind}_over_P2_{tag}"] = c[f"{kind}_over_P2_measured"]
             res[f"{kind}_over_P2_{tag}_cubic_limit"] = cc[f"{kind}_over_P2_measured"]
+        res[f"random_over_P2_{tag}_any_seed"] = cs["random_over_P2_measured"]
+        res[f"random_{tag}_any_seed"] = cs["cheapest"]["random"]
+        for kind in ("random", "cubic"):        # CPU, random: the worst seed at --spread sizes
+            res[f"{kind}_over_P2_{tag}_cpu"] = cu[f"{kind}_over_P2_measured"]
     return res
 
 
@@ -271,9 +286,13 @@ def main(argv=None):
                   file=sys.stderr)
             return 2
         old = json.loads(src.read_text())
-        res = analyse(old["rows"])
+        if "fem_startup_cpu" not in old:
+            print("bench_vs_fem3d: --render needs rows with the peer's CPU (rerun with --write)",
+                  file=sys.stderr)
+            return 2
+        res = analyse(old["rows"], old.get("spread", []))
         res.update(args=old["args"], loadavg=old["loadavg"], rows=old["rows"],
-                   spread=old.get("spread", []))
+                   spread=old.get("spread", []), fem_startup_cpu=old.get("fem_startup_cpu"))
         save(src, json.dumps(res, indent=1), True)
         save(RESULTS / "bench_vs_fem3d.md", markdown(res), True)
         return 0
@@ -289,11 +308,11 @@ def main(argv=None):
     print(f"load average {loads[0]}; OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}"
           f"; peer {FEM_SCRIPT}", flush=True)
     dem_once("cubic", 2)                        # warm-up (imports) of both sides
-    fem_once(1, 1)
+    startup = fem_once(1, 1)["process_cpu"]     # the peer's start-up + imports (+ a 1-hex run)
     rows = []
     for k in range(max(len(jobs_dem), len(jobs_fem))):        # alternate DEM and FEM
         for job, run in ((jobs_dem, lambda j: dem(*j, a.repeat)),
-                         (jobs_fem, lambda j: fem(*j, a.repeat))):
+                         (jobs_fem, lambda j: fem(*j, a.repeat, startup))):
             if k < len(job):
                 r = run(job[k])
                 rows.append(r)
@@ -310,10 +329,10 @@ def main(argv=None):
         print(f"random {n} across over {a.seeds} seeds: tip / Timoshenko {min(rs):.5f} .. "
               f"{max(rs):.5f}", flush=True)
     loads.append(load())
-    result = analyse(rows)
+    result = analyse(rows, spread)
     result.update(args=dict(random=a.random, cubic=a.cubic, p2=a.p2, p1=a.p1, repeat=a.repeat,
                             spread=a.spread, seeds=a.seeds),
-                  loadavg=loads, rows=rows, spread=spread)
+                  loadavg=loads, rows=rows, spread=spread, fem_startup_cpu=startup)
     print(f"converged ratio (P2 extrapolated) {result['limit']:.5f}, P2 tip error ~ "
           f"h^{result['p2_order']:.2f}; the cubic DEM's own extrapolation "
           f"{result['limit_cubic']:.5f}")
@@ -337,7 +356,8 @@ def markdown(res) -> str:
              "; DEM and FEM runs alternated). Times in s, wall; the DEM's stages: mesh (seeding "
              "with the Lloyd steps + tessellation), model, assemble, solve (`auto`); CPU: the "
              "pipeline's process CPU. FEM: the peer's mesh + assembly and its AMG-CG; its CPU is "
-             "the whole peer process's (interpreter start-up and imports included).", "",
+             "the peer process's less its start-up (interpreter and imports: "
+             f"{res['fem_startup_cpu']:.2f} s CPU, a one-hex run included).", "",
              f"Converged tip / Timoshenko: {res['limit']:.5f} (P2's three finest meshes "
              f"extrapolated, error ~ h^{res['p2_order']:.2f}); the cubic DEM's own extrapolation "
              f"gives {res['limit_cubic']:.5f}.", "",
@@ -356,7 +376,7 @@ def markdown(res) -> str:
             rest = (f"{s['assemble']:.2f} (with the mesh) | – | – | {s['solve']:.2f} | "
                     f"PyAMG-CG ({r['iterations']} it)")
             name = f"FEM {r['kind']}"
-            cpu = r["process_cpu"]
+            cpu = r["cpu"]
         lines.append(f"| {name} | {r['n']} | {r['dofs']} | {r['ratio']:.5f} | "
                      f"{100 * r['error']:.2f} % | {r['wall']:.2f} | {cpu:.2f} | {rest} |")
     for sp in res.get("spread", []):
@@ -378,6 +398,19 @@ def markdown(res) -> str:
                      + " | ".join(f"{_f(c[k + '_over_P2_measured'])} "
                                   f"({_f(cc[k + '_over_P2_measured'])})"
                                   for k in ("random", "cubic")) + " |")
+    if res.get("spread"):
+        lines += ["", "Random Lloyd cells with the worst of the seeds above at the --spread sizes: "
+                  + "; ".join(f"within {100 * c['error']:.1f} %: "
+                              + ("none" if res[f"random_{t}_any_seed"] is None else
+                                 f"{res[f'random_{t}_any_seed']['wall']:.2f} s "
+                                 f"({res[f'random_{t}_any_seed']['n']} across), random / P2 "
+                                 f"{_f(res[f'random_over_P2_{t}_any_seed'])}")
+                              for c, t in zip(res["compare"], ("5", "2", "1"))) + "."]
+    lines += ["", "In CPU time (the random cells with the worst seed at the --spread sizes): "
+              + "; ".join(f"within {100 * c['error']:.1f} %: random / P2 "
+                          f"{_f(res[f'random_over_P2_{t}_cpu'])}, cubic / P2 "
+                          f"{_f(res[f'cubic_over_P2_{t}_cpu'])}"
+                          for c, t in zip(res["compare"], ("5", "2", "1"))) + "."]
     lines += ["", "The same from the fits time = a err^b per model (* = outside that model's "
               "measured errors, extrapolated: not a measurement):", ""] + head
     for c in res["compare"]:
