@@ -42,6 +42,7 @@ def test_an_unmarked_measurement_is_found():
     text = ("took 1.5 s and 3 %, 2.5× faster, a 3×3 tensor\n```\nin code 2.0 s\n```\n"
             "<!--num f k .2f-->0.06<!--/num--> s")
     assert [t for _, t in pages.unmarked(text)] == ["1.5 s", "3 %", "2.5×"]
+    assert pages.unmarked("<!--include t.md-->\n| 2.0 s |\n<!--/include-->\n4 s") == [(4, "4 s")]
 
 
 def test_a_section_and_a_text_file_are_included(tmp_path, monkeypatch):

@@ -101,9 +101,14 @@ def fill(text):
 
 
 def unmarked(text):
-    """Measurements quoted outside markers and code: [(line number, text)]."""
-    out, code = [], False
+    """Measurements quoted outside markers, included results and code: [(line number, text)]."""
+    out, code, included = [], False, False
     for k, line in enumerate(text.splitlines(), 1):
+        if line.startswith("<!--include "):
+            included = True
+        if included:
+            included = not line.startswith("<!--/include-->")
+            continue
         if line.lstrip().startswith("```"):
             code = not code
             continue
