@@ -39,7 +39,8 @@ MEASUREMENT = re.compile(r"(?<![\w.])[-+−]?\d[\d ]*(?:\.\d+)?(?:e[-+]?\d+)?\s?
 # checked by tests/test_bad_inputs.py itself)
 CHECKED = ["README.md", "docs/api.md", "docs/cli.md", "docs/architecture.md", "docs/girkmann.md",
            "docs/formulation.md", "docs/performance.md", "docs/assembly-speed.md",
-           "docs/model.md", "docs/solid.md", "docs/output-files.md", "docs/scene-reference.md"]
+           "docs/model.md", "docs/solid.md", "docs/output-files.md", "docs/scene-reference.md",
+           "docs/stresses.md", "docs/robustness.md", "docs/solid-scenes.md"]
 
 
 class PageError(ValueError):
