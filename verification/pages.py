@@ -40,7 +40,9 @@ MEASUREMENT = re.compile(r"(?<![\w.])[-+−]?\d[\d ]*(?:\.\d+)?(?:e[-+]?\d+)?\s?
 CHECKED = ["README.md", "docs/api.md", "docs/cli.md", "docs/architecture.md", "docs/girkmann.md",
            "docs/formulation.md", "docs/performance.md", "docs/assembly-speed.md",
            "docs/model.md", "docs/solid.md", "docs/output-files.md", "docs/scene-reference.md",
-           "docs/stresses.md", "docs/robustness.md", "docs/solid-scenes.md"]
+           "docs/stresses.md", "docs/robustness.md", "docs/solid-scenes.md",
+           "docs/verification.md", "docs/meshing-speed.md", "docs/formulation-3d.md",
+           "docs/scene-format.md", "docs/girkmann-target.md"]
 
 
 class PageError(ValueError):
