@@ -15,8 +15,8 @@ its results file and a rerun of the study changes both:
   ``FILE#N`` takes only the file's N-th ``## `` section (1 for the first).
 
 ``tests/test_docs_numbers.py`` fails when a marker's text is not what its file gives, when a marker
-names a missing file or key, and when a page listed in :data:`CHECKED` quotes a measurement (a
-number with %, s, GB, MB, kB or x, outside code) without a marker.
+names a missing file or key, and when a page (all but :data:`EXEMPT`) quotes a measurement (a
+number with %, s, GB, MB, kB or x, outside code and included results) without a marker.
 """
 
 from __future__ import annotations
@@ -35,14 +35,9 @@ INCLUDE = re.compile(r"(<!--include (\S+?)(?:#(\d+))?-->\n)(.*?)(<!--/include-->
 # a figure with a unit of measurement: what goes stale when the code changes
 MEASUREMENT = re.compile(r"(?<![\w.])[-+−]?\d[\d ]*(?:\.\d+)?(?:e[-+]?\d+)?\s?"
                          r"(?:%|s\b|ms\b|GB\b|MB\b|kB\b|×(?!\s?\d))")
-# pages whose every measurement must come through a marker (docs/bad-inputs.md is written and
-# checked by tests/test_bad_inputs.py itself)
-CHECKED = ["README.md", "docs/api.md", "docs/cli.md", "docs/architecture.md", "docs/girkmann.md",
-           "docs/formulation.md", "docs/performance.md", "docs/assembly-speed.md",
-           "docs/model.md", "docs/solid.md", "docs/output-files.md", "docs/scene-reference.md",
-           "docs/stresses.md", "docs/robustness.md", "docs/solid-scenes.md",
-           "docs/verification.md", "docs/meshing-speed.md", "docs/formulation-3d.md",
-           "docs/scene-format.md", "docs/girkmann-target.md"]
+# every page's measurements come through markers, but for docs/bad-inputs.md: its rows are the
+# program's own messages, written and checked by tests/test_bad_inputs.py
+EXEMPT = {"docs/bad-inputs.md"}
 
 
 class PageError(ValueError):
@@ -140,7 +135,7 @@ def problems():
             bad = [k + 1 for k, (a, b) in enumerate(zip(old_lines, new_lines)) if a != b]
             found.append(f"{name}:{bad[0] if bad else 1}: quotes a number that is not its "
                          "results file's (python -m verification.pages --write)")
-        if str(name) in CHECKED:
+        if str(name) not in EXEMPT:
             found += [f"{name}:{k}: '{t}' is not written through a marker"
                       for k, t in unmarked(text)]
     return found
