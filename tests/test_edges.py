@@ -9,7 +9,7 @@ import pytest
 
 from dem_static import SceneError, run_scene, stress_at
 from meshing import (Conforming, Ellipse, Polyline, RandomSeeding, Refinement, Region, Scene,
-                     Segment, SizeField, Spline, polygon, tessellate)
+                     Segment, Spline, polygon, tessellate)
 from meshing.seeding import CHAIN_TURN, _chains
 
 A, B = 0.4, 0.2

@@ -2,7 +2,6 @@
 regions round one point and a broken interface line, in every seeding; each passes the
 affine patch test (tractions sigma.n, one material, the consistent law) to round-off."""
 
-import math
 import warnings
 
 import numpy as np

@@ -69,9 +69,9 @@ def paths(d, prefix=()):
     return out
 
 
-@st.composite
-def invalid_scenes(draw):
-    d = copy.deepcopy(draw(valid_scenes()))
+def corrupted(draw, scene):
+    """A copy of ``scene`` with one or two keys dropped or replaced by junk."""
+    d = copy.deepcopy(scene)
     for _ in range(draw(st.integers(1, 2))):
         path = draw(st.sampled_from(paths(d)))
         parent = d
@@ -82,6 +82,11 @@ def invalid_scenes(draw):
         else:
             parent[path[-1]] = draw(JUNK)
     return d
+
+
+@st.composite
+def invalid_scenes(draw):
+    return corrupted(draw, draw(valid_scenes()))
 
 
 @settings(max_examples=40, **SETTINGS)
@@ -162,17 +167,7 @@ def valid_boxes(draw):
 
 @st.composite
 def invalid_boxes(draw):
-    d = copy.deepcopy(draw(valid_boxes()))
-    for _ in range(draw(st.integers(1, 2))):
-        path = draw(st.sampled_from(paths(d)))
-        parent = d
-        for k in path[:-1]:
-            parent = parent[k]
-        if draw(st.booleans()) and isinstance(parent, dict):
-            del parent[path[-1]]
-        else:
-            parent[path[-1]] = draw(JUNK)
-    return d
+    return corrupted(draw, draw(valid_boxes()))
 
 
 @settings(max_examples=40, **SETTINGS)

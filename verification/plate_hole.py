@@ -83,7 +83,6 @@ LEVELS = (3.0, 1.5, 1.0)     # the reference: spacings h0 x these, extrapolated
 
 def extrapolated(hs, fs) -> tuple[float, float]:
     """Richardson: (f_0, p) of f(h) = f_0 + C h^p through three (h, f)."""
-    import math
 
     from scipy.optimize import brentq
     (h1, h2, h3), (f1, f2, f3) = hs, fs

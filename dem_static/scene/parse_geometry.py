@@ -240,12 +240,7 @@ def parse_regions(items, materials, size, from_file=None):
         name = string(r["name"], f"{path}.name")
         if "|" in name:
             raise err(f"{path}.name", name, "must not contain '|'")
-        if name in region_material:
-            raise err(f"{path}.name", name, "duplicate region name")
-        mat = string(r["material"], f"{path}.material")
-        if mat not in materials:
-            raise err(f"{path}.material", mat,
-                       f"unknown material; known: {', '.join(materials)}")
+        material = region_entry(r, path, name, materials, region_material)
         given = [s for s in shapes if s in r]
         if len(given) != 1:
             raise SceneError(f"{path}: give exactly one of {', '.join(shapes)}"
@@ -275,8 +270,20 @@ def parse_regions(items, materials, size, from_file=None):
         holes = parse_holes(r["holes"], f"{path}.holes") if "holes" in r else []
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
         regions.append(make_region(name, edges, seeding, path, holes))
-        region_material[name] = materials[mat]
+        region_material[name] = material
     return regions, region_material
+
+
+def region_entry(r, path, name, materials, region_material):
+    """The material of the ``[[regions]]`` entry ``r`` named ``name``, its name checked
+    unique among ``region_material`` (shared by scene and geometry-file regions)."""
+    if name in region_material:
+        raise err(f"{path}.name", name, "duplicate region name")
+    mat = string(r["material"], f"{path}.material")
+    if mat not in materials:
+        raise err(f"{path}.material", mat, f"unknown material; known: {', '.join(materials)}")
+    return materials[mat]
+
 
 def _file_regions(items, materials, size, shapes):
     """Regions whose shapes come from the geometry file: one entry per physical surface."""
@@ -288,16 +295,11 @@ def _file_regions(items, materials, size, shapes):
         if name not in shapes:
             raise err(f"{path}.name", name, f"no physical surface of that name in the "
                                             f"geometry file; it has {', '.join(shapes)}")
-        if name in region_material:
-            raise err(f"{path}.name", name, "duplicate region name")
-        mat = string(r["material"], f"{path}.material")
-        if mat not in materials:
-            raise err(f"{path}.material", mat,
-                      f"unknown material; known: {', '.join(materials)}")
+        material = region_entry(r, path, name, materials, region_material)
         seeding = parse_seeding(r["seeding"], f"{path}.seeding", size is not None)
         edges, holes = shapes[name]
         regions.append(make_region(name, edges, seeding, path, holes))
-        region_material[name] = materials[mat]
+        region_material[name] = material
     missing = [n for n in shapes if n not in region_material]
     if missing:
         raise SceneError(f"regions: no [[regions]] entry for the physical surface"
@@ -305,11 +307,14 @@ def _file_regions(items, materials, size, shapes):
                          f"geometry file (give each its material and seeding)")
     return regions, region_material
 
+
 def make_region(name, edges, seeding, path, holes=()):
+    """The :class:`~meshing.Region`, a geometry error named by the entry's ``path``."""
     try:
         return Region(name, edges, seeding=seeding, holes=list(holes))
     except GeometryError as error:
         raise SceneError(f"{path}: {error}") from None
+
 
 def parse_tags(value, path, n):
     if isinstance(value, str):

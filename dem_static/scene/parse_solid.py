@@ -462,7 +462,7 @@ def mesh_solid(spec: SolidSpec):
             try:
                 return box(spec.params["lo"], spec.params["hi"], seeding,
                            region=spec.params["region"])
-            except (MeshError, QhullError) as error:
+            except (MeshError, QhullError):
                 w = spec.params["hi"] - spec.params["lo"]
                 if float(w.max()) > 1e3 * float(w.min()):
                     # the engine's own complaint differs from engine to engine: name the cause
