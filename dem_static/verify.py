@@ -322,11 +322,7 @@ def lame_stress_error(r, stress=None) -> float:
         szz = r.spec.region_material["wall"].nu * (srr + stt)       # plane strain along z
         return float(max(np.abs(sig[:, 0] - srr).max(), np.abs(sig[:, 1] - szz).max(),
                          np.abs(sig[:, 3] - stt).max()) / C.P)
-    srr, stt = C.lame_stress(x)
-    rho = np.hypot(*x.T)
-    c, s = x[:, 0] / rho, x[:, 1] / rho
-    exact = np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
-    return float(np.abs(sig - exact).max() / C.P)
+    return float(np.abs(sig - C.lame_stress_xy(x)).max() / C.P)
 
 
 def lame_u_error(r) -> float:

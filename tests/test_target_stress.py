@@ -14,13 +14,7 @@ from dem_static.scene.parse import validate_scene
 from dem_static.scene.run import Stages, run_spec
 
 
-def lame_exact(x):
-    """Cartesian (sxx, syy, sxy) of the Lamé cylinder at points x."""
-    srr, stt = C.lame_stress(x)
-    r = np.hypot(*x.T)
-    c, s = x[:, 0] / r, x[:, 1] / r
-    return np.stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
-                     (srr - stt) * c * s], 1)
+lame_exact = C.lame_stress_xy
 
 
 def lame_scene(particle_stress="love_weber"):

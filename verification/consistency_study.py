@@ -266,6 +266,7 @@ def interface_case_3d(kind, nu, before=False):
 
 # ------------------------------------------------------------------------ 5. nu -> 1/2
 def lame_nu(nu, h_near):
+    from dem_static.gallery.curved import polar_to_xy
     from dem_static import Material, Problem, build_model, particle_stress, solve
     from verification.consistent_study import A_IN, B_OUT, E, P, lame_tess
     from verification.lame import exact
@@ -279,8 +280,7 @@ def lame_nu(nu, h_near):
     c, s = m.x[:, 0] / r, m.x[:, 1] / r
     ur, stt = exact(r, A_IN, B_OUT, P, E, nu)
     srr = 2 * P * A_IN ** 2 / (B_OUT ** 2 - A_IN ** 2) - stt
-    ex = np.column_stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
-                          (srr - stt) * c * s])
+    ex = polar_to_xy(m.x, srr, stt)
     u_ex = ur[:, None] * np.column_stack([c, s])
     sig = particle_stress(prob, sol)
     return dict(nu=nu, N=m.n_particles, stress=float(np.abs(sig - ex).max() / P),

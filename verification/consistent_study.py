@@ -20,6 +20,7 @@ import numpy as np
 from dem_static import (Material, Problem, build_model, particle_stress, section_resultants,
                         solve)
 from dem_static.assembly import assemble_stiffness
+from dem_static.gallery.curved import polar_to_xy
 from dem_static.gallery.lattices import affine_field, block, neighbours
 from meshing import (Arc, RandomSeeding, Refinement, Region, Scene, Segment, SizeField,
                      rectangle, tessellate)
@@ -99,8 +100,7 @@ def lame_case(tess, mode, law):
         c, s = x[:, 0] / r, x[:, 1] / r
         ur_ex, stt = exact(r, A_IN, B_OUT, P, E, NU)
         srr = 2 * k - stt
-        ex = np.column_stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
-                              (srr - stt) * c * s])
+        ex = polar_to_xy(x, srr, stt)
         u_ex = ur_ex[:, None] * np.column_stack([c, s])
     sig = particle_stress(prob, sol)
     stress_err = float(np.abs(sig - ex).max() / P)

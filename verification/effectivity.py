@@ -32,6 +32,7 @@ import warnings
 import numpy as np
 
 from dem_static import Material, Problem, build_model, particle_stress, solve
+from dem_static.gallery.curved import polar_to_xy
 from dem_static.recovery import compliance_product, recover, surface_stress
 from meshing import RandomSeeding, Refinement, Region, Scene, SizeField, rectangle, tessellate
 from verification.common import RESULTS, parser, save
@@ -48,11 +49,9 @@ def lame_stress(mode, pts):
         stt = lame_exact(r, A_IN, B_OUT, P, E, NU)[1]
         return np.column_stack([2 * k - stt, np.full_like(r, 2 * NU * k), 0 * r, stt])
     r = np.hypot(*pts.T)
-    c, s = pts[:, 0] / r, pts[:, 1] / r
     stt = lame_exact(r, A_IN, B_OUT, P, E, NU)[1]
     srr = 2 * k - stt
-    return np.column_stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
-                            (srr - stt) * c * s])
+    return polar_to_xy(pts, srr, stt)
 
 
 CANT = dict(L=4.0, c=0.5, P=1.0e4)

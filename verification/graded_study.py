@@ -62,10 +62,7 @@ def order(e0, e1, n0, n1):
 
 
 def lame_exact_stress(x):
-    srr, stt = C.lame_stress(x)
-    rho = np.hypot(*x.T)
-    c, s = x[:, 0] / rho, x[:, 1] / rho
-    return np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
+    return C.lame_stress_xy(x)
 
 
 def where(lines):

@@ -59,10 +59,7 @@ def lame_field(x, E, nu):
     """(u (N, 3) with theta = 0, sigma (N, 3)) of the Lamé quarter."""
     rho = np.hypot(*x.T)
     ur = lame_exact(rho, E, nu, C.P, C.A, C.B)
-    srr, stt = C.lame_stress(x)
-    c, s = x[:, 0] / rho, x[:, 1] / rho
-    sig = np.c_[srr * c * c + stt * s * s, srr * s * s + stt * c * c, (srr - stt) * c * s]
-    return np.c_[ur[:, None] * x / rho[:, None], 0 * rho], sig
+    return np.c_[ur[:, None] * x / rho[:, None], 0 * rho], C.lame_stress_xy(x)
 
 
 def bend_field(x, E, nu, s=C.P):

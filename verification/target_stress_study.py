@@ -40,11 +40,7 @@ TABLE = RESULTS.with_suffix(".md")
 
 def lame_exact(x):
     from dem_static.gallery import curved as C
-    srr, stt = C.lame_stress(x)
-    r = np.hypot(*x.T)
-    c, s = x[:, 0] / r, x[:, 1] / r
-    return np.stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
-                     (srr - stt) * c * s], 1)
+    return C.lame_stress_xy(x)
 
 
 def cases():

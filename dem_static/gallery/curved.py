@@ -94,6 +94,20 @@ def lame_stress(x) -> tuple[np.ndarray, np.ndarray]:
     return c * (1 - B * B / r**2), c * (1 + B * B / r**2)
 
 
+def polar_to_xy(x, srr, stt) -> np.ndarray:
+    """(N, 3) Cartesian [sxx, syy, sxy] at points x (in plane, about the origin) of the polar
+    stresses sigma_rr, sigma_tt (no shear sigma_rt)."""
+    r = np.hypot(*np.atleast_2d(x).T)
+    c, s = x[:, 0] / r, x[:, 1] / r
+    return np.column_stack([srr * c * c + stt * s * s, srr * s * s + stt * c * c,
+                            (srr - stt) * c * s])
+
+
+def lame_stress_xy(x) -> np.ndarray:
+    """(N, 3) Cartesian [sxx, syy, sxy] of the plane Lamé cylinder at points x."""
+    return polar_to_xy(x, *lame_stress(x))
+
+
 HOLE, SIDE, S0 = 0.1, 1.0, 1e6     # hole radius, plate half-width (m), remote stress (Pa)
 
 _KIRSCH = {   # Cartesian Kirsch field, remote sigma_xx = S0, hole radius HOLE at the origin
