@@ -10,7 +10,8 @@ import pytest
 from dem_static import (Material, Problem, build_model, internal_forces, particle_stress,
                         solve)
 from dem_static.assembly import assemble_stiffness
-from dem_static.gallery.lattices import affine_field, block, neighbours
+from dem_static.gallery.lattices import (affine_field, affine_stress, block, neighbours,
+                                         traction_patch)
 from meshing import RandomSeeding, Refinement, Region, Scene, SizeField, rectangle, tessellate
 
 MODES = ["plane_strain", "plane_stress", "axisymmetric"]
@@ -52,9 +53,7 @@ def gradient(mode):
 
 
 def exact_stress(m, G):
-    E = 0.5 * (G + G.T)
-    tr = np.trace(E) + (G[0, 0] if m.axisymmetric else 0.0)      # + hoop strain
-    return 2.0 * m.mu[0] * E + m.lam[0] * tr * np.eye(2), tr
+    return affine_stress(m, G)
 
 
 def relative_error(m, s, U, theta, which):
@@ -64,18 +63,7 @@ def relative_error(m, s, U, theta, which):
 
 def traction_problem(m, G):
     """(a) tractions sigma.n on every free face and the point constraints of rigid modes."""
-    U, theta = affine_field(m, G)
-    sigma, _ = exact_stress(m, G)
-    p = Problem(m)
-    for tag in SIDES:
-        n = m.face_n[p.faces(tag)]
-        p.traction(tag, (n @ sigma.T))
-    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
-    p.fix(a, "uy", U[a, 1])
-    if not m.axisymmetric:
-        p.fix(a, "ux", U[a, 0])
-        p.fix(a, "theta", theta)
-    return p
+    return traction_patch(m, G, SIDES)[0]
 
 
 @pytest.mark.parametrize("kind", ["lloyd", "lloyd-fine", "graded", "two-region"])

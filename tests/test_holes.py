@@ -7,8 +7,8 @@ import warnings
 import numpy as np
 import pytest
 
-from dem_static import Material, Problem, SceneError, build_model, particle_stress, run_scene, solve
-from dem_static.gallery.lattices import affine_field
+from dem_static import Material, SceneError, build_model, particle_stress, run_scene, solve
+from dem_static.gallery.lattices import traction_patch
 from meshing import (Arc, Conforming, GeometryError, Lattice, Layered, RandomSeeding, Region,
                      Scene, polygon, rectangle, tessellate)
 
@@ -29,18 +29,8 @@ def patch_stress(tess, mode, G):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         m = build_model(tess, Material(2.0e9, 0.3), mode)
-    U, theta = affine_field(m, G)
-    E = 0.5 * (G + G.T)
-    tr = np.trace(E) + (G[0, 0] if m.axisymmetric else 0.0)
-    sigma = 2 * m.mu[0] * E + m.lam[0] * tr * np.eye(2)
-    p = Problem(m)
-    for tag in dict.fromkeys(tess.tags[t] for t in np.unique(tess.face_tag)):
-        p.traction(tag, m.face_n[p.faces(tag)] @ sigma.T)
-    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
-    p.fix(a, "uy", U[a, 1])
-    if not m.axisymmetric:
-        p.fix(a, "ux", U[a, 0])
-        p.fix(a, "theta", theta)
+    p, sigma, U, _ = traction_patch(m, G, dict.fromkeys(tess.tags[t]
+                                                        for t in np.unique(tess.face_tag)))
     s = solve(p)
     return m, sigma, particle_stress(p, s), s, U
 

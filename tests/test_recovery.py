@@ -8,9 +8,9 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from dem_static import Material, Problem, build_model, run_scene, solve
+from dem_static import Material, build_model, run_scene, solve
 from dem_static.gallery import scene_path
-from dem_static.gallery.lattices import affine_field, block
+from dem_static.gallery.lattices import affine_stress, block, traction_patch
 from dem_static.recovery import (OutsideError, recover, stress_at, surface_stress)
 from dem_static.scene.adapt import run_adaptive
 from dem_static.scene.parse import validate_scene
@@ -36,18 +36,8 @@ def affine_problem(m):
     """Tractions of the affine field's constant stress on every side, rigid modes fixed."""
     G = (np.array([[3e-3, 0.0], [0.0, -2e-3]]) if m.axisymmetric
          else np.array([[3e-3, 1e-3], [-5e-4, -2e-3]]))
-    U, theta = affine_field(m, G)
-    Es = 0.5 * (G + G.T)
-    tr = np.trace(Es) + (G[0, 0] if m.axisymmetric else 0.0)
-    sigma = 2 * m.mu[0] * Es + m.lam[0] * tr * np.eye(2)
-    p = Problem(m)
-    for tag in SIDES:
-        p.traction(tag, m.face_n[p.faces(tag)] @ sigma.T)
-    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
-    p.fix(a, "uy", U[a, 1])
-    if not m.axisymmetric:
-        p.fix(a, "ux", U[a, 0])
-        p.fix(a, "theta", theta)
+    p, sigma, _, _ = traction_patch(m, G, SIDES)
+    tr = affine_stress(m, G)[1]
     hoop = 2 * m.mu[0] * G[0, 0] + m.lam[0] * tr
     exact = [sigma[0, 0], sigma[1, 1], sigma[0, 1]] + ([hoop] if m.axisymmetric else [])
     return p, np.array(exact)

@@ -21,7 +21,7 @@ from dem_static import (Material, Problem, build_model, particle_stress, section
                         solve)
 from dem_static.assembly import assemble_stiffness
 from dem_static.gallery.curved import polar_to_xy
-from dem_static.gallery.lattices import affine_field, block, neighbours
+from dem_static.gallery.lattices import block, neighbours, traction_patch
 from meshing import (Arc, RandomSeeding, Refinement, Region, Scene, Segment, SizeField,
                      rectangle, tessellate)
 from verification.lame import exact
@@ -37,20 +37,9 @@ def patch_errors(mode, nu, law, h=0.05):
     m = build_model(t, Material(1.0, nu), mode, volumetric=law)
     G = (np.array([[3e-3, 0.0], [0.0, -2e-3]]) if mode == "axisymmetric"
          else np.array([[3e-3, 1e-3], [-5e-4, -2e-3]]))
-    U, theta = affine_field(m, G)
-    Es = 0.5 * (G + G.T)
-    tr = np.trace(Es) + (G[0, 0] if mode == "axisymmetric" else 0.0)
-    sigma = 2 * m.mu[0] * Es + m.lam[0] * tr * np.eye(2)
     out = []
     # (a) tractions sigma.n on every free face + rigid-mode constraints
-    p = Problem(m)
-    for tag in ("bottom", "right", "top", "left"):
-        p.traction(tag, m.face_n[p.faces(tag)] @ sigma.T)
-    a = int(np.argmin(np.hypot(*(m.x - m.x.mean(0)).T)))
-    p.fix(a, "uy", U[a, 1])
-    if mode != "axisymmetric":
-        p.fix(a, "ux", U[a, 0])
-        p.fix(a, "theta", theta)
+    p, sigma, U, theta = traction_patch(m, G, ("bottom", "right", "top", "left"))
     s = solve(p)
     out.append(np.abs(s.u - U).max() / np.abs(U).max())
     # (b) two outer layers constrained

@@ -95,6 +95,34 @@ def affine_field(model, G):
     return model.x @ G.T, 0.5 * (G[1, 0] - G[0, 1])
 
 
+def affine_stress(model, G):
+    """(sigma (2, 2), trace) of the affine field u = G x in a one-material 2D model; in
+    axisymmetric mode the trace counts the hoop strain u_r / r = G[0, 0]."""
+    G = np.asarray(G, float)
+    E = 0.5 * (G + G.T)
+    tr = np.trace(E) + (G[0, 0] if model.axisymmetric else 0.0)
+    return 2.0 * model.mu[0] * E + model.lam[0] * tr * np.eye(2), tr
+
+
+def traction_patch(model, G, tags):
+    """The affine patch test under tractions: sigma n of :func:`affine_stress` on the free
+    faces of ``tags``, the rigid modes held at the particle nearest the seeds' centroid by the
+    affine field's values (u_y alone in axisymmetric mode). Returns (problem, sigma, U,
+    theta)."""
+    from ..problem import Problem
+    U, theta = affine_field(model, G)
+    sigma, _ = affine_stress(model, G)
+    p = Problem(model)
+    for tag in tags:
+        p.traction(tag, model.face_n[p.faces(tag)] @ sigma.T)
+    a = int(np.argmin(np.hypot(*(model.x - model.x.mean(0)).T)))
+    p.fix(a, "uy", U[a, 1])
+    if not model.axisymmetric:
+        p.fix(a, "ux", U[a, 0])
+        p.fix(a, "theta", theta)
+    return p, sigma, U, theta
+
+
 def irregular_particles(model, tol=1e-10) -> np.ndarray:
     """Particles with a free face or with a face whose centroid is off the line of centres
     (by more than tol * D): where the volumetric sum of eq. 13 is not exact for an affine
