@@ -50,28 +50,34 @@ def split_error(m, err):
     return float(err[~boundary].max()), float(err[boundary].max())
 
 
+def walls_before_after(m, tags, G, sigma, components):
+    """The affine field u = G x prescribed by walls on ``tags``, without its gradient (the
+    former wall target, ``before``) and with it (C10 / S7, ``after``): the largest particle
+    stress error over |sigma|max, interior and boundary cells."""
+    from dem_static import Problem, particle_stress, solve
+    row = {}
+    for label, grad in (("before", np.zeros_like(G)), ("after", None)):
+        p = Problem(m)
+        for tag in tags:
+            p.prescribe(tag, lambda x: x @ G.T, gradient=grad)
+        st = particle_stress(p, solve(p, "direct"))
+        err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
+                      enumerate(components)], axis=0) / np.abs(sigma).max()
+        row[f"{label}_interior"], row[f"{label}_boundary"] = split_error(m, err)
+    return row
+
+
 # ------------------------------------------------------------------------ 1. walls (2D)
 def walls_2d(mode, h, nu=0.3):
-    from dem_static import Material, Problem, build_model, particle_stress, solve
-    from dem_static.gallery.lattices import block
+    from dem_static import Material, build_model
+    from dem_static.gallery.lattices import affine_stress, block
     axi = mode == "axisymmetric"
     t = block("random", h, x0=1.0 if axi else 0.0, lloyd=10, seed=0)
     m = build_model(t, Material(2.0e9, nu), mode, volumetric="consistent")
     G = (np.array([[3e-3, 0.0], [0.0, -2e-3]]) if axi
          else np.array([[3e-3, 1e-3], [-5e-4, -2e-3]]))
-    E = 0.5 * (G + G.T)
-    tr = np.trace(E) + (G[0, 0] if axi else 0.0)
-    sigma = 2.0 * m.mu[0] * E + m.lam[0] * tr * np.eye(2)
-    row = dict(h=h, N=m.n_particles)
-    for label, grad in (("before", np.zeros((2, 2))), ("after", None)):
-        p = Problem(m)
-        for tag in SIDES:
-            p.prescribe(tag, lambda x: x @ G.T, gradient=grad)
-        st = particle_stress(p, solve(p, "direct"))
-        err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
-                      enumerate(COMPONENTS_2D)], axis=0) / np.abs(sigma).max()
-        row[f"{label}_interior"], row[f"{label}_boundary"] = split_error(m, err)
-    return row
+    sigma, _ = affine_stress(m, G)
+    return dict(h=h, N=m.n_particles, **walls_before_after(m, SIDES, G, sigma, COMPONENTS_2D))
 
 
 def clamp_2d(mode="plane_strain", h=0.1, nu=0.3):
@@ -100,23 +106,14 @@ def clamp_2d(mode="plane_strain", h=0.1, nu=0.3):
 
 # ------------------------------------------------------------------------ 2. walls (3D)
 def walls_3d(h, nu=0.3):
-    from dem_static import Material, Problem, particle_stress, solve
+    from dem_static import Material
     from dem_static.solid import build_model3d
     from meshing.solid import Random, box
     m = build_model3d(box((0, 0, 0), (1, 1, 1), Random(h, lloyd=15)), Material(1.0, nu))
     G = np.array([[1.0, 0.4, -0.3], [-0.2, -0.7, 0.5], [0.6, 0.1, 0.8]]) * 1e-3
     E = 0.5 * (G + G.T)
     sigma = m.lam[0] * np.trace(E) * np.eye(3) + 2.0 * m.mu[0] * E
-    row = dict(h=h, N=m.n_particles)
-    for label, grad in (("before", np.zeros((3, 3))), ("after", None)):
-        p = Problem(m)
-        for tag in m.tags:
-            p.prescribe(tag, lambda c: c @ G.T, gradient=grad)
-        st = particle_stress(p, solve(p, "direct"))
-        err = np.max([np.abs(st[:, k] - sigma[a, b]) for k, (a, b) in
-                      enumerate(COMPONENTS_3D)], axis=0) / np.abs(sigma).max()
-        row[f"{label}_interior"], row[f"{label}_boundary"] = split_error(m, err)
-    return row
+    return dict(h=h, N=m.n_particles, **walls_before_after(m, m.tags, G, sigma, COMPONENTS_3D))
 
 
 # ------------------------------------------------------------------------ 3. point forces
