@@ -115,18 +115,23 @@ def dem_once(kind: str, n: int, seed: int = 0) -> dict:
                 iterations=info.get("iterations"))
 
 
-def dem(kind: str, n: int, repeat: int) -> dict:
-    """Median wall / CPU (and stages) of ``repeat`` runs when a run is cheap, else one run."""
-    runs = [dem_once(kind, n)]
+def medians(once, repeat, keys) -> dict:
+    """``once()`` repeated up to ``repeat`` times while a run is cheap (one run otherwise):
+    the last run's record with the medians of ``keys`` and of every stage."""
+    runs = [once()]
     while len(runs) < repeat and runs[0]["wall"] < CHEAP:
-        runs.append(dem_once(kind, n))
+        runs.append(once())
     r = dict(runs[-1])
-    r["wall"] = statistics.median(x["wall"] for x in runs)
-    r["cpu"] = statistics.median(x["cpu"] for x in runs)
+    for k in keys:
+        r[k] = statistics.median(x[k] for x in runs)
     r["stages"] = {k: statistics.median(x["stages"][k] for x in runs) for k in r["stages"]}
-    r["seeding"] = statistics.median(x["seeding"] for x in runs)
     r["runs"] = len(runs)
     return r
+
+
+def dem(kind: str, n: int, repeat: int) -> dict:
+    """Median wall / CPU (and stages) of ``repeat`` runs when a run is cheap, else one run."""
+    return medians(lambda: dem_once(kind, n), repeat, ("wall", "cpu", "seeding"))
 
 
 def fem_once(order: int, m: int) -> dict:
@@ -146,15 +151,8 @@ def fem_once(order: int, m: int) -> dict:
 
 def fem(order: int, m: int, repeat: int, startup: float = 0.0) -> dict:
     """Median of ``repeat`` peer runs when cheap; ``cpu``: the process CPU less ``startup``."""
-    runs = [fem_once(order, m)]
-    while len(runs) < repeat and runs[0]["wall"] < CHEAP:
-        runs.append(fem_once(order, m))
-    r = dict(runs[-1])
-    r["wall"] = statistics.median(x["wall"] for x in runs)
-    r["process_cpu"] = statistics.median(x["process_cpu"] for x in runs)
+    r = medians(lambda: fem_once(order, m), repeat, ("wall", "process_cpu"))
     r["cpu"] = max(r["process_cpu"] - startup, 0.0)
-    r["stages"] = {k: statistics.median(x["stages"][k] for x in runs) for k in r["stages"]}
-    r["runs"] = len(runs)
     return r
 
 
