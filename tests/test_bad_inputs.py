@@ -28,9 +28,10 @@ DISC = [dict(type="arc", center=[0.0, 0.0], radius=1.0, start_deg=0, end_deg=180
         dict(type="arc", center=[0.0, 0.0], radius=1.0, start_deg=180, end_deg=360, tag="rim")]
 
 
-def scene(path=(), value=None, drop=False, **top):
-    """PLATE with ``top`` keys replaced and the value at ``path`` set (or dropped)."""
-    d = copy.deepcopy(PLATE)
+def edited(base, path=(), value=None, drop=False, **top):
+    """The TOML of ``base`` with ``top`` keys replaced and the value at ``path`` set (or
+    dropped)."""
+    d = copy.deepcopy(base)
     d.update(copy.deepcopy(top))
     if path:
         parent = d
@@ -41,6 +42,11 @@ def scene(path=(), value=None, drop=False, **top):
         else:
             parent[path[-1]] = value
     return dump_toml(d)
+
+
+def scene(path=(), value=None, drop=False, **top):
+    """PLATE with ``top`` keys replaced and the value at ``path`` set (or dropped)."""
+    return edited(PLATE, path, value, drop, **top)
 
 
 def seeding(s, **shape):
@@ -58,14 +64,7 @@ BOX = {"mode": "3d", "materials": {"steel": {"E": 210e9, "nu": 0.3}},
 
 def box(path=(), value=None, **top):
     """BOX (a 3D cantilever) with ``top`` keys replaced and the value at ``path`` set."""
-    d = copy.deepcopy(BOX)
-    d.update(copy.deepcopy(top))
-    if path:
-        parent = d
-        for k in path[:-1]:
-            parent = parent[k]
-        parent[path[-1]] = value
-    return dump_toml(d)
+    return edited(BOX, path, value, **top)
 
 
 EXTRUDE = dump_toml(dict(
