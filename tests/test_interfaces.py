@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from dem_static import Material, Problem, build_model, internal_forces, particle_stress, solve
+from dem_static.gallery.lattices import interface_shear_field
 from meshing import Lattice, RandomSeeding, Region, Scene, rectangle, tessellate
 
 SIDES = ("bottom", "right", "top", "left")
@@ -119,16 +120,7 @@ def test_3d_shear_across_an_extruded_lattice_interface_is_exact(nu):
     mats = ((1e9, nu), (3e9, nu))
     m = build_model3d(extrude(two_regions("lattice", 0.1), 0.3, 3),
                       {"a": Material(*mats[0]), "b": Material(*mats[1])})
-    Gs = []
-    for E, v in mats:
-        G = np.zeros((3, 3))
-        G[0, 1] = 1e6 * 2 * (1 + v) / E           # sigma_xy / mu
-        Gs.append(G)
-    shift = (Gs[0] - Gs[1]) @ [0.0, 0.5, 0.0]
-
-    def field(x):
-        return np.where((x[:, 1] > 0.5)[:, None], x @ Gs[1].T + shift, x @ Gs[0].T)
-
+    field = interface_shear_field(mats)
     p = Problem(m)
     for tag in m.tags:
         if "|" not in tag:

@@ -238,21 +238,13 @@ def interface_case_3d(kind, nu, before=False):
                 mock.patch("dem_static.solid.forces.interface_rotation", without_c11):
             return interface_case_3d(kind, nu)
     from dem_static import Material, Problem, particle_stress, solve
+    from dem_static.gallery.lattices import interface_shear_field
     from dem_static.solid import build_model3d
     from meshing.solid import extrude
     mats = ((1e9, nu), (3e9, nu))
     m = build_model3d(extrude(interface_tess(kind, h=0.1), 0.3, 3),
                       {"a": Material(*mats[0]), "b": Material(*mats[1])})
-    Gs = []
-    for E, v in mats:
-        G = np.zeros((3, 3))
-        G[0, 1] = 1e6 * 2 * (1 + v) / E
-        Gs.append(G)
-    shift = (Gs[0] - Gs[1]) @ [0.0, 0.5, 0.0]
-
-    def field(x):
-        return np.where((x[:, 1] > 0.5)[:, None], x @ Gs[1].T + shift, x @ Gs[0].T)
-
+    field = interface_shear_field(mats)
     p = Problem(m)
     for tag in m.tags:
         if "|" not in tag:

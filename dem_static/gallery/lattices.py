@@ -123,6 +123,22 @@ def traction_patch(model, G, tags):
     return p, sigma, U, theta
 
 
+def interface_shear_field(materials, tau=1e6, y0=0.5):
+    """u(x) (n, 3) of the piecewise-affine simple shear sigma_xy = ``tau`` of two materials
+    ((E, nu) below and above the plane y = ``y0``), continuous across it: the exact state of
+    the 3D interface patch."""
+    Gs = []
+    for E, nu in materials:
+        G = np.zeros((3, 3))
+        G[0, 1] = tau * 2 * (1 + nu) / E                      # sigma_xy / mu
+        Gs.append(G)
+    shift = (Gs[0] - Gs[1]) @ [0.0, y0, 0.0]
+
+    def field(x):
+        return np.where((x[:, 1] > y0)[:, None], x @ Gs[1].T + shift, x @ Gs[0].T)
+    return field
+
+
 def irregular_particles(model, tol=1e-10) -> np.ndarray:
     """Particles with a free face or with a face whose centroid is off the line of centres
     (by more than tol * D): where the volumetric sum of eq. 13 is not exact for an affine
